@@ -1,0 +1,156 @@
+//! CPU mirror of grid_hash.wgsl (and of the radix sort's result): Morton codes of the fine
+//! cells, the points sorted by code (ties by index), and the cell directory.
+
+use crate::graph::GridLayout;
+use rayon::prelude::*;
+
+/// Spreads the low 10 bits of x to every third bit. Mirror of `part1by2`.
+pub fn part1by2(v: u32) -> u32 {
+    let mut x = v & 0x0000_03ff;
+    x = (x ^ (x << 16)) & 0xff00_00ff;
+    x = (x ^ (x << 8)) & 0x0300_f00f;
+    x = (x ^ (x << 4)) & 0x030c_30c3;
+    x = (x ^ (x << 2)) & 0x0924_9249;
+    x
+}
+
+/// Spreads the low 16 bits of x to every second bit. Mirror of `part1by1`.
+pub fn part1by1(v: u32) -> u32 {
+    let mut x = v & 0x0000_ffff;
+    x = (x | (x << 8)) & 0x00ff_00ff;
+    x = (x | (x << 4)) & 0x0f0f_0f0f;
+    x = (x | (x << 2)) & 0x3333_3333;
+    x = (x | (x << 1)) & 0x5555_5555;
+    x
+}
+
+/// Morton code of fine cell `c`. Mirror of `morton`.
+pub fn morton(c: [u32; 3], bits: [u32; 3], order: [u32; 3]) -> u32 {
+    let b1 = bits[order[0] as usize];
+    let b2 = bits[order[1] as usize];
+    let m1 = (1u32 << b1) - 1;
+    let mut code = part1by2(c[0] & m1) | (part1by2(c[1] & m1) << 1) | (part1by2(c[2] & m1) << 2);
+    let s2 = 3 * b1;
+    let p = c[order[1] as usize] >> b1;
+    let q = c[order[2] as usize] >> b1;
+    let d2 = b2 - b1;
+    if s2 < 32 && d2 > 0 {
+        let m2 = (1u32 << d2) - 1;
+        code |= (part1by1(p & m2) | (part1by1(q & m2) << 1)) << s2;
+    }
+    let s3 = s2 + 2 * d2;
+    if s3 < 32 {
+        code |= (q >> d2) << s3;
+    }
+    code
+}
+
+/// Low code bits that vary inside one level-l cell. Mirror of `level_shift`.
+pub fn level_shift(l: u32, bits: [u32; 3]) -> u32 {
+    bits.iter().map(|&b| l.min(b)).sum()
+}
+
+/// Position in fine-cell units. Mirror of `grid_coord`.
+#[inline]
+pub fn grid_coord(p: [f32; 3], layout: &GridLayout) -> [f32; 3] {
+    [0, 1, 2].map(|a| (p[a] - layout.origin[a]) * layout.inv_h0)
+}
+
+/// Fine cell of a grid coordinate, clamped into the grid. Mirror of `fine_cell`.
+#[inline]
+pub fn fine_cell(g: [f32; 3], bits: [u32; 3]) -> [u32; 3] {
+    [0, 1, 2].map(|a| {
+        let top = ((1u32 << bits[a]) - 1) as f32;
+        #[allow(clippy::cast_possible_truncation, reason = "clamped to 0..2^24 first")]
+        let c = g[a].floor().clamp(0.0, top) as u32;
+        c
+    })
+}
+
+/// Code of every point, in input order. Mirror of `cell_keys`.
+pub fn cell_keys(points: &[[f32; 3]], layout: &GridLayout) -> Vec<u32> {
+    points
+        .par_iter()
+        .map(|&p| morton(fine_cell(grid_coord(p, layout), layout.bits), layout.bits, layout.order))
+        .collect()
+}
+
+/// Directory entry p: the first sorted index whose code prefix is >= p.
+/// Mirror of `build_directory`.
+pub fn build_directory(codes: &[u32], layout: &GridLayout) -> Vec<u32> {
+    let shift = layout.dir_shift();
+    let entries = (1usize << layout.dir_bits) + 1;
+    let n = u32::try_from(codes.len()).expect("point count fits u32");
+    (0..entries)
+        .into_par_iter()
+        .map(|p| {
+            if p == entries - 1 {
+                n
+            } else {
+                let i = codes.partition_point(|&c| ((c >> shift) as usize) < p);
+                u32::try_from(i).expect("fits u32")
+            }
+        })
+        .collect()
+}
+
+/// Points sorted into cell order, with everything the search needs.
+#[derive(Debug, Clone)]
+pub struct SortedGrid {
+    /// The grid.
+    pub layout: GridLayout,
+    /// Sorted coordinates.
+    pub xs: Vec<f32>,
+    /// Sorted coordinates.
+    pub ys: Vec<f32>,
+    /// Sorted coordinates.
+    pub zs: Vec<f32>,
+    /// Sorted codes.
+    pub codes: Vec<u32>,
+    /// Sorted position -> input index.
+    pub perm: Vec<u32>,
+    /// Cell directory.
+    pub dir: Vec<u32>,
+}
+
+impl SortedGrid {
+    /// Sorts `points` by cell code, ties by index (what the stable GPU radix sort gives).
+    pub fn build(points: &[[f32; 3]], layout: GridLayout) -> Self {
+        let keys = cell_keys(points, &layout);
+        let mut pairs: Vec<(u32, u32)> = keys
+            .iter()
+            .enumerate()
+            .map(|(i, &k)| (k, u32::try_from(i).expect("point count fits u32")))
+            .collect();
+        pairs.par_sort_unstable();
+        let (codes, perm): (Vec<u32>, Vec<u32>) = pairs.into_iter().unzip();
+        let pick = |a: usize| perm.par_iter().map(|&i| points[i as usize][a]).collect::<Vec<f32>>();
+        let (xs, ys, zs) = (pick(0), pick(1), pick(2));
+        let dir = build_directory(&codes, &layout);
+        Self {
+            layout,
+            xs,
+            ys,
+            zs,
+            codes,
+            perm,
+            dir,
+        }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.codes.len()
+    }
+
+    /// True when empty.
+    pub fn is_empty(&self) -> bool {
+        self.codes.is_empty()
+    }
+
+    /// Sorted point `i`.
+    #[inline]
+    pub fn point(&self, i: usize) -> [f32; 3] {
+        [self.xs[i], self.ys[i], self.zs[i]]
+    }
+}

@@ -1,0 +1,187 @@
+//! CPU mirrors of the WGSL kernels, written in the kernels' shape, and the multithreaded
+//! CPU path (`--device cpu`) built from them with rayon.
+//!
+//! | kernel file | mirror |
+//! |---|---|
+//! | bbox.wgsl | [`bbox`] |
+//! | prefix_sum.wgsl | [`exclusive_scan`] |
+//! | radix_sort.wgsl, grid_hash.wgsl | [`grid_hash`] |
+//! | search_common.wgsl, knn_search.wgsl, radius_search.wgsl | [`search`] |
+//! | graph_weights.wgsl | [`crate::graph::Graph::weigh`] |
+
+pub mod grid_hash;
+pub mod search;
+
+use crate::error::{Error, Result};
+use crate::graph::{csr::to_usize, Graph, GraphConfig, GraphKind, GridLayout};
+use crate::points::PointCloud;
+use grid_hash::SortedGrid;
+use rayon::prelude::*;
+use search::Neighbor;
+
+/// Bounding box (min, max). Mirror of `bbox_points` / `bbox_partials`.
+pub fn bbox(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
+    points
+        .par_iter()
+        .fold(
+            || ([f32::MAX; 3], [f32::MIN; 3]),
+            |(lo, hi), p| ([0, 1, 2].map(|a| lo[a].min(p[a])), [0, 1, 2].map(|a| hi[a].max(p[a]))),
+        )
+        .reduce(
+            || ([f32::MAX; 3], [f32::MIN; 3]),
+            |a, b| ([0, 1, 2].map(|i| a.0[i].min(b.0[i])), [0, 1, 2].map(|i| a.1[i].max(b.1[i]))),
+        )
+}
+
+/// Exclusive prefix sum. Mirror of `scan_reduce` + `scan_apply`.
+pub fn exclusive_scan(data: &[u32]) -> Vec<u32> {
+    let mut sum = 0u32;
+    data.iter()
+        .map(|&v| {
+            let out = sum;
+            sum = sum.wrapping_add(v);
+            out
+        })
+        .collect()
+}
+
+/// Builds the graph on the CPU with all cores: the same grid and search as the GPU.
+pub fn build_graph(cloud: &PointCloud, config: &GraphConfig) -> Result<Graph> {
+    config.validate()?;
+    let n = cloud.len();
+    if u32::try_from(n).is_err() {
+        return Err(Error::TooLarge(format!("{n} points: at most 2^32 - 1 per graph")));
+    }
+    if n == 0 {
+        return Ok(Graph {
+            offsets: vec![0],
+            ..Graph::default()
+        });
+    }
+    let points = cloud.positions();
+    let (lo, hi) = bbox(points);
+    let grid = SortedGrid::build(points, GridLayout::new(lo, hi, n));
+    let rows = sorted_rows(&grid, config.kind);
+    Ok(to_input_order(&grid, rows, config))
+}
+
+/// Neighbour rows in sorted order: (offsets, neighbours as sorted indices, d2).
+struct SortedRows {
+    offsets: Vec<u64>,
+    nbr: Vec<u32>,
+    d2: Vec<f32>,
+}
+
+const ROWS_PER_TASK: usize = 2048;
+
+fn sorted_rows(grid: &SortedGrid, kind: GraphKind) -> SortedRows {
+    let n = grid.len();
+    match kind {
+        GraphKind::Knn { k } => {
+            let k = (k as usize).min(n - 1);
+            let mut nbr = vec![0u32; n * k];
+            let mut d2 = vec![0f32; n * k];
+            if k > 0 {
+                nbr.par_chunks_mut(ROWS_PER_TASK * k)
+                    .zip(d2.par_chunks_mut(ROWS_PER_TASK * k))
+                    .enumerate()
+                    .for_each(|(t, (nb, dd))| {
+                        let mut out = Vec::with_capacity(k);
+                        for r in 0..nb.len() / k {
+                            let i = t * ROWS_PER_TASK + r;
+                            grid.knn_row(i, k, f32::MAX, u32::MAX, &mut out);
+                            for (s, e) in out.iter().enumerate() {
+                                nb[r * k + s] = e.sorted;
+                                dd[r * k + s] = e.dist2;
+                            }
+                        }
+                    });
+            }
+            let offsets = (0..=n as u64).map(|i| i * k as u64).collect();
+            SortedRows { offsets, nbr, d2 }
+        }
+        GraphKind::Radius { radius, max } => {
+            let r2 = radius * radius;
+            let level = grid.layout.level_at_least(2.0 * radius);
+            let rows: Vec<Vec<Neighbor>> = (0..n)
+                .into_par_iter()
+                .map_init(Vec::new, |out, i| {
+                    match max {
+                        Some(m) => grid.knn_row(i, m as usize, r2, level, out),
+                        None => grid.radius_row(i, r2, level, out),
+                    }
+                    out.clone()
+                })
+                .collect();
+            let mut offsets = Vec::with_capacity(n + 1);
+            offsets.push(0u64);
+            for r in &rows {
+                offsets.push(offsets.last().copied().unwrap_or(0) + r.len() as u64);
+            }
+            let nbr = rows.iter().flatten().map(|e| e.sorted).collect();
+            let d2 = rows.iter().flatten().map(|e| e.dist2).collect();
+            SortedRows { offsets, nbr, d2 }
+        }
+    }
+}
+
+/// Maps sorted rows back to input order, orders each row by (distance, index) and weighs.
+fn to_input_order(grid: &SortedGrid, rows: SortedRows, config: &GraphConfig) -> Graph {
+    let n = grid.len();
+    let mut inv = vec![0u32; n];
+    for (s, &o) in grid.perm.iter().enumerate() {
+        inv[o as usize] = s as u32;
+    }
+    let len = |o: usize| {
+        let s = inv[o] as usize;
+        rows.offsets[s + 1] - rows.offsets[s]
+    };
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0u64);
+    for o in 0..n {
+        offsets.push(offsets[o] + len(o));
+    }
+    let edges = to_usize(offsets[n]);
+    let mut neighbors = vec![0u32; edges];
+    let mut dist2 = vec![0f32; edges];
+    let mut slices_n = split_rows(&mut neighbors, &offsets);
+    let mut slices_d = split_rows(&mut dist2, &offsets);
+    slices_n
+        .par_iter_mut()
+        .zip(slices_d.par_iter_mut())
+        .enumerate()
+        .for_each(|(o, (nb, dd))| {
+            let s = inv[o] as usize;
+            let r = to_usize(rows.offsets[s])..to_usize(rows.offsets[s + 1]);
+            let mut row: Vec<(u32, f32)> = rows.nbr[r.clone()]
+                .iter()
+                .zip(&rows.d2[r])
+                .map(|(&j, &d)| (grid.perm[j as usize], d))
+                .collect();
+            crate::graph::csr::sort_row(&mut row);
+            for (t, (j, d)) in row.into_iter().enumerate() {
+                nb[t] = j;
+                dd[t] = d;
+            }
+        });
+    drop(slices_n);
+    drop(slices_d);
+    let mut g = Graph {
+        offsets,
+        neighbors,
+        dist2,
+        ..Graph::default()
+    };
+    g.weigh(config.sigma);
+    g
+}
+
+fn split_rows<'a, T>(mut data: &'a mut [T], offsets: &[u64]) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(offsets.len().saturating_sub(1));
+    for w in offsets.windows(2) {
+        let (row, rest) = data.split_at_mut(to_usize(w[1] - w[0]));
+        out.push(row);
+        data = rest;
+    }
+    out
+}

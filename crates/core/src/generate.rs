@@ -1,0 +1,170 @@
+//! Deterministic test scenes: the same `(scene, n, seed)` always gives the same points, on
+//! every machine (integer hashing only, then one float conversion). Used by the tests, the
+//! benchmarks and `pcresample demo`.
+
+use std::f64::consts::TAU;
+
+/// SplitMix64 hash of a counter: the scene generators' random numbers.
+#[derive(Debug, Clone)]
+pub struct SplitMix(u64);
+
+impl SplitMix {
+    /// A generator seeded with `seed`.
+    pub fn new(seed: u64) -> Self {
+        Self(seed ^ 0x9e37_79b9_7f4a_7c15)
+    }
+
+    /// Next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform in [lo, hi).
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+
+    /// Standard normal (Box-Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u = self.unit().max(1e-300);
+        let v = self.unit();
+        (-2.0 * u.ln()).sqrt() * (TAU * v).cos()
+    }
+
+    /// Uniform integer below `n`.
+    pub fn below(&mut self, n: u64) -> u64 {
+        self.next_u64() % n.max(1)
+    }
+}
+
+/// The built-in scenes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scene {
+    /// Uniform in the unit cube.
+    UniformCube,
+    /// Uniform on the surface of the unit cube.
+    Cube,
+    /// Uniform on the unit sphere.
+    Sphere,
+    /// Uniform on a unit square in z = 0.
+    Plane,
+    /// Evenly spaced on a segment of length 1.
+    Line,
+    /// A small city block: ground, street, box buildings with flat roofs (~100 m).
+    City,
+    /// Two unit squares meeting at a 120 degree fold.
+    Hinge,
+}
+
+impl Scene {
+    /// Every scene, by name.
+    pub const ALL: &'static [(&'static str, Scene)] = &[
+        ("uniform-cube", Scene::UniformCube),
+        ("cube", Scene::Cube),
+        ("sphere", Scene::Sphere),
+        ("plane", Scene::Plane),
+        ("line", Scene::Line),
+        ("city", Scene::City),
+        ("hinge", Scene::Hinge),
+    ];
+
+    /// The scene called `name`.
+    pub fn by_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().find(|(n, _)| *n == name).map(|&(_, s)| s)
+    }
+}
+
+/// `n` points of `scene` from `seed`.
+pub fn generate(scene: Scene, n: usize, seed: u64) -> Vec<[f64; 3]> {
+    let mut r = SplitMix::new(seed);
+    match scene {
+        Scene::UniformCube => (0..n).map(|_| [r.unit(), r.unit(), r.unit()]).collect(),
+        Scene::Cube => (0..n).map(|_| cube_face_point(&mut r, [0.0; 3], [1.0; 3])).collect(),
+        Scene::Sphere => (0..n).map(|_| sphere_point(&mut r)).collect(),
+        Scene::Plane => (0..n).map(|_| [r.unit(), r.unit(), 0.0]).collect(),
+        Scene::Line => (0..n)
+            .map(|i| {
+                let t = i as f64 / (n.max(2) - 1) as f64;
+                [t, 0.5 * t, 0.25 * t]
+            })
+            .collect(),
+        Scene::City => city(&mut r, n),
+        Scene::Hinge => (0..n)
+            .map(|_| {
+                let (u, v) = (r.unit(), r.unit());
+                if r.below(2) == 0 {
+                    [u, v, 0.0]
+                } else {
+                    let a = 60f64.to_radians();
+                    [-u * a.cos(), v, u * a.sin()]
+                }
+            })
+            .collect(),
+    }
+}
+
+fn sphere_point(r: &mut SplitMix) -> [f64; 3] {
+    let z = r.range(-1.0, 1.0);
+    let t = r.range(0.0, TAU);
+    let s = (1.0 - z * z).sqrt();
+    [s * t.cos(), s * t.sin(), z]
+}
+
+/// Uniform on the surface of the box lo..hi (faces weighted by area).
+fn cube_face_point(r: &mut SplitMix, lo: [f64; 3], hi: [f64; 3]) -> [f64; 3] {
+    let e = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+    let areas = [e[1] * e[2], e[0] * e[2], e[0] * e[1]];
+    let total = 2.0 * (areas[0] + areas[1] + areas[2]);
+    let mut pick = r.unit() * total;
+    let mut axis = 0;
+    while axis < 2 && pick >= 2.0 * areas[axis] {
+        pick -= 2.0 * areas[axis];
+        axis += 1;
+    }
+    let mut p = [0.0; 3];
+    for (a, v) in p.iter_mut().enumerate() {
+        *v = lo[a] + e[a] * r.unit();
+    }
+    p[axis] = if pick < areas[axis] { lo[axis] } else { hi[axis] };
+    p
+}
+
+/// Ground with a street, and box buildings (walls and flat roofs), about 100 m across.
+fn city(r: &mut SplitMix, n: usize) -> Vec<[f64; 3]> {
+    let mut layout = SplitMix::new(7);
+    let mut boxes = Vec::new();
+    for bx in 0..4 {
+        for by in 0..3 {
+            let x0 = 5.0 + 24.0 * f64::from(bx) + layout.range(0.0, 4.0);
+            let y0 = 5.0 + 30.0 * f64::from(by) + layout.range(0.0, 4.0);
+            let w = layout.range(8.0, 16.0);
+            let d = layout.range(8.0, 20.0);
+            let h = layout.range(6.0, 30.0);
+            boxes.push(([x0, y0, 0.0], [x0 + w, y0 + d, h]));
+        }
+    }
+    let ground_share = 0.35;
+    (0..n)
+        .map(|_| {
+            if r.unit() < ground_share {
+                [r.range(0.0, 100.0), r.range(0.0, 100.0), 0.0]
+            } else {
+                let (lo, hi) = boxes[r.below(boxes.len() as u64) as usize];
+                let mut p = cube_face_point(r, lo, hi);
+                if p[2] == 0.0 {
+                    p[2] = hi[2];
+                }
+                p
+            }
+        })
+        .collect()
+}

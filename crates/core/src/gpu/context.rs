@@ -1,0 +1,156 @@
+//! [`GpuContext`]: adapter, device, queue, the pipelines (built once) and the buffer pool.
+//!
+//! `new_headless` picks a real GPU when there is one and otherwise a software adapter
+//! (Mesa lavapipe); `PCRESAMPLE_ADAPTER=<substring>` picks by name. The device is requested
+//! with the adapter's own limits, so a big GPU's large bindings are used; the kernels still
+//! fit WebGPU's defaults (8 storage buffers per stage, 256 invocations per workgroup).
+//! `from_device` wraps a device the caller already has (the viewer's).
+
+use super::buffers::BufferPool;
+use super::pipelines::Pipelines;
+use crate::error::{Error, Result};
+use std::sync::Arc;
+
+/// Environment variable that selects an adapter by a substring of its name.
+pub const ADAPTER_ENV: &str = "PCRESAMPLE_ADAPTER";
+
+/// A device with everything pcresample needs on it.
+pub struct GpuContext {
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+    /// What the adapter says of itself.
+    pub info: wgpu::AdapterInfo,
+    /// The limits the device was created with.
+    pub limits: wgpu::Limits,
+    pub(crate) pipelines: Pipelines,
+    pub(crate) pool: BufferPool,
+    timestamps: bool,
+}
+
+impl std::fmt::Debug for GpuContext {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GpuContext").field("adapter", &self.info.name).finish_non_exhaustive()
+    }
+}
+
+fn rank(info: &wgpu::AdapterInfo) -> (u32, u32) {
+    let kind = match info.device_type {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Cpu => 3,
+        wgpu::DeviceType::Other => 4,
+    };
+    let backend = match info.backend {
+        wgpu::Backend::Vulkan | wgpu::Backend::Metal | wgpu::Backend::Dx12 => 0,
+        _ => 1,
+    };
+    (kind, backend)
+}
+
+impl GpuContext {
+    /// Opens the best adapter (or the one `PCRESAMPLE_ADAPTER` names) for headless compute.
+    pub fn new_headless() -> Result<Arc<Self>> {
+        pollster::block_on(Self::new_headless_async())
+    }
+
+    async fn new_headless_async() -> Result<Arc<Self>> {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        desc.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
+        let instance = wgpu::Instance::new(desc);
+        let mut adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
+        let wanted = std::env::var(ADAPTER_ENV).ok().filter(|s| !s.is_empty());
+        let names: Vec<String> = adapters
+            .iter()
+            .map(|a| {
+                let i = a.get_info();
+                format!("{} ({:?}, {:?})", i.name, i.backend, i.device_type)
+            })
+            .collect();
+        if let Some(w) = &wanted {
+            let w = w.to_lowercase();
+            adapters.retain(|a| a.get_info().name.to_lowercase().contains(&w));
+            if adapters.is_empty() {
+                return Err(Error::NoAdapter(format!(
+                    " whose name contains `{w}` ({ADAPTER_ENV}); adapters present: [{}]",
+                    names.join(", ")
+                )));
+            }
+        }
+        adapters.sort_by_key(|a| rank(&a.get_info()));
+        let adapter = adapters.into_iter().next().ok_or_else(|| Error::NoAdapter(String::new()))?;
+        let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+        let limits = adapter.limits();
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("pcresample"),
+                required_features: features,
+                required_limits: limits.clone(),
+                ..Default::default()
+            })
+            .await
+            .map_err(|e| Error::Device(e.to_string()))?;
+        Self::from_device(device, queue, adapter.get_info())
+    }
+
+    /// Wraps an existing device (for example the viewer's); builds every pipeline.
+    pub fn from_device(device: wgpu::Device, queue: wgpu::Queue, info: wgpu::AdapterInfo) -> Result<Arc<Self>> {
+        let limits = device.limits();
+        log::info!(
+            "GPU adapter: {} ({:?}, {:?}); max storage binding {} MiB, max buffer {} MiB, \
+             max workgroups per dimension {}, storage buffers per stage {}",
+            info.name,
+            info.backend,
+            info.device_type,
+            limits.max_storage_buffer_binding_size >> 20,
+            limits.max_buffer_size >> 20,
+            limits.max_compute_workgroups_per_dimension,
+            limits.max_storage_buffers_per_shader_stage,
+        );
+        if limits.max_storage_buffers_per_shader_stage < 8 {
+            return Err(Error::Device(format!(
+                "{} offers {} storage buffers per shader stage; pcresample needs 8",
+                info.name, limits.max_storage_buffers_per_shader_stage
+            )));
+        }
+        let pipelines = Pipelines::new(&device)?;
+        let timestamps = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        Ok(Arc::new(Self {
+            pool: BufferPool::default(),
+            device,
+            queue,
+            info,
+            limits,
+            pipelines,
+            timestamps,
+        }))
+    }
+
+    /// True for a CPU (software) adapter such as lavapipe.
+    pub fn is_software(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
+    /// True when the device can time passes with timestamp queries.
+    pub fn has_timestamps(&self) -> bool {
+        self.timestamps
+    }
+
+    /// Largest storage binding in bytes (at most 4 GiB - 4: indices are u32).
+    pub fn max_binding(&self) -> u64 {
+        self.limits
+            .max_storage_buffer_binding_size
+            .min(self.limits.max_buffer_size)
+            .min(u64::from(u32::MAX) - 3)
+    }
+
+    /// Blocks until the queue is idle.
+    pub fn wait(&self) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|e| Error::Device(e.to_string()))
+    }
+}

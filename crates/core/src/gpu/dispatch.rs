@@ -1,0 +1,148 @@
+//! [`Batch`]: the work of one submit. Dispatches, clears and copies are recorded in order
+//! with their uniform parameters packed into one pooled buffer (256-byte slots), then
+//! encoded into one command encoder and submitted once. Problems bigger than 65,535
+//! workgroups are dispatched as 2D grids; kernels rebuild the linear index from
+//! `groups_x` and bounds-check against `n`.
+
+use super::buffers::Slice;
+use super::context::GpuContext;
+use bytemuck::Pod;
+use pcresample_shaders::consts::{MAX_GROUPS_PER_DIM, WORKGROUP_SIZE};
+
+const PARAM_SLOT: usize = 256;
+
+/// Workgroup grid (x, y) for `items` items of `per_group` each.
+pub(crate) fn grid(items: u64, per_group: u64) -> (u32, u32) {
+    let groups = items.div_ceil(per_group.max(1)).max(1);
+    let x = groups.min(u64::from(MAX_GROUPS_PER_DIM));
+    let y = groups.div_ceil(x);
+    (
+        u32::try_from(x).expect("x fits"),
+        u32::try_from(y).expect("grid too large for one dispatch"),
+    )
+}
+
+/// Grid for one invocation per item.
+pub(crate) fn grid_per_item(items: u64) -> (u32, u32) {
+    grid(items, u64::from(WORKGROUP_SIZE))
+}
+
+enum Op {
+    Dispatch {
+        entry: &'static str,
+        params: usize,
+        bindings: Vec<(u32, Slice)>,
+        groups: (u32, u32),
+    },
+    Clear(Slice),
+    Copy {
+        src: Slice,
+        dst: Slice,
+    },
+}
+
+/// Recorded GPU work for one submit.
+pub(crate) struct Batch<'a> {
+    ctx: &'a GpuContext,
+    params: Vec<u8>,
+    ops: Vec<Op>,
+}
+
+impl<'a> Batch<'a> {
+    pub(crate) fn new(ctx: &'a GpuContext) -> Self {
+        Self {
+            ctx,
+            params: Vec::new(),
+            ops: Vec::new(),
+        }
+    }
+
+    /// Records a dispatch of `entry` over `groups` with uniform `params` at binding 0 and
+    /// the storage `bindings`.
+    pub(crate) fn dispatch<P: Pod>(&mut self, entry: &'static str, params: &P, bindings: Vec<(u32, Slice)>, groups: (u32, u32)) {
+        let at = self.params.len();
+        self.params.extend_from_slice(bytemuck::bytes_of(params));
+        self.params.resize(at + PARAM_SLOT, 0);
+        self.ops.push(Op::Dispatch {
+            entry,
+            params: at,
+            bindings,
+            groups,
+        });
+    }
+
+    /// Records zero-filling a range.
+    pub(crate) fn clear(&mut self, slice: Slice) {
+        self.ops.push(Op::Clear(slice));
+    }
+
+    /// Records a copy (sizes equal).
+    pub(crate) fn copy(&mut self, src: Slice, dst: Slice) {
+        self.ops.push(Op::Copy { src, dst });
+    }
+
+    /// Encodes and submits everything recorded.
+    pub(crate) fn submit(self) {
+        let ctx = self.ctx;
+        let device = &ctx.device;
+        let uniforms = (!self.params.is_empty()).then(|| {
+            let buf = ctx.pool.get(
+                device,
+                "dispatch.params",
+                self.params.len() as u64,
+                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                u64::MAX,
+            );
+            ctx.queue.write_buffer(&buf, 0, &self.params);
+            buf
+        });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("pcresample.batch") });
+        for op in self.ops {
+            match op {
+                Op::Dispatch {
+                    entry,
+                    params,
+                    bindings,
+                    groups,
+                } => {
+                    let pipeline = ctx.pipelines.get(entry);
+                    let layout = pipeline.get_bind_group_layout(0);
+                    let uniform = uniforms.as_ref().expect("params recorded");
+                    let mut entries = vec![wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                            buffer: uniform,
+                            offset: params as u64,
+                            size: wgpu::BufferSize::new(PARAM_SLOT as u64),
+                        }),
+                    }];
+                    entries.extend(bindings.iter().map(|(b, s)| wgpu::BindGroupEntry {
+                        binding: *b,
+                        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                            buffer: &s.buffer,
+                            offset: s.offset,
+                            size: wgpu::BufferSize::new(s.size),
+                        }),
+                    }));
+                    let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                        label: Some(entry),
+                        layout: &layout,
+                        entries: &entries,
+                    });
+                    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: Some(entry),
+                        timestamp_writes: None,
+                    });
+                    pass.set_pipeline(pipeline);
+                    pass.set_bind_group(0, &group, &[]);
+                    pass.dispatch_workgroups(groups.0, groups.1, 1);
+                }
+                Op::Clear(s) => encoder.clear_buffer(&s.buffer, s.offset, Some(s.size)),
+                Op::Copy { src, dst } => {
+                    encoder.copy_buffer_to_buffer(&src.buffer, src.offset, &dst.buffer, dst.offset, src.size.min(dst.size));
+                }
+            }
+        }
+        ctx.queue.submit([encoder.finish()]);
+    }
+}

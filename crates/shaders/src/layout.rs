@@ -1,0 +1,142 @@
+//! `#[repr(C)]` mirrors of the WGSL uniform and storage structs. Field for field the same as
+//! the WGSL struct named in each doc comment; `tests/validate.rs` compares sizes and offsets
+//! with naga's layout of the WGSL source. Fields are `u32`, `f32` or 4-vectors, never vec3.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Mirror of `ReduceParams` (bbox.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct ReduceParams {
+    /// Elements to reduce.
+    pub n: u32,
+    /// Workgroups along x of the 2D dispatch.
+    pub groups_x: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+}
+
+/// Mirror of `ScanParams` (prefix_sum.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct ScanParams {
+    /// Elements scanned.
+    pub n: u32,
+    /// Workgroups along x.
+    pub groups_x: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+}
+
+/// Mirror of `SortParams` (radix_sort.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct SortParams {
+    /// Keys.
+    pub n: u32,
+    /// Workgroups along x.
+    pub groups_x: u32,
+    /// Bit offset of this pass's digit.
+    pub shift: u32,
+    /// Tiles of `TILE` keys.
+    pub tiles: u32,
+}
+
+/// Mirror of `GridParams` (grid_hash.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct GridParams {
+    /// xyz: grid origin; w: 1 / h0.
+    pub origin: [f32; 4],
+    /// xyz: bits per axis; w: total bits.
+    pub bits: [u32; 4],
+    /// Axes by increasing bit count.
+    pub order: [u32; 4],
+    /// Points.
+    pub n: u32,
+    /// Workgroups along x.
+    pub groups_x: u32,
+    /// The directory has 2^dir_bits + 1 entries.
+    pub dir_bits: u32,
+    /// Total bits minus dir_bits.
+    pub dir_shift: u32,
+}
+
+/// Mirror of `SearchParams` (search_common.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct SearchParams {
+    /// xyz: grid origin; w: 1 / h0.
+    pub origin: [f32; 4],
+    /// x: h0; y: coverage epsilon; z: squared radius (f32::MAX = none); w: unused.
+    pub extra: [f32; 4],
+    /// xyz: bits per axis; w: total bits.
+    pub bits: [u32; 4],
+    /// Axes by increasing bit count.
+    pub order: [u32; 4],
+    /// Points.
+    pub n: u32,
+    /// List capacity per row.
+    pub k: u32,
+    /// First row of the chunk.
+    pub row0: u32,
+    /// Rows in the chunk.
+    pub rows: u32,
+    /// Workgroups along x.
+    pub groups_x: u32,
+    /// Loop iterations per invocation and pass.
+    pub budget: u32,
+    /// Directory bits.
+    pub dir_bits: u32,
+    /// Directory shift.
+    pub dir_shift: u32,
+    /// Level whose one cell holds the whole grid.
+    pub max_level: u32,
+    /// knn: highest start level; radius: the block level.
+    pub start_level: u32,
+    /// radius: 0 = count, 1 = fill.
+    pub mode: u32,
+    /// Padding.
+    pub _pad: u32,
+}
+
+/// Mirror of `EdgeParams` (graph_weights.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct EdgeParams {
+    /// First row of the chunk.
+    pub row0: u32,
+    /// Rows in the chunk.
+    pub rows: u32,
+    /// Edges in the chunk, or partial sums to reduce.
+    pub edges: u32,
+    /// Workgroups along x.
+    pub groups_x: u32,
+    /// compact_rows: list capacity per row.
+    pub stride: u32,
+    /// First output slot of the sums.
+    pub out_base: u32,
+    /// edge_weights: loop iterations per invocation and pass.
+    pub budget: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// sigma = sums[0] * sigma_scale.
+    pub sigma_scale: f32,
+    /// Padding.
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
+    /// Padding.
+    pub _pad3: u32,
+}
+
+/// Bytes of the header (`unfinished` counter and padding) of `SearchState` / `WeightState`.
+pub const STATE_HEADER_BYTES: u64 = 16;
+/// Bytes of one row of `SearchState`.
+pub const SEARCH_STATE_ROW_BYTES: u64 = 32;
+/// Bytes of one row of `WeightState`.
+pub const WEIGHT_STATE_ROW_BYTES: u64 = 8;

@@ -1,0 +1,94 @@
+//! WGSL compute kernels of pcresample, and the Rust mirrors of their buffer layouts.
+//!
+//! Every kernel lives in `wgsl/<name>.wgsl`; the shared prelude `wgsl/common.wgsl` (constants
+//! and pure helpers) is prepended at compile time, and the two search kernels also share
+//! `wgsl/search_common.wgsl` (their bindings and block traversal). [`ALL`] lists every
+//! module with its entry points; `tests/validate.rs` parses and validates each with naga and
+//! checks every `#[repr(C)]` struct in [`layout`] against naga's view of its WGSL twin.
+//! This crate has no wgpu dependency: `pcresample-core` builds the pipelines.
+
+pub mod consts;
+pub mod layout;
+
+/// One WGSL module: its name (the file stem), full source and compute entry points.
+#[derive(Debug, Clone, Copy)]
+pub struct ShaderSpec {
+    /// File stem, also the label of the module and its pipelines.
+    pub name: &'static str,
+    /// Complete WGSL source, prelude included.
+    pub source: &'static str,
+    /// Compute entry points defined by the module.
+    pub entry_points: &'static [&'static str],
+}
+
+macro_rules! wgsl {
+    ($($file:literal),+) => {
+        concat!($(include_str!(concat!("../wgsl/", $file, ".wgsl")), "\n"),+)
+    };
+}
+
+/// Bounding-box reduction.
+pub const BBOX: ShaderSpec = ShaderSpec {
+    name: "bbox",
+    source: wgsl!("common", "bbox"),
+    entry_points: &["bbox_points", "bbox_partials"],
+};
+
+/// Exclusive prefix sum of u32 (reduce-then-scan).
+pub const PREFIX_SUM: ShaderSpec = ShaderSpec {
+    name: "prefix_sum",
+    source: wgsl!("common", "prefix_sum"),
+    entry_points: &["scan_reduce", "scan_apply"],
+};
+
+/// One stable counting-sort pass of the LSD radix sort.
+pub const RADIX_SORT: ShaderSpec = ShaderSpec {
+    name: "radix_sort",
+    source: wgsl!("common", "radix_sort"),
+    entry_points: &["radix_count", "radix_scatter"],
+};
+
+/// Cell codes, reordering into cell order, and the cell directory.
+pub const GRID_HASH: ShaderSpec = ShaderSpec {
+    name: "grid_hash",
+    source: wgsl!("common", "grid_hash"),
+    entry_points: &["cell_keys", "gather_points", "build_directory"],
+};
+
+/// Exact k-nearest-neighbour search (optionally radius-limited).
+pub const KNN_SEARCH: ShaderSpec = ShaderSpec {
+    name: "knn_search",
+    source: wgsl!("common", "search_common", "knn_search"),
+    entry_points: &["knn_search"],
+};
+
+/// Uncapped fixed-radius search (count, then fill).
+pub const RADIUS_SEARCH: ShaderSpec = ShaderSpec {
+    name: "radius_search",
+    source: wgsl!("common", "search_common", "radius_search"),
+    entry_points: &["radius_search"],
+};
+
+/// Row counts, CSR compaction, sigma and the Gaussian weights with degrees.
+pub const GRAPH_WEIGHTS: ShaderSpec = ShaderSpec {
+    name: "graph_weights",
+    source: wgsl!("common", "graph_weights"),
+    entry_points: &[
+        "row_counts",
+        "compact_rows",
+        "edge_length_sum",
+        "sum_partials",
+        "edge_weights",
+    ],
+};
+
+/// Every module, in pipeline order.
+pub const ALL: &[ShaderSpec] = &[
+    BBOX,
+    PREFIX_SUM,
+    RADIX_SORT,
+    GRID_HASH,
+    KNN_SEARCH,
+    RADIUS_SEARCH,
+    GRAPH_WEIGHTS,
+];

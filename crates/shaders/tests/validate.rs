@@ -1,0 +1,137 @@
+//! CPU-only checks of the WGSL sources: every module parses and validates with naga, has its
+//! entry points with the Rust workgroup size, shares constants with `consts`, and every
+//! `layout` struct has the size and field offsets of its WGSL twin.
+
+use naga::valid::{Capabilities, ValidationFlags, Validator};
+use pcresample_shaders::{consts, layout, ALL};
+use std::mem::{offset_of, size_of};
+
+fn parse(name: &str, source: &str) -> naga::Module {
+    naga::front::wgsl::parse_str(source)
+        .unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(source)))
+}
+
+#[test]
+fn every_shader_parses_and_validates() {
+    for spec in ALL {
+        let module = parse(spec.name, spec.source);
+        Validator::new(ValidationFlags::all(), Capabilities::empty())
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{}.wgsl: {}", spec.name, e.emit_to_string(spec.source)));
+        for entry in spec.entry_points {
+            let ep = module
+                .entry_points
+                .iter()
+                .find(|ep| ep.name == *entry)
+                .unwrap_or_else(|| panic!("{}.wgsl has no entry point {entry}", spec.name));
+            assert_eq!(
+                ep.workgroup_size,
+                [consts::WORKGROUP_SIZE, 1, 1],
+                "{}::{entry} workgroup size",
+                spec.name
+            );
+        }
+        assert_eq!(module.entry_points.len(), spec.entry_points.len(), "{} entry points listed", spec.name);
+    }
+}
+
+fn const_u32(module: &naga::Module, name: &str) -> Option<u32> {
+    module.constants.iter().find_map(|(_, c)| {
+        if c.name.as_deref() != Some(name) {
+            return None;
+        }
+        match module.global_expressions[c.init] {
+            naga::Expression::Literal(naga::Literal::U32(v)) => Some(v),
+            naga::Expression::Literal(naga::Literal::AbstractInt(v)) => u32::try_from(v).ok(),
+            _ => None,
+        }
+    })
+}
+
+#[test]
+fn constants_match_rust() {
+    let expected = [
+        ("WORKGROUP_SIZE", consts::WORKGROUP_SIZE),
+        ("ITEMS_PER_THREAD", consts::ITEMS_PER_THREAD),
+        ("TILE", consts::TILE),
+        ("NO_NEIGHBOR", consts::NO_NEIGHBOR),
+        ("RADIX_BITS", consts::RADIX_BITS),
+        ("MAX_LIST", consts::MAX_LIST),
+    ];
+    let mut seen = 0;
+    for spec in ALL {
+        let module = parse(spec.name, spec.source);
+        for (name, value) in expected {
+            if let Some(v) = const_u32(&module, name) {
+                assert_eq!(v, value, "{}.wgsl: {name}", spec.name);
+                seen += 1;
+            }
+        }
+    }
+    assert!(seen >= ALL.len() * 4, "constants were found ({seen})");
+}
+
+/// (offset, size) of every member of the WGSL struct `name`, and its span.
+fn wgsl_layout(spec_name: &str, name: &str) -> (Vec<(String, u32)>, u32) {
+    let spec = ALL.iter().find(|s| s.name == spec_name).expect("module");
+    let module = parse(spec.name, spec.source);
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).expect("layout");
+    for (_, ty) in module.types.iter() {
+        if ty.name.as_deref() == Some(name) {
+            if let naga::TypeInner::Struct { members, span } = &ty.inner {
+                let fields = members
+                    .iter()
+                    .map(|m| (m.name.clone().unwrap_or_default(), m.offset))
+                    .collect();
+                return (fields, *span);
+            }
+        }
+    }
+    panic!("{spec_name}.wgsl has no struct {name}");
+}
+
+macro_rules! check_layout {
+    ($module:literal, $ty:ident, [$($field:ident),+]) => {{
+        let (fields, span) = wgsl_layout($module, stringify!($ty));
+        assert_eq!(span as usize, size_of::<layout::$ty>(), "{} size", stringify!($ty));
+        let rust = [$((stringify!($field), offset_of!(layout::$ty, $field))),+];
+        assert_eq!(fields.len(), rust.len(), "{} field count", stringify!($ty));
+        for ((wname, woff), (rname, roff)) in fields.iter().zip(rust) {
+            assert_eq!(wname, rname, "{} field order", stringify!($ty));
+            assert_eq!(*woff as usize, roff, "{}.{} offset", stringify!($ty), rname);
+        }
+    }};
+}
+
+#[test]
+fn layouts_match_wgsl() {
+    check_layout!("bbox", ReduceParams, [n, groups_x, _pad0, _pad1]);
+    check_layout!("prefix_sum", ScanParams, [n, groups_x, _pad0, _pad1]);
+    check_layout!("radix_sort", SortParams, [n, groups_x, shift, tiles]);
+    check_layout!("grid_hash", GridParams, [origin, bits, order, n, groups_x, dir_bits, dir_shift]);
+    check_layout!(
+        "knn_search",
+        SearchParams,
+        [origin, extra, bits, order, n, k, row0, rows, groups_x, budget, dir_bits, dir_shift, max_level, start_level, mode, _pad]
+    );
+    check_layout!(
+        "graph_weights",
+        EdgeParams,
+        [row0, rows, edges, groups_x, stride, out_base, budget, _pad0, sigma_scale, _pad1, _pad2, _pad3]
+    );
+}
+
+#[test]
+fn state_layouts_match_wgsl() {
+    for (module, name, row) in [
+        ("knn_search", "SearchState", layout::SEARCH_STATE_ROW_BYTES),
+        ("graph_weights", "WeightState", layout::WEIGHT_STATE_ROW_BYTES),
+    ] {
+        let (fields, _) = wgsl_layout(module, name);
+        let rows = fields.iter().find(|(n, _)| n == "rows").expect("rows member");
+        assert_eq!(u64::from(rows.1), layout::STATE_HEADER_BYTES, "{name} header");
+        let stride = if name == "SearchState" { 32 } else { 8 };
+        assert_eq!(row, stride, "{name} row bytes");
+    }
+}

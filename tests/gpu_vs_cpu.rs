@@ -1,0 +1,152 @@
+//! The GPU graph and the CPU path against the kiddo oracle, on the shapes that break grids.
+
+use crate::common::{assert_same_graph, gpu, on_grid, shared_data};
+use pcresample::generate::{generate, Scene, SplitMix};
+use pcresample::gpu::{build_graph_gpu, build_graph_gpu_with, GpuGraphOptions};
+use pcresample::graph::oracle::reference_graph;
+use pcresample::{cpu, GraphConfig, GraphKind, PointCloud, Sigma};
+
+fn configs() -> Vec<GraphConfig> {
+    vec![
+        GraphConfig::default(),
+        GraphConfig {
+            kind: GraphKind::knn(1),
+            sigma: Sigma::Fixed(0.05),
+        },
+        GraphConfig {
+            kind: GraphKind::knn(64),
+            ..Default::default()
+        },
+    ]
+}
+
+fn radius_configs(radius: f32) -> Vec<GraphConfig> {
+    vec![
+        GraphConfig {
+            kind: GraphKind::radius(radius),
+            ..Default::default()
+        },
+        GraphConfig {
+            kind: GraphKind::Radius { radius, max: Some(7) },
+            ..Default::default()
+        },
+    ]
+}
+
+/// GPU (default and with tiny budgets and chunks), CPU and oracle agree.
+fn check(name: &str, points: &[[f64; 3]], configs: &[GraphConfig]) {
+    let Some(ctx) = gpu() else { return };
+    let cloud = PointCloud::from_f64(points).expect("finite");
+    for config in configs {
+        let what = format!("{name} {}", config.kind);
+        let want = reference_graph(&cloud, config).expect("oracle");
+        let cpu_graph = cpu::build_graph(&cloud, config).expect("cpu");
+        assert_same_graph(&cpu_graph, &want, 1e-5, &format!("{what} cpu"));
+        let g = build_graph_gpu(&ctx, &cloud, config).expect("gpu");
+        assert_same_graph(&g.read().expect("read"), &want, 1e-5, &format!("{what} gpu"));
+        let small = GpuGraphOptions {
+            budget: 400,
+            max_chunk_rows: 128,
+        };
+        let g2 = build_graph_gpu_with(&ctx, &cloud, config, small).expect("gpu small budget");
+        assert_same_graph(&g2.read().expect("read"), &want, 1e-5, &format!("{what} gpu, budget 400, 128-row chunks"));
+    }
+}
+
+#[test]
+fn uniform_cube() {
+    let pts = generate(Scene::UniformCube, 3000, 1);
+    check("uniform cube", &pts, &configs());
+    check("uniform cube", &pts, &radius_configs(0.08));
+}
+
+#[test]
+fn plane_and_sphere() {
+    check("plane", &generate(Scene::Plane, 2500, 2), &configs());
+    check("sphere", &generate(Scene::Sphere, 2500, 3), &configs());
+    check("sphere", &generate(Scene::Sphere, 2500, 3), &radius_configs(0.06));
+}
+
+#[test]
+fn grid_quantised_ties() {
+    // A 1/1024 grid makes many exactly equal distances: the tie rule must decide them.
+    let pts = on_grid(generate(Scene::Cube, 2000, 4).into_iter().map(|p| p.map(|c| c * 0.05)).collect());
+    check("quantised cube", &pts, &configs());
+}
+
+#[test]
+fn duplicates() {
+    let mut r = SplitMix::new(5);
+    let base = generate(Scene::UniformCube, 300, 5);
+    let pts: Vec<[f64; 3]> = (0..2000).map(|_| base[r.below(300) as usize]).collect();
+    check("duplicates", &pts, &configs());
+    check("duplicates", &pts, &radius_configs(0.1));
+}
+
+#[test]
+fn anisotropic() {
+    let line: Vec<[f64; 3]> = (0..2000).map(|i| [f64::from(i) * 0.37, 1e-3 * f64::from(i % 7), 0.0]).collect();
+    check("long thin line", &line, &configs());
+    let mut r = SplitMix::new(6);
+    let sheet: Vec<[f64; 3]> = (0..2000).map(|_| [r.range(0.0, 500.0), r.range(0.0, 300.0), r.range(0.0, 1e-3)]).collect();
+    check("flat sheet", &sheet, &configs());
+}
+
+#[test]
+fn clusters_far_apart() {
+    let mut r = SplitMix::new(7);
+    let centres = [[0.0, 0.0, 0.0], [1e4, 0.0, 0.0], [0.0, 3e3, 7e3], [5e3, 5e3, 5e3]];
+    let pts: Vec<[f64; 3]> = (0..2400)
+        .map(|i| {
+            let c = centres[i % 4];
+            [c[0] + r.normal(), c[1] + r.normal(), c[2] + r.normal()]
+        })
+        .collect();
+    check("clusters far apart", &pts, &configs());
+    check("clusters far apart", &pts, &radius_configs(0.5));
+}
+
+#[test]
+fn tiny_clouds() {
+    check("two points", &[[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]], &configs());
+    let five = generate(Scene::UniformCube, 5, 8);
+    check("five points, k = 10", &five, &configs());
+    check("five points", &five, &radius_configs(0.5));
+    let Some(ctx) = gpu() else { return };
+    let one = PointCloud::from_f64(&[[1.0, 1.0, 1.0]]).expect("finite");
+    let g = build_graph_gpu(&ctx, &one, &GraphConfig::default()).expect("gpu").read().expect("read");
+    assert_eq!(g.edge_count(), 0);
+    assert_eq!(g.degrees, vec![0.0]);
+    assert!(!g.sigma.is_nan());
+}
+
+#[test]
+fn real_scan_bunny() {
+    let path = shared_data("bun_zipper_res2.ply");
+    let pts = pcresample_core_test_ply(&path);
+    assert_eq!(pts.len(), 8171, "{}", path.display());
+    check("bun_zipper_res2.ply", &pts, &[GraphConfig::default()]);
+    check("bun_zipper_res2.ply", &pts, &radius_configs(0.004));
+}
+
+/// The vertices of an ascii PLY (enough for the Stanford files used here).
+fn pcresample_core_test_ply(path: &std::path::Path) -> Vec<[f64; 3]> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let mut n = 0usize;
+    for line in lines.by_ref() {
+        if let Some(rest) = line.strip_prefix("element vertex ") {
+            n = rest.trim().parse().expect("vertex count");
+        }
+        if line.trim() == "end_header" {
+            break;
+        }
+    }
+    lines
+        .take(n)
+        .map(|l| {
+            let v: Vec<f64> = l.split_whitespace().take(3).map(|s| s.parse().expect("number")).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect()
+}
