@@ -12,6 +12,7 @@ pub mod error;
 pub mod generate;
 pub mod gpu;
 pub mod graph;
+pub mod io;
 pub mod points;
 
 pub use device::{build_graph, DeviceChoice, Engine};

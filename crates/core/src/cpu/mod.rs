@@ -10,6 +10,7 @@
 //! | graph_weights.wgsl | [`crate::graph::Graph::weigh`] |
 
 pub mod grid_hash;
+pub mod knn_groups;
 pub mod search;
 
 use crate::error::{Error, Result};
@@ -59,14 +60,28 @@ pub fn build_graph(cloud: &PointCloud, config: &GraphConfig) -> Result<Graph> {
         });
     }
     let points = cloud.positions();
+    let t = std::time::Instant::now();
     let (lo, hi) = bbox(points);
     let grid = SortedGrid::build(points, GridLayout::new(lo, hi, n));
+    let t_grid = t.elapsed();
     let rows = sorted_rows(&grid, config.kind);
-    Ok(to_input_order(&grid, rows, config))
+    let t_search = t.elapsed();
+    let g = to_input_order(&grid, rows, config);
+    log::debug!(
+        "cpu graph: grid {:.3} s, search {:.3} s, reorder + weights {:.3} s",
+        t_grid.as_secs_f64(),
+        (t_search - t_grid).as_secs_f64(),
+        (t.elapsed() - t_search).as_secs_f64()
+    );
+    Ok(g)
 }
 
 /// Neighbour rows in sorted order: (offsets, neighbours as sorted indices, d2).
 struct SortedRows {
+    /// Every row has this many entries (kNN).
+    stride: Option<usize>,
+    /// Rows already ordered by (distance, input index) (kNN and capped radius).
+    ordered: bool,
     offsets: Vec<u64>,
     nbr: Vec<u32>,
     d2: Vec<f32>,
@@ -86,32 +101,35 @@ fn sorted_rows(grid: &SortedGrid, kind: GraphKind) -> SortedRows {
                     .zip(d2.par_chunks_mut(ROWS_PER_TASK * k))
                     .enumerate()
                     .for_each(|(t, (nb, dd))| {
-                        let mut out = Vec::with_capacity(k);
-                        for r in 0..nb.len() / k {
-                            let i = t * ROWS_PER_TASK + r;
-                            grid.knn_row(i, k, f32::MAX, u32::MAX, &mut out);
-                            for (s, e) in out.iter().enumerate() {
-                                nb[r * k + s] = e.sorted;
-                                dd[r * k + s] = e.dist2;
-                            }
-                        }
+                        let start = t * ROWS_PER_TASK;
+                        grid.knn_rows_grouped(start..start + nb.len() / k, k, nb, dd);
                     });
             }
             let offsets = (0..=n as u64).map(|i| i * k as u64).collect();
-            SortedRows { offsets, nbr, d2 }
+            SortedRows {
+                stride: Some(k),
+                ordered: true,
+                offsets,
+                nbr,
+                d2,
+            }
         }
         GraphKind::Radius { radius, max } => {
             let r2 = radius * radius;
             let level = grid.layout.level_at_least(2.0 * radius);
+            let m = max.map(|m| (m as usize).min(n - 1));
             let rows: Vec<Vec<Neighbor>> = (0..n)
                 .into_par_iter()
-                .map_init(Vec::new, |out, i| {
-                    match max {
-                        Some(m) => grid.knn_row(i, m as usize, r2, level, out),
-                        None => grid.radius_row(i, r2, level, out),
-                    }
-                    out.clone()
-                })
+                .map_init(
+                    || (Vec::new(), None),
+                    |(out, hint), i| {
+                        match m {
+                            Some(m) => grid.knn_row(i, m, r2, level, hint, out),
+                            None => grid.radius_row(i, r2, level, out),
+                        }
+                        out.clone()
+                    },
+                )
                 .collect();
             let mut offsets = Vec::with_capacity(n + 1);
             offsets.push(0u64);
@@ -120,7 +138,13 @@ fn sorted_rows(grid: &SortedGrid, kind: GraphKind) -> SortedRows {
             }
             let nbr = rows.iter().flatten().map(|e| e.sorted).collect();
             let d2 = rows.iter().flatten().map(|e| e.dist2).collect();
-            SortedRows { offsets, nbr, d2 }
+            SortedRows {
+                stride: None,
+                ordered: max.is_some(),
+                offsets,
+                nbr,
+                d2,
+            }
         }
     }
 }
@@ -131,6 +155,9 @@ fn to_input_order(grid: &SortedGrid, rows: SortedRows, config: &GraphConfig) -> 
     let mut inv = vec![0u32; n];
     for (s, &o) in grid.perm.iter().enumerate() {
         inv[o as usize] = s as u32;
+    }
+    if let Some(k) = rows.stride {
+        return to_input_order_fixed(grid, &rows, k, config);
     }
     let len = |o: usize| {
         let s = inv[o] as usize;
@@ -153,15 +180,17 @@ fn to_input_order(grid: &SortedGrid, rows: SortedRows, config: &GraphConfig) -> 
         .for_each(|(o, (nb, dd))| {
             let s = inv[o] as usize;
             let r = to_usize(rows.offsets[s])..to_usize(rows.offsets[s + 1]);
-            let mut row: Vec<(u32, f32)> = rows.nbr[r.clone()]
-                .iter()
-                .zip(&rows.d2[r])
-                .map(|(&j, &d)| (grid.perm[j as usize], d))
-                .collect();
-            crate::graph::csr::sort_row(&mut row);
-            for (t, (j, d)) in row.into_iter().enumerate() {
-                nb[t] = j;
+            for (t, (&j, &d)) in rows.nbr[r.clone()].iter().zip(&rows.d2[r]).enumerate() {
+                nb[t] = grid.perm[j as usize];
                 dd[t] = d;
+            }
+            if !rows.ordered {
+                let mut row: Vec<(u32, f32)> = nb.iter().copied().zip(dd.iter().copied()).collect();
+                crate::graph::csr::sort_row(&mut row);
+                for (t, (j, d)) in row.into_iter().enumerate() {
+                    nb[t] = j;
+                    dd[t] = d;
+                }
             }
         });
     drop(slices_n);
@@ -184,4 +213,52 @@ fn split_rows<'a, T>(mut data: &'a mut [T], offsets: &[u64]) -> Vec<&'a mut [T]>
         data = rest;
     }
     out
+}
+
+/// The kNN case of [`to_input_order`]: every row has k entries, already ordered; one
+/// parallel pass writes neighbours, distances, weights and degrees.
+fn to_input_order_fixed(grid: &SortedGrid, rows: &SortedRows, k: usize, config: &GraphConfig) -> Graph {
+    let n = grid.len();
+    let sigma = match config.sigma {
+        crate::graph::Sigma::Fixed(v) => v,
+        crate::graph::Sigma::Auto => crate::graph::csr::mean_edge_length(&rows.d2),
+    };
+    let inv_s2 = crate::graph::csr::inv_sigma2(sigma);
+    let mut inv = vec![0u32; n];
+    for (s, &o) in grid.perm.iter().enumerate() {
+        inv[o as usize] = s as u32;
+    }
+    let mut neighbors = vec![0u32; n * k];
+    let mut dist2 = vec![0f32; n * k];
+    let mut weights = vec![0f32; n * k];
+    let mut degrees = vec![0f32; n];
+    if k > 0 {
+        neighbors
+            .par_chunks_mut(k)
+            .zip(dist2.par_chunks_mut(k))
+            .zip(weights.par_chunks_mut(k))
+            .zip(degrees.par_iter_mut())
+            .enumerate()
+            .for_each(|(o, (((nb, dd), ww), deg))| {
+                let s = inv[o] as usize * k;
+                let mut sum = 0.0;
+                for t in 0..k {
+                    nb[t] = grid.perm[rows.nbr[s + t] as usize];
+                    let d = rows.d2[s + t];
+                    dd[t] = d;
+                    let w = (-d * inv_s2).exp();
+                    ww[t] = w;
+                    sum += w;
+                }
+                *deg = sum;
+            });
+    }
+    Graph {
+        offsets: (0..=n as u64).map(|i| i * k as u64).collect(),
+        neighbors,
+        dist2,
+        weights,
+        degrees,
+        sigma,
+    }
 }

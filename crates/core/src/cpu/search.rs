@@ -93,7 +93,10 @@ impl SortedGrid {
     /// The k nearest other points of sorted point `i` (within `radius2` when finite),
     /// ordered by (distance, input index). `start_cap` caps the start level (the radius
     /// graph's block level). Mirror of `knn_search`.
-    pub fn knn_row(&self, i: usize, k: usize, radius2: f32, start_cap: u32, out: &mut Vec<Neighbor>) {
+    ///
+    /// `hint` (the CPU path passes the previous row's level) only changes where the search
+    /// for the start level begins, never the result.
+    pub fn knn_row(&self, i: usize, k: usize, radius2: f32, start_cap: u32, hint: &mut Option<u32>, out: &mut Vec<Neighbor>) {
         out.clear();
         if k == 0 {
             return;
@@ -102,15 +105,35 @@ impl SortedGrid {
         let q = self.point(i);
         let g = grid_coord(q, layout);
         let max_level = layout.max_level();
-        let (mut lo, mut hi) = (0, max_level);
-        while lo < hi {
-            let mid = (lo + hi) / 2;
-            if self.own_count(g, mid) as usize > k {
-                hi = mid;
-            } else {
-                lo = mid + 1;
+        // Smallest level whose own cell holds more than k points.
+        let lo = match *hint {
+            Some(h) => {
+                let mut l = h.min(max_level);
+                if self.own_count(g, l) as usize > k {
+                    while l > 0 && self.own_count(g, l - 1) as usize > k {
+                        l -= 1;
+                    }
+                } else {
+                    while l < max_level && self.own_count(g, l) as usize <= k {
+                        l += 1;
+                    }
+                }
+                l
             }
-        }
+            None => {
+                let (mut lo, mut hi) = (0, max_level);
+                while lo < hi {
+                    let mid = (lo + hi) / 2;
+                    if self.own_count(g, mid) as usize > k {
+                        hi = mid;
+                    } else {
+                        lo = mid + 1;
+                    }
+                }
+                lo
+            }
+        };
+        *hint = Some(lo);
         let mut level = lo.min(start_cap).saturating_sub(1);
         let mut b = first_block(g, level);
         // (d2, input index, sorted index), sorted.

@@ -1,6 +1,7 @@
 //! [`Graph`]: the weighted neighbour graph in CSR form, rows in input order.
 
 use super::Sigma;
+use rayon::prelude::*;
 
 /// A weighted graph in compressed sparse rows. Row i lists the neighbours of input point i
 /// ordered by (squared distance, index); all arrays are in input order.
@@ -91,8 +92,9 @@ impl Graph {
             Sigma::Auto => mean_edge_length(&self.dist2),
         };
         let inv_s2 = inv_sigma2(sigma);
-        self.weights = self.dist2.iter().map(|&d| (-d * inv_s2).exp()).collect();
+        self.weights = self.dist2.par_iter().map(|&d| (-d * inv_s2).exp()).collect();
         self.degrees = (0..self.len())
+            .into_par_iter()
             .map(|i| {
                 let r = to_usize(self.offsets[i])..to_usize(self.offsets[i + 1]);
                 self.weights[r].iter().sum()
@@ -107,7 +109,12 @@ pub fn mean_edge_length(dist2: &[f32]) -> f32 {
     if dist2.is_empty() {
         return 0.0;
     }
-    let sum: f64 = dist2.iter().map(|&d| f64::from(d.sqrt())).sum();
+    // Fixed chunks summed in order: the same input always gives the same sigma.
+    let partial: Vec<f64> = dist2
+        .par_chunks(1 << 16)
+        .map(|c| c.iter().map(|&d| f64::from(d.sqrt())).sum())
+        .collect();
+    let sum: f64 = partial.iter().sum();
     #[allow(clippy::cast_possible_truncation, reason = "a mean length in f32 is what the GPU uses")]
     let mean = (sum / dist2.len() as f64) as f32;
     mean

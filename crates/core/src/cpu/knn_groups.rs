@@ -1,0 +1,247 @@
+//! The CPU path's kNN: queries taken a grid cell at a time. For a cell C of the level
+//! where it holds at least `k / 2` points (or one level finer, when that level's block
+//! still holds 5k points), the points of the 3x3x3 cells around C are gathered once;
+//! every query in C scans them (C's own points first, in sorted order, so a full list at
+//! distance 0 ends the scan as in the kernel). Queries whose k-th distance is not below
+//! their distance to the gathered block's boundary are retried together one level up,
+//! and the rare rest fall back to the kernel mirror (`knn_row`). Results are identical to the mirror's: the same squared distances,
+//! the same (distance, index) order; only the work is shared.
+
+use super::grid_hash::{fine_cell, grid_coord, SortedGrid};
+
+/// The k best of one query: squared distances, input indices, sorted indices.
+struct Top {
+    d: [f32; 64],
+    o: [u32; 64],
+    j: [u32; 64],
+    dist: Vec<f32>,
+}
+
+impl Default for Top {
+    fn default() -> Self {
+        Self {
+            d: [0.0; 64],
+            o: [0; 64],
+            j: [0; 64],
+            dist: Vec::new(),
+        }
+    }
+}
+
+/// Candidate points of one group, structure of arrays.
+#[derive(Default)]
+struct Candidates {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+    sorted: Vec<u32>,
+    input: Vec<u32>,
+}
+
+impl SortedGrid {
+    /// kNN rows of the sorted points `rows` (1 <= k <= 64), written to `nbr` / `d2` with stride k.
+    pub fn knn_rows_grouped(&self, rows: std::ops::Range<usize>, k: usize, nbr: &mut [u32], d2: &mut [f32]) {
+        let layout = &self.layout;
+        let max_level = layout.max_level();
+        let target = (k / 2).max(1) as u32;
+        let mut cand = Candidates::default();
+        let mut top = Top::default();
+        let (mut failed, mut retry) = (Vec::new(), Vec::new());
+        let mut fallback = Vec::with_capacity(k);
+        let mut hint = None;
+        let mut level_hint = 0u32;
+        let mut i = rows.start;
+        while i < rows.end {
+            let g0 = grid_coord(self.point(i), layout);
+            let fine = fine_cell(g0, layout.bits);
+            // Smallest level whose cell around point i holds `target` points.
+            // (The previous group's level is the guess; walk down or up from it.)
+            let at = |l: u32| self.cell_range(fine.map(|v| (v >> l) as i32), l);
+            let mut level = level_hint.min(max_level);
+            let mut range = at(level);
+            if range.1 - range.0 >= target {
+                while level > 0 {
+                    let finer = at(level - 1);
+                    if finer.1 - finer.0 < target {
+                        break;
+                    }
+                    level -= 1;
+                    range = finer;
+                }
+            } else {
+                while level < max_level && range.1 - range.0 < target {
+                    level += 1;
+                    range = at(level);
+                }
+            }
+            // One level finer still, when its 3x3x3 block alone holds enough candidates
+            // (on surfaces a level holds 4x fewer points than the next).
+            let mut cell = fine.map(|v| (v >> level) as i32);
+            let mut gathered = false;
+            if level > 0 {
+                let finer = at(level - 1);
+                let finer_cell = fine.map(|v| (v >> (level - 1)) as i32);
+                self.gather(finer_cell, level - 1, finer, &mut cand);
+                if cand.x.len() >= 5 * k {
+                    level -= 1;
+                    range = finer;
+                    cell = finer_cell;
+                    gathered = true;
+                }
+            }
+            level_hint = level;
+            let group_end = (range.1 as usize).min(rows.end).max(i + 1);
+            if !gathered {
+                self.gather(cell, level, range, &mut cand);
+            }
+
+            failed.clear();
+            for q_i in i..group_end {
+                let own_at = q_i - range.0 as usize;
+                if !self.scan_candidates(&cand, q_i, Some(own_at), k, cell, level, &mut top) {
+                    failed.push(q_i);
+                    continue;
+                }
+                let at = (q_i - rows.start) * k;
+                nbr[at..at + k].copy_from_slice(&top.j[..k]);
+                d2[at..at + k].copy_from_slice(&top.d[..k]);
+            }
+            if !failed.is_empty() && level < max_level {
+                // Retry the stragglers together one level up (the block around the parent).
+                let up = level + 1;
+                let parent = fine.map(|v| (v >> up) as i32);
+                let prange = at(up);
+                self.gather(parent, up, prange, &mut cand);
+                retry.clear();
+                for &q_i in &failed {
+                    if self.scan_candidates(&cand, q_i, Some(q_i - prange.0 as usize), k, parent, up, &mut top) {
+                        let at = (q_i - rows.start) * k;
+                        nbr[at..at + k].copy_from_slice(&top.j[..k]);
+                        d2[at..at + k].copy_from_slice(&top.d[..k]);
+                    } else {
+                        retry.push(q_i);
+                    }
+                }
+                std::mem::swap(&mut failed, &mut retry);
+            }
+            for &q_i in &failed {
+                self.knn_row(q_i, k, f32::MAX, u32::MAX, &mut hint, &mut fallback);
+                let at = (q_i - rows.start) * k;
+                for (s, e) in fallback.iter().enumerate() {
+                    nbr[at + s] = e.sorted;
+                    d2[at + s] = e.dist2;
+                }
+            }
+            i = group_end;
+        }
+    }
+
+    /// Scans the gathered candidates for query `q_i` (at `own_at` among them) into `top`;
+    /// true when the list is provably exact (its k-th distance is below the distance to
+    /// the block's outside).
+    #[allow(clippy::too_many_arguments, reason = "the group's state, passed explicitly")]
+    fn scan_candidates(&self, cand: &Candidates, q_i: usize, own_at: Option<usize>, k: usize, cell: [i32; 3], level: u32, top: &mut Top) -> bool {
+        let q = self.point(q_i);
+        top.dist.clear();
+        top.dist.extend(cand.x.iter().zip(&cand.y).zip(&cand.z).map(|((&x, &y), &z)| {
+            let (dx, dy, dz) = (q[0] - x, q[1] - y, q[2] - z);
+            dx * dx + dy * dy + dz * dz
+        }));
+        if let Some(t) = own_at {
+            top.dist[t] = f32::INFINITY;
+        }
+        let (bd, bo, bj) = (&mut top.d, &mut top.o, &mut top.j);
+        bd[..k].fill(f32::INFINITY);
+        bo[..k].fill(u32::MAX);
+        for (t, &d) in top.dist.iter().enumerate() {
+            if d > bd[k - 1] {
+                continue;
+            }
+            let o = cand.input[t];
+            if d == bd[k - 1] && o >= bo[k - 1] {
+                continue;
+            }
+            let mut pos = k - 1;
+            while pos > 0 && (d < bd[pos - 1] || (d == bd[pos - 1] && o < bo[pos - 1])) {
+                bd[pos] = bd[pos - 1];
+                bo[pos] = bo[pos - 1];
+                bj[pos] = bj[pos - 1];
+                pos -= 1;
+            }
+            bd[pos] = d;
+            bo[pos] = o;
+            bj[pos] = cand.sorted[t];
+            if bd[k - 1] == 0.0 {
+                break;
+            }
+        }
+        let kth = bd[k - 1];
+        let w = (1u32 << level) as f32;
+        kth.is_finite() && (kth == 0.0 || kth < self.block3_coverage2(cell, grid_coord(q, &self.layout), w))
+    }
+
+    /// Points of the 3x3x3 level-l cells around `cell`, the centre cell (`own`) first.
+    fn gather(&self, cell: [i32; 3], l: u32, own: (u32, u32), out: &mut Candidates) {
+        out.x.clear();
+        out.y.clear();
+        out.z.clear();
+        out.sorted.clear();
+        out.input.clear();
+        let mut push = |r: (u32, u32)| {
+            let r = r.0 as usize..r.1 as usize;
+            out.x.extend_from_slice(&self.xs[r.clone()]);
+            out.y.extend_from_slice(&self.ys[r.clone()]);
+            out.z.extend_from_slice(&self.zs[r.clone()]);
+            out.sorted.extend(r.start as u32..r.end as u32);
+            out.input.extend_from_slice(&self.perm[r]);
+        };
+        push(own);
+        // Nearer cells first (faces, edges, corners), so the list fills with close points
+        // and later candidates fail the k-th distance test at once.
+        for d in NEIGHBOURS_BY_DISTANCE {
+            push(self.cell_range([cell[0] + d[0], cell[1] + d[1], cell[2] + d[2]], l));
+        }
+    }
+
+    /// Squared distance from grid coordinate g (inside `cell`) to the outside of the 3x3x3
+    /// block of cells `w` fine cells wide around it (f32 max past the grid's edges).
+    fn block3_coverage2(&self, cell: [i32; 3], g: [f32; 3], w: f32) -> f32 {
+        let mut cov = f32::MAX;
+        for a in 0..3 {
+            let cells = (1u32 << self.layout.bits[a]) as f32;
+            let lo = (cell[a] - 1) as f32 * w;
+            let hi = (cell[a] + 2) as f32 * w;
+            if lo > 0.0 {
+                cov = cov.min((g[a] - lo) * self.layout.h0);
+            }
+            if hi < cells {
+                cov = cov.min((hi - g[a]) * self.layout.h0);
+            }
+        }
+        if cov == f32::MAX {
+            return f32::MAX;
+        }
+        let c = (cov - self.layout.coverage_eps).max(0.0);
+        c * c
+    }
+}
+
+/// The 26 neighbour offsets, faces first, then edges, then corners.
+const NEIGHBOURS_BY_DISTANCE: [[i32; 3]; 26] = {
+    let mut out = [[0; 3]; 26];
+    let mut n = 0;
+    let mut manhattan = 1;
+    while manhattan <= 3 {
+        let mut i: i32 = 0;
+        while i < 27 {
+            let d = [i % 3 - 1, (i / 3) % 3 - 1, i / 9 - 1];
+            if d[0].abs() + d[1].abs() + d[2].abs() == manhattan {
+                out[n] = d;
+                n += 1;
+            }
+            i += 1;
+        }
+        manhattan += 1;
+    }
+    out
+};
