@@ -133,8 +133,23 @@ pub(crate) fn try_main() -> Result<()> {
             paths,
             write_points,
             args,
-        } => bench(input, &stage, &points, &scene, repeat, &paths, write_points, &args, cli.quiet),
-        Command::Generate { scene, points, seed, output } => {
+        } => bench(
+            input,
+            &stage,
+            &points,
+            &scene,
+            repeat,
+            &paths,
+            write_points,
+            &args,
+            cli.quiet,
+        ),
+        Command::Generate {
+            scene,
+            points,
+            seed,
+            output,
+        } => {
             let s = Scene::by_name(&scene).with_context(|| format!("unknown scene `{scene}`"))?;
             let cloud = PointCloud::from_f64(&generate(s, points, seed))?;
             pcresample::io::write_f32(&output, cloud.positions())?;
@@ -217,7 +232,10 @@ fn bench(
     args: &GraphArgs,
     quiet: bool,
 ) -> Result<()> {
-    anyhow::ensure!(stage == "graph" || stage == "all", "unknown stage `{stage}` (only `graph` exists so far)");
+    anyhow::ensure!(
+        stage == "graph" || stage == "all",
+        "unknown stage `{stage}` (only `graph` exists so far)"
+    );
     let config = config(args);
     let (run_gpu, run_cpu) = match paths {
         "both" => (true, true),
@@ -225,11 +243,18 @@ fn bench(
         "cpu" => (false, true),
         _ => anyhow::bail!("--paths must be both, gpu or cpu"),
     };
-    let gpu = if run_gpu { Some(pcresample::GpuContext::new_headless()?) } else { None };
+    let gpu = if run_gpu {
+        Some(pcresample::GpuContext::new_headless()?)
+    } else {
+        None
+    };
     let mut clouds = Vec::new();
     if let Some(path) = &input {
         let pts = pcresample::io::read_points(path)?;
-        clouds.push((path.display().to_string(), PointCloud::from_f64(&pts).with_context(|| path.display().to_string())?));
+        clouds.push((
+            path.display().to_string(),
+            PointCloud::from_f64(&pts).with_context(|| path.display().to_string())?,
+        ));
     } else {
         let s = Scene::by_name(scene).with_context(|| format!("unknown scene `{scene}`"))?;
         for &n in sizes {
@@ -269,9 +294,15 @@ fn bench(
             })?;
             row["gpu_seconds"] = json!(t);
             row["gpu_points_per_s"] = json!(n as f64 / t);
-            row["gpu_adapter"] = json!(format!("{} ({:?}, {:?})", ctx.info.name, ctx.info.backend, ctx.info.device_type));
+            row["gpu_adapter"] = json!(format!(
+                "{} ({:?}, {:?})",
+                ctx.info.name, ctx.info.backend, ctx.info.device_type
+            ));
         }
-        if let (Some(c), Some(g)) = (row.get("cpu_seconds").and_then(|v| v.as_f64()), row.get("gpu_seconds").and_then(|v| v.as_f64())) {
+        if let (Some(c), Some(g)) = (
+            row.get("cpu_seconds").and_then(|v| v.as_f64()),
+            row.get("gpu_seconds").and_then(|v| v.as_f64()),
+        ) {
             row["gpu_over_cpu_time"] = json!(g / c);
         }
         if !quiet && !args.json {
@@ -280,7 +311,10 @@ fn bench(
         rows.push(row);
     }
     if args.json {
-        println!("{}", json!({ "command": "bench", "stage": "graph", "repeat": repeat, "results": rows }));
+        println!(
+            "{}",
+            json!({ "command": "bench", "stage": "graph", "repeat": repeat, "results": rows })
+        );
     }
     Ok(())
 }

@@ -49,7 +49,12 @@ fn check(name: &str, points: &[[f64; 3]], configs: &[GraphConfig]) {
             max_chunk_rows: 128,
         };
         let g2 = build_graph_gpu_with(&ctx, &cloud, config, small).expect("gpu small budget");
-        assert_same_graph(&g2.read().expect("read"), &want, 1e-5, &format!("{what} gpu, budget 400, 128-row chunks"));
+        assert_same_graph(
+            &g2.read().expect("read"),
+            &want,
+            1e-5,
+            &format!("{what} gpu, budget 400, 128-row chunks"),
+        );
     }
 }
 
@@ -70,7 +75,12 @@ fn plane_and_sphere() {
 #[test]
 fn grid_quantised_ties() {
     // A 1/1024 grid makes many exactly equal distances: the tie rule must decide them.
-    let pts = on_grid(generate(Scene::Cube, 2000, 4).into_iter().map(|p| p.map(|c| c * 0.05)).collect());
+    let pts = on_grid(
+        generate(Scene::Cube, 2000, 4)
+            .into_iter()
+            .map(|p| p.map(|c| c * 0.05))
+            .collect(),
+    );
     check("quantised cube", &pts, &configs());
 }
 
@@ -85,10 +95,14 @@ fn duplicates() {
 
 #[test]
 fn anisotropic() {
-    let line: Vec<[f64; 3]> = (0..2000).map(|i| [f64::from(i) * 0.37, 1e-3 * f64::from(i % 7), 0.0]).collect();
+    let line: Vec<[f64; 3]> = (0..2000)
+        .map(|i| [f64::from(i) * 0.37, 1e-3 * f64::from(i % 7), 0.0])
+        .collect();
     check("long thin line", &line, &configs());
     let mut r = SplitMix::new(6);
-    let sheet: Vec<[f64; 3]> = (0..2000).map(|_| [r.range(0.0, 500.0), r.range(0.0, 300.0), r.range(0.0, 1e-3)]).collect();
+    let sheet: Vec<[f64; 3]> = (0..2000)
+        .map(|_| [r.range(0.0, 500.0), r.range(0.0, 300.0), r.range(0.0, 1e-3)])
+        .collect();
     check("flat sheet", &sheet, &configs());
 }
 
@@ -114,7 +128,10 @@ fn tiny_clouds() {
     check("five points", &five, &radius_configs(0.5));
     let Some(ctx) = gpu() else { return };
     let one = PointCloud::from_f64(&[[1.0, 1.0, 1.0]]).expect("finite");
-    let g = build_graph_gpu(&ctx, &one, &GraphConfig::default()).expect("gpu").read().expect("read");
+    let g = build_graph_gpu(&ctx, &one, &GraphConfig::default())
+        .expect("gpu")
+        .read()
+        .expect("read");
     assert_eq!(g.edge_count(), 0);
     assert_eq!(g.degrees, vec![0.0]);
     assert!(!g.sigma.is_nan());
@@ -145,7 +162,11 @@ fn pcresample_core_test_ply(path: &std::path::Path) -> Vec<[f64; 3]> {
     lines
         .take(n)
         .map(|l| {
-            let v: Vec<f64> = l.split_whitespace().take(3).map(|s| s.parse().expect("number")).collect();
+            let v: Vec<f64> = l
+                .split_whitespace()
+                .take(3)
+                .map(|s| s.parse().expect("number"))
+                .collect();
             [v[0], v[1], v[2]]
         })
         .collect()

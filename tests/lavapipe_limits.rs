@@ -13,7 +13,10 @@ fn hundred_thousand_identical_points() {
     let pts = vec![[3.25, -1.5, 8.0]; 100_000];
     let cloud = PointCloud::from_f64(&pts).expect("finite");
     let config = GraphConfig::default();
-    let g = build_graph_gpu(&ctx, &cloud, &config).expect("gpu").read().expect("read");
+    let g = build_graph_gpu(&ctx, &cloud, &config)
+        .expect("gpu")
+        .read()
+        .expect("read");
     let c = cpu::build_graph(&cloud, &config).expect("cpu");
     // Every neighbour is at distance 0, so the tie rule picks the 10 smallest other indices.
     for i in [0usize, 1, 5, 9, 10, 11, 54_321, 99_999] {
@@ -32,14 +35,21 @@ fn dense_cluster_inside_one_coarse_cell() {
     // 70,000-point cluster inside one 5 m cube of it.
     let Some(ctx) = gpu() else { return };
     let mut r = SplitMix::new(11);
-    let mut pts: Vec<[f64; 3]> = (0..2000).map(|_| [r.range(0.0, 100.0), r.range(0.0, 100.0), r.range(0.0, 100.0)]).collect();
+    let mut pts: Vec<[f64; 3]> = (0..2000)
+        .map(|_| [r.range(0.0, 100.0), r.range(0.0, 100.0), r.range(0.0, 100.0)])
+        .collect();
     pts.extend((0..70_000).map(|_| [r.range(40.0, 45.0), r.range(40.0, 45.0), r.range(40.0, 45.0)]));
     let cloud = PointCloud::from_f64(&pts).expect("finite");
     let config = GraphConfig::default();
     let want = reference_graph(&cloud, &config).expect("oracle");
     let g = build_graph_gpu(&ctx, &cloud, &config).expect("gpu");
     assert_same_graph(&g.read().expect("read"), &want, 1e-5, "dense cluster gpu");
-    assert_same_graph(&cpu::build_graph(&cloud, &config).expect("cpu"), &want, 1e-5, "dense cluster cpu");
+    assert_same_graph(
+        &cpu::build_graph(&cloud, &config).expect("cpu"),
+        &want,
+        1e-5,
+        "dense cluster cpu",
+    );
 }
 
 #[test]
@@ -48,14 +58,26 @@ fn points_denser_than_the_finest_cell_take_extra_passes() {
     // query must look at all of them, far more than one pass's budget allows.
     let Some(ctx) = gpu() else { return };
     let mut r = SplitMix::new(12);
-    let mut pts: Vec<[f64; 3]> = (0..3000).map(|_| [r.range(0.5, 0.500_001), r.range(0.5, 0.500_001), r.range(0.5, 0.500_001)]).collect();
+    let mut pts: Vec<[f64; 3]> = (0..3000)
+        .map(|_| {
+            [
+                r.range(0.5, 0.500_001),
+                r.range(0.5, 0.500_001),
+                r.range(0.5, 0.500_001),
+            ]
+        })
+        .collect();
     pts.push([0.0, 0.0, 0.0]);
     pts.push([1.0, 1.0, 1.0]);
     let cloud = PointCloud::from_f64(&pts).expect("finite");
     let config = GraphConfig::default();
     let want = reference_graph(&cloud, &config).expect("oracle");
     let g = build_graph_gpu(&ctx, &cloud, &config).expect("gpu");
-    assert!(g.stats.search_passes > 1, "the budget was exceeded and recovered ({} passes)", g.stats.search_passes);
+    assert!(
+        g.stats.search_passes > 1,
+        "the budget was exceeded and recovered ({} passes)",
+        g.stats.search_passes
+    );
     assert_same_graph(&g.read().expect("read"), &want, 1e-5, "sub-cell cluster gpu");
 }
 
@@ -82,13 +104,26 @@ fn lidar_strip_overlap() {
     for config in [
         GraphConfig::default(),
         GraphConfig {
-            kind: GraphKind::Radius { radius: 0.6, max: Some(16) },
+            kind: GraphKind::Radius {
+                radius: 0.6,
+                max: Some(16),
+            },
             ..Default::default()
         },
     ] {
         let want = reference_graph(&cloud, &config).expect("oracle");
         let g = build_graph_gpu(&ctx, &cloud, &config).expect("gpu");
-        assert_same_graph(&g.read().expect("read"), &want, 1e-5, &format!("strips {} gpu", config.kind));
-        assert_same_graph(&cpu::build_graph(&cloud, &config).expect("cpu"), &want, 1e-5, &format!("strips {} cpu", config.kind));
+        assert_same_graph(
+            &g.read().expect("read"),
+            &want,
+            1e-5,
+            &format!("strips {} gpu", config.kind),
+        );
+        assert_same_graph(
+            &cpu::build_graph(&cloud, &config).expect("cpu"),
+            &want,
+            1e-5,
+            &format!("strips {} cpu", config.kind),
+        );
     }
 }

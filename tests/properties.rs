@@ -17,9 +17,20 @@ fn two_runs_give_bit_identical_graphs() {
             ..Default::default()
         },
     ] {
-        let a = build_graph_gpu(&ctx, &cloud, &config).expect("gpu").read().expect("read");
-        let b = build_graph_gpu(&ctx, &cloud, &config).expect("gpu").read().expect("read");
-        let bits = |g: &pcresample::Graph| (g.weights.iter().map(|w| w.to_bits()).collect::<Vec<_>>(), g.degrees.iter().map(|w| w.to_bits()).collect::<Vec<_>>());
+        let a = build_graph_gpu(&ctx, &cloud, &config)
+            .expect("gpu")
+            .read()
+            .expect("read");
+        let b = build_graph_gpu(&ctx, &cloud, &config)
+            .expect("gpu")
+            .read()
+            .expect("read");
+        let bits = |g: &pcresample::Graph| {
+            (
+                g.weights.iter().map(|w| w.to_bits()).collect::<Vec<_>>(),
+                g.degrees.iter().map(|w| w.to_bits()).collect::<Vec<_>>(),
+            )
+        };
         assert_eq!(a.neighbors, b.neighbors, "{}", config.kind);
         assert_eq!(bits(&a), bits(&b), "{}", config.kind);
         assert_eq!(a.sigma.to_bits(), b.sigma.to_bits());
@@ -50,10 +61,18 @@ fn shift_rotation_and_scale_leave_the_graph_unchanged() {
         .expect("gpu")
         .read()
         .expect("read");
-    for (scale, angle, shift) in [(1.0, 0.0, [5e5, -3e6, 250.0]), (1.0, 0.7, [0.0; 3]), (37.5, 0.0, [0.0; 3]), (0.01, 1.9, [1e4, 1e4, 1e4])] {
+    for (scale, angle, shift) in [
+        (1.0, 0.0, [5e5, -3e6, 250.0]),
+        (1.0, 0.7, [0.0; 3]),
+        (37.5, 0.0, [0.0; 3]),
+        (0.01, 1.9, [1e4, 1e4, 1e4]),
+    ] {
         let moved = PointCloud::from_f64(&transform(&base, scale, angle, shift)).expect("finite");
         for g in [
-            build_graph_gpu(&ctx, &moved, &config).expect("gpu").read().expect("read"),
+            build_graph_gpu(&ctx, &moved, &config)
+                .expect("gpu")
+                .read()
+                .expect("read"),
             cpu::build_graph(&moved, &config).expect("cpu"),
         ] {
             let mut differing = 0;
@@ -69,12 +88,21 @@ fn shift_rotation_and_scale_leave_the_graph_unchanged() {
                 }
                 for (t, &j) in a.neighbors.iter().enumerate() {
                     let u = b.neighbors.iter().position(|&x| x == j).expect("same set");
-                    assert!((a.weights[t] - b.weights[u]).abs() <= 1e-4 * b.weights[u] + 1e-6, "weight of edge ({i}, {j})");
+                    assert!(
+                        (a.weights[t] - b.weights[u]).abs() <= 1e-4 * b.weights[u] + 1e-6,
+                        "weight of edge ({i}, {j})"
+                    );
                 }
             }
             // Rounding can swap near-equal k-th neighbours; it must stay rare.
-            assert!(differing <= g.len() / 500, "scale {scale} angle {angle}: {differing} rows differ");
-            assert!((g.sigma / reference.sigma - scale as f32).abs() <= 1e-4 * scale as f32, "sigma scales with the cloud");
+            assert!(
+                differing <= g.len() / 500,
+                "scale {scale} angle {angle}: {differing} rows differ"
+            );
+            assert!(
+                (g.sigma / reference.sigma - scale as f32).abs() <= 1e-4 * scale as f32,
+                "sigma scales with the cloud"
+            );
         }
     }
 }
@@ -97,12 +125,25 @@ fn non_finite_coordinates_are_rejected() {
 #[test]
 fn far_from_origin_coordinates_keep_their_precision() {
     // LiDAR in UTM metres: 1 cm spacing at 6e5 m. Recentring keeps the spacing resolvable.
-    let pts: Vec<[f64; 3]> = (0..1000).map(|i| [636_000.0 + 0.01 * f64::from(i), 849_000.0, 410.0]).collect();
+    let pts: Vec<[f64; 3]> = (0..1000)
+        .map(|i| [636_000.0 + 0.01 * f64::from(i), 849_000.0, 410.0])
+        .collect();
     let cloud = PointCloud::from_f64(&pts).expect("finite");
-    let g = cpu::build_graph(&cloud, &GraphConfig { kind: GraphKind::knn(2), ..Default::default() }).expect("cpu");
+    let g = cpu::build_graph(
+        &cloud,
+        &GraphConfig {
+            kind: GraphKind::knn(2),
+            ..Default::default()
+        },
+    )
+    .expect("cpu");
     let row = g.row(500);
     let mut n = row.neighbors.to_vec();
     n.sort_unstable();
     assert_eq!(n, vec![499, 501]);
-    assert!((row.dist2[0].sqrt() - 0.01).abs() < 1e-5, "spacing {}", row.dist2[0].sqrt());
+    assert!(
+        (row.dist2[0].sqrt() - 0.01).abs() < 1e-5,
+        "spacing {}",
+        row.dist2[0].sqrt()
+    );
 }

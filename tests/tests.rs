@@ -1,5 +1,7 @@
 //! Integration tests of pcresample (one test binary; see the modules).
 
+#![allow(clippy::cast_possible_truncation, reason = "test arithmetic on small, known values")]
+
 mod common;
 mod gpu_vs_cpu;
 mod lavapipe_limits;

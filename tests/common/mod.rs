@@ -7,7 +7,7 @@ use std::sync::{Arc, OnceLock};
 
 /// The test GPU. Fails loudly without an adapter, unless PCRESAMPLE_ALLOW_NO_GPU=1 was
 /// set by hand (then the caller skips).
-pub fn gpu() -> Option<Arc<GpuContext>> {
+pub(crate) fn gpu() -> Option<Arc<GpuContext>> {
     static CTX: OnceLock<Result<Arc<GpuContext>, String>> = OnceLock::new();
     match CTX.get_or_init(|| GpuContext::new_headless().map_err(|e| e.to_string())) {
         Ok(ctx) => Some(ctx.clone()),
@@ -27,14 +27,16 @@ pub fn gpu() -> Option<Arc<GpuContext>> {
 }
 
 /// Path of a file in ../shared/data.
-pub fn shared_data(name: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(name)
+pub(crate) fn shared_data(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(name)
 }
 
 /// Checks that `got` equals `want` (the oracle): identical rows except where a distance
 /// ties the row's last kept distance within float rounding; weights, degrees and sigma
 /// within `rel` relative. Returns the number of rows that differed by such a tie.
-pub fn assert_same_graph(got: &Graph, want: &Graph, rel: f32, what: &str) -> usize {
+pub(crate) fn assert_same_graph(got: &Graph, want: &Graph, rel: f32, what: &str) -> usize {
     assert_eq!(got.len(), want.len(), "{what}: row count");
     let mut tie_rows = 0;
     for i in 0..want.len() {
@@ -51,7 +53,11 @@ pub fn assert_same_graph(got: &Graph, want: &Graph, rel: f32, what: &str) -> usi
                 let tol = last * 1e-5 + 1e-12;
                 for (t, &j) in g.neighbors.iter().enumerate() {
                     if !ws.contains(&j) {
-                        assert!((g.dist2[t] - last).abs() <= tol, "{what}: row {i} has {j} at d2 {} (oracle's last {last})", g.dist2[t]);
+                        assert!(
+                            (g.dist2[t] - last).abs() <= tol,
+                            "{what}: row {i} has {j} at d2 {} (oracle's last {last})",
+                            g.dist2[t]
+                        );
                     }
                 }
                 tie_rows += 1;
@@ -70,7 +76,12 @@ pub fn assert_same_graph(got: &Graph, want: &Graph, rel: f32, what: &str) -> usi
         let x = d2 as f64 * inv_s2;
         ((a as f64).ln() - (b as f64).ln()).abs() <= rel as f64 * x.max(0.1) || (a - b).abs() <= 1e-30
     };
-    assert!(close(got.sigma, want.sigma), "{what}: sigma {} vs {}", got.sigma, want.sigma);
+    assert!(
+        close(got.sigma, want.sigma),
+        "{what}: sigma {} vs {}",
+        got.sigma,
+        want.sigma
+    );
     for i in 0..want.len() {
         let (g, w) = (got.row(i), want.row(i));
         if g.neighbors == w.neighbors {
@@ -85,13 +96,19 @@ pub fn assert_same_graph(got: &Graph, want: &Graph, rel: f32, what: &str) -> usi
             }
             let x_max = w.dist2.iter().fold(0.1f64, |m, &d| m.max(d as f64 * inv_s2)) as f32;
             let (a, b) = (got.degrees[i], want.degrees[i]);
-            assert!((a - b).abs() <= rel * x_max * a.max(b) + 1e-30, "{what}: degree {i}: {a} vs {b}");
+            assert!(
+                (a - b).abs() <= rel * x_max * a.max(b) + 1e-30,
+                "{what}: degree {i}: {a} vs {b}"
+            );
         }
     }
     tie_rows
 }
 
 /// Rounds coordinates onto a 1/1024 grid (exact f32 distances: ties are real ties).
-pub fn on_grid(points: Vec<[f64; 3]>) -> Vec<[f64; 3]> {
-    points.into_iter().map(|p| p.map(|c| (c * 1024.0).round() / 1024.0)).collect()
+pub(crate) fn on_grid(points: Vec<[f64; 3]>) -> Vec<[f64; 3]> {
+    points
+        .into_iter()
+        .map(|p| p.map(|c| (c * 1024.0).round() / 1024.0))
+        .collect()
 }

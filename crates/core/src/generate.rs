@@ -2,6 +2,8 @@
 //! every machine (integer hashing only, then one float conversion). Used by the tests, the
 //! benchmarks and `pcresample demo`.
 
+#![allow(clippy::cast_possible_truncation, reason = "indices into short tables")]
+
 use std::f64::consts::TAU;
 
 /// SplitMix64 hash of a counter: the scene generators' random numbers.

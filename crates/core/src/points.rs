@@ -37,8 +37,15 @@ impl PointCloud {
         let positions = points
             .iter()
             .map(|p| {
-                #[allow(clippy::cast_possible_truncation, reason = "f64 -> f32 after recentring is the point")]
-                [(p[0] - origin[0]) as f32, (p[1] - origin[1]) as f32, (p[2] - origin[2]) as f32]
+                #[allow(
+                    clippy::cast_possible_truncation,
+                    reason = "f64 -> f32 after recentring is the point"
+                )]
+                [
+                    (p[0] - origin[0]) as f32,
+                    (p[1] - origin[1]) as f32,
+                    (p[2] - origin[2]) as f32,
+                ]
             })
             .collect();
         Ok(Self { origin, positions })

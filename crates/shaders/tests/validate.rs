@@ -7,8 +7,7 @@ use pcresample_shaders::{consts, layout, ALL};
 use std::mem::{offset_of, size_of};
 
 fn parse(name: &str, source: &str) -> naga::Module {
-    naga::front::wgsl::parse_str(source)
-        .unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(source)))
+    naga::front::wgsl::parse_str(source).unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(source)))
 }
 
 #[test]
@@ -31,7 +30,12 @@ fn every_shader_parses_and_validates() {
                 spec.name
             );
         }
-        assert_eq!(module.entry_points.len(), spec.entry_points.len(), "{} entry points listed", spec.name);
+        assert_eq!(
+            module.entry_points.len(),
+            spec.entry_points.len(),
+            "{} entry points listed",
+            spec.name
+        );
     }
 }
 
@@ -109,16 +113,50 @@ fn layouts_match_wgsl() {
     check_layout!("bbox", ReduceParams, [n, groups_x, _pad0, _pad1]);
     check_layout!("prefix_sum", ScanParams, [n, groups_x, _pad0, _pad1]);
     check_layout!("radix_sort", SortParams, [n, groups_x, shift, tiles]);
-    check_layout!("grid_hash", GridParams, [origin, bits, order, n, groups_x, dir_bits, dir_shift]);
+    check_layout!(
+        "grid_hash",
+        GridParams,
+        [origin, bits, order, n, groups_x, dir_bits, dir_shift]
+    );
     check_layout!(
         "knn_search",
         SearchParams,
-        [origin, extra, bits, order, n, k, row0, rows, groups_x, budget, dir_bits, dir_shift, max_level, start_level, mode, _pad]
+        [
+            origin,
+            extra,
+            bits,
+            order,
+            n,
+            k,
+            row0,
+            rows,
+            groups_x,
+            budget,
+            dir_bits,
+            dir_shift,
+            max_level,
+            start_level,
+            mode,
+            _pad
+        ]
     );
     check_layout!(
         "graph_weights",
         EdgeParams,
-        [row0, rows, edges, groups_x, stride, out_base, budget, _pad0, sigma_scale, _pad1, _pad2, _pad3]
+        [
+            row0,
+            rows,
+            edges,
+            groups_x,
+            stride,
+            out_base,
+            budget,
+            _pad0,
+            sigma_scale,
+            _pad1,
+            _pad2,
+            _pad3
+        ]
     );
 }
 

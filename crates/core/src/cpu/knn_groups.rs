@@ -140,13 +140,23 @@ impl SortedGrid {
     /// true when the list is provably exact (its k-th distance is below the distance to
     /// the block's outside).
     #[allow(clippy::too_many_arguments, reason = "the group's state, passed explicitly")]
-    fn scan_candidates(&self, cand: &Candidates, q_i: usize, own_at: Option<usize>, k: usize, cell: [i32; 3], level: u32, top: &mut Top) -> bool {
+    fn scan_candidates(
+        &self,
+        cand: &Candidates,
+        q_i: usize,
+        own_at: Option<usize>,
+        k: usize,
+        cell: [i32; 3],
+        level: u32,
+        top: &mut Top,
+    ) -> bool {
         let q = self.point(q_i);
         top.dist.clear();
-        top.dist.extend(cand.x.iter().zip(&cand.y).zip(&cand.z).map(|((&x, &y), &z)| {
-            let (dx, dy, dz) = (q[0] - x, q[1] - y, q[2] - z);
-            dx * dx + dy * dy + dz * dz
-        }));
+        top.dist
+            .extend(cand.x.iter().zip(&cand.y).zip(&cand.z).map(|((&x, &y), &z)| {
+                let (dx, dy, dz) = (q[0] - x, q[1] - y, q[2] - z);
+                dx * dx + dy * dy + dz * dz
+            }));
         if let Some(t) = own_at {
             top.dist[t] = f32::INFINITY;
         }

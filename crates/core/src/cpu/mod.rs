@@ -9,6 +9,11 @@
 //! | search_common.wgsl, knn_search.wgsl, radius_search.wgsl | [`search`] |
 //! | graph_weights.wgsl | [`crate::graph::Graph::weigh`] |
 
+#![allow(
+    clippy::cast_possible_truncation,
+    reason = "point and edge indices are below 2^32: build_graph checks n first"
+)]
+
 pub mod grid_hash;
 pub mod knn_groups;
 pub mod search;
@@ -30,7 +35,12 @@ pub fn bbox(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
         )
         .reduce(
             || ([f32::MAX; 3], [f32::MIN; 3]),
-            |a, b| ([0, 1, 2].map(|i| a.0[i].min(b.0[i])), [0, 1, 2].map(|i| a.1[i].max(b.1[i]))),
+            |a, b| {
+                (
+                    [0, 1, 2].map(|i| a.0[i].min(b.0[i])),
+                    [0, 1, 2].map(|i| a.1[i].max(b.1[i])),
+                )
+            },
         )
 }
 

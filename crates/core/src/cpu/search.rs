@@ -96,7 +96,15 @@ impl SortedGrid {
     ///
     /// `hint` (the CPU path passes the previous row's level) only changes where the search
     /// for the start level begins, never the result.
-    pub fn knn_row(&self, i: usize, k: usize, radius2: f32, start_cap: u32, hint: &mut Option<u32>, out: &mut Vec<Neighbor>) {
+    pub fn knn_row(
+        &self,
+        i: usize,
+        k: usize,
+        radius2: f32,
+        start_cap: u32,
+        hint: &mut Option<u32>,
+        out: &mut Vec<Neighbor>,
+    ) {
         out.clear();
         if k == 0 {
             return;
@@ -199,7 +207,10 @@ impl SortedGrid {
                 }
                 let d = dist2(q, self.point(j));
                 if d <= radius2 {
-                    out.push(Neighbor { sorted: j as u32, dist2: d });
+                    out.push(Neighbor {
+                        sorted: j as u32,
+                        dist2: d,
+                    });
                 }
             }
         }

@@ -31,7 +31,9 @@ pub struct GpuContext {
 
 impl std::fmt::Debug for GpuContext {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("GpuContext").field("adapter", &self.info.name).finish_non_exhaustive()
+        f.debug_struct("GpuContext")
+            .field("adapter", &self.info.name)
+            .finish_non_exhaustive()
     }
 }
 
@@ -80,7 +82,10 @@ impl GpuContext {
             }
         }
         adapters.sort_by_key(|a| rank(&a.get_info()));
-        let adapter = adapters.into_iter().next().ok_or_else(|| Error::NoAdapter(String::new()))?;
+        let adapter = adapters
+            .into_iter()
+            .next()
+            .ok_or_else(|| Error::NoAdapter(String::new()))?;
         let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
         let limits = adapter.limits();
         let (device, queue) = adapter

@@ -59,7 +59,13 @@ impl<'a> Batch<'a> {
 
     /// Records a dispatch of `entry` over `groups` with uniform `params` at binding 0 and
     /// the storage `bindings`.
-    pub(crate) fn dispatch<P: Pod>(&mut self, entry: &'static str, params: &P, bindings: Vec<(u32, Slice)>, groups: (u32, u32)) {
+    pub(crate) fn dispatch<P: Pod>(
+        &mut self,
+        entry: &'static str,
+        params: &P,
+        bindings: Vec<(u32, Slice)>,
+        groups: (u32, u32),
+    ) {
         let at = self.params.len();
         self.params.extend_from_slice(bytemuck::bytes_of(params));
         self.params.resize(at + PARAM_SLOT, 0);
@@ -96,7 +102,9 @@ impl<'a> Batch<'a> {
             ctx.queue.write_buffer(&buf, 0, &self.params);
             buf
         });
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("pcresample.batch") });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("pcresample.batch"),
+        });
         for op in self.ops {
             match op {
                 Op::Dispatch {
@@ -139,7 +147,13 @@ impl<'a> Batch<'a> {
                 }
                 Op::Clear(s) => encoder.clear_buffer(&s.buffer, s.offset, Some(s.size)),
                 Op::Copy { src, dst } => {
-                    encoder.copy_buffer_to_buffer(&src.buffer, src.offset, &dst.buffer, dst.offset, src.size.min(dst.size));
+                    encoder.copy_buffer_to_buffer(
+                        &src.buffer,
+                        src.offset,
+                        &dst.buffer,
+                        dst.offset,
+                        src.size.min(dst.size),
+                    );
                 }
             }
         }

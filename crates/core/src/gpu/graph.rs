@@ -24,7 +24,8 @@ use crate::graph::{Graph, GraphConfig, GraphKind, GridLayout, Sigma};
 use crate::points::PointCloud;
 use pcresample_shaders::consts::TILE;
 use pcresample_shaders::layout::{
-    EdgeParams, GridParams, ReduceParams, SearchParams, SEARCH_STATE_ROW_BYTES, STATE_HEADER_BYTES, WEIGHT_STATE_ROW_BYTES,
+    EdgeParams, GridParams, ReduceParams, SearchParams, SEARCH_STATE_ROW_BYTES, STATE_HEADER_BYTES,
+    WEIGHT_STATE_ROW_BYTES,
 };
 use std::sync::Arc;
 
@@ -175,12 +176,24 @@ pub fn build_graph_gpu_with(
         dir_shift: layout.dir_shift(),
     };
     let mut batch = Batch::new(ctx);
-    let keys = head(&pool.get(device, "grid.keys", bytes_u32(n64), STORAGE, cap), bytes_u32(n64));
-    let vals = head(&pool.get(device, "grid.vals", bytes_u32(n64), STORAGE, cap), bytes_u32(n64));
+    let keys = head(
+        &pool.get(device, "grid.keys", bytes_u32(n64), STORAGE, cap),
+        bytes_u32(n64),
+    );
+    let vals = head(
+        &pool.get(device, "grid.vals", bytes_u32(n64), STORAGE, cap),
+        bytes_u32(n64),
+    );
     batch.dispatch(
         "cell_keys",
         &grid_params,
-        vec![(1, inputs[0].clone()), (2, inputs[1].clone()), (3, inputs[2].clone()), (4, keys.clone()), (5, vals.clone())],
+        vec![
+            (1, inputs[0].clone()),
+            (2, inputs[1].clone()),
+            (3, inputs[2].clone()),
+            (4, keys.clone()),
+            (5, vals.clone()),
+        ],
         grid_per_item(n64),
     );
     let (skeys, svals) = radix_sort(ctx, &mut batch, keys, vals, n64, layout.total_bits());
@@ -221,7 +234,11 @@ pub fn build_graph_gpu_with(
         n,
         layout,
         options,
-        points: [head(&sorted[0], bytes_u32(n64)), head(&sorted[1], bytes_u32(n64)), head(&sorted[2], bytes_u32(n64))],
+        points: [
+            head(&sorted[0], bytes_u32(n64)),
+            head(&sorted[1], bytes_u32(n64)),
+            head(&sorted[2], bytes_u32(n64)),
+        ],
         codes: head(&codes, bytes_u32(n64)),
         dir: head(&dir, bytes_u32(dir_len)),
         perm: head(&perm, bytes_u32(n64)),
@@ -300,7 +317,12 @@ fn gpu_bbox(ctx: &GpuContext, inputs: &[Slice], n: u64) -> Result<([f32; 3], [f3
             groups_x: g0.0,
             ..Default::default()
         },
-        vec![(1, inputs[0].clone()), (2, inputs[1].clone()), (3, inputs[2].clone()), (5, a.clone())],
+        vec![
+            (1, inputs[0].clone()),
+            (2, inputs[1].clone()),
+            (3, inputs[2].clone()),
+            (5, a.clone()),
+        ],
         g0,
     );
     let (mut src, mut dst) = (a, b);
@@ -397,7 +419,11 @@ impl Search<'_> {
             }
         };
         let full_rows = matches!(kind, GraphKind::Knn { .. });
-        let rows_per_chunk = if capped { self.chunk_rows(stride) } else { self.chunk_rows(1).min(1 << 20) };
+        let rows_per_chunk = if capped {
+            self.chunk_rows(stride)
+        } else {
+            self.chunk_rows(1).min(1 << 20)
+        };
         let mut chunks = Vec::new();
         let mut row0 = 0u32;
         while row0 < self.n {
@@ -426,11 +452,24 @@ impl Search<'_> {
 
     fn state(&self, rows: u32) -> Slice {
         let size = STATE_HEADER_BYTES + u64::from(rows) * SEARCH_STATE_ROW_BYTES;
-        head(&self.ctx.pool.get(&self.ctx.device, "search.state", size, STORAGE, self.ctx.max_binding()), size)
+        head(
+            &self
+                .ctx
+                .pool
+                .get(&self.ctx.device, "search.state", size, STORAGE, self.ctx.max_binding()),
+            size,
+        )
     }
 
     /// Runs `entry` over the chunk in passes until no row is unfinished.
-    fn run_passes(&self, entry: &'static str, params: &SearchParams, bindings: Vec<(u32, Slice)>, state: &Slice, stats: &mut BuildStats) -> Result<()> {
+    fn run_passes(
+        &self,
+        entry: &'static str,
+        params: &SearchParams,
+        bindings: Vec<(u32, Slice)>,
+        state: &Slice,
+        stats: &mut BuildStats,
+    ) -> Result<()> {
         let mut first = true;
         loop {
             let mut batch = Batch::new(self.ctx);
@@ -447,7 +486,10 @@ impl Search<'_> {
             if unfinished == 0 {
                 return Ok(());
             }
-            log::debug!("{entry}: {unfinished} rows of chunk at {} continue in another pass", params.row0);
+            log::debug!(
+                "{entry}: {unfinished} rows of chunk at {} continue in another pass",
+                params.row0
+            );
         }
     }
 
@@ -472,13 +514,23 @@ impl Search<'_> {
     fn local_offsets(&self, row0: u32, rows: u32) -> Result<(Slice, u64)> {
         let len = u64::from(rows) + 1;
         let loff = head(
-            &self.ctx.pool.get(&self.ctx.device, "graph.local_offsets", bytes_u32(len), STORAGE, self.ctx.max_binding()),
+            &self.ctx.pool.get(
+                &self.ctx.device,
+                "graph.local_offsets",
+                bytes_u32(len),
+                STORAGE,
+                self.ctx.max_binding(),
+            ),
             bytes_u32(len),
         );
         let mut batch = Batch::new(self.ctx);
         batch.clear(loff.clone());
         batch.copy(
-            Slice::range(&self.counts.buffer, bytes_u32(u64::from(row0)), bytes_u32(u64::from(rows))),
+            Slice::range(
+                &self.counts.buffer,
+                bytes_u32(u64::from(row0)),
+                bytes_u32(u64::from(rows)),
+            ),
             Slice::range(&loff.buffer, 0, bytes_u32(u64::from(rows))),
         );
         exclusive_scan(self.ctx, &mut batch, &loff, len);
@@ -499,13 +551,31 @@ impl Search<'_> {
         Ok(owned(&self.ctx.device, "graph.edges", bytes))
     }
 
-    #[allow(clippy::too_many_arguments, reason = "one call site; the arguments are the chunk's geometry")]
-    fn capped_chunk(&self, stride: u32, radius2: f32, start: u32, row0: u32, rows: u32, full_rows: bool, stats: &mut BuildStats) -> Result<EdgeChunk> {
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "one call site; the arguments are the chunk's geometry"
+    )]
+    fn capped_chunk(
+        &self,
+        stride: u32,
+        radius2: f32,
+        start: u32,
+        row0: u32,
+        rows: u32,
+        full_rows: bool,
+        stats: &mut BuildStats,
+    ) -> Result<EdgeChunk> {
         let list_bytes = u64::from(rows) * u64::from(stride) * 8;
         let list = if full_rows {
             owned(&self.ctx.device, "graph.edges", list_bytes)
         } else {
-            self.ctx.pool.get(&self.ctx.device, "search.list", list_bytes, STORAGE, self.ctx.max_binding())
+            self.ctx.pool.get(
+                &self.ctx.device,
+                "search.list",
+                list_bytes,
+                STORAGE,
+                self.ctx.max_binding(),
+            )
         };
         let state = self.state(rows);
         let params = self.params(stride, radius2, row0, rows, start, 0);
@@ -535,14 +605,30 @@ impl Search<'_> {
         batch.dispatch(
             "compact_rows",
             &p,
-            vec![(3, loff), (4, head(&list, list_bytes)), (5, head(&buffer, (edges * 8).max(8)))],
+            vec![
+                (3, loff),
+                (4, head(&list, list_bytes)),
+                (5, head(&buffer, (edges * 8).max(8))),
+            ],
             grid_per_item(u64::from(rows)),
         );
         batch.submit();
-        Ok(EdgeChunk { row0, rows, edges, buffer })
+        Ok(EdgeChunk {
+            row0,
+            rows,
+            edges,
+            buffer,
+        })
     }
 
-    fn radius_chunk(&self, radius2: f32, level: u32, row0: u32, rows: u32, stats: &mut BuildStats) -> Result<EdgeChunk> {
+    fn radius_chunk(
+        &self,
+        radius2: f32,
+        level: u32,
+        row0: u32,
+        rows: u32,
+        stats: &mut BuildStats,
+    ) -> Result<EdgeChunk> {
         let state = self.state(rows);
         let dummy = owned(&self.ctx.device, "graph.edges", 8);
         let count = self.params(0, radius2, row0, rows, level, 0);
@@ -558,7 +644,12 @@ impl Search<'_> {
         bindings.push((7, loff));
         bindings.push((8, head(&buffer, (edges * 8).max(8))));
         self.run_passes("radius_search", &fill, bindings, &state, stats)?;
-        Ok(EdgeChunk { row0, rows, edges, buffer })
+        Ok(EdgeChunk {
+            row0,
+            rows,
+            edges,
+            buffer,
+        })
     }
 }
 
@@ -585,8 +676,14 @@ fn sigma_sum(ctx: &GpuContext, sigma: Sigma, chunks: &[EdgeChunk], total: u64, o
             u64::from(g.0) * u64::from(g.1)
         })
         .sum();
-    let a = head(&ctx.pool.get(&ctx.device, "sigma.partials.a", groups * 4, STORAGE, cap), groups * 4);
-    let b = head(&ctx.pool.get(&ctx.device, "sigma.partials.b", groups * 4, STORAGE, cap), groups * 4);
+    let a = head(
+        &ctx.pool.get(&ctx.device, "sigma.partials.a", groups * 4, STORAGE, cap),
+        groups * 4,
+    );
+    let b = head(
+        &ctx.pool.get(&ctx.device, "sigma.partials.b", groups * 4, STORAGE, cap),
+        groups * 4,
+    );
     let mut batch = Batch::new(ctx);
     let mut base = 0u64;
     for c in chunks.iter().filter(|c| c.edges > 0) {
@@ -597,7 +694,12 @@ fn sigma_sum(ctx: &GpuContext, sigma: Sigma, chunks: &[EdgeChunk], total: u64, o
             out_base: u32::try_from(base).expect("fits"),
             ..Default::default()
         };
-        batch.dispatch("edge_length_sum", &p, vec![(5, head(&c.buffer, c.edges * 8)), (7, a.clone())], g);
+        batch.dispatch(
+            "edge_length_sum",
+            &p,
+            vec![(5, head(&c.buffer, c.edges * 8)), (7, a.clone())],
+            g,
+        );
         base += u64::from(g.0) * u64::from(g.1);
     }
     let (mut src, mut dst) = (a, b);
@@ -615,7 +717,10 @@ fn sigma_sum(ctx: &GpuContext, sigma: Sigma, chunks: &[EdgeChunk], total: u64, o
     }
     batch.copy(head(&src.buffer, 4), head(out, 4));
     batch.submit();
-    #[allow(clippy::cast_possible_truncation, reason = "1 / edge count in f32, as the kernel uses it")]
+    #[allow(
+        clippy::cast_possible_truncation,
+        reason = "1 / edge count in f32, as the kernel uses it"
+    )]
     let scale = (1.0 / total as f64) as f32;
     scale
 }
@@ -632,7 +737,11 @@ fn weigh_chunk(
     n: u64,
 ) -> Result<u32> {
     let size = STATE_HEADER_BYTES + u64::from(c.rows) * WEIGHT_STATE_ROW_BYTES;
-    let state = head(&ctx.pool.get(&ctx.device, "weights.state", size, STORAGE, ctx.max_binding()), size);
+    let state = head(
+        &ctx.pool
+            .get(&ctx.device, "weights.state", size, STORAGE, ctx.max_binding()),
+        size,
+    );
     let p = EdgeParams {
         row0: c.row0,
         rows: c.rows,
@@ -651,7 +760,11 @@ fn weigh_chunk(
     let mut passes = 0;
     loop {
         let mut batch = Batch::new(ctx);
-        batch.clear(if passes == 0 { state.clone() } else { head(&state.buffer, 4) });
+        batch.clear(if passes == 0 {
+            state.clone()
+        } else {
+            head(&state.buffer, 4)
+        });
         batch.dispatch("edge_weights", &p, bindings.clone(), grid_per_item(u64::from(c.rows)));
         batch.submit();
         passes += 1;

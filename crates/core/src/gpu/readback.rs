@@ -17,9 +17,9 @@ pub fn read_slices(ctx: &GpuContext, slices: &[Slice]) -> Result<Vec<Vec<u8>>> {
         wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         u64::MAX,
     );
-    let mut encoder = ctx
-        .device
-        .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+    let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("readback"),
+    });
     let mut at = 0;
     for s in slices {
         encoder.copy_buffer_to_buffer(&s.buffer, s.offset, &staging, at, s.size);

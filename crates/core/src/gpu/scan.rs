@@ -18,7 +18,13 @@ fn scan_level(ctx: &GpuContext, batch: &mut Batch<'_>, data: &Slice, n: u64, dep
     }
     let blocks = n.div_ceil(u64::from(TILE));
     let sums = Slice::head(
-        &ctx.pool.get(&ctx.device, &format!("scan.sums.{depth}"), blocks * 4, STORAGE, ctx.max_binding()),
+        &ctx.pool.get(
+            &ctx.device,
+            &format!("scan.sums.{depth}"),
+            blocks * 4,
+            STORAGE,
+            ctx.max_binding(),
+        ),
         blocks * 4,
     );
     let groups = grid(n, u64::from(TILE));
@@ -30,7 +36,12 @@ fn scan_level(ctx: &GpuContext, batch: &mut Batch<'_>, data: &Slice, n: u64, dep
     if blocks == 1 {
         batch.clear(Slice::head(&sums.buffer, 4));
     } else {
-        batch.dispatch("scan_reduce", &params, vec![(1, data.clone()), (2, sums.clone())], groups);
+        batch.dispatch(
+            "scan_reduce",
+            &params,
+            vec![(1, data.clone()), (2, sums.clone())],
+            groups,
+        );
         scan_level(ctx, batch, &sums, blocks, depth + 1);
     }
     batch.dispatch("scan_apply", &params, vec![(1, data.clone()), (2, sums)], groups);

@@ -10,7 +10,14 @@ use pcresample_shaders::layout::SortParams;
 
 /// Records a sort of the first `n` pairs by the low `bits` bits of the keys. Returns where
 /// the sorted keys and values are (the inputs or the pooled ping-pong buffers).
-pub(crate) fn radix_sort(ctx: &GpuContext, batch: &mut Batch<'_>, keys: Slice, vals: Slice, n: u64, bits: u32) -> (Slice, Slice) {
+pub(crate) fn radix_sort(
+    ctx: &GpuContext,
+    batch: &mut Batch<'_>,
+    keys: Slice,
+    vals: Slice,
+    n: u64,
+    bits: u32,
+) -> (Slice, Slice) {
     let limit = ctx.max_binding();
     let bytes = n * 4;
     let keys_b = Slice::head(&ctx.pool.get(&ctx.device, "sort.keys", bytes, STORAGE, limit), bytes);
@@ -18,7 +25,8 @@ pub(crate) fn radix_sort(ctx: &GpuContext, batch: &mut Batch<'_>, keys: Slice, v
     let tiles = n.div_ceil(u64::from(TILE)).max(1);
     let radix = 1u64 << RADIX_BITS;
     let counts = Slice::head(
-        &ctx.pool.get(&ctx.device, "sort.counts", radix * tiles * 4, STORAGE, limit),
+        &ctx.pool
+            .get(&ctx.device, "sort.counts", radix * tiles * 4, STORAGE, limit),
         radix * tiles * 4,
     );
     let groups = grid(n, u64::from(TILE));
@@ -30,7 +38,12 @@ pub(crate) fn radix_sort(ctx: &GpuContext, batch: &mut Batch<'_>, keys: Slice, v
             shift: pass * RADIX_BITS,
             tiles: u32::try_from(tiles).expect("tiles fit u32"),
         };
-        batch.dispatch("radix_count", &params, vec![(1, src.0.clone()), (3, counts.clone())], groups);
+        batch.dispatch(
+            "radix_count",
+            &params,
+            vec![(1, src.0.clone()), (3, counts.clone())],
+            groups,
+        );
         exclusive_scan(ctx, batch, &counts, radix * tiles);
         batch.dispatch(
             "radix_scatter",

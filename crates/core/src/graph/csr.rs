@@ -115,7 +115,10 @@ pub fn mean_edge_length(dist2: &[f32]) -> f32 {
         .map(|c| c.iter().map(|&d| f64::from(d.sqrt())).sum())
         .collect();
     let sum: f64 = partial.iter().sum();
-    #[allow(clippy::cast_possible_truncation, reason = "a mean length in f32 is what the GPU uses")]
+    #[allow(
+        clippy::cast_possible_truncation,
+        reason = "a mean length in f32 is what the GPU uses"
+    )]
     let mean = (sum / dist2.len() as f64) as f32;
     mean
 }

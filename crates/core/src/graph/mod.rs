@@ -58,9 +58,7 @@ impl GraphKind {
     /// Checks the parameters' ranges.
     pub fn validate(&self) -> Result<()> {
         match *self {
-            Self::Knn { k } if !(1..=MAX_K).contains(&k) => {
-                Err(invalid("k", k, format!("k must be 1 to {MAX_K}")))
-            }
+            Self::Knn { k } if !(1..=MAX_K).contains(&k) => Err(invalid("k", k, format!("k must be 1 to {MAX_K}"))),
             Self::Radius { radius, .. } if !(radius.is_finite() && radius > 0.0) => {
                 Err(invalid("radius", radius, "the radius must be a positive number"))
             }
@@ -100,11 +98,17 @@ impl FromStr for GraphKind {
         let kind = match name.trim() {
             "knn" if args.is_empty() => Self::default(),
             "knn" => Self::Knn {
-                k: args.trim().parse().map_err(|_| bad("expected knn:K with K an integer"))?,
+                k: args
+                    .trim()
+                    .parse()
+                    .map_err(|_| bad("expected knn:K with K an integer"))?,
             },
             "radius" => {
                 let (t, m) = args.split_once(',').unwrap_or((args, ""));
-                let radius = t.trim().parse().map_err(|_| bad("expected radius:T[,MAX] with T a number"))?;
+                let radius = t
+                    .trim()
+                    .parse()
+                    .map_err(|_| bad("expected radius:T[,MAX] with T a number"))?;
                 let max = if m.trim().is_empty() {
                     None
                 } else {

@@ -2,6 +2,8 @@
 //! (equal distances go to the smaller index) and sigma rule. Slow and simple on purpose: it
 //! is the oracle the GPU and CPU paths are tested against.
 
+#![allow(clippy::cast_possible_truncation, reason = "kiddo items are indices below 2^32")]
+
 use super::{Graph, GraphConfig, GraphKind};
 use crate::error::Result;
 use crate::points::PointCloud;

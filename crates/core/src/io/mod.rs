@@ -9,12 +9,19 @@ use crate::error::{Error, Result};
 use std::path::Path;
 
 fn bad(path: &Path, why: impl std::fmt::Display) -> Error {
-    Error::Io(std::io::Error::new(std::io::ErrorKind::InvalidData, format!("{}: {why}", path.display())))
+    Error::Io(std::io::Error::new(
+        std::io::ErrorKind::InvalidData,
+        format!("{}: {why}", path.display()),
+    ))
 }
 
 /// Reads the xyz coordinates of every point of `path` (format by extension).
 pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>> {
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     match ext.as_str() {
         "las" | "laz" => read_las(path),
         "ply" => ply::read_vertices(path),
@@ -32,7 +39,10 @@ fn read_las(path: &Path) -> Result<Vec<[f64; 3]>> {
         out.push([p.x, p.y, p.z]);
     }
     if out.len() as u64 != declared {
-        return Err(bad(path, format!("header declares {declared} points, the file holds {}", out.len())));
+        return Err(bad(
+            path,
+            format!("header declares {declared} points, the file holds {}", out.len()),
+        ));
     }
     Ok(out)
 }
@@ -40,7 +50,10 @@ fn read_las(path: &Path) -> Result<Vec<[f64; 3]>> {
 fn read_f32(path: &Path) -> Result<Vec<[f64; 3]>> {
     let bytes = std::fs::read(path).map_err(|e| bad(path, e))?;
     if bytes.len() % 12 != 0 {
-        return Err(bad(path, format!("{} bytes is not a whole number of xyz f32 triples", bytes.len())));
+        return Err(bad(
+            path,
+            format!("{} bytes is not a whole number of xyz f32 triples", bytes.len()),
+        ));
     }
     Ok(bytes
         .chunks_exact(12)

@@ -56,7 +56,10 @@ pub fn read_vertices(path: &Path) -> Result<Vec<[f64; 3]>> {
                 })
             }
             ["element", "vertex", n] => {
-                count = Some(n.parse::<usize>().map_err(|_| bad(path, format!("header line {}: bad vertex count", no + 1)))?);
+                count = Some(
+                    n.parse::<usize>()
+                        .map_err(|_| bad(path, format!("header line {}: bad vertex count", no + 1)))?,
+                );
                 in_vertex = true;
             }
             ["element", ..] => {
@@ -80,14 +83,21 @@ pub fn read_vertices(path: &Path) -> Result<Vec<[f64; 3]>> {
     if !vertex_first {
         return Err(bad(path, "the vertex element is not the first element"));
     }
-    let index = |name: &str| props.iter().position(|(_, p)| p == name).ok_or_else(|| bad(path, format!("no vertex property {name}")));
+    let index = |name: &str| {
+        props
+            .iter()
+            .position(|(_, p)| p == name)
+            .ok_or_else(|| bad(path, format!("no vertex property {name}")))
+    };
     let axes = [index("x")?, index("y")?, index("z")?];
     let mut out = Vec::with_capacity(n);
     if encoding == Encoding::Ascii {
         let text = String::from_utf8_lossy(&data[body..]);
         let mut rows = text.lines().filter(|l| !l.trim().is_empty());
         for i in 0..n {
-            let line = rows.next().ok_or_else(|| bad(path, format!("file ends after {i} of {n} vertices")))?;
+            let line = rows
+                .next()
+                .ok_or_else(|| bad(path, format!("file ends after {i} of {n} vertices")))?;
             let v: Vec<&str> = line.split_whitespace().collect();
             let get = |a: usize| -> Result<f64> {
                 v.get(axes[a])
@@ -100,16 +110,33 @@ pub fn read_vertices(path: &Path) -> Result<Vec<[f64; 3]>> {
     }
     let sizes: Vec<usize> = props.iter().map(|(t, _)| scalar_size(t).unwrap_or(0)).collect();
     let stride: usize = sizes.iter().sum();
-    let offs: Vec<usize> = sizes.iter().scan(0, |o, s| { let at = *o; *o += s; Some(at) }).collect();
+    let offs: Vec<usize> = sizes
+        .iter()
+        .scan(0, |o, s| {
+            let at = *o;
+            *o += s;
+            Some(at)
+        })
+        .collect();
     let need = stride * n;
     if data.len() < body + need {
-        return Err(bad(path, format!("binary vertex data truncated: needs {need} bytes at offset {body}, has {}", data.len() - body)));
+        return Err(bad(
+            path,
+            format!(
+                "binary vertex data truncated: needs {need} bytes at offset {body}, has {}",
+                data.len() - body
+            ),
+        ));
     }
     for i in 0..n {
         let rec = &data[body + i * stride..body + (i + 1) * stride];
         let mut p = [0.0; 3];
         for (a, &k) in axes.iter().enumerate() {
-            p[a] = decode(&rec[offs[k]..offs[k] + sizes[k]], &props[k].0, encoding == Encoding::Big);
+            p[a] = decode(
+                &rec[offs[k]..offs[k] + sizes[k]],
+                &props[k].0,
+                encoding == Encoding::Big,
+            );
         }
         out.push(p);
     }
