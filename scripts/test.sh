@@ -25,7 +25,8 @@ cargo fmt --all -- --check
 echo "== cargo clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "== cargo test (GPU tests on the first adapter found; lavapipe here)"
-cargo test --workspace --locked
+log="$(mktemp)"
+cargo test --workspace --locked 2>&1 | tee "$log"
 echo "== viewer under Xvfb"
 shot="$(mktemp -d)/viewer.png"
 xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 cargo run -q --locked -p pcresample-viewer -- --screenshot "$shot" --frames 3
@@ -38,4 +39,6 @@ assert (w, h) == (1280, 800), f"unexpected size {w}x{h}"
 print(f"viewer screenshot {w}x{h}, {len(data)} bytes: ok")
 PY
 echo "== demo (the README's run command)"
-cargo run -q --release --locked -- demo --points 50000
+cargo run -q --locked -- demo --points 50000
+# One closing line with the totals of every cargo test binary above.
+awk '/^test result:/ { p += $4; f += $6 } END { printf "tests: %d passed, %d failed\n", p, f; exit (f > 0) }' "$log"

@@ -39,7 +39,8 @@ struct GraphArgs {
     /// Sigma of the weights: auto (mean edge length) or a number.
     #[arg(long, default_value = "auto")]
     sigma: Sigma,
-    /// Where to run: auto (a GPU when one opens, else the CPU), gpu or cpu.
+    /// Where to run: auto (a hardware GPU when one opens, else the CPU), gpu (any adapter,
+    /// lavapipe included) or cpu.
     #[arg(long, default_value = "auto")]
     device: DeviceChoice,
     /// Print one JSON object on stdout instead of text.
@@ -171,7 +172,11 @@ fn config(args: &GraphArgs) -> GraphConfig {
 fn open_engine(choice: DeviceChoice, quiet: bool) -> Result<Engine> {
     let engine = Engine::open(choice)?;
     if !quiet {
-        eprintln!("device: {}", engine.describe());
+        let why = match (&engine, choice) {
+            (Engine::Cpu(_), DeviceChoice::Auto) => " (no hardware GPU adapter; --device gpu runs on a software one)",
+            _ => "",
+        };
+        eprintln!("device: {}{why}", engine.describe());
     }
     Ok(engine)
 }

@@ -12,7 +12,8 @@ use std::sync::Arc;
 /// Where the user asked the work to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum DeviceChoice {
-    /// A GPU adapter when one opens, else the CPU.
+    /// A hardware GPU adapter when one opens, else the CPU path (which beats a software
+    /// adapter such as lavapipe).
     #[default]
     Auto,
     /// A GPU adapter (software ones included); an error without one.
@@ -54,16 +55,16 @@ pub enum Engine {
 }
 
 impl Engine {
-    /// Opens the engine the choice asks for. `Auto` falls back to the CPU when no adapter
-    /// opens and says so in the log.
+    /// Opens the engine the choice asks for. `Auto` falls back to the CPU when no hardware
+    /// adapter opens and says so in the log.
     pub fn open(choice: DeviceChoice) -> Result<Self> {
         match choice {
             DeviceChoice::Cpu => Ok(Self::cpu()),
             DeviceChoice::Gpu => Ok(Self::Gpu(GpuContext::new_headless()?)),
-            DeviceChoice::Auto => match GpuContext::new_headless() {
+            DeviceChoice::Auto => match GpuContext::new_headless_hardware() {
                 Ok(ctx) => Ok(Self::Gpu(ctx)),
                 Err(e) => {
-                    log::warn!("no GPU ({e}); using the CPU path");
+                    log::info!("{e}; using the CPU path");
                     Ok(Self::cpu())
                 }
             },

@@ -86,7 +86,8 @@ pub fn build_graph(cloud: &PointCloud, config: &GraphConfig) -> Result<Graph> {
     Ok(g)
 }
 
-/// Neighbour rows in sorted order: (offsets, neighbours as sorted indices, d2).
+/// Neighbour rows in sorted order: (offsets, neighbours, d2). Neighbours are input indices
+/// when `stride` is set (kNN), sorted indices otherwise.
 struct SortedRows {
     /// Every row has this many entries (kNN).
     stride: Option<usize>,
@@ -113,6 +114,11 @@ fn sorted_rows(grid: &SortedGrid, kind: GraphKind) -> SortedRows {
                     .for_each(|(t, (nb, dd))| {
                         let start = t * ROWS_PER_TASK;
                         grid.knn_rows_grouped(start..start + nb.len() / k, k, nb, dd);
+                        // Neighbours of nearby rows are nearby: map them to input indices
+                        // here, while their part of `perm` is in cache.
+                        for j in nb.iter_mut() {
+                            *j = grid.perm[*j as usize];
+                        }
                     });
             }
             let offsets = (0..=n as u64).map(|i| i * k as u64).collect();
@@ -253,7 +259,7 @@ fn to_input_order_fixed(grid: &SortedGrid, rows: &SortedRows, k: usize, config: 
                 let s = inv[o] as usize * k;
                 let mut sum = 0.0;
                 for t in 0..k {
-                    nb[t] = grid.perm[rows.nbr[s + t] as usize];
+                    nb[t] = rows.nbr[s + t];
                     let d = rows.d2[s + t];
                     dd[t] = d;
                     let w = (-d * inv_s2).exp();

@@ -55,10 +55,17 @@ fn rank(info: &wgpu::AdapterInfo) -> (u32, u32) {
 impl GpuContext {
     /// Opens the best adapter (or the one `PCRESAMPLE_ADAPTER` names) for headless compute.
     pub fn new_headless() -> Result<Arc<Self>> {
-        pollster::block_on(Self::new_headless_async())
+        pollster::block_on(Self::new_headless_async(true))
     }
 
-    async fn new_headless_async() -> Result<Arc<Self>> {
+    /// Like [`Self::new_headless`], but only a hardware adapter will do (software ones such
+    /// as lavapipe are refused with [`Error::NoAdapter`]), unless `PCRESAMPLE_ADAPTER`
+    /// names one.
+    pub fn new_headless_hardware() -> Result<Arc<Self>> {
+        pollster::block_on(Self::new_headless_async(false))
+    }
+
+    async fn new_headless_async(allow_software: bool) -> Result<Arc<Self>> {
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
         desc.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
         let instance = wgpu::Instance::new(desc);
@@ -82,6 +89,17 @@ impl GpuContext {
             }
         }
         adapters.sort_by_key(|a| rank(&a.get_info()));
+        if !allow_software && wanted.is_none() {
+            if let Some(a) = adapters
+                .first()
+                .filter(|a| a.get_info().device_type == wgpu::DeviceType::Cpu)
+            {
+                return Err(Error::NoAdapter(format!(
+                    " other than the software adapter {} (use --device gpu to run on it)",
+                    a.get_info().name
+                )));
+            }
+        }
         let adapter = adapters
             .into_iter()
             .next()

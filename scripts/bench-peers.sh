@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# kNN graph (k = 10) of the same 1M-point cloud by pcresample's CPU path and by the peers
+# (pykdtree, scipy cKDTree, Open3D), in one run on one machine; prints the ratio table.
+# Usage: scripts/bench-peers.sh [POINTS] [SCENE]   (defaults 1000000 city)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+n="${1:-1000000}"
+scene="${2:-city}"
+bash scripts/install-peers.sh >/dev/null
+cargo build -q --release --locked
+dir="$(mktemp -d)"
+./target/release/pcresample -q bench --stage graph --scene "$scene" --points "$n" --paths cpu --repeat 3 --json \
+  --write-points "$dir" > "$dir/ours.json"
+python3 scripts/peers_knn.py "$dir/${scene}_${n}.f32" --k 10 --repeat 3 > "$dir/peers.json"
+python3 - "$dir/ours.json" "$dir/peers.json" <<'PY'
+import json, sys
+ours = json.load(open(sys.argv[1]))["results"][0]
+peers = json.load(open(sys.argv[2]))["peers"]
+t = ours["cpu_seconds"]
+print(f"kNN graph, k = 10, {ours['points']} points ({ours['input']}), best of 3, same run:")
+print(f"| tool | seconds | pcresample CPU speed-up |")
+print(f"|---|---|---|")
+print(f"| pcresample CPU (graph with weights, {ours['cpu_threads']} threads) | {t:.3f} | 1.00 |")
+for name, p in peers.items():
+    if "total_s" in p:
+        print(f"| {name} {p['version']} (build + query) | {p['total_s']:.3f} | {p['total_s'] / t:.2f} |")
+    else:
+        print(f"| {name} | skipped: {p.get('skipped')} | |")
+PY
