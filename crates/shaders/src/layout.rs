@@ -100,8 +100,24 @@ pub struct SearchParams {
     pub start_level: u32,
     /// radius: 0 = count, 1 = fill.
     pub mode: u32,
+    /// 0: invocation i serves row i; 1: rows come from the work list at `list_in`.
+    pub list_mode: u32,
+    /// vec4 offset in the state rows of the rows to serve.
+    pub list_in: u32,
+    /// vec4 offset in the state rows where unfinished rows are appended.
+    pub list_out: u32,
     /// Padding.
-    pub _pad: u32,
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
+    /// Padding.
+    pub _pad3: u32,
+    /// Padding.
+    pub _pad4: u32,
+    /// Padding.
+    pub _pad5: u32,
 }
 
 /// Mirror of `EdgeParams` (graph_weights.wgsl).

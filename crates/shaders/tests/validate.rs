@@ -137,7 +137,15 @@ fn layouts_match_wgsl() {
             max_level,
             start_level,
             mode,
-            _pad
+            list_mode,
+            list_in,
+            list_out,
+            _pad0,
+            _pad1,
+            _pad2,
+            _pad3,
+            _pad4,
+            _pad5
         ]
     );
     check_layout!(

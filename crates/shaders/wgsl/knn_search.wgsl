@@ -31,8 +31,8 @@ fn own_count(g: vec3<f32>, l: u32) -> u32 {
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn knn_search(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let local = linear_index(gid, params.groups_x);
-    if local >= params.rows {
+    let local = served_row(linear_index(gid, params.groups_x));
+    if local == NO_RANGE {
         return;
     }
     let head = state.rows[2u * local];
@@ -96,7 +96,7 @@ fn knn_search(@builtin(global_invocation_id) gid: vec3<u32>) {
                 for (var t = 0u; t < count; t = t + 1u) {
                     edges[local * k + t] = vec2<u32>(best_j[t], bitcast<u32>(best_d[t]));
                 }
-                atomicAdd(&state.unfinished, 1u);
+                defer_row(local);
                 return;
             }
             budget_left = budget_left - 1u;

@@ -10,8 +10,8 @@
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn radius_search(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let local = linear_index(gid, params.groups_x);
-    if local >= params.rows {
+    let local = served_row(linear_index(gid, params.groups_x));
+    if local == NO_RANGE {
         return;
     }
     let head = state.rows[2u * local];
@@ -42,7 +42,7 @@ fn radius_search(@builtin(global_invocation_id) gid: vec3<u32>) {
     while cell < 8u {
         if budget_left < 80u {
             save_state(local, level, FLAG_STARTED, cell, pos, end, count, b);
-            atomicAdd(&state.unfinished, 1u);
+            defer_row(local);
             return;
         }
         budget_left = budget_left - 1u;

@@ -24,10 +24,20 @@ struct SearchParams {
     max_level: u32,      // the level whose single cell holds the whole grid
     start_level: u32,    // radius: the level the block is taken at
     mode: u32,           // radius: 0 = count, 1 = fill
-    _pad: u32,
+    list_mode: u32,      // 0: invocation i serves row i; 1: row list_get(list_in, i)
+    list_in: u32,        // vec4 offset in state.rows of the rows to serve (list_mode 1)
+    list_out: u32,       // vec4 offset in state.rows where unfinished rows are appended
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+    _pad3: u32,
+    _pad4: u32,
+    _pad5: u32,
 }
 
-// Resume state of one row, two vec4<u32> per row:
+// state.rows holds two vec4<u32> per row, then two work lists of row indices (4 per vec4):
+// a pass appends its unfinished rows to list_out, and the next pass serves only those.
+// Resume state of one row:
 // [0] = (level | flags << 16, cell in block 0..8, next sorted index, end of cell range)
 // [1] = (count, block lo x, block lo y, block lo z) with block lo as bitcast i32.
 struct SearchState {
@@ -168,4 +178,23 @@ fn block_cell(b: vec3<i32>, cell: u32) -> vec3<i32> {
 fn save_state(local: u32, level: u32, flags: u32, cell: u32, pos: u32, end: u32, count: u32, b: vec3<i32>) {
     state.rows[2u * local] = vec4<u32>(level | (flags << 16u), cell, pos, end);
     state.rows[2u * local + 1u] = vec4<u32>(count, bitcast<u32>(b.x), bitcast<u32>(b.y), bitcast<u32>(b.z));
+}
+
+// The chunk row this invocation serves, or NO_RANGE when it has none.
+fn served_row(invocation: u32) -> u32 {
+    if invocation >= params.rows {
+        return NO_RANGE;
+    }
+    if params.list_mode == 0u {
+        return invocation;
+    }
+    let at = params.list_in + invocation / 4u;
+    return state.rows[at][invocation % 4u];
+}
+
+// Records that `local` must continue in another pass.
+fn defer_row(local: u32) {
+    let slot = atomicAdd(&state.unfinished, 1u);
+    let at = params.list_out + slot / 4u;
+    state.rows[at][slot % 4u] = local;
 }

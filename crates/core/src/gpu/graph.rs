@@ -110,6 +110,11 @@ impl std::fmt::Debug for GpuGraph {
     }
 }
 
+/// vec4s holding a work list of `rows` row indices.
+fn list_vec4s(rows: u32) -> u64 {
+    u64::from(rows).div_ceil(4)
+}
+
 fn bytes_u32(n: u64) -> u64 {
     n * 4
 }
@@ -379,7 +384,7 @@ impl Search<'_> {
             max_level: l.max_level(),
             start_level,
             mode,
-            _pad: 0,
+            ..Default::default()
         }
     }
 
@@ -399,7 +404,7 @@ impl Search<'_> {
     fn chunk_rows(&self, stride: u32) -> u32 {
         let cap = self.ctx.max_binding();
         let by_list = cap / (u64::from(stride.max(1)) * 8);
-        let by_state = (cap - STATE_HEADER_BYTES) / SEARCH_STATE_ROW_BYTES;
+        let by_state = (cap - STATE_HEADER_BYTES - 32) / (SEARCH_STATE_ROW_BYTES + 8);
         let rows = by_list
             .min(by_state)
             .min(u64::from(self.options.max_chunk_rows))
@@ -450,8 +455,9 @@ impl Search<'_> {
         }
     }
 
+    /// Search state of `rows` rows: their resume records, then two work lists.
     fn state(&self, rows: u32) -> Slice {
-        let size = STATE_HEADER_BYTES + u64::from(rows) * SEARCH_STATE_ROW_BYTES;
+        let size = STATE_HEADER_BYTES + u64::from(rows) * SEARCH_STATE_ROW_BYTES + 2 * list_vec4s(rows) * 16;
         head(
             &self
                 .ctx
@@ -461,7 +467,8 @@ impl Search<'_> {
         )
     }
 
-    /// Runs `entry` over the chunk in passes until no row is unfinished.
+    /// Runs `entry` over the chunk in passes until no row is unfinished; after the first,
+    /// a pass serves only the rows the previous one left unfinished (a work list).
     fn run_passes(
         &self,
         entry: &'static str,
@@ -470,6 +477,15 @@ impl Search<'_> {
         state: &Slice,
         stats: &mut BuildStats,
     ) -> Result<()> {
+        let chunk_rows = params.rows;
+        let lists = [
+            2 * u64::from(chunk_rows),
+            2 * u64::from(chunk_rows) + list_vec4s(chunk_rows),
+        ]
+        .map(|v| u32::try_from(v).expect("state fits a binding"));
+        let mut p = *params;
+        p.list_mode = 0;
+        p.list_out = lists[0];
         let mut first = true;
         loop {
             let mut batch = Batch::new(self.ctx);
@@ -478,7 +494,8 @@ impl Search<'_> {
             } else {
                 batch.clear(head(&state.buffer, 4));
             }
-            batch.dispatch(entry, params, bindings.clone(), grid_per_item(u64::from(params.rows)));
+            p.groups_x = grid_per_item(u64::from(p.rows)).0;
+            batch.dispatch(entry, &p, bindings.clone(), grid_per_item(u64::from(p.rows)));
             batch.submit();
             stats.search_passes += 1;
             first = false;
@@ -490,6 +507,10 @@ impl Search<'_> {
                 "{entry}: {unfinished} rows of chunk at {} continue in another pass",
                 params.row0
             );
+            p.list_mode = 1;
+            p.rows = unfinished;
+            p.list_in = p.list_out;
+            p.list_out = if p.list_in == lists[0] { lists[1] } else { lists[0] };
         }
     }
 
