@@ -65,7 +65,7 @@ enum Command {
     Bench {
         /// A point file (.las, .laz, .ply, .f32); default: generated scenes.
         input: Option<PathBuf>,
-        /// Stage to time (only `graph` exists so far).
+        /// Stage to time: graph, sample or all.
         #[arg(long, default_value = "graph")]
         stage: String,
         /// Sizes of the generated scene, comma separated.
@@ -238,9 +238,15 @@ fn bench(
     quiet: bool,
 ) -> Result<()> {
     anyhow::ensure!(
-        stage == "graph" || stage == "all",
-        "unknown stage `{stage}` (only `graph` exists so far)"
+        matches!(stage, "graph" | "sample" | "all"),
+        "unknown stage `{stage}` (graph, sample or all)"
     );
+    if stage == "sample" || stage == "all" {
+        bench_sample(repeat, args.json, quiet)?;
+        if stage == "sample" {
+            return Ok(());
+        }
+    }
     let config = config(args);
     let (run_gpu, run_cpu) = match paths {
         "both" => (true, true),
@@ -326,4 +332,66 @@ fn bench(
 
 fn rayon_threads() -> usize {
     std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+}
+
+/// Scan throughput against a copy kernel (2^20 .. 2^26 elements, as far as one binding
+/// holds), and the samplers at M = 5% of 1M and 10M points, GPU and CPU.
+fn bench_sample(repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
+    use pcresample::sample::{gpu::time_cdf_and_copy, sample_cpu, sample_gpu, SampleRequest, SamplerKind};
+    let ctx = pcresample::GpuContext::new_headless()?;
+    let adapter = format!("{} ({:?}, {:?})", ctx.info.name, ctx.info.backend, ctx.info.device_type);
+    let mut rows = Vec::new();
+    for log2 in 20..=26u32 {
+        let n = 1usize << log2;
+        let row = match time_cdf_and_copy(&ctx, n, repeat) {
+            Ok((scan, copy)) => json!({
+                "bench": "scan", "elements": n, "scan_seconds": scan, "copy_seconds": copy,
+                "scan_over_copy_throughput": copy / scan, "adapter": adapter,
+            }),
+            Err(e) => json!({ "bench": "scan", "elements": n, "skipped": e.to_string() }),
+        };
+        if !quiet && !json_out {
+            println!("{row}");
+        }
+        rows.push(row);
+    }
+    for n in [1_000_000usize, 10_000_000] {
+        let mut r = pcresample::generate::SplitMix::new(5);
+        #[allow(clippy::cast_possible_truncation, reason = "random weights in f32")]
+        let w: Vec<f32> = (0..n).map(|_| r.unit() as f32).collect();
+        for kind in [
+            SamplerKind::Distinct,
+            SamplerKind::Iid,
+            SamplerKind::Systematic,
+            SamplerKind::Top,
+        ] {
+            let req = SampleRequest::new(kind, n / 20, 1);
+            let best = |f: &mut dyn FnMut() -> Result<()>| -> Result<f64> {
+                let mut best = f64::INFINITY;
+                for _ in 0..repeat.max(1) {
+                    let t = Instant::now();
+                    f()?;
+                    best = best.min(t.elapsed().as_secs_f64());
+                }
+                Ok(best)
+            };
+            let gpu_s = best(&mut || sample_gpu(&ctx, &w, &req).map(|_| ()).map_err(Into::into))?;
+            let cpu_s = best(&mut || sample_cpu(&w, &req).map(|_| ()).map_err(Into::into))?;
+            let row = json!({
+                "bench": "sampler", "points": n, "count": n / 20, "sampler": kind.to_string(),
+                "gpu_seconds": gpu_s, "cpu_seconds": cpu_s, "adapter": adapter,
+            });
+            if !quiet && !json_out {
+                println!("{row}");
+            }
+            rows.push(row);
+        }
+    }
+    if json_out {
+        println!(
+            "{}",
+            json!({ "command": "bench", "stage": "sample", "repeat": repeat, "results": rows })
+        );
+    }
+    Ok(())
 }

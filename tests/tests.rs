@@ -6,3 +6,4 @@ mod common;
 mod gpu_vs_cpu;
 mod lavapipe_limits;
 mod properties;
+mod sampler;

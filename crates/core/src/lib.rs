@@ -14,6 +14,7 @@ pub mod gpu;
 pub mod graph;
 pub mod io;
 pub mod points;
+pub mod sample;
 
 pub use device::{build_graph, DeviceChoice, Engine};
 pub use error::{Error, Result};

@@ -150,6 +150,74 @@ pub struct EdgeParams {
     pub _pad3: u32,
 }
 
+/// Mirror of `CdfParams` (cdf.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct CdfParams {
+    /// Elements of this level.
+    pub n: u32,
+    /// Workgroups along x.
+    pub groups_x: u32,
+    /// 1 at level 0: count bad and positive weights.
+    pub validate: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// apply_floor: w' = w * scale + offset.
+    pub scale: f32,
+    /// apply_floor offset.
+    pub offset: f32,
+    /// Padding.
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
+}
+
+/// Mirror of `WeightStats` (cdf.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct WeightStats {
+    /// NaN, infinite or negative weights.
+    pub bad: u32,
+    /// Smallest index of one (u32::MAX: none).
+    pub first_bad: u32,
+    /// Weights > 0.
+    pub positive: u32,
+    /// Padding.
+    pub _pad: u32,
+}
+
+/// Mirror of `SampleParams` (sample.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct SampleParams {
+    /// Points.
+    pub n: u32,
+    /// Draws M.
+    pub draws: u32,
+    /// CDF levels (1 to 4).
+    pub levels: u32,
+    /// Workgroups along x.
+    pub groups_x: u32,
+    /// Elements of levels 0..3.
+    pub len: [u32; 4],
+    /// Generator key of the dispatch's stream.
+    pub key0: u32,
+    /// Generator key, second word.
+    pub key1: u32,
+    /// draw_keys: 0 = distinct, 1 = top, 2 = uniform.
+    pub mode: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// draw_systematic: the uniform offset in (0, 1).
+    pub offset: f32,
+    /// Padding.
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
+    /// Padding.
+    pub _pad3: u32,
+}
+
 /// Bytes of the header (`unfinished` counter and padding) of `SearchState` / `WeightState`.
 pub const STATE_HEADER_BYTES: u64 = 16;
 /// Bytes of one row of `SearchState`.

@@ -82,6 +82,20 @@ pub const GRAPH_WEIGHTS: ShaderSpec = ShaderSpec {
     ],
 };
 
+/// The hierarchical CDF of a sampling distribution.
+pub const CDF: ShaderSpec = ShaderSpec {
+    name: "cdf",
+    source: wgsl!("common", "cdf"),
+    entry_points: &["cdf_tiles", "apply_floor", "copy_f32"],
+};
+
+/// Draws from the CDF and sort keys of the key-based samplers.
+pub const SAMPLE: ShaderSpec = ShaderSpec {
+    name: "sample",
+    source: wgsl!("common", "sample"),
+    entry_points: &["draw_iid", "draw_systematic", "draw_keys"],
+};
+
 /// Every module, in pipeline order.
 pub const ALL: &[ShaderSpec] = &[
     BBOX,
@@ -91,4 +105,6 @@ pub const ALL: &[ShaderSpec] = &[
     KNN_SEARCH,
     RADIUS_SEARCH,
     GRAPH_WEIGHTS,
+    CDF,
+    SAMPLE,
 ];

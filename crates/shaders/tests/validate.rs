@@ -110,6 +110,17 @@ macro_rules! check_layout {
 
 #[test]
 fn layouts_match_wgsl() {
+    check_layout!(
+        "cdf",
+        CdfParams,
+        [n, groups_x, validate, _pad0, scale, offset, _pad1, _pad2]
+    );
+    check_layout!("cdf", WeightStats, [bad, first_bad, positive, _pad]);
+    check_layout!(
+        "sample",
+        SampleParams,
+        [n, draws, levels, groups_x, len, key0, key1, mode, _pad0, offset, _pad1, _pad2, _pad3]
+    );
     check_layout!("bbox", ReduceParams, [n, groups_x, _pad0, _pad1]);
     check_layout!("prefix_sum", ScanParams, [n, groups_x, _pad0, _pad1]);
     check_layout!("radix_sort", SortParams, [n, groups_x, shift, tiles]);

@@ -88,3 +88,22 @@ fn fine_cell(g: vec3<f32>, bits: vec4<u32>) -> vec3<u32> {
     let c = clamp(floor(g), vec3<f32>(0.0), top);
     return vec3<u32>(c);
 }
+
+// PCG hash (Jarzynski and Olano, "Hash Functions for GPU Rendering", JCGT 2020): the
+// counter-based generator of every sampler. Mirror: sample::random.
+fn pcg_hash(v: u32) -> u32 {
+    let state = v * 747796405u + 2891336453u;
+    let word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+    return (word >> 22u) ^ word;
+}
+
+// 32 random bits for counter i of the stream keyed by (k0, k1) (keys derived on the host
+// from the seed and the stream number).
+fn random_u32(k0: u32, k1: u32, i: u32) -> u32 {
+    return pcg_hash(pcg_hash(i ^ k0) ^ k1);
+}
+
+// Uniform in (0, 1): an odd multiple of 2^-24, never 0 or 1, exact in f32.
+fn unit_open(bits: u32) -> f32 {
+    return f32(((bits >> 9u) << 1u) | 1u) * 5.9604645e-8;
+}

@@ -1,0 +1,232 @@
+//! CPU mirror of cdf.wgsl and sample.wgsl, operation for operation, so that for the same
+//! seed the CPU path draws what the GPU draws; also the CPU sampler itself.
+
+use super::random::{neg_log, random_u32, stream_key, streams, unit_open};
+use super::{check_weights, too_few_positive, Sample, SampleRequest, SamplerKind};
+use crate::error::{invalid, Result};
+use pcresample_shaders::consts::{ITEMS_PER_THREAD, TILE, WORKGROUP_SIZE};
+
+const TILE_US: usize = TILE as usize;
+
+/// Local inclusive CDF of each tile and the tile totals. Mirror of `cdf_tiles`.
+pub fn cdf_tiles(weights: &[f32]) -> (Vec<f32>, Vec<f32>) {
+    let mut cdf = vec![0f32; weights.len()];
+    let tiles = weights.len().div_ceil(TILE_US).max(1);
+    let mut sums = vec![0f32; tiles];
+    let items = ITEMS_PER_THREAD as usize;
+    for (tile, total) in sums.iter_mut().enumerate() {
+        let mut partial = [0f32; WORKGROUP_SIZE as usize];
+        let mut running = vec![[0f32; ITEMS_PER_THREAD as usize]; WORKGROUP_SIZE as usize];
+        for (t, run) in running.iter_mut().enumerate() {
+            let base = tile * TILE_US + t * items;
+            let mut r = 0f32;
+            for (j, slot) in run.iter_mut().enumerate() {
+                let w = weights.get(base + j).copied().unwrap_or(0.0);
+                let w = if w >= 0.0 && w <= f32::MAX { w } else { 0.0 };
+                r += w;
+                *slot = r;
+            }
+            partial[t] = r;
+        }
+        let mut acc = 0f32;
+        for p in partial.iter_mut() {
+            let e = acc;
+            acc += *p;
+            *p = e;
+        }
+        *total = acc;
+        for (t, run) in running.iter().enumerate() {
+            let base = tile * TILE_US + t * items;
+            for (j, &r) in run.iter().enumerate() {
+                if base + j < weights.len() {
+                    cdf[base + j] = partial[t] + r;
+                }
+            }
+        }
+    }
+    (cdf, sums)
+}
+
+/// The hierarchical CDF: level 0 over the points, each next level over the previous one's
+/// tile totals, up to a single tile.
+pub fn build_cdf(weights: &[f32]) -> Vec<Vec<f32>> {
+    let mut levels = Vec::new();
+    let mut input = weights.to_vec();
+    loop {
+        let (cdf, sums) = cdf_tiles(&input);
+        let single = input.len() <= TILE_US;
+        levels.push(cdf);
+        if single {
+            return levels;
+        }
+        input = sums;
+    }
+}
+
+/// The total weight, as the kernels see it (the top tile's last value).
+pub fn cdf_total(levels: &[Vec<f32>]) -> f32 {
+    levels.last().and_then(|l| l.last()).copied().unwrap_or(0.0)
+}
+
+fn below(x: f32) -> f32 {
+    f32::from_bits(x.to_bits() - 1)
+}
+
+fn search(level: &[f32], lo: usize, hi: usize, t: f32) -> usize {
+    let (mut lo, mut hi) = (lo, hi - 1);
+    while lo < hi {
+        let mid = (lo + hi) / 2;
+        if level[mid] > t {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
+    }
+    lo
+}
+
+/// Draw d of the iid sampler. Mirror of `draw_iid`.
+pub fn draw_iid(levels: &[Vec<f32>], key: (u32, u32), d: u32) -> u32 {
+    let mut e = 0usize;
+    for level in (0..levels.len()).rev() {
+        let lv = &levels[level];
+        let lo = e * TILE_US;
+        let hi = ((e + 1) * TILE_US).min(lv.len());
+        let total = lv[hi - 1];
+        let u = unit_open(random_u32(key, d * 4 + level as u32));
+        let t = (u * total).min(below(total));
+        e = search(lv, lo, hi, t);
+    }
+    e as u32
+}
+
+/// Draw d of the systematic sampler. Mirror of `draw_systematic`.
+pub fn draw_systematic(levels: &[Vec<f32>], offset: f32, draws: u32, d: u32) -> u32 {
+    let top = levels.len() - 1;
+    #[allow(clippy::cast_precision_loss, reason = "as the kernel: exact below 2^24 draws")]
+    let mut t = (d as f32 + offset) / draws as f32 * cdf_total(levels);
+    let _ = top;
+    let mut e = 0usize;
+    for level in (0..levels.len()).rev() {
+        let lv = &levels[level];
+        let lo = e * TILE_US;
+        let hi = ((e + 1) * TILE_US).min(lv.len());
+        t = t.clamp(0.0, below(lv[hi - 1]));
+        e = search(lv, lo, hi, t);
+        if e > lo {
+            t -= lv[e - 1];
+        }
+    }
+    e as u32
+}
+
+/// Sort key of point i for the key-based samplers. Mirror of `draw_keys`.
+pub fn draw_key(kind: SamplerKind, key: (u32, u32), w: f32, i: u32) -> u32 {
+    if kind == SamplerKind::Top {
+        return !w.max(0.0).to_bits();
+    }
+    let e = neg_log(unit_open(random_u32(key, i)));
+    if kind == SamplerKind::Uniform {
+        e.to_bits()
+    } else if w > 0.0 {
+        (e / w).to_bits()
+    } else {
+        0x7f80_0000
+    }
+}
+
+/// The weights after the uniform floor, as the kernel computes them (`apply_floor`).
+pub fn apply_floor(weights: &[f32], floor: f32, total: f32) -> Vec<f32> {
+    let (scale, offset) = floor_coefficients(floor, total, weights.len());
+    weights.iter().map(|&w| w * scale + offset).collect()
+}
+
+/// (scale, offset) of the floor: w' = w (1 - f) / S + f / N.
+pub(crate) fn floor_coefficients(floor: f32, total: f32, n: usize) -> (f32, f32) {
+    #[allow(clippy::cast_precision_loss, reason = "N in f32, as the kernel uses it")]
+    let n = n as f32;
+    ((1.0 - floor) / total, floor / n)
+}
+
+/// Runs of sorted draws: (distinct indices, multiplicities).
+pub(crate) fn runs(sorted: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let mut idx: Vec<u32> = Vec::new();
+    let mut mult: Vec<u32> = Vec::new();
+    for &d in sorted {
+        if idx.last() == Some(&d) {
+            *mult.last_mut().expect("non-empty") += 1;
+        } else {
+            idx.push(d);
+            mult.push(1);
+        }
+    }
+    (idx, mult)
+}
+
+/// Samples on the CPU; for the same seed, the GPU draws the same points.
+pub fn sample_cpu(weights: &[f32], request: &SampleRequest) -> Result<Sample> {
+    let n = weights.len();
+    request.validate(n)?;
+    let positive = check_weights(weights)?;
+    let m = request.count;
+    let kind = request.kind;
+    let floored;
+    let w: &[f32] = if request.uniform_floor > 0.0 && kind != SamplerKind::Top && kind != SamplerKind::Uniform && n > 0
+    {
+        let total = cdf_total(&build_cdf(weights));
+        if !(total > 0.0) {
+            return Err(invalid(
+                "weights",
+                "all zero",
+                "a uniform floor needs some positive weight",
+            ));
+        }
+        floored = apply_floor(weights, request.uniform_floor, total);
+        &floored
+    } else {
+        weights
+    };
+    let uniform_w;
+    let w = if kind == SamplerKind::Uniform {
+        uniform_w = vec![1f32; n];
+        &uniform_w[..]
+    } else {
+        w
+    };
+    let total64: f64 = w.iter().map(|&v| f64::from(v)).sum();
+    if m == 0 {
+        return Ok(Sample::finish(Vec::new(), Vec::new(), w, total64, 0));
+    }
+    let draws = u32::try_from(m).expect("validated");
+    match kind {
+        SamplerKind::Iid | SamplerKind::Systematic => {
+            let levels = build_cdf(w);
+            if !(cdf_total(&levels) > 0.0) {
+                return Err(invalid("weights", "all zero", "nothing can be drawn"));
+            }
+            let mut drawn: Vec<u32> = if kind == SamplerKind::Iid {
+                let key = stream_key(request.seed, streams::IID);
+                (0..draws).map(|d| draw_iid(&levels, key, d)).collect()
+            } else {
+                let offset = unit_open(random_u32(stream_key(request.seed, streams::SYSTEMATIC), 0));
+                (0..draws).map(|d| draw_systematic(&levels, offset, draws, d)).collect()
+            };
+            drawn.sort_unstable();
+            let (idx, mult) = runs(&drawn);
+            Ok(Sample::finish(idx, mult, w, total64, m))
+        }
+        SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform => {
+            let positive = if kind == SamplerKind::Distinct { positive } else { n };
+            if m > positive {
+                return Err(too_few_positive(m, positive));
+            }
+            let key = stream_key(request.seed, streams::KEYS);
+            let keys: Vec<u32> = (0..n).map(|i| draw_key(kind, key, w[i], i as u32)).collect();
+            let mut order: Vec<u32> = (0..n as u32).collect();
+            order.sort_by_key(|&i| keys[i as usize]);
+            order.truncate(m);
+            let ones = vec![1; m];
+            Ok(Sample::finish(order, ones, w, total64, m))
+        }
+    }
+}

@@ -1,0 +1,206 @@
+//! Sampling: turn a distribution π (non-negative weights, normalised here) into a resampled
+//! set of M points, on the GPU ([`sample_gpu`]) or the CPU ([`sample_cpu`]), with identical
+//! randoms on both from one `seed`.
+//!
+//! * `iid` — the paper's scheme: M independent draws with replacement; output the distinct
+//!   points with their multiplicity and the reweighting 1 / (M π_i).
+//! * `systematic` — one uniform offset, M evenly spaced positions in the CDF: every point is
+//!   taken ⌊Mπ_i⌋ or ⌈Mπ_i⌉ times.
+//! * `distinct` (default) — M distinct points without replacement (Efraimidis–Spirakis keys
+//!   -ln(u)/w, smallest first); the order is progressive: every prefix is itself a valid
+//!   distinct sample of that size.
+//! * `top` — the M highest weights (ties by index).
+//! * `uniform` — distinct sampling with equal weights, through the same machinery.
+//!
+//! A uniform floor f mixes π with the uniform distribution: π' = (1 - f) π + f / N.
+//! The CDF is hierarchical (see cdf.wgsl): tiles of 2048, their totals, and so on, so no
+//! f32 value resolves a weight against more than one tile's total.
+
+pub mod cpu;
+pub mod gpu;
+pub mod random;
+
+use crate::error::{invalid, Result};
+use std::fmt;
+use std::str::FromStr;
+
+pub use cpu::sample_cpu;
+pub use gpu::sample_gpu;
+
+/// How the M points are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SamplerKind {
+    /// Independent draws with replacement.
+    Iid,
+    /// Evenly spaced positions in the CDF.
+    Systematic,
+    /// Without replacement, progressive order.
+    #[default]
+    Distinct,
+    /// The M highest weights.
+    Top,
+    /// Distinct with equal weights.
+    Uniform,
+}
+
+impl FromStr for SamplerKind {
+    type Err = crate::Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        Ok(match s {
+            "iid" => Self::Iid,
+            "systematic" => Self::Systematic,
+            "distinct" => Self::Distinct,
+            "top" => Self::Top,
+            "uniform" => Self::Uniform,
+            _ => {
+                return Err(invalid(
+                    "sampler",
+                    s,
+                    "expected distinct, iid, systematic, top or uniform",
+                ))
+            }
+        })
+    }
+}
+
+impl fmt::Display for SamplerKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Iid => "iid",
+            Self::Systematic => "systematic",
+            Self::Distinct => "distinct",
+            Self::Top => "top",
+            Self::Uniform => "uniform",
+        })
+    }
+}
+
+/// What to sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleRequest {
+    /// The sampler.
+    pub kind: SamplerKind,
+    /// M: draws (iid, systematic) or points (distinct, top, uniform).
+    pub count: usize,
+    /// Seed of every random number.
+    pub seed: u64,
+    /// Share of the uniform distribution mixed into π (0 to 1; not used by `top`).
+    pub uniform_floor: f32,
+}
+
+impl SampleRequest {
+    /// `count` points with `kind` from `seed`, no floor.
+    pub fn new(kind: SamplerKind, count: usize, seed: u64) -> Self {
+        Self {
+            kind,
+            count,
+            seed,
+            uniform_floor: 0.0,
+        }
+    }
+
+    pub(crate) fn validate(&self, n: usize) -> Result<()> {
+        if !(0.0..=1.0).contains(&self.uniform_floor) {
+            return Err(invalid("uniform floor", self.uniform_floor, "must be between 0 and 1"));
+        }
+        let distinct = matches!(
+            self.kind,
+            SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform
+        );
+        if distinct && self.count > n {
+            return Err(invalid(
+                "count",
+                self.count,
+                format!("a sample of distinct points needs at most N = {n}"),
+            ));
+        }
+        if self.count >= 1 << 30 {
+            return Err(invalid("count", self.count, "at most 2^30 - 1 draws"));
+        }
+        Ok(())
+    }
+}
+
+/// A resampled set.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Sample {
+    /// The distinct chosen points: ascending for iid and systematic, in rank order (the
+    /// progressive order) for distinct, top and uniform.
+    pub indices: Vec<u32>,
+    /// How often each was drawn (1 for the distinct samplers).
+    pub multiplicity: Vec<u32>,
+    /// π_i of each chosen point (after the uniform floor).
+    pub probability: Vec<f32>,
+    /// The paper's reweighting 1 / (M π_i) of each chosen point.
+    pub weight: Vec<f32>,
+    /// M.
+    pub draws: usize,
+}
+
+impl Sample {
+    /// Builds the output from the chosen points and π (f64 normalisation of the weights).
+    pub(crate) fn finish(indices: Vec<u32>, multiplicity: Vec<u32>, weights: &[f32], total: f64, draws: usize) -> Self {
+        #[allow(clippy::cast_possible_truncation, reason = "probabilities are reported in f32")]
+        let probability: Vec<f32> = indices
+            .iter()
+            .map(|&i| {
+                if total > 0.0 {
+                    (f64::from(weights[i as usize]) / total) as f32
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        #[allow(clippy::cast_possible_truncation, reason = "weights are reported in f32")]
+        let weight = probability
+            .iter()
+            .map(|&p| {
+                if p > 0.0 {
+                    (1.0 / (draws as f64 * f64::from(p))) as f32
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        Self {
+            indices,
+            multiplicity,
+            probability,
+            weight,
+            draws,
+        }
+    }
+}
+
+/// Checks weights the CPU holds: finite and non-negative, naming the first bad index.
+pub(crate) fn check_weights(weights: &[f32]) -> Result<usize> {
+    let mut bad = 0usize;
+    let mut first = None;
+    let mut positive = 0usize;
+    for (i, &w) in weights.iter().enumerate() {
+        if !(w >= 0.0 && w.is_finite()) {
+            bad += 1;
+            first.get_or_insert(i);
+        } else if w > 0.0 {
+            positive += 1;
+        }
+    }
+    if let Some(i) = first {
+        return Err(invalid(
+            "weights",
+            format!("{} at index {i}", weights[i]),
+            format!("{bad} weight(s) are NaN, infinite or negative"),
+        ));
+    }
+    Ok(positive)
+}
+
+/// The error when a distinct sample asks for more points than have positive weight.
+pub(crate) fn too_few_positive(count: usize, positive: usize) -> crate::Error {
+    invalid(
+        "count",
+        count,
+        format!("only {positive} point(s) have a positive weight; a distinct sample cannot hold more"),
+    )
+}
