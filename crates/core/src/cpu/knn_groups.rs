@@ -9,21 +9,27 @@
 
 use super::grid_hash::{fine_cell, grid_coord, SortedGrid};
 
-/// The k best of one query: squared distances, input indices, sorted indices.
+/// The k best of one query, as (distance bits, input index) keys.
 struct Top {
-    d: [f32; 64],
-    o: [u32; 64],
-    j: [u32; 64],
+    keys: [u64; 64],
     dist: Vec<f32>,
 }
 
 impl Default for Top {
     fn default() -> Self {
         Self {
-            d: [0.0; 64],
-            o: [0; 64],
-            j: [0; 64],
+            keys: [0; 64],
             dist: Vec::new(),
+        }
+    }
+}
+
+impl Top {
+    /// Writes the list as (input index, squared distance).
+    fn write(&self, k: usize, nbr: &mut [u32], d2: &mut [f32]) {
+        for (s, &key) in self.keys[..k].iter().enumerate() {
+            nbr[s] = (key & 0xffff_ffff) as u32;
+            d2[s] = f32::from_bits((key >> 32) as u32);
         }
     }
 }
@@ -34,12 +40,12 @@ struct Candidates {
     x: Vec<f32>,
     y: Vec<f32>,
     z: Vec<f32>,
-    sorted: Vec<u32>,
     input: Vec<u32>,
 }
 
 impl SortedGrid {
-    /// kNN rows of the sorted points `rows` (1 <= k <= 64), written to `nbr` / `d2` with stride k.
+    /// kNN rows of the sorted points `rows` (1 <= k <= 64), written to `nbr` (input indices)
+    /// and `d2` with stride k.
     pub fn knn_rows_grouped(&self, rows: std::ops::Range<usize>, k: usize, nbr: &mut [u32], d2: &mut [f32]) {
         let layout = &self.layout;
         let max_level = layout.max_level();
@@ -78,7 +84,8 @@ impl SortedGrid {
             // (on surfaces a level holds 4x fewer points than the next).
             let mut cell = fine.map(|v| (v >> level) as i32);
             let mut gathered = false;
-            if level > 0 {
+            // Worth a look only when this level's own cell is well past the target.
+            if level > 0 && range.1 - range.0 >= 4 * target {
                 let finer = at(level - 1);
                 let finer_cell = fine.map(|v| (v >> (level - 1)) as i32);
                 self.gather(finer_cell, level - 1, finer, &mut cand);
@@ -103,8 +110,7 @@ impl SortedGrid {
                     continue;
                 }
                 let at = (q_i - rows.start) * k;
-                nbr[at..at + k].copy_from_slice(&top.j[..k]);
-                d2[at..at + k].copy_from_slice(&top.d[..k]);
+                top.write(k, &mut nbr[at..at + k], &mut d2[at..at + k]);
             }
             if !failed.is_empty() && level < max_level {
                 // Retry the stragglers together one level up (the block around the parent).
@@ -116,8 +122,7 @@ impl SortedGrid {
                 for &q_i in &failed {
                     if self.scan_candidates(&cand, q_i, Some(q_i - prange.0 as usize), k, parent, up, &mut top) {
                         let at = (q_i - rows.start) * k;
-                        nbr[at..at + k].copy_from_slice(&top.j[..k]);
-                        d2[at..at + k].copy_from_slice(&top.d[..k]);
+                        top.write(k, &mut nbr[at..at + k], &mut d2[at..at + k]);
                     } else {
                         retry.push(q_i);
                     }
@@ -128,7 +133,7 @@ impl SortedGrid {
                 self.knn_row(q_i, k, f32::MAX, u32::MAX, &mut hint, &mut fallback);
                 let at = (q_i - rows.start) * k;
                 for (s, e) in fallback.iter().enumerate() {
-                    nbr[at + s] = e.sorted;
+                    nbr[at + s] = self.perm[e.sorted as usize];
                     d2[at + s] = e.dist2;
                 }
             }
@@ -160,34 +165,35 @@ impl SortedGrid {
         if let Some(t) = own_at {
             top.dist[t] = f32::INFINITY;
         }
-        let (bd, bo, bj) = (&mut top.d, &mut top.o, &mut top.j);
-        bd[..k].fill(f32::INFINITY);
-        bo[..k].fill(u32::MAX);
+        // Keys (squared distance bits << 32 | input index) order like (distance, index):
+        // distances are >= 0, so their bits compare as the floats do.
+        let best = &mut top.keys;
+        best[..k].fill(u64::MAX);
         for (t, &d) in top.dist.iter().enumerate() {
-            if d > bd[k - 1] {
+            let key = (u64::from(d.to_bits()) << 32) | u64::from(cand.input[t]);
+            if key >= best[k - 1] {
                 continue;
             }
-            let o = cand.input[t];
-            if d == bd[k - 1] && o >= bo[k - 1] {
-                continue;
+            // Branch-free insertion into the sorted list.
+            for p in (1..k).rev() {
+                let prev = best[p - 1];
+                let cur = best[p];
+                best[p] = if prev > key {
+                    prev
+                } else if cur > key {
+                    key
+                } else {
+                    cur
+                };
             }
-            let mut pos = k - 1;
-            while pos > 0 && (d < bd[pos - 1] || (d == bd[pos - 1] && o < bo[pos - 1])) {
-                bd[pos] = bd[pos - 1];
-                bo[pos] = bo[pos - 1];
-                bj[pos] = bj[pos - 1];
-                pos -= 1;
-            }
-            bd[pos] = d;
-            bo[pos] = o;
-            bj[pos] = cand.sorted[t];
-            if bd[k - 1] == 0.0 {
+            best[0] = best[0].min(key);
+            if best[k - 1] >> 32 == 0 {
                 break;
             }
         }
-        let kth = bd[k - 1];
+        let kth = f32::from_bits((best[k - 1] >> 32) as u32);
         let w = (1u32 << level) as f32;
-        kth.is_finite() && (kth == 0.0 || kth < self.block3_coverage2(cell, grid_coord(q, &self.layout), w))
+        best[k - 1] != u64::MAX && (kth == 0.0 || kth < self.block3_coverage2(cell, grid_coord(q, &self.layout), w))
     }
 
     /// Points of the 3x3x3 level-l cells around `cell`, the centre cell (`own`) first.
@@ -195,14 +201,12 @@ impl SortedGrid {
         out.x.clear();
         out.y.clear();
         out.z.clear();
-        out.sorted.clear();
         out.input.clear();
         let mut push = |r: (u32, u32)| {
             let r = r.0 as usize..r.1 as usize;
             out.x.extend_from_slice(&self.xs[r.clone()]);
             out.y.extend_from_slice(&self.ys[r.clone()]);
             out.z.extend_from_slice(&self.zs[r.clone()]);
-            out.sorted.extend(r.start as u32..r.end as u32);
             out.input.extend_from_slice(&self.perm[r]);
         };
         push(own);

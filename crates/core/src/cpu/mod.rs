@@ -16,6 +16,7 @@
 
 pub mod grid_hash;
 pub mod knn_groups;
+pub mod memory;
 pub mod search;
 
 use crate::error::{Error, Result};
@@ -105,8 +106,8 @@ fn sorted_rows(grid: &SortedGrid, kind: GraphKind) -> SortedRows {
     match kind {
         GraphKind::Knn { k } => {
             let k = (k as usize).min(n - 1);
-            let mut nbr = vec![0u32; n * k];
-            let mut d2 = vec![0f32; n * k];
+            let mut nbr = memory::filled(n * k, 0u32);
+            let mut d2 = memory::filled(n * k, 0f32);
             if k > 0 {
                 nbr.par_chunks_mut(ROWS_PER_TASK * k)
                     .zip(d2.par_chunks_mut(ROWS_PER_TASK * k))
@@ -114,11 +115,6 @@ fn sorted_rows(grid: &SortedGrid, kind: GraphKind) -> SortedRows {
                     .for_each(|(t, (nb, dd))| {
                         let start = t * ROWS_PER_TASK;
                         grid.knn_rows_grouped(start..start + nb.len() / k, k, nb, dd);
-                        // Neighbours of nearby rows are nearby: map them to input indices
-                        // here, while their part of `perm` is in cache.
-                        for j in nb.iter_mut() {
-                            *j = grid.perm[*j as usize];
-                        }
                     });
             }
             let offsets = (0..=n as u64).map(|i| i * k as u64).collect();
@@ -244,10 +240,10 @@ fn to_input_order_fixed(grid: &SortedGrid, rows: &SortedRows, k: usize, config: 
     for (s, &o) in grid.perm.iter().enumerate() {
         inv[o as usize] = s as u32;
     }
-    let mut neighbors = vec![0u32; n * k];
-    let mut dist2 = vec![0f32; n * k];
-    let mut weights = vec![0f32; n * k];
-    let mut degrees = vec![0f32; n];
+    let mut neighbors = memory::filled(n * k, 0u32);
+    let mut dist2 = memory::filled(n * k, 0f32);
+    let mut weights = memory::filled(n * k, 0f32);
+    let mut degrees = memory::filled(n, 0f32);
     if k > 0 {
         neighbors
             .par_chunks_mut(k)

@@ -1,6 +1,11 @@
 //! CPU mirror of cdf.wgsl and sample.wgsl, operation for operation, so that for the same
 //! seed the CPU path draws what the GPU draws; also the CPU sampler itself.
 
+#![allow(
+    clippy::cast_possible_truncation,
+    reason = "point indices are below 2^32: SampleRequest::validate checks n"
+)]
+
 use super::random::{neg_log, random_u32, stream_key, streams, unit_open};
 use super::{check_weights, too_few_positive, Sample, SampleRequest, SamplerKind};
 use crate::error::{invalid, Result};
@@ -22,7 +27,7 @@ pub fn cdf_tiles(weights: &[f32]) -> (Vec<f32>, Vec<f32>) {
             let mut r = 0f32;
             for (j, slot) in run.iter_mut().enumerate() {
                 let w = weights.get(base + j).copied().unwrap_or(0.0);
-                let w = if w >= 0.0 && w <= f32::MAX { w } else { 0.0 };
+                let w = if (0.0..=f32::MAX).contains(&w) { w } else { 0.0 };
                 r += w;
                 *slot = r;
             }
@@ -174,7 +179,7 @@ pub fn sample_cpu(weights: &[f32], request: &SampleRequest) -> Result<Sample> {
     let w: &[f32] = if request.uniform_floor > 0.0 && kind != SamplerKind::Top && kind != SamplerKind::Uniform && n > 0
     {
         let total = cdf_total(&build_cdf(weights));
-        if !(total > 0.0) {
+        if total <= 0.0 {
             return Err(invalid(
                 "weights",
                 "all zero",
@@ -201,7 +206,7 @@ pub fn sample_cpu(weights: &[f32], request: &SampleRequest) -> Result<Sample> {
     match kind {
         SamplerKind::Iid | SamplerKind::Systematic => {
             let levels = build_cdf(w);
-            if !(cdf_total(&levels) > 0.0) {
+            if cdf_total(&levels) <= 0.0 {
                 return Err(invalid("weights", "all zero", "nothing can be drawn"));
             }
             let mut drawn: Vec<u32> = if kind == SamplerKind::Iid {

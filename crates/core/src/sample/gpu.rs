@@ -3,6 +3,11 @@
 //! caller asked for: the M draws (iid, systematic: sorted on the GPU, runs counted here)
 //! or the first M of the sorted keys (distinct, top, uniform).
 
+#![allow(
+    clippy::cast_possible_truncation,
+    reason = "point indices are below 2^32: SampleRequest::validate checks n"
+)]
+
 use super::cpu::{apply_floor, floor_coefficients, runs};
 use super::random::{random_u32, stream_key, streams, unit_open};
 use super::{too_few_positive, Sample, SampleRequest, SamplerKind};
@@ -138,7 +143,7 @@ pub fn sample_gpu(ctx: &Arc<GpuContext>, weights: &[f32], request: &SampleReques
     let mut w_host = input;
     let mut wslice = wbuf.clone();
     if request.uniform_floor > 0.0 && kind != SamplerKind::Top && kind != SamplerKind::Uniform {
-        if !(total > 0.0) {
+        if total <= 0.0 {
             return Err(invalid(
                 "weights",
                 "all zero",
@@ -179,7 +184,7 @@ pub fn sample_gpu(ctx: &Arc<GpuContext>, weights: &[f32], request: &SampleReques
     }
     match kind {
         SamplerKind::Iid | SamplerKind::Systematic => {
-            if !(total > 0.0) {
+            if total <= 0.0 {
                 return Err(invalid("weights", "all zero", "nothing can be drawn"));
             }
             let drawn = Slice::head(

@@ -101,6 +101,9 @@ impl SampleRequest {
     }
 
     pub(crate) fn validate(&self, n: usize) -> Result<()> {
+        if u32::try_from(n).is_err() {
+            return Err(invalid("weights", n, "at most 2^32 - 1 points per sample"));
+        }
         if !(0.0..=1.0).contains(&self.uniform_floor) {
             return Err(invalid("uniform floor", self.uniform_floor, "must be between 0 and 1"));
         }

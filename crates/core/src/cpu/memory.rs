@@ -1,0 +1,32 @@
+//! Large arrays for the CPU path. A fresh 40 MB array costs ten thousand page faults when
+//! first written; on Linux, asking for transparent huge pages (`madvise(MADV_HUGEPAGE)`,
+//! which the kernel honours when THP is set to `madvise` or `always`) cuts that 512-fold.
+//! Elsewhere, or when the kernel declines, this is an ordinary `vec!`.
+
+/// A vector of `n` copies of `value`, backed by huge pages where the system allows.
+pub fn filled<T: Copy>(n: usize, value: T) -> Vec<T> {
+    let mut v: Vec<T> = Vec::with_capacity(n);
+    advise_huge(v.as_mut_ptr().cast::<u8>(), n * std::mem::size_of::<T>());
+    v.resize(n, value);
+    v
+}
+
+#[cfg(target_os = "linux")]
+fn advise_huge(ptr: *mut u8, bytes: usize) {
+    const HUGE: usize = 2 << 20;
+    if bytes < 4 * HUGE {
+        return;
+    }
+    let start = (ptr as usize).next_multiple_of(HUGE);
+    let end = (ptr as usize + bytes) / HUGE * HUGE;
+    if end > start {
+        // SAFETY: the range lies inside this vector's own allocation, not yet initialised;
+        // madvise only changes how the kernel backs those pages.
+        unsafe {
+            libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
+        }
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn advise_huge(_ptr: *mut u8, _bytes: usize) {}
