@@ -4,6 +4,7 @@
 
 mod common;
 mod gpu_vs_cpu;
+mod kernels;
 mod lavapipe_limits;
 mod properties;
 mod sampler;

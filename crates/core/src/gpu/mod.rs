@@ -8,6 +8,7 @@ pub(crate) mod pipelines;
 pub mod readback;
 pub(crate) mod scan;
 pub(crate) mod sort;
+pub mod stages;
 
 pub use context::GpuContext;
 pub use graph::{build_graph_gpu, build_graph_gpu_with, GpuGraph, GpuGraphOptions};

@@ -297,3 +297,30 @@ pub fn time_cdf_and_copy(ctx: &Arc<GpuContext>, n: usize, repeat: usize) -> Resu
     }
     Ok(best)
 }
+
+/// The hierarchical CDF of `weights` computed on the GPU, read back level by level
+/// (mirror: `sample::cpu::build_cdf`; for tests and inspection).
+pub fn cdf_levels_gpu(ctx: &Arc<GpuContext>, weights: &[f32]) -> Result<Vec<Vec<f32>>> {
+    let cap = ctx.max_binding();
+    let n64 = weights.len() as u64;
+    let wbuf = Slice::head(
+        &ctx.pool
+            .get(&ctx.device, "stages.weights", (n64 * 4).max(4), STORAGE, cap),
+        (n64 * 4).max(4),
+    );
+    ctx.queue.write_buffer(&wbuf.buffer, 0, bytemuck::cast_slice(weights));
+    let stats = Slice::head(&ctx.pool.get(&ctx.device, "stages.stats", 16, STORAGE, cap), 16);
+    let mut batch = Batch::new(ctx);
+    let cdf = record_cdf(ctx, &mut batch, &wbuf, n64, &stats, "stages")?;
+    batch.submit();
+    let slices: Vec<Slice> = cdf
+        .levels
+        .iter()
+        .zip(&cdf.lens)
+        .map(|(l, &len)| Slice::head(&l.buffer, len * 4))
+        .collect();
+    Ok(read_slices(ctx, &slices)?
+        .iter()
+        .map(|b| bytemuck::pod_collect_to_vec(b))
+        .collect())
+}

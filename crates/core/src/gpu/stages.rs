@@ -1,0 +1,48 @@
+//! One-shot wrappers around single GPU stages (upload, run, read back): for the tests that
+//! compare each kernel with its CPU mirror, and for callers who want just one stage.
+
+use super::buffers::{Slice, STORAGE};
+use super::context::GpuContext;
+use super::dispatch::Batch;
+use super::readback::read_slices;
+use super::scan::exclusive_scan;
+use super::sort::radix_sort;
+use crate::error::Result;
+
+fn upload(ctx: &GpuContext, label: &str, data: &[u32]) -> Slice {
+    let bytes = (data.len() as u64 * 4).max(4);
+    let b = ctx.pool.get(&ctx.device, label, bytes, STORAGE, ctx.max_binding());
+    if !data.is_empty() {
+        ctx.queue.write_buffer(&b, 0, bytemuck::cast_slice(data));
+    }
+    Slice::head(&b, bytes)
+}
+
+/// Exclusive prefix sum of u32 (wrapping) on the GPU. Mirror: `cpu::exclusive_scan`.
+pub fn exclusive_scan_u32(ctx: &GpuContext, data: &[u32]) -> Result<Vec<u32>> {
+    if data.is_empty() {
+        return Ok(Vec::new());
+    }
+    let s = upload(ctx, "stages.scan", data);
+    let mut batch = Batch::new(ctx);
+    exclusive_scan(ctx, &mut batch, &s, data.len() as u64);
+    batch.submit();
+    let out = read_slices(ctx, &[Slice::head(&s.buffer, data.len() as u64 * 4)])?;
+    Ok(bytemuck::pod_collect_to_vec(&out[0]))
+}
+
+/// Stable sort of (key, value) pairs by the low `bits` bits of the keys, on the GPU.
+pub fn radix_sort_u32(ctx: &GpuContext, keys: &[u32], vals: &[u32], bits: u32) -> Result<(Vec<u32>, Vec<u32>)> {
+    assert_eq!(keys.len(), vals.len(), "one value per key");
+    let k = upload(ctx, "stages.keys", keys);
+    let v = upload(ctx, "stages.vals", vals);
+    let mut batch = Batch::new(ctx);
+    let (sk, sv) = radix_sort(ctx, &mut batch, k, v, keys.len() as u64, bits);
+    batch.submit();
+    let n = keys.len() as u64 * 4;
+    let out = read_slices(ctx, &[Slice::head(&sk.buffer, n), Slice::head(&sv.buffer, n)])?;
+    Ok((
+        bytemuck::pod_collect_to_vec(&out[0]),
+        bytemuck::pod_collect_to_vec(&out[1]),
+    ))
+}
