@@ -22,6 +22,7 @@
 //! ```
 
 pub use pcresample_core::cpu;
+pub use pcresample_core::filter;
 pub use pcresample_core::generate;
 pub use pcresample_core::gpu;
 pub use pcresample_core::graph;

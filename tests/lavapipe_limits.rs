@@ -127,3 +127,33 @@ fn lidar_strip_overlap() {
         );
     }
 }
+
+/// 20 million points: more than one 128 MiB binding holds as vec4 or as edges, so the
+/// build must split coordinates and edge chunks across bindings. Minutes on lavapipe, so
+/// run by hand: `cargo test --release --test tests twenty_million -- --ignored`.
+#[test]
+#[ignore = "minutes on lavapipe; run by hand"]
+fn twenty_million_points() {
+    let Some(ctx) = gpu() else { return };
+    let n = 20_000_000;
+    let cloud =
+        PointCloud::from_f64(&pcresample::generate::generate(pcresample::generate::Scene::City, n, 9)).expect("finite");
+    let config = GraphConfig::default();
+    let g = build_graph_gpu(&ctx, &cloud, &config).expect("gpu");
+    assert!(
+        g.chunks.len() > 1,
+        "edges span several bindings ({} chunks)",
+        g.chunks.len()
+    );
+    let gpu_graph = g.read().expect("read");
+    let cpu_graph = cpu::build_graph(&cloud, &config).expect("cpu");
+    assert_eq!(gpu_graph.len(), n);
+    let mut differing = 0;
+    for i in (0..n).step_by(997) {
+        if gpu_graph.row(i).neighbors != cpu_graph.row(i).neighbors {
+            differing += 1;
+        }
+    }
+    assert!(differing <= n / 997 / 1000, "{differing} sampled rows differ");
+    assert!((gpu_graph.sigma - cpu_graph.sigma).abs() <= 1e-5 * cpu_graph.sigma);
+}

@@ -3,6 +3,7 @@
 #![allow(clippy::cast_possible_truncation, reason = "test arithmetic on small, known values")]
 
 mod common;
+mod filters;
 mod gpu_vs_cpu;
 mod kernels;
 mod lavapipe_limits;

@@ -9,6 +9,7 @@
 pub mod cpu;
 pub mod device;
 pub mod error;
+pub mod filter;
 pub mod generate;
 pub mod gpu;
 pub mod graph;

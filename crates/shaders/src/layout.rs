@@ -150,6 +150,31 @@ pub struct EdgeParams {
     pub _pad3: u32,
 }
 
+/// Mirror of `FilterParams` (graph_filter.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct FilterParams {
+    /// First row of the chunk.
+    pub row0: u32,
+    /// Rows in the chunk.
+    pub rows: u32,
+    /// Workgroups along x.
+    pub groups_x: u32,
+    /// Loop iterations per invocation and pass.
+    pub budget: u32,
+    /// 0: local variation (high-pass), 1: pairwise.
+    pub mode: u32,
+    /// Sigma of the graph's weights.
+    pub sigma: f32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+}
+
+/// Bytes of one row of `FilterState`.
+pub const FILTER_STATE_ROW_BYTES: u64 = 32;
+
 /// Mirror of `CdfParams` (cdf.wgsl).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]

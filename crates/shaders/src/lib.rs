@@ -82,6 +82,13 @@ pub const GRAPH_WEIGHTS: ShaderSpec = ShaderSpec {
     ],
 };
 
+/// Per-point features of graph filters (local variation, pairwise).
+pub const GRAPH_FILTER: ShaderSpec = ShaderSpec {
+    name: "graph_filter",
+    source: wgsl!("common", "graph_filter"),
+    entry_points: &["local_variation"],
+};
+
 /// The hierarchical CDF of a sampling distribution.
 pub const CDF: ShaderSpec = ShaderSpec {
     name: "cdf",
@@ -105,6 +112,7 @@ pub const ALL: &[ShaderSpec] = &[
     KNN_SEARCH,
     RADIUS_SEARCH,
     GRAPH_WEIGHTS,
+    GRAPH_FILTER,
     CDF,
     SAMPLE,
 ];

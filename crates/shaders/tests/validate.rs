@@ -111,6 +111,11 @@ macro_rules! check_layout {
 #[test]
 fn layouts_match_wgsl() {
     check_layout!(
+        "graph_filter",
+        FilterParams,
+        [row0, rows, groups_x, budget, mode, sigma, _pad0, _pad1]
+    );
+    check_layout!(
         "cdf",
         CdfParams,
         [n, groups_x, validate, _pad0, scale, offset, _pad1, _pad2]

@@ -4,24 +4,56 @@ use super::buffers::Slice;
 use super::context::GpuContext;
 use crate::error::{Error, Result};
 
-/// Reads every slice (sizes multiples of 4) with one copy-and-map round trip.
+/// Largest staging buffer (bigger reads take several round trips).
+const STAGING_MAX: u64 = 256 << 20;
+
+/// Reads every slice (sizes multiples of 4): one copy-and-map round trip per 256 MiB.
 pub fn read_slices(ctx: &GpuContext, slices: &[Slice]) -> Result<Vec<Vec<u8>>> {
-    let total: u64 = slices.iter().map(|s| s.size).sum();
-    if total == 0 {
-        return Ok(slices.iter().map(|_| Vec::new()).collect());
+    let mut out: Vec<Vec<u8>> = slices
+        .iter()
+        .map(|s| Vec::with_capacity(usize::try_from(s.size).expect("fits")))
+        .collect();
+    // Pieces of at most STAGING_MAX bytes, grouped into rounds that fill the staging buffer.
+    let mut pieces: Vec<(usize, Slice)> = Vec::new();
+    for (k, s) in slices.iter().enumerate() {
+        let mut at = 0;
+        while at < s.size {
+            let len = (s.size - at).min(STAGING_MAX);
+            pieces.push((k, Slice::range(&s.buffer, s.offset + at, len)));
+            at += len;
+        }
     }
+    let mut round: Vec<(usize, Slice)> = Vec::new();
+    let mut bytes = 0;
+    for piece in pieces {
+        if bytes + piece.1.size > STAGING_MAX && !round.is_empty() {
+            read_round(ctx, &round, &mut out)?;
+            round.clear();
+            bytes = 0;
+        }
+        bytes += piece.1.size;
+        round.push(piece);
+    }
+    if !round.is_empty() {
+        read_round(ctx, &round, &mut out)?;
+    }
+    Ok(out)
+}
+
+fn read_round(ctx: &GpuContext, pieces: &[(usize, Slice)], out: &mut [Vec<u8>]) -> Result<()> {
+    let total: u64 = pieces.iter().map(|p| p.1.size).sum();
     let staging = ctx.pool.get(
         &ctx.device,
         "readback.staging",
         total,
         wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        u64::MAX,
+        STAGING_MAX,
     );
     let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
         label: Some("readback"),
     });
     let mut at = 0;
-    for s in slices {
+    for (_, s) in pieces {
         encoder.copy_buffer_to_buffer(&s.buffer, s.offset, &staging, at, s.size);
         at += s.size;
     }
@@ -34,21 +66,19 @@ pub fn read_slices(ctx: &GpuContext, slices: &[Slice]) -> Result<Vec<Vec<u8>>> {
     rx.recv()
         .map_err(|e| Error::Readback(e.to_string()))?
         .map_err(|e| Error::Readback(e.to_string()))?;
-    let out = {
+    {
         let view = staging
             .get_mapped_range(0..total)
             .map_err(|e| Error::Readback(format!("{e:?}")))?;
-        let mut out = Vec::with_capacity(slices.len());
         let mut at = 0usize;
-        for s in slices {
+        for (k, s) in pieces {
             let len = usize::try_from(s.size).expect("fits");
-            out.push(view[at..at + len].to_vec());
+            out[*k].extend_from_slice(&view[at..at + len]);
             at += len;
         }
-        out
-    };
+    }
     staging.unmap();
-    Ok(out)
+    Ok(())
 }
 
 /// Reads one slice as u32.

@@ -1,0 +1,98 @@
+//! CPU mirror of graph_filter.wgsl on a [`Graph`] in input order (the same formulas in
+//! f32), and an f64 oracle of the local variation straight from the coordinates.
+
+use super::{apply_power, Filter};
+use crate::graph::Graph;
+use rayon::prelude::*;
+
+/// Scores of every point (input order). Mirror of `local_variation`.
+pub fn scores(points: &[[f32; 3]], graph: &Graph, filter: Filter) -> Vec<f32> {
+    if filter == Filter::AllPass {
+        return vec![1.0; points.len()];
+    }
+    let pairwise = filter == Filter::Pairwise;
+    let inv_s2 = crate::graph::csr::inv_sigma2(graph.sigma);
+    let mut out: Vec<f32> = (0..graph.len())
+        .into_par_iter()
+        .map(|i| {
+            let row = graph.row(i);
+            let q = points[i];
+            let shifted = !pairwise && graph.degrees[i] <= 0.0;
+            let diff = |j: u32| {
+                let p = points[j as usize];
+                [q[0] - p[0], q[1] - p[1], q[2] - p[2]]
+            };
+            let dot = |d: [f32; 3]| d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            let dmin = if shifted {
+                row.neighbors.iter().map(|&j| dot(diff(j))).fold(3.0e38f32, f32::min)
+            } else {
+                0.0
+            };
+            let mut sum = 0f32;
+            let mut acc = [0f32; 3];
+            for (t, &j) in row.neighbors.iter().enumerate() {
+                let d = diff(j);
+                let d2 = dot(d);
+                let w = if shifted {
+                    (-(d2 - dmin) * inv_s2).exp()
+                } else {
+                    row.weights[t]
+                };
+                if pairwise {
+                    sum += w * d2;
+                } else {
+                    sum += w;
+                    for a in 0..3 {
+                        acc[a] += w * d[a];
+                    }
+                }
+            }
+            if pairwise {
+                sum
+            } else if sum > 0.0 {
+                let r = acc.map(|v| v / sum);
+                dot(r)
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    apply_power(filter, &mut out);
+    out
+}
+
+/// The local variation ‖Σ_j A_ij (x_i − x_j)‖² in f64 from the coordinates and the
+/// graph's neighbour lists, with A = D⁻¹W recomputed in f64 (the precision reference).
+pub fn local_variation_f64(points: &[[f64; 3]], graph: &Graph) -> Vec<f64> {
+    let s2 = f64::from(graph.sigma).powi(2);
+    let inv = if s2 > 0.0 { 1.0 / s2 } else { 1.0 };
+    (0..graph.len())
+        .into_par_iter()
+        .map(|i| {
+            let row = graph.row(i);
+            let q = points[i];
+            let d: Vec<[f64; 3]> = row
+                .neighbors
+                .iter()
+                .map(|&j| {
+                    let p = points[j as usize];
+                    [q[0] - p[0], q[1] - p[1], q[2] - p[2]]
+                })
+                .collect();
+            let d2: Vec<f64> = d.iter().map(|v| v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).collect();
+            let dmin = d2.iter().copied().fold(f64::INFINITY, f64::min);
+            let w: Vec<f64> = d2.iter().map(|&x| (-(x - dmin) * inv).exp()).collect();
+            let total: f64 = w.iter().sum();
+            if total == 0.0 || d.is_empty() {
+                return 0.0;
+            }
+            let mut acc = [0.0; 3];
+            for (v, wi) in d.iter().zip(&w) {
+                for a in 0..3 {
+                    acc[a] += wi * v[a];
+                }
+            }
+            acc.iter().map(|a| (a / total).powi(2)).sum()
+        })
+        .collect()
+}

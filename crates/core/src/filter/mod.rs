@@ -1,0 +1,104 @@
+//! Graph filters and the resampling distributions they give (Chen et al. 2018, §III–IV).
+//!
+//! Implemented so far, on the GPU (`graph_filter.wgsl`) and the CPU:
+//! * `high-pass` — the Haar high-pass I − A with the transition matrix A = D⁻¹W: the local
+//!   variation s_i = ‖Σ_j A_ij (x_i − x_j)‖² (power 2, the paper's) or its norm (power 1).
+//!   Shift and rotation invariant; with auto sigma also scale invariant. Highlights contours.
+//! * `pairwise` — the baseline s_i = Σ_j W_ij ‖x_i − x_j‖².
+//! * `all-pass` — h(A) = I: with coordinates only, the uniform distribution.
+//!
+//! The distribution is π_i = s_i / Σ s. When every score is zero (a perfect line or plane
+//! interior) the distribution falls back to uniform, with a warning; never a NaN.
+
+pub mod cpu;
+pub mod gpu;
+
+use crate::error::{invalid, Result};
+use std::fmt;
+use std::str::FromStr;
+
+/// Which filter scores the points (default: high-pass, power 2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Filter {
+    /// h(A) = I.
+    AllPass,
+    /// Haar high-pass I − D⁻¹W; `power` 2 (the paper's squared norm) or 1 (the norm).
+    HighPass {
+        /// 1 or 2.
+        power: u32,
+    },
+    /// The pairwise local variation baseline.
+    Pairwise,
+}
+
+impl Default for Filter {
+    fn default() -> Self {
+        Self::HighPass { power: 2 }
+    }
+}
+
+impl FromStr for Filter {
+    type Err = crate::Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        Ok(match s {
+            "high-pass" => Self::HighPass { power: 2 },
+            "high-pass:1" => Self::HighPass { power: 1 },
+            "high-pass:2" => Self::HighPass { power: 2 },
+            "pairwise" => Self::Pairwise,
+            "all-pass" => Self::AllPass,
+            _ => return Err(invalid("filter", s, "expected high-pass[:1|:2], pairwise or all-pass")),
+        })
+    }
+}
+
+impl fmt::Display for Filter {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::AllPass => f.write_str("all-pass"),
+            Self::HighPass { power } => write!(f, "high-pass:{power}"),
+            Self::Pairwise => f.write_str("pairwise"),
+        }
+    }
+}
+
+/// Scores to a distribution: π_i = s_i / Σ s (summed in f64), uniform when all are zero.
+pub fn distribution(scores: &[f32]) -> Vec<f32> {
+    let total: f64 = scores.iter().map(|&s| f64::from(s)).sum();
+    if total <= 0.0 || total.is_nan() {
+        if !scores.is_empty() {
+            log::warn!("every score is zero (no contour, e.g. a plane's interior): using the uniform distribution");
+        }
+        #[allow(clippy::cast_possible_truncation, reason = "probabilities in f32")]
+        let u = (1.0 / scores.len().max(1) as f64) as f32;
+        return vec![u; scores.len()];
+    }
+    #[allow(clippy::cast_possible_truncation, reason = "probabilities in f32")]
+    scores.iter().map(|&s| (f64::from(s) / total) as f32).collect()
+}
+
+/// The paper's expected reconstruction error of sampling M points i.i.d. from π for a
+/// feature whose per-point norms are `feature_norm2` (‖f_i‖²): Σ_i (1/π_i − 1) ‖f_i‖² / M
+/// (infinite when a point with a non-zero feature has π_i = 0).
+pub fn expected_error(pi: &[f32], feature_norm2: &[f32], m: usize) -> f64 {
+    let mut e = 0.0;
+    for (&p, &f) in pi.iter().zip(feature_norm2) {
+        if f > 0.0 {
+            if p > 0.0 {
+                e += (1.0 / f64::from(p) - 1.0) * f64::from(f);
+            } else {
+                return f64::INFINITY;
+            }
+        }
+    }
+    e / m.max(1) as f64
+}
+
+/// Applies the power of the high-pass score (the kernels produce squared norms).
+pub(crate) fn apply_power(filter: Filter, scores: &mut [f32]) {
+    if let Filter::HighPass { power: 1 } = filter {
+        for s in scores {
+            *s = s.sqrt();
+        }
+    }
+}

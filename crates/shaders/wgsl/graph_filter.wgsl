@@ -1,0 +1,133 @@
+// graph_filter.wgsl: per-point features of graph filters, on the graph from grid_hash /
+// knn_search (rows and neighbours in cell order).
+// local_variation: the Haar high-pass I - A with the transition matrix A = D^-1 W, in the
+// difference form sum_j A_ij (x_i - x_j) (the textbook x_i - sum_j A_ij x_j cancels badly in
+// f32), with A computed from exp(-(d_ij^2 - d_min^2) / sigma^2) so a row whose weights all
+// underflow still gets a proper average of its nearest points (no 0/0). It writes each row's
+// squared response norm over x, y, z to `score`; mode 1 writes the pairwise baseline
+// sum_j W_ij |x_i - x_j|^2 instead. Loops are charged to a budget and resume in further
+// passes, as the searches do. Mirror: filter::cpu.
+
+// Mirror: layout::FilterParams.
+struct FilterParams {
+    row0: u32,       // first row of the chunk
+    rows: u32,       // rows in the chunk
+    groups_x: u32,   // workgroups along x
+    budget: u32,     // loop iterations per invocation and pass
+    mode: u32,       // 0: local variation (high-pass), 1: pairwise
+    sigma: f32,      // sigma of the graph's weights
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// Resume state of a row: [0] = (phase, next edge, sum of weights bits, d_min bits),
+// [1] = (accumulated vector bits, unused). Phases: 0 start, 1 finding d_min (rows whose
+// stored weights all underflowed), 2 accumulating, 3 done.
+struct FilterState {
+    unfinished: atomic<u32>,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+    rows: array<vec4<u32>>,
+}
+
+@group(0) @binding(0) var<uniform> params: FilterParams;
+@group(0) @binding(1) var<storage, read> xs: array<f32>;               // n, cell order
+@group(0) @binding(2) var<storage, read> ys: array<f32>;               // n
+@group(0) @binding(3) var<storage, read> zs: array<f32>;               // n
+@group(0) @binding(4) var<storage, read> offsets: array<u32>;          // n + 1, global
+@group(0) @binding(5) var<storage, read> edges: array<vec2<u32>>;      // chunk: (j, bits of W)
+@group(0) @binding(6) var<storage, read> degrees: array<f32>;          // n, cell order
+@group(0) @binding(7) var<storage, read_write> score: array<f32>;      // n, cell order
+@group(0) @binding(8) var<storage, read_write> state: FilterState;     // 2 vec4 per row
+
+fn point(i: u32) -> vec3<f32> {
+    return vec3<f32>(xs[i], ys[i], zs[i]);
+}
+
+const PHASE_MIN: u32 = 1u;
+const PHASE_SUM: u32 = 2u;
+const PHASE_DONE: u32 = 3u;
+
+// mode 0: |sum_j A_ij (x_i - x_j)|^2 with A = D^-1 W (local variation, high-pass);
+// mode 1: sum_j W_ij |x_i - x_j|^2 (pairwise).
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn local_variation(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let local = linear_index(gid, params.groups_x);
+    if local >= params.rows {
+        return;
+    }
+    let i = params.row0 + local;
+    let first = offsets[i] - offsets[params.row0];
+    let last = offsets[i + 1u] - offsets[params.row0];
+    let head = state.rows[2u * local];
+    var phase = head.x;
+    if phase == PHASE_DONE {
+        return;
+    }
+    let tail = state.rows[2u * local + 1u];
+    var e = head.y;
+    var sum_w = bitcast<f32>(head.z);
+    var dmin = bitcast<f32>(head.w);
+    var acc = vec3<f32>(bitcast<f32>(tail.x), bitcast<f32>(tail.y), bitcast<f32>(tail.z));
+    let q = point(i);
+    // Stored weights serve unless all of the row's underflowed (degree 0): then weights are
+    // recomputed shifted by the row's smallest squared distance, exp(-(d^2 - d_min^2) / s^2).
+    let shifted = params.mode == 0u && !(degrees[i] > 0.0);
+    if phase == 0u {
+        e = first;
+        sum_w = 0.0;
+        acc = vec3<f32>(0.0);
+        dmin = 3.0e38;
+        phase = select(PHASE_SUM, PHASE_MIN, shifted);
+    }
+    let s = params.sigma;
+    var k2 = 1.0;
+    if s > 0.0 && s * s > 0.0 && s * s < 3.0e38 {
+        k2 = 1.0 / (s * s);
+    }
+    var left = params.budget;
+    loop {
+        if phase == PHASE_MIN && e >= last {
+            phase = PHASE_SUM;
+            e = first;
+        }
+        if phase == PHASE_SUM && e >= last {
+            break;
+        }
+        if left == 0u {
+            state.rows[2u * local] = vec4<u32>(phase, e, bitcast<u32>(sum_w), bitcast<u32>(dmin));
+            state.rows[2u * local + 1u] = vec4<u32>(bitcast<u32>(acc.x), bitcast<u32>(acc.y), bitcast<u32>(acc.z), 0u);
+            atomicAdd(&state.unfinished, 1u);
+            return;
+        }
+        left = left - 1u;
+        let edge = edges[e];
+        let diff = q - point(edge.x);
+        let d2 = dot(diff, diff);
+        e = e + 1u;
+        if phase == PHASE_MIN {
+            dmin = min(dmin, d2);
+            continue;
+        }
+        var w = bitcast<f32>(edge.y);
+        if shifted {
+            w = exp(-(d2 - dmin) * k2);
+        }
+        if params.mode == 0u {
+            sum_w = sum_w + w;
+            acc = acc + w * diff;
+        } else {
+            sum_w = sum_w + w * d2;
+        }
+    }
+    var out = 0.0;
+    if params.mode == 1u {
+        out = sum_w;
+    } else if sum_w > 0.0 {
+        let r = acc / sum_w;
+        out = dot(r, r);
+    }
+    score[i] = out;
+    state.rows[2u * local] = vec4<u32>(PHASE_DONE, 0u, 0u, 0u);
+}

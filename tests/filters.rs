@@ -1,0 +1,229 @@
+//! Graph filters: GPU against the CPU mirror and an f64 oracle, and the paper's examples.
+
+use crate::common::gpu;
+use pcresample::filter::{self, cpu::local_variation_f64, Filter};
+use pcresample::generate::{generate, Scene, SplitMix};
+use pcresample::gpu::build_graph_gpu;
+use pcresample::{cpu, GraphConfig, GraphKind, PointCloud};
+
+const FILTERS: [Filter; 3] = [
+    Filter::HighPass { power: 2 },
+    Filter::HighPass { power: 1 },
+    Filter::Pairwise,
+];
+
+/// Largest relative difference, ignoring scores below `floor` (near-zero local variation
+/// is all cancellation).
+fn max_rel(a: &[f32], b: &[f64], floor: f64) -> f64 {
+    a.iter()
+        .zip(b)
+        .filter(|(_, &y)| y > floor)
+        .map(|(&x, &y)| (f64::from(x) - y).abs() / y)
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn gpu_scores_match_cpu_and_f64() {
+    let Some(ctx) = gpu() else { return };
+    let pts = generate(Scene::City, 100_000, 2);
+    let cloud = PointCloud::from_f64(&pts).expect("finite");
+    let config = GraphConfig::default();
+    let g = build_graph_gpu(&ctx, &cloud, &config).expect("gpu graph");
+    let cpu_graph = cpu::build_graph(&cloud, &config).expect("cpu graph");
+    let local: Vec<[f64; 3]> = cloud.positions().iter().map(|p| p.map(f64::from)).collect();
+    let exact = local_variation_f64(&local, &cpu_graph);
+    let mean = exact.iter().sum::<f64>() / exact.len() as f64;
+    for f in FILTERS {
+        let on_gpu = filter::gpu::scores(&g, f).expect("gpu scores");
+        let on_cpu = filter::cpu::scores(cloud.positions(), &cpu_graph, f);
+        let as_f64: Vec<f64> = on_cpu.iter().map(|&v| f64::from(v)).collect();
+        let rel = max_rel(
+            &on_gpu,
+            &as_f64,
+            1e-3 * as_f64.iter().sum::<f64>() / as_f64.len() as f64,
+        );
+        // Measured: about 2e-6 on lavapipe (exp and division differ in the last bits).
+        assert!(rel < 1e-4, "{f}: GPU vs CPU max relative difference {rel:e}");
+        if f == (Filter::HighPass { power: 2 }) {
+            let rel64 = max_rel(&on_cpu, &exact, 1e-3 * mean);
+            // The difference form keeps f32 within ~1e-5 of f64 on recentred coordinates.
+            assert!(rel64 < 1e-3, "f32 vs f64 max relative error {rel64:e}");
+        }
+    }
+}
+
+fn scores_of(points: &[[f64; 3]], k: u32, f: Filter) -> Vec<f32> {
+    let cloud = PointCloud::from_f64(points).expect("finite");
+    let config = GraphConfig {
+        kind: GraphKind::knn(k),
+        ..Default::default()
+    };
+    let graph = cpu::build_graph(&cloud, &config).expect("graph");
+    filter::cpu::scores(cloud.positions(), &graph, f)
+}
+
+fn top(scores: &[f32], m: usize) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..scores.len()).collect();
+    idx.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
+    idx.truncate(m);
+    idx
+}
+
+#[test]
+fn line_endpoints_stand_out() {
+    let pts: Vec<[f64; 3]> = (0..500)
+        .map(f64::from)
+        .map(|t| [t * 0.01, t * 0.02, -t * 0.005])
+        .collect();
+    let s = scores_of(&pts, 10, Filter::default());
+    let mut t = top(&s, 2);
+    t.sort_unstable();
+    assert_eq!(t, vec![0, 499], "the two endpoints have the largest scores");
+    let interior = s[20..480].iter().fold(0f32, |m, &v| m.max(v));
+    assert!(
+        interior < 1e-6 * s[0],
+        "interior points are ~0 ({interior:e} vs {:e})",
+        s[0]
+    );
+}
+
+#[test]
+fn polyline_corner_and_ends_stand_out() {
+    let mut pts: Vec<[f64; 3]> = (0..300).map(|i| [f64::from(i) * 0.01, 0.0, 0.0]).collect();
+    pts.extend((1..300).map(|i| [2.99, f64::from(i) * 0.01, 0.0]));
+    let s = scores_of(&pts, 10, Filter::default());
+    let t = top(&s, 12);
+    assert!(
+        t.contains(&0) && t.contains(&(pts.len() - 1)),
+        "both ends in the top 12: {t:?}"
+    );
+    assert!(
+        t.iter().any(|&i| (295..305).contains(&i)),
+        "the corner in the top 12: {t:?}"
+    );
+}
+
+/// Points on the unit cube's surface on a regular grid, with their class: 0 face, 1 edge,
+/// 2 vertex.
+fn cube_grid(per_side: usize) -> (Vec<[f64; 3]>, Vec<u8>) {
+    let mut pts = Vec::new();
+    let mut class = Vec::new();
+    let m = per_side - 1;
+    for x in 0..per_side {
+        for y in 0..per_side {
+            for z in 0..per_side {
+                let on = [x, y, z].iter().filter(|&&c| c == 0 || c == m).count();
+                if on >= 1 {
+                    pts.push([x, y, z].map(|c| c as f64 / m as f64));
+                    class.push((on - 1) as u8);
+                }
+            }
+        }
+    }
+    (pts, class)
+}
+
+#[test]
+fn cube_vertices_over_edges_over_faces_and_pairwise_is_worse() {
+    let (pts, class) = cube_grid(30);
+    let hp = scores_of(&pts, 10, Filter::default());
+    let mean = |c: u8, s: &[f32]| {
+        let v: Vec<f64> = s
+            .iter()
+            .zip(&class)
+            .filter(|(_, &k)| k == c)
+            .map(|(&x, _)| f64::from(x))
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    assert!(
+        mean(2, &hp) > mean(1, &hp) && mean(1, &hp) > 10.0 * mean(0, &hp),
+        "vertex > edge > face"
+    );
+    // Precision of each score's top set against the true edge points (edges and vertices).
+    let truth = class.iter().filter(|&&c| c >= 1).count();
+    let precision = |s: &[f32]| top(s, truth).iter().filter(|&&i| class[i] >= 1).count() as f64 / truth as f64;
+    let pw = scores_of(&pts, 10, Filter::Pairwise);
+    let (p_hp, p_pw) = (precision(&hp), precision(&pw));
+    assert!(p_hp > 0.9, "high-pass finds the edges: precision {p_hp:.3}");
+    assert!(
+        p_hp > p_pw + 0.2,
+        "pairwise separates the edges much worse: {p_hp:.3} vs {p_pw:.3}"
+    );
+}
+
+#[test]
+fn circle_and_sphere_have_no_contour() {
+    let circle: Vec<[f64; 3]> = (0..2000)
+        .map(|i| f64::from(i) * std::f64::consts::TAU / 2000.0)
+        .map(|t| [t.cos(), t.sin(), 0.0])
+        .collect();
+    let s = scores_of(&circle, 10, Filter::default());
+    let (lo, hi) = s.iter().fold((f32::MAX, 0f32), |(a, b), &v| (a.min(v), b.max(v)));
+    assert!(hi <= lo * 1.01, "circle: constant scores ({lo:e}..{hi:e})");
+    // A Fibonacci sphere: evenly spread. A kNN cut would split its rings of neighbours
+    // unevenly; the paper's radius graph keeps neighbourhoods symmetric.
+    let n = 5_000;
+    let sphere: Vec<[f64; 3]> = (0..n)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let r = (1.0 - z * z).sqrt();
+            let phi = i as f64 * std::f64::consts::PI * (3.0 - 5f64.sqrt());
+            [r * phi.cos(), r * phi.sin(), z]
+        })
+        .collect();
+    let cloud = PointCloud::from_f64(&sphere).expect("finite");
+    let spacing = (4.0 * std::f64::consts::PI / n as f64).sqrt() as f32;
+    let config = GraphConfig {
+        kind: GraphKind::radius(8.0 * spacing),
+        ..Default::default()
+    };
+    let graph = cpu::build_graph(&cloud, &config).expect("graph");
+    let s = filter::cpu::scores(cloud.positions(), &graph, Filter::default());
+    let mean = s.iter().map(|&v| f64::from(v)).sum::<f64>() / n as f64;
+    let sd = (s.iter().map(|&v| (f64::from(v) - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
+    assert!(sd < 0.05 * mean, "sphere: scores near constant (cv {:.3})", sd / mean);
+}
+
+#[test]
+fn high_pass_distribution_is_invariant() {
+    let base = generate(Scene::City, 20_000, 6);
+    let pi0 = filter::distribution(&scores_of(&base, 10, Filter::default()));
+    let (s, c) = 0.8f64.sin_cos();
+    for (scale, rot, shift) in [
+        (1.0, false, [5e5, 4e6, 100.0]),
+        (1.0, true, [0.0; 3]),
+        (25.0, false, [0.0; 3]),
+    ] {
+        let moved: Vec<[f64; 3]> = base
+            .iter()
+            .map(|p| {
+                let (x, y) = if rot {
+                    (c * p[0] - s * p[1], s * p[0] + c * p[1])
+                } else {
+                    (p[0], p[1])
+                };
+                [x * scale + shift[0], y * scale + shift[1], p[2] * scale + shift[2]]
+            })
+            .collect();
+        let pi = filter::distribution(&scores_of(&moved, 10, Filter::default()));
+        let l1: f64 = pi
+            .iter()
+            .zip(&pi0)
+            .map(|(&a, &b)| (f64::from(a) - f64::from(b)).abs())
+            .sum();
+        assert!(l1 < 1e-2, "scale {scale} rotation {rot}: L1 distance of pi {l1:e}");
+    }
+}
+
+#[test]
+fn all_zero_scores_fall_back_to_uniform() {
+    let pi = filter::distribution(&[0.0; 8]);
+    assert!(pi.iter().all(|&p| p == 0.125));
+    let mut r = SplitMix::new(1);
+    let s: Vec<f32> = (0..100).map(|_| r.unit() as f32).collect();
+    let pi = filter::distribution(&s);
+    assert!((pi.iter().map(|&p| f64::from(p)).sum::<f64>() - 1.0).abs() < 1e-5);
+    let e = filter::expected_error(&pi, &s, 10);
+    assert!(e.is_finite() && e > 0.0);
+}
