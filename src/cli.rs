@@ -33,9 +33,9 @@ struct Cli {
 
 #[derive(clap::Args, Clone)]
 struct GraphArgs {
-    /// Neighbour graph: knn:K (default knn:10) or radius:T[,MAX].
-    #[arg(long, default_value = "knn:10")]
-    graph: GraphKind,
+    /// Neighbour graph: knn:K or radius:T[,MAX] (default knn:10; demo: knn:48).
+    #[arg(long)]
+    graph: Option<GraphKind>,
     /// Sigma of the weights: auto (mean edge length) or a number.
     #[arg(long, default_value = "auto")]
     sigma: Sigma,
@@ -50,14 +50,22 @@ struct GraphArgs {
 
 #[derive(Subcommand)]
 enum Command {
-    /// The built-in default: the neighbour graph of a generated city block.
+    /// The built-in default: resample a generated city block at 2% uniformly and with the
+    /// high-pass graph filter, compare how many chosen points lie on building edges, and
+    /// write both samples as PLY.
     Demo {
         /// Points of the generated scene.
         #[arg(long, default_value_t = 300_000)]
         points: usize,
-        /// Seed of the scene.
+        /// Seed of the scene and of the sampler.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Share of the points to keep.
+        #[arg(long, default_value_t = 0.02)]
+        ratio: f64,
+        /// Folder for uniform.ply and high-pass.ply.
+        #[arg(long, default_value = "pcresample-demo")]
+        out: PathBuf,
         #[command(flatten)]
         args: GraphArgs,
     },
@@ -124,7 +132,13 @@ pub(crate) fn try_main() -> Result<()> {
         .format_timestamp(None)
         .init();
     match cli.command {
-        Command::Demo { points, seed, args } => demo(points, seed, &args, cli.quiet),
+        Command::Demo {
+            points,
+            seed,
+            ratio,
+            out,
+            args,
+        } => demo(points, seed, ratio, &out, &args, cli.quiet),
         Command::Bench {
             input,
             stage,
@@ -164,7 +178,7 @@ pub(crate) fn try_main() -> Result<()> {
 
 fn config(args: &GraphArgs) -> GraphConfig {
     GraphConfig {
-        kind: args.graph,
+        kind: args.graph.unwrap_or_default(),
         sigma: args.sigma,
     }
 }
@@ -181,47 +195,92 @@ fn open_engine(choice: DeviceChoice, quiet: bool) -> Result<Engine> {
     Ok(engine)
 }
 
-fn demo(points: usize, seed: u64, args: &GraphArgs, quiet: bool) -> Result<()> {
+fn demo(points: usize, seed: u64, ratio: f64, out: &std::path::Path, args: &GraphArgs, quiet: bool) -> Result<()> {
+    use pcresample::filter::Filter;
+    use pcresample::pipeline::{resample, ResampleConfig};
+    use pcresample::sample::{SampleRequest, SamplerKind};
+    anyhow::ensure!(ratio > 0.0 && ratio <= 1.0, "--ratio must be in (0, 1]");
     let engine = open_engine(args.device, quiet)?;
     let t0 = Instant::now();
-    let cloud = PointCloud::from_f64(&generate(Scene::City, points, seed))?;
+    let world = generate(Scene::City, points, seed);
+    let cloud = PointCloud::from_f64(&world)?;
+    // Ground truth: points within 0.25 m of a building edge (the scene is ~100 m across).
+    let tol = 0.25;
+    let on_edge: Vec<bool> = world
+        .iter()
+        .map(|&p| pcresample::generate::city_edge_distance(p) < tol)
+        .collect();
+    let edge_share = on_edge.iter().filter(|&&e| e).count() as f64 / points.max(1) as f64;
     let t_gen = t0.elapsed().as_secs_f64();
-    let config = config(args);
-    let t1 = Instant::now();
-    let graph = pcresample::build_graph(&engine, &cloud, &config)?;
-    let t_graph = t1.elapsed().as_secs_f64();
-    let degrees = &graph.degrees;
-    let mean_degree = degrees.iter().map(|&d| f64::from(d)).sum::<f64>() / degrees.len().max(1) as f64;
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "a positive count"
+    )]
+    let m = ((points as f64 * ratio).round() as usize).max(1);
+    std::fs::create_dir_all(out).with_context(|| out.display().to_string())?;
+    // Randomly placed points jitter the local variation of flat parts; 48 neighbours average
+    // that out and let the edges stand out (10 do not), at any density.
+    let graph = GraphConfig {
+        kind: args.graph.unwrap_or(GraphKind::knn(48)),
+        sigma: args.sigma,
+    };
+    let mut runs = Vec::new();
+    for (name, kind, filter) in [
+        ("uniform", SamplerKind::Uniform, Filter::AllPass),
+        ("high-pass", SamplerKind::Distinct, Filter::HighPass { power: 2 }),
+        ("high-pass-top", SamplerKind::Top, Filter::HighPass { power: 2 }),
+    ] {
+        let config = ResampleConfig {
+            graph,
+            filter,
+            request: SampleRequest::new(kind, m, seed),
+        };
+        let r = resample(&engine, &cloud, &config)?;
+        let hits = r.sample.indices.iter().filter(|&&i| on_edge[i as usize]).count();
+        let file = out.join(format!("{name}.ply"));
+        pcresample::io::ply::write_sample(&file, &cloud, &r.sample, &r.scores)?;
+        runs.push(json!({
+            "name": name, "sampler": kind.to_string(), "filter": filter.to_string(), "points_out": m,
+            "on_edges": hits, "on_edges_share": hits as f64 / m as f64, "sigma": r.sigma,
+            "file": file.display().to_string(),
+            "seconds": { "graph": r.seconds.graph, "filter": r.seconds.filter, "sample": r.seconds.sample },
+        }));
+    }
     let summary = json!({
-        "command": "demo",
-        "scene": "city",
-        "points": cloud.len(),
-        "seed": seed,
-        "graph": config.kind.to_string(),
-        "sigma_rule": config.sigma.to_string(),
-        "sigma": graph.sigma,
-        "edges": graph.edge_count(),
-        "mean_weighted_degree": mean_degree,
-        "device": engine.describe(),
-        "seconds": { "generate": t_gen, "graph": t_graph },
+        "command": "demo", "scene": "city", "points_in": cloud.len(), "points_out": m, "ratio": ratio,
+        "seed": seed, "graph": graph.kind.to_string(), "sigma_rule": args.sigma.to_string(),
+        "edge_tolerance_m": tol, "edge_share_of_scene": edge_share, "device": engine.describe(),
+        "seconds_generate": t_gen, "runs": runs,
     });
     if args.json {
         println!("{summary}");
-    } else {
-        println!(
-            "demo: city scene, {} points (seed {seed}) -> {} graph: {} edges, sigma {:.4} (auto = mean edge length), \
-             mean weighted degree {:.3}; device {}; generate {:.2} s, graph {:.2} s",
-            cloud.len(),
-            config.kind,
-            graph.edge_count(),
-            graph.sigma,
-            mean_degree,
-            engine.describe(),
-            t_gen,
-            t_graph
-        );
-        println!("(filters, sampling and PLY output of the resampled scene arrive with the next pipeline stages)");
+        return Ok(());
     }
+    println!(
+        "demo: city block, {} points (seed {seed}); {:.1}% of them lie within {tol} m of a building edge",
+        cloud.len(),
+        100.0 * edge_share
+    );
+    for r in &runs {
+        println!(
+            "  {:>9}: {} points kept, {} on edges ({:.1}%), graph {:.2} s, filter {:.2} s, sample {:.2} s -> {}",
+            r["name"].as_str().unwrap_or(""),
+            m,
+            r["on_edges"],
+            100.0 * r["on_edges_share"].as_f64().unwrap_or(0.0),
+            r["seconds"]["graph"].as_f64().unwrap_or(0.0),
+            r["seconds"]["filter"].as_f64().unwrap_or(0.0),
+            r["seconds"]["sample"].as_f64().unwrap_or(0.0),
+            r["file"].as_str().unwrap_or("")
+        );
+    }
+    println!(
+        "summary: {} in, {m} out, graph {}, filters all-pass / high-pass:2, samplers uniform / distinct / top, seed {seed}, device {}",
+        cloud.len(),
+        graph.kind,
+        engine.describe()
+    );
     Ok(())
 }
 

@@ -2,6 +2,7 @@
 
 #![allow(clippy::cast_possible_truncation, reason = "test arithmetic on small, known values")]
 
+mod cli;
 mod common;
 mod filters;
 mod gpu_vs_cpu;

@@ -140,8 +140,8 @@ fn cube_face_point(r: &mut SplitMix, lo: [f64; 3], hi: [f64; 3]) -> [f64; 3] {
     p
 }
 
-/// Ground with a street, and box buildings (walls and flat roofs), about 100 m across.
-fn city(r: &mut SplitMix, n: usize) -> Vec<[f64; 3]> {
+/// The buildings of the city scene: (lower corner, upper corner) of each box.
+pub fn city_boxes() -> Vec<([f64; 3], [f64; 3])> {
     let mut layout = SplitMix::new(7);
     let mut boxes = Vec::new();
     for bx in 0..4 {
@@ -154,6 +154,32 @@ fn city(r: &mut SplitMix, n: usize) -> Vec<[f64; 3]> {
             boxes.push(([x0, y0, 0.0], [x0 + w, y0 + d, h]));
         }
     }
+    boxes
+}
+
+/// Distance from p to the nearest edge of a city building (the 12 edges of each box,
+/// including where walls meet the ground): the ground truth of the contours.
+pub fn city_edge_distance(p: [f64; 3]) -> f64 {
+    let mut best = f64::INFINITY;
+    for (lo, hi) in city_boxes() {
+        for axis in 0..3 {
+            // Edges parallel to `axis`: the other two coordinates at a corner of the box.
+            let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+            let along = p[axis].clamp(lo[axis], hi[axis]) - p[axis];
+            for ca in [lo[a], hi[a]] {
+                for cb in [lo[b], hi[b]] {
+                    let d = (along * along + (p[a] - ca).powi(2) + (p[b] - cb).powi(2)).sqrt();
+                    best = best.min(d);
+                }
+            }
+        }
+    }
+    best
+}
+
+/// Ground with a street, and box buildings (walls and flat roofs), about 100 m across.
+fn city(r: &mut SplitMix, n: usize) -> Vec<[f64; 3]> {
+    let boxes = city_boxes();
     let ground_share = 0.35;
     (0..n)
         .map(|_| {

@@ -160,3 +160,40 @@ fn decode(b: &[u8], ty: &str, big: bool) -> f64 {
         _ => f64::from_le_bytes(a),
     }
 }
+
+/// Writes the chosen points of `cloud` as binary little-endian PLY: x, y, z in the input's
+/// frame (double), then score, weight (1 / (M π_i)), multiplicity and index (the point's
+/// index in the input). Written to a temporary file, then renamed: a failed write never
+/// leaves a partial file.
+pub fn write_sample(
+    path: &Path,
+    cloud: &crate::points::PointCloud,
+    sample: &crate::sample::Sample,
+    scores: &[f32],
+) -> Result<()> {
+    use std::io::Write as _;
+    let header = format!(
+        "ply\nformat binary_little_endian 1.0\ncomment written by pcresample\nelement vertex {}\n\
+         property double x\nproperty double y\nproperty double z\nproperty float score\n\
+         property float weight\nproperty uint multiplicity\nproperty uint index\nend_header\n",
+        sample.indices.len()
+    );
+    let mut bytes = header.into_bytes();
+    for (k, &i) in sample.indices.iter().enumerate() {
+        let p = cloud.world(i as usize);
+        for c in p {
+            bytes.extend_from_slice(&c.to_le_bytes());
+        }
+        bytes.extend_from_slice(&scores[i as usize].to_le_bytes());
+        bytes.extend_from_slice(&sample.weight[k].to_le_bytes());
+        bytes.extend_from_slice(&sample.multiplicity[k].to_le_bytes());
+        bytes.extend_from_slice(&i.to_le_bytes());
+    }
+    let tmp = path.with_extension("ply.partial");
+    let mut f = std::fs::File::create(&tmp).map_err(|e| bad(&tmp, e))?;
+    f.write_all(&bytes).map_err(|e| bad(&tmp, e))?;
+    f.sync_all().map_err(|e| bad(&tmp, e))?;
+    drop(f);
+    std::fs::rename(&tmp, path).map_err(|e| bad(path, e))?;
+    Ok(())
+}

@@ -1,0 +1,81 @@
+//! The `pcresample` binary end to end: demo, generate, bench, and its errors.
+
+use std::process::Command;
+
+fn pcresample() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pcresample"))
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("pcresample-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+#[test]
+fn demo_runs_and_high_pass_finds_more_edges() {
+    let out = temp_dir("demo");
+    let o = pcresample()
+        .args(["-q", "demo", "--points", "40000", "--device", "cpu", "--json", "--out"])
+        .arg(&out)
+        .output()
+        .expect("run");
+    assert!(
+        o.status.success(),
+        "demo failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    let runs = v["runs"].as_array().expect("runs");
+    let share = |name: &str| {
+        runs.iter().find(|r| r["name"] == name).expect("run")["on_edges_share"]
+            .as_f64()
+            .expect("share")
+    };
+    assert!(
+        share("high-pass") > 1.5 * share("uniform"),
+        "high-pass keeps more edge points: {v}"
+    );
+    for r in runs {
+        let file = r["file"].as_str().expect("file");
+        let pts = pcresample::io::read_points(std::path::Path::new(file)).expect("own reader opens the output");
+        assert_eq!(pts.len() as u64, r["points_out"].as_u64().expect("count"), "{file}");
+    }
+}
+
+#[test]
+fn generate_then_bench_a_file() {
+    let dir = temp_dir("bench");
+    let file = dir.join("cube.f32");
+    let o = pcresample()
+        .args(["-q", "generate", "cube", "--points", "3000", "-o"])
+        .arg(&file)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = pcresample()
+        .args(["bench", "--paths", "cpu", "--repeat", "1", "--json"])
+        .arg(&file)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(v["results"][0]["points"], 3000);
+}
+
+#[test]
+fn errors_name_the_problem_and_exit_codes_differ() {
+    let o = pcresample()
+        .args(["bench", "/no/such/file.ply", "--paths", "cpu"])
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("/no/such/file.ply"), "names the file: {err}");
+    let o = pcresample().args(["demo", "--graph", "knn:0"]).output().expect("run");
+    assert_eq!(o.status.code(), Some(2), "a bad argument is a usage error");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("k must be 1 to 64"));
+    let o = pcresample().args(["frobnicate"]).output().expect("run");
+    assert_eq!(o.status.code(), Some(2));
+}
