@@ -4,7 +4,8 @@
 //! "Fast Resampling of 3D Point Clouds via Graphs", IEEE TSP 2018), in Rust on wgpu.
 //!
 //! This facade re-exports the public API of `pcresample-core`. The pipeline runs
-//! read -> graph -> filter -> score -> sample; today the graph stage is in place:
+//! read -> graph -> filter -> score -> sample ([`pipeline::resample`] does it in one call);
+//! the graph on its own:
 //!
 //! ```
 //! use pcresample::{build_graph, generate, DeviceChoice, Engine, GraphConfig, GraphKind, PointCloud};
