@@ -340,15 +340,7 @@ fn bench(
         }
         let n = cloud.len();
         let mut row = json!({ "input": name, "points": n, "graph": config.kind.to_string() });
-        let best = |f: &mut dyn FnMut() -> Result<()>| -> Result<f64> {
-            let mut best = f64::INFINITY;
-            for _ in 0..repeat.max(1) {
-                let t = Instant::now();
-                f()?;
-                best = best.min(t.elapsed().as_secs_f64());
-            }
-            Ok(best)
-        };
+        let best = |f: &mut dyn FnMut() -> Result<()>| best_of(repeat, f);
         if run_cpu {
             let t = best(&mut || cpu::build_graph(cloud, &config).map(|_| ()).map_err(Into::into))?;
             row["cpu_seconds"] = json!(t);
@@ -425,15 +417,7 @@ fn bench_sample(repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
             SamplerKind::Top,
         ] {
             let req = SampleRequest::new(kind, n / 20, 1);
-            let best = |f: &mut dyn FnMut() -> Result<()>| -> Result<f64> {
-                let mut best = f64::INFINITY;
-                for _ in 0..repeat.max(1) {
-                    let t = Instant::now();
-                    f()?;
-                    best = best.min(t.elapsed().as_secs_f64());
-                }
-                Ok(best)
-            };
+            let best = |f: &mut dyn FnMut() -> Result<()>| best_of(repeat, f);
             let gpu_s = best(&mut || sample_gpu(&ctx, &w, &req).map(|_| ()).map_err(Into::into))?;
             let cpu_s = best(&mut || sample_cpu(&w, &req).map(|_| ()).map_err(Into::into))?;
             let row = json!({
@@ -453,4 +437,15 @@ fn bench_sample(repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Best wall time of `repeat` runs of `f` (at least one).
+fn best_of(repeat: usize, f: &mut dyn FnMut() -> Result<()>) -> Result<f64> {
+    let mut best = f64::INFINITY;
+    for _ in 0..repeat.max(1) {
+        let t = Instant::now();
+        f()?;
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    Ok(best)
 }

@@ -227,3 +227,103 @@ fn all_zero_scores_fall_back_to_uniform() {
     let e = filter::expected_error(&pi, &s, 10);
     assert!(e.is_finite() && e > 0.0);
 }
+
+#[test]
+fn low_pass_and_polynomial_match_cpu() {
+    use pcresample::filter::{Operator, Polynomial};
+    let Some(ctx) = gpu() else { return };
+    let cloud = PointCloud::from_f64(&generate(Scene::City, 30_000, 8)).expect("finite");
+    let config = GraphConfig::default();
+    let g = build_graph_gpu(&ctx, &cloud, &config).expect("gpu graph");
+    let c = cpu::build_graph(&cloud, &config).expect("cpu graph");
+    let mut filters = vec![Filter::LowPass];
+    for op in [
+        Operator::Weights,
+        Operator::Transition,
+        Operator::Normalized,
+        Operator::Laplacian,
+    ] {
+        filters.push(Filter::Polynomial(
+            Polynomial::new(&[0.5, -1.0, 0.25, 0.1, -0.05], op).expect("taps"),
+        ));
+    }
+    for f in filters {
+        let a = filter::gpu::scores(&g, f).expect("gpu");
+        let b = filter::cpu::scores(cloud.positions(), &c, f);
+        let b64: Vec<f64> = b.iter().map(|&v| f64::from(v)).collect();
+        let mean = b64.iter().sum::<f64>() / b64.len() as f64;
+        let rel = max_rel(&a, &b64, 1e-3 * mean);
+        assert!(rel < 1e-4, "{f}: GPU vs CPU max relative difference {rel:e}");
+    }
+}
+
+#[test]
+fn polynomial_one_minus_transition_is_the_high_pass() {
+    use pcresample::filter::{Operator, Polynomial};
+    let pts = generate(Scene::Hinge, 5_000, 9);
+    let cloud = PointCloud::from_f64(&pts).expect("finite");
+    let graph = cpu::build_graph(&cloud, &GraphConfig::default()).expect("graph");
+    let hp = filter::cpu::scores(cloud.positions(), &graph, Filter::default());
+    let poly = Filter::Polynomial(Polynomial::new(&[1.0, -1.0], Operator::Transition).expect("taps"));
+    let p = filter::cpu::scores(cloud.positions(), &graph, poly);
+    let hp64: Vec<f64> = hp.iter().map(|&v| f64::from(v)).collect();
+    let mean = hp64.iter().sum::<f64>() / hp64.len() as f64;
+    // (I - A) X in the textbook form cancels; agreement is what f32 allows, far from exact.
+    let top_hp = top(&hp, 250);
+    let top_p = top(&p, 250);
+    let common = top_hp.iter().filter(|i| top_p.contains(i)).count();
+    assert!(common > 225, "same top 5%: {common} of 250");
+    assert!(max_rel(&p, &hp64, 0.5 * mean) < 0.05);
+}
+
+#[test]
+fn low_pass_denoises_a_noisy_sphere() {
+    let Some(ctx) = gpu() else { return };
+    // An evenly spread (Fibonacci) unit sphere with 1% radial noise: the paper's low-pass
+    // F = I + D^-1/2 W D^-1/2 keeps the scale where degrees are even, as here.
+    let mut r = SplitMix::new(10);
+    let n = 20_000;
+    let pts: Vec<[f64; 3]> = (0..n)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let rho = (1.0 - z * z).sqrt();
+            let phi = i as f64 * std::f64::consts::PI * (3.0 - 5f64.sqrt());
+            let s = 1.0 + 0.01 * r.normal();
+            [rho * phi.cos() * s, rho * phi.sin() * s, z * s]
+        })
+        .collect();
+    let cloud = PointCloud::from_f64(&pts).expect("finite");
+    let spacing = (4.0 * std::f64::consts::PI / n as f64).sqrt() as f32;
+    let config = GraphConfig {
+        kind: GraphKind::radius(4.0 * spacing),
+        ..Default::default()
+    };
+    let g = build_graph_gpu(&ctx, &cloud, &config).expect("gpu");
+    let denoised = filter::gpu::denoise(&g).expect("denoise");
+    let c = cpu::build_graph(&cloud, &config).expect("cpu");
+    let denoised_cpu = filter::cpu::denoise(cloud.positions(), &c);
+    let origin = cloud.origin();
+    let radius_sd = |p: &[[f32; 3]]| {
+        let r: Vec<f64> = p
+            .iter()
+            .map(|q| {
+                (0..3)
+                    .map(|a| (f64::from(q[a]) + origin[a]).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .collect();
+        let m = r.iter().sum::<f64>() / r.len() as f64;
+        (r.iter().map(|v| (v - m).powi(2)).sum::<f64>() / r.len() as f64).sqrt()
+    };
+    let (before, after) = (radius_sd(cloud.positions()), radius_sd(&denoised));
+    // Measured: 0.00997 -> 0.00865 (one application of (I + A_norm) / 2 halves the weight of
+    // each point itself; repeated application or a wider graph smooths more).
+    assert!(after < 0.92 * before, "radial noise {before:.5} -> {after:.5}");
+    let worst = denoised
+        .iter()
+        .zip(&denoised_cpu)
+        .map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).abs()).fold(0f32, f32::max))
+        .fold(0f32, f32::max);
+    assert!(worst < 1e-5, "GPU and CPU denoised clouds differ by {worst:e}");
+}

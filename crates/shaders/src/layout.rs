@@ -172,6 +172,28 @@ pub struct FilterParams {
     pub _pad1: u32,
 }
 
+/// Mirror of `MatvecParams` (graph_matvec.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct MatvecParams {
+    /// First row of the chunk.
+    pub row0: u32,
+    /// Rows in the chunk (add_squares: points).
+    pub rows: u32,
+    /// Workgroups along x.
+    pub groups_x: u32,
+    /// Longest row computed.
+    pub budget: u32,
+    /// The operator: 0 W, 1 transition, 2 normalised, 3 Laplacian, 4 transition high-pass.
+    pub op: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Horner coefficient of x.
+    pub h: f32,
+    /// add_squares: the weight.
+    pub weight: f32,
+}
+
 /// Bytes of one row of `FilterState`.
 pub const FILTER_STATE_ROW_BYTES: u64 = 32;
 

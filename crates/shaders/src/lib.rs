@@ -89,6 +89,13 @@ pub const GRAPH_FILTER: ShaderSpec = ShaderSpec {
     entry_points: &["local_variation"],
 };
 
+/// Sparse matrix-vector products with the graph shift operators (polynomial filters).
+pub const GRAPH_MATVEC: ShaderSpec = ShaderSpec {
+    name: "graph_matvec",
+    source: wgsl!("common", "graph_matvec"),
+    entry_points: &["matvec", "row_norms", "add_squares"],
+};
+
 /// The hierarchical CDF of a sampling distribution.
 pub const CDF: ShaderSpec = ShaderSpec {
     name: "cdf",
@@ -113,6 +120,7 @@ pub const ALL: &[ShaderSpec] = &[
     RADIUS_SEARCH,
     GRAPH_WEIGHTS,
     GRAPH_FILTER,
+    GRAPH_MATVEC,
     CDF,
     SAMPLE,
 ];

@@ -111,6 +111,11 @@ macro_rules! check_layout {
 #[test]
 fn layouts_match_wgsl() {
     check_layout!(
+        "graph_matvec",
+        MatvecParams,
+        [row0, rows, groups_x, budget, op, _pad0, h, weight]
+    );
+    check_layout!(
         "graph_filter",
         FilterParams,
         [row0, rows, groups_x, budget, mode, sigma, _pad0, _pad1]

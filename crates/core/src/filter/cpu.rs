@@ -1,12 +1,22 @@
 //! CPU mirror of graph_filter.wgsl on a [`Graph`] in input order (the same formulas in
 //! f32), and an f64 oracle of the local variation straight from the coordinates.
 
-use super::{apply_power, Filter};
+use super::{apply_power, ops, Filter, Operator, Polynomial};
 use crate::graph::Graph;
 use rayon::prelude::*;
 
 /// Scores of every point (input order). Mirror of `local_variation`.
 pub fn scores(points: &[[f32; 3]], graph: &Graph, filter: Filter) -> Vec<f32> {
+    match filter {
+        Filter::LowPass => return ops::low_pass_row_norms_cpu(graph).into_iter().map(f32::sqrt).collect(),
+        Filter::Polynomial(p) => {
+            let r = ops::polynomial_cpu(points, graph, &p);
+            return (0..points.len())
+                .map(|i| r[0][i] * r[0][i] + r[1][i] * r[1][i] + r[2][i] * r[2][i])
+                .collect();
+        }
+        _ => {}
+    }
     if filter == Filter::AllPass {
         return vec![1.0; points.len()];
     }
@@ -95,4 +105,12 @@ pub fn local_variation_f64(points: &[[f64; 3]], graph: &Graph) -> Vec<f64> {
             acc.iter().map(|a| (a / total).powi(2)).sum()
         })
         .collect()
+}
+
+/// The low-pass response F X / 2, the denoised coordinates (input order). Mirror of
+/// [`super::gpu::denoise`].
+pub fn denoise(points: &[[f32; 3]], graph: &Graph) -> Vec<[f32; 3]> {
+    let p = Polynomial::new(&[0.5, 0.5], Operator::Normalized).expect("valid taps");
+    let r = ops::polynomial_cpu(points, graph, &p);
+    (0..points.len()).map(|i| [r[0][i], r[1][i], r[2][i]]).collect()
 }

@@ -1,18 +1,30 @@
 //! Host side of graph_filter.wgsl: scores on the graph where it lives (cell order), then
 //! read back in input order.
 
-use super::{apply_power, Filter};
+use super::{apply_power, ops, Filter, Operator, Polynomial};
 use crate::error::Result;
 use crate::gpu::buffers::{owned, Slice, STORAGE};
-use crate::gpu::dispatch::{grid_per_item, Batch};
+use crate::gpu::dispatch::{grid_per_item, run_until_done};
 use crate::gpu::graph::{GpuGraph, SEARCH_BUDGET};
-use crate::gpu::readback::read_u32;
 use pcresample_shaders::layout::{FilterParams, FILTER_STATE_ROW_BYTES, STATE_HEADER_BYTES};
 
-/// Scores of every point on the GPU, in cell order, left in a GPU buffer (n f32).
+/// Scores of every point on the GPU, in cell order, left in a GPU buffer (n f32), before
+/// the final transform that [`scores`] applies: squared norms for high-pass, pairwise and
+/// polynomial, |F_i|^2 for low-pass, ones for all-pass.
 pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<std::sync::Arc<wgpu::Buffer>> {
     let ctx = graph.context();
     let n = u64::from(graph.n);
+    match filter {
+        Filter::LowPass => return ops::low_pass_row_norms_on_gpu(graph),
+        Filter::Polynomial(p) => {
+            let r = ops::polynomial_on_gpu(graph, &p)?;
+            return Ok(ops::squared_norms_on_gpu(
+                graph,
+                &[(&r[0], 1.0), (&r[1], 1.0), (&r[2], 1.0)],
+            ));
+        }
+        _ => {}
+    }
     let score = owned(&ctx.device, "filter.score", n * 4);
     if filter == Filter::AllPass || n == 0 {
         let ones = vec![1f32; graph.n as usize];
@@ -46,45 +58,28 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<std::sync::Arc<
             (7, Slice::head(&score, n * 4)),
             (8, state.clone()),
         ];
-        let mut first = true;
-        loop {
-            let mut batch = Batch::new(ctx);
-            batch.clear(if first {
-                state.clone()
-            } else {
-                Slice::head(&state.buffer, 4)
-            });
-            batch.dispatch(
-                "local_variation",
-                &p,
-                bindings.clone(),
-                grid_per_item(u64::from(c.rows)),
-            );
-            batch.submit();
-            first = false;
-            if read_u32(ctx, Slice::head(&state.buffer, 4))?[0] == 0 {
-                break;
-            }
-        }
+        run_until_done(ctx, "local_variation", &p, &bindings, &state, c.rows)?;
     }
     Ok(score)
 }
 
 /// Scores of every point, computed on the GPU and read back in input order.
 pub fn scores(graph: &GpuGraph, filter: Filter) -> Result<Vec<f32>> {
-    let ctx = graph.context();
-    let n = u64::from(graph.n);
     let score = scores_on_gpu(graph, filter)?;
-    if n == 0 {
-        return Ok(Vec::new());
-    }
-    let bytes = crate::gpu::readback::read_slices(ctx, &[Slice::head(&score, n * 4), Slice::head(&graph.perm, n * 4)])?;
-    let sorted: Vec<f32> = bytemuck::pod_collect_to_vec(&bytes[0]);
-    let perm: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes[1]);
-    let mut out = vec![0f32; sorted.len()];
-    for (s, &o) in perm.iter().enumerate() {
-        out[o as usize] = sorted[s];
+    let mut out = ops::to_input_order(graph, &score)?;
+    if filter == Filter::LowPass {
+        out.iter_mut().for_each(|v| *v = v.sqrt());
     }
     apply_power(filter, &mut out);
     Ok(out)
+}
+
+/// The low-pass response F X / 2 (F = I + D^-½WD^-½), the denoised coordinates (local
+/// frame of the cloud, input order).
+pub fn denoise(graph: &GpuGraph) -> Result<Vec<[f32; 3]>> {
+    let p = Polynomial::new(&[0.5, 0.5], Operator::Normalized)?;
+    let r = ops::polynomial_on_gpu(graph, &p)?;
+    let [x, y, z] = [&r[0], &r[1], &r[2]].map(|b| ops::to_input_order(graph, b));
+    let (x, y, z) = (x?, y?, z?);
+    Ok((0..x.len()).map(|i| [x[i], y[i], z[i]]).collect())
 }

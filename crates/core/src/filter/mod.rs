@@ -6,19 +6,26 @@
 //!   Shift and rotation invariant; with auto sigma also scale invariant. Highlights contours.
 //! * `pairwise` — the baseline s_i = Σ_j W_ij ‖x_i − x_j‖².
 //! * `all-pass` — h(A) = I: with coordinates only, the uniform distribution.
+//! * `low-pass` — Haar low-pass I + D^-½WD^-½: π_i ∝ ‖F_i‖ (rotation-variant features); the
+//!   response F X / 2 is the denoised cloud ([`gpu::denoise`], [`cpu::denoise`]).
+//! * `polynomial:h0,h1,..[@operator]` — h(A) = Σ h_l A^l by Horner's scheme, score
+//!   ‖(h(A) X)_i‖², A one of W, transition (default), normalized, laplacian.
 //!
 //! The distribution is π_i = s_i / Σ s. When every score is zero (a perfect line or plane
 //! interior) the distribution falls back to uniform, with a warning; never a NaN.
 
 pub mod cpu;
 pub mod gpu;
+pub mod ops;
+
+pub use ops::{Operator, Polynomial};
 
 use crate::error::{invalid, Result};
 use std::fmt;
 use std::str::FromStr;
 
 /// Which filter scores the points (default: high-pass, power 2).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Filter {
     /// h(A) = I.
     AllPass,
@@ -29,6 +36,11 @@ pub enum Filter {
     },
     /// The pairwise local variation baseline.
     Pairwise,
+    /// Haar low-pass I + D^-½WD^-½ (rotation-variant): π_i ∝ c ‖F_i‖ with c = 1 and
+    /// coordinates only (Theorem of the paper); its response F X / 2 is the denoised cloud.
+    LowPass,
+    /// h(A) = Σ_l h_l A^l applied to the coordinates; score ‖(h(A) X)_i‖².
+    Polynomial(Polynomial),
 }
 
 impl Default for Filter {
@@ -41,13 +53,32 @@ impl FromStr for Filter {
     type Err = crate::Error;
 
     fn from_str(s: &str) -> Result<Self> {
+        if let Some(rest) = s.strip_prefix("polynomial:") {
+            let (taps, op) = rest.split_once('@').unwrap_or((rest, "transition"));
+            let taps: Vec<f32> = taps
+                .split(',')
+                .map(|t| {
+                    t.trim()
+                        .parse::<f32>()
+                        .map_err(|_| invalid("filter", s, "polynomial:h0,h1,...[@operator]"))
+                })
+                .collect::<Result<_>>()?;
+            return Ok(Self::Polynomial(Polynomial::new(&taps, op.parse()?)?));
+        }
         Ok(match s {
+            "low-pass" => Self::LowPass,
             "high-pass" => Self::HighPass { power: 2 },
             "high-pass:1" => Self::HighPass { power: 1 },
             "high-pass:2" => Self::HighPass { power: 2 },
             "pairwise" => Self::Pairwise,
             "all-pass" => Self::AllPass,
-            _ => return Err(invalid("filter", s, "expected high-pass[:1|:2], pairwise or all-pass")),
+            _ => {
+                return Err(invalid(
+                    "filter",
+                    s,
+                    "expected high-pass[:1|:2], pairwise, low-pass, all-pass or polynomial:h0,h1,..[@operator]",
+                ))
+            }
         })
     }
 }
@@ -58,6 +89,11 @@ impl fmt::Display for Filter {
             Self::AllPass => f.write_str("all-pass"),
             Self::HighPass { power } => write!(f, "high-pass:{power}"),
             Self::Pairwise => f.write_str("pairwise"),
+            Self::LowPass => f.write_str("low-pass"),
+            Self::Polynomial(p) => {
+                let taps: Vec<String> = p.coefficients().iter().map(ToString::to_string).collect();
+                write!(f, "polynomial:{}@{}", taps.join(","), p.operator)
+            }
         }
     }
 }

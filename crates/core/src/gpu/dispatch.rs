@@ -160,3 +160,32 @@ impl<'a> Batch<'a> {
         ctx.queue.submit([encoder.finish()]);
     }
 }
+
+/// Runs `entry` over `rows` rows again and again until a pass leaves no row unfinished:
+/// the kernels that charge a loop budget count their unfinished rows in the first u32 of
+/// `state` (cleared whole before the first pass, only that counter before the others).
+/// Returns the number of passes.
+pub(crate) fn run_until_done<P: Pod>(
+    ctx: &GpuContext,
+    entry: &'static str,
+    params: &P,
+    bindings: &[(u32, Slice)],
+    state: &Slice,
+    rows: u32,
+) -> crate::error::Result<u32> {
+    let mut passes = 0;
+    loop {
+        let mut batch = Batch::new(ctx);
+        batch.clear(if passes == 0 {
+            state.clone()
+        } else {
+            Slice::head(&state.buffer, 4)
+        });
+        batch.dispatch(entry, params, bindings.to_vec(), grid_per_item(u64::from(rows)));
+        batch.submit();
+        passes += 1;
+        if super::readback::read_u32(ctx, Slice::head(&state.buffer, 4))?[0] == 0 {
+            return Ok(passes);
+        }
+    }
+}

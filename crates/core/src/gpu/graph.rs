@@ -15,7 +15,7 @@
 
 use super::buffers::{owned, Slice, STORAGE};
 use super::context::GpuContext;
-use super::dispatch::{grid, grid_per_item, Batch};
+use super::dispatch::{grid, grid_per_item, run_until_done, Batch};
 use super::readback::{read_f32, read_slices, read_u32};
 use super::scan::exclusive_scan;
 use super::sort::radix_sort;
@@ -778,21 +778,7 @@ fn weigh_chunk(
         (8, head(degrees, bytes_u32(n))),
         (9, state.clone()),
     ];
-    let mut passes = 0;
-    loop {
-        let mut batch = Batch::new(ctx);
-        batch.clear(if passes == 0 {
-            state.clone()
-        } else {
-            head(&state.buffer, 4)
-        });
-        batch.dispatch("edge_weights", &p, bindings.clone(), grid_per_item(u64::from(c.rows)));
-        batch.submit();
-        passes += 1;
-        if read_u32(ctx, head(&state.buffer, 4))?[0] == 0 {
-            return Ok(passes);
-        }
-    }
+    run_until_done(ctx, "edge_weights", &p, &bindings, &state, c.rows)
 }
 
 impl GpuGraph {

@@ -1,0 +1,345 @@
+//! Graph shift operators and polynomial filters h(A) = Σ_l h_l A^l, applied to the
+//! coordinates by sparse matrix-vector products (Horner's scheme) on the GPU
+//! (`graph_matvec.wgsl`) or the CPU (the mirror, on a [`Graph`] in input order).
+
+use crate::error::{invalid, Error, Result};
+use crate::gpu::buffers::{owned, Slice, STORAGE};
+use crate::gpu::dispatch::{grid_per_item, Batch};
+use crate::gpu::graph::{GpuGraph, SEARCH_BUDGET};
+use crate::gpu::readback::{read_slices, read_u32};
+use crate::graph::Graph;
+use pcresample_shaders::layout::MatvecParams;
+use rayon::prelude::*;
+use std::fmt;
+use std::str::FromStr;
+use std::sync::Arc;
+
+/// A graph shift operator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Operator {
+    /// W.
+    Weights,
+    /// D⁻¹W (the default).
+    #[default]
+    Transition,
+    /// D^-½ W D^-½.
+    Normalized,
+    /// D − W.
+    Laplacian,
+}
+
+impl Operator {
+    fn code(self) -> u32 {
+        match self {
+            Self::Weights => 0,
+            Self::Transition => 1,
+            Self::Normalized => 2,
+            Self::Laplacian => 3,
+        }
+    }
+}
+
+impl FromStr for Operator {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        Ok(match s {
+            "W" | "weights" => Self::Weights,
+            "transition" => Self::Transition,
+            "normalized" => Self::Normalized,
+            "laplacian" => Self::Laplacian,
+            _ => {
+                return Err(invalid(
+                    "operator",
+                    s,
+                    "expected W, transition, normalized or laplacian",
+                ))
+            }
+        })
+    }
+}
+
+impl fmt::Display for Operator {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Weights => "W",
+            Self::Transition => "transition",
+            Self::Normalized => "normalized",
+            Self::Laplacian => "laplacian",
+        })
+    }
+}
+
+/// Most coefficients of a polynomial filter.
+pub const MAX_TAPS: usize = 16;
+
+/// h(A) = Σ_l h_l A^l with up to [`MAX_TAPS`] coefficients.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Polynomial {
+    taps: [f32; MAX_TAPS],
+    len: usize,
+    /// The shift operator A.
+    pub operator: Operator,
+}
+
+impl Polynomial {
+    /// The polynomial with coefficients h_0, h_1, ... (1 to 16 of them, finite).
+    pub fn new(coefficients: &[f32], operator: Operator) -> Result<Self> {
+        if coefficients.is_empty() || coefficients.len() > MAX_TAPS || !coefficients.iter().all(|c| c.is_finite()) {
+            return Err(invalid(
+                "polynomial",
+                format!("{coefficients:?}"),
+                format!("1 to {MAX_TAPS} finite coefficients"),
+            ));
+        }
+        let mut taps = [0.0; MAX_TAPS];
+        taps[..coefficients.len()].copy_from_slice(coefficients);
+        Ok(Self {
+            taps,
+            len: coefficients.len(),
+            operator,
+        })
+    }
+
+    /// h_0, h_1, ...
+    pub fn coefficients(&self) -> &[f32] {
+        &self.taps[..self.len]
+    }
+}
+
+/// (A y)_i + h x_i for every row, on the CPU. Mirror of `matvec`.
+pub fn matvec_cpu(graph: &Graph, op: u32, x: &[f32], y: &[f32], h: f32) -> Vec<f32> {
+    let inv_sqrt = |d: f32| if d > 0.0 { 1.0 / d.sqrt() } else { 0.0 };
+    (0..graph.len())
+        .into_par_iter()
+        .map(|i| {
+            let row = graph.row(i);
+            let yi = y[i];
+            let mut acc = 0f32;
+            let mut wsum = 0f32;
+            for (&j, &w) in row.neighbors.iter().zip(row.weights) {
+                let j = j as usize;
+                acc += match op {
+                    2 => w * inv_sqrt(graph.degrees[j]) * y[j],
+                    3 | 4 => w * (yi - y[j]),
+                    _ => w * y[j],
+                };
+                wsum += w;
+            }
+            let r = match op {
+                1 | 4 => {
+                    if wsum > 0.0 {
+                        acc / wsum
+                    } else {
+                        0.0
+                    }
+                }
+                2 => acc * inv_sqrt(graph.degrees[i]),
+                _ => acc,
+            };
+            r + h * x[i]
+        })
+        .collect()
+}
+
+/// h(A) applied to each coordinate on the CPU (input order).
+pub fn polynomial_cpu(points: &[[f32; 3]], graph: &Graph, p: &Polynomial) -> [Vec<f32>; 3] {
+    [0, 1, 2].map(|a| {
+        let x: Vec<f32> = points.iter().map(|q| q[a]).collect();
+        let taps = p.coefficients();
+        let mut y: Vec<f32> = x.iter().map(|&v| taps[taps.len() - 1] * v).collect();
+        for &h in taps[..taps.len() - 1].iter().rev() {
+            y = matvec_cpu(graph, p.operator.code(), &x, &y, h);
+        }
+        y
+    })
+}
+
+/// |F_i|^2 of the low-pass F = I + D^-½ W D^-½ on the CPU. Mirror of `row_norms`.
+pub fn low_pass_row_norms_cpu(graph: &Graph) -> Vec<f32> {
+    let inv_sqrt = |d: f32| if d > 0.0 { 1.0 / d.sqrt() } else { 0.0 };
+    (0..graph.len())
+        .into_par_iter()
+        .map(|i| {
+            let row = graph.row(i);
+            let si = inv_sqrt(graph.degrees[i]);
+            let acc: f32 = row
+                .neighbors
+                .iter()
+                .zip(row.weights)
+                .map(|(&j, &w)| {
+                    let a = w * si * inv_sqrt(graph.degrees[j as usize]);
+                    a * a
+                })
+                .sum();
+            1.0 + acc
+        })
+        .collect()
+}
+
+/// One signal on the GPU (n f32, cell order).
+fn signal(graph: &GpuGraph, label: &str) -> Arc<wgpu::Buffer> {
+    owned(&graph.context().device, label, u64::from(graph.n) * 4)
+}
+
+/// Records out = A y + h x over every chunk.
+#[allow(clippy::too_many_arguments, reason = "one kernel's bindings")]
+fn record_matvec(
+    graph: &GpuGraph,
+    batch: &mut Batch<'_>,
+    entry: &'static str,
+    op: u32,
+    x: &Arc<wgpu::Buffer>,
+    y: &Arc<wgpu::Buffer>,
+    out: &Arc<wgpu::Buffer>,
+    h: f32,
+    status: &Slice,
+) {
+    let n = u64::from(graph.n);
+    for c in &graph.chunks {
+        let p = MatvecParams {
+            row0: c.row0,
+            rows: c.rows,
+            groups_x: grid_per_item(u64::from(c.rows)).0,
+            budget: SEARCH_BUDGET,
+            op,
+            h,
+            ..Default::default()
+        };
+        let mut bindings = vec![
+            (1, Slice::head(&graph.offsets, (n + 1) * 4)),
+            (2, Slice::head(&c.buffer, (c.edges * 8).max(8))),
+            (3, Slice::head(&graph.degrees, n * 4)),
+            (6, Slice::head(out, n * 4)),
+            (7, status.clone()),
+        ];
+        if entry == "matvec" {
+            bindings.push((4, Slice::head(x, n * 4)));
+            bindings.push((5, Slice::head(y, n * 4)));
+        }
+        batch.dispatch(entry, &p, bindings, grid_per_item(u64::from(c.rows)));
+    }
+}
+
+fn status_buffer(graph: &GpuGraph) -> Slice {
+    let ctx = graph.context();
+    let s = ctx
+        .pool
+        .get(&ctx.device, "matvec.status", 16, STORAGE, ctx.max_binding());
+    ctx.queue.write_buffer(&s, 0, &[0u8; 16]);
+    Slice::head(&s, 16)
+}
+
+fn check_status(graph: &GpuGraph, status: &Slice) -> Result<()> {
+    let long = read_u32(graph.context(), Slice::head(&status.buffer, 4))?[0];
+    if long > 0 {
+        return Err(Error::TooLarge(format!(
+            "{long} graph rows have more than {SEARCH_BUDGET} neighbours, more than one filter pass handles; \
+             cap the radius graph (radius:T,MAX)"
+        )));
+    }
+    Ok(())
+}
+
+/// h(A) applied to each coordinate on the GPU, left there (cell order).
+pub fn polynomial_on_gpu(graph: &GpuGraph, p: &Polynomial) -> Result<[Arc<wgpu::Buffer>; 3]> {
+    let taps = p.coefficients();
+    let status = status_buffer(graph);
+    let mut outs = Vec::new();
+    for a in 0..3 {
+        let x = &graph.sorted[a];
+        let mut ping = signal(graph, "filter.poly.a");
+        let mut pong = signal(graph, "filter.poly.b");
+        // Horner: y = h_L x, then y = A y + h_l x for l = L-1 .. 0.
+        let mut batch = Batch::new(graph.context());
+        record_scale(graph, &mut batch, x, &ping, taps[taps.len() - 1], &status);
+        for &h in taps[..taps.len() - 1].iter().rev() {
+            record_matvec(
+                graph,
+                &mut batch,
+                "matvec",
+                p.operator.code(),
+                x,
+                &ping,
+                &pong,
+                h,
+                &status,
+            );
+            std::mem::swap(&mut ping, &mut pong);
+        }
+        batch.submit();
+        outs.push(ping);
+    }
+    check_status(graph, &status)?;
+    Ok([outs[0].clone(), outs[1].clone(), outs[2].clone()])
+}
+
+/// Records out = s x, as (W 0) + s x (exact: the product with zeros adds only zeros).
+fn record_scale(
+    graph: &GpuGraph,
+    batch: &mut Batch<'_>,
+    x: &Arc<wgpu::Buffer>,
+    out: &Arc<wgpu::Buffer>,
+    s: f32,
+    status: &Slice,
+) {
+    let zero = signal(graph, "filter.zero");
+    batch.clear(Slice::head(&zero, u64::from(graph.n) * 4));
+    record_matvec(graph, batch, "matvec", 0, x, &zero, out, s, status);
+}
+
+/// Σ_a w_a v_a,i² for the given signals (cell order, on the GPU).
+pub fn squared_norms_on_gpu(graph: &GpuGraph, signals: &[(&Arc<wgpu::Buffer>, f32)]) -> Arc<wgpu::Buffer> {
+    let ctx = graph.context();
+    let n = u64::from(graph.n);
+    let acc = signal(graph, "filter.norms");
+    let mut batch = Batch::new(ctx);
+    batch.clear(Slice::head(&acc, n * 4));
+    for (v, w) in signals {
+        let p = MatvecParams {
+            rows: graph.n,
+            groups_x: grid_per_item(n).0,
+            weight: *w,
+            ..Default::default()
+        };
+        batch.dispatch(
+            "add_squares",
+            &p,
+            vec![(4, Slice::head(v, n * 4)), (6, Slice::head(&acc, n * 4))],
+            grid_per_item(n),
+        );
+    }
+    batch.submit();
+    acc
+}
+
+/// Reads an n-f32 buffer in cell order back in input order.
+pub fn to_input_order(graph: &GpuGraph, buf: &Arc<wgpu::Buffer>) -> Result<Vec<f32>> {
+    let n = u64::from(graph.n);
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    let b = read_slices(
+        graph.context(),
+        &[Slice::head(buf, n * 4), Slice::head(&graph.perm, n * 4)],
+    )?;
+    let v: Vec<f32> = bytemuck::pod_collect_to_vec(&b[0]);
+    let perm: Vec<u32> = bytemuck::pod_collect_to_vec(&b[1]);
+    let mut out = vec![0f32; v.len()];
+    for (s, &o) in perm.iter().enumerate() {
+        out[o as usize] = v[s];
+    }
+    Ok(out)
+}
+
+/// |F_i|^2 of the low-pass filter on the GPU (cell order).
+pub fn low_pass_row_norms_on_gpu(graph: &GpuGraph) -> Result<Arc<wgpu::Buffer>> {
+    let out = signal(graph, "filter.rownorms");
+    let status = status_buffer(graph);
+    let mut batch = Batch::new(graph.context());
+    let dummy = signal(graph, "filter.dummy");
+    record_matvec(graph, &mut batch, "row_norms", 0, &dummy, &dummy, &out, 0.0, &status);
+    batch.submit();
+    check_status(graph, &status)?;
+    Ok(out)
+}

@@ -1,0 +1,112 @@
+// graph_matvec.wgsl: y = A x for one signal (one f32 per point, cell order) with a graph
+// shift operator A, fused with Horner's step of a polynomial filter: out = A y + h x.
+// Operators (params.op): 0 W; 1 transition D^-1 W; 2 normalised D^-1/2 W D^-1/2;
+// 3 Laplacian D - W, as sum_j W_ij (y_i - y_j); 4 the high-pass response of the transition
+// matrix, sum_j A_ij (y_i - y_j) (difference forms avoid f32 cancellation). A row longer
+// than the loop budget is not computed: it is counted in `status` and the host reports it.
+// row_norms writes |F_i|^2 of the low-pass F = I + D^-1/2 W D^-1/2 (1 + sum_j W_ij^2 /
+// (d_i d_j)); add_squares accumulates w * v_i^2 into an f32 array. Mirror: filter::cpu.
+
+// Mirror: layout::MatvecParams.
+struct MatvecParams {
+    row0: u32,       // first row of the chunk
+    rows: u32,       // rows in the chunk (add_squares: points)
+    groups_x: u32,   // workgroups along x
+    budget: u32,     // longest row computed
+    op: u32,         // the operator, see above
+    _pad0: u32,
+    h: f32,          // Horner coefficient of x
+    weight: f32,     // add_squares: the weight
+}
+
+@group(0) @binding(0) var<uniform> params: MatvecParams;
+@group(0) @binding(1) var<storage, read> offsets: array<u32>;            // n + 1, global
+@group(0) @binding(2) var<storage, read> edges: array<vec2<u32>>;        // chunk: (j, bits of W)
+@group(0) @binding(3) var<storage, read> degrees: array<f32>;            // n
+@group(0) @binding(4) var<storage, read> x: array<f32>;                  // n
+@group(0) @binding(5) var<storage, read> y: array<f32>;                  // n
+@group(0) @binding(6) var<storage, read_write> out: array<f32>;          // n
+@group(0) @binding(7) var<storage, read_write> status: array<atomic<u32>>; // [0]: rows too long
+
+fn inv_sqrt_degree(d: f32) -> f32 {
+    if d > 0.0 {
+        return inverseSqrt(d);
+    }
+    return 0.0;
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn matvec(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let local = linear_index(gid, params.groups_x);
+    if local >= params.rows {
+        return;
+    }
+    let i = params.row0 + local;
+    let first = offsets[i] - offsets[params.row0];
+    let last = offsets[i + 1u] - offsets[params.row0];
+    if last - first > params.budget {
+        atomicAdd(&status[0], 1u);
+        return;
+    }
+    let yi = y[i];
+    let di = degrees[i];
+    var acc = 0.0;
+    var wsum = 0.0;
+    for (var e = first; e < last; e = e + 1u) {
+        let edge = edges[e];
+        let j = edge.x;
+        var w = bitcast<f32>(edge.y);
+        switch params.op {
+            case 2u: {
+                acc = acc + w * inv_sqrt_degree(degrees[j]) * y[j];
+            }
+            case 3u, 4u: {
+                acc = acc + w * (yi - y[j]);
+            }
+            default: {
+                acc = acc + w * y[j];
+            }
+        }
+        wsum = wsum + w;
+    }
+    var r = acc;
+    if params.op == 1u || params.op == 4u {
+        r = select(0.0, acc / wsum, wsum > 0.0);
+    } else if params.op == 2u {
+        r = acc * inv_sqrt_degree(di);
+    }
+    out[i] = r + params.h * x[i];
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn row_norms(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let local = linear_index(gid, params.groups_x);
+    if local >= params.rows {
+        return;
+    }
+    let i = params.row0 + local;
+    let first = offsets[i] - offsets[params.row0];
+    let last = offsets[i + 1u] - offsets[params.row0];
+    if last - first > params.budget {
+        atomicAdd(&status[0], 1u);
+        return;
+    }
+    let si = inv_sqrt_degree(degrees[i]);
+    var acc = 0.0;
+    for (var e = first; e < last; e = e + 1u) {
+        let edge = edges[e];
+        let a = bitcast<f32>(edge.y) * si * inv_sqrt_degree(degrees[edge.x]);
+        acc = acc + a * a;
+    }
+    out[i] = 1.0 + acc;
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn add_squares(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = linear_index(gid, params.groups_x);
+    if i >= params.rows {
+        return;
+    }
+    let v = x[i];
+    out[i] = out[i] + params.weight * v * v;
+}
