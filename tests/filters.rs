@@ -327,3 +327,76 @@ fn low_pass_denoises_a_noisy_sphere() {
         .fold(0f32, f32::max);
     assert!(worst < 1e-5, "GPU and CPU denoised clouds differ by {worst:e}");
 }
+
+#[test]
+fn hinge_with_texture_top_covers_fold_and_texture_edge() {
+    use pcresample::filter::{Attribute, Signals};
+    let Some(ctx) = gpu() else { return };
+    let pts = generate(Scene::Hinge, 20_000, 12);
+    // Plane 0 is z = 0 with x = u in [0, 1]; plane 1 rises from the fold at x = 0. The
+    // texture changes across x = 0.5 on plane 0.
+    let on_plane0 = |p: &[f64; 3]| p[2] == 0.0 && p[0] >= 0.0;
+    let texture: Vec<f32> = pts
+        .iter()
+        .map(|p| if on_plane0(p) && p[0] > 0.5 { 1.0 } else { 0.0 })
+        .collect();
+    let cloud = PointCloud::from_f64(&pts).expect("finite");
+    let config = GraphConfig {
+        kind: GraphKind::knn(30),
+        ..Default::default()
+    };
+    let g = build_graph_gpu(&ctx, &cloud, &config).expect("gpu");
+    let c = cpu::build_graph(&cloud, &config).expect("cpu");
+    // Weigh the texture so its step counts about as much as the fold.
+    let geometry = filter::cpu::scores(cloud.positions(), &c, Filter::default());
+    let mut sorted = geometry.clone();
+    sorted.sort_by(f32::total_cmp);
+    let p99 = sorted[sorted.len() * 99 / 100];
+    let norm = pcresample::filter::signals::spectral_norm(cloud.positions()) as f32;
+    // A step of 1 between neighbour sets half on each side gives a response near 1/2.
+    let weight = (p99 * 4.0).sqrt() / norm;
+    let signals = Signals {
+        attributes: vec![Attribute {
+            values: &texture,
+            weight,
+        }],
+        c: None,
+    };
+    let on_gpu = filter::gpu::scores_with(&g, Filter::default(), &signals, cloud.positions()).expect("gpu");
+    let on_cpu = filter::cpu::scores_with(cloud.positions(), &c, Filter::default(), &signals).expect("cpu");
+    let cpu64: Vec<f64> = on_cpu.iter().map(|&v| f64::from(v)).collect();
+    let mean = cpu64.iter().sum::<f64>() / cpu64.len() as f64;
+    assert!(
+        max_rel(&on_gpu, &cpu64, 1e-3 * mean) < 1e-4,
+        "GPU and CPU agree with attributes"
+    );
+    // "Cover": along both lines (v in 0.1..0.9, away from the open borders, which are
+    // contours too), every tenth of the length has top-10% points near the line.
+    let t = top(&on_gpu, pts.len() / 10);
+    let covered = |near: &dyn Fn(&[f64; 3]) -> bool| {
+        (1..9)
+            .filter(|&b| {
+                let (lo, hi) = (f64::from(b) / 10.0, f64::from(b + 1) / 10.0);
+                t.iter().any(|&i| near(&pts[i]) && (lo..hi).contains(&pts[i][1]))
+            })
+            .count()
+    };
+    let fold = covered(&|p| p[0].abs() < 0.05 && p[2].abs() < 0.05);
+    let texture = covered(&|p| on_plane0(p) && (p[0] - 0.5).abs() < 0.05);
+    assert_eq!(fold, 8, "the fold is covered along its length ({fold} of 8 stretches)");
+    assert_eq!(
+        texture, 8,
+        "the texture edge is covered along its length ({texture} of 8 stretches)"
+    );
+    // Without the attribute the texture line holds only its share of scattered points.
+    let near_texture = |t: &[usize]| {
+        t.iter()
+            .filter(|&&i| on_plane0(&pts[i]) && (pts[i][0] - 0.5).abs() < 0.05)
+            .count()
+    };
+    let (with, without) = (near_texture(&t), near_texture(&top(&geometry, pts.len() / 10)));
+    assert!(
+        with > 3 * without,
+        "the attribute draws the top set to the texture edge: {with} vs {without}"
+    );
+}

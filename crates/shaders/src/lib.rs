@@ -93,7 +93,7 @@ pub const GRAPH_FILTER: ShaderSpec = ShaderSpec {
 pub const GRAPH_MATVEC: ShaderSpec = ShaderSpec {
     name: "graph_matvec",
     source: wgsl!("common", "graph_matvec"),
-    entry_points: &["matvec", "row_norms", "add_squares"],
+    entry_points: &["matvec", "row_norms", "add_squares", "gather"],
 };
 
 /// The hierarchical CDF of a sampling distribution.

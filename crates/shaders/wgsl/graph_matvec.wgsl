@@ -5,7 +5,8 @@
 // matrix, sum_j A_ij (y_i - y_j) (difference forms avoid f32 cancellation). A row longer
 // than the loop budget is not computed: it is counted in `status` and the host reports it.
 // row_norms writes |F_i|^2 of the low-pass F = I + D^-1/2 W D^-1/2 (1 + sum_j W_ij^2 /
-// (d_i d_j)); add_squares accumulates w * v_i^2 into an f32 array. Mirror: filter::cpu.
+// (d_i d_j)); add_squares accumulates w * v_i^2 into an f32 array; gather puts a signal
+// given in input order into cell order. Mirror: filter::cpu and filter::ops.
 
 // Mirror: layout::MatvecParams.
 struct MatvecParams {
@@ -27,6 +28,7 @@ struct MatvecParams {
 @group(0) @binding(5) var<storage, read> y: array<f32>;                  // n
 @group(0) @binding(6) var<storage, read_write> out: array<f32>;          // n
 @group(0) @binding(7) var<storage, read_write> status: array<atomic<u32>>; // [0]: rows too long
+@group(0) @binding(8) var<storage, read> perm: array<u32>;               // n: cell -> input
 
 fn inv_sqrt_degree(d: f32) -> f32 {
     if d > 0.0 {
@@ -109,4 +111,13 @@ fn add_squares(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let v = x[i];
     out[i] = out[i] + params.weight * v * v;
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = linear_index(gid, params.groups_x);
+    if i >= params.rows {
+        return;
+    }
+    out[i] = x[perm[i]];
 }

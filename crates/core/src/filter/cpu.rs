@@ -1,7 +1,7 @@
 //! CPU mirror of graph_filter.wgsl on a [`Graph`] in input order (the same formulas in
 //! f32), and an f64 oracle of the local variation straight from the coordinates.
 
-use super::{apply_power, ops, Filter, Operator, Polynomial};
+use super::{apply_power, ops, Filter, Operator, Polynomial, Signals};
 use crate::graph::Graph;
 use rayon::prelude::*;
 
@@ -113,4 +113,44 @@ pub fn denoise(points: &[[f32; 3]], graph: &Graph) -> Vec<[f32; 3]> {
     let p = Polynomial::new(&[0.5, 0.5], Operator::Normalized).expect("valid taps");
     let r = ops::polynomial_cpu(points, graph, &p);
     (0..points.len()).map(|i| [r[0][i], r[1][i], r[2][i]]).collect()
+}
+
+/// Scores with attribute signals on the CPU. Mirror of [`super::gpu::scores_with`].
+pub fn scores_with(
+    points: &[[f32; 3]],
+    graph: &Graph,
+    filter: Filter,
+    signals: &Signals<'_>,
+) -> crate::Result<Vec<f32>> {
+    signals.validate(points.len())?;
+    if signals.attributes.is_empty() {
+        return Ok(scores(points, graph, filter));
+    }
+    let (op, taps) = match filter {
+        Filter::Pairwise => return Err(crate::error::invalid("filter", filter, "pairwise takes no attributes")),
+        Filter::Polynomial(p) => (p.operator.code(), p.coefficients().to_vec()),
+        f => super::response_of(f).unwrap_or((0, vec![1.0])),
+    };
+    let alpha = super::coordinate_factor(filter, signals, points);
+    // The kernels' pre-transform values: squared norms, |F_i|^2 or ones.
+    let mut base = match filter {
+        Filter::LowPass => ops::low_pass_row_norms_cpu(graph),
+        Filter::AllPass => vec![1.0; points.len()],
+        Filter::HighPass { .. } => scores(points, graph, Filter::HighPass { power: 2 }),
+        f => scores(points, graph, f),
+    };
+    for a in &signals.attributes {
+        let r = if filter == Filter::AllPass {
+            a.values.to_vec()
+        } else {
+            ops::polynomial_of_cpu(graph, op, &taps, a.values)
+        };
+        #[allow(clippy::cast_possible_truncation, reason = "a weight in f32")]
+        let w = (f64::from(a.weight).powi(2) / alpha) as f32;
+        for (b, v) in base.iter_mut().zip(&r) {
+            *b += w * v * v;
+        }
+    }
+    super::finish_with_attributes(filter, alpha, &mut base);
+    Ok(base)
 }

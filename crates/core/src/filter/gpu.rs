@@ -1,7 +1,7 @@
 //! Host side of graph_filter.wgsl: scores on the graph where it lives (cell order), then
 //! read back in input order.
 
-use super::{apply_power, ops, Filter, Operator, Polynomial};
+use super::{apply_power, ops, Filter, Operator, Polynomial, Signals};
 use crate::error::Result;
 use crate::gpu::buffers::{owned, Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, run_until_done};
@@ -82,4 +82,39 @@ pub fn denoise(graph: &GpuGraph) -> Result<Vec<[f32; 3]>> {
     let [x, y, z] = [&r[0], &r[1], &r[2]].map(|b| ops::to_input_order(graph, b));
     let (x, y, z) = (x?, y?, z?);
     Ok((0..x.len()).map(|i| [x[i], y[i], z[i]]).collect())
+}
+
+/// Scores with attribute signals (see [`super::signals`]); `points` are the cloud's
+/// coordinates (for the spectral norm).
+pub fn scores_with(graph: &GpuGraph, filter: Filter, signals: &Signals<'_>, points: &[[f32; 3]]) -> Result<Vec<f32>> {
+    signals.validate(graph.n as usize)?;
+    if signals.attributes.is_empty() {
+        return scores(graph, filter);
+    }
+    let (op, taps) = match filter {
+        Filter::Pairwise => return Err(crate::error::invalid("filter", filter, "pairwise takes no attributes")),
+        Filter::Polynomial(p) => (p.operator.code(), p.coefficients().to_vec()),
+        f => super::response_of(f).unwrap_or((0, vec![1.0])),
+    };
+    let alpha = super::coordinate_factor(filter, signals, points);
+    let base = scores_on_gpu(graph, filter)?;
+    let status = ops::new_status(graph);
+    let mut responses = Vec::new();
+    for a in &signals.attributes {
+        let x = ops::upload_signal(graph, a.values);
+        let r = if filter == Filter::AllPass {
+            x
+        } else {
+            ops::polynomial_of(graph, op, &taps, &x, &status)
+        };
+        #[allow(clippy::cast_possible_truncation, reason = "a weight in f32")]
+        let w = (f64::from(a.weight).powi(2) / alpha) as f32;
+        responses.push((r, w));
+    }
+    ops::status_ok(graph, &status)?;
+    let refs: Vec<(&std::sync::Arc<wgpu::Buffer>, f32)> = responses.iter().map(|(r, w)| (r, *w)).collect();
+    ops::add_squares_into(graph, &base, &refs);
+    let mut out = ops::to_input_order(graph, &base)?;
+    super::finish_with_attributes(filter, alpha, &mut out);
+    Ok(out)
 }

@@ -17,8 +17,10 @@
 pub mod cpu;
 pub mod gpu;
 pub mod ops;
+pub mod signals;
 
 pub use ops::{Operator, Polynomial};
+pub use signals::{Attribute, Signals};
 
 use crate::error::{invalid, Result};
 use std::fmt;
@@ -135,6 +137,50 @@ pub(crate) fn apply_power(filter: Filter, scores: &mut [f32]) {
     if let Filter::HighPass { power: 1 } = filter {
         for s in scores {
             *s = s.sqrt();
+        }
+    }
+}
+
+/// The operator code (graph_matvec.wgsl) that gives filter `f`'s response to one signal,
+/// and its Horner coefficients; None for the filters that take no graph response.
+pub(crate) fn response_of(f: Filter) -> Option<(u32, Vec<f32>)> {
+    match f {
+        // The high-pass response of the transition matrix, in difference form.
+        // (As Horner taps: y = x, then y = Op(y) + h_0 x.)
+        Filter::HighPass { .. } => Some((4, vec![0.0, 1.0])),
+        // F a = a + D^-1/2 W D^-1/2 a.
+        Filter::LowPass => Some((2, vec![1.0, 1.0])),
+        Filter::Polynomial(p) => Some((u32::MAX, p.coefficients().to_vec())),
+        Filter::AllPass | Filter::Pairwise => None,
+    }
+}
+
+/// The factor of the coordinates' part with attributes present: (c / |X|_2)^2 for the
+/// rotation-invariant filters, c^2 for the rotation-variant ones.
+pub(crate) fn coordinate_factor(f: Filter, signals: &Signals<'_>, points: &[[f32; 3]]) -> f64 {
+    let c = f64::from(signals.c());
+    match f {
+        Filter::LowPass | Filter::AllPass => c * c,
+        _ => {
+            let norm = signals::spectral_norm(points);
+            if norm > 0.0 {
+                (c / norm).powi(2)
+            } else {
+                1.0
+            }
+        }
+    }
+}
+
+/// From the kernels' accumulated values to scores: scale back by alpha, then the filter's
+/// transform (sqrt for low-pass and all-pass, the power for high-pass).
+pub(crate) fn finish_with_attributes(f: Filter, alpha: f64, values: &mut [f32]) {
+    #[allow(clippy::cast_possible_truncation, reason = "scores in f32")]
+    let a = alpha as f32;
+    for v in values.iter_mut() {
+        *v *= a;
+        if matches!(f, Filter::LowPass | Filter::AllPass | Filter::HighPass { power: 1 }) {
+            *v = v.sqrt();
         }
     }
 }

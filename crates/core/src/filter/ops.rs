@@ -29,7 +29,7 @@ pub enum Operator {
 }
 
 impl Operator {
-    fn code(self) -> u32 {
+    pub(crate) fn code(self) -> u32 {
         match self {
             Self::Weights => 0,
             Self::Transition => 1,
@@ -146,13 +146,19 @@ pub fn matvec_cpu(graph: &Graph, op: u32, x: &[f32], y: &[f32], h: f32) -> Vec<f
 pub fn polynomial_cpu(points: &[[f32; 3]], graph: &Graph, p: &Polynomial) -> [Vec<f32>; 3] {
     [0, 1, 2].map(|a| {
         let x: Vec<f32> = points.iter().map(|q| q[a]).collect();
-        let taps = p.coefficients();
-        let mut y: Vec<f32> = x.iter().map(|&v| taps[taps.len() - 1] * v).collect();
-        for &h in taps[..taps.len() - 1].iter().rev() {
-            y = matvec_cpu(graph, p.operator.code(), &x, &y, h);
-        }
-        y
+        polynomial_of_cpu(graph, p.operator.code(), p.coefficients(), &x)
     })
+}
+
+/// Horner's scheme for one signal on the CPU. Mirror of `polynomial_of`.
+pub fn polynomial_of_cpu(graph: &Graph, op: u32, taps: &[f32], x: &[f32]) -> Vec<f32> {
+    // y = h_L x as (W 0) + h_L x, exactly what the kernel computes.
+    let zero = vec![0f32; x.len()];
+    let mut y = matvec_cpu(graph, 0, x, &zero, taps[taps.len() - 1]);
+    for &h in taps[..taps.len() - 1].iter().rev() {
+        y = matvec_cpu(graph, op, x, &y, h);
+    }
+    y
 }
 
 /// |F_i|^2 of the low-pass F = I + D^-½ W D^-½ on the CPU. Mirror of `row_norms`.
@@ -243,35 +249,89 @@ fn check_status(graph: &GpuGraph, status: &Slice) -> Result<()> {
 
 /// h(A) applied to each coordinate on the GPU, left there (cell order).
 pub fn polynomial_on_gpu(graph: &GpuGraph, p: &Polynomial) -> Result<[Arc<wgpu::Buffer>; 3]> {
-    let taps = p.coefficients();
     let status = status_buffer(graph);
-    let mut outs = Vec::new();
-    for a in 0..3 {
-        let x = &graph.sorted[a];
-        let mut ping = signal(graph, "filter.poly.a");
-        let mut pong = signal(graph, "filter.poly.b");
-        // Horner: y = h_L x, then y = A y + h_l x for l = L-1 .. 0.
-        let mut batch = Batch::new(graph.context());
-        record_scale(graph, &mut batch, x, &ping, taps[taps.len() - 1], &status);
-        for &h in taps[..taps.len() - 1].iter().rev() {
-            record_matvec(
-                graph,
-                &mut batch,
-                "matvec",
-                p.operator.code(),
-                x,
-                &ping,
-                &pong,
-                h,
-                &status,
-            );
-            std::mem::swap(&mut ping, &mut pong);
-        }
-        batch.submit();
-        outs.push(ping);
-    }
+    let out = [0, 1, 2].map(|a| polynomial_of(graph, p.operator.code(), p.coefficients(), &graph.sorted[a], &status));
     check_status(graph, &status)?;
-    Ok([outs[0].clone(), outs[1].clone(), outs[2].clone()])
+    Ok(out)
+}
+
+/// Records and runs Horner's scheme for one signal x (cell order): y = h_L x, then
+/// y = A y + h_l x for l = L-1 .. 0.
+pub(crate) fn polynomial_of(
+    graph: &GpuGraph,
+    op: u32,
+    taps: &[f32],
+    x: &Arc<wgpu::Buffer>,
+    status: &Slice,
+) -> Arc<wgpu::Buffer> {
+    let mut ping = signal(graph, "filter.poly.a");
+    let mut pong = signal(graph, "filter.poly.b");
+    let mut batch = Batch::new(graph.context());
+    record_scale(graph, &mut batch, x, &ping, taps[taps.len() - 1], status);
+    for &h in taps[..taps.len() - 1].iter().rev() {
+        record_matvec(graph, &mut batch, "matvec", op, x, &ping, &pong, h, status);
+        std::mem::swap(&mut ping, &mut pong);
+    }
+    batch.submit();
+    ping
+}
+
+/// A signal given in input order, uploaded and put into cell order.
+pub(crate) fn upload_signal(graph: &GpuGraph, values: &[f32]) -> Arc<wgpu::Buffer> {
+    let ctx = graph.context();
+    let n = u64::from(graph.n);
+    let input = ctx
+        .pool
+        .get(&ctx.device, "filter.signal.in", n * 4, STORAGE, ctx.max_binding());
+    ctx.queue.write_buffer(&input, 0, bytemuck::cast_slice(values));
+    let out = signal(graph, "filter.signal");
+    let mut batch = Batch::new(ctx);
+    let p = MatvecParams {
+        rows: graph.n,
+        groups_x: grid_per_item(n).0,
+        ..Default::default()
+    };
+    batch.dispatch(
+        "gather",
+        &p,
+        vec![
+            (4, Slice::head(&input, n * 4)),
+            (6, Slice::head(&out, n * 4)),
+            (8, Slice::head(&graph.perm, n * 4)),
+        ],
+        grid_per_item(n),
+    );
+    batch.submit();
+    out
+}
+
+/// Adds w * v_i^2 of each signal into `acc` (cell order).
+pub(crate) fn add_squares_into(graph: &GpuGraph, acc: &Arc<wgpu::Buffer>, signals: &[(&Arc<wgpu::Buffer>, f32)]) {
+    let n = u64::from(graph.n);
+    let mut batch = Batch::new(graph.context());
+    for (v, w) in signals {
+        let p = MatvecParams {
+            rows: graph.n,
+            groups_x: grid_per_item(n).0,
+            weight: *w,
+            ..Default::default()
+        };
+        batch.dispatch(
+            "add_squares",
+            &p,
+            vec![(4, Slice::head(v, n * 4)), (6, Slice::head(acc, n * 4))],
+            grid_per_item(n),
+        );
+    }
+    batch.submit();
+}
+
+pub(crate) fn new_status(graph: &GpuGraph) -> Slice {
+    status_buffer(graph)
+}
+
+pub(crate) fn status_ok(graph: &GpuGraph, status: &Slice) -> Result<()> {
+    check_status(graph, status)
 }
 
 /// Records out = s x, as (W 0) + s x (exact: the product with zeros adds only zeros).
@@ -290,26 +350,11 @@ fn record_scale(
 
 /// Σ_a w_a v_a,i² for the given signals (cell order, on the GPU).
 pub fn squared_norms_on_gpu(graph: &GpuGraph, signals: &[(&Arc<wgpu::Buffer>, f32)]) -> Arc<wgpu::Buffer> {
-    let ctx = graph.context();
-    let n = u64::from(graph.n);
     let acc = signal(graph, "filter.norms");
-    let mut batch = Batch::new(ctx);
-    batch.clear(Slice::head(&acc, n * 4));
-    for (v, w) in signals {
-        let p = MatvecParams {
-            rows: graph.n,
-            groups_x: grid_per_item(n).0,
-            weight: *w,
-            ..Default::default()
-        };
-        batch.dispatch(
-            "add_squares",
-            &p,
-            vec![(4, Slice::head(v, n * 4)), (6, Slice::head(&acc, n * 4))],
-            grid_per_item(n),
-        );
-    }
+    let mut batch = Batch::new(graph.context());
+    batch.clear(Slice::head(&acc, u64::from(graph.n) * 4));
     batch.submit();
+    add_squares_into(graph, &acc, signals);
     acc
 }
 
