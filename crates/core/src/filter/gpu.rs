@@ -3,7 +3,7 @@
 
 use super::{apply_power, ops, Filter, Operator, Polynomial, Signals};
 use crate::error::Result;
-use crate::gpu::buffers::{owned, Slice, STORAGE};
+use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, run_until_done};
 use crate::gpu::graph::{GpuGraph, SEARCH_BUDGET};
 use pcresample_shaders::layout::{FilterParams, FILTER_STATE_ROW_BYTES, STATE_HEADER_BYTES};
@@ -25,7 +25,9 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<std::sync::Arc<
         }
         _ => {}
     }
-    let score = owned(&ctx.device, "filter.score", n * 4);
+    let score = ctx
+        .pool
+        .get(&ctx.device, "filter.score", (n * 4).max(16), STORAGE, ctx.max_binding());
     if filter == Filter::AllPass || n == 0 {
         let ones = vec![1f32; graph.n as usize];
         ctx.queue.write_buffer(&score, 0, bytemuck::cast_slice(&ones));

@@ -3,7 +3,7 @@
 //! (`graph_matvec.wgsl`) or the CPU (the mirror, on a [`Graph`] in input order).
 
 use crate::error::{invalid, Error, Result};
-use crate::gpu::buffers::{owned, Slice, STORAGE};
+use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, Batch};
 use crate::gpu::graph::{GpuGraph, SEARCH_BUDGET};
 use crate::gpu::readback::{read_slices, read_u32};
@@ -183,9 +183,16 @@ pub fn low_pass_row_norms_cpu(graph: &Graph) -> Vec<f32> {
         .collect()
 }
 
-/// One signal on the GPU (n f32, cell order).
+/// One signal on the GPU (n f32, cell order), pooled: reused once nobody holds it.
 fn signal(graph: &GpuGraph, label: &str) -> Arc<wgpu::Buffer> {
-    owned(&graph.context().device, label, u64::from(graph.n) * 4)
+    let ctx = graph.context();
+    ctx.pool.get(
+        &ctx.device,
+        label,
+        (u64::from(graph.n) * 4).max(16),
+        STORAGE,
+        ctx.max_binding(),
+    )
 }
 
 /// Records out = A y + h x over every chunk.

@@ -115,6 +115,12 @@ fn list_vec4s(rows: u32) -> u64 {
     u64::from(rows).div_ceil(4)
 }
 
+/// A buffer of the graph's result: pooled by label, so a new build reuses the buffers of
+/// a graph that was dropped (and gets fresh ones while an older graph still holds them).
+fn out_buf(ctx: &GpuContext, label: &str, size: u64) -> Arc<wgpu::Buffer> {
+    ctx.pool.get(&ctx.device, label, size, STORAGE, ctx.max_binding())
+}
+
 fn bytes_u32(n: u64) -> u64 {
     n * 4
 }
@@ -202,11 +208,11 @@ pub fn build_graph_gpu_with(
         grid_per_item(n64),
     );
     let (skeys, svals) = radix_sort(ctx, &mut batch, keys, vals, n64, layout.total_bits());
-    let perm = owned(device, "graph.perm", bytes_u32(n64));
-    let codes = owned(device, "graph.codes", bytes_u32(n64));
+    let perm = out_buf(ctx, "graph.perm", bytes_u32(n64));
+    let codes = out_buf(ctx, "graph.codes", bytes_u32(n64));
     batch.copy(skeys, head(&codes, bytes_u32(n64)));
     batch.copy(svals, head(&perm, bytes_u32(n64)));
-    let sorted = ["graph.sorted.x", "graph.sorted.y", "graph.sorted.z"].map(|l| owned(device, l, bytes_u32(n64)));
+    let sorted = ["graph.sorted.x", "graph.sorted.y", "graph.sorted.z"].map(|l| out_buf(ctx, l, bytes_u32(n64)));
     batch.dispatch(
         "gather_points",
         &grid_params,
@@ -254,7 +260,7 @@ pub fn build_graph_gpu_with(
     stats.chunks = u32::try_from(chunks.len()).expect("chunk count fits");
 
     // 4. Global CSR offsets.
-    let offsets = owned(device, "graph.offsets", bytes_u32(n64 + 1));
+    let offsets = out_buf(ctx, "graph.offsets", bytes_u32(n64 + 1));
     let total: u64 = chunks.iter().map(|c| c.edges).sum();
     if total > u64::from(u32::MAX) {
         return Err(Error::TooLarge(format!("{total} edges: at most 2^32 - 1 per graph")));
@@ -265,9 +271,9 @@ pub fn build_graph_gpu_with(
     batch.submit();
 
     // 5. Sigma, weights, degrees.
-    let sigma_buf = owned(device, "graph.sigma", 16);
+    let sigma_buf = out_buf(ctx, "graph.sigma", 16);
     let scale = sigma_sum(ctx, config.sigma, &chunks, total, &sigma_buf);
-    let degrees = owned(device, "graph.degrees", bytes_u32(n64));
+    let degrees = out_buf(ctx, "graph.degrees", bytes_u32(n64));
     for c in &chunks {
         stats.weight_passes += weigh_chunk(ctx, c, &offsets, &sigma_buf, &degrees, scale, options, n64)?;
     }
@@ -560,7 +566,7 @@ impl Search<'_> {
         Ok((loff, u64::from(total)))
     }
 
-    fn edge_buffer(&self, edges: u64) -> Result<Arc<wgpu::Buffer>> {
+    fn edge_buffer(&self, row0: u32, edges: u64) -> Result<Arc<wgpu::Buffer>> {
         let bytes = edges * 8;
         if bytes > self.ctx.max_binding() {
             return Err(Error::TooLarge(format!(
@@ -569,7 +575,7 @@ impl Search<'_> {
                 self.ctx.max_binding() >> 20
             )));
         }
-        Ok(owned(&self.ctx.device, "graph.edges", bytes))
+        Ok(out_buf(self.ctx, &format!("graph.edges.{row0}"), bytes))
     }
 
     #[allow(
@@ -588,7 +594,7 @@ impl Search<'_> {
     ) -> Result<EdgeChunk> {
         let list_bytes = u64::from(rows) * u64::from(stride) * 8;
         let list = if full_rows {
-            owned(&self.ctx.device, "graph.edges", list_bytes)
+            out_buf(self.ctx, &format!("graph.edges.{row0}"), list_bytes)
         } else {
             self.ctx.pool.get(
                 &self.ctx.device,
@@ -614,7 +620,7 @@ impl Search<'_> {
             });
         }
         let (loff, edges) = self.local_offsets(row0, rows)?;
-        let buffer = self.edge_buffer(edges)?;
+        let buffer = self.edge_buffer(row0, edges)?;
         let mut batch = Batch::new(self.ctx);
         let p = EdgeParams {
             row0: 0,
@@ -659,7 +665,7 @@ impl Search<'_> {
         self.run_passes("radius_search", &count, bindings, &state, stats)?;
         self.copy_counts(&state, row0, rows);
         let (loff, edges) = self.local_offsets(row0, rows)?;
-        let buffer = self.edge_buffer(edges)?;
+        let buffer = self.edge_buffer(row0, edges)?;
         let fill = self.params(0, radius2, row0, rows, level, 1);
         let mut bindings = self.common_bindings(&state);
         bindings.push((7, loff));
