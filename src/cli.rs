@@ -73,7 +73,7 @@ enum Command {
     Bench {
         /// A point file (.las, .laz, .ply, .f32); default: generated scenes.
         input: Option<PathBuf>,
-        /// Stage to time: graph, sample or all.
+        /// Stage to time: graph, filter, sample or all.
         #[arg(long, default_value = "graph")]
         stage: String,
         /// Sizes of the generated scene, comma separated.
@@ -297,9 +297,15 @@ fn bench(
     quiet: bool,
 ) -> Result<()> {
     anyhow::ensure!(
-        matches!(stage, "graph" | "sample" | "all"),
-        "unknown stage `{stage}` (graph, sample or all)"
+        matches!(stage, "graph" | "filter" | "sample" | "all"),
+        "unknown stage `{stage}` (graph, filter, sample or all)"
     );
+    if stage == "filter" || stage == "all" {
+        bench_filter(sizes, scene, repeat, args.json, quiet)?;
+        if stage == "filter" {
+            return Ok(());
+        }
+    }
     if stage == "sample" || stage == "all" {
         bench_sample(repeat, args.json, quiet)?;
         if stage == "sample" {
@@ -448,4 +454,44 @@ fn best_of(repeat: usize, f: &mut dyn FnMut() -> Result<()>) -> Result<f64> {
         best = best.min(t.elapsed().as_secs_f64());
     }
     Ok(best)
+}
+
+/// Filter scores on a graph built once (kNN k = 10): high-pass, low-pass and a polynomial
+/// of degree 4, GPU and CPU paths.
+fn bench_filter(sizes: &[usize], scene: &str, repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
+    use pcresample::filter::{self, Filter, Operator, Polynomial};
+    let ctx = pcresample::GpuContext::new_headless()?;
+    let adapter = format!("{} ({:?}, {:?})", ctx.info.name, ctx.info.backend, ctx.info.device_type);
+    let s = Scene::by_name(scene).with_context(|| format!("unknown scene `{scene}`"))?;
+    let mut rows = Vec::new();
+    for &n in sizes {
+        let cloud = PointCloud::from_f64(&generate(s, n, 1))?;
+        let config = GraphConfig::default();
+        let g = build_graph_gpu(&ctx, &cloud, &config)?;
+        let c = cpu::build_graph(&cloud, &config)?;
+        let poly = Filter::Polynomial(Polynomial::new(&[1.0, -0.5, 0.25, -0.125, 0.0625], Operator::Transition)?);
+        for f in [Filter::HighPass { power: 2 }, Filter::LowPass, poly] {
+            let gpu_s = best_of(repeat, &mut || {
+                filter::gpu::scores_on_gpu(&g, f)?;
+                ctx.wait()?;
+                Ok(())
+            })?;
+            let cpu_s = best_of(repeat, &mut || {
+                filter::cpu::scores(cloud.positions(), &c, f);
+                Ok(())
+            })?;
+            let row = json!({
+                "bench": "filter", "input": format!("{scene} {n}"), "points": n, "graph": "knn:10",
+                "filter": f.to_string(), "gpu_seconds": gpu_s, "cpu_seconds": cpu_s, "adapter": adapter,
+            });
+            if !quiet && !json_out {
+                println!("{row}");
+            }
+            rows.push(row);
+        }
+    }
+    if json_out {
+        println!("{}", json!({ "command": "bench", "stage": "filter", "repeat": repeat, "results": rows }));
+    }
+    Ok(())
 }
