@@ -69,6 +69,53 @@ enum Command {
         #[command(flatten)]
         args: GraphArgs,
     },
+    /// Resample a point file: graph, filter scores, the paper's distribution, M points,
+    /// written as binary PLY (x y z as double, score, weight 1/(M pi), multiplicity, index).
+    Resample {
+        /// Input (.las, .laz, .ply, .f32).
+        input: PathBuf,
+        /// Output PLY (written to a temporary file, then renamed).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// high-pass, high-pass:1, low-pass, all-pass, pairwise, reference or
+        /// polynomial:h0,h1,..[@W|transition|normalized|laplacian].
+        #[arg(long, default_value = "high-pass")]
+        filter: String,
+        /// Share of the points to keep (default 0.05 unless --count).
+        #[arg(long, conflicts_with = "count")]
+        ratio: Option<f64>,
+        /// Number of points (draws for iid and systematic) to keep.
+        #[arg(long)]
+        count: Option<usize>,
+        /// distinct (default), iid, systematic, top or uniform.
+        #[arg(long, default_value = "distinct")]
+        sampler: String,
+        /// Mix this share of the uniform distribution into pi (0 to 1).
+        #[arg(long, default_value_t = 0.0)]
+        uniform_floor: f32,
+        /// Seed of the sampler.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// `reference`: the authors' published code (Laplacian, radius graph capped at 100,
+        /// 20% uniform floor, distinct); needs --graph radius:T.
+        #[arg(long)]
+        preset: Option<String>,
+        #[command(flatten)]
+        args: GraphArgs,
+    },
+    /// Score every point of a file (PLY out: every point with its score and index).
+    Score {
+        /// Input (.las, .laz, .ply, .f32).
+        input: PathBuf,
+        /// Output PLY.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// The filter, as for `resample`.
+        #[arg(long, default_value = "high-pass")]
+        filter: String,
+        #[command(flatten)]
+        args: GraphArgs,
+    },
     /// Time pipeline stages, GPU and CPU paths side by side.
     Bench {
         /// A point file (.las, .laz, .ply, .f32); default: generated scenes.
@@ -159,6 +206,50 @@ pub(crate) fn try_main() -> Result<()> {
             &args,
             cli.quiet,
         ),
+        Command::Resample {
+            input,
+            output,
+            filter,
+            ratio,
+            count,
+            sampler,
+            uniform_floor,
+            seed,
+            preset,
+            args,
+        } => {
+            let job = Job {
+                input,
+                output,
+                filter,
+                ratio,
+                count,
+                sampler,
+                uniform_floor,
+                seed,
+                preset,
+            };
+            resample_file(&job, &args, cli.quiet, false)
+        }
+        Command::Score {
+            input,
+            output,
+            filter,
+            args,
+        } => {
+            let job = Job {
+                input,
+                output,
+                filter,
+                ratio: Some(1.0),
+                count: None,
+                sampler: "top".into(),
+                uniform_floor: 0.0,
+                seed: 0,
+                preset: None,
+            };
+            resample_file(&job, &args, cli.quiet, true)
+        }
         Command::Generate {
             scene,
             points,
@@ -239,7 +330,7 @@ fn demo(points: usize, seed: u64, ratio: f64, out: &std::path::Path, args: &Grap
         let r = resample(&engine, &cloud, &config)?;
         let hits = r.sample.indices.iter().filter(|&&i| on_edge[i as usize]).count();
         let file = out.join(format!("{name}.ply"));
-        pcresample::io::ply::write_sample(&file, &cloud, &r.sample, &r.scores)?;
+        pcresample::io::ply::write_sample(&file, &world, &r.sample, &r.scores)?;
         runs.push(json!({
             "name": name, "sampler": kind.to_string(), "filter": filter.to_string(), "points_out": m,
             "on_edges": hits, "on_edges_share": hits as f64 / m as f64, "sigma": r.sigma,
@@ -469,7 +560,10 @@ fn bench_filter(sizes: &[usize], scene: &str, repeat: usize, json_out: bool, qui
         let config = GraphConfig::default();
         let g = build_graph_gpu(&ctx, &cloud, &config)?;
         let c = cpu::build_graph(&cloud, &config)?;
-        let poly = Filter::Polynomial(Polynomial::new(&[1.0, -0.5, 0.25, -0.125, 0.0625], Operator::Transition)?);
+        let poly = Filter::Polynomial(Polynomial::new(
+            &[1.0, -0.5, 0.25, -0.125, 0.0625],
+            Operator::Transition,
+        )?);
         for f in [Filter::HighPass { power: 2 }, Filter::LowPass, poly] {
             let gpu_s = best_of(repeat, &mut || {
                 filter::gpu::scores_on_gpu(&g, f)?;
@@ -491,7 +585,140 @@ fn bench_filter(sizes: &[usize], scene: &str, repeat: usize, json_out: bool, qui
         }
     }
     if json_out {
-        println!("{}", json!({ "command": "bench", "stage": "filter", "repeat": repeat, "results": rows }));
+        println!(
+            "{}",
+            json!({ "command": "bench", "stage": "filter", "repeat": repeat, "results": rows })
+        );
+    }
+    Ok(())
+}
+
+/// What `resample` and `score` were asked to do.
+struct Job {
+    input: PathBuf,
+    output: PathBuf,
+    filter: String,
+    ratio: Option<f64>,
+    count: Option<usize>,
+    sampler: String,
+    uniform_floor: f32,
+    seed: u64,
+    preset: Option<String>,
+}
+
+fn resample_file(job: &Job, args: &GraphArgs, quiet: bool, score_only: bool) -> Result<()> {
+    use pcresample::filter::{reference_preset, Filter};
+    use pcresample::pipeline::{resample, ResampleConfig};
+    use pcresample::sample::{SampleRequest, SamplerKind};
+    let same = |a: &std::path::Path, b: &std::path::Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    };
+    anyhow::ensure!(
+        !same(&job.input, &job.output),
+        "{}: refusing to overwrite the input",
+        job.output.display()
+    );
+    anyhow::ensure!(
+        job.output.extension().and_then(|e| e.to_str()) == Some("ply"),
+        "{}: only PLY output so far (use a .ply name)",
+        job.output.display()
+    );
+    let engine = open_engine(args.device, quiet)?;
+    let t = Instant::now();
+    let pts = pcresample::io::read_points(&job.input)?;
+    let cloud = PointCloud::from_f64(&pts).with_context(|| job.input.display().to_string())?;
+    anyhow::ensure!(!cloud.is_empty(), "{}: the file holds no point", job.input.display());
+    let t_read = t.elapsed().as_secs_f64();
+    let n = cloud.len();
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "a positive count"
+    )]
+    let m = match (job.count, job.ratio) {
+        (Some(m), _) => m,
+        (None, Some(r)) => {
+            anyhow::ensure!(r > 0.0 && r <= 1.0, "--ratio must be in (0, 1]");
+            ((n as f64 * r).round() as usize).max(1)
+        }
+        (None, None) => ((n as f64 * 0.05).round() as usize).max(1),
+    };
+    let config = match job.preset.as_deref() {
+        Some("reference") => {
+            let Some(GraphKind::Radius { radius, .. }) = args.graph else {
+                anyhow::bail!("--preset reference needs --graph radius:T (the radius in the cloud's units)");
+            };
+            reference_preset(radius, m, job.seed)
+        }
+        Some(other) => anyhow::bail!("unknown preset `{other}` (only `reference`)"),
+        None => ResampleConfig {
+            graph: config(args),
+            filter: job.filter.parse::<Filter>()?,
+            request: SampleRequest {
+                uniform_floor: job.uniform_floor,
+                ..SampleRequest::new(job.sampler.parse::<SamplerKind>()?, m, job.seed)
+            },
+        },
+    };
+    let r = resample(&engine, &cloud, &config)?;
+    let t = Instant::now();
+    let sample = if score_only {
+        // Every point, in input order, with its probability and weight for the whole cloud.
+        let pi = pcresample::filter::distribution(&r.scores);
+        pcresample::sample::Sample {
+            indices: (0..u32::try_from(n)?).collect(),
+            multiplicity: vec![1; n],
+            #[allow(clippy::cast_possible_truncation, reason = "weights in f32")]
+            weight: pi
+                .iter()
+                .map(|&p| {
+                    if p > 0.0 {
+                        (1.0 / (n as f64 * f64::from(p))) as f32
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
+            probability: pi,
+            draws: n,
+        }
+    } else {
+        r.sample.clone()
+    };
+    pcresample::io::ply::write_sample(&job.output, &pts, &sample, &r.scores)?;
+    let t_write = t.elapsed().as_secs_f64();
+    let summary = json!({
+        "command": if score_only { "score" } else { "resample" },
+        "input": job.input.display().to_string(), "output": job.output.display().to_string(),
+        "points_in": n, "points_out": sample.indices.len(), "draws": sample.draws,
+        "graph": config.graph.kind.to_string(), "sigma_rule": config.graph.sigma.to_string(), "sigma": r.sigma,
+        "filter": config.filter.to_string(), "sampler": config.request.kind.to_string(),
+        "uniform_floor": config.request.uniform_floor, "seed": config.request.seed, "c": 1.0,
+        "device": engine.describe(),
+        "seconds": { "read": t_read, "graph": r.seconds.graph, "filter": r.seconds.filter,
+                     "sample": r.seconds.sample, "write": t_write },
+    });
+    if args.json {
+        println!("{summary}");
+    } else if !quiet {
+        println!(
+            "{} in, {} out, graph {} (sigma {:.4}), filter {}, sampler {}, seed {}, device {}; read {:.2} s, graph {:.2} s, filter {:.2} s, sample {:.2} s, write {:.2} s -> {}",
+            n,
+            sample.indices.len(),
+            config.graph.kind,
+            r.sigma,
+            config.filter,
+            config.request.kind,
+            config.request.seed,
+            engine.describe(),
+            t_read,
+            r.seconds.graph,
+            r.seconds.filter,
+            r.seconds.sample,
+            t_write,
+            job.output.display()
+        );
     }
     Ok(())
 }

@@ -79,3 +79,43 @@ fn errors_name_the_problem_and_exit_codes_differ() {
     let o = pcresample().args(["frobnicate"]).output().expect("run");
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn resample_a_real_scan_and_map_back() {
+    let dir = temp_dir("resample");
+    let input = crate::common::shared_data("zurich.laz");
+    let out = dir.join("kept.ply");
+    let o = pcresample()
+        .args([
+            "-q", "resample", "--ratio", "0.02", "--graph", "knn:20", "--device", "cpu", "--json", "-o",
+        ])
+        .arg(&out)
+        .arg(&input)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(v["points_in"], 656_837, "every point of zurich.laz read");
+    assert!(v["sigma"].as_f64().expect("sigma") > 0.0);
+    let kept = pcresample::io::read_points(&out).expect("own reader");
+    assert_eq!(kept.len() as u64, v["points_out"].as_u64().expect("count"));
+    // The index column maps back to identical input points.
+    let original = pcresample::io::read_points(&input).expect("input");
+    let bytes = std::fs::read(&out).expect("output");
+    let body = bytes.windows(11).position(|w| w == b"end_header\n").expect("header") + 11;
+    let record = 8 * 3 + 4 * 4;
+    for (k, p) in kept.iter().enumerate().step_by(97) {
+        let at = body + k * record + 8 * 3 + 12;
+        let index = u32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes")) as usize;
+        assert_eq!(*p, original[index], "row {k} is input point {index}");
+    }
+    // Refuses to overwrite its input.
+    let o = pcresample()
+        .args(["-q", "resample", "-o"])
+        .arg(&out)
+        .arg(&out)
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("refusing to overwrite the input"));
+}

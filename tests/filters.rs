@@ -236,7 +236,7 @@ fn low_pass_and_polynomial_match_cpu() {
     let config = GraphConfig::default();
     let g = build_graph_gpu(&ctx, &cloud, &config).expect("gpu graph");
     let c = cpu::build_graph(&cloud, &config).expect("cpu graph");
-    let mut filters = vec![Filter::LowPass];
+    let mut filters = vec![Filter::LowPass, Filter::Reference];
     for op in [
         Operator::Weights,
         Operator::Transition,

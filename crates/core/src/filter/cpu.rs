@@ -9,6 +9,12 @@ use rayon::prelude::*;
 pub fn scores(points: &[[f32; 3]], graph: &Graph, filter: Filter) -> Vec<f32> {
     match filter {
         Filter::LowPass => return ops::low_pass_row_norms_cpu(graph).into_iter().map(f32::sqrt).collect(),
+        Filter::Reference => {
+            return scores(points, graph, Filter::Polynomial(super::laplacian()))
+                .into_iter()
+                .map(f32::sqrt)
+                .collect();
+        }
         Filter::Polynomial(p) => {
             let r = ops::polynomial_cpu(points, graph, &p);
             return (0..points.len())
@@ -137,6 +143,7 @@ pub fn scores_with(
         Filter::LowPass => ops::low_pass_row_norms_cpu(graph),
         Filter::AllPass => vec![1.0; points.len()],
         Filter::HighPass { .. } => scores(points, graph, Filter::HighPass { power: 2 }),
+        Filter::Reference => scores(points, graph, Filter::Polynomial(super::laplacian())),
         f => scores(points, graph, f),
     };
     for a in &signals.attributes {

@@ -16,6 +16,7 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<std::sync::Arc<
     let n = u64::from(graph.n);
     match filter {
         Filter::LowPass => return ops::low_pass_row_norms_on_gpu(graph),
+        Filter::Reference => return scores_on_gpu(graph, Filter::Polynomial(super::laplacian())),
         Filter::Polynomial(p) => {
             let r = ops::polynomial_on_gpu(graph, &p)?;
             return Ok(ops::squared_norms_on_gpu(
@@ -69,7 +70,7 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<std::sync::Arc<
 pub fn scores(graph: &GpuGraph, filter: Filter) -> Result<Vec<f32>> {
     let score = scores_on_gpu(graph, filter)?;
     let mut out = ops::to_input_order(graph, &score)?;
-    if filter == Filter::LowPass {
+    if matches!(filter, Filter::LowPass | Filter::Reference) {
         out.iter_mut().for_each(|v| *v = v.sqrt());
     }
     apply_power(filter, &mut out);

@@ -43,6 +43,9 @@ pub enum Filter {
     LowPass,
     /// h(A) = Σ_l h_l A^l applied to the coordinates; score ‖(h(A) X)_i‖².
     Polynomial(Polynomial),
+    /// The authors' published code: the combinatorial Laplacian D − W as the filter and
+    /// the norm ‖(L X)_i‖ as the score (see [`reference_preset`]).
+    Reference,
 }
 
 impl Default for Filter {
@@ -69,6 +72,7 @@ impl FromStr for Filter {
         }
         Ok(match s {
             "low-pass" => Self::LowPass,
+            "reference" => Self::Reference,
             "high-pass" => Self::HighPass { power: 2 },
             "high-pass:1" => Self::HighPass { power: 1 },
             "high-pass:2" => Self::HighPass { power: 2 },
@@ -96,6 +100,7 @@ impl fmt::Display for Filter {
                 let taps: Vec<String> = p.coefficients().iter().map(ToString::to_string).collect();
                 write!(f, "polynomial:{}@{}", taps.join(","), p.operator)
             }
+            Self::Reference => f.write_str("reference"),
         }
     }
 }
@@ -151,6 +156,7 @@ pub(crate) fn response_of(f: Filter) -> Option<(u32, Vec<f32>)> {
         // F a = a + D^-1/2 W D^-1/2 a.
         Filter::LowPass => Some((2, vec![1.0, 1.0])),
         Filter::Polynomial(p) => Some((u32::MAX, p.coefficients().to_vec())),
+        Filter::Reference => Some((3, vec![0.0, 1.0])),
         Filter::AllPass | Filter::Pairwise => None,
     }
 }
@@ -179,8 +185,34 @@ pub(crate) fn finish_with_attributes(f: Filter, alpha: f64, values: &mut [f32]) 
     let a = alpha as f32;
     for v in values.iter_mut() {
         *v *= a;
-        if matches!(f, Filter::LowPass | Filter::AllPass | Filter::HighPass { power: 1 }) {
+        if matches!(
+            f,
+            Filter::LowPass | Filter::AllPass | Filter::Reference | Filter::HighPass { power: 1 }
+        ) {
             *v = v.sqrt();
         }
+    }
+}
+
+/// The Laplacian polynomial behind [`Filter::Reference`]: L X = (D − W) X.
+pub(crate) fn laplacian() -> Polynomial {
+    Polynomial::new(&[0.0, 1.0], Operator::Laplacian).expect("valid taps")
+}
+
+/// The preset that mirrors the authors' published code rather than the paper: Laplacian
+/// filter with the norm as score, a radius graph capped at 100 neighbours, an 80% graph /
+/// 20% uniform mixture, drawn without replacement. The radius is the caller's (the code's
+/// unit-dependent radius rule is not reproduced).
+pub fn reference_preset(radius: f32, count: usize, seed: u64) -> crate::pipeline::ResampleConfig {
+    crate::pipeline::ResampleConfig {
+        graph: crate::graph::GraphConfig {
+            kind: crate::graph::GraphKind::Radius { radius, max: Some(100) },
+            sigma: crate::graph::Sigma::Auto,
+        },
+        filter: Filter::Reference,
+        request: crate::sample::SampleRequest {
+            uniform_floor: 0.2,
+            ..crate::sample::SampleRequest::new(crate::sample::SamplerKind::Distinct, count, seed)
+        },
     }
 }

@@ -161,16 +161,11 @@ fn decode(b: &[u8], ty: &str, big: bool) -> f64 {
     }
 }
 
-/// Writes the chosen points of `cloud` as binary little-endian PLY: x, y, z in the input's
-/// frame (double), then score, weight (1 / (M π_i)), multiplicity and index (the point's
-/// index in the input). Written to a temporary file, then renamed: a failed write never
-/// leaves a partial file.
-pub fn write_sample(
-    path: &Path,
-    cloud: &crate::points::PointCloud,
-    sample: &crate::sample::Sample,
-    scores: &[f32],
-) -> Result<()> {
+/// Writes the chosen points as binary little-endian PLY: x, y, z exactly as read (double,
+/// from `world`, the input's coordinates), then score, weight (1 / (M π_i)), multiplicity
+/// and index (the point's index in the input). Written to a temporary file, then renamed:
+/// a failed write never leaves a partial file.
+pub fn write_sample(path: &Path, world: &[[f64; 3]], sample: &crate::sample::Sample, scores: &[f32]) -> Result<()> {
     use std::io::Write as _;
     let header = format!(
         "ply\nformat binary_little_endian 1.0\ncomment written by pcresample\nelement vertex {}\n\
@@ -180,8 +175,7 @@ pub fn write_sample(
     );
     let mut bytes = header.into_bytes();
     for (k, &i) in sample.indices.iter().enumerate() {
-        let p = cloud.world(i as usize);
-        for c in p {
+        for c in world[i as usize] {
             bytes.extend_from_slice(&c.to_le_bytes());
         }
         bytes.extend_from_slice(&scores[i as usize].to_le_bytes());
