@@ -400,3 +400,42 @@ fn hinge_with_texture_top_covers_fold_and_texture_edge() {
         "the attribute draws the top set to the texture edge: {with} vs {without}"
     );
 }
+
+#[test]
+fn filter_bank_shares_the_samples_without_duplicates() {
+    use pcresample::pipeline::{resample_bank, Band};
+    let Some(ctx) = gpu() else { return };
+    let cloud = PointCloud::from_f64(&generate(Scene::City, 20_000, 13)).expect("finite");
+    let bands = [
+        Band {
+            filter: Filter::HighPass { power: 2 },
+            share: 0.7,
+        },
+        Band {
+            filter: Filter::AllPass,
+            share: 0.3,
+        },
+    ];
+    let config = GraphConfig {
+        kind: GraphKind::knn(30),
+        ..Default::default()
+    };
+    for engine in [pcresample::Engine::Gpu(ctx.clone()), pcresample::Engine::Cpu(2)] {
+        let s = resample_bank(&engine, &cloud, &config, &bands, 1_000, 5).expect("bank");
+        assert_eq!(s.indices.len(), 1_000);
+        let mut seen = s.indices.clone();
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(seen.len(), 1_000, "no point chosen twice");
+        assert_eq!(
+            s.band.iter().filter(|&&b| b == 0).count(),
+            700,
+            "the high-pass band's share"
+        );
+        assert_eq!(
+            s.band.iter().filter(|&&b| b == 1).count(),
+            300,
+            "the uniform band's share"
+        );
+    }
+}

@@ -81,3 +81,116 @@ pub fn resample(engine: &Engine, cloud: &PointCloud, config: &ResampleConfig) ->
         seconds,
     })
 }
+
+/// One band of a filter bank: a filter and its share of the M samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Band {
+    /// The band's filter.
+    pub filter: Filter,
+    /// Its share of M (the shares are normalised to sum to 1).
+    pub share: f32,
+}
+
+/// The result of [`resample_bank`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct BankSample {
+    /// The chosen points, band after band, each band in its progressive order.
+    pub indices: Vec<u32>,
+    /// Which band chose each point.
+    pub band: Vec<u8>,
+    /// The graph's sigma.
+    pub sigma: f32,
+}
+
+/// A filter bank: one graph, then for each band its filter's distribution and its share of
+/// the `count` points, drawn without replacement among the points no earlier band took.
+pub fn resample_bank(
+    engine: &Engine,
+    cloud: &PointCloud,
+    graph: &GraphConfig,
+    bands: &[Band],
+    count: usize,
+    seed: u64,
+) -> Result<BankSample> {
+    use crate::error::invalid;
+    if bands.is_empty() || bands.len() > 255 {
+        return Err(invalid("filter bank", bands.len(), "1 to 255 bands"));
+    }
+    let total: f64 = bands.iter().map(|b| f64::from(b.share)).sum();
+    if !(bands.iter().all(|b| b.share >= 0.0 && b.share.is_finite()) && total > 0.0) {
+        return Err(invalid("filter bank", "shares", "non-negative and not all zero"));
+    }
+    if count > cloud.len() {
+        return Err(invalid(
+            "count",
+            count,
+            format!("a bank's sample holds at most N = {}", cloud.len()),
+        ));
+    }
+    // Shares to counts, the last band taking the rounding remainder.
+    let mut counts = Vec::with_capacity(bands.len());
+    let mut left = count;
+    for (b, band) in bands.iter().enumerate() {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "a count below N")]
+        let c = if b + 1 == bands.len() {
+            left
+        } else {
+            ((count as f64 * f64::from(band.share) / total).round() as usize).min(left)
+        };
+        counts.push(c);
+        left -= c;
+    }
+    let scores: Vec<Vec<f32>>;
+    let sigma;
+    match engine {
+        Engine::Gpu(ctx) => {
+            let g = crate::gpu::build_graph_gpu(ctx, cloud, graph)?;
+            sigma = g.sigma;
+            scores = bands
+                .iter()
+                .map(|b| filter::gpu::scores(&g, b.filter))
+                .collect::<Result<_>>()?;
+        }
+        Engine::Cpu(_) => {
+            let g = crate::cpu::build_graph(cloud, graph)?;
+            sigma = g.sigma;
+            scores = bands
+                .iter()
+                .map(|b| filter::cpu::scores(cloud.positions(), &g, b.filter))
+                .collect();
+        }
+    }
+    let mut taken = vec![false; cloud.len()];
+    let mut out = BankSample {
+        indices: Vec::with_capacity(count),
+        band: Vec::with_capacity(count),
+        sigma,
+    };
+    for (b, (s, &m)) in scores.iter().zip(&counts).enumerate() {
+        let mut pi = filter::distribution(s);
+        for (p, &t) in pi.iter_mut().zip(&taken) {
+            if t {
+                *p = 0.0;
+            }
+        }
+        // Bands whose filter gives no weight to the points left fall back to uniform.
+        let positive = pi.iter().filter(|&&p| p > 0.0).count();
+        if positive < m {
+            for (p, &t) in pi.iter_mut().zip(&taken) {
+                *p = if t { 0.0 } else { 1.0 };
+            }
+        }
+        let request = SampleRequest::new(SamplerKind::Distinct, m, seed.wrapping_add(b as u64));
+        let sample = match engine {
+            Engine::Gpu(ctx) => sample_gpu(ctx, &pi, &request)?,
+            Engine::Cpu(_) => sample_cpu(&pi, &request)?,
+        };
+        for &i in &sample.indices {
+            taken[i as usize] = true;
+            out.indices.push(i);
+            #[allow(clippy::cast_possible_truncation, reason = "at most 255 bands")]
+            out.band.push(b as u8);
+        }
+    }
+    Ok(out)
+}

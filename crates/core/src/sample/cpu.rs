@@ -107,10 +107,8 @@ pub fn draw_iid(levels: &[Vec<f32>], key: (u32, u32), d: u32) -> u32 {
 
 /// Draw d of the systematic sampler. Mirror of `draw_systematic`.
 pub fn draw_systematic(levels: &[Vec<f32>], offset: f32, draws: u32, d: u32) -> u32 {
-    let top = levels.len() - 1;
     #[allow(clippy::cast_precision_loss, reason = "as the kernel: exact below 2^24 draws")]
     let mut t = (d as f32 + offset) / draws as f32 * cdf_total(levels);
-    let _ = top;
     let mut e = 0usize;
     for level in (0..levels.len()).rev() {
         let lv = &levels[level];
