@@ -116,6 +116,24 @@ enum Command {
         #[command(flatten)]
         args: GraphArgs,
     },
+    /// The low-pass filtered cloud (F X / 2 with F = I + D^-1/2 W D^-1/2), as PLY.
+    Denoise {
+        /// Input (.las, .laz, .ply, .f32).
+        input: PathBuf,
+        /// Output PLY.
+        #[arg(short, long)]
+        output: PathBuf,
+        #[command(flatten)]
+        args: GraphArgs,
+    },
+    /// Count, bounding box and spacing of a point file.
+    Info {
+        /// Input (.las, .laz, .ply, .f32).
+        input: PathBuf,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
     /// Time pipeline stages, GPU and CPU paths side by side.
     Bench {
         /// A point file (.las, .laz, .ply, .f32); default: generated scenes.
@@ -250,6 +268,8 @@ pub(crate) fn try_main() -> Result<()> {
             };
             resample_file(&job, &args, cli.quiet, true)
         }
+        Command::Denoise { input, output, args } => denoise_file(&input, &output, &args, cli.quiet),
+        Command::Info { input, json } => info_file(&input, json),
         Command::Generate {
             scene,
             points,
@@ -718,6 +738,109 @@ fn resample_file(job: &Job, args: &GraphArgs, quiet: bool, score_only: bool) -> 
             r.seconds.sample,
             t_write,
             job.output.display()
+        );
+    }
+    Ok(())
+}
+
+fn read_cloud(input: &std::path::Path) -> Result<(Vec<[f64; 3]>, PointCloud)> {
+    let pts = pcresample::io::read_points(input)?;
+    let cloud = PointCloud::from_f64(&pts).with_context(|| input.display().to_string())?;
+    anyhow::ensure!(!cloud.is_empty(), "{}: the file holds no point", input.display());
+    Ok((pts, cloud))
+}
+
+fn denoise_file(input: &std::path::Path, output: &std::path::Path, args: &GraphArgs, quiet: bool) -> Result<()> {
+    anyhow::ensure!(
+        output.extension().and_then(|e| e.to_str()) == Some("ply"),
+        "{}: only PLY output so far (use a .ply name)",
+        output.display()
+    );
+    if let (Ok(a), Ok(b)) = (input.canonicalize(), output.canonicalize()) {
+        anyhow::ensure!(a != b, "{}: refusing to overwrite the input", output.display());
+    }
+    let engine = open_engine(args.device, quiet)?;
+    let t = Instant::now();
+    let (_, cloud) = read_cloud(input)?;
+    let config = config(args);
+    let local = match &engine {
+        Engine::Gpu(ctx) => pcresample::filter::gpu::denoise(&build_graph_gpu(ctx, &cloud, &config)?)?,
+        Engine::Cpu(_) => pcresample::filter::cpu::denoise(cloud.positions(), &cpu::build_graph(&cloud, &config)?),
+    };
+    let o = cloud.origin();
+    let world: Vec<[f64; 3]> = local
+        .iter()
+        .map(|p| [0, 1, 2].map(|a| o[a] + f64::from(p[a])))
+        .collect();
+    let n = world.len();
+    let all = pcresample::sample::Sample {
+        indices: (0..u32::try_from(n)?).collect(),
+        multiplicity: vec![1; n],
+        probability: vec![0.0; n],
+        weight: vec![0.0; n],
+        draws: n,
+    };
+    pcresample::io::ply::write_sample(output, &world, &all, &vec![0.0; n])?;
+    if args.json {
+        println!(
+            "{}",
+            json!({ "command": "denoise", "input": input.display().to_string(), "output": output.display().to_string(),
+                    "points": n, "graph": config.kind.to_string(), "sigma_rule": config.sigma.to_string(),
+                    "device": engine.describe(), "seconds": t.elapsed().as_secs_f64() })
+        );
+    } else if !quiet {
+        println!(
+            "{n} points denoised (low-pass I + D^-1/2 W D^-1/2, halved; graph {}) in {:.2} s -> {}",
+            config.kind,
+            t.elapsed().as_secs_f64(),
+            output.display()
+        );
+    }
+    Ok(())
+}
+
+fn info_file(input: &std::path::Path, json_out: bool) -> Result<()> {
+    let (pts, cloud) = read_cloud(input)?;
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in &pts {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    // Spacing: the median nearest-neighbour distance of every point (kNN k = 1, CPU path).
+    let g = cpu::build_graph(
+        &cloud,
+        &GraphConfig {
+            kind: GraphKind::knn(1),
+            sigma: Sigma::Auto,
+        },
+    )?;
+    let mut d: Vec<f32> = g.dist2.iter().map(|v| v.sqrt()).collect();
+    d.sort_by(f32::total_cmp);
+    let median = d.get(d.len() / 2).copied().unwrap_or(0.0);
+    let duplicates = d.iter().filter(|&&v| v == 0.0).count();
+    let v = json!({
+        "input": input.display().to_string(), "points": pts.len(), "min": lo, "max": hi,
+        "median_spacing": median, "mean_spacing": g.sigma, "points_with_a_duplicate": duplicates,
+    });
+    if json_out {
+        println!("{v}");
+    } else {
+        println!(
+            "{}: {} points; x {:.3}..{:.3}, y {:.3}..{:.3}, z {:.3}..{:.3}; nearest-neighbour spacing median {:.4}, mean {:.4}; {} points have an exact duplicate",
+            input.display(),
+            pts.len(),
+            lo[0],
+            hi[0],
+            lo[1],
+            hi[1],
+            lo[2],
+            hi[2],
+            median,
+            g.sigma,
+            duplicates
         );
     }
     Ok(())

@@ -119,3 +119,34 @@ fn resample_a_real_scan_and_map_back() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("refusing to overwrite the input"));
 }
+
+#[test]
+fn info_and_denoise_real_scans() {
+    let input = crate::common::shared_data("bun_zipper_res2.ply");
+    let o = pcresample().args(["info", "--json"]).arg(&input).output().expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(v["points"], 8171);
+    let spacing = v["median_spacing"].as_f64().expect("spacing");
+    assert!(spacing > 1e-4 && spacing < 1e-2, "bunny spacing {spacing} m");
+    let dir = temp_dir("denoise");
+    let out = dir.join("smooth.ply");
+    let o = pcresample()
+        .args(["-q", "denoise", "--device", "cpu", "-o"])
+        .arg(&out)
+        .arg(&input)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let smooth = pcresample::io::read_points(&out).expect("own reader");
+    let original = pcresample::io::read_points(&input).expect("input");
+    assert_eq!(smooth.len(), original.len());
+    let moved = smooth.iter().zip(&original).filter(|(a, b)| a != b).count();
+    assert!(moved > original.len() / 2, "denoising moves points ({moved})");
+    let far = smooth
+        .iter()
+        .zip(&original)
+        .map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt())
+        .fold(0.0, f64::max);
+    assert!(far < 20.0 * spacing, "but only locally (at most {far} m)");
+}
