@@ -6,6 +6,7 @@ mod cli;
 mod common;
 mod filters;
 mod gpu_vs_cpu;
+mod io;
 mod kernels;
 mod lavapipe_limits;
 mod properties;

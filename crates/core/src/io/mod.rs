@@ -1,8 +1,10 @@
 //! Reading coordinates from files: LAS/LAZ (the `las` crate with its pure-Rust `laz`
-//! decoder), PLY vertices (ascii and binary, float or double xyz) and raw little-endian f32
-//! triples (`.f32`, what `pcresample generate` writes). Enough for the graph stage and its
+//! decoder), PLY vertices (ascii and binary, float or double xyz), PCD (ascii, binary,
+//! binary_compressed) and raw little-endian f32 triples (`.f32`, what `pcresample generate`
+//! writes). Enough for the graph stage and its
 //! benchmarks; attributes and the other formats come with the I/O issue.
 
+pub mod pcd;
 pub mod ply;
 
 use crate::error::{Error, Result};
@@ -25,8 +27,9 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>> {
     match ext.as_str() {
         "las" | "laz" => read_las(path),
         "ply" => ply::read_vertices(path),
+        "pcd" => pcd::read_points(path),
         "f32" => read_f32(path),
-        _ => Err(bad(path, "unknown extension (expected .las, .laz, .ply or .f32)")),
+        _ => Err(bad(path, "unknown extension (expected .las, .laz, .ply, .pcd or .f32)")),
     }
 }
 
