@@ -630,20 +630,7 @@ fn resample_file(job: &Job, args: &GraphArgs, quiet: bool, score_only: bool) -> 
     use pcresample::filter::{reference_preset, Filter};
     use pcresample::pipeline::{resample, ResampleConfig};
     use pcresample::sample::{SampleRequest, SamplerKind};
-    let same = |a: &std::path::Path, b: &std::path::Path| match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
-    };
-    anyhow::ensure!(
-        !same(&job.input, &job.output),
-        "{}: refusing to overwrite the input",
-        job.output.display()
-    );
-    anyhow::ensure!(
-        job.output.extension().and_then(|e| e.to_str()) == Some("ply"),
-        "{}: only PLY output so far (use a .ply name)",
-        job.output.display()
-    );
+    check_output(&job.input, &job.output)?;
     let engine = open_engine(args.device, quiet)?;
     let t = Instant::now();
     let pts = pcresample::io::read_points(&job.input)?;
@@ -751,14 +738,7 @@ fn read_cloud(input: &std::path::Path) -> Result<(Vec<[f64; 3]>, PointCloud)> {
 }
 
 fn denoise_file(input: &std::path::Path, output: &std::path::Path, args: &GraphArgs, quiet: bool) -> Result<()> {
-    anyhow::ensure!(
-        output.extension().and_then(|e| e.to_str()) == Some("ply"),
-        "{}: only PLY output so far (use a .ply name)",
-        output.display()
-    );
-    if let (Ok(a), Ok(b)) = (input.canonicalize(), output.canonicalize()) {
-        anyhow::ensure!(a != b, "{}: refusing to overwrite the input", output.display());
-    }
+    check_output(input, output)?;
     let engine = open_engine(args.device, quiet)?;
     let t = Instant::now();
     let (_, cloud) = read_cloud(input)?;
@@ -843,5 +823,18 @@ fn info_file(input: &std::path::Path, json_out: bool) -> Result<()> {
             duplicates
         );
     }
+    Ok(())
+}
+
+/// An output must be a PLY name and must not be the input.
+fn check_output(input: &std::path::Path, output: &std::path::Path) -> Result<()> {
+    if let (Ok(a), Ok(b)) = (input.canonicalize(), output.canonicalize()) {
+        anyhow::ensure!(a != b, "{}: refusing to overwrite the input", output.display());
+    }
+    anyhow::ensure!(
+        output.extension().and_then(|e| e.to_str()) == Some("ply"),
+        "{}: only PLY output so far (use a .ply name)",
+        output.display()
+    );
     Ok(())
 }
