@@ -484,17 +484,9 @@ fn bench(
         ) {
             row["gpu_over_cpu_time"] = json!(g / c);
         }
-        if !quiet && !args.json {
-            println!("{row}");
-        }
-        rows.push(row);
+        emit(&mut rows, row, quiet || args.json);
     }
-    if args.json {
-        println!(
-            "{}",
-            json!({ "command": "bench", "stage": "graph", "repeat": repeat, "results": rows })
-        );
-    }
+    print_summary("graph", repeat, &rows, args.json);
     Ok(())
 }
 
@@ -518,10 +510,7 @@ fn bench_sample(repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
             }),
             Err(e) => json!({ "bench": "scan", "elements": n, "skipped": e.to_string() }),
         };
-        if !quiet && !json_out {
-            println!("{row}");
-        }
-        rows.push(row);
+        emit(&mut rows, row, quiet || json_out);
     }
     for n in [1_000_000usize, 10_000_000] {
         let mut r = pcresample::generate::SplitMix::new(5);
@@ -541,18 +530,10 @@ fn bench_sample(repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
                 "bench": "sampler", "points": n, "count": n / 20, "sampler": kind.to_string(),
                 "gpu_seconds": gpu_s, "cpu_seconds": cpu_s, "adapter": adapter,
             });
-            if !quiet && !json_out {
-                println!("{row}");
-            }
-            rows.push(row);
+            emit(&mut rows, row, quiet || json_out);
         }
     }
-    if json_out {
-        println!(
-            "{}",
-            json!({ "command": "bench", "stage": "sample", "repeat": repeat, "results": rows })
-        );
-    }
+    print_summary("sample", repeat, &rows, json_out);
     Ok(())
 }
 
@@ -598,18 +579,10 @@ fn bench_filter(sizes: &[usize], scene: &str, repeat: usize, json_out: bool, qui
                 "bench": "filter", "input": format!("{scene} {n}"), "points": n, "graph": "knn:10",
                 "filter": f.to_string(), "gpu_seconds": gpu_s, "cpu_seconds": cpu_s, "adapter": adapter,
             });
-            if !quiet && !json_out {
-                println!("{row}");
-            }
-            rows.push(row);
+            emit(&mut rows, row, quiet || json_out);
         }
     }
-    if json_out {
-        println!(
-            "{}",
-            json!({ "command": "bench", "stage": "filter", "repeat": repeat, "results": rows })
-        );
-    }
+    print_summary("filter", repeat, &rows, json_out);
     Ok(())
 }
 
@@ -837,4 +810,22 @@ fn check_output(input: &std::path::Path, output: &std::path::Path) -> Result<()>
         output.display()
     );
     Ok(())
+}
+
+/// Prints a benchmark row unless quiet (or JSON, which prints them all at the end), and keeps it.
+fn emit(rows: &mut Vec<serde_json::Value>, row: serde_json::Value, silent: bool) {
+    if !silent {
+        println!("{row}");
+    }
+    rows.push(row);
+}
+
+/// The JSON summary of one benchmark stage.
+fn print_summary(stage: &str, repeat: usize, rows: &[serde_json::Value], json_out: bool) {
+    if json_out {
+        println!(
+            "{}",
+            json!({ "command": "bench", "stage": stage, "repeat": repeat, "results": rows })
+        );
+    }
 }

@@ -123,14 +123,7 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>> {
         Some("ascii") => {
             let text = String::from_utf8_lossy(&data[at..]);
             let mut rows = text.lines().filter(|l| !l.trim().is_empty());
-            let column: Vec<usize> = fields
-                .iter()
-                .scan(0, |c, f| {
-                    let s = *c;
-                    *c += f.count;
-                    Some(s)
-                })
-                .collect();
+            let column: Vec<usize> = starts(&fields, |f| f.count);
             for i in 0..n {
                 let line = rows
                     .next()
@@ -162,14 +155,7 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>> {
                     ),
                 ));
             }
-            let offs: Vec<usize> = fields
-                .iter()
-                .scan(0, |o, f| {
-                    let s = *o;
-                    *o += f.size * f.count;
-                    Some(s)
-                })
-                .collect();
+            let offs: Vec<usize> = starts(&fields, |f| f.size * f.count);
             for i in 0..n {
                 let rec = &body[i * stride..];
                 out.push(axes.map(|k| value(&rec[offs[k]..], &fields[k])));
@@ -197,18 +183,11 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>> {
             let raw = lzf_decompress(block, unpacked)
                 .map_err(|e| bad(path, format!("LZF block at offset {}: {e}", at + 8)))?;
             // Field by field: all of field 0, then all of field 1, ...
-            let starts: Vec<usize> = fields
-                .iter()
-                .scan(0, |o, f| {
-                    let s = *o;
-                    *o += n * f.size * f.count;
-                    Some(s)
-                })
-                .collect();
+            let field_at: Vec<usize> = starts(&fields, |f| n * f.size * f.count);
             for i in 0..n {
                 out.push(axes.map(|k| {
                     let f = &fields[k];
-                    value(&raw[starts[k] + i * f.size * f.count..], f)
+                    value(&raw[field_at[k] + i * f.size * f.count..], f)
                 }));
             }
         }
@@ -260,4 +239,17 @@ pub fn lzf_decompress(input: &[u8], out_len: usize) -> std::result::Result<Vec<u
         return Err(format!("unpacks to {} bytes, the header declares {out_len}", out.len()));
     }
     Ok(out)
+}
+
+/// Where each field starts when fields follow one another and field f takes `len(f)`.
+fn starts(fields: &[Field], len: impl Fn(&Field) -> usize) -> Vec<usize> {
+    let mut at = 0;
+    fields
+        .iter()
+        .map(|f| {
+            let s = at;
+            at += len(f);
+            s
+        })
+        .collect()
 }
