@@ -362,7 +362,7 @@ fn hinge_with_texture_top_covers_fold_and_texture_edge() {
         }],
         c: None,
     };
-    let on_gpu = filter::gpu::scores_with(&g, Filter::default(), &signals, cloud.positions()).expect("gpu");
+    let on_gpu = filter::gpu::scores_with(&g, Filter::default(), &signals).expect("gpu");
     let on_cpu = filter::cpu::scores_with(cloud.positions(), &c, Filter::default(), &signals).expect("cpu");
     let cpu64: Vec<f64> = on_cpu.iter().map(|&v| f64::from(v)).collect();
     let mean = cpu64.iter().sum::<f64>() / cpu64.len() as f64;

@@ -11,3 +11,4 @@ mod kernels;
 mod lavapipe_limits;
 mod properties;
 mod sampler;
+mod spectral;

@@ -194,6 +194,44 @@ pub struct MatvecParams {
     pub weight: f32,
 }
 
+/// Mirror of `ProbeParams` (graph_probes.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct ProbeParams {
+    /// First row of the chunk (probe_step).
+    pub row0: u32,
+    /// Rows in the chunk (probe_step).
+    pub rows: u32,
+    /// Workgroups along x.
+    pub groups_x: u32,
+    /// Longest row computed.
+    pub budget: u32,
+    /// Points.
+    pub n: u32,
+    /// Probes in this block.
+    pub block: u32,
+    /// The shift operator: 0 W, 1 transition, 2 normalised, 3 Laplacian.
+    pub op: u32,
+    /// Global number of the block's first probe.
+    pub first_probe: u32,
+    /// Generator key, first word.
+    pub k0: u32,
+    /// Generator key, second word.
+    pub k1: u32,
+    /// probe_moment: the moment slot.
+    pub slot: u32,
+    /// probe_moment, gram_partials: workgroups of one reduction.
+    pub groups: u32,
+    /// Factor of A u.
+    pub alpha: f32,
+    /// Factor of the previous output.
+    pub beta: f32,
+    /// Factor of the output added to the accumulator.
+    pub gamma: f32,
+    /// probe_square: 1 / number of probes.
+    pub inv_probes: f32,
+}
+
 /// Bytes of one row of `FilterState`.
 pub const FILTER_STATE_ROW_BYTES: u64 = 32;
 

@@ -93,7 +93,15 @@ pub const GRAPH_FILTER: ShaderSpec = ShaderSpec {
 pub const GRAPH_MATVEC: ShaderSpec = ShaderSpec {
     name: "graph_matvec",
     source: wgsl!("common", "graph_matvec"),
-    entry_points: &["matvec", "row_norms", "add_squares", "gather"],
+    entry_points: &["matvec", "row_norms", "row_norms_linear", "add_squares", "gather"],
+};
+
+/// Graph filters on blocks of random probe vectors (row norms of polynomials, leverage
+/// scores of the ideal low-pass) and the coordinates' Gram matrix.
+pub const GRAPH_PROBES: ShaderSpec = ShaderSpec {
+    name: "graph_probes",
+    source: wgsl!("common", "graph_probes"),
+    entry_points: &["probe_init", "probe_step", "probe_moment", "probe_square", "gram_partials"],
 };
 
 /// The hierarchical CDF of a sampling distribution.
@@ -121,6 +129,7 @@ pub const ALL: &[ShaderSpec] = &[
     GRAPH_WEIGHTS,
     GRAPH_FILTER,
     GRAPH_MATVEC,
+    GRAPH_PROBES,
     CDF,
     SAMPLE,
 ];

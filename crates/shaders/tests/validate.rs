@@ -116,6 +116,28 @@ fn layouts_match_wgsl() {
         [row0, rows, groups_x, budget, op, _pad0, h, weight]
     );
     check_layout!(
+        "graph_probes",
+        ProbeParams,
+        [
+            row0,
+            rows,
+            groups_x,
+            budget,
+            n,
+            block,
+            op,
+            first_probe,
+            k0,
+            k1,
+            slot,
+            groups,
+            alpha,
+            beta,
+            gamma,
+            inv_probes
+        ]
+    );
+    check_layout!(
         "graph_filter",
         FilterParams,
         [row0, rows, groups_x, budget, mode, sigma, _pad0, _pad1]

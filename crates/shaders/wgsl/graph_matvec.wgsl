@@ -121,3 +121,44 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     out[i] = x[perm[i]];
 }
+
+// |(h0 I + h1 A)_i|^2 = (h0 + h1 a_ii)^2 + h1^2 sum_j a_ij^2 (params.h = h0, params.weight =
+// h1): the exact row norms of a one- or two-tap polynomial for its rotation-variant
+// distribution (a_ii = d_i for the Laplacian, 0 otherwise: the graph has no self-loops).
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn row_norms_linear(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let local = linear_index(gid, params.groups_x);
+    if local >= params.rows {
+        return;
+    }
+    let i = params.row0 + local;
+    let first = offsets[i] - offsets[params.row0];
+    let last = offsets[i + 1u] - offsets[params.row0];
+    if last - first > params.budget {
+        atomicAdd(&status[0], 1u);
+        return;
+    }
+    let si = inv_sqrt_degree(degrees[i]);
+    var norm2 = 0.0;
+    var wsq = 0.0;
+    var wsum = 0.0;
+    for (var e = first; e < last; e = e + 1u) {
+        let edge = edges[e];
+        let w = bitcast<f32>(edge.y);
+        let a = w * si * inv_sqrt_degree(degrees[edge.x]);
+        norm2 = norm2 + a * a;
+        wsq = wsq + w * w;
+        wsum = wsum + w;
+    }
+    var off = wsq;
+    var diag = 0.0;
+    if params.op == 1u {
+        off = select(0.0, wsq / (wsum * wsum), wsum > 0.0);
+    } else if params.op == 2u {
+        off = norm2;
+    } else if params.op == 3u {
+        diag = wsum;
+    }
+    let d = params.h + params.weight * diag;
+    out[i] = d * d + params.weight * params.weight * off;
+}

@@ -15,6 +15,19 @@ pub fn scores(points: &[[f32; 3]], graph: &Graph, filter: Filter) -> Vec<f32> {
                 .map(f32::sqrt)
                 .collect();
         }
+        Filter::PolynomialVariant { poly, probes } => {
+            return super::probes::polynomial_row_norms_cpu(graph, &poly, probes, super::chebyshev::DEFAULT_PROBE_SEED)
+                .into_iter()
+                .map(f32::sqrt)
+                .collect();
+        }
+        Filter::IdealLowPass(f) => {
+            return super::probes::leverage_scores_cpu(&graph.symmetrised(), &f)
+                .0
+                .into_iter()
+                .map(f32::sqrt)
+                .collect();
+        }
         Filter::Polynomial(p) => {
             let r = ops::polynomial_cpu(points, graph, &p);
             return (0..points.len())
@@ -134,7 +147,12 @@ pub fn scores_with(
     }
     let (op, taps) = match filter {
         Filter::Pairwise => return Err(crate::error::invalid("filter", filter, "pairwise takes no attributes")),
-        Filter::Polynomial(p) => (p.operator.code(), p.coefficients().to_vec()),
+        Filter::IdealLowPass(_) => {
+            return Err(crate::error::invalid("filter", filter, "the ideal low-pass takes no attributes yet"))
+        }
+        Filter::Polynomial(p) | Filter::PolynomialVariant { poly: p, .. } => {
+            (p.operator.code(), p.coefficients().to_vec())
+        }
         f => super::response_of(f).unwrap_or((0, vec![1.0])),
     };
     let alpha = super::coordinate_factor(filter, signals, points);
@@ -144,6 +162,9 @@ pub fn scores_with(
         Filter::AllPass => vec![1.0; points.len()],
         Filter::HighPass { .. } => scores(points, graph, Filter::HighPass { power: 2 }),
         Filter::Reference => scores(points, graph, Filter::Polynomial(super::laplacian())),
+        Filter::PolynomialVariant { poly, probes } => {
+            super::probes::polynomial_row_norms_cpu(graph, &poly, probes, super::chebyshev::DEFAULT_PROBE_SEED)
+        }
         f => scores(points, graph, f),
     };
     for a in &signals.attributes {

@@ -16,6 +16,10 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<std::sync::Arc<
     let n = u64::from(graph.n);
     match filter {
         Filter::LowPass => return ops::low_pass_row_norms_on_gpu(graph),
+        Filter::PolynomialVariant { poly, probes } => {
+            return super::probes::polynomial_row_norms_on_gpu(graph, &poly, probes, super::chebyshev::DEFAULT_PROBE_SEED)
+        }
+        Filter::IdealLowPass(f) => return Ok(super::probes::leverage_scores_on_gpu(&graph.symmetrised()?, &f)?.0),
         Filter::Reference => return scores_on_gpu(graph, Filter::Polynomial(super::laplacian())),
         Filter::Polynomial(p) => {
             let r = ops::polynomial_on_gpu(graph, &p)?;
@@ -70,7 +74,10 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<std::sync::Arc<
 pub fn scores(graph: &GpuGraph, filter: Filter) -> Result<Vec<f32>> {
     let score = scores_on_gpu(graph, filter)?;
     let mut out = ops::to_input_order(graph, &score)?;
-    if matches!(filter, Filter::LowPass | Filter::Reference) {
+    if matches!(
+        filter,
+        Filter::LowPass | Filter::Reference | Filter::PolynomialVariant { .. } | Filter::IdealLowPass(_)
+    ) {
         out.iter_mut().for_each(|v| *v = v.sqrt());
     }
     apply_power(filter, &mut out);
@@ -87,19 +94,33 @@ pub fn denoise(graph: &GpuGraph) -> Result<Vec<[f32; 3]>> {
     Ok((0..x.len()).map(|i| [x[i], y[i], z[i]]).collect())
 }
 
-/// Scores with attribute signals (see [`super::signals`]); `points` are the cloud's
-/// coordinates (for the spectral norm).
-pub fn scores_with(graph: &GpuGraph, filter: Filter, signals: &Signals<'_>, points: &[[f32; 3]]) -> Result<Vec<f32>> {
+/// Scores with attribute signals (see [`super::signals`]); the coordinates' spectral norm
+/// comes from a GPU reduction ([`spectral_norm_on_gpu`]).
+pub fn scores_with(graph: &GpuGraph, filter: Filter, signals: &Signals<'_>) -> Result<Vec<f32>> {
     signals.validate(graph.n as usize)?;
     if signals.attributes.is_empty() {
         return scores(graph, filter);
     }
     let (op, taps) = match filter {
         Filter::Pairwise => return Err(crate::error::invalid("filter", filter, "pairwise takes no attributes")),
-        Filter::Polynomial(p) => (p.operator.code(), p.coefficients().to_vec()),
+        Filter::IdealLowPass(_) => {
+            return Err(crate::error::invalid("filter", filter, "the ideal low-pass takes no attributes yet"))
+        }
+        Filter::Polynomial(p) | Filter::PolynomialVariant { poly: p, .. } => {
+            (p.operator.code(), p.coefficients().to_vec())
+        }
         f => super::response_of(f).unwrap_or((0, vec![1.0])),
     };
-    let alpha = super::coordinate_factor(filter, signals, points);
+    let mut norm_error = None;
+    let alpha = super::coordinate_factor_with(filter, signals, || {
+        spectral_norm_on_gpu(graph).unwrap_or_else(|e| {
+            norm_error = Some(e);
+            0.0
+        })
+    });
+    if let Some(e) = norm_error {
+        return Err(e);
+    }
     let base = scores_on_gpu(graph, filter)?;
     let status = ops::new_status(graph);
     let mut responses = Vec::new();
@@ -120,4 +141,55 @@ pub fn scores_with(graph: &GpuGraph, filter: Filter, signals: &Signals<'_>, poin
     let mut out = ops::to_input_order(graph, &base)?;
     super::finish_with_attributes(filter, alpha, &mut out);
     Ok(out)
+}
+
+/// The spectral norm of the coordinates recentred on their mean (as
+/// [`super::signals::spectral_norm`]): the coordinates' sums and products reduced per
+/// workgroup on the GPU (`gram_partials`), the 3×3 Gram matrix summed in f64 on the host.
+pub fn spectral_norm_on_gpu(graph: &GpuGraph) -> Result<f64> {
+    use crate::gpu::dispatch::{grid, Batch};
+    use pcresample_shaders::consts::{ITEMS_PER_THREAD, WORKGROUP_SIZE};
+    let ctx = graph.context();
+    let n = u64::from(graph.n);
+    if n == 0 {
+        return Ok(0.0);
+    }
+    let g = grid(n, u64::from(WORKGROUP_SIZE * ITEMS_PER_THREAD));
+    let groups = g.0 * g.1;
+    let size = u64::from(groups) * 9 * 4;
+    let partials = ctx
+        .pool
+        .get(&ctx.device, "gram.partials", size, STORAGE, ctx.max_binding());
+    let p = pcresample_shaders::layout::ProbeParams {
+        n: graph.n,
+        groups_x: g.0,
+        groups,
+        ..Default::default()
+    };
+    let mut batch = Batch::new(ctx);
+    batch.dispatch(
+        "gram_partials",
+        &p,
+        vec![
+            (11, Slice::head(&graph.sorted[0], n * 4)),
+            (12, Slice::head(&graph.sorted[1], n * 4)),
+            (13, Slice::head(&graph.sorted[2], n * 4)),
+            (9, Slice::head(&partials, size)),
+        ],
+        g,
+    );
+    batch.submit();
+    let v = crate::gpu::readback::read_f32(ctx, Slice::head(&partials, size))?;
+    let mut t = [0f64; 9];
+    for part in v.chunks(9) {
+        for (a, &b) in t.iter_mut().zip(part) {
+            *a += f64::from(b);
+        }
+    }
+    #[allow(clippy::cast_precision_loss, reason = "a point count as f64")]
+    let nf = n as f64;
+    let m = [t[0] / nf, t[1] / nf, t[2] / nf];
+    let s2 = [[t[3], t[4], t[5]], [t[4], t[6], t[7]], [t[5], t[7], t[8]]];
+    let gram: [[f64; 3]; 3] = std::array::from_fn(|r| std::array::from_fn(|c| s2[r][c] - nf * m[r] * m[c]));
+    Ok(super::signals::largest_eigenvalue_sym3(gram).max(0.0).sqrt())
 }

@@ -14,11 +14,15 @@
 //! The distribution is π_i = s_i / Σ s. When every score is zero (a perfect line or plane
 //! interior) the distribution falls back to uniform, with a warning; never a NaN.
 
+pub mod chebyshev;
 pub mod cpu;
+pub mod exact;
 pub mod gpu;
 pub mod ops;
+pub mod probes;
 pub mod signals;
 
+pub use chebyshev::IdealLowPass;
 pub use ops::{Operator, Polynomial};
 pub use signals::{Attribute, Signals};
 
@@ -46,6 +50,19 @@ pub enum Filter {
     /// The authors' published code: the combinatorial Laplacian D − W as the filter and
     /// the norm ‖(L X)_i‖ as the score (see [`reference_preset`]).
     Reference,
+    /// A polynomial as a rotation-variant filter (the paper's theorem): π_i ∝ c ‖h(A)_i‖,
+    /// the row norms exact for one or two taps, else estimated from `probes` random ±1
+    /// probe vectors (see [`probes`]).
+    PolynomialVariant {
+        /// The polynomial.
+        poly: Polynomial,
+        /// Probe vectors (when it has three taps or more).
+        probes: u32,
+    },
+    /// The ideal low-pass of bandwidth b on the symmetrised graph: π_i ∝ ‖V_b row i‖, the
+    /// square root of the leverage score, estimated by a Chebyshev step on random probes
+    /// (see [`chebyshev`]).
+    IdealLowPass(IdealLowPass),
 }
 
 impl Default for Filter {
@@ -58,6 +75,26 @@ impl FromStr for Filter {
     type Err = crate::Error;
 
     fn from_str(s: &str) -> Result<Self> {
+        if let Some(rest) = s.strip_prefix("ideal-low-pass:") {
+            return Ok(Self::IdealLowPass(IdealLowPass::parse(rest)?));
+        }
+        if let Some(rest) = s.strip_prefix("polynomial-rv:") {
+            let (rest, probes) = match rest.split_once('#') {
+                Some((r, p)) => (
+                    r,
+                    p.trim()
+                        .parse::<u32>()
+                        .ok()
+                        .filter(|&p| p > 0)
+                        .ok_or_else(|| invalid("probes", p, "a positive number after #"))?,
+                ),
+                None => (rest, chebyshev::DEFAULT_PROBES),
+            };
+            let Self::Polynomial(poly) = format!("polynomial:{rest}").parse()? else {
+                unreachable!("polynomial: parses to a polynomial")
+            };
+            return Ok(Self::PolynomialVariant { poly, probes });
+        }
         if let Some(rest) = s.strip_prefix("polynomial:") {
             let (taps, op) = rest.split_once('@').unwrap_or((rest, "transition"));
             let taps: Vec<f32> = taps
@@ -82,7 +119,8 @@ impl FromStr for Filter {
                 return Err(invalid(
                     "filter",
                     s,
-                    "expected high-pass[:1|:2], pairwise, low-pass, all-pass or polynomial:h0,h1,..[@operator]",
+                    "expected high-pass[:1|:2], pairwise, low-pass, all-pass, polynomial:h0,h1,..[@operator], \
+                     polynomial-rv:h0,h1,..[@operator][#probes], ideal-low-pass:B[,order[,probes[,seed]]] or reference",
                 ))
             }
         })
@@ -101,6 +139,11 @@ impl fmt::Display for Filter {
                 write!(f, "polynomial:{}@{}", taps.join(","), p.operator)
             }
             Self::Reference => f.write_str("reference"),
+            Self::PolynomialVariant { poly, probes } => {
+                let taps: Vec<String> = poly.coefficients().iter().map(ToString::to_string).collect();
+                write!(f, "polynomial-rv:{}@{}#{probes}", taps.join(","), poly.operator)
+            }
+            Self::IdealLowPass(p) => write!(f, "{p}"),
         }
     }
 }
@@ -155,20 +198,25 @@ pub(crate) fn response_of(f: Filter) -> Option<(u32, Vec<f32>)> {
         Filter::HighPass { .. } => Some((4, vec![0.0, 1.0])),
         // F a = a + D^-1/2 W D^-1/2 a.
         Filter::LowPass => Some((2, vec![1.0, 1.0])),
-        Filter::Polynomial(p) => Some((u32::MAX, p.coefficients().to_vec())),
+        Filter::Polynomial(p) | Filter::PolynomialVariant { poly: p, .. } => Some((u32::MAX, p.coefficients().to_vec())),
         Filter::Reference => Some((3, vec![0.0, 1.0])),
-        Filter::AllPass | Filter::Pairwise => None,
+        Filter::AllPass | Filter::Pairwise | Filter::IdealLowPass(_) => None,
     }
 }
 
 /// The factor of the coordinates' part with attributes present: (c / |X|_2)^2 for the
 /// rotation-invariant filters, c^2 for the rotation-variant ones.
 pub(crate) fn coordinate_factor(f: Filter, signals: &Signals<'_>, points: &[[f32; 3]]) -> f64 {
+    coordinate_factor_with(f, signals, || signals::spectral_norm(points))
+}
+
+/// [`coordinate_factor`] with the spectral norm from `norm` (computed only when needed).
+pub(crate) fn coordinate_factor_with(f: Filter, signals: &Signals<'_>, norm: impl FnOnce() -> f64) -> f64 {
     let c = f64::from(signals.c());
     match f {
-        Filter::LowPass | Filter::AllPass => c * c,
+        Filter::LowPass | Filter::AllPass | Filter::PolynomialVariant { .. } | Filter::IdealLowPass(_) => c * c,
         _ => {
-            let norm = signals::spectral_norm(points);
+            let norm = norm();
             if norm > 0.0 {
                 (c / norm).powi(2)
             } else {
@@ -187,7 +235,12 @@ pub(crate) fn finish_with_attributes(f: Filter, alpha: f64, values: &mut [f32]) 
         *v *= a;
         if matches!(
             f,
-            Filter::LowPass | Filter::AllPass | Filter::Reference | Filter::HighPass { power: 1 }
+            Filter::LowPass
+                | Filter::AllPass
+                | Filter::Reference
+                | Filter::HighPass { power: 1 }
+                | Filter::PolynomialVariant { .. }
+                | Filter::IdealLowPass(_)
         ) {
             *v = v.sqrt();
         }

@@ -29,7 +29,8 @@ pub enum Operator {
 }
 
 impl Operator {
-    pub(crate) fn code(self) -> u32 {
+    /// The operator's code in graph_matvec.wgsl and graph_probes.wgsl.
+    pub fn code(self) -> u32 {
         match self {
             Self::Weights => 0,
             Self::Transition => 1,
@@ -391,6 +392,74 @@ pub fn low_pass_row_norms_on_gpu(graph: &GpuGraph) -> Result<Arc<wgpu::Buffer>> 
     let mut batch = Batch::new(graph.context());
     let dummy = signal(graph, "filter.dummy");
     record_matvec(graph, &mut batch, "row_norms", 0, &dummy, &dummy, &out, 0.0, &status);
+    batch.submit();
+    check_status(graph, &status)?;
+    Ok(out)
+}
+
+/// The two taps (h0, h1) of a one- or two-tap polynomial.
+fn linear_taps(p: &Polynomial) -> (f32, f32) {
+    let t = p.coefficients();
+    (t[0], t.get(1).copied().unwrap_or(0.0))
+}
+
+/// ‖(h0 I + h1 A)_i‖² exactly, on the CPU. Mirror of `row_norms_linear`.
+pub fn linear_row_norms_cpu(graph: &Graph, p: &Polynomial) -> Vec<f32> {
+    let (h0, h1) = linear_taps(p);
+    let op = p.operator.code();
+    let inv_sqrt = |d: f32| if d > 0.0 { 1.0 / d.sqrt() } else { 0.0 };
+    (0..graph.len())
+        .into_par_iter()
+        .map(|i| {
+            let row = graph.row(i);
+            let si = inv_sqrt(graph.degrees[i]);
+            let (mut norm2, mut wsq, mut wsum) = (0f32, 0f32, 0f32);
+            for (&j, &w) in row.neighbors.iter().zip(row.weights) {
+                let a = w * si * inv_sqrt(graph.degrees[j as usize]);
+                norm2 += a * a;
+                wsq += w * w;
+                wsum += w;
+            }
+            let (off, diag) = match op {
+                1 if wsum > 0.0 => (wsq / (wsum * wsum), 0.0),
+                1 => (0.0, 0.0),
+                2 => (norm2, 0.0),
+                3 => (wsq, wsum),
+                _ => (wsq, 0.0),
+            };
+            let d = h0 + h1 * diag;
+            d * d + h1 * h1 * off
+        })
+        .collect()
+}
+
+/// ‖(h0 I + h1 A)_i‖² exactly, on the GPU (cell order).
+pub fn linear_row_norms_on_gpu(graph: &GpuGraph, p: &Polynomial) -> Result<Arc<wgpu::Buffer>> {
+    let (h0, h1) = linear_taps(p);
+    let out = signal(graph, "filter.rownorms");
+    let status = status_buffer(graph);
+    let mut batch = Batch::new(graph.context());
+    let n = u64::from(graph.n);
+    for c in &graph.chunks {
+        let params = MatvecParams {
+            row0: c.row0,
+            rows: c.rows,
+            groups_x: grid_per_item(u64::from(c.rows)).0,
+            budget: SEARCH_BUDGET,
+            op: p.operator.code(),
+            h: h0,
+            weight: h1,
+            ..Default::default()
+        };
+        let bindings = vec![
+            (1, Slice::head(&graph.offsets, (n + 1) * 4)),
+            (2, Slice::head(&c.buffer, (c.edges * 8).max(8))),
+            (3, Slice::head(&graph.degrees, n * 4)),
+            (6, Slice::head(&out, n * 4)),
+            (7, status.clone()),
+        ];
+        batch.dispatch("row_norms_linear", &params, bindings, grid_per_item(u64::from(c.rows)));
+    }
     batch.submit();
     check_status(graph, &status)?;
     Ok(out)

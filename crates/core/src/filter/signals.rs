@@ -84,7 +84,7 @@ pub fn spectral_norm(points: &[[f32; 3]]) -> f64 {
 }
 
 /// Largest eigenvalue of a symmetric 3×3 matrix (closed form, trigonometric).
-fn largest_eigenvalue_sym3(a: [[f64; 3]; 3]) -> f64 {
+pub(crate) fn largest_eigenvalue_sym3(a: [[f64; 3]; 3]) -> f64 {
     let p1 = a[0][1].powi(2) + a[0][2].powi(2) + a[1][2].powi(2);
     let q = (a[0][0] + a[1][1] + a[2][2]) / 3.0;
     if p1 == 0.0 {

@@ -79,7 +79,7 @@ pub struct BuildStats {
 
 /// A weighted graph on the GPU, rows and neighbour indices in cell (sorted) order.
 pub struct GpuGraph {
-    ctx: Arc<GpuContext>,
+    pub(crate) ctx: Arc<GpuContext>,
     /// Points.
     pub n: u32,
     /// The grid.

@@ -9,6 +9,7 @@ pub mod readback;
 pub(crate) mod scan;
 pub(crate) mod sort;
 pub mod stages;
+pub mod symmetric;
 
 pub use context::GpuContext;
 pub use graph::{build_graph_gpu, build_graph_gpu_with, GpuGraph, GpuGraphOptions};

@@ -14,6 +14,7 @@
 pub mod csr;
 pub mod grid;
 pub mod oracle;
+pub mod symmetric;
 
 pub use csr::Graph;
 pub use grid::GridLayout;

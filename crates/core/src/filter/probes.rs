@@ -1,0 +1,387 @@
+//! Quantities of h(A) itself, estimated from random ±1 probe vectors z: since
+//! E[((F z)_i)²] = Σ_j F_ij² = ‖F_i‖², the mean of ((F z_r)_i)² over R probes estimates the
+//! row norms of any filter F. Used for the rotation-variant distribution of polynomial
+//! filters (exact formula instead for one or two taps) and for the leverage scores of the
+//! ideal low-pass (F the Chebyshev step, see [`super::chebyshev`]).
+//!
+//! GPU: graph_probes.wgsl processes a block of probes at once (probe-major, cell order;
+//! the block is as large as one binding allows, at most 64), so the number of dispatches
+//! does not grow with R. CPU: the same recurrences in f32 in input order (the mirror).
+//! Probe r at input point i is ±1 from the PCG hash of (seed, r, i): both paths use the
+//! identical probes.
+
+use super::chebyshev::{cutoff_for_band, damped_step, IdealLowPass, LeverageInfo};
+use super::ops::{self, Polynomial};
+use crate::error::Result;
+use crate::gpu::buffers::{Slice, STORAGE};
+use crate::gpu::dispatch::{grid, grid_per_item, Batch};
+use crate::gpu::graph::{GpuGraph, SEARCH_BUDGET};
+use crate::gpu::readback::read_f32;
+use crate::graph::Graph;
+use crate::sample::random::{pcg_hash, random_u32, stream_key};
+use pcresample_shaders::consts::{ITEMS_PER_THREAD, WORKGROUP_SIZE};
+use pcresample_shaders::layout::ProbeParams;
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// Generator stream of the probes.
+const PROBE_STREAM: u32 = 16;
+/// Most probes per GPU block.
+const MAX_BLOCK: u32 = 64;
+
+/// ±1 of probe `r` at input point `i`. Mirror of `probe_sign`.
+pub fn probe_sign(key: (u32, u32), r: u32, i: u32) -> f32 {
+    if random_u32((key.0 ^ pcg_hash(r), key.1), i) >> 31 == 1 {
+        1.0
+    } else {
+        -1.0
+    }
+}
+
+fn probe_key(seed: u64) -> (u32, u32) {
+    stream_key(seed, PROBE_STREAM)
+}
+
+/// A u for operator `op` (0 W, 1 D⁻¹W, 2 D^-½WD^-½, 3 D − W), input order. Mirror of the
+/// product in `probe_step`.
+pub fn apply_cpu(graph: &Graph, op: u32, u: &[f32]) -> Vec<f32> {
+    let inv_sqrt = |d: f32| if d > 0.0 { 1.0 / d.sqrt() } else { 0.0 };
+    (0..graph.len())
+        .into_par_iter()
+        .map(|i| {
+            let row = graph.row(i);
+            let (mut sum, mut wsum) = (0f32, 0f32);
+            for (&j, &w) in row.neighbors.iter().zip(row.weights) {
+                let j = j as usize;
+                sum += match op {
+                    2 => w * inv_sqrt(graph.degrees[j]) * u[j],
+                    3 => w * (u[i] - u[j]),
+                    _ => w * u[j],
+                };
+                wsum += w;
+            }
+            match op {
+                1 if wsum > 0.0 => sum / wsum,
+                1 => 0.0,
+                2 => sum * inv_sqrt(graph.degrees[i]),
+                _ => sum,
+            }
+        })
+        .collect()
+}
+
+/// One recurrence step: what `probe_step` does to a block, as (alpha, beta, gamma).
+#[derive(Debug, Clone, Copy)]
+struct Step {
+    alpha: f32,
+    beta: f32,
+    gamma: f32,
+}
+
+/// The steps of a recurrence after u_0 = z, acc = gamma_0 z: a power series (u_l = A u_l-1)
+/// or the Chebyshev recurrence (u_1 = A z, u_k = 2 A u_k-1 − u_k-2).
+fn steps(coefficients: &[f32], chebyshev: bool) -> Vec<Step> {
+    coefficients[1..]
+        .iter()
+        .enumerate()
+        .map(|(k, &gamma)| {
+            if chebyshev && k > 0 {
+                Step { alpha: 2.0, beta: -1.0, gamma }
+            } else {
+                Step { alpha: 1.0, beta: 0.0, gamma }
+            }
+        })
+        .collect()
+}
+
+/// Runs the recurrence for probe r on the CPU; returns acc and, if asked, the moments
+/// z · u_k.
+fn run_probe_cpu(graph: &Graph, op: u32, key: (u32, u32), r: u32, c: &[f32], chebyshev: bool, moments: bool) -> (Vec<f32>, Vec<f64>) {
+    let n = graph.len();
+    #[allow(clippy::cast_possible_truncation, reason = "point indices are u32")]
+    let z: Vec<f32> = (0..n).map(|i| probe_sign(key, r, i as u32)).collect();
+    let dot = |u: &[f32]| z.iter().zip(u).map(|(&a, &b)| f64::from(a * b)).sum::<f64>();
+    let mut m = Vec::new();
+    let mut acc: Vec<f32> = z.iter().map(|&v| c[0] * v).collect();
+    let mut prev = vec![0f32; n];
+    let mut cur = z.clone();
+    if moments {
+        m.push(dot(&cur));
+    }
+    for s in steps(c, chebyshev) {
+        let au = apply_cpu(graph, op, &cur);
+        let next: Vec<f32> = au.iter().zip(&prev).map(|(&a, &p)| s.alpha * a + s.beta * p).collect();
+        for (a, &v) in acc.iter_mut().zip(&next) {
+            *a += s.gamma * v;
+        }
+        if moments {
+            m.push(dot(&next));
+        }
+        prev = cur;
+        cur = next;
+    }
+    (acc, m)
+}
+
+/// Mean over the probes of ((F z_r)_i)² on the CPU, F = Σ_k c_k p_k(A) (a power series or
+/// a Chebyshev series), and the mean moments.
+fn probe_norms_cpu(graph: &Graph, op: u32, probes: u32, seed: u64, c: &[f32], chebyshev: bool) -> Vec<f32> {
+    let key = probe_key(seed);
+    let inv = 1.0 / probes as f32;
+    let mut score = vec![0f32; graph.len()];
+    for r in 0..probes {
+        let (acc, _) = run_probe_cpu(graph, op, key, r, c, chebyshev, false);
+        for (s, a) in score.iter_mut().zip(acc) {
+            *s += inv * (a * a);
+        }
+    }
+    score
+}
+
+fn moments_cpu(graph: &Graph, probes: u32, seed: u64, order: u32) -> Vec<f64> {
+    let key = probe_key(seed);
+    let c = vec![0f32; order as usize + 1];
+    let mut m = vec![0f64; order as usize + 1];
+    for r in 0..probes {
+        let (_, mr) = run_probe_cpu(graph, 2, key, r, &c, true, true);
+        for (a, b) in m.iter_mut().zip(mr) {
+            *a += b;
+        }
+    }
+    m.iter_mut().for_each(|v| *v /= f64::from(probes));
+    m
+}
+
+fn to_f32(c: &[f64]) -> Vec<f32> {
+    #[allow(clippy::cast_possible_truncation, reason = "coefficients in f32")]
+    c.iter().map(|&v| v as f32).collect()
+}
+
+/// Leverage scores of the ideal low-pass on the CPU (`graph` symmetrised, input order).
+pub fn leverage_scores_cpu(graph: &Graph, f: &IdealLowPass) -> (Vec<f32>, LeverageInfo) {
+    if f.band as usize >= graph.len() {
+        return (vec![1.0; graph.len()], LeverageInfo { cutoff: -1.0, count: graph.len() as f64 });
+    }
+    let m = moments_cpu(graph, f.probes, f.seed, f.order);
+    let theta = cutoff_for_band(&m, f64::from(f.band));
+    let c = to_f32(&damped_step(theta, f.order));
+    let info = LeverageInfo { cutoff: theta.cos(), count: super::chebyshev::count_above(theta, &m) };
+    (probe_norms_cpu(graph, 2, f.probes, f.seed, &c, true), info)
+}
+
+/// ‖h(A)_i‖² on the CPU: exact for one or two taps, else from `probes` probes.
+pub fn polynomial_row_norms_cpu(graph: &Graph, p: &Polynomial, probes: u32, seed: u64) -> Vec<f32> {
+    let taps = p.coefficients();
+    if taps.len() <= 2 {
+        return ops::linear_row_norms_cpu(graph, p);
+    }
+    probe_norms_cpu(graph, p.operator.code(), probes, seed, taps, false)
+}
+
+/// Probes per GPU block for n points.
+fn block_size(graph: &GpuGraph, probes: u32) -> u32 {
+    let per_probe = u64::from(graph.n.max(1)) * 4;
+    let fit = u32::try_from(graph.context().max_binding() / per_probe).unwrap_or(u32::MAX);
+    probes.min(MAX_BLOCK).min(fit.max(1))
+}
+
+/// The block buffers of the GPU recurrences.
+struct Blocks {
+    p: Arc<wgpu::Buffer>,
+    q: Arc<wgpu::Buffer>,
+    acc: Arc<wgpu::Buffer>,
+    block: u32,
+}
+
+impl Blocks {
+    fn new(graph: &GpuGraph, probes: u32) -> Self {
+        let ctx = graph.context();
+        let block = block_size(graph, probes);
+        let size = (u64::from(block) * u64::from(graph.n) * 4).max(16);
+        let get = |l: &str| ctx.pool.get(&ctx.device, l, size, STORAGE, ctx.max_binding());
+        Self { p: get("probes.p"), q: get("probes.q"), acc: get("probes.acc"), block }
+    }
+}
+
+/// Records the recurrence for probes first..first+block of one block: returns the buffer
+/// that holds the last u after each step (for moments, called with `moment`).
+#[allow(clippy::too_many_arguments, reason = "one recurrence's parameters")]
+fn record_block(
+    graph: &GpuGraph,
+    batch: &mut Batch<'_>,
+    b: &Blocks,
+    base: ProbeParams,
+    c: &[f32],
+    chebyshev: bool,
+    status: &Slice,
+    mut moment: impl FnMut(&mut Batch<'_>, &Arc<wgpu::Buffer>, u32),
+) {
+    let n = u64::from(graph.n);
+    let items = n * u64::from(base.block);
+    let bytes = items * 4;
+    let init = ProbeParams { groups_x: grid_per_item(items).0, gamma: c[0], ..base };
+    batch.dispatch(
+        "probe_init",
+        &init,
+        vec![(5, Slice::head(&b.p, bytes)), (6, Slice::head(&b.acc, bytes)), (8, Slice::head(&graph.perm, n * 4))],
+        grid_per_item(items),
+    );
+    batch.clear(Slice::head(&b.q, bytes));
+    moment(batch, &b.p, 0);
+    let (mut cur, mut other) = (&b.p, &b.q);
+    for (k, s) in steps(c, chebyshev).into_iter().enumerate() {
+        for ch in &graph.chunks {
+            let rows_items = u64::from(ch.rows) * u64::from(base.block);
+            let p = ProbeParams {
+                row0: ch.row0,
+                rows: ch.rows,
+                groups_x: grid_per_item(rows_items).0,
+                alpha: s.alpha,
+                beta: s.beta,
+                gamma: s.gamma,
+                ..base
+            };
+            batch.dispatch(
+                "probe_step",
+                &p,
+                vec![
+                    (1, Slice::head(&graph.offsets, (n + 1) * 4)),
+                    (2, Slice::head(&ch.buffer, (ch.edges * 8).max(8))),
+                    (3, Slice::head(&graph.degrees, n * 4)),
+                    (4, Slice::head(cur, bytes)),
+                    (5, Slice::head(other, bytes)),
+                    (6, Slice::head(&b.acc, bytes)),
+                    (7, status.clone()),
+                ],
+                grid_per_item(rows_items),
+            );
+        }
+        #[allow(clippy::cast_possible_truncation, reason = "order <= 1000")]
+        moment(batch, other, k as u32 + 1);
+        std::mem::swap(&mut cur, &mut other);
+    }
+}
+
+fn base_params(graph: &GpuGraph, op: u32, key: (u32, u32), first: u32, block: u32) -> ProbeParams {
+    ProbeParams {
+        n: graph.n,
+        block,
+        op,
+        first_probe: first,
+        k0: key.0,
+        k1: key.1,
+        budget: SEARCH_BUDGET,
+        ..Default::default()
+    }
+}
+
+/// Mean ((F z_r)_i)² on the GPU into a new n-f32 buffer (cell order).
+fn probe_norms_gpu(graph: &GpuGraph, op: u32, probes: u32, seed: u64, c: &[f32], chebyshev: bool) -> Result<Arc<wgpu::Buffer>> {
+    let ctx = graph.context();
+    let n = u64::from(graph.n);
+    let key = probe_key(seed);
+    let b = Blocks::new(graph, probes);
+    let score = ctx.pool.get(&ctx.device, "probes.score", (n * 4).max(16), STORAGE, ctx.max_binding());
+    let status = ops::new_status(graph);
+    let mut clear = Batch::new(ctx);
+    clear.clear(Slice::head(&score, (n * 4).max(4)));
+    clear.submit();
+    let mut first = 0;
+    while first < probes && n > 0 {
+        let block = b.block.min(probes - first);
+        let base = base_params(graph, op, key, first, block);
+        let mut batch = Batch::new(ctx);
+        record_block(graph, &mut batch, &b, base, c, chebyshev, &status, |_, _, _| {});
+        let sq = ProbeParams { groups_x: grid_per_item(n).0, inv_probes: 1.0 / probes as f32, ..base };
+        batch.dispatch(
+            "probe_square",
+            &sq,
+            vec![(6, Slice::head(&b.acc, n * u64::from(block) * 4)), (10, Slice::head(&score, n * 4))],
+            grid_per_item(n),
+        );
+        batch.submit();
+        first += block;
+    }
+    ops::status_ok(graph, &status)?;
+    Ok(score)
+}
+
+fn moments_gpu(graph: &GpuGraph, probes: u32, seed: u64, order: u32) -> Result<Vec<f64>> {
+    let ctx = graph.context();
+    let n = u64::from(graph.n);
+    let key = probe_key(seed);
+    let b = Blocks::new(graph, probes);
+    let per_group = u64::from(WORKGROUP_SIZE) * u64::from(ITEMS_PER_THREAD);
+    let groups = u32::try_from((n * u64::from(b.block)).div_ceil(per_group).max(1)).unwrap_or(u32::MAX);
+    let slots = u64::from(order) + 1;
+    let size = slots * u64::from(groups) * 4;
+    let partials = ctx.pool.get(&ctx.device, "probes.moments", size, STORAGE, ctx.max_binding());
+    let status = ops::new_status(graph);
+    let mut clear = Batch::new(ctx);
+    clear.clear(Slice::head(&partials, size));
+    clear.submit();
+    let zeros = vec![0f32; order as usize + 1];
+    let mut first = 0;
+    while first < probes {
+        let block = b.block.min(probes - first);
+        let base = ProbeParams { groups, ..base_params(graph, 2, key, first, block) };
+        let items = n * u64::from(block);
+        let mut batch = Batch::new(ctx);
+        let acc = b.acc.clone();
+        let part = partials.clone();
+        record_block(graph, &mut batch, &b, ProbeParams { gamma: 1.0, ..base }, &with_first_one(&zeros), true, &status, |batch, u, slot| {
+            let g = grid(items, per_group);
+            let p = ProbeParams { slot, groups_x: g.0, ..base };
+            batch.dispatch(
+                "probe_moment",
+                &p,
+                vec![
+                    (4, Slice::head(u, items * 4)),
+                    (6, Slice::head(&acc, items * 4)),
+                    (9, Slice::head(&part, size)),
+                ],
+                g,
+            );
+        });
+        batch.submit();
+        first += block;
+    }
+    ops::status_ok(graph, &status)?;
+    let v = read_f32(ctx, Slice::head(&partials, size))?;
+    Ok(v.chunks(groups as usize)
+        .map(|c| c.iter().map(|&x| f64::from(x)).sum::<f64>() / f64::from(probes))
+        .collect())
+}
+
+/// Coefficients (1, 0, 0, ...): acc keeps z itself (the moments pass reads it back as z).
+fn with_first_one(zeros: &[f32]) -> Vec<f32> {
+    let mut c = zeros.to_vec();
+    c[0] = 1.0;
+    c
+}
+
+/// Leverage scores of the ideal low-pass on the GPU (`graph` symmetrised), cell order.
+pub fn leverage_scores_on_gpu(graph: &GpuGraph, f: &IdealLowPass) -> Result<(Arc<wgpu::Buffer>, LeverageInfo)> {
+    f.validate()?;
+    let ctx = graph.context();
+    if f.band >= graph.n {
+        let ones = vec![1f32; graph.n as usize];
+        let b = ctx.pool.get(&ctx.device, "probes.score", (u64::from(graph.n) * 4).max(16), STORAGE, ctx.max_binding());
+        ctx.queue.write_buffer(&b, 0, bytemuck::cast_slice(&ones));
+        return Ok((b, LeverageInfo { cutoff: -1.0, count: f64::from(graph.n) }));
+    }
+    let m = moments_gpu(graph, f.probes, f.seed, f.order)?;
+    let theta = cutoff_for_band(&m, f64::from(f.band));
+    let c = to_f32(&damped_step(theta, f.order));
+    let info = LeverageInfo { cutoff: theta.cos(), count: super::chebyshev::count_above(theta, &m) };
+    Ok((probe_norms_gpu(graph, 2, f.probes, f.seed, &c, true)?, info))
+}
+
+/// ‖h(A)_i‖² on the GPU (cell order): exact for one or two taps, else from probes.
+pub fn polynomial_row_norms_on_gpu(graph: &GpuGraph, p: &Polynomial, probes: u32, seed: u64) -> Result<Arc<wgpu::Buffer>> {
+    let taps = p.coefficients();
+    if taps.len() <= 2 {
+        return ops::linear_row_norms_on_gpu(graph, p);
+    }
+    probe_norms_gpu(graph, p.operator.code(), probes, seed, taps, false)
+}
