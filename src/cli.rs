@@ -556,8 +556,9 @@ fn bench_filter(sizes: &[usize], scene: &str, repeat: usize, json_out: bool, qui
     let adapter = format!("{} ({:?}, {:?})", ctx.info.name, ctx.info.backend, ctx.info.device_type);
     let s = Scene::by_name(scene).with_context(|| format!("unknown scene `{scene}`"))?;
     let mut rows = Vec::new();
-    for &n in sizes {
+    for (at, &n) in sizes.iter().enumerate() {
         let cloud = PointCloud::from_f64(&generate(s, n, 1))?;
+        let input = format!("{scene} {n}");
         let config = GraphConfig::default();
         let g = build_graph_gpu(&ctx, &cloud, &config)?;
         let c = cpu::build_graph(&cloud, &config)?;
@@ -565,7 +566,12 @@ fn bench_filter(sizes: &[usize], scene: &str, repeat: usize, json_out: bool, qui
             &[1.0, -0.5, 0.25, -0.125, 0.0625],
             Operator::Transition,
         )?);
-        for f in [Filter::HighPass { power: 2 }, Filter::LowPass, poly] {
+        let mut filters = vec![Filter::HighPass { power: 2 }, Filter::LowPass, poly];
+        if at == 0 {
+            // The ideal low-pass costs 2 x order mat-vecs per probe: timed once, small.
+            filters.push("ideal-low-pass:100,20,4".parse()?);
+        }
+        for f in filters {
             let gpu_s = best_of(repeat, &mut || {
                 filter::gpu::scores_on_gpu(&g, f)?;
                 ctx.wait()?;
@@ -575,15 +581,45 @@ fn bench_filter(sizes: &[usize], scene: &str, repeat: usize, json_out: bool, qui
                 filter::cpu::scores(cloud.positions(), &c, f);
                 Ok(())
             })?;
-            let row = json!({
-                "bench": "filter", "input": format!("{scene} {n}"), "points": n, "graph": "knn:10",
+            let mut row = json!({
+                "bench": "filter", "input": input, "points": n, "graph": "knn:10",
                 "filter": f.to_string(), "gpu_seconds": gpu_s, "cpu_seconds": cpu_s, "adapter": adapter,
             });
+            if f == (Filter::HighPass { power: 2 }) {
+                row["max_rel_error_vs_f64"] = json!(precision_vs_f64(&cloud, &c, &filter::gpu::scores(&g, f)?));
+            }
             emit(&mut rows, row, quiet || json_out);
         }
+        // The sparse mat-vec: bandwidth against a copy (GPU), and D^-1 W X for the three
+        // coordinates on the CPU (compare scripts/peers_matvec.py: scipy on the same cloud).
+        let t = filter::timing::time_matvec_and_copy(&g, repeat)?;
+        let cpu_s = best_of(repeat, &mut || {
+            std::hint::black_box(filter::ops::matvec3_cpu(&c, 1, None, cloud.positions()));
+            Ok(())
+        })?;
+        let row = json!({
+            "bench": "matvec", "input": input, "points": n, "graph": "knn:10", "edges": c.edge_count(),
+            "gpu_matvec_seconds": t.matvec_s, "gpu_copy_seconds": t.copy_s, "bytes": t.matvec_bytes,
+            "gpu_bandwidth_ratio_to_copy": t.ratio(), "cpu_seconds_3_columns": cpu_s, "adapter": adapter,
+        });
+        emit(&mut rows, row, quiet || json_out);
     }
     print_summary("filter", repeat, &rows, json_out);
     Ok(())
+}
+
+/// Largest relative error of f32 high-pass scores against the f64 local variation on the
+/// same graph (scores under 1e-3 of the mean ignored: near-zero variation is cancellation).
+fn precision_vs_f64(cloud: &PointCloud, graph: &pcresample::Graph, scores: &[f32]) -> f64 {
+    let local: Vec<[f64; 3]> = cloud.positions().iter().map(|p| p.map(f64::from)).collect();
+    let exact = pcresample::filter::cpu::local_variation_f64(&local, graph);
+    let floor = 1e-3 * exact.iter().sum::<f64>() / exact.len().max(1) as f64;
+    scores
+        .iter()
+        .zip(&exact)
+        .filter(|(_, &y)| y > floor)
+        .map(|(&x, &y)| (f64::from(x) - y).abs() / y)
+        .fold(0.0, f64::max)
 }
 
 /// What `resample` and `score` were asked to do.

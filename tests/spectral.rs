@@ -16,7 +16,11 @@ fn bunny() -> PointCloud {
 
 /// Mean of |a_i - b_i| / b_i.
 fn mean_rel(a: &[f32], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(&x, &y)| (f64::from(x) - y).abs() / y).sum::<f64>() / b.len() as f64
+    a.iter()
+        .zip(b)
+        .map(|(&x, &y)| (f64::from(x) - y).abs() / y)
+        .sum::<f64>()
+        / b.len() as f64
 }
 
 fn max_rel32(a: &[f32], b: &[f32]) -> f64 {
@@ -57,7 +61,9 @@ fn ideal_low_pass_estimates_the_exact_leverage_scores_on_the_bunny() {
             let got = ops::to_input_order(g, &buf).expect("read");
             let gerr = mean_rel(&got, &exact);
             let mirror = max_rel32(&got, &est);
-            eprintln!("b = {band}: GPU mean relative error {gerr:.4}, max relative difference to the CPU mirror {mirror:.2e}");
+            eprintln!(
+                "b = {band}: GPU mean relative error {gerr:.4}, max relative difference to the CPU mirror {mirror:.2e}"
+            );
             assert!(gerr <= 0.15, "b = {band}: GPU mean relative error {gerr}");
             assert!(mirror < 1e-3, "b = {band}: GPU vs CPU mirror {mirror}");
             assert!((ginfo.cutoff - info.cutoff).abs() < 1e-4, "same cutoff");
@@ -88,8 +94,15 @@ fn polynomial_row_norms_are_exact_for_two_taps_and_estimated_beyond() {
     let config = GraphConfig::default();
     let g = cpu::build_graph(&cloud, &config).expect("graph");
     let ctx = gpu();
-    let gg = ctx.as_ref().map(|c| build_graph_gpu(c, &cloud, &config).expect("gpu graph"));
-    for op in [Operator::Weights, Operator::Transition, Operator::Normalized, Operator::Laplacian] {
+    let gg = ctx
+        .as_ref()
+        .map(|c| build_graph_gpu(c, &cloud, &config).expect("gpu graph"));
+    for op in [
+        Operator::Weights,
+        Operator::Transition,
+        Operator::Normalized,
+        Operator::Laplacian,
+    ] {
         for taps in [&[0.7f32][..], &[0.5, -0.5], &[1.0, -0.5, 0.25, -0.125]] {
             let p = Polynomial::new(taps, op).expect("taps");
             let want = dense_row_norms(&g, &p);
@@ -119,7 +132,10 @@ fn the_symmetrised_graph_keeps_every_edge_both_ways() {
     assert!(s.edge_count() > g.edge_count() && s.edge_count() <= 2 * g.edge_count());
     for i in 0..g.len() {
         let row = s.row(i);
-        assert!(g.row(i).neighbors.iter().all(|j| row.neighbors.contains(j)), "row {i} lost an edge");
+        assert!(
+            g.row(i).neighbors.iter().all(|j| row.neighbors.contains(j)),
+            "row {i} lost an edge"
+        );
         let d: f32 = row.weights.iter().sum();
         assert!((d - s.degrees[i]).abs() <= 1e-5 * d, "degree of row {i}");
     }
@@ -136,7 +152,10 @@ fn the_symmetrised_graph_keeps_every_edge_both_ways() {
 #[test]
 fn spectral_norm_on_the_gpu_matches_the_cpu() {
     let Some(ctx) = gpu() else { return };
-    for (scene, n) in [(pcresample::generate::Scene::City, 100_000), (pcresample::generate::Scene::Sphere, 3_000)] {
+    for (scene, n) in [
+        (pcresample::generate::Scene::City, 100_000),
+        (pcresample::generate::Scene::Sphere, 3_000),
+    ] {
         let cloud = PointCloud::from_f64(&pcresample::generate::generate(scene, n, 5)).expect("finite");
         let g = build_graph_gpu(&ctx, &cloud, &GraphConfig::default()).expect("graph");
         let want = filter::signals::spectral_norm(cloud.positions());

@@ -101,7 +101,13 @@ pub const GRAPH_MATVEC: ShaderSpec = ShaderSpec {
 pub const GRAPH_PROBES: ShaderSpec = ShaderSpec {
     name: "graph_probes",
     source: wgsl!("common", "graph_probes"),
-    entry_points: &["probe_init", "probe_step", "probe_moment", "probe_square", "gram_partials"],
+    entry_points: &[
+        "probe_init",
+        "probe_step",
+        "probe_moment",
+        "probe_square",
+        "gram_partials",
+    ],
 };
 
 /// The hierarchical CDF of a sampling distribution.

@@ -56,7 +56,11 @@ impl IdealLowPass {
             return Err(invalid("bandwidth", self.band, "must be at least 1"));
         }
         if !(1..=MAX_ORDER).contains(&self.order) {
-            return Err(invalid("Chebyshev order", self.order, format!("must be 1 to {MAX_ORDER}")));
+            return Err(invalid(
+                "Chebyshev order",
+                self.order,
+                format!("must be 1 to {MAX_ORDER}"),
+            ));
         }
         if self.probes == 0 {
             return Err(invalid("probes", self.probes, "must be at least 1"));
@@ -66,7 +70,13 @@ impl IdealLowPass {
 
     /// Parses `B[,ORDER[,PROBES[,SEED]]]`.
     pub fn parse(spec: &str) -> Result<Self> {
-        let bad = || invalid("filter", format!("ideal-low-pass:{spec}"), "expected ideal-low-pass:B[,ORDER[,PROBES[,SEED]]]");
+        let bad = || {
+            invalid(
+                "filter",
+                format!("ideal-low-pass:{spec}"),
+                "expected ideal-low-pass:B[,ORDER[,PROBES[,SEED]]]",
+            )
+        };
         let parts: Vec<&str> = spec.split(',').map(str::trim).collect();
         if parts.is_empty() || parts.len() > 4 {
             return Err(bad());
@@ -90,7 +100,11 @@ impl IdealLowPass {
 
 impl fmt::Display for IdealLowPass {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "ideal-low-pass:{},{},{},{}", self.band, self.order, self.probes, self.seed)
+        write!(
+            f,
+            "ideal-low-pass:{},{},{},{}",
+            self.band, self.order, self.probes, self.seed
+        )
     }
 }
 
@@ -167,7 +181,10 @@ mod tests {
         let c = damped_step(1.0, 200);
         let at = |mu: f64| {
             let t = mu.acos();
-            c.iter().enumerate().map(|(k, ck)| ck * (k as f64 * t).cos()).sum::<f64>()
+            c.iter()
+                .enumerate()
+                .map(|(k, ck)| ck * (k as f64 * t).cos())
+                .sum::<f64>()
         };
         assert!((at(0.9) - 1.0).abs() < 0.02, "{}", at(0.9));
         assert!(at(0.2).abs() < 0.02, "{}", at(0.2));

@@ -148,7 +148,11 @@ pub fn scores_with(
     let (op, taps) = match filter {
         Filter::Pairwise => return Err(crate::error::invalid("filter", filter, "pairwise takes no attributes")),
         Filter::IdealLowPass(_) => {
-            return Err(crate::error::invalid("filter", filter, "the ideal low-pass takes no attributes yet"))
+            return Err(crate::error::invalid(
+                "filter",
+                filter,
+                "the ideal low-pass takes no attributes yet",
+            ))
         }
         Filter::Polynomial(p) | Filter::PolynomialVariant { poly: p, .. } => {
             (p.operator.code(), p.coefficients().to_vec())

@@ -26,7 +26,11 @@ impl Spectrum {
     pub fn new(graph: &Graph) -> Result<Self> {
         let n = graph.len();
         if n > MAX_EXACT_POINTS {
-            return Err(invalid("points", n, format!("the dense reference takes at most {MAX_EXACT_POINTS}")));
+            return Err(invalid(
+                "points",
+                n,
+                format!("the dense reference takes at most {MAX_EXACT_POINTS}"),
+            ));
         }
         if !graph.is_symmetric() {
             return Err(invalid("graph", "directed", "symmetrise it first (Graph::symmetrised)"));

@@ -17,7 +17,12 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<std::sync::Arc<
     match filter {
         Filter::LowPass => return ops::low_pass_row_norms_on_gpu(graph),
         Filter::PolynomialVariant { poly, probes } => {
-            return super::probes::polynomial_row_norms_on_gpu(graph, &poly, probes, super::chebyshev::DEFAULT_PROBE_SEED)
+            return super::probes::polynomial_row_norms_on_gpu(
+                graph,
+                &poly,
+                probes,
+                super::chebyshev::DEFAULT_PROBE_SEED,
+            )
         }
         Filter::IdealLowPass(f) => return Ok(super::probes::leverage_scores_on_gpu(&graph.symmetrised()?, &f)?.0),
         Filter::Reference => return scores_on_gpu(graph, Filter::Polynomial(super::laplacian())),
@@ -104,7 +109,11 @@ pub fn scores_with(graph: &GpuGraph, filter: Filter, signals: &Signals<'_>) -> R
     let (op, taps) = match filter {
         Filter::Pairwise => return Err(crate::error::invalid("filter", filter, "pairwise takes no attributes")),
         Filter::IdealLowPass(_) => {
-            return Err(crate::error::invalid("filter", filter, "the ideal low-pass takes no attributes yet"))
+            return Err(crate::error::invalid(
+                "filter",
+                filter,
+                "the ideal low-pass takes no attributes yet",
+            ))
         }
         Filter::Polynomial(p) | Filter::PolynomialVariant { poly: p, .. } => {
             (p.operator.code(), p.coefficients().to_vec())

@@ -21,6 +21,7 @@ pub mod gpu;
 pub mod ops;
 pub mod probes;
 pub mod signals;
+pub mod timing;
 
 pub use chebyshev::IdealLowPass;
 pub use ops::{Operator, Polynomial};
@@ -198,7 +199,9 @@ pub(crate) fn response_of(f: Filter) -> Option<(u32, Vec<f32>)> {
         Filter::HighPass { .. } => Some((4, vec![0.0, 1.0])),
         // F a = a + D^-1/2 W D^-1/2 a.
         Filter::LowPass => Some((2, vec![1.0, 1.0])),
-        Filter::Polynomial(p) | Filter::PolynomialVariant { poly: p, .. } => Some((u32::MAX, p.coefficients().to_vec())),
+        Filter::Polynomial(p) | Filter::PolynomialVariant { poly: p, .. } => {
+            Some((u32::MAX, p.coefficients().to_vec()))
+        }
         Filter::Reference => Some((3, vec![0.0, 1.0])),
         Filter::AllPass | Filter::Pairwise | Filter::IdealLowPass(_) => None,
     }

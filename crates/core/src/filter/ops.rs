@@ -143,12 +143,67 @@ pub fn matvec_cpu(graph: &Graph, op: u32, x: &[f32], y: &[f32], h: f32) -> Vec<f
         .collect()
 }
 
-/// h(A) applied to each coordinate on the CPU (input order).
+/// (A y)_i + h x_i for three signals at once (each edge read once), on the CPU; per
+/// column exactly [`matvec_cpu`]'s arithmetic. `x` None means no h x term (A y alone).
+pub fn matvec3_cpu(graph: &Graph, op: u32, x: Option<(&[[f32; 3]], f32)>, y: &[[f32; 3]]) -> Vec<[f32; 3]> {
+    let inv_sqrt = |d: f32| if d > 0.0 { 1.0 / d.sqrt() } else { 0.0 };
+    let mut out = vec![[0f32; 3]; graph.len()];
+    out.par_chunks_mut(4096).enumerate().for_each(|(c, chunk)| {
+        for (k, o) in chunk.iter_mut().enumerate() {
+            let i = c * 4096 + k;
+            let row = graph.row(i);
+            let yi = y[i];
+            let mut acc = [0f32; 3];
+            let mut wsum = 0f32;
+            for (&j, &w) in row.neighbors.iter().zip(row.weights) {
+                let j = j as usize;
+                let yj = y[j];
+                match op {
+                    2 => {
+                        let a = w * inv_sqrt(graph.degrees[j]);
+                        for d in 0..3 {
+                            acc[d] += a * yj[d];
+                        }
+                    }
+                    3 | 4 => {
+                        for d in 0..3 {
+                            acc[d] += w * (yi[d] - yj[d]);
+                        }
+                    }
+                    _ => {
+                        for d in 0..3 {
+                            acc[d] += w * yj[d];
+                        }
+                    }
+                }
+                wsum += w;
+            }
+            let r = match op {
+                1 | 4 if wsum > 0.0 => acc.map(|a| a / wsum),
+                1 | 4 => [0.0; 3],
+                2 => acc.map(|a| a * inv_sqrt(graph.degrees[i])),
+                _ => acc,
+            };
+            *o = match x {
+                Some((x, h)) => [r[0] + h * x[i][0], r[1] + h * x[i][1], r[2] + h * x[i][2]],
+                None => r,
+            };
+        }
+    });
+    out
+}
+
+/// h(A) applied to each coordinate on the CPU (input order): Horner's scheme as
+/// [`polynomial_of_cpu`], the three coordinates in one pass over the edges.
 pub fn polynomial_cpu(points: &[[f32; 3]], graph: &Graph, p: &Polynomial) -> [Vec<f32>; 3] {
-    [0, 1, 2].map(|a| {
-        let x: Vec<f32> = points.iter().map(|q| q[a]).collect();
-        polynomial_of_cpu(graph, p.operator.code(), p.coefficients(), &x)
-    })
+    let taps = p.coefficients();
+    let op = p.operator.code();
+    let zero = vec![[0f32; 3]; points.len()];
+    let mut y = matvec3_cpu(graph, 0, Some((points, taps[taps.len() - 1])), &zero);
+    for &h in taps[..taps.len() - 1].iter().rev() {
+        y = matvec3_cpu(graph, op, Some((points, h)), &y);
+    }
+    [0, 1, 2].map(|a| y.iter().map(|v| v[a]).collect())
 }
 
 /// Horner's scheme for one signal on the CPU. Mirror of `polynomial_of`.
@@ -463,4 +518,28 @@ pub fn linear_row_norms_on_gpu(graph: &GpuGraph, p: &Polynomial) -> Result<Arc<w
     batch.submit();
     check_status(graph, &status)?;
     Ok(out)
+}
+
+/// Records and submits `count` mat-vecs A x of the first coordinate in one batch (for
+/// benchmarks; the caller waits).
+pub(crate) fn submit_matvecs(graph: &GpuGraph, op: Operator, count: usize) {
+    let status = status_buffer(graph);
+    let out = signal(graph, "bench.matvec.out");
+    let zero = signal(graph, "filter.zero");
+    let mut batch = Batch::new(graph.context());
+    batch.clear(Slice::head(&zero, u64::from(graph.n).max(1) * 4));
+    for _ in 0..count {
+        record_matvec(
+            graph,
+            &mut batch,
+            "matvec",
+            op.code(),
+            &zero,
+            &graph.sorted[0],
+            &out,
+            0.0,
+            &status,
+        );
+    }
+    batch.submit();
 }

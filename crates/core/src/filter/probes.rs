@@ -86,9 +86,17 @@ fn steps(coefficients: &[f32], chebyshev: bool) -> Vec<Step> {
         .enumerate()
         .map(|(k, &gamma)| {
             if chebyshev && k > 0 {
-                Step { alpha: 2.0, beta: -1.0, gamma }
+                Step {
+                    alpha: 2.0,
+                    beta: -1.0,
+                    gamma,
+                }
             } else {
-                Step { alpha: 1.0, beta: 0.0, gamma }
+                Step {
+                    alpha: 1.0,
+                    beta: 0.0,
+                    gamma,
+                }
             }
         })
         .collect()
@@ -96,7 +104,15 @@ fn steps(coefficients: &[f32], chebyshev: bool) -> Vec<Step> {
 
 /// Runs the recurrence for probe r on the CPU; returns acc and, if asked, the moments
 /// z · u_k.
-fn run_probe_cpu(graph: &Graph, op: u32, key: (u32, u32), r: u32, c: &[f32], chebyshev: bool, moments: bool) -> (Vec<f32>, Vec<f64>) {
+fn run_probe_cpu(
+    graph: &Graph,
+    op: u32,
+    key: (u32, u32),
+    r: u32,
+    c: &[f32],
+    chebyshev: bool,
+    moments: bool,
+) -> (Vec<f32>, Vec<f64>) {
     let n = graph.len();
     #[allow(clippy::cast_possible_truncation, reason = "point indices are u32")]
     let z: Vec<f32> = (0..n).map(|i| probe_sign(key, r, i as u32)).collect();
@@ -160,12 +176,21 @@ fn to_f32(c: &[f64]) -> Vec<f32> {
 /// Leverage scores of the ideal low-pass on the CPU (`graph` symmetrised, input order).
 pub fn leverage_scores_cpu(graph: &Graph, f: &IdealLowPass) -> (Vec<f32>, LeverageInfo) {
     if f.band as usize >= graph.len() {
-        return (vec![1.0; graph.len()], LeverageInfo { cutoff: -1.0, count: graph.len() as f64 });
+        return (
+            vec![1.0; graph.len()],
+            LeverageInfo {
+                cutoff: -1.0,
+                count: graph.len() as f64,
+            },
+        );
     }
     let m = moments_cpu(graph, f.probes, f.seed, f.order);
     let theta = cutoff_for_band(&m, f64::from(f.band));
     let c = to_f32(&damped_step(theta, f.order));
-    let info = LeverageInfo { cutoff: theta.cos(), count: super::chebyshev::count_above(theta, &m) };
+    let info = LeverageInfo {
+        cutoff: theta.cos(),
+        count: super::chebyshev::count_above(theta, &m),
+    };
     (probe_norms_cpu(graph, 2, f.probes, f.seed, &c, true), info)
 }
 
@@ -199,7 +224,12 @@ impl Blocks {
         let block = block_size(graph, probes);
         let size = (u64::from(block) * u64::from(graph.n) * 4).max(16);
         let get = |l: &str| ctx.pool.get(&ctx.device, l, size, STORAGE, ctx.max_binding());
-        Self { p: get("probes.p"), q: get("probes.q"), acc: get("probes.acc"), block }
+        Self {
+            p: get("probes.p"),
+            q: get("probes.q"),
+            acc: get("probes.acc"),
+            block,
+        }
     }
 }
 
@@ -219,11 +249,19 @@ fn record_block(
     let n = u64::from(graph.n);
     let items = n * u64::from(base.block);
     let bytes = items * 4;
-    let init = ProbeParams { groups_x: grid_per_item(items).0, gamma: c[0], ..base };
+    let init = ProbeParams {
+        groups_x: grid_per_item(items).0,
+        gamma: c[0],
+        ..base
+    };
     batch.dispatch(
         "probe_init",
         &init,
-        vec![(5, Slice::head(&b.p, bytes)), (6, Slice::head(&b.acc, bytes)), (8, Slice::head(&graph.perm, n * 4))],
+        vec![
+            (5, Slice::head(&b.p, bytes)),
+            (6, Slice::head(&b.acc, bytes)),
+            (8, Slice::head(&graph.perm, n * 4)),
+        ],
         grid_per_item(items),
     );
     batch.clear(Slice::head(&b.q, bytes));
@@ -276,12 +314,21 @@ fn base_params(graph: &GpuGraph, op: u32, key: (u32, u32), first: u32, block: u3
 }
 
 /// Mean ((F z_r)_i)² on the GPU into a new n-f32 buffer (cell order).
-fn probe_norms_gpu(graph: &GpuGraph, op: u32, probes: u32, seed: u64, c: &[f32], chebyshev: bool) -> Result<Arc<wgpu::Buffer>> {
+fn probe_norms_gpu(
+    graph: &GpuGraph,
+    op: u32,
+    probes: u32,
+    seed: u64,
+    c: &[f32],
+    chebyshev: bool,
+) -> Result<Arc<wgpu::Buffer>> {
     let ctx = graph.context();
     let n = u64::from(graph.n);
     let key = probe_key(seed);
     let b = Blocks::new(graph, probes);
-    let score = ctx.pool.get(&ctx.device, "probes.score", (n * 4).max(16), STORAGE, ctx.max_binding());
+    let score = ctx
+        .pool
+        .get(&ctx.device, "probes.score", (n * 4).max(16), STORAGE, ctx.max_binding());
     let status = ops::new_status(graph);
     let mut clear = Batch::new(ctx);
     clear.clear(Slice::head(&score, (n * 4).max(4)));
@@ -292,11 +339,18 @@ fn probe_norms_gpu(graph: &GpuGraph, op: u32, probes: u32, seed: u64, c: &[f32],
         let base = base_params(graph, op, key, first, block);
         let mut batch = Batch::new(ctx);
         record_block(graph, &mut batch, &b, base, c, chebyshev, &status, |_, _, _| {});
-        let sq = ProbeParams { groups_x: grid_per_item(n).0, inv_probes: 1.0 / probes as f32, ..base };
+        let sq = ProbeParams {
+            groups_x: grid_per_item(n).0,
+            inv_probes: 1.0 / probes as f32,
+            ..base
+        };
         batch.dispatch(
             "probe_square",
             &sq,
-            vec![(6, Slice::head(&b.acc, n * u64::from(block) * 4)), (10, Slice::head(&score, n * 4))],
+            vec![
+                (6, Slice::head(&b.acc, n * u64::from(block) * 4)),
+                (10, Slice::head(&score, n * 4)),
+            ],
             grid_per_item(n),
         );
         batch.submit();
@@ -315,7 +369,9 @@ fn moments_gpu(graph: &GpuGraph, probes: u32, seed: u64, order: u32) -> Result<V
     let groups = u32::try_from((n * u64::from(b.block)).div_ceil(per_group).max(1)).unwrap_or(u32::MAX);
     let slots = u64::from(order) + 1;
     let size = slots * u64::from(groups) * 4;
-    let partials = ctx.pool.get(&ctx.device, "probes.moments", size, STORAGE, ctx.max_binding());
+    let partials = ctx
+        .pool
+        .get(&ctx.device, "probes.moments", size, STORAGE, ctx.max_binding());
     let status = ops::new_status(graph);
     let mut clear = Batch::new(ctx);
     clear.clear(Slice::head(&partials, size));
@@ -324,25 +380,41 @@ fn moments_gpu(graph: &GpuGraph, probes: u32, seed: u64, order: u32) -> Result<V
     let mut first = 0;
     while first < probes {
         let block = b.block.min(probes - first);
-        let base = ProbeParams { groups, ..base_params(graph, 2, key, first, block) };
+        let base = ProbeParams {
+            groups,
+            ..base_params(graph, 2, key, first, block)
+        };
         let items = n * u64::from(block);
         let mut batch = Batch::new(ctx);
         let acc = b.acc.clone();
         let part = partials.clone();
-        record_block(graph, &mut batch, &b, ProbeParams { gamma: 1.0, ..base }, &with_first_one(&zeros), true, &status, |batch, u, slot| {
-            let g = grid(items, per_group);
-            let p = ProbeParams { slot, groups_x: g.0, ..base };
-            batch.dispatch(
-                "probe_moment",
-                &p,
-                vec![
-                    (4, Slice::head(u, items * 4)),
-                    (6, Slice::head(&acc, items * 4)),
-                    (9, Slice::head(&part, size)),
-                ],
-                g,
-            );
-        });
+        record_block(
+            graph,
+            &mut batch,
+            &b,
+            ProbeParams { gamma: 1.0, ..base },
+            &with_first_one(&zeros),
+            true,
+            &status,
+            |batch, u, slot| {
+                let g = grid(items, per_group);
+                let p = ProbeParams {
+                    slot,
+                    groups_x: g.0,
+                    ..base
+                };
+                batch.dispatch(
+                    "probe_moment",
+                    &p,
+                    vec![
+                        (4, Slice::head(u, items * 4)),
+                        (6, Slice::head(&acc, items * 4)),
+                        (9, Slice::head(&part, size)),
+                    ],
+                    g,
+                );
+            },
+        );
         batch.submit();
         first += block;
     }
@@ -366,19 +438,39 @@ pub fn leverage_scores_on_gpu(graph: &GpuGraph, f: &IdealLowPass) -> Result<(Arc
     let ctx = graph.context();
     if f.band >= graph.n {
         let ones = vec![1f32; graph.n as usize];
-        let b = ctx.pool.get(&ctx.device, "probes.score", (u64::from(graph.n) * 4).max(16), STORAGE, ctx.max_binding());
+        let b = ctx.pool.get(
+            &ctx.device,
+            "probes.score",
+            (u64::from(graph.n) * 4).max(16),
+            STORAGE,
+            ctx.max_binding(),
+        );
         ctx.queue.write_buffer(&b, 0, bytemuck::cast_slice(&ones));
-        return Ok((b, LeverageInfo { cutoff: -1.0, count: f64::from(graph.n) }));
+        return Ok((
+            b,
+            LeverageInfo {
+                cutoff: -1.0,
+                count: f64::from(graph.n),
+            },
+        ));
     }
     let m = moments_gpu(graph, f.probes, f.seed, f.order)?;
     let theta = cutoff_for_band(&m, f64::from(f.band));
     let c = to_f32(&damped_step(theta, f.order));
-    let info = LeverageInfo { cutoff: theta.cos(), count: super::chebyshev::count_above(theta, &m) };
+    let info = LeverageInfo {
+        cutoff: theta.cos(),
+        count: super::chebyshev::count_above(theta, &m),
+    };
     Ok((probe_norms_gpu(graph, 2, f.probes, f.seed, &c, true)?, info))
 }
 
 /// ‖h(A)_i‖² on the GPU (cell order): exact for one or two taps, else from probes.
-pub fn polynomial_row_norms_on_gpu(graph: &GpuGraph, p: &Polynomial, probes: u32, seed: u64) -> Result<Arc<wgpu::Buffer>> {
+pub fn polynomial_row_norms_on_gpu(
+    graph: &GpuGraph,
+    p: &Polynomial,
+    probes: u32,
+    seed: u64,
+) -> Result<Arc<wgpu::Buffer>> {
     let taps = p.coefficients();
     if taps.len() <= 2 {
         return ops::linear_row_norms_on_gpu(graph, p);

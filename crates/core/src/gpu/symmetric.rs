@@ -70,9 +70,10 @@ impl GpuGraph {
                 edges.push(w.to_bits());
             }
             let total = offsets[s] as u64 + row.neighbors.len() as u64;
-            offsets.push(u32::try_from(total).map_err(|_| {
-                Error::TooLarge(format!("{total} edges: more than a u32 offset holds"))
-            })?);
+            offsets.push(
+                u32::try_from(total)
+                    .map_err(|_| Error::TooLarge(format!("{total} edges: more than a u32 offset holds")))?,
+            );
             degrees.push(graph.degrees[o as usize]);
         }
         if n > 0 {
