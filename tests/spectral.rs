@@ -185,3 +185,42 @@ fn ideal_low_pass_and_variant_polynomials_parse_and_score_on_both_paths() {
         }
     }
 }
+
+#[test]
+fn ideal_low_pass_with_an_attribute_agrees_on_both_paths() {
+    use pcresample::filter::{Attribute, Filter, Signals};
+    let cloud = bunny();
+    let config = GraphConfig::default();
+    let g = cpu::build_graph(&cloud, &config).expect("graph");
+    // A texture: a smooth ramp along y plus a step.
+    let tex: Vec<f32> = cloud
+        .positions()
+        .iter()
+        .map(|p| 10.0 * p[1] + if p[0] > 0.0 { 0.05 } else { 0.0 })
+        .collect();
+    let f = Filter::IdealLowPass(IdealLowPass {
+        probes: 32,
+        ..IdealLowPass::new(60)
+    });
+    let signals = |w: f32| Signals {
+        attributes: vec![Attribute {
+            values: &tex,
+            weight: w,
+        }],
+        c: None,
+    };
+    let plain = filter::cpu::scores(cloud.positions(), &g, f);
+    let zero = filter::cpu::scores_with(cloud.positions(), &g, f, &signals(0.0)).expect("cpu");
+    assert!(max_rel32(&zero, &plain) < 1e-6, "weight 0 leaves the scores");
+    let with = filter::cpu::scores_with(cloud.positions(), &g, f, &signals(2.0)).expect("cpu");
+    assert!(max_rel32(&with, &plain) > 1e-2, "the attribute changes the scores");
+    assert!(
+        with.iter().zip(&plain).all(|(a, b)| a >= b),
+        "an attribute only adds energy"
+    );
+    let Some(ctx) = gpu() else { return };
+    let gg = build_graph_gpu(&ctx, &cloud, &config).expect("gpu graph");
+    let on_gpu = filter::gpu::scores_with(&gg, f, &signals(2.0)).expect("gpu");
+    let diff = max_rel32(&on_gpu, &with);
+    assert!(diff < 1e-3, "GPU vs CPU {diff}");
+}

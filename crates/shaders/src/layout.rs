@@ -218,7 +218,7 @@ pub struct ProbeParams {
     pub k0: u32,
     /// Generator key, second word.
     pub k1: u32,
-    /// probe_moment: the moment slot.
+    /// probe_moment: the moment slot; probe_init: 1 to start from the signal in `u`.
     pub slot: u32,
     /// probe_moment, gram_partials: workgroups of one reduction.
     pub groups: u32,

@@ -2,8 +2,8 @@
 // (probe-major: entry r * n + i is probe r at point i, cell order), for the quantities
 // that need h(A) itself rather than h(A) X: the row norms |h(A)_i|^2 of a polynomial and
 // the leverage scores of the ideal low-pass (Chebyshev recurrence).
-// probe_init: out = z (random +-1 from the point's input index and the probe number),
-//   acc = gamma z.
+// probe_init: out = z (random +-1 from the point's input index and the probe number, or
+//   with params.slot = 1 a given signal read from u), acc = gamma z.
 // probe_step: out = alpha (A u) + beta out; acc = acc + gamma out (A from params.op:
 //   0 W, 1 D^-1 W, 2 D^-1/2 W D^-1/2, 3 D - W as sum_j W_ij (u_i - u_j)). One edge chunk
 //   of rows per dispatch; a row longer than the loop budget is counted in `status`.
@@ -74,7 +74,11 @@ fn probe_init(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let i = t % params.n;
     let r = t / params.n;
-    let z = probe_sign(params.first_probe + r, perm[i]);
+    var z = probe_sign(params.first_probe + r, perm[i]);
+    if params.slot == 1u {
+        // A given signal (cell order, in u) instead of a random probe.
+        z = u[t];
+    }
     out[t] = z;
     acc[t] = params.gamma * z;
 }

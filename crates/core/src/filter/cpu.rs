@@ -147,12 +147,20 @@ pub fn scores_with(
     }
     let (op, taps) = match filter {
         Filter::Pairwise => return Err(crate::error::invalid("filter", filter, "pairwise takes no attributes")),
-        Filter::IdealLowPass(_) => {
-            return Err(crate::error::invalid(
-                "filter",
-                filter,
-                "the ideal low-pass takes no attributes yet",
-            ))
+        Filter::IdealLowPass(f) => {
+            let sym = graph.symmetrised();
+            let values: Vec<&[f32]> = signals.attributes.iter().map(|a| a.values).collect();
+            let (mut base, responses, _) = super::probes::ideal_low_pass_cpu(&sym, &f, &values);
+            let alpha = super::coordinate_factor(filter, signals, points);
+            for (a, r) in signals.attributes.iter().zip(responses) {
+                #[allow(clippy::cast_possible_truncation, reason = "a weight in f32")]
+                let w = (f64::from(a.weight).powi(2) / alpha) as f32;
+                for (b, v) in base.iter_mut().zip(&r) {
+                    *b += w * v * v;
+                }
+            }
+            super::finish_with_attributes(filter, alpha, &mut base);
+            return Ok(base);
         }
         Filter::Polynomial(p) | Filter::PolynomialVariant { poly: p, .. } => {
             (p.operator.code(), p.coefficients().to_vec())

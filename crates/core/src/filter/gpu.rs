@@ -108,13 +108,7 @@ pub fn scores_with(graph: &GpuGraph, filter: Filter, signals: &Signals<'_>) -> R
     }
     let (op, taps) = match filter {
         Filter::Pairwise => return Err(crate::error::invalid("filter", filter, "pairwise takes no attributes")),
-        Filter::IdealLowPass(_) => {
-            return Err(crate::error::invalid(
-                "filter",
-                filter,
-                "the ideal low-pass takes no attributes yet",
-            ))
-        }
+        Filter::IdealLowPass(f) => return ideal_low_pass_with(graph, &f, signals),
         Filter::Polynomial(p) | Filter::PolynomialVariant { poly: p, .. } => {
             (p.operator.code(), p.coefficients().to_vec())
         }
@@ -201,4 +195,26 @@ pub fn spectral_norm_on_gpu(graph: &GpuGraph) -> Result<f64> {
     let s2 = [[t[3], t[4], t[5]], [t[4], t[6], t[7]], [t[5], t[7], t[8]]];
     let gram: [[f64; 3]; 3] = std::array::from_fn(|r| std::array::from_fn(|c| s2[r][c] - nf * m[r] * m[c]));
     Ok(super::signals::largest_eigenvalue_sym3(gram).max(0.0).sqrt())
+}
+
+/// The ideal low-pass with attributes: s_i = sqrt(c² ‖F_i‖² + Σ_a w_a² (F x_a)_i²).
+fn ideal_low_pass_with(graph: &GpuGraph, f: &super::IdealLowPass, signals: &Signals<'_>) -> Result<Vec<f32>> {
+    let sym = graph.symmetrised()?;
+    let inputs: Vec<_> = signals
+        .attributes
+        .iter()
+        .map(|a| ops::upload_signal(&sym, a.values))
+        .collect();
+    let (base, responses, _) = super::probes::ideal_low_pass_on_gpu(&sym, f, &inputs)?;
+    let alpha = super::coordinate_factor_with(Filter::IdealLowPass(*f), signals, || 1.0);
+    #[allow(clippy::cast_possible_truncation, reason = "weights in f32")]
+    let refs: Vec<(&std::sync::Arc<wgpu::Buffer>, f32)> = responses
+        .iter()
+        .zip(&signals.attributes)
+        .map(|(r, a)| (r, (f64::from(a.weight).powi(2) / alpha) as f32))
+        .collect();
+    ops::add_squares_into(&sym, &base, &refs);
+    let mut out = ops::to_input_order(&sym, &base)?;
+    super::finish_with_attributes(Filter::IdealLowPass(*f), alpha, &mut out);
+    Ok(out)
 }

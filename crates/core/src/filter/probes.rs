@@ -113,9 +113,15 @@ fn run_probe_cpu(
     chebyshev: bool,
     moments: bool,
 ) -> (Vec<f32>, Vec<f64>) {
-    let n = graph.len();
     #[allow(clippy::cast_possible_truncation, reason = "point indices are u32")]
-    let z: Vec<f32> = (0..n).map(|i| probe_sign(key, r, i as u32)).collect();
+    let z: Vec<f32> = (0..graph.len()).map(|i| probe_sign(key, r, i as u32)).collect();
+    run_cpu(graph, op, z, c, chebyshev, moments)
+}
+
+/// The recurrence from z on the CPU: acc = Σ_k c_k p_k(A) z, and the moments z · p_k(A) z
+/// when asked.
+fn run_cpu(graph: &Graph, op: u32, z: Vec<f32>, c: &[f32], chebyshev: bool, moments: bool) -> (Vec<f32>, Vec<f64>) {
+    let n = graph.len();
     let dot = |u: &[f32]| z.iter().zip(u).map(|(&a, &b)| f64::from(a * b)).sum::<f64>();
     let mut m = Vec::new();
     let mut acc: Vec<f32> = z.iter().map(|&v| c[0] * v).collect();
@@ -175,13 +181,26 @@ fn to_f32(c: &[f64]) -> Vec<f32> {
 
 /// Leverage scores of the ideal low-pass on the CPU (`graph` symmetrised, input order).
 pub fn leverage_scores_cpu(graph: &Graph, f: &IdealLowPass) -> (Vec<f32>, LeverageInfo) {
+    let (scores, _, info) = ideal_low_pass_cpu(graph, f, &[]);
+    (scores, info)
+}
+
+/// The ideal low-pass on the CPU (`graph` symmetrised, input order): the leverage scores,
+/// the band-limited responses F x of the `signals`, and the cutoff.
+pub fn ideal_low_pass_cpu(
+    graph: &Graph,
+    f: &IdealLowPass,
+    signals: &[&[f32]],
+) -> (Vec<f32>, Vec<Vec<f32>>, LeverageInfo) {
     if f.band as usize >= graph.len() {
+        let all = LeverageInfo {
+            cutoff: -1.0,
+            count: graph.len() as f64,
+        };
         return (
             vec![1.0; graph.len()],
-            LeverageInfo {
-                cutoff: -1.0,
-                count: graph.len() as f64,
-            },
+            signals.iter().map(|x| x.to_vec()).collect(),
+            all,
         );
     }
     let m = moments_cpu(graph, f.probes, f.seed, f.order);
@@ -191,7 +210,11 @@ pub fn leverage_scores_cpu(graph: &Graph, f: &IdealLowPass) -> (Vec<f32>, Levera
         cutoff: theta.cos(),
         count: super::chebyshev::count_above(theta, &m),
     };
-    (probe_norms_cpu(graph, 2, f.probes, f.seed, &c, true), info)
+    let responses = signals
+        .iter()
+        .map(|x| run_cpu(graph, 2, x.to_vec(), &c, true, false).0)
+        .collect();
+    (probe_norms_cpu(graph, 2, f.probes, f.seed, &c, true), responses, info)
 }
 
 /// ‖h(A)_i‖² on the CPU: exact for one or two taps, else from `probes` probes.
@@ -244,6 +267,7 @@ fn record_block(
     c: &[f32],
     chebyshev: bool,
     status: &Slice,
+    start: Option<&Arc<wgpu::Buffer>>,
     mut moment: impl FnMut(&mut Batch<'_>, &Arc<wgpu::Buffer>, u32),
 ) {
     let n = u64::from(graph.n);
@@ -252,12 +276,19 @@ fn record_block(
     let init = ProbeParams {
         groups_x: grid_per_item(items).0,
         gamma: c[0],
+        slot: u32::from(start.is_some()),
         ..base
+    };
+    // The random mode reads no signal: the permutation stands in for the unused binding.
+    let signal = match start {
+        Some(x) => Slice::head(x, bytes),
+        None => Slice::head(&graph.perm, n * 4),
     };
     batch.dispatch(
         "probe_init",
         &init,
         vec![
+            (4, signal),
             (5, Slice::head(&b.p, bytes)),
             (6, Slice::head(&b.acc, bytes)),
             (8, Slice::head(&graph.perm, n * 4)),
@@ -338,7 +369,7 @@ fn probe_norms_gpu(
         let block = b.block.min(probes - first);
         let base = base_params(graph, op, key, first, block);
         let mut batch = Batch::new(ctx);
-        record_block(graph, &mut batch, &b, base, c, chebyshev, &status, |_, _, _| {});
+        record_block(graph, &mut batch, &b, base, c, chebyshev, &status, None, |_, _, _| {});
         let sq = ProbeParams {
             groups_x: grid_per_item(n).0,
             inv_probes: 1.0 / probes as f32,
@@ -396,6 +427,7 @@ fn moments_gpu(graph: &GpuGraph, probes: u32, seed: u64, order: u32) -> Result<V
             &with_first_one(&zeros),
             true,
             &status,
+            None,
             |batch, u, slot| {
                 let g = grid(items, per_group);
                 let p = ProbeParams {
@@ -434,6 +466,17 @@ fn with_first_one(zeros: &[f32]) -> Vec<f32> {
 
 /// Leverage scores of the ideal low-pass on the GPU (`graph` symmetrised), cell order.
 pub fn leverage_scores_on_gpu(graph: &GpuGraph, f: &IdealLowPass) -> Result<(Arc<wgpu::Buffer>, LeverageInfo)> {
+    let (scores, _, info) = ideal_low_pass_on_gpu(graph, f, &[])?;
+    Ok((scores, info))
+}
+
+/// The ideal low-pass on the GPU (`graph` symmetrised, cell order): the leverage scores,
+/// the band-limited responses F x of the `signals` (n f32 each, cell order) and the cutoff.
+pub fn ideal_low_pass_on_gpu(
+    graph: &GpuGraph,
+    f: &IdealLowPass,
+    signals: &[Arc<wgpu::Buffer>],
+) -> Result<(Arc<wgpu::Buffer>, Vec<Arc<wgpu::Buffer>>, LeverageInfo)> {
     f.validate()?;
     let ctx = graph.context();
     if f.band >= graph.n {
@@ -448,6 +491,7 @@ pub fn leverage_scores_on_gpu(graph: &GpuGraph, f: &IdealLowPass) -> Result<(Arc
         ctx.queue.write_buffer(&b, 0, bytemuck::cast_slice(&ones));
         return Ok((
             b,
+            signals.to_vec(),
             LeverageInfo {
                 cutoff: -1.0,
                 count: f64::from(graph.n),
@@ -461,7 +505,19 @@ pub fn leverage_scores_on_gpu(graph: &GpuGraph, f: &IdealLowPass) -> Result<(Arc
         cutoff: theta.cos(),
         count: super::chebyshev::count_above(theta, &m),
     };
-    Ok((probe_norms_gpu(graph, 2, f.probes, f.seed, &c, true)?, info))
+    let mut responses = Vec::new();
+    let status = ops::new_status(graph);
+    for x in signals {
+        // One block of one "probe": the signal itself; its accumulator is the response.
+        let b = Blocks::new(graph, 1);
+        let mut batch = Batch::new(ctx);
+        let base = base_params(graph, 2, (0, 0), 0, 1);
+        record_block(graph, &mut batch, &b, base, &c, true, &status, Some(x), |_, _, _| {});
+        batch.submit();
+        responses.push(b.acc);
+    }
+    ops::status_ok(graph, &status)?;
+    Ok((probe_norms_gpu(graph, 2, f.probes, f.seed, &c, true)?, responses, info))
 }
 
 /// ‖h(A)_i‖² on the GPU (cell order): exact for one or two taps, else from probes.
