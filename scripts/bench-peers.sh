@@ -27,3 +27,22 @@ for name, p in peers.items():
     else:
         print(f"| {name} | skipped: {p.get('skipped')} | |")
 PY
+
+# The sparse mat-vec D^-1 W X (N x 3) on the same cloud: pcresample's CPU path against
+# scipy.sparse (graph built untimed by each side, same k and sigma rule).
+./target/release/pcresample -q bench --stage filter --scene "$scene" --points "$n" --repeat 3 --json > "$dir/filter.json"
+python3 scripts/peers_matvec.py "$dir/${scene}_${n}.f32" --k 10 --repeat 3 > "$dir/scipy_matvec.json"
+python3 - "$dir/filter.json" "$dir/scipy_matvec.json" <<'PY'
+import json, sys
+rows = json.load(open(sys.argv[1]))["results"]
+mv = [r for r in rows if r.get("bench") == "matvec"][0]
+sc = json.load(open(sys.argv[2]))
+t = mv["cpu_seconds_3_columns"]
+print()
+print(f"Sparse mat-vec D^-1 W X, X = N x 3 coordinates, {mv['points']} points, {mv['edges']} edges, best of 3, same run:")
+print("| tool | seconds | pcresample CPU speed-up |")
+print("|---|---|---|")
+print(f"| pcresample CPU (matvec3_cpu, f32) | {t:.4f} | 1.00 |")
+print(f"| scipy {sc['scipy']} csr @ dense (f32) | {sc['matvec_s']:.4f} | {sc['matvec_s'] / t:.2f} |")
+print(f"GPU ({mv['adapter']}): mat-vec {mv['gpu_matvec_seconds']:.4f} s, effective bandwidth {mv['gpu_bandwidth_ratio_to_copy']:.2f} of a copy kernel")
+PY
