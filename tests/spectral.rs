@@ -224,3 +224,34 @@ fn ideal_low_pass_with_an_attribute_agrees_on_both_paths() {
     let diff = max_rel32(&on_gpu, &with);
     assert!(diff < 1e-3, "GPU vs CPU {diff}");
 }
+
+#[test]
+fn ideal_low_pass_and_row_norms_stay_finite_on_degenerate_clouds() {
+    use pcresample::filter::Filter;
+    let filters: [Filter; 3] = [
+        "ideal-low-pass:2,20,8".parse().expect("parse"),
+        "ideal-low-pass:500".parse().expect("parse"),
+        "polynomial-rv:1,-0.5,0.25@normalized#8".parse().expect("parse"),
+    ];
+    let clouds: Vec<Vec<[f64; 3]>> = vec![
+        vec![[1.0, 2.0, 3.0]],
+        vec![[0.5, 0.5, 0.5]; 6],
+        (0..40).map(|i| [f64::from(i % 4), f64::from(i / 4), 0.0]).collect(),
+    ];
+    for pts in &clouds {
+        let cloud = PointCloud::from_f64(pts).expect("finite");
+        let config = GraphConfig::default();
+        let g = cpu::build_graph(&cloud, &config).expect("graph");
+        for f in filters {
+            let s = filter::cpu::scores(cloud.positions(), &g, f);
+            assert!(s.iter().all(|v| v.is_finite() && *v >= 0.0), "{f} on {} points: {s:?}", pts.len());
+            let pi = filter::distribution(&s);
+            assert!((pi.iter().map(|&p| f64::from(p)).sum::<f64>() - 1.0).abs() < 1e-5);
+            if let Some(ctx) = gpu() {
+                let gg = build_graph_gpu(&ctx, &cloud, &config).expect("gpu graph");
+                let on_gpu = filter::gpu::scores(&gg, f).expect("gpu scores");
+                assert!(max_rel32(&on_gpu, &s) < 1e-3, "{f} on {} points: GPU {on_gpu:?} vs CPU {s:?}", pts.len());
+            }
+        }
+    }
+}
