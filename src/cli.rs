@@ -573,7 +573,11 @@ fn bench_filter(sizes: &[usize], scene: &str, repeat: usize, json_out: bool, qui
         }
         for f in filters {
             // One run of the slow ideal low-pass is enough to see its cost.
-            let repeat = if matches!(f, Filter::IdealLowPass(_)) { 1 } else { repeat };
+            let repeat = if matches!(f, Filter::IdealLowPass(_)) {
+                1
+            } else {
+                repeat
+            };
             let gpu_s = best_of(repeat, &mut || {
                 filter::gpu::scores_on_gpu(&g, f)?;
                 ctx.wait()?;

@@ -244,13 +244,21 @@ fn ideal_low_pass_and_row_norms_stay_finite_on_degenerate_clouds() {
         let g = cpu::build_graph(&cloud, &config).expect("graph");
         for f in filters {
             let s = filter::cpu::scores(cloud.positions(), &g, f);
-            assert!(s.iter().all(|v| v.is_finite() && *v >= 0.0), "{f} on {} points: {s:?}", pts.len());
+            assert!(
+                s.iter().all(|v| v.is_finite() && *v >= 0.0),
+                "{f} on {} points: {s:?}",
+                pts.len()
+            );
             let pi = filter::distribution(&s);
             assert!((pi.iter().map(|&p| f64::from(p)).sum::<f64>() - 1.0).abs() < 1e-5);
             if let Some(ctx) = gpu() {
                 let gg = build_graph_gpu(&ctx, &cloud, &config).expect("gpu graph");
                 let on_gpu = filter::gpu::scores(&gg, f).expect("gpu scores");
-                assert!(max_rel32(&on_gpu, &s) < 1e-3, "{f} on {} points: GPU {on_gpu:?} vs CPU {s:?}", pts.len());
+                assert!(
+                    max_rel32(&on_gpu, &s) < 1e-3,
+                    "{f} on {} points: GPU {on_gpu:?} vs CPU {s:?}",
+                    pts.len()
+                );
             }
         }
     }

@@ -42,32 +42,53 @@ fn probe_key(seed: u64) -> (u32, u32) {
     stream_key(seed, PROBE_STREAM)
 }
 
-/// A u for operator `op` (0 W, 1 D⁻¹W, 2 D^-½WD^-½, 3 D − W), input order. Mirror of the
-/// product in `probe_step`.
-pub fn apply_cpu(graph: &Graph, op: u32, u: &[f32]) -> Vec<f32> {
+/// Probes per CPU block (point-major, so each edge reads a run of contiguous values).
+const CPU_BLOCK: u32 = 16;
+
+/// One step for a block of `b` signals stored point-major (entry i * b + r): alpha (A u) +
+/// beta prev, with A from `op` (0 W, 1 D⁻¹W, 2 D^-½WD^-½, 3 D − W). Per signal exactly
+/// the arithmetic of `probe_step`.
+fn step_block_cpu(graph: &Graph, op: u32, b: usize, cur: &[f32], prev: &[f32], s: Step) -> Vec<f32> {
+    const ROWS: usize = 256;
     let inv_sqrt = |d: f32| if d > 0.0 { 1.0 / d.sqrt() } else { 0.0 };
-    (0..graph.len())
-        .into_par_iter()
-        .map(|i| {
+    let mut next = vec![0f32; cur.len()];
+    next.par_chunks_mut(b * ROWS).enumerate().for_each(|(c, chunk)| {
+        let mut sum = vec![0f32; b];
+        for (k, o) in chunk.chunks_mut(b).enumerate() {
+            let i = c * ROWS + k;
             let row = graph.row(i);
-            let (mut sum, mut wsum) = (0f32, 0f32);
+            let ui = &cur[i * b..(i + 1) * b];
+            sum.fill(0.0);
+            let mut wsum = 0f32;
             for (&j, &w) in row.neighbors.iter().zip(row.weights) {
                 let j = j as usize;
-                sum += match op {
-                    2 => w * inv_sqrt(graph.degrees[j]) * u[j],
-                    3 => w * (u[i] - u[j]),
-                    _ => w * u[j],
-                };
+                let uj = &cur[j * b..(j + 1) * b];
+                match op {
+                    2 => {
+                        let a = w * inv_sqrt(graph.degrees[j]);
+                        sum.iter_mut().zip(uj).for_each(|(t, &v)| *t += a * v);
+                    }
+                    3 => sum
+                        .iter_mut()
+                        .zip(ui.iter().zip(uj))
+                        .for_each(|(t, (&x, &y))| *t += w * (x - y)),
+                    _ => sum.iter_mut().zip(uj).for_each(|(t, &v)| *t += w * v),
+                }
                 wsum += w;
             }
-            match op {
-                1 if wsum > 0.0 => sum / wsum,
-                1 => 0.0,
-                2 => sum * inv_sqrt(graph.degrees[i]),
-                _ => sum,
+            let si = inv_sqrt(graph.degrees[i]);
+            for (r, out) in o.iter_mut().enumerate() {
+                let au = match op {
+                    1 if wsum > 0.0 => sum[r] / wsum,
+                    1 => 0.0,
+                    2 => sum[r] * si,
+                    _ => sum[r],
+                };
+                *out = s.alpha * au + s.beta * prev[i * b + r];
             }
-        })
-        .collect()
+        }
+    });
+    next
 }
 
 /// One recurrence step: what `probe_step` does to a block, as (alpha, beta, gamma).
@@ -102,37 +123,37 @@ fn steps(coefficients: &[f32], chebyshev: bool) -> Vec<Step> {
         .collect()
 }
 
-/// Runs the recurrence for probe r on the CPU; returns acc and, if asked, the moments
-/// z · u_k.
-fn run_probe_cpu(
+/// The probes first..first+b at every point, point-major.
+fn probe_block(n: usize, key: (u32, u32), first: u32, b: u32) -> Vec<f32> {
+    let mut z = Vec::with_capacity(n * b as usize);
+    for i in 0..n {
+        #[allow(clippy::cast_possible_truncation, reason = "point indices are u32")]
+        z.extend((first..first + b).map(|r| probe_sign(key, r, i as u32)));
+    }
+    z
+}
+
+/// The recurrence from a block z of `b` signals (point-major) on the CPU: acc = Σ_k c_k
+/// p_k(A) z, and the moments z · p_k(A) z summed over the block when asked.
+fn run_cpu(
     graph: &Graph,
     op: u32,
-    key: (u32, u32),
-    r: u32,
+    b: usize,
+    z: Vec<f32>,
     c: &[f32],
     chebyshev: bool,
     moments: bool,
 ) -> (Vec<f32>, Vec<f64>) {
-    #[allow(clippy::cast_possible_truncation, reason = "point indices are u32")]
-    let z: Vec<f32> = (0..graph.len()).map(|i| probe_sign(key, r, i as u32)).collect();
-    run_cpu(graph, op, z, c, chebyshev, moments)
-}
-
-/// The recurrence from z on the CPU: acc = Σ_k c_k p_k(A) z, and the moments z · p_k(A) z
-/// when asked.
-fn run_cpu(graph: &Graph, op: u32, z: Vec<f32>, c: &[f32], chebyshev: bool, moments: bool) -> (Vec<f32>, Vec<f64>) {
-    let n = graph.len();
     let dot = |u: &[f32]| z.iter().zip(u).map(|(&a, &b)| f64::from(a * b)).sum::<f64>();
     let mut m = Vec::new();
     let mut acc: Vec<f32> = z.iter().map(|&v| c[0] * v).collect();
-    let mut prev = vec![0f32; n];
+    let mut prev = vec![0f32; z.len()];
     let mut cur = z.clone();
     if moments {
         m.push(dot(&cur));
     }
     for s in steps(c, chebyshev) {
-        let au = apply_cpu(graph, op, &cur);
-        let next: Vec<f32> = au.iter().zip(&prev).map(|(&a, &p)| s.alpha * a + s.beta * p).collect();
+        let next = step_block_cpu(graph, op, b, &cur, &prev, s);
         for (a, &v) in acc.iter_mut().zip(&next) {
             *a += s.gamma * v;
         }
@@ -151,10 +172,12 @@ fn probe_norms_cpu(graph: &Graph, op: u32, probes: u32, seed: u64, c: &[f32], ch
     let key = probe_key(seed);
     let inv = 1.0 / probes as f32;
     let mut score = vec![0f32; graph.len()];
-    for r in 0..probes {
-        let (acc, _) = run_probe_cpu(graph, op, key, r, c, chebyshev, false);
-        for (s, a) in score.iter_mut().zip(acc) {
-            *s += inv * (a * a);
+    for first in (0..probes).step_by(CPU_BLOCK as usize) {
+        let b = CPU_BLOCK.min(probes - first);
+        let z = probe_block(graph.len(), key, first, b);
+        let (acc, _) = run_cpu(graph, op, b as usize, z, c, chebyshev, false);
+        for (s, a) in score.iter_mut().zip(acc.chunks(b as usize)) {
+            *s += inv * a.iter().map(|v| v * v).sum::<f32>();
         }
     }
     score
@@ -164,8 +187,10 @@ fn moments_cpu(graph: &Graph, probes: u32, seed: u64, order: u32) -> Vec<f64> {
     let key = probe_key(seed);
     let c = vec![0f32; order as usize + 1];
     let mut m = vec![0f64; order as usize + 1];
-    for r in 0..probes {
-        let (_, mr) = run_probe_cpu(graph, 2, key, r, &c, true, true);
+    for first in (0..probes).step_by(CPU_BLOCK as usize) {
+        let b = CPU_BLOCK.min(probes - first);
+        let z = probe_block(graph.len(), key, first, b);
+        let (_, mr) = run_cpu(graph, 2, b as usize, z, &c, true, true);
         for (a, b) in m.iter_mut().zip(mr) {
             *a += b;
         }
@@ -212,7 +237,7 @@ pub fn ideal_low_pass_cpu(
     };
     let responses = signals
         .iter()
-        .map(|x| run_cpu(graph, 2, x.to_vec(), &c, true, false).0)
+        .map(|x| run_cpu(graph, 2, 1, x.to_vec(), &c, true, false).0)
         .collect();
     (probe_norms_cpu(graph, 2, f.probes, f.seed, &c, true), responses, info)
 }
