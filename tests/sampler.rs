@@ -2,7 +2,13 @@
 
 use crate::common::gpu;
 use pcresample::generate::SplitMix;
-use pcresample::sample::{sample_cpu, sample_gpu, Sample, SampleRequest, SamplerKind};
+use pcresample::sample::cpu::build_cdf;
+use pcresample::sample::gpu::cdf_levels_gpu_chunked;
+use pcresample::sample::select::select_smallest_gpu;
+use pcresample::sample::select_cpu::{select_smallest, select_threshold};
+use pcresample::sample::{
+    sample_cpu, sample_gpu, sample_gpu_with, GpuSampleOptions, Sample, SampleRequest, SamplerKind,
+};
 
 const ALL: [SamplerKind; 5] = [
     SamplerKind::Iid,
@@ -270,4 +276,179 @@ fn edge_cases() {
             assert!(e.contains("index 321"), "{bad}: {e}");
         }
     }
+}
+
+/// Chunks of three tiles (6,144 points): 20,000 points span four chunks, the last partial.
+const SMALL_CHUNKS: GpuSampleOptions = GpuSampleOptions {
+    chunk_points: Some(3 * 2048),
+    full_sort: false,
+};
+
+#[test]
+fn chunked_cdf_is_the_unchunked_cdf() {
+    let Some(ctx) = gpu() else { return };
+    for n in [2_048usize, 6_145, 20_000] {
+        let w = random_weights(n, 9, true);
+        let chunked = cdf_levels_gpu_chunked(&ctx, &w, Some(3 * 2048)).expect("chunked");
+        let cpu = build_cdf(&w);
+        assert_eq!(chunked.len(), cpu.len(), "n = {n}: levels");
+        for (l, (a, b)) in chunked.iter().zip(&cpu).enumerate() {
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(a), bits(b), "n = {n}: level {l} bit for bit");
+        }
+    }
+}
+
+#[test]
+fn chunked_sampling_is_unchunked_sampling() {
+    // Chunking changes no arithmetic: every sampler gives exactly the unchunked result, which
+    // matches the CPU mirror (up to the rare float-boundary cases of gpu_draws_what_the_cpu_draws).
+    let Some(ctx) = gpu() else { return };
+    let w = random_weights(20_000, 10, true);
+    for kind in ALL {
+        for floor in [0.0, 0.2] {
+            let req = SampleRequest {
+                uniform_floor: floor,
+                ..SampleRequest::new(kind, 3_000, 17)
+            };
+            let chunked = sample_gpu_with(&ctx, &w, &req, &SMALL_CHUNKS).expect("chunked");
+            let whole = sample_gpu(&ctx, &w, &req).expect("whole");
+            assert_eq!(chunked, whole, "{kind} floor {floor}: chunked = unchunked");
+            let c = sample_cpu(&w, &req).expect("cpu");
+            let (cg, cc) = (counts(&chunked, w.len()), counts(&c, w.len()));
+            let differing = cg.iter().zip(&cc).filter(|(a, b)| a != b).count();
+            assert!(
+                differing <= 5,
+                "{kind} floor {floor}: {differing} points differ from the CPU"
+            );
+        }
+    }
+    let mut bad = w.clone();
+    bad[19_001] = f32::NAN;
+    let e = sample_gpu_with(&ctx, &bad, &SampleRequest::new(SamplerKind::Iid, 10, 1), &SMALL_CHUNKS)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("index 19001"),
+        "bad weight in the last chunk named by its global index: {e}"
+    );
+}
+
+/// Keys with many ties (a few distinct values), or spread over all 32 bits.
+fn test_keys(n: usize, seed: u64, distinct_values: u64) -> Vec<u32> {
+    let mut r = SplitMix::new(seed);
+    (0..n)
+        .map(|_| {
+            if distinct_values == 0 {
+                (r.next_u64() >> 32) as u32
+            } else {
+                0x3f00_0000 + r.below(distinct_values) as u32 * 0x0101
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn radix_select_cpu_mirror_is_a_stable_sort_prefix() {
+    for (n, values) in [(1usize, 0u64), (1_000, 0), (5_000, 3), (4_097, 1), (10_000, 600)] {
+        let keys = test_keys(n, n as u64, values);
+        let mut oracle: Vec<u32> = (0..n as u32).collect();
+        oracle.sort_by_key(|&i| keys[i as usize]);
+        for m in [1, n / 3 + 1, n / 2, n] {
+            let m = m.clamp(1, n);
+            let (t, rank) = select_threshold(&keys, m);
+            assert_eq!(t, keys[oracle[m - 1] as usize], "n {n} m {m}: threshold");
+            let below = keys.iter().filter(|&&k| k < t).count();
+            assert_eq!(below + rank, m - 1, "n {n} m {m}: rank among equal keys");
+            assert_eq!(select_smallest(&keys, m), &oracle[..m], "n {n} m {m}");
+        }
+    }
+}
+
+#[test]
+fn radix_select_gpu_matches_cpu() {
+    let Some(ctx) = gpu() else { return };
+    for (n, values) in [
+        (1usize, 0u64),
+        (777, 0),
+        (20_000, 0),
+        (20_000, 2),
+        (9_000, 1),
+        (30_001, 1_000),
+    ] {
+        let keys = test_keys(n, 100 + n as u64, values);
+        for m in [1, 17, n / 20 + 1, n - 1, n] {
+            let m = m.clamp(1, n);
+            let want = select_smallest(&keys, m);
+            for chunk in [None, Some(2 * 2048)] {
+                let got = select_smallest_gpu(&ctx, &keys, m, chunk).expect("gpu select");
+                let first = got.iter().zip(&want).position(|(a, b)| a != b);
+                assert!(
+                    got.len() == want.len() && first.is_none(),
+                    "n {n} ({values} values) m {m} chunk {chunk:?}: {} of {} indices, first difference at {first:?}",
+                    got.len(),
+                    want.len()
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn radix_select_equals_the_full_sort() {
+    let Some(ctx) = gpu() else { return };
+    let w = random_weights(50_000, 12, true);
+    let sort = GpuSampleOptions {
+        full_sort: true,
+        ..Default::default()
+    };
+    for kind in [SamplerKind::Distinct, SamplerKind::Top, SamplerKind::Uniform] {
+        for m in [1usize, 2_500, 39_000] {
+            let req = SampleRequest::new(kind, m, 3);
+            let a = sample_gpu(&ctx, &w, &req).expect("select");
+            let b = sample_gpu_with(&ctx, &w, &req, &sort).expect("full sort");
+            assert!(a == b, "{kind} m {m}: select and full sort differ");
+        }
+    }
+    // All scores equal: the threshold ties every key, and the index order decides.
+    let flat = vec![0.5f32; 10_000];
+    let top = sample_gpu(&ctx, &flat, &SampleRequest::new(SamplerKind::Top, 1_234, 0)).expect("top");
+    assert!(top.indices == (0..1_234).collect::<Vec<u32>>(), "flat top: index order");
+}
+
+#[test]
+fn past_one_binding() {
+    // 2^25 + 3,000 weights: 128 MiB + 12 KB of f32, more than lavapipe binds at once, so the
+    // weights, level 0 of the CDF and the keys take two chunks on it.
+    let Some(ctx) = gpu() else { return };
+    let n = (1usize << 25) + 3_000;
+    let mut w = vec![1.0f32; n];
+    for (i, v) in w.iter_mut().enumerate().skip(n - 3_000) {
+        *v = 1_000.0 + (i % 7) as f32;
+    }
+    let iid = SampleRequest::new(SamplerKind::Iid, 1 << 16, 5);
+    let g = sample_gpu(&ctx, &w, &iid).expect("iid past one binding");
+    let c = sample_cpu(&w, &iid).expect("cpu");
+    let (cg, cc) = (counts(&g, n), counts(&c, n));
+    let differing = cg.iter().zip(&cc).filter(|(a, b)| a != b).count();
+    assert!(differing <= 5, "iid: {differing} points differ from the CPU");
+    // The last 3,000 points hold 3e6 / (2^25 + 3e6) = 8.2% of the mass.
+    let tail: u64 = cg[n - 3_000..].iter().sum();
+    let p = 3_000.0 * 1_003.0 / (3_000.0 * 1_003.0 + (n - 3_000) as f64);
+    let (e, sd) = (65_536.0 * p, (65_536.0 * p * (1.0 - p)).sqrt());
+    assert!(
+        (tail as f64 - e).abs() < 4.0 * sd,
+        "tail draws {tail}, expected {e:.0} +- {sd:.0}"
+    );
+    let top = sample_gpu(&ctx, &w, &SampleRequest::new(SamplerKind::Top, 3_500, 0)).expect("top");
+    let mut want: Vec<u32> = (n as u32 - 3_000..n as u32).collect();
+    want.sort_by(|&a, &b| w[b as usize].total_cmp(&w[a as usize]).then(a.cmp(&b)));
+    want.extend(0..500);
+    assert!(top.indices == want, "top crosses the chunk boundary");
+    let d = SampleRequest::new(SamplerKind::Distinct, 20_000, 6);
+    let (gd, cd) = (
+        sample_gpu(&ctx, &w, &d).expect("distinct"),
+        sample_cpu(&w, &d).expect("cpu"),
+    );
+    assert!(gd.indices == cd.indices, "distinct past one binding");
 }

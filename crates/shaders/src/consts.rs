@@ -15,3 +15,5 @@ pub const RADIX_BITS: u32 = 4;
 pub const MAX_LIST: u32 = 128;
 /// Most workgroups per dispatch dimension (WebGPU's default limit).
 pub const MAX_GROUPS_PER_DIM: u32 = 65_535;
+/// Key bits per pass of the top-M radix select (radix_select.wgsl).
+pub const SELECT_BITS: u32 = 8;

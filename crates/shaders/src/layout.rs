@@ -207,16 +207,16 @@ pub struct CdfParams {
     pub groups_x: u32,
     /// 1 at level 0: count bad and positive weights.
     pub validate: u32,
-    /// Padding.
-    pub _pad0: u32,
+    /// Global index of element 0 (level 0 is chunked across buffers).
+    pub base: u32,
     /// apply_floor: w' = w * scale + offset.
     pub scale: f32,
     /// apply_floor offset.
     pub offset: f32,
+    /// Global tile of the chunk's first tile (its slot in `sums`).
+    pub tile_base: u32,
     /// Padding.
-    pub _pad1: u32,
-    /// Padding.
-    pub _pad2: u32,
+    pub _pad0: u32,
 }
 
 /// Mirror of `WeightStats` (cdf.wgsl).
@@ -253,16 +253,52 @@ pub struct SampleParams {
     pub key1: u32,
     /// draw_keys: 0 = distinct, 1 = top, 2 = uniform.
     pub mode: u32,
-    /// Padding.
-    pub _pad0: u32,
-    /// draw_systematic: the uniform offset in (0, 1).
+    /// draw_tiles / draw_points: 1 = systematic; draw_keys: 1 = write the index payload.
+    pub aux: u32,
+    /// Systematic: the uniform offset in (0, 1).
     pub offset: f32,
+    /// Global index of the chunk's element 0.
+    pub base: u32,
+    /// Global level-0 tile of the chunk's first tile.
+    pub tile_base: u32,
+    /// Elements of the chunk.
+    pub chunk_len: u32,
+}
+
+/// Mirror of `SelectParams` (radix_select.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct SelectParams {
+    /// Keys of this chunk.
+    pub n: u32,
+    /// Workgroups along x.
+    pub groups_x: u32,
+    /// Global index of the chunk's key 0.
+    pub base: u32,
+    /// Global tile of the chunk's first tile.
+    pub tile_base: u32,
+    /// Tiles of all chunks.
+    pub tiles: u32,
+    /// select_histogram / select_pick: bit offset of this pass's digit.
+    pub shift: u32,
+    /// M: keys selected.
+    pub count: u32,
+    /// select_histogram / select_pick: pass number (its histogram region; `pass` is reserved in WGSL).
+    pub round: u32,
+}
+
+/// Mirror of `SelectState` (radix_select.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct SelectState {
+    /// High key bits fixed so far (after the last pass: the threshold key T).
+    pub prefix: u32,
+    /// Which bits `prefix` fixes.
+    pub mask: u32,
+    /// Rank (from 0) of the M-th smallest key among the keys that match `prefix`.
+    pub rank: u32,
     /// Padding.
-    pub _pad1: u32,
-    /// Padding.
-    pub _pad2: u32,
-    /// Padding.
-    pub _pad3: u32,
+    pub _pad: u32,
 }
 
 /// Bytes of the header (`unfinished` counter and padding) of `SearchState` / `WeightState`.

@@ -107,7 +107,14 @@ pub const CDF: ShaderSpec = ShaderSpec {
 pub const SAMPLE: ShaderSpec = ShaderSpec {
     name: "sample",
     source: wgsl!("common", "sample"),
-    entry_points: &["draw_iid", "draw_systematic", "draw_keys"],
+    entry_points: &["draw_tiles", "draw_points", "draw_keys"],
+};
+
+/// Top-M radix select of u32 keys (histogram passes, threshold, ordered compaction).
+pub const RADIX_SELECT: ShaderSpec = ShaderSpec {
+    name: "radix_select",
+    source: wgsl!("common", "radix_select"),
+    entry_points: &["select_histogram", "select_pick", "select_count", "select_scatter"],
 };
 
 /// Every module, in pipeline order.
@@ -123,4 +130,5 @@ pub const ALL: &[ShaderSpec] = &[
     GRAPH_MATVEC,
     CDF,
     SAMPLE,
+    RADIX_SELECT,
 ];

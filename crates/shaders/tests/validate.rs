@@ -61,6 +61,7 @@ fn constants_match_rust() {
         ("NO_NEIGHBOR", consts::NO_NEIGHBOR),
         ("RADIX_BITS", consts::RADIX_BITS),
         ("MAX_LIST", consts::MAX_LIST),
+        ("SELECT_BITS", consts::SELECT_BITS),
     ];
     let mut seen = 0;
     for spec in ALL {
@@ -123,14 +124,20 @@ fn layouts_match_wgsl() {
     check_layout!(
         "cdf",
         CdfParams,
-        [n, groups_x, validate, _pad0, scale, offset, _pad1, _pad2]
+        [n, groups_x, validate, base, scale, offset, tile_base, _pad0]
     );
     check_layout!("cdf", WeightStats, [bad, first_bad, positive, _pad]);
     check_layout!(
         "sample",
         SampleParams,
-        [n, draws, levels, groups_x, len, key0, key1, mode, _pad0, offset, _pad1, _pad2, _pad3]
+        [n, draws, levels, groups_x, len, key0, key1, mode, aux, offset, base, tile_base, chunk_len]
     );
+    check_layout!(
+        "radix_select",
+        SelectParams,
+        [n, groups_x, base, tile_base, tiles, shift, count, round]
+    );
+    check_layout!("radix_select", SelectState, [prefix, mask, rank, _pad]);
     check_layout!("bbox", ReduceParams, [n, groups_x, _pad0, _pad1]);
     check_layout!("prefix_sum", ScanParams, [n, groups_x, _pad0, _pad1]);
     check_layout!("radix_sort", SortParams, [n, groups_x, shift, tiles]);

@@ -6,6 +6,9 @@
 // is monotone by construction (zero weights repeat the previous value exactly), and an
 // f32 value never has to resolve a weight against more than one tile's total, so a
 // 10^8-point CDF stays exact enough at both ends. Level 0 also validates the weights.
+// Inputs larger than one storage binding come in chunks of whole tiles (one dispatch per
+// chunk, `base` and `tile_base` place it): tiles never straddle chunks, so the chunked CDF
+// is the same as an unchunked one, and the tile totals of all chunks form one level 1.
 // apply_floor mixes in the uniform floor, copy_f32 is the bandwidth reference of the
 // benchmark. Mirror: sample::cdf.
 
@@ -14,11 +17,11 @@ struct CdfParams {
     n: u32,          // elements of this level
     groups_x: u32,   // workgroups along x
     validate: u32,   // 1 at level 0: count bad and positive weights
-    _pad0: u32,
+    base: u32,       // global index of element 0 (level 0 is chunked across buffers)
     scale: f32,      // apply_floor: w' = w * scale + offset
     offset: f32,
-    _pad1: u32,
-    _pad2: u32,
+    tile_base: u32,  // global tile of this chunk's first tile (its slot in `sums`)
+    _pad0: u32,
 }
 
 // Mirror: layout::WeightStats.
@@ -30,9 +33,9 @@ struct WeightStats {
 }
 
 @group(0) @binding(0) var<uniform> params: CdfParams;
-@group(0) @binding(1) var<storage, read> weights: array<f32>;            // n
+@group(0) @binding(1) var<storage, read> weights: array<f32>;            // n (one chunk)
 @group(0) @binding(2) var<storage, read_write> cdf: array<f32>;          // n: local inclusive CDF
-@group(0) @binding(3) var<storage, read_write> sums: array<f32>;         // ceil(n / TILE)
+@group(0) @binding(3) var<storage, read_write> sums: array<f32>;         // tiles of every chunk
 @group(0) @binding(4) var<storage, read_write> stats: WeightStats;
 @group(0) @binding(5) var<storage, read_write> out: array<f32>;          // n (apply_floor, copy_f32)
 
@@ -62,7 +65,7 @@ fn cdf_tiles(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) w
             // NaN fails both comparisons; +inf fails the second.
             if !(w >= 0.0 && w <= 3.4028235e38) {
                 bad = bad + 1u;
-                first = min(first, base + j);
+                first = min(first, params.base + base + j);
                 w = 0.0;
             } else if w > 0.0 {
                 positive = positive + 1u;
@@ -85,7 +88,7 @@ fn cdf_tiles(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) w
             acc = acc + partial[t];
             partial[t] = e;
         }
-        sums[tile] = acc;
+        sums[params.tile_base + tile] = acc;
     }
     workgroupBarrier();
     let offset = partial[lid];

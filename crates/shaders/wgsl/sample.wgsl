@@ -1,31 +1,34 @@
 // sample.wgsl: drawing from the hierarchical CDF (cdf.wgsl). A draw descends from the top
 // level (one tile) to the points: at each level a binary search finds the first element
-// of the chosen tile whose local CDF exceeds the target. draw_iid takes a fresh uniform per
-// level (P(i) = P(tile) P(i | tile), exactly the distribution); draw_systematic carries one
-// global position down, subtracting the chosen element's start at each level. draw_keys
-// writes sort keys for the key-based samplers: Efraimidis-Spirakis keys -ln(u) / w
-// (distinct, uniform), or the inverted bits of the score (top), with the point index as
-// payload for the radix sort. Mirror: sample::cpu.
+// of the chosen tile whose local CDF exceeds the target. iid takes a fresh uniform per
+// level (P(i) = P(tile) P(i | tile), exactly the distribution); systematic carries one
+// global position down, subtracting the chosen element's start at each level. Level 0 may
+// span several buffers (chunks of whole tiles), so a draw runs in two steps: draw_tiles
+// descends the levels above 0 and writes each draw's level-0 tile (and, for systematic,
+// the remaining position); draw_points then runs once per chunk and finishes the draws
+// whose tile lies in that chunk. draw_keys writes sort keys for the key-based samplers:
+// Efraimidis-Spirakis keys -ln(u) / w (distinct, uniform), or the inverted bits of the
+// score (top). Mirror: sample::cpu.
 
 // Mirror: layout::SampleParams.
 struct SampleParams {
-    n: u32,            // points
+    n: u32,            // points (draw_keys: of this chunk)
     draws: u32,        // M
     levels: u32,       // CDF levels (1 to 4)
     groups_x: u32,     // workgroups along x
-    len: vec4<u32>,    // elements of levels 0..3
+    len: vec4<u32>,    // elements of levels 0..3 (level 0: all chunks)
     key0: u32,         // generator key of this dispatch's stream
     key1: u32,
     mode: u32,         // draw_keys: 0 = distinct, 1 = top, 2 = uniform
-    _pad0: u32,
-    offset: f32,       // draw_systematic: the uniform offset in (0, 1)
-    _pad1: u32,
-    _pad2: u32,
-    _pad3: u32,
+    aux: u32,          // draw_tiles / draw_points: 1 = systematic; draw_keys: 1 = write vals
+    offset: f32,       // systematic: the uniform offset in (0, 1)
+    base: u32,         // global index of this chunk's element 0
+    tile_base: u32,    // global level-0 tile of this chunk's first tile
+    chunk_len: u32,    // elements of this chunk
 }
 
 @group(0) @binding(0) var<uniform> params: SampleParams;
-@group(0) @binding(1) var<storage, read> cdf0: array<f32>;
+@group(0) @binding(1) var<storage, read> cdf0: array<f32>;          // level 0 (one chunk)
 @group(0) @binding(2) var<storage, read> cdf1: array<f32>;
 @group(0) @binding(3) var<storage, read> cdf2: array<f32>;
 @group(0) @binding(4) var<storage, read> cdf3: array<f32>;
@@ -33,6 +36,8 @@ struct SampleParams {
 @group(0) @binding(6) var<storage, read> weights: array<f32>;       // n (draw_keys)
 @group(0) @binding(7) var<storage, read_write> keys: array<u32>;    // n (draw_keys)
 @group(0) @binding(8) var<storage, read_write> vals: array<u32>;    // n (draw_keys)
+@group(0) @binding(9) var<storage, read_write> tile_of: array<u32>; // M: level-0 tile of each draw
+@group(0) @binding(10) var<storage, read_write> resid: array<f32>;  // M: systematic position in it
 
 fn cdf_at(level: u32, i: u32) -> f32 {
     switch level {
@@ -68,45 +73,58 @@ fn tile_end(level: u32, tile: u32) -> u32 {
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn draw_iid(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let d = linear_index(gid, params.groups_x);
-    if d >= params.draws {
-        return;
-    }
-    var e = 0u;
-    for (var l = params.levels; l > 0u; l = l - 1u) {
-        let level = l - 1u;
-        let lo = e * TILE;
-        let hi = tile_end(level, e);
-        let total = cdf_at(level, hi - 1u);
-        // One uniform per (draw, level): counter d * 4 + level.
-        let u = unit_open(random_u32(params.key0, params.key1, d * 4u + level));
-        let t = min(u * total, below(total));
-        e = search(level, lo, hi, t);
-    }
-    drawn[d] = e;
-}
-
-@compute @workgroup_size(WORKGROUP_SIZE)
-fn draw_systematic(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn draw_tiles(@builtin(global_invocation_id) gid: vec3<u32>) {
     let d = linear_index(gid, params.groups_x);
     if d >= params.draws {
         return;
     }
     let top = params.levels - 1u;
-    var t = (f32(d) + params.offset) / f32(params.draws) * cdf_at(top, params.len[top] - 1u);
+    var t = 0.0;
+    if params.aux == 1u {
+        t = (f32(d) + params.offset) / f32(params.draws) * cdf_at(top, params.len[top] - 1u);
+    }
     var e = 0u;
-    for (var l = params.levels; l > 0u; l = l - 1u) {
-        let level = l - 1u;
+    for (var level = top; level > 0u; level = level - 1u) {
         let lo = e * TILE;
         let hi = tile_end(level, e);
-        t = clamp(t, 0.0, below(cdf_at(level, hi - 1u)));
+        if params.aux == 1u {
+            t = clamp(t, 0.0, below(cdf_at(level, hi - 1u)));
+        } else {
+            let total = cdf_at(level, hi - 1u);
+            // One uniform per (draw, level): counter d * 4 + level.
+            let u = unit_open(random_u32(params.key0, params.key1, d * 4u + level));
+            t = min(u * total, below(total));
+        }
         e = search(level, lo, hi, t);
-        if e > lo {
+        if params.aux == 1u && e > lo {
             t = t - cdf_at(level, e - 1u);
         }
     }
-    drawn[d] = e;
+    tile_of[d] = e;
+    resid[d] = t;
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn draw_points(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let d = linear_index(gid, params.groups_x);
+    if d >= params.draws {
+        return;
+    }
+    let tile = tile_of[d];
+    if tile < params.tile_base || tile - params.tile_base >= (params.chunk_len + TILE - 1u) / TILE {
+        return;
+    }
+    let lo = (tile - params.tile_base) * TILE;
+    let hi = min(lo + TILE, params.chunk_len);
+    let total = cdf0[hi - 1u];
+    var t = 0.0;
+    if params.aux == 1u {
+        t = clamp(resid[d], 0.0, below(total));
+    } else {
+        let u = unit_open(random_u32(params.key0, params.key1, d * 4u));
+        t = min(u * total, below(total));
+    }
+    drawn[d] = params.base + search(0u, lo, hi, t);
 }
 
 // -ln(u) for u in (0, 1); near 1 by its series, where log's absolute error would dominate.
@@ -120,11 +138,12 @@ fn neg_log(u: f32) -> f32 {
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn draw_keys(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = linear_index(gid, params.groups_x);
-    if i >= params.n {
+    let local = linear_index(gid, params.groups_x);
+    if local >= params.n {
         return;
     }
-    let w = weights[i];
+    let i = params.base + local;
+    let w = weights[local];
     var key = 0x7f800000u;
     if params.mode == 1u {
         key = ~bitcast<u32>(max(w, 0.0));
@@ -136,6 +155,8 @@ fn draw_keys(@builtin(global_invocation_id) gid: vec3<u32>) {
             key = bitcast<u32>(e / w);
         }
     }
-    keys[i] = key;
-    vals[i] = i;
+    keys[local] = key;
+    if params.aux == 1u {
+        vals[local] = i;
+    }
 }

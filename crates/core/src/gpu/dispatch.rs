@@ -89,6 +89,13 @@ impl<'a> Batch<'a> {
 
     /// Encodes and submits everything recorded.
     pub(crate) fn submit(self) {
+        drop(self.submit_held());
+    }
+
+    /// Like [`Self::submit`], but returns every buffer the work uses: while the caller holds
+    /// them (until its readback has waited for the device), the pool cannot hand them to
+    /// another thread's work, which could overwrite them while this work still runs.
+    pub(crate) fn submit_held(self) -> Vec<std::sync::Arc<wgpu::Buffer>> {
         let ctx = self.ctx;
         let device = &ctx.device;
         let uniforms = (!self.params.is_empty()).then(|| {
@@ -105,6 +112,14 @@ impl<'a> Batch<'a> {
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("pcresample.batch"),
         });
+        let mut held: Vec<std::sync::Arc<wgpu::Buffer>> = uniforms.iter().cloned().collect();
+        for op in &self.ops {
+            match op {
+                Op::Dispatch { bindings, .. } => held.extend(bindings.iter().map(|(_, s)| s.buffer.clone())),
+                Op::Clear(s) => held.push(s.buffer.clone()),
+                Op::Copy { src, dst } => held.extend([src.buffer.clone(), dst.buffer.clone()]),
+            }
+        }
         for op in self.ops {
             match op {
                 Op::Dispatch {
@@ -158,6 +173,7 @@ impl<'a> Batch<'a> {
             }
         }
         ctx.queue.submit([encoder.finish()]);
+        held
     }
 }
 

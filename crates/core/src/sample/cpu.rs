@@ -224,12 +224,18 @@ pub fn sample_cpu(weights: &[f32], request: &SampleRequest) -> Result<Sample> {
                 return Err(too_few_positive(m, positive));
             }
             let key = stream_key(request.seed, streams::KEYS);
-            let keys: Vec<u32> = (0..n).map(|i| draw_key(kind, key, w[i], i as u32)).collect();
-            let mut order: Vec<u32> = (0..n as u32).collect();
-            order.sort_by_key(|&i| keys[i as usize]);
-            order.truncate(m);
-            let ones = vec![1; m];
-            Ok(Sample::finish(order, ones, w, total64, m))
+            // (key, index) packed in one u64: its order is the GPU's rank order. Select the
+            // M smallest, then sort only those.
+            let mut order: Vec<u64> = (0..n)
+                .map(|i| (u64::from(draw_key(kind, key, w[i], i as u32)) << 32) | i as u64)
+                .collect();
+            if m < n {
+                order.select_nth_unstable(m - 1);
+                order.truncate(m);
+            }
+            order.sort_unstable();
+            let idx = order.iter().map(|&p| p as u32).collect();
+            Ok(Sample::finish(idx, vec![1; m], w, total64, m))
         }
     }
 }

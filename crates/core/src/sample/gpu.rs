@@ -1,103 +1,64 @@
-//! Host side of cdf.wgsl and sample.wgsl: the hierarchical CDF and the draws on the GPU.
-//! Reads back the weight statistics with the total (validation), then only what the
-//! caller asked for: the M draws (iid, systematic: sorted on the GPU, runs counted here)
-//! or the first M of the sorted keys (distinct, top, uniform).
+//! Host side of cdf.wgsl, sample.wgsl and radix_select.wgsl: the hierarchical CDF and the
+//! draws on the GPU, over per-point buffers chunked to fit the device's storage binding
+//! (see [`super::chunks`]). Reads back the weight statistics with the total (validation),
+//! then only what the caller asked for: the M draws (iid, systematic: sorted on the GPU,
+//! runs counted here) or the M selected keys' indices in rank order (distinct, top,
+//! uniform: a top-M radix select, then a sort of those M).
 
 #![allow(
     clippy::cast_possible_truncation,
     reason = "point indices are below 2^32: SampleRequest::validate checks n"
 )]
 
+use super::chunks::{record_cdf, ChunkPlan, GpuCdf};
 use super::cpu::{apply_floor, floor_coefficients, runs};
 use super::random::{random_u32, stream_key, streams, unit_open};
+use super::select::record_select;
 use super::{too_few_positive, Sample, SampleRequest, SamplerKind};
 use crate::error::{invalid, Error, Result};
 use crate::gpu::buffers::{Slice, STORAGE};
-use crate::gpu::dispatch::{grid, grid_per_item, Batch};
+use crate::gpu::dispatch::{grid_per_item, Batch};
 use crate::gpu::readback::read_slices;
 use crate::gpu::sort::radix_sort;
 use crate::gpu::GpuContext;
-use pcresample_shaders::consts::TILE;
 use pcresample_shaders::layout::{CdfParams, SampleParams, WeightStats};
+use std::borrow::Cow;
 use std::sync::Arc;
 
-/// Most CDF levels (2048^4 points).
-const MAX_LEVELS: usize = 4;
-
-/// A hierarchical CDF on the GPU.
-pub(crate) struct GpuCdf {
-    pub(crate) levels: Vec<Slice>,
-    pub(crate) lens: Vec<u64>,
-}
-
-/// Records the CDF of the first `n` weights of `weights` (levels pooled under `label`).
-pub(crate) fn record_cdf(
-    ctx: &GpuContext,
-    batch: &mut Batch<'_>,
-    weights: &Slice,
-    n: u64,
-    stats: &Slice,
-    label: &str,
-) -> Result<GpuCdf> {
-    let cap = ctx.max_binding();
-    let mut levels = Vec::new();
-    let mut lens = Vec::new();
-    let mut input = weights.clone();
-    let mut len = n;
-    for level in 0..MAX_LEVELS {
-        let bytes = len * 4;
-        let cdf = Slice::head(
-            &ctx.pool
-                .get(&ctx.device, &format!("{label}.cdf{level}"), bytes, STORAGE, cap),
-            bytes,
-        );
-        let tiles = len.div_ceil(u64::from(TILE)).max(1);
-        let sums = Slice::head(
-            &ctx.pool
-                .get(&ctx.device, &format!("{label}.sums{level}"), tiles * 4, STORAGE, cap),
-            tiles * 4,
-        );
-        let g = grid(len, u64::from(TILE));
-        let params = CdfParams {
-            n: u32::try_from(len).expect("checked by the caller"),
-            groups_x: g.0,
-            validate: u32::from(level == 0),
-            ..Default::default()
-        };
-        batch.dispatch(
-            "cdf_tiles",
-            &params,
-            vec![
-                (1, input.clone()),
-                (2, cdf.clone()),
-                (3, sums.clone()),
-                (4, stats.clone()),
-            ],
-            g,
-        );
-        levels.push(cdf);
-        lens.push(len);
-        if len <= u64::from(TILE) {
-            return Ok(GpuCdf { levels, lens });
-        }
-        input = sums;
-        len = tiles;
-    }
-    Err(Error::TooLarge(format!("{n} weights: at most 2048^4")))
+/// Options of the GPU sampler; the defaults are what production uses.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct GpuSampleOptions {
+    /// Points per chunk of the per-point buffers (rounded down to whole tiles of 2048).
+    /// `None`: as many as one storage binding holds. Lower it to exercise the chunking on
+    /// small inputs.
+    pub chunk_points: Option<usize>,
+    /// Sort all N keys (the former path of distinct, top and uniform) instead of the top-M
+    /// radix select; needs the keys in one chunk. For benchmarks and tests.
+    pub full_sort: bool,
 }
 
 /// Samples on the GPU; for the same seed, the CPU path ([`super::sample_cpu`]) draws the
 /// same points.
 pub fn sample_gpu(ctx: &Arc<GpuContext>, weights: &[f32], request: &SampleRequest) -> Result<Sample> {
+    sample_gpu_with(ctx, weights, request, &GpuSampleOptions::default())
+}
+
+fn pooled(ctx: &GpuContext, label: &str, bytes: u64) -> Slice {
+    Slice::head(
+        &ctx.pool.get(&ctx.device, label, bytes, STORAGE, ctx.max_binding()),
+        bytes,
+    )
+}
+
+/// [`sample_gpu`] with explicit options.
+pub fn sample_gpu_with(
+    ctx: &Arc<GpuContext>,
+    weights: &[f32],
+    request: &SampleRequest,
+    options: &GpuSampleOptions,
+) -> Result<Sample> {
     let n = weights.len();
     request.validate(n)?;
-    let cap = ctx.max_binding();
-    if (n as u64) * 4 > cap {
-        return Err(Error::TooLarge(format!(
-            "{n} weights: this device binds at most {} MiB per buffer; use the CPU path",
-            cap >> 20
-        )));
-    }
     let kind = request.kind;
     let m = request.count;
     if n == 0 || m == 0 {
@@ -105,15 +66,20 @@ pub fn sample_gpu(ctx: &Arc<GpuContext>, weights: &[f32], request: &SampleReques
         return Ok(Sample::finish(Vec::new(), Vec::new(), weights, 0.0, 0));
     }
     let n64 = n as u64;
-    let device = &ctx.device;
-    let wbuf = Slice::head(&ctx.pool.get(device, "sample.weights", n64 * 4, STORAGE, cap), n64 * 4);
-    let input: Vec<f32> = if kind == SamplerKind::Uniform {
-        vec![1.0; n]
+    let plan = ChunkPlan::new(ctx, n64, options.chunk_points);
+    if options.full_sort && plan.count() > 1 {
+        return Err(Error::TooLarge(format!(
+            "{n} weights: the full sort needs all keys in one binding ({} chunks here)",
+            plan.count()
+        )));
+    }
+    let input: Cow<'_, [f32]> = if kind == SamplerKind::Uniform {
+        Cow::Owned(vec![1.0; n])
     } else {
-        weights.to_vec()
+        Cow::Borrowed(weights)
     };
-    ctx.queue.write_buffer(&wbuf.buffer, 0, bytemuck::cast_slice(&input));
-    let stats = Slice::head(&ctx.pool.get(device, "sample.stats", 16, STORAGE, cap), 16);
+    let wbufs = plan.upload(ctx, "sample.weights", &input);
+    let stats = pooled(ctx, "sample.stats", 16);
     let none = WeightStats {
         first_bad: u32::MAX,
         ..Default::default()
@@ -122,11 +88,10 @@ pub fn sample_gpu(ctx: &Arc<GpuContext>, weights: &[f32], request: &SampleReques
 
     // The CDF of the weights, validation and the total in one round trip.
     let mut batch = Batch::new(ctx);
-    let mut cdf = record_cdf(ctx, &mut batch, &wbuf, n64, &stats, "sample")?;
-    batch.submit();
-    let top = cdf.levels.last().expect("one level at least");
-    let top_len = *cdf.lens.last().expect("one level");
-    let back = read_slices(ctx, &[stats.clone(), Slice::range(&top.buffer, (top_len - 1) * 4, 4)])?;
+    let mut cdf = record_cdf(ctx, &mut batch, &plan, &wbufs, &stats, "sample")?;
+    // Buffers of submitted work are held until a readback has waited for the device.
+    let mut in_flight = batch.submit_held();
+    let back = read_slices(ctx, &[stats.clone(), cdf.total_slice()])?;
     let st: WeightStats = bytemuck::pod_read_unaligned(&back[0]);
     let total = f32::from_le_bytes([back[1][0], back[1][1], back[1][2], back[1][3]]);
     if st.bad > 0 {
@@ -141,7 +106,7 @@ pub fn sample_gpu(ctx: &Arc<GpuContext>, weights: &[f32], request: &SampleReques
 
     // The uniform floor: w' = w (1 - f) / S + f / N, then the CDF again.
     let mut w_host = input;
-    let mut wslice = wbuf.clone();
+    let mut wslices = wbufs;
     if request.uniform_floor > 0.0 && kind != SamplerKind::Top && kind != SamplerKind::Uniform {
         if total <= 0.0 {
             return Err(invalid(
@@ -151,176 +116,144 @@ pub fn sample_gpu(ctx: &Arc<GpuContext>, weights: &[f32], request: &SampleReques
             ));
         }
         let (scale, offset) = floor_coefficients(request.uniform_floor, total, n);
-        let floored = Slice::head(&ctx.pool.get(device, "sample.floored", n64 * 4, STORAGE, cap), n64 * 4);
+        let floored = plan.buffers(ctx, "sample.floored", 4);
         let mut batch = Batch::new(ctx);
-        let p = CdfParams {
-            n: u32::try_from(n).expect("checked"),
-            groups_x: grid_per_item(n64).0,
-            scale,
-            offset,
-            ..Default::default()
-        };
-        batch.dispatch(
-            "apply_floor",
-            &p,
-            vec![(1, wbuf.clone()), (5, floored.clone())],
-            grid_per_item(n64),
-        );
-        cdf = record_cdf(ctx, &mut batch, &floored, n64, &stats, "sample.floor")?;
-        batch.submit();
-        w_host = apply_floor(&w_host, request.uniform_floor, total);
-        wslice = floored;
+        for (c, (w, f)) in wslices.iter().zip(&floored).enumerate() {
+            let len = plan.range(c).1;
+            let p = CdfParams {
+                n: u32::try_from(len).expect("a chunk fits"),
+                groups_x: grid_per_item(len).0,
+                scale,
+                offset,
+                ..Default::default()
+            };
+            let bind = vec![(1, w.clone()), (5, f.clone())];
+            batch.dispatch("apply_floor", &p, bind, grid_per_item(len));
+        }
+        cdf = record_cdf(ctx, &mut batch, &plan, &floored, &stats, "sample.floor")?;
+        in_flight = batch.submit_held();
+        w_host = Cow::Owned(apply_floor(&w_host, request.uniform_floor, total));
+        wslices = floored;
     }
     let total64: f64 = w_host.iter().map(|&v| f64::from(v)).sum();
     let draws = u32::try_from(m).expect("validated");
     let mut params = SampleParams {
         n: u32::try_from(n).expect("checked"),
         draws,
-        levels: u32::try_from(cdf.levels.len()).expect("at most 4"),
+        levels: u32::try_from(cdf.levels()).expect("at most 4"),
         ..Default::default()
     };
     for (l, &len) in cdf.lens.iter().enumerate() {
         params.len[l] = u32::try_from(len).expect("fits");
     }
-    match kind {
+    let idx = match kind {
         SamplerKind::Iid | SamplerKind::Systematic => {
             if total <= 0.0 {
                 return Err(invalid("weights", "all zero", "nothing can be drawn"));
             }
-            let drawn = Slice::head(
-                &ctx.pool.get(device, "sample.drawn", u64::from(draws) * 4, STORAGE, cap),
-                u64::from(draws) * 4,
-            );
-            let g = grid_per_item(u64::from(draws));
-            params.groups_x = g.0;
-            let entry = if kind == SamplerKind::Iid {
-                let key = stream_key(request.seed, streams::IID);
-                (params.key0, params.key1) = key;
-                "draw_iid"
-            } else {
-                params.offset = unit_open(random_u32(stream_key(request.seed, streams::SYSTEMATIC), 0));
-                "draw_systematic"
-            };
-            let mut bindings: Vec<(u32, Slice)> = (0..MAX_LEVELS)
-                .map(|l| (l as u32 + 1, cdf.levels.get(l).unwrap_or(&cdf.levels[0]).clone()))
-                .collect();
-            bindings.push((5, drawn.clone()));
-            let mut batch = Batch::new(ctx);
-            batch.dispatch(entry, &params, bindings, g);
-            let bits = u32::BITS - (n as u32).leading_zeros();
-            // The payload is unused; it needs its own buffer (a pass writes keys and values).
-            let payload = Slice::head(
-                &ctx.pool
-                    .get(device, "sample.payload", u64::from(draws) * 4, STORAGE, cap),
-                u64::from(draws) * 4,
-            );
-            let (sorted, _) = radix_sort(ctx, &mut batch, drawn, payload, u64::from(draws), bits);
-            batch.submit();
-            let bytes = read_slices(ctx, &[Slice::head(&sorted.buffer, u64::from(draws) * 4)])?;
-            let sorted: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes[0]);
+            let sorted = draw_and_sort(ctx, &plan, &cdf, params, kind, request.seed)?;
             let (idx, mult) = runs(&sorted);
-            Ok(Sample::finish(idx, mult, &w_host, total64, m))
+            return Ok(Sample::finish(idx, mult, &w_host, total64, m));
         }
         SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform => {
             let positive = if kind == SamplerKind::Distinct { positive } else { n };
             if m > positive {
                 return Err(too_few_positive(m, positive));
             }
-            let keys = Slice::head(&ctx.pool.get(device, "sample.keys", n64 * 4, STORAGE, cap), n64 * 4);
-            let vals = Slice::head(&ctx.pool.get(device, "sample.vals", n64 * 4, STORAGE, cap), n64 * 4);
-            let g = grid_per_item(n64);
-            params.groups_x = g.0;
-            params.mode = match kind {
-                SamplerKind::Top => 1,
-                SamplerKind::Uniform => 2,
-                _ => 0,
-            };
-            (params.key0, params.key1) = stream_key(request.seed, streams::KEYS);
-            let mut batch = Batch::new(ctx);
-            batch.dispatch(
-                "draw_keys",
-                &params,
-                vec![(6, wslice), (7, keys.clone()), (8, vals.clone())],
-                g,
-            );
-            let (_, order) = radix_sort(ctx, &mut batch, keys, vals, n64, 32);
-            batch.submit();
-            let bytes = read_slices(ctx, &[Slice::head(&order.buffer, u64::from(draws) * 4)])?;
-            let idx: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes[0]);
-            Ok(Sample::finish(idx, vec![1; m], &w_host, total64, m))
+            select_keys(ctx, &plan, &wslices, params, kind, request.seed, options.full_sort)?
         }
-    }
+    };
+    drop(in_flight);
+    Ok(Sample::finish(idx, vec![1; m], &w_host, total64, m))
 }
 
-/// Benchmark helper: best wall time (after a device wait) of building the CDF of `n`
-/// weights, and of `copy_f32` over the same buffer, over `repeat` runs.
-pub fn time_cdf_and_copy(ctx: &Arc<GpuContext>, n: usize, repeat: usize) -> Result<(f64, f64)> {
-    let cap = ctx.max_binding();
-    let n64 = n as u64;
-    if n64 * 4 > cap {
-        return Err(Error::TooLarge(format!(
-            "{n} elements exceed one binding ({} MiB)",
-            cap >> 20
-        )));
+/// iid and systematic: every draw's level-0 tile from the upper levels, then the points
+/// chunk by chunk, then a sort of the M draws.
+fn draw_and_sort(
+    ctx: &GpuContext,
+    plan: &ChunkPlan,
+    cdf: &GpuCdf,
+    mut params: SampleParams,
+    kind: SamplerKind,
+    seed: u64,
+) -> Result<Vec<u32>> {
+    let draws = u64::from(params.draws);
+    let drawn = pooled(ctx, "sample.drawn", draws * 4);
+    let tile_of = pooled(ctx, "sample.tile_of", draws * 4);
+    let resid = pooled(ctx, "sample.resid", draws * 4);
+    let g = grid_per_item(draws);
+    params.groups_x = g.0;
+    if kind == SamplerKind::Iid {
+        (params.key0, params.key1) = stream_key(seed, streams::IID);
+    } else {
+        params.aux = 1;
+        params.offset = unit_open(random_u32(stream_key(seed, streams::SYSTEMATIC), 0));
     }
-    let device = &ctx.device;
-    let wbuf = Slice::head(&ctx.pool.get(device, "bench.weights", n64 * 4, STORAGE, cap), n64 * 4);
-    let out = Slice::head(&ctx.pool.get(device, "bench.copy", n64 * 4, STORAGE, cap), n64 * 4);
-    let stats = Slice::head(&ctx.pool.get(device, "bench.stats", 16, STORAGE, cap), 16);
-    let w: Vec<f32> = (0..n).map(|i| ((i % 7) + 1) as f32).collect();
-    ctx.queue.write_buffer(&wbuf.buffer, 0, bytemuck::cast_slice(&w));
-    ctx.wait()?;
-    let mut best = (f64::INFINITY, f64::INFINITY);
-    for _ in 0..repeat.max(1) {
-        let t = std::time::Instant::now();
-        let mut batch = Batch::new(ctx);
-        record_cdf(ctx, &mut batch, &wbuf, n64, &stats, "bench")?;
-        batch.submit();
-        ctx.wait()?;
-        best.0 = best.0.min(t.elapsed().as_secs_f64());
-        let t = std::time::Instant::now();
-        let mut batch = Batch::new(ctx);
-        let p = CdfParams {
-            n: u32::try_from(n).expect("checked"),
-            groups_x: grid_per_item(n64).0,
-            ..Default::default()
-        };
-        batch.dispatch(
-            "copy_f32",
-            &p,
-            vec![(1, wbuf.clone()), (5, out.clone())],
-            grid_per_item(n64),
-        );
-        batch.submit();
-        ctx.wait()?;
-        best.1 = best.1.min(t.elapsed().as_secs_f64());
-    }
-    Ok(best)
-}
-
-/// The hierarchical CDF of `weights` computed on the GPU, read back level by level
-/// (mirror: `sample::cpu::build_cdf`; for tests and inspection).
-pub fn cdf_levels_gpu(ctx: &Arc<GpuContext>, weights: &[f32]) -> Result<Vec<Vec<f32>>> {
-    let cap = ctx.max_binding();
-    let n64 = weights.len() as u64;
-    let wbuf = Slice::head(
-        &ctx.pool
-            .get(&ctx.device, "stages.weights", (n64 * 4).max(4), STORAGE, cap),
-        (n64 * 4).max(4),
-    );
-    ctx.queue.write_buffer(&wbuf.buffer, 0, bytemuck::cast_slice(weights));
-    let stats = Slice::head(&ctx.pool.get(&ctx.device, "stages.stats", 16, STORAGE, cap), 16);
     let mut batch = Batch::new(ctx);
-    let cdf = record_cdf(ctx, &mut batch, &wbuf, n64, &stats, "stages")?;
-    batch.submit();
-    let slices: Vec<Slice> = cdf
-        .levels
-        .iter()
-        .zip(&cdf.lens)
-        .map(|(l, &len)| Slice::head(&l.buffer, len * 4))
-        .collect();
-    Ok(read_slices(ctx, &slices)?
-        .iter()
-        .map(|b| bytemuck::pod_collect_to_vec(b))
-        .collect())
+    let mut bind = cdf.bindings(0);
+    bind.extend([(9, tile_of.clone()), (10, resid.clone())]);
+    batch.dispatch("draw_tiles", &params, bind, g);
+    for c in 0..plan.count() {
+        let (base, len) = plan.range(c);
+        params.base = u32::try_from(base).expect("fits");
+        params.tile_base = plan.tile_base(c);
+        params.chunk_len = u32::try_from(len).expect("fits");
+        let mut bind = cdf.bindings(c);
+        bind.extend([(5, drawn.clone()), (9, tile_of.clone()), (10, resid.clone())]);
+        batch.dispatch("draw_points", &params, bind, g);
+    }
+    let bits = u32::BITS - params.n.leading_zeros();
+    // The payload is unused; it needs its own buffer (a pass writes keys and values).
+    let payload = pooled(ctx, "sample.payload", draws * 4);
+    let (sorted, _) = radix_sort(ctx, &mut batch, drawn, payload, draws, bits);
+    let _in_flight = batch.submit_held();
+    let bytes = read_slices(ctx, &[Slice::head(&sorted.buffer, draws * 4)])?;
+    Ok(bytemuck::pod_collect_to_vec(&bytes[0]))
 }
+
+/// distinct, top and uniform: a key per point, then the M smallest in rank order.
+fn select_keys(
+    ctx: &GpuContext,
+    plan: &ChunkPlan,
+    weights: &[Slice],
+    mut params: SampleParams,
+    kind: SamplerKind,
+    seed: u64,
+    full_sort: bool,
+) -> Result<Vec<u32>> {
+    let m = u64::from(params.draws);
+    let keys = plan.buffers(ctx, "sample.keys", 4);
+    let vals = if full_sort {
+        pooled(ctx, "sample.vals", plan.n * 4)
+    } else {
+        pooled(ctx, "sample.vals_unused", 16)
+    };
+    params.mode = match kind {
+        SamplerKind::Top => 1,
+        SamplerKind::Uniform => 2,
+        _ => 0,
+    };
+    params.aux = u32::from(full_sort);
+    (params.key0, params.key1) = stream_key(seed, streams::KEYS);
+    let mut batch = Batch::new(ctx);
+    for (c, (w, k)) in weights.iter().zip(&keys).enumerate() {
+        let (base, len) = plan.range(c);
+        let g = grid_per_item(len);
+        params.n = u32::try_from(len).expect("fits");
+        params.groups_x = g.0;
+        params.base = u32::try_from(base).expect("fits");
+        let bind = vec![(6, w.clone()), (7, k.clone()), (8, vals.clone())];
+        batch.dispatch("draw_keys", &params, bind, g);
+    }
+    let order = if full_sort {
+        let (_, order) = radix_sort(ctx, &mut batch, keys[0].clone(), vals, plan.n, 32);
+        Slice::head(&order.buffer, m * 4)
+    } else {
+        record_select(ctx, &mut batch, plan, &keys, m)?
+    };
+    let _in_flight = batch.submit_held();
+    let bytes = read_slices(ctx, &[order])?;
+    Ok(bytemuck::pod_collect_to_vec(&bytes[0]))
+}
+
+pub use super::inspect::{cdf_levels_gpu, cdf_levels_gpu_chunked, time_cdf_and_copy};

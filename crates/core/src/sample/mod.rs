@@ -14,18 +14,24 @@
 //!
 //! A uniform floor f mixes π with the uniform distribution: π' = (1 - f) π + f / N.
 //! The CDF is hierarchical (see cdf.wgsl): tiles of 2048, their totals, and so on, so no
-//! f32 value resolves a weight against more than one tile's total.
+//! f32 value resolves a weight against more than one tile's total. On the GPU the
+//! per-point buffers are chunked past one storage binding ([`chunks`]), and the key-based
+//! samplers pick their M keys by a top-M radix select ([`select`]) rather than a full sort.
 
+pub(crate) mod chunks;
 pub mod cpu;
 pub mod gpu;
+mod inspect;
 pub mod random;
+pub mod select;
+pub mod select_cpu;
 
 use crate::error::{invalid, Result};
 use std::fmt;
 use std::str::FromStr;
 
 pub use cpu::sample_cpu;
-pub use gpu::sample_gpu;
+pub use gpu::{sample_gpu, sample_gpu_with, GpuSampleOptions};
 
 /// How the M points are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -1,0 +1,205 @@
+//! Inputs larger than one storage binding: the per-point arrays (weights, level 0 of the
+//! CDF, keys) live in chunks of whole tiles, one buffer each, and every per-point kernel
+//! runs once per chunk with the chunk's global `base` index and first tile `tile_base`.
+//! Tiles never straddle chunks, so the level-0 tile totals of all chunks form one array
+//! (level 1 of the CDF, 4 bytes per 2048 points) and everything above level 0 is
+//! unchunked. [`record_cdf`] is the host side of cdf.wgsl over such chunks.
+
+use crate::error::{Error, Result};
+use crate::gpu::buffers::{Slice, STORAGE};
+use crate::gpu::dispatch::{grid, Batch};
+use crate::gpu::GpuContext;
+use pcresample_shaders::consts::TILE;
+use pcresample_shaders::layout::CdfParams;
+
+/// Most CDF levels (2048^4 points).
+pub(crate) const MAX_LEVELS: usize = 4;
+
+/// How `n` points are split into chunks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct ChunkPlan {
+    /// Points in all.
+    pub(crate) n: u64,
+    /// Points per chunk (a multiple of TILE; the last chunk may hold fewer).
+    pub(crate) size: u64,
+}
+
+impl ChunkPlan {
+    /// Chunks of at most `requested` points (rounded down to whole tiles, at least one tile),
+    /// and never more than one binding of f32 holds.
+    pub(crate) fn new(ctx: &GpuContext, n: u64, requested: Option<usize>) -> Self {
+        let tile = u64::from(TILE);
+        let binding = (ctx.max_binding() / 4 / tile).max(1) * tile;
+        let size = requested
+            .map_or(binding, |r| (r as u64 / tile).max(1) * tile)
+            .min(binding);
+        Self { n, size }
+    }
+
+    /// Number of chunks (at least one).
+    pub(crate) fn count(&self) -> usize {
+        usize::try_from(self.n.div_ceil(self.size).max(1)).expect("chunk count fits")
+    }
+
+    /// (first point, points) of chunk `c`.
+    pub(crate) fn range(&self, c: usize) -> (u64, u64) {
+        let start = c as u64 * self.size;
+        (start, self.size.min(self.n - start))
+    }
+
+    /// Global tile of chunk `c`'s first tile.
+    pub(crate) fn tile_base(&self, c: usize) -> u32 {
+        u32::try_from(c as u64 * self.size / u64::from(TILE)).expect("tiles fit u32")
+    }
+
+    /// Tiles of all chunks.
+    pub(crate) fn tiles(&self) -> u64 {
+        self.n.div_ceil(u64::from(TILE)).max(1)
+    }
+
+    /// One pooled buffer per chunk (`{label}.{c}`), `bytes_per` bytes per point.
+    pub(crate) fn buffers(&self, ctx: &GpuContext, label: &str, bytes_per: u64) -> Vec<Slice> {
+        (0..self.count())
+            .map(|c| {
+                let bytes = self.range(c).1 * bytes_per;
+                let b = ctx
+                    .pool
+                    .get(&ctx.device, &format!("{label}.{c}"), bytes, STORAGE, ctx.max_binding());
+                Slice::head(&b, bytes)
+            })
+            .collect()
+    }
+
+    /// Uploads `data` into chunk buffers labelled `label`.
+    pub(crate) fn upload(&self, ctx: &GpuContext, label: &str, data: &[f32]) -> Vec<Slice> {
+        let bufs = self.buffers(ctx, label, 4);
+        for (c, b) in bufs.iter().enumerate() {
+            let (start, len) = self.range(c);
+            let (s, l) = (to_usize(start), to_usize(len));
+            if l > 0 {
+                ctx.queue
+                    .write_buffer(&b.buffer, 0, bytemuck::cast_slice(&data[s..s + l]));
+            }
+        }
+        bufs
+    }
+}
+
+fn to_usize(v: u64) -> usize {
+    usize::try_from(v).expect("fits usize")
+}
+
+/// A hierarchical CDF on the GPU: level 0 in chunks, the levels above in one buffer each.
+pub(crate) struct GpuCdf {
+    /// Level 0, one slice per chunk.
+    pub(crate) chunks: Vec<Slice>,
+    /// Levels 1 and up.
+    pub(crate) upper: Vec<Slice>,
+    /// Elements of every level (level 0: all chunks).
+    pub(crate) lens: Vec<u64>,
+}
+
+impl GpuCdf {
+    /// Levels in all.
+    pub(crate) fn levels(&self) -> usize {
+        self.lens.len()
+    }
+
+    /// The 4-byte slice holding the total weight (the top tile's last value).
+    pub(crate) fn total_slice(&self) -> Slice {
+        let len = *self.lens.last().expect("one level");
+        match self.upper.last() {
+            Some(top) => Slice::range(&top.buffer, (len - 1) * 4, 4),
+            None => Slice::range(&self.chunks[0].buffer, (len - 1) * 4, 4),
+        }
+    }
+
+    /// Bindings 1..4 of sample.wgsl: level 0 = `chunk`, then the upper levels (unused
+    /// slots repeat level 0).
+    pub(crate) fn bindings(&self, chunk: usize) -> Vec<(u32, Slice)> {
+        (0..MAX_LEVELS)
+            .map(|l| {
+                let s = if l == 0 {
+                    &self.chunks[chunk]
+                } else {
+                    self.upper.get(l - 1).unwrap_or(&self.chunks[chunk])
+                };
+                (u32::try_from(l).expect("at most 4") + 1, s.clone())
+            })
+            .collect()
+    }
+}
+
+/// Records the CDF of the chunked `weights` (levels pooled under `label`); level 0
+/// validates the weights into `stats`.
+pub(crate) fn record_cdf(
+    ctx: &GpuContext,
+    batch: &mut Batch<'_>,
+    plan: &ChunkPlan,
+    weights: &[Slice],
+    stats: &Slice,
+    label: &str,
+) -> Result<GpuCdf> {
+    let cap = ctx.max_binding();
+    let chunks = plan.buffers(ctx, &format!("{label}.cdf0"), 4);
+    let tiles = plan.tiles();
+    let sums_at = |level: usize, len: u64| {
+        Slice::head(
+            &ctx.pool
+                .get(&ctx.device, &format!("{label}.sums{level}"), len * 4, STORAGE, cap),
+            len * 4,
+        )
+    };
+    let mut input = sums_at(0, tiles);
+    for (c, (w, cdf)) in weights.iter().zip(&chunks).enumerate() {
+        let (start, len) = plan.range(c);
+        let g = grid(len, u64::from(TILE));
+        let params = CdfParams {
+            n: u32::try_from(len).expect("a chunk fits one binding"),
+            groups_x: g.0,
+            validate: 1,
+            base: u32::try_from(start).expect("checked by the caller"),
+            tile_base: plan.tile_base(c),
+            ..Default::default()
+        };
+        let bind = vec![(1, w.clone()), (2, cdf.clone()), (3, input.clone()), (4, stats.clone())];
+        batch.dispatch("cdf_tiles", &params, bind, g);
+    }
+    let mut upper = Vec::new();
+    let mut lens = vec![plan.n];
+    let mut len = tiles;
+    if plan.n <= u64::from(TILE) {
+        return Ok(GpuCdf { chunks, upper, lens });
+    }
+    for level in 1..MAX_LEVELS {
+        let bytes = len * 4;
+        let cdf = Slice::head(
+            &ctx.pool
+                .get(&ctx.device, &format!("{label}.cdf{level}"), bytes, STORAGE, cap),
+            bytes,
+        );
+        let next = len.div_ceil(u64::from(TILE)).max(1);
+        let sums = sums_at(level, next);
+        let g = grid(len, u64::from(TILE));
+        let params = CdfParams {
+            n: u32::try_from(len).expect("tiles fit u32"),
+            groups_x: g.0,
+            ..Default::default()
+        };
+        let bind = vec![
+            (1, input.clone()),
+            (2, cdf.clone()),
+            (3, sums.clone()),
+            (4, stats.clone()),
+        ];
+        batch.dispatch("cdf_tiles", &params, bind, g);
+        upper.push(cdf);
+        lens.push(len);
+        if len <= u64::from(TILE) {
+            return Ok(GpuCdf { chunks, upper, lens });
+        }
+        input = sums;
+        len = next;
+    }
+    Err(Error::TooLarge(format!("{} weights: at most 2048^4", plan.n)))
+}
