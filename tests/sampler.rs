@@ -452,3 +452,79 @@ fn past_one_binding() {
     );
     assert!(gd.indices == cd.indices, "distinct past one binding");
 }
+
+#[test]
+fn general_scan_matches_cpu_on_both_paths() {
+    use pcresample::gpu::scan::ScanOptions;
+    use pcresample::gpu::stages::{scan_f32, scan_u32};
+    use pcresample::sample::prefix_sum;
+    let Some(ctx) = gpu() else { return };
+    if ctx.info.name.contains("llvmpipe") {
+        assert!(
+            ctx.has_subgroups(),
+            "lavapipe offers subgroups: the fast path must be built"
+        );
+    }
+    let mut r = SplitMix::new(21);
+    for n in [1usize, 255, 2_048, 2_049, 20_000, 4_200_000] {
+        let u: Vec<u32> = (0..n).map(|_| (r.next_u64() >> 36) as u32 | 0x8000_0000).collect();
+        let f: Vec<f32> = (0..n).map(|_| r.unit() as f32).collect();
+        for inclusive in [false, true] {
+            let want_u = prefix_sum::scan_u32(&u, inclusive);
+            let want_f = prefix_sum::scan_f32(&f, inclusive);
+            let exact: Vec<f64> = {
+                let mut acc = 0f64;
+                f.iter()
+                    .map(|&v| {
+                        let before = acc;
+                        acc += f64::from(v);
+                        if inclusive {
+                            acc
+                        } else {
+                            before
+                        }
+                    })
+                    .collect()
+            };
+            for (k, (&a, &b)) in want_f.iter().zip(&exact).enumerate() {
+                assert!(
+                    (f64::from(a) - b).abs() <= 1e-5 * b.max(1.0),
+                    "mirror vs f64 at {k}: {a} vs {b}"
+                );
+            }
+            for portable in [true, false] {
+                for chunk in [None, Some(3 * 2048)] {
+                    if n > 100_000 && chunk.is_some() {
+                        continue;
+                    }
+                    let opts = ScanOptions {
+                        inclusive,
+                        portable,
+                        chunk_elements: chunk,
+                    };
+                    let what = format!("n {n} inclusive {inclusive} portable {portable} chunk {chunk:?}");
+                    let gu = scan_u32(&ctx, &u, &opts).expect("gpu u32");
+                    assert!(
+                        gu == want_u,
+                        "{what}: u32 differs at {:?}",
+                        gu.iter().zip(&want_u).position(|(a, b)| a != b)
+                    );
+                    let gf = scan_f32(&ctx, &f, &opts).expect("gpu f32");
+                    assert_eq!(gf.len(), n, "{what}");
+                    if portable {
+                        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        assert!(bits(&gf) == bits(&want_f), "{what}: f32 not bit for bit");
+                    } else {
+                        for (k, (&a, &b)) in gf.iter().zip(&want_f).enumerate() {
+                            let tol = 2e-6 * f64::from(b.abs()).max(1.0);
+                            assert!(
+                                (f64::from(a) - f64::from(b)).abs() <= tol,
+                                "{what}: f32 at {k}: {a} vs {b}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

@@ -301,6 +301,28 @@ pub struct SelectState {
     pub _pad: u32,
 }
 
+/// Mirror of `ScanTileParams` (scan_common.wgsl).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+pub struct ScanTileParams {
+    /// Elements of this chunk.
+    pub n: u32,
+    /// Workgroups along x.
+    pub groups_x: u32,
+    /// Global tile of the chunk's first tile.
+    pub tile_base: u32,
+    /// 1: f32 elements (as bits); 0: u32.
+    pub is_f32: u32,
+    /// scan_apply*: 1 = inclusive, 0 = exclusive.
+    pub inclusive: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
+}
+
 /// Bytes of the header (`unfinished` counter and padding) of `SearchState` / `WeightState`.
 pub const STATE_HEADER_BYTES: u64 = 16;
 /// Bytes of one row of `SearchState`.

@@ -117,6 +117,24 @@ pub const RADIX_SELECT: ShaderSpec = ShaderSpec {
     entry_points: &["select_histogram", "select_pick", "select_count", "select_scatter"],
 };
 
+/// The general scan (u32 or f32, inclusive or exclusive), portable kernels.
+pub const SCAN: ShaderSpec = ShaderSpec {
+    name: "scan",
+    source: wgsl!("common", "scan_common", "scan"),
+    entry_points: &["scan_totals", "scan_apply"],
+};
+
+/// The general scan's subgroup fast path: built only on devices with subgroups.
+pub const SCAN_SUBGROUP: ShaderSpec = ShaderSpec {
+    name: "scan_subgroup",
+    source: wgsl!("common", "scan_common", "scan_subgroup"),
+    entry_points: &["scan_totals_sg", "scan_apply_sg"],
+};
+
+/// Modules that need subgroup operations (`wgpu::Features::SUBGROUP`; naga
+/// `Capabilities::SUBGROUP`), each the fast path of a portable module in [`ALL`].
+pub const SUBGROUP_MODULES: &[ShaderSpec] = &[SCAN_SUBGROUP];
+
 /// Every module, in pipeline order.
 pub const ALL: &[ShaderSpec] = &[
     BBOX,
@@ -131,4 +149,5 @@ pub const ALL: &[ShaderSpec] = &[
     CDF,
     SAMPLE,
     RADIX_SELECT,
+    SCAN,
 ];

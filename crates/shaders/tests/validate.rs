@@ -3,7 +3,7 @@
 //! `layout` struct has the size and field offsets of its WGSL twin.
 
 use naga::valid::{Capabilities, ValidationFlags, Validator};
-use pcresample_shaders::{consts, layout, ALL};
+use pcresample_shaders::{consts, layout, ALL, SUBGROUP_MODULES};
 use std::mem::{offset_of, size_of};
 
 fn parse(name: &str, source: &str) -> naga::Module {
@@ -12,9 +12,10 @@ fn parse(name: &str, source: &str) -> naga::Module {
 
 #[test]
 fn every_shader_parses_and_validates() {
-    for spec in ALL {
+    let subgroups = SUBGROUP_MODULES.iter().map(|s| (s, Capabilities::SUBGROUP));
+    for (spec, caps) in ALL.iter().map(|s| (s, Capabilities::empty())).chain(subgroups) {
         let module = parse(spec.name, spec.source);
-        Validator::new(ValidationFlags::all(), Capabilities::empty())
+        Validator::new(ValidationFlags::all(), caps)
             .validate(&module)
             .unwrap_or_else(|e| panic!("{}.wgsl: {}", spec.name, e.emit_to_string(spec.source)));
         for entry in spec.entry_points {
@@ -50,6 +51,21 @@ fn const_u32(module: &naga::Module, name: &str) -> Option<u32> {
             _ => None,
         }
     })
+}
+
+#[test]
+fn subgroup_modules_need_the_capability() {
+    // The portable path must stay portable and the fast path must really use subgroups.
+    for spec in SUBGROUP_MODULES {
+        let module = parse(spec.name, spec.source);
+        assert!(
+            Validator::new(ValidationFlags::all(), Capabilities::empty())
+                .validate(&module)
+                .is_err(),
+            "{} validates without subgroups",
+            spec.name
+        );
+    }
 }
 
 #[test]
@@ -138,6 +154,11 @@ fn layouts_match_wgsl() {
         [n, groups_x, base, tile_base, tiles, shift, count, round]
     );
     check_layout!("radix_select", SelectState, [prefix, mask, rank, _pad]);
+    check_layout!(
+        "scan",
+        ScanTileParams,
+        [n, groups_x, tile_base, is_f32, inclusive, _pad0, _pad1, _pad2]
+    );
     check_layout!("bbox", ReduceParams, [n, groups_x, _pad0, _pad1]);
     check_layout!("prefix_sum", ScanParams, [n, groups_x, _pad0, _pad1]);
     check_layout!("radix_sort", SortParams, [n, groups_x, shift, tiles]);

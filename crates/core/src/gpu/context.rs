@@ -104,7 +104,8 @@ impl GpuContext {
             .into_iter()
             .next()
             .ok_or_else(|| Error::NoAdapter(String::new()))?;
-        let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+        // Subgroups are an optional fast path (the general scan); kernels never need them.
+        let features = adapter.features() & (wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::SUBGROUP);
         let limits = adapter.limits();
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
@@ -154,6 +155,11 @@ impl GpuContext {
     /// True for a CPU (software) adapter such as lavapipe.
     pub fn is_software(&self) -> bool {
         self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
+    /// True when the subgroup fast paths were built (the device has `Features::SUBGROUP`).
+    pub fn has_subgroups(&self) -> bool {
+        self.pipelines.has_subgroups()
     }
 
     /// True when the device can time passes with timestamp queries.

@@ -6,7 +6,7 @@ pub(crate) mod dispatch;
 pub mod graph;
 pub(crate) mod pipelines;
 pub mod readback;
-pub(crate) mod scan;
+pub mod scan;
 pub(crate) mod sort;
 pub mod stages;
 

@@ -5,7 +5,7 @@ use super::buffers::{Slice, STORAGE};
 use super::context::GpuContext;
 use super::dispatch::Batch;
 use super::readback::read_slices;
-use super::scan::exclusive_scan;
+use super::scan::{exclusive_scan, record_scan, ScanBuffers, ScanElement, ScanOptions};
 use super::sort::radix_sort;
 use crate::error::Result;
 
@@ -45,4 +45,40 @@ pub fn radix_sort_u32(ctx: &GpuContext, keys: &[u32], vals: &[u32], bits: u32) -
         bytemuck::pod_collect_to_vec(&out[0]),
         bytemuck::pod_collect_to_vec(&out[1]),
     ))
+}
+
+/// The general scan of u32 (wrapping) on the GPU, chunked past one binding.
+/// Mirror: `sample::prefix_sum::scan_u32`.
+pub fn scan_u32(ctx: &GpuContext, data: &[u32], options: &ScanOptions) -> Result<Vec<u32>> {
+    scan_bits(ctx, data, ScanElement::U32, options)
+}
+
+/// The general scan of f32 on the GPU, chunked past one binding.
+/// Mirror: `sample::prefix_sum::scan_f32` (bit for bit on the portable path).
+pub fn scan_f32(ctx: &GpuContext, data: &[f32], options: &ScanOptions) -> Result<Vec<f32>> {
+    let bits: &[u32] = bytemuck::cast_slice(data);
+    Ok(bytemuck::cast_vec(scan_bits(ctx, bits, ScanElement::F32, options)?))
+}
+
+fn scan_bits(ctx: &GpuContext, data: &[u32], element: ScanElement, options: &ScanOptions) -> Result<Vec<u32>> {
+    if data.is_empty() {
+        return Ok(Vec::new());
+    }
+    let plan = crate::sample::chunks::ChunkPlan::new(ctx, data.len() as u64, options.chunk_elements);
+    let input = plan.upload(ctx, "stages.gscan.in", bytemuck::cast_slice(data));
+    let output = plan.buffers(ctx, "stages.gscan.out", 4);
+    let mut batch = Batch::new(ctx);
+    let bufs = ScanBuffers {
+        input: &input,
+        output: &output,
+        chunk: plan.size,
+        n: plan.n,
+    };
+    record_scan(ctx, &mut batch, bufs, element, *options);
+    let _in_flight = batch.submit_held();
+    let back = read_slices(ctx, &output)?;
+    Ok(back
+        .iter()
+        .flat_map(|b| bytemuck::pod_collect_to_vec::<u8, u32>(b))
+        .collect())
 }

@@ -22,6 +22,7 @@ pub(crate) mod chunks;
 pub mod cpu;
 pub mod gpu;
 mod inspect;
+pub mod prefix_sum;
 pub mod random;
 pub mod select;
 pub mod select_cpu;

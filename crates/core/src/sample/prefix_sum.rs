@@ -1,0 +1,71 @@
+//! CPU mirror of the general scan (scan_common.wgsl, scan.wgsl), in kernel shape: each tile
+//! of TILE elements is split into WORKGROUP_SIZE runs of ITEMS_PER_THREAD added in order;
+//! invocation 0's sequential pass over the run totals gives each run its offset; the tile
+//! totals are scanned (exclusive) by the same algorithm, recursively; an element's result
+//! is (tile offset + run offset) + its running sum inside the run. For f32 that is the
+//! portable GPU path bit for bit; the subgroup path groups the run totals differently and
+//! agrees to rounding. u32 sums wrap, as on the GPU.
+
+use pcresample_shaders::consts::{ITEMS_PER_THREAD, TILE, WORKGROUP_SIZE};
+
+const TILE_US: usize = TILE as usize;
+const ITEMS: usize = ITEMS_PER_THREAD as usize;
+const RUNS: usize = WORKGROUP_SIZE as usize;
+
+/// Inclusive or exclusive scan of u32 (wrapping), as the portable kernels compute it.
+pub fn scan_u32(data: &[u32], inclusive: bool) -> Vec<u32> {
+    scan(data, inclusive, 0, u32::wrapping_add)
+}
+
+/// Inclusive or exclusive scan of f32, as the portable kernels compute it (bit for bit).
+pub fn scan_f32(data: &[f32], inclusive: bool) -> Vec<f32> {
+    scan(data, inclusive, 0.0, |a, b| a + b)
+}
+
+/// Totals of every run of one tile (mirror of `thread_total`).
+fn run_totals<T: Copy>(tile: &[T], zero: T, add: fn(T, T) -> T) -> [T; RUNS] {
+    let mut totals = [zero; RUNS];
+    for (t, total) in totals.iter_mut().enumerate() {
+        let run = tile.get(t * ITEMS..tile.len().min((t + 1) * ITEMS)).unwrap_or(&[]);
+        *total = run.iter().fold(zero, |s, &v| add(s, v));
+    }
+    totals
+}
+
+fn scan<T: Copy>(data: &[T], inclusive: bool, zero: T, add: fn(T, T) -> T) -> Vec<T> {
+    if data.is_empty() {
+        return Vec::new();
+    }
+    // scan_totals: each tile's total, then their exclusive scan.
+    let offsets: Vec<T> = if data.len() <= TILE_US {
+        vec![zero]
+    } else {
+        let totals: Vec<T> = data
+            .chunks(TILE_US)
+            .map(|tile| run_totals(tile, zero, add).iter().fold(zero, |a, &b| add(a, b)))
+            .collect();
+        scan(&totals, false, zero, add)
+    };
+    // scan_apply.
+    let mut out = Vec::with_capacity(data.len());
+    for (tile, &tile_offset) in data.chunks(TILE_US).zip(&offsets) {
+        let totals = run_totals(tile, zero, add);
+        let mut acc = zero;
+        for (t, &total) in totals.iter().enumerate() {
+            let offset = add(tile_offset, acc);
+            acc = add(acc, total);
+            let run = tile.get(t * ITEMS..tile.len().min((t + 1) * ITEMS)).unwrap_or(&[]);
+            let mut s = zero;
+            for &v in run {
+                if inclusive {
+                    s = add(s, v);
+                    out.push(add(offset, s));
+                } else {
+                    out.push(add(offset, s));
+                    s = add(s, v);
+                }
+            }
+        }
+    }
+    out
+}
