@@ -494,24 +494,37 @@ fn rayon_threads() -> usize {
     std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
 }
 
-/// Scan throughput against a copy kernel (2^20 .. 2^26 elements, as far as one binding
-/// holds), and the samplers at M = 5% of 1M and 10M points, GPU and CPU.
+/// Scan throughput against a copy kernel on the same device (2^20 .. 2^26 elements, chunked
+/// past one storage binding): the hierarchical CDF and the general f32 scan on its portable
+/// and (where the device has subgroups) subgroup paths. Then the samplers at M = 5% of 1M
+/// and 10M points: GPU with the top-M radix select, GPU with the former full sort of all
+/// keys (distinct, top), and the CPU path.
 fn bench_sample(repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
-    use pcresample::sample::{gpu::time_cdf_and_copy, sample_cpu, sample_gpu, SampleRequest, SamplerKind};
+    use pcresample::sample::gpu::time_scans;
+    use pcresample::sample::{sample_cpu, sample_gpu, sample_gpu_with, GpuSampleOptions, SampleRequest, SamplerKind};
     let ctx = pcresample::GpuContext::new_headless()?;
     let adapter = format!("{} ({:?}, {:?})", ctx.info.name, ctx.info.backend, ctx.info.device_type);
     let mut rows = Vec::new();
     for log2 in 20..=26u32 {
         let n = 1usize << log2;
-        let row = match time_cdf_and_copy(&ctx, n, repeat) {
-            Ok((scan, copy)) => json!({
-                "bench": "scan", "elements": n, "scan_seconds": scan, "copy_seconds": copy,
-                "scan_over_copy_throughput": copy / scan, "adapter": adapter,
+        let row = match time_scans(&ctx, n, repeat) {
+            Ok(t) => json!({
+                "bench": "scan", "elements": n, "copy_seconds": t.copy,
+                "cdf_seconds": t.cdf, "cdf_over_copy_throughput": t.copy / t.cdf,
+                "scan_portable_seconds": t.scan_portable,
+                "scan_portable_over_copy_throughput": t.copy / t.scan_portable,
+                "scan_subgroup_seconds": t.scan_subgroup,
+                "scan_subgroup_over_copy_throughput": t.scan_subgroup.map(|s| t.copy / s),
+                "subgroups": ctx.has_subgroups(), "adapter": adapter,
             }),
             Err(e) => json!({ "bench": "scan", "elements": n, "skipped": e.to_string() }),
         };
         emit(&mut rows, row, quiet || json_out);
     }
+    let full_sort = GpuSampleOptions {
+        full_sort: true,
+        ..Default::default()
+    };
     for n in [1_000_000usize, 10_000_000] {
         let mut r = pcresample::generate::SplitMix::new(5);
         #[allow(clippy::cast_possible_truncation, reason = "random weights in f32")]
@@ -525,10 +538,21 @@ fn bench_sample(repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
             let req = SampleRequest::new(kind, n / 20, 1);
             let best = |f: &mut dyn FnMut() -> Result<()>| best_of(repeat, f);
             let gpu_s = best(&mut || sample_gpu(&ctx, &w, &req).map(|_| ()).map_err(Into::into))?;
+            let sort_s = if matches!(kind, SamplerKind::Distinct | SamplerKind::Top) {
+                Some(best(&mut || {
+                    sample_gpu_with(&ctx, &w, &req, &full_sort)
+                        .map(|_| ())
+                        .map_err(Into::into)
+                })?)
+            } else {
+                None
+            };
             let cpu_s = best(&mut || sample_cpu(&w, &req).map(|_| ()).map_err(Into::into))?;
             let row = json!({
                 "bench": "sampler", "points": n, "count": n / 20, "sampler": kind.to_string(),
-                "gpu_seconds": gpu_s, "cpu_seconds": cpu_s, "adapter": adapter,
+                "gpu_seconds": gpu_s, "gpu_full_sort_seconds": sort_s,
+                "full_sort_over_select": sort_s.map(|s| s / gpu_s),
+                "cpu_seconds": cpu_s, "adapter": adapter,
             });
             emit(&mut rows, row, quiet || json_out);
         }

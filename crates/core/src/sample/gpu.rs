@@ -256,4 +256,4 @@ fn select_keys(
     Ok(bytemuck::pod_collect_to_vec(&bytes[0]))
 }
 
-pub use super::inspect::{cdf_levels_gpu, cdf_levels_gpu_chunked, time_cdf_and_copy};
+pub use super::inspect::{cdf_levels_gpu, cdf_levels_gpu_chunked, time_scans, ScanTimes};

@@ -1,12 +1,13 @@
 //! The CDF stage on its own, for tests and benchmarks: the levels read back (mirror:
-//! [`super::cpu::build_cdf`]) and the CDF's wall time against a copy kernel over the same
-//! (chunked) buffers.
+//! [`super::cpu::build_cdf`]), and the wall times of the CDF and of the general scan
+//! against a copy kernel over the same (chunked) buffers.
 
 use super::chunks::{record_cdf, ChunkPlan};
 use crate::error::Result;
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, Batch};
 use crate::gpu::readback::read_slices;
+use crate::gpu::scan::{record_scan, ScanBuffers, ScanElement, ScanOptions};
 use crate::gpu::GpuContext;
 use pcresample_shaders::layout::CdfParams;
 use std::sync::Arc;
@@ -55,10 +56,37 @@ pub fn cdf_levels_gpu_chunked(
     Ok(levels)
 }
 
-/// Benchmark helper: best wall time (after a device wait) of building the CDF of `n`
-/// weights, and of `copy_f32` over the same buffers, over `repeat` runs. Inputs past one
-/// binding are chunked for both.
-pub fn time_cdf_and_copy(ctx: &Arc<GpuContext>, n: usize, repeat: usize) -> Result<(f64, f64)> {
+/// Best wall times (seconds, after a device wait) of the scans of one buffer and of a
+/// copy kernel over the same buffer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScanTimes {
+    /// The hierarchical CDF (every level, with validation).
+    pub cdf: f64,
+    /// The general scan (f32, inclusive), portable kernels.
+    pub scan_portable: f64,
+    /// The general scan on the subgroup path, where the device has subgroups.
+    pub scan_subgroup: Option<f64>,
+    /// `copy_f32`: one read and one write of every element.
+    pub copy: f64,
+}
+
+fn best(repeat: usize, ctx: &GpuContext, f: &mut dyn FnMut(&mut Batch<'_>) -> Result<()>) -> Result<f64> {
+    let mut best = f64::INFINITY;
+    for _ in 0..repeat.max(1) {
+        let t = std::time::Instant::now();
+        let mut batch = Batch::new(ctx);
+        f(&mut batch)?;
+        let held = batch.submit_held();
+        ctx.wait()?;
+        drop(held);
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    Ok(best)
+}
+
+/// Benchmark helper: [`ScanTimes`] of `n` f32 over `repeat` runs. Inputs past one binding
+/// are chunked for every kernel.
+pub fn time_scans(ctx: &Arc<GpuContext>, n: usize, repeat: usize) -> Result<ScanTimes> {
     let plan = ChunkPlan::new(ctx, n as u64, None);
     let w: Vec<f32> = (0..n).map(|i| ((i % 7) + 1) as f32).collect();
     let wbufs = plan.upload(ctx, "bench.weights", &w);
@@ -66,16 +94,29 @@ pub fn time_cdf_and_copy(ctx: &Arc<GpuContext>, n: usize, repeat: usize) -> Resu
     let outs = plan.buffers(ctx, "bench.copy", 4);
     let st = stats(ctx, "bench.stats");
     ctx.wait()?;
-    let mut best = (f64::INFINITY, f64::INFINITY);
-    for _ in 0..repeat.max(1) {
-        let t = std::time::Instant::now();
-        let mut batch = Batch::new(ctx);
-        record_cdf(ctx, &mut batch, &plan, &wbufs, &st, "bench")?;
-        batch.submit();
-        ctx.wait()?;
-        best.0 = best.0.min(t.elapsed().as_secs_f64());
-        let t = std::time::Instant::now();
-        let mut batch = Batch::new(ctx);
+    let cdf = best(repeat, ctx, &mut |batch| {
+        record_cdf(ctx, batch, &plan, &wbufs, &st, "bench").map(|_| ())
+    })?;
+    let scan = |portable: bool| {
+        best(repeat, ctx, &mut |batch| {
+            let bufs = ScanBuffers {
+                input: &wbufs,
+                output: &outs,
+                chunk: plan.size,
+                n: plan.n,
+            };
+            let options = ScanOptions {
+                inclusive: true,
+                portable,
+                chunk_elements: None,
+            };
+            record_scan(ctx, batch, bufs, ScanElement::F32, options);
+            Ok(())
+        })
+    };
+    let scan_portable = scan(true)?;
+    let scan_subgroup = if ctx.has_subgroups() { Some(scan(false)?) } else { None };
+    let copy = best(repeat, ctx, &mut |batch| {
         for (c, (w, o)) in wbufs.iter().zip(&outs).enumerate() {
             let len = plan.range(c).1;
             let p = CdfParams {
@@ -85,9 +126,12 @@ pub fn time_cdf_and_copy(ctx: &Arc<GpuContext>, n: usize, repeat: usize) -> Resu
             };
             batch.dispatch("copy_f32", &p, vec![(1, w.clone()), (5, o.clone())], grid_per_item(len));
         }
-        batch.submit();
-        ctx.wait()?;
-        best.1 = best.1.min(t.elapsed().as_secs_f64());
-    }
-    Ok(best)
+        Ok(())
+    })?;
+    Ok(ScanTimes {
+        cdf,
+        scan_portable,
+        scan_subgroup,
+        copy,
+    })
 }
