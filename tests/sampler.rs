@@ -528,3 +528,34 @@ fn general_scan_matches_cpu_on_both_paths() {
         }
     }
 }
+
+#[test]
+#[ignore = "10^8 weights: about 3 GB and a minute on lavapipe; run with --release -- --ignored"]
+fn hundred_million_weights() {
+    // 10^8 weights (400 MB of f32, three chunks on lavapipe): the first and the last 1% of the
+    // indices get their share of iid draws within 4 standard deviations, and distinct
+    // sampling matches the CPU path.
+    let Some(ctx) = gpu() else { return };
+    let n = 100_000_000usize;
+    let w = vec![1.0f32; n];
+    let m = 1usize << 20;
+    let s = sample_gpu(&ctx, &w, &SampleRequest::new(SamplerKind::Iid, m, 3)).expect("iid");
+    let c = counts(&s, n);
+    let edge = n / 100;
+    let (e, sd) = (m as f64 * 0.01, (m as f64 * 0.01 * 0.99).sqrt());
+    for (what, got) in [
+        ("first", c[..edge].iter().sum::<u64>()),
+        ("last", c[n - edge..].iter().sum()),
+    ] {
+        assert!(
+            (got as f64 - e).abs() < 4.0 * sd,
+            "{what} 1%: {got}, expected {e:.0} +- {sd:.0}"
+        );
+    }
+    let d = SampleRequest::new(SamplerKind::Distinct, 100_000, 4);
+    let (gd, cd) = (
+        sample_gpu(&ctx, &w, &d).expect("distinct"),
+        sample_cpu(&w, &d).expect("cpu"),
+    );
+    assert!(gd.indices == cd.indices, "distinct over 10^8 weights");
+}

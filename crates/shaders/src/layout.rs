@@ -313,7 +313,7 @@ pub struct ScanTileParams {
     pub tile_base: u32,
     /// 1: f32 elements (as bits); 0: u32.
     pub is_f32: u32,
-    /// scan_apply*: 1 = inclusive, 0 = exclusive.
+    /// gscan_apply*: 1 = inclusive, 0 = exclusive.
     pub inclusive: u32,
     /// Padding.
     pub _pad0: u32,

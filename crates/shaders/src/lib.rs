@@ -121,14 +121,14 @@ pub const RADIX_SELECT: ShaderSpec = ShaderSpec {
 pub const SCAN: ShaderSpec = ShaderSpec {
     name: "scan",
     source: wgsl!("common", "scan_common", "scan"),
-    entry_points: &["scan_totals", "scan_apply"],
+    entry_points: &["gscan_totals", "gscan_apply"],
 };
 
 /// The general scan's subgroup fast path: built only on devices with subgroups.
 pub const SCAN_SUBGROUP: ShaderSpec = ShaderSpec {
     name: "scan_subgroup",
     source: wgsl!("common", "scan_common", "scan_subgroup"),
-    entry_points: &["scan_totals_sg", "scan_apply_sg"],
+    entry_points: &["gscan_totals_sg", "gscan_apply_sg"],
 };
 
 /// Modules that need subgroup operations (`wgpu::Features::SUBGROUP`; naga

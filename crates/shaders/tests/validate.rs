@@ -54,6 +54,20 @@ fn const_u32(module: &naga::Module, name: &str) -> Option<u32> {
 }
 
 #[test]
+fn entry_points_are_unique() {
+    // Pipelines are looked up by entry-point name: a repeated name would silently replace
+    // another module's pipeline.
+    let mut seen = std::collections::HashMap::new();
+    for spec in ALL.iter().chain(SUBGROUP_MODULES) {
+        for entry in spec.entry_points {
+            if let Some(other) = seen.insert(*entry, spec.name) {
+                panic!("entry point {entry} in both {other}.wgsl and {}.wgsl", spec.name);
+            }
+        }
+    }
+}
+
+#[test]
 fn subgroup_modules_need_the_capability() {
     // The portable path must stay portable and the fast path must really use subgroups.
     for spec in SUBGROUP_MODULES {

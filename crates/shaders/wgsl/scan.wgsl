@@ -4,7 +4,7 @@
 var<workgroup> scan_partial: array<u32, WORKGROUP_SIZE>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn scan_totals(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3<u32>) {
+fn gscan_totals(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3<u32>) {
     let tile = linear_group(wid, params.groups_x);
     scan_partial[lid] = thread_total(tile * TILE + lid * ITEMS_PER_THREAD);
     workgroupBarrier();
@@ -18,7 +18,7 @@ fn scan_totals(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id)
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn scan_apply(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3<u32>) {
+fn gscan_apply(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3<u32>) {
     let tile = linear_group(wid, params.groups_x);
     let base = tile * TILE + lid * ITEMS_PER_THREAD;
     var run: array<u32, ITEMS_PER_THREAD>;

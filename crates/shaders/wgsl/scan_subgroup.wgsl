@@ -24,7 +24,7 @@ fn sg_exclusive(x: u32) -> u32 {
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn scan_totals_sg(
+fn gscan_totals_sg(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(subgroup_id) sid: u32,
     @builtin(subgroup_invocation_id) lane: u32,
@@ -47,7 +47,7 @@ fn scan_totals_sg(
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn scan_apply_sg(
+fn gscan_apply_sg(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(subgroup_id) sid: u32,
     @builtin(subgroup_invocation_id) lane: u32,

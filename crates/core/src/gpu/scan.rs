@@ -115,9 +115,9 @@ fn record_scan_level(
     let tile = u64::from(TILE);
     let tiles = n.div_ceil(tile);
     let (totals, apply) = if !options.portable && ctx.has_subgroups() {
-        ("scan_totals_sg", "scan_apply_sg")
+        ("gscan_totals_sg", "gscan_apply_sg")
     } else {
-        ("scan_totals", "scan_apply")
+        ("gscan_totals", "gscan_apply")
     };
     let pooled = |label: String, bytes: u64| {
         Slice::head(

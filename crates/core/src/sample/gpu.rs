@@ -178,6 +178,12 @@ fn draw_and_sort(
     seed: u64,
 ) -> Result<Vec<u32>> {
     let draws = u64::from(params.draws);
+    if draws * 4 > ctx.max_binding() {
+        return Err(Error::TooLarge(format!(
+            "{draws} draws exceed one binding ({} MiB) of this device",
+            ctx.max_binding() >> 20
+        )));
+    }
     let drawn = pooled(ctx, "sample.drawn", draws * 4);
     let tile_of = pooled(ctx, "sample.tile_of", draws * 4);
     let resid = pooled(ctx, "sample.resid", draws * 4);

@@ -36,7 +36,7 @@ fn scan<T: Copy>(data: &[T], inclusive: bool, zero: T, add: fn(T, T) -> T) -> Ve
     if data.is_empty() {
         return Vec::new();
     }
-    // scan_totals: each tile's total, then their exclusive scan.
+    // gscan_totals: each tile's total, then their exclusive scan.
     let offsets: Vec<T> = if data.len() <= TILE_US {
         vec![zero]
     } else {
@@ -46,7 +46,7 @@ fn scan<T: Copy>(data: &[T], inclusive: bool, zero: T, add: fn(T, T) -> T) -> Ve
             .collect();
         scan(&totals, false, zero, add)
     };
-    // scan_apply.
+    // gscan_apply.
     let mut out = Vec::with_capacity(data.len());
     for (tile, &tile_offset) in data.chunks(TILE_US).zip(&offsets) {
         let totals = run_totals(tile, zero, add);
