@@ -121,8 +121,33 @@ pub const CDF: ShaderSpec = ShaderSpec {
 pub const SAMPLE: ShaderSpec = ShaderSpec {
     name: "sample",
     source: wgsl!("common", "sample"),
-    entry_points: &["draw_iid", "draw_systematic", "draw_keys"],
+    entry_points: &["draw_tiles", "draw_points", "draw_keys"],
 };
+
+/// Top-M radix select of u32 keys (histogram passes, threshold, ordered compaction).
+pub const RADIX_SELECT: ShaderSpec = ShaderSpec {
+    name: "radix_select",
+    source: wgsl!("common", "radix_select"),
+    entry_points: &["select_histogram", "select_pick", "select_count", "select_scatter"],
+};
+
+/// The general scan (u32 or f32, inclusive or exclusive), portable kernels.
+pub const SCAN: ShaderSpec = ShaderSpec {
+    name: "scan",
+    source: wgsl!("common", "scan_common", "scan"),
+    entry_points: &["gscan_totals", "gscan_apply"],
+};
+
+/// The general scan's subgroup fast path: built only on devices with subgroups.
+pub const SCAN_SUBGROUP: ShaderSpec = ShaderSpec {
+    name: "scan_subgroup",
+    source: wgsl!("common", "scan_common", "scan_subgroup"),
+    entry_points: &["gscan_totals_sg", "gscan_apply_sg"],
+};
+
+/// Modules that need subgroup operations (`wgpu::Features::SUBGROUP`; naga
+/// `Capabilities::SUBGROUP`), each the fast path of a portable module in [`ALL`].
+pub const SUBGROUP_MODULES: &[ShaderSpec] = &[SCAN_SUBGROUP];
 
 /// Every module, in pipeline order.
 pub const ALL: &[ShaderSpec] = &[
@@ -138,4 +163,6 @@ pub const ALL: &[ShaderSpec] = &[
     GRAPH_PROBES,
     CDF,
     SAMPLE,
+    RADIX_SELECT,
+    SCAN,
 ];

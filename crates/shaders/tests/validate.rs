@@ -3,7 +3,7 @@
 //! `layout` struct has the size and field offsets of its WGSL twin.
 
 use naga::valid::{Capabilities, ValidationFlags, Validator};
-use pcresample_shaders::{consts, layout, ALL};
+use pcresample_shaders::{consts, layout, ALL, SUBGROUP_MODULES};
 use std::mem::{offset_of, size_of};
 
 fn parse(name: &str, source: &str) -> naga::Module {
@@ -12,9 +12,10 @@ fn parse(name: &str, source: &str) -> naga::Module {
 
 #[test]
 fn every_shader_parses_and_validates() {
-    for spec in ALL {
+    let subgroups = SUBGROUP_MODULES.iter().map(|s| (s, Capabilities::SUBGROUP));
+    for (spec, caps) in ALL.iter().map(|s| (s, Capabilities::empty())).chain(subgroups) {
         let module = parse(spec.name, spec.source);
-        Validator::new(ValidationFlags::all(), Capabilities::empty())
+        Validator::new(ValidationFlags::all(), caps)
             .validate(&module)
             .unwrap_or_else(|e| panic!("{}.wgsl: {}", spec.name, e.emit_to_string(spec.source)));
         for entry in spec.entry_points {
@@ -53,6 +54,35 @@ fn const_u32(module: &naga::Module, name: &str) -> Option<u32> {
 }
 
 #[test]
+fn entry_points_are_unique() {
+    // Pipelines are looked up by entry-point name: a repeated name would silently replace
+    // another module's pipeline.
+    let mut seen = std::collections::HashMap::new();
+    for spec in ALL.iter().chain(SUBGROUP_MODULES) {
+        for entry in spec.entry_points {
+            if let Some(other) = seen.insert(*entry, spec.name) {
+                panic!("entry point {entry} in both {other}.wgsl and {}.wgsl", spec.name);
+            }
+        }
+    }
+}
+
+#[test]
+fn subgroup_modules_need_the_capability() {
+    // The portable path must stay portable and the fast path must really use subgroups.
+    for spec in SUBGROUP_MODULES {
+        let module = parse(spec.name, spec.source);
+        assert!(
+            Validator::new(ValidationFlags::all(), Capabilities::empty())
+                .validate(&module)
+                .is_err(),
+            "{} validates without subgroups",
+            spec.name
+        );
+    }
+}
+
+#[test]
 fn constants_match_rust() {
     let expected = [
         ("WORKGROUP_SIZE", consts::WORKGROUP_SIZE),
@@ -61,6 +91,7 @@ fn constants_match_rust() {
         ("NO_NEIGHBOR", consts::NO_NEIGHBOR),
         ("RADIX_BITS", consts::RADIX_BITS),
         ("MAX_LIST", consts::MAX_LIST),
+        ("SELECT_BITS", consts::SELECT_BITS),
     ];
     let mut seen = 0;
     for spec in ALL {
@@ -145,13 +176,24 @@ fn layouts_match_wgsl() {
     check_layout!(
         "cdf",
         CdfParams,
-        [n, groups_x, validate, _pad0, scale, offset, _pad1, _pad2]
+        [n, groups_x, validate, base, scale, offset, tile_base, _pad0]
     );
     check_layout!("cdf", WeightStats, [bad, first_bad, positive, _pad]);
     check_layout!(
         "sample",
         SampleParams,
-        [n, draws, levels, groups_x, len, key0, key1, mode, _pad0, offset, _pad1, _pad2, _pad3]
+        [n, draws, levels, groups_x, len, key0, key1, mode, aux, offset, base, tile_base, chunk_len]
+    );
+    check_layout!(
+        "radix_select",
+        SelectParams,
+        [n, groups_x, base, tile_base, tiles, shift, count, round]
+    );
+    check_layout!("radix_select", SelectState, [prefix, mask, rank, _pad]);
+    check_layout!(
+        "scan",
+        ScanTileParams,
+        [n, groups_x, tile_base, is_f32, inclusive, _pad0, _pad1, _pad2]
     );
     check_layout!("bbox", ReduceParams, [n, groups_x, _pad0, _pad1]);
     check_layout!("prefix_sum", ScanParams, [n, groups_x, _pad0, _pad1]);
