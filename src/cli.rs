@@ -1,5 +1,6 @@
 //! Argument parsing (clap) and the subcommands. Thin: every computation is a library call.
 
+use crate::files::{denoise_file, info_file, resample_file, IoArgs, Job};
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use pcresample::generate::{generate, Scene};
@@ -32,20 +33,37 @@ struct Cli {
 }
 
 #[derive(clap::Args, Clone)]
-struct GraphArgs {
+pub(crate) struct GraphArgs {
     /// Neighbour graph: knn:K or radius:T[,MAX] (default knn:10; demo: knn:48).
     #[arg(long)]
-    graph: Option<GraphKind>,
+    pub(crate) graph: Option<GraphKind>,
     /// Sigma of the weights: auto (mean edge length) or a number.
     #[arg(long, default_value = "auto")]
-    sigma: Sigma,
+    pub(crate) sigma: Sigma,
     /// Where to run: auto (a hardware GPU when one opens, else the CPU), gpu (any adapter,
     /// lavapipe included) or cpu.
     #[arg(long, default_value = "auto")]
-    device: DeviceChoice,
+    pub(crate) device: DeviceChoice,
     /// Print one JSON object on stdout instead of text.
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
+}
+
+/// Filter options shared by `resample` and `score`.
+#[derive(clap::Args, Clone)]
+struct FilterArgs {
+    /// high-pass, high-pass:1, low-pass, all-pass, pairwise, reference,
+    /// polynomial:h0,h1,..[@W|transition|normalized|laplacian], any other filter the library
+    /// parses, or (resample) a bank: bank:FILTER=SHARE,FILTER=SHARE,...
+    #[arg(long, default_value = "high-pass")]
+    filter: String,
+    /// Attribute signals with weights, e.g. rgb:0.5,intensity:2 (rgb: three channels in
+    /// [0, 1]; any other name: that column's values as stored).
+    #[arg(long)]
+    attributes: Option<String>,
+    /// The paper's c: the coordinates' scale against the attributes (default 1).
+    #[arg(long)]
+    c: Option<f32>,
 }
 
 #[derive(Subcommand)]
@@ -70,20 +88,23 @@ enum Command {
         args: GraphArgs,
     },
     /// Resample a point file: graph, filter scores, the paper's distribution, M points,
-    /// written as binary PLY (x y z as double, score, weight 1/(M pi), multiplicity, index).
+    /// written with every input attribute plus score, weight 1/(M pi), multiplicity and index.
     Resample {
-        /// Input (.las, .laz, .ply, .f32).
+        /// Input (.las, .laz, .ply, .pcd, .xyz, .csv, .txt, .f32).
         input: PathBuf,
-        /// Output PLY (written to a temporary file, then renamed).
+        /// Output (.ply, .las/.laz for a LAS/LAZ input, .xyz, .csv); written to a temporary
+        /// file, then renamed.
         #[arg(short, long)]
         output: PathBuf,
-        /// high-pass, high-pass:1, low-pass, all-pass, pairwise, reference or
-        /// polynomial:h0,h1,..[@W|transition|normalized|laplacian].
-        #[arg(long, default_value = "high-pass")]
-        filter: String,
+        #[command(flatten)]
+        filter: FilterArgs,
         /// Share of the points to keep (default 0.05 unless --count).
-        #[arg(long, conflicts_with = "count")]
+        #[arg(long, conflicts_with_all = ["count", "ratios"])]
         ratio: Option<f64>,
+        /// Several nested shares in one pass, e.g. 0.01,0.05,0.2: OUT-0.01.ply, OUT-0.05.ply,
+        /// ... each a prefix of one progressive (distinct) sample.
+        #[arg(long, value_delimiter = ',', conflicts_with = "count")]
+        ratios: Option<Vec<f64>>,
         /// Number of points (draws for iid and systematic) to keep.
         #[arg(long)]
         count: Option<usize>,
@@ -102,37 +123,44 @@ enum Command {
         preset: Option<String>,
         #[command(flatten)]
         args: GraphArgs,
+        #[command(flatten)]
+        io: IoArgs,
     },
-    /// Score every point of a file (PLY out: every point with its score and index).
+    /// Score every point of a file (every point with its attributes, score and index).
     Score {
-        /// Input (.las, .laz, .ply, .f32).
+        /// Input (.las, .laz, .ply, .pcd, .xyz, .csv, .txt, .f32).
         input: PathBuf,
-        /// Output PLY.
+        /// Output (.ply, .las/.laz, .xyz, .csv).
         #[arg(short, long)]
         output: PathBuf,
-        /// The filter, as for `resample`.
-        #[arg(long, default_value = "high-pass")]
-        filter: String,
+        #[command(flatten)]
+        filter: FilterArgs,
         #[command(flatten)]
         args: GraphArgs,
+        #[command(flatten)]
+        io: IoArgs,
     },
-    /// The low-pass filtered cloud (F X / 2 with F = I + D^-1/2 W D^-1/2), as PLY.
+    /// The low-pass filtered cloud (F X / 2 with F = I + D^-1/2 W D^-1/2), attributes kept.
     Denoise {
-        /// Input (.las, .laz, .ply, .f32).
+        /// Input (.las, .laz, .ply, .pcd, .xyz, .csv, .txt, .f32).
         input: PathBuf,
-        /// Output PLY.
+        /// Output (.ply, .xyz, .csv).
         #[arg(short, long)]
         output: PathBuf,
         #[command(flatten)]
         args: GraphArgs,
+        #[command(flatten)]
+        io: IoArgs,
     },
-    /// Count, bounding box and spacing of a point file.
+    /// Count, bounding box, attributes and spacing of a point file.
     Info {
-        /// Input (.las, .laz, .ply, .f32).
+        /// Input (.las, .laz, .ply, .pcd, .xyz, .csv, .txt, .f32).
         input: PathBuf,
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        io: IoArgs,
     },
     /// Time pipeline stages, GPU and CPU paths side by side.
     Bench {
@@ -229,47 +257,61 @@ pub(crate) fn try_main() -> Result<()> {
             output,
             filter,
             ratio,
+            ratios,
             count,
             sampler,
             uniform_floor,
             seed,
             preset,
             args,
+            io,
         } => {
             let job = Job {
                 input,
                 output,
-                filter,
+                filter: filter.filter,
                 ratio,
+                ratios,
                 count,
                 sampler,
                 uniform_floor,
                 seed,
                 preset,
+                attributes: filter.attributes,
+                c: filter.c,
             };
-            resample_file(&job, &args, cli.quiet, false)
+            resample_file(&job, &args, &io, cli.quiet, false)
         }
         Command::Score {
             input,
             output,
             filter,
             args,
+            io,
         } => {
             let job = Job {
                 input,
                 output,
-                filter,
+                filter: filter.filter,
                 ratio: Some(1.0),
+                ratios: None,
                 count: None,
                 sampler: "top".into(),
                 uniform_floor: 0.0,
                 seed: 0,
                 preset: None,
+                attributes: filter.attributes,
+                c: filter.c,
             };
-            resample_file(&job, &args, cli.quiet, true)
+            resample_file(&job, &args, &io, cli.quiet, true)
         }
-        Command::Denoise { input, output, args } => denoise_file(&input, &output, &args, cli.quiet),
-        Command::Info { input, json } => info_file(&input, json),
+        Command::Denoise {
+            input,
+            output,
+            args,
+            io,
+        } => denoise_file(&input, &output, &args, &io, cli.quiet),
+        Command::Info { input, json, io } => info_file(&input, &io, json),
         Command::Generate {
             scene,
             points,
@@ -294,7 +336,7 @@ fn config(args: &GraphArgs) -> GraphConfig {
     }
 }
 
-fn open_engine(choice: DeviceChoice, quiet: bool) -> Result<Engine> {
+pub(crate) fn open_engine(choice: DeviceChoice, quiet: bool) -> Result<Engine> {
     let engine = Engine::open(choice)?;
     if !quiet {
         let why = match (&engine, choice) {
@@ -336,6 +378,12 @@ fn demo(points: usize, seed: u64, ratio: f64, out: &std::path::Path, args: &Grap
         kind: args.graph.unwrap_or(GraphKind::knn(48)),
         sigma: args.sigma,
     };
+    let scene = pcresample::io::Table {
+        xyz: world,
+        columns: Vec::new(),
+        format: pcresample::io::Format::Ply,
+        skipped: 0,
+    };
     let mut runs = Vec::new();
     for (name, kind, filter) in [
         ("uniform", SamplerKind::Uniform, Filter::AllPass),
@@ -350,7 +398,8 @@ fn demo(points: usize, seed: u64, ratio: f64, out: &std::path::Path, args: &Grap
         let r = resample(&engine, &cloud, &config)?;
         let hits = r.sample.indices.iter().filter(|&&i| on_edge[i as usize]).count();
         let file = out.join(format!("{name}.ply"));
-        pcresample::io::ply::write_sample(&file, &world, &r.sample, &r.scores)?;
+        let extra = pcresample::io::ply_write::sample_columns(&r.sample, &r.scores);
+        pcresample::io::ply_write::write(&file, &scene, &r.sample.indices, &extra)?;
         runs.push(json!({
             "name": name, "sampler": kind.to_string(), "filter": filter.to_string(), "points_out": m,
             "on_edges": hits, "on_edges_share": hits as f64 / m as f64, "sigma": r.sigma,
@@ -583,232 +632,6 @@ fn bench_filter(sizes: &[usize], scene: &str, repeat: usize, json_out: bool, qui
         }
     }
     print_summary("filter", repeat, &rows, json_out);
-    Ok(())
-}
-
-/// What `resample` and `score` were asked to do.
-struct Job {
-    input: PathBuf,
-    output: PathBuf,
-    filter: String,
-    ratio: Option<f64>,
-    count: Option<usize>,
-    sampler: String,
-    uniform_floor: f32,
-    seed: u64,
-    preset: Option<String>,
-}
-
-fn resample_file(job: &Job, args: &GraphArgs, quiet: bool, score_only: bool) -> Result<()> {
-    use pcresample::filter::{reference_preset, Filter};
-    use pcresample::pipeline::{resample, ResampleConfig};
-    use pcresample::sample::{SampleRequest, SamplerKind};
-    check_output(&job.input, &job.output)?;
-    let engine = open_engine(args.device, quiet)?;
-    let t = Instant::now();
-    let pts = pcresample::io::read_points(&job.input)?;
-    let cloud = PointCloud::from_f64(&pts).with_context(|| job.input.display().to_string())?;
-    anyhow::ensure!(!cloud.is_empty(), "{}: the file holds no point", job.input.display());
-    let t_read = t.elapsed().as_secs_f64();
-    let n = cloud.len();
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        reason = "a positive count"
-    )]
-    let m = match (job.count, job.ratio) {
-        (Some(m), _) => m,
-        (None, Some(r)) => {
-            anyhow::ensure!(r > 0.0 && r <= 1.0, "--ratio must be in (0, 1]");
-            ((n as f64 * r).round() as usize).max(1)
-        }
-        (None, None) => ((n as f64 * 0.05).round() as usize).max(1),
-    };
-    let config = match job.preset.as_deref() {
-        Some("reference") => {
-            let Some(GraphKind::Radius { radius, .. }) = args.graph else {
-                anyhow::bail!("--preset reference needs --graph radius:T (the radius in the cloud's units)");
-            };
-            reference_preset(radius, m, job.seed)
-        }
-        Some(other) => anyhow::bail!("unknown preset `{other}` (only `reference`)"),
-        None => ResampleConfig {
-            graph: config(args),
-            filter: job.filter.parse::<Filter>()?,
-            request: SampleRequest {
-                uniform_floor: job.uniform_floor,
-                ..SampleRequest::new(job.sampler.parse::<SamplerKind>()?, m, job.seed)
-            },
-        },
-    };
-    let r = resample(&engine, &cloud, &config)?;
-    let t = Instant::now();
-    let sample = if score_only {
-        // Every point, in input order, with its probability and weight for the whole cloud.
-        let pi = pcresample::filter::distribution(&r.scores);
-        pcresample::sample::Sample {
-            indices: (0..u32::try_from(n)?).collect(),
-            multiplicity: vec![1; n],
-            #[allow(clippy::cast_possible_truncation, reason = "weights in f32")]
-            weight: pi
-                .iter()
-                .map(|&p| {
-                    if p > 0.0 {
-                        (1.0 / (n as f64 * f64::from(p))) as f32
-                    } else {
-                        0.0
-                    }
-                })
-                .collect(),
-            probability: pi,
-            draws: n,
-        }
-    } else {
-        r.sample.clone()
-    };
-    pcresample::io::ply::write_sample(&job.output, &pts, &sample, &r.scores)?;
-    let t_write = t.elapsed().as_secs_f64();
-    let summary = json!({
-        "command": if score_only { "score" } else { "resample" },
-        "input": job.input.display().to_string(), "output": job.output.display().to_string(),
-        "points_in": n, "points_out": sample.indices.len(), "draws": sample.draws,
-        "graph": config.graph.kind.to_string(), "sigma_rule": config.graph.sigma.to_string(), "sigma": r.sigma,
-        "filter": config.filter.to_string(), "sampler": config.request.kind.to_string(),
-        "uniform_floor": config.request.uniform_floor, "seed": config.request.seed, "c": 1.0,
-        "device": engine.describe(),
-        "seconds": { "read": t_read, "graph": r.seconds.graph, "filter": r.seconds.filter,
-                     "sample": r.seconds.sample, "write": t_write },
-    });
-    if args.json {
-        println!("{summary}");
-    } else if !quiet {
-        println!(
-            "{} in, {} out, graph {} (sigma {:.4}), filter {}, sampler {}, seed {}, device {}; read {:.2} s, graph {:.2} s, filter {:.2} s, sample {:.2} s, write {:.2} s -> {}",
-            n,
-            sample.indices.len(),
-            config.graph.kind,
-            r.sigma,
-            config.filter,
-            config.request.kind,
-            config.request.seed,
-            engine.describe(),
-            t_read,
-            r.seconds.graph,
-            r.seconds.filter,
-            r.seconds.sample,
-            t_write,
-            job.output.display()
-        );
-    }
-    Ok(())
-}
-
-fn read_cloud(input: &std::path::Path) -> Result<(Vec<[f64; 3]>, PointCloud)> {
-    let pts = pcresample::io::read_points(input)?;
-    let cloud = PointCloud::from_f64(&pts).with_context(|| input.display().to_string())?;
-    anyhow::ensure!(!cloud.is_empty(), "{}: the file holds no point", input.display());
-    Ok((pts, cloud))
-}
-
-fn denoise_file(input: &std::path::Path, output: &std::path::Path, args: &GraphArgs, quiet: bool) -> Result<()> {
-    check_output(input, output)?;
-    let engine = open_engine(args.device, quiet)?;
-    let t = Instant::now();
-    let (_, cloud) = read_cloud(input)?;
-    let config = config(args);
-    let local = match &engine {
-        Engine::Gpu(ctx) => pcresample::filter::gpu::denoise(&build_graph_gpu(ctx, &cloud, &config)?)?,
-        Engine::Cpu(_) => pcresample::filter::cpu::denoise(cloud.positions(), &cpu::build_graph(&cloud, &config)?),
-    };
-    let o = cloud.origin();
-    let world: Vec<[f64; 3]> = local
-        .iter()
-        .map(|p| [0, 1, 2].map(|a| o[a] + f64::from(p[a])))
-        .collect();
-    let n = world.len();
-    let all = pcresample::sample::Sample {
-        indices: (0..u32::try_from(n)?).collect(),
-        multiplicity: vec![1; n],
-        probability: vec![0.0; n],
-        weight: vec![0.0; n],
-        draws: n,
-    };
-    pcresample::io::ply::write_sample(output, &world, &all, &vec![0.0; n])?;
-    if args.json {
-        println!(
-            "{}",
-            json!({ "command": "denoise", "input": input.display().to_string(), "output": output.display().to_string(),
-                    "points": n, "graph": config.kind.to_string(), "sigma_rule": config.sigma.to_string(),
-                    "device": engine.describe(), "seconds": t.elapsed().as_secs_f64() })
-        );
-    } else if !quiet {
-        println!(
-            "{n} points denoised (low-pass I + D^-1/2 W D^-1/2, halved; graph {}) in {:.2} s -> {}",
-            config.kind,
-            t.elapsed().as_secs_f64(),
-            output.display()
-        );
-    }
-    Ok(())
-}
-
-fn info_file(input: &std::path::Path, json_out: bool) -> Result<()> {
-    let (pts, cloud) = read_cloud(input)?;
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in &pts {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    // Spacing: the median nearest-neighbour distance of every point (kNN k = 1, CPU path).
-    let g = cpu::build_graph(
-        &cloud,
-        &GraphConfig {
-            kind: GraphKind::knn(1),
-            sigma: Sigma::Auto,
-        },
-    )?;
-    let mut d: Vec<f32> = g.dist2.iter().map(|v| v.sqrt()).collect();
-    d.sort_by(f32::total_cmp);
-    let median = d.get(d.len() / 2).copied().unwrap_or(0.0);
-    let duplicates = d.iter().filter(|&&v| v == 0.0).count();
-    let v = json!({
-        "input": input.display().to_string(), "points": pts.len(), "min": lo, "max": hi,
-        "median_spacing": median, "mean_spacing": g.sigma, "points_with_a_duplicate": duplicates,
-    });
-    if json_out {
-        println!("{v}");
-    } else {
-        println!(
-            "{}: {} points; x {:.3}..{:.3}, y {:.3}..{:.3}, z {:.3}..{:.3}; nearest-neighbour spacing median {:.4}, mean {:.4}; {} points have an exact duplicate",
-            input.display(),
-            pts.len(),
-            lo[0],
-            hi[0],
-            lo[1],
-            hi[1],
-            lo[2],
-            hi[2],
-            median,
-            g.sigma,
-            duplicates
-        );
-    }
-    Ok(())
-}
-
-/// An output must be a PLY name and must not be the input.
-fn check_output(input: &std::path::Path, output: &std::path::Path) -> Result<()> {
-    if let (Ok(a), Ok(b)) = (input.canonicalize(), output.canonicalize()) {
-        anyhow::ensure!(a != b, "{}: refusing to overwrite the input", output.display());
-    }
-    anyhow::ensure!(
-        output.extension().and_then(|e| e.to_str()) == Some("ply"),
-        "{}: only PLY output so far (use a .ply name)",
-        output.display()
-    );
     Ok(())
 }
 

@@ -22,6 +22,8 @@
 //! # }
 //! ```
 
+mod resampler;
+
 pub use pcresample_core::cpu;
 pub use pcresample_core::filter;
 pub use pcresample_core::generate;
@@ -34,3 +36,4 @@ pub use pcresample_core::{
     build_graph, DeviceChoice, Engine, Error, GpuContext, GpuGraph, Graph, GraphConfig, GraphKind, PointCloud, Result,
     Sigma,
 };
+pub use resampler::{Resampler, Sampler};

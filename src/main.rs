@@ -2,6 +2,7 @@
 //! 2 usage error).
 
 mod cli;
+mod files;
 
 fn main() {
     let code = match cli::try_main() {

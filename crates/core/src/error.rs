@@ -41,6 +41,15 @@ pub enum Error {
     /// Mapping a GPU buffer for reading failed.
     #[error("GPU readback failed: {0}")]
     Readback(String),
+    /// A file that cannot be read or written as asked: its path and what is wrong (with the
+    /// offset or line where that applies).
+    #[error("{}: {what}", path.display())]
+    File {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong, and where.
+        what: String,
+    },
     /// An I/O error.
     #[error(transparent)]
     Io(#[from] std::io::Error),

@@ -1,9 +1,12 @@
-//! PCD (Point Cloud Library) coordinates: `ascii`, `binary` and `binary_compressed` (an LZF
-//! block holding the data field by field), PCD v.5 and v0.7 headers, x/y/z of type F (4 or 8
-//! bytes), I or U. Points whose x, y or z is NaN (the invalid pixels of organised RGB-D
-//! frames) are skipped with a warning that says how many.
+//! PCD (Point Cloud Library): `ascii`, `binary` and `binary_compressed` (an LZF block
+//! holding the data field by field), PCD v.5 and v0.7 headers, x/y/z of type F (4 or 8
+//! bytes), I or U; every other field (`rgb` F4 with packed colour bits, `rgba` U4,
+//! `intensity`, normals, ...) becomes a column of its declared type (a field with COUNT > 1
+//! one column per element, `name_0`, `name_1`, ...; padding fields `_` dropped). Points whose
+//! x, y or z is NaN (the invalid pixels of organised RGB-D frames) are skipped by
+//! [`super::read`] with a warning that says how many.
 
-use super::bad;
+use super::{bad, Column, Format, ScalarType, Table};
 use crate::error::Result;
 use std::path::Path;
 
@@ -14,9 +17,9 @@ struct Field {
     count: usize,
 }
 
-/// Reads the valid (finite) points of a PCD file.
-pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>> {
-    let data = std::fs::read(path).map_err(|e| bad(path, e))?;
+/// Reads every point of a PCD file (NaN points included; [`super::read`] drops them).
+pub fn read(path: &Path) -> Result<Table> {
+    let data = super::map(path)?;
     let mut at = 0usize;
     let mut fields: Vec<Field> = Vec::new();
     let (mut sizes, mut types, mut counts) = (Vec::new(), Vec::new(), Vec::new());
@@ -66,7 +69,16 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>> {
             "HEIGHT" => width_height.1 = parse_all("HEIGHT")?.first().copied(),
             "POINTS" => points = parse_all("POINTS")?.first().copied(),
             "DATA" => encoding = Some(rest.first().copied().unwrap_or("").to_owned()),
-            _ => {}
+            "VERSION" | "VIEWPOINT" => {}
+            other => {
+                return Err(bad(
+                    path,
+                    format!(
+                        "header line {line_no}: unknown keyword `{}` (not a PCD file?)",
+                        other.chars().take(24).collect::<String>().escape_debug()
+                    ),
+                ))
+            }
         }
     }
     if fields.is_empty() {
@@ -76,7 +88,7 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>> {
         f.size = sizes.get(k).copied().unwrap_or(4);
         f.kind = types.get(k).copied().unwrap_or(b'F');
         f.count = counts.get(k).copied().unwrap_or(1);
-        if !matches!((f.kind, f.size), (b'F', 4 | 8) | (b'I' | b'U', 1 | 2 | 4 | 8)) {
+        if ScalarType::from_pcd(f.kind, f.size).is_none() {
             return Err(bad(
                 path,
                 format!(
@@ -100,47 +112,73 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>> {
     };
     let axes = [index("x")?, index("y")?, index("z")?];
     let stride: usize = fields.iter().map(|f| f.size * f.count).sum();
-    let value = |bytes: &[u8], f: &Field| -> f64 {
-        let mut a = [0u8; 8];
-        a[..f.size].copy_from_slice(&bytes[..f.size]);
-        match (f.kind, f.size) {
-            (b'F', 4) => f64::from(f32::from_le_bytes([a[0], a[1], a[2], a[3]])),
-            (b'F', _) => f64::from_le_bytes(a),
-            (b'I', 1) => f64::from(a[0] as i8),
-            (b'I', 2) => f64::from(i16::from_le_bytes([a[0], a[1]])),
-            (b'I', 4) => f64::from(i32::from_le_bytes([a[0], a[1], a[2], a[3]])),
-            (b'U', 1) => f64::from(a[0]),
-            (b'U', 2) => f64::from(u16::from_le_bytes([a[0], a[1]])),
-            (b'U', 4) => f64::from(u32::from_le_bytes([a[0], a[1], a[2], a[3]])),
-            #[allow(clippy::cast_precision_loss, reason = "64-bit integer coordinates, as f64")]
-            (b'I', _) => i64::from_le_bytes(a) as f64,
-            #[allow(clippy::cast_precision_loss, reason = "64-bit integer coordinates, as f64")]
-            _ => u64::from_le_bytes(a) as f64,
-        }
-    };
+    let n_cols = |f: &Field| if f.name == "_" { 0 } else { f.count };
+    // Output column of each (field, element); x, y and z are not columns.
+    let mut columns: Vec<Column> = Vec::new();
+    let mut slots: Vec<Vec<Option<usize>>> = Vec::new();
+    for (k, f) in fields.iter().enumerate() {
+        let ty = ScalarType::from_pcd(f.kind, f.size).unwrap_or(ScalarType::F32);
+        slots.push(
+            (0..f.count)
+                .map(|e| {
+                    if axes.contains(&k) || e >= n_cols(f) {
+                        return None;
+                    }
+                    let name = if f.count == 1 {
+                        f.name.clone()
+                    } else {
+                        format!("{}_{e}", f.name)
+                    };
+                    columns.push(Column::with_capacity(&name, ty, n));
+                    Some(columns.len() - 1)
+                })
+                .collect(),
+        );
+    }
+    let types: Vec<ScalarType> = fields
+        .iter()
+        .map(|f| ScalarType::from_pcd(f.kind, f.size).unwrap_or(ScalarType::F32))
+        .collect();
     let mut out = Vec::with_capacity(n);
     match encoding.as_deref() {
         Some("ascii") => {
             let text = String::from_utf8_lossy(&data[at..]);
-            let mut rows = text.lines().filter(|l| !l.trim().is_empty());
+            let mut rows = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
             let column: Vec<usize> = starts(&fields, |f| f.count);
             for i in 0..n {
-                let line = rows
+                let (no, line) = rows
                     .next()
                     .ok_or_else(|| bad(path, format!("DATA ends after {i} of {n} points")))?;
+                let line_no = line_no + 1 + no;
                 let w: Vec<&str> = line.split_whitespace().collect();
-                let get = |a: usize| -> Result<f64> {
-                    let s = w
-                        .get(column[axes[a]])
-                        .ok_or_else(|| bad(path, format!("point {i}: too few columns")))?;
-                    match *s {
-                        "nan" | "NaN" | "-nan" => Ok(f64::NAN),
-                        s => s
-                            .parse()
-                            .map_err(|_| bad(path, format!("point {i}: cannot read `{s}`"))),
+                let total: usize = fields.iter().map(|f| f.count).sum();
+                if w.len() < total {
+                    return Err(bad(
+                        path,
+                        format!("line {line_no} (point {i}): {} values, expected {total}", w.len()),
+                    ));
+                }
+                let mut p = [0.0; 3];
+                for (k, f) in fields.iter().enumerate() {
+                    for e in 0..f.count {
+                        let word = w[column[k] + e];
+                        let fail = || {
+                            bad(
+                                path,
+                                format!("line {line_no} (point {i}): cannot read {} `{word}`", f.name),
+                            )
+                        };
+                        if let Some(a) = axes.iter().position(|&x| x == k) {
+                            p[a] = match word {
+                                "nan" | "NaN" | "-nan" => f64::NAN,
+                                s => s.parse().map_err(|_| fail())?,
+                            };
+                        } else if let Some(c) = slots[k][e] {
+                            super::ply::encode_text(word, types[k], &mut columns[c].data).ok_or_else(fail)?;
+                        }
                     }
-                };
-                out.push([get(0)?, get(1)?, get(2)?]);
+                }
+                out.push(p);
             }
         }
         Some("binary") => {
@@ -149,16 +187,23 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>> {
                 return Err(bad(
                     path,
                     format!(
-                        "binary data truncated: {n} points need {} bytes at offset {at}, the file has {}",
+                        "binary data truncated: {n} points of {stride} bytes need {} bytes from offset {at}, the file has {}",
                         n * stride,
                         body.len()
                     ),
                 ));
             }
             let offs: Vec<usize> = starts(&fields, |f| f.size * f.count);
-            for i in 0..n {
-                let rec = &body[i * stride..];
-                out.push(axes.map(|k| value(&rec[offs[k]..], &fields[k])));
+            for rec in body[..n * stride].chunks_exact(stride.max(1)) {
+                out.push(axes.map(|k| types[k].decode(&rec[offs[k]..])));
+                for (k, f) in fields.iter().enumerate() {
+                    for e in 0..f.count {
+                        if let Some(c) = slots[k][e] {
+                            let o = offs[k] + e * f.size;
+                            columns[c].data.extend_from_slice(&rec[o..o + f.size]);
+                        }
+                    }
+                }
             }
         }
         Some("binary_compressed") => {
@@ -187,22 +232,29 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>> {
             for i in 0..n {
                 out.push(axes.map(|k| {
                     let f = &fields[k];
-                    value(&raw[field_at[k] + i * f.size * f.count..], f)
+                    types[k].decode(&raw[field_at[k] + i * f.size * f.count..])
                 }));
+            }
+            for (k, f) in fields.iter().enumerate() {
+                for e in 0..f.count {
+                    if let Some(c) = slots[k][e] {
+                        let col = &mut columns[c].data;
+                        for i in 0..n {
+                            let o = field_at[k] + (i * f.count + e) * f.size;
+                            col.extend_from_slice(&raw[o..o + f.size]);
+                        }
+                    }
+                }
             }
         }
         other => return Err(bad(path, format!("unknown DATA encoding {other:?}"))),
     }
-    let before = out.len();
-    out.retain(|p| p.iter().all(|c| c.is_finite()));
-    if out.len() < before {
-        log::warn!(
-            "{}: skipped {} of {before} points with NaN or infinite coordinates",
-            path.display(),
-            before - out.len()
-        );
-    }
-    Ok(out)
+    Ok(Table {
+        xyz: out,
+        columns,
+        format: Format::Pcd,
+        skipped: 0,
+    })
 }
 
 /// Decompresses an LZF block (the format of liblzf, which PCL uses) of known size.

@@ -1,8 +1,11 @@
-//! PLY vertices: ascii, binary_little_endian and binary_big_endian; the `vertex` element's
-//! x, y, z of any scalar type; other vertex properties skipped; elements after `vertex`
-//! (faces, range grids) ignored. Tolerates the Stanford scans' stray `bye` header lines.
+//! PLY reader: ascii, binary_little_endian and binary_big_endian; the `vertex` element's
+//! x, y, z of any scalar type, and every other scalar vertex property (normals, red, green,
+//! blue, alpha, intensity, confidence, ...) kept as a [`Column`] of its declared type.
+//! Elements after `vertex` (faces, range grids) are ignored; header lines that are not PLY
+//! keywords (the Stanford scans' stray `bye`) are skipped. Binary data is parsed straight
+//! from a memory map, one pass, property by property.
 
-use super::bad;
+use super::{bad, map, Column, Format, ScalarType, Table};
 use crate::error::Result;
 use std::path::Path;
 
@@ -13,38 +16,41 @@ enum Encoding {
     Big,
 }
 
-fn scalar_size(ty: &str) -> Option<usize> {
-    Some(match ty {
-        "char" | "uchar" | "int8" | "uint8" => 1,
-        "short" | "ushort" | "int16" | "uint16" => 2,
-        "int" | "uint" | "float" | "int32" | "uint32" | "float32" => 4,
-        "double" | "float64" => 8,
-        _ => return None,
-    })
+struct Header {
+    encoding: Encoding,
+    count: usize,
+    props: Vec<(ScalarType, String)>,
+    /// Byte offset of the body.
+    body: usize,
+    /// Lines in the header (for ascii line numbers).
+    lines: usize,
 }
 
-/// Reads the vertex coordinates of a PLY file.
-pub fn read_vertices(path: &Path) -> Result<Vec<[f64; 3]>> {
-    let data = std::fs::read(path).map_err(|e| bad(path, e))?;
-    let end = data
-        .windows(11)
-        .position(|w| w == b"end_header\n" || w == b"end_header\r")
-        .ok_or_else(|| bad(path, "no end_header line"))?;
-    let header = String::from_utf8_lossy(&data[..end]);
-    let mut lines = header.lines();
-    if lines.next().map(str::trim) != Some("ply") {
-        return Err(bad(path, "not a PLY file (no `ply` magic)"));
+fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
+    if !data.starts_with(b"ply") || !matches!(data.get(3), Some(b'\n' | b'\r')) {
+        return Err(bad(path, "not a PLY file (no `ply` magic at offset 0)"));
     }
-    let mut body = end + 11;
+    let end = data
+        .windows(10)
+        .position(|w| w == b"end_header")
+        .ok_or_else(|| bad(path, "no end_header line (truncated header?)"))?;
+    let mut body = end + 10;
+    if data.get(body) == Some(&b'\r') {
+        body += 1;
+    }
     if data.get(body) == Some(&b'\n') {
         body += 1;
     }
+    let header = String::from_utf8_lossy(&data[..end]);
     let mut encoding = None;
     let mut count = None;
-    let mut props: Vec<(String, String)> = Vec::new();
+    let mut props = Vec::new();
     let mut in_vertex = false;
     let mut vertex_first = true;
+    let mut lines = 1;
     for (no, line) in header.lines().enumerate() {
+        lines = no + 2;
+        let at = |what: String| bad(path, format!("header line {}: {what}", no + 1));
         let words: Vec<&str> = line.split_whitespace().collect();
         match words.as_slice() {
             ["format", f, _] => {
@@ -52,14 +58,11 @@ pub fn read_vertices(path: &Path) -> Result<Vec<[f64; 3]>> {
                     "ascii" => Encoding::Ascii,
                     "binary_little_endian" => Encoding::Little,
                     "binary_big_endian" => Encoding::Big,
-                    _ => return Err(bad(path, format!("header line {}: unknown format {f}", no + 1))),
+                    _ => return Err(at(format!("unknown format `{f}`"))),
                 })
             }
             ["element", "vertex", n] => {
-                count = Some(
-                    n.parse::<usize>()
-                        .map_err(|_| bad(path, format!("header line {}: bad vertex count", no + 1)))?,
-                );
+                count = Some(n.parse::<usize>().map_err(|_| at(format!("bad vertex count `{n}`")))?);
                 in_vertex = true;
             }
             ["element", ..] => {
@@ -68,126 +71,206 @@ pub fn read_vertices(path: &Path) -> Result<Vec<[f64; 3]>> {
                 }
                 in_vertex = false;
             }
-            ["property", "list", ..] if in_vertex => return Err(bad(path, "list property in the vertex element")),
+            ["property", "list", ..] if in_vertex => return Err(at("list property in the vertex element".into())),
             ["property", ty, name] if in_vertex => {
-                if scalar_size(ty).is_none() {
-                    return Err(bad(path, format!("header line {}: unknown property type {ty}", no + 1)));
-                }
-                props.push(((*ty).to_owned(), (*name).to_owned()));
+                let t =
+                    ScalarType::from_ply(ty).ok_or_else(|| at(format!("unknown property type `{ty}` of `{name}`")))?;
+                props.push((t, (*name).to_owned()));
             }
             _ => {}
         }
     }
-    let encoding = encoding.ok_or_else(|| bad(path, "no format line"))?;
-    let n = count.ok_or_else(|| bad(path, "no vertex element"))?;
+    let encoding = encoding.ok_or_else(|| bad(path, "no format line in the header"))?;
+    let count = count.ok_or_else(|| bad(path, "no vertex element in the header"))?;
     if !vertex_first {
         return Err(bad(path, "the vertex element is not the first element"));
     }
-    let index = |name: &str| {
-        props
+    Ok(Header {
+        encoding,
+        count,
+        props,
+        body,
+        lines,
+    })
+}
+
+/// Reads the vertices of a PLY file with all their scalar properties.
+pub fn read(path: &Path) -> Result<Table> {
+    let data = map(path)?;
+    let h = parse_header(path, &data)?;
+    let find = |name: &str| {
+        h.props
             .iter()
             .position(|(_, p)| p == name)
-            .ok_or_else(|| bad(path, format!("no vertex property {name}")))
+            .ok_or_else(|| bad(path, format!("no vertex property `{name}`")))
     };
-    let axes = [index("x")?, index("y")?, index("z")?];
-    let mut out = Vec::with_capacity(n);
-    if encoding == Encoding::Ascii {
-        let text = String::from_utf8_lossy(&data[body..]);
-        let mut rows = text.lines().filter(|l| !l.trim().is_empty());
-        for i in 0..n {
-            let line = rows
-                .next()
-                .ok_or_else(|| bad(path, format!("file ends after {i} of {n} vertices")))?;
-            let v: Vec<&str> = line.split_whitespace().collect();
-            let get = |a: usize| -> Result<f64> {
-                v.get(axes[a])
-                    .and_then(|s| s.parse().ok())
-                    .ok_or_else(|| bad(path, format!("vertex {i}: cannot read coordinate {a}")))
-            };
-            out.push([get(0)?, get(1)?, get(2)?]);
-        }
-        return Ok(out);
-    }
-    let sizes: Vec<usize> = props.iter().map(|(t, _)| scalar_size(t).unwrap_or(0)).collect();
-    let stride: usize = sizes.iter().sum();
-    let offs: Vec<usize> = sizes
+    let axes = [find("x")?, find("y")?, find("z")?];
+    let n = h.count;
+    // Column k of the output for property p (None for x, y, z).
+    let mut columns: Vec<Column> = Vec::new();
+    let slot: Vec<Option<usize>> = h
+        .props
         .iter()
-        .scan(0, |o, s| {
-            let at = *o;
-            *o += s;
-            Some(at)
+        .enumerate()
+        .map(|(p, (ty, name))| {
+            if axes.contains(&p) {
+                None
+            } else {
+                columns.push(Column::with_capacity(name, *ty, n));
+                Some(columns.len() - 1)
+            }
         })
         .collect();
-    let need = stride * n;
-    if data.len() < body + need {
-        return Err(bad(
-            path,
-            format!(
-                "binary vertex data truncated: needs {need} bytes at offset {body}, has {}",
-                data.len() - body
-            ),
-        ));
-    }
-    for i in 0..n {
-        let rec = &data[body + i * stride..body + (i + 1) * stride];
-        let mut p = [0.0; 3];
-        for (a, &k) in axes.iter().enumerate() {
-            p[a] = decode(
-                &rec[offs[k]..offs[k] + sizes[k]],
-                &props[k].0,
-                encoding == Encoding::Big,
-            );
+    let mut xyz = Vec::with_capacity(n);
+    if h.encoding == Encoding::Ascii {
+        read_ascii(path, &data[h.body..], &h, &axes, &slot, &mut xyz, &mut columns)?;
+    } else {
+        let sizes: Vec<usize> = h.props.iter().map(|(t, _)| t.size()).collect();
+        let stride: usize = sizes.iter().sum();
+        let body = &data[h.body..];
+        let whole = body.len() / stride.max(1);
+        if whole < n {
+            return Err(bad(
+                path,
+                format!(
+                    "binary vertex data truncated: the header declares {n} vertices of {stride} bytes \
+                     from offset {}, the file holds {whole} (it ends at offset {})",
+                    h.body,
+                    data.len()
+                ),
+            ));
         }
-        out.push(p);
+        let big = h.encoding == Encoding::Big;
+        let mut offs = Vec::with_capacity(sizes.len());
+        let mut o = 0;
+        for s in &sizes {
+            offs.push(o);
+            o += s;
+        }
+        let ax: [(usize, ScalarType); 3] = axes.map(|k| (offs[k], h.props[k].0));
+        let cols: Vec<(usize, usize, usize)> = slot
+            .iter()
+            .enumerate()
+            .filter_map(|(p, s)| s.map(|c| (offs[p], sizes[p], c)))
+            .collect();
+        let mut tmp = [0u8; 8];
+        for rec in body[..n * stride].chunks_exact(stride) {
+            let mut p = [0.0; 3];
+            for (a, &(off, ty)) in ax.iter().enumerate() {
+                p[a] = if big {
+                    let s = ty.size();
+                    tmp[..s].copy_from_slice(&rec[off..off + s]);
+                    tmp[..s].reverse();
+                    ty.decode(&tmp)
+                } else {
+                    ty.decode(&rec[off..])
+                };
+            }
+            xyz.push(p);
+            for &(off, size, c) in &cols {
+                let v = &rec[off..off + size];
+                if big {
+                    tmp[..size].copy_from_slice(v);
+                    tmp[..size].reverse();
+                    columns[c].data.extend_from_slice(&tmp[..size]);
+                } else {
+                    columns[c].data.extend_from_slice(v);
+                }
+            }
+        }
     }
-    Ok(out)
+    Ok(Table {
+        xyz,
+        columns,
+        format: Format::Ply,
+        skipped: 0,
+    })
 }
 
-fn decode(b: &[u8], ty: &str, big: bool) -> f64 {
-    let mut a = [0u8; 8];
-    a[..b.len()].copy_from_slice(b);
-    if big {
-        a[..b.len()].reverse();
+fn read_ascii(
+    path: &Path,
+    body: &[u8],
+    h: &Header,
+    axes: &[usize; 3],
+    slot: &[Option<usize>],
+    xyz: &mut Vec<[f64; 3]>,
+    columns: &mut [Column],
+) -> Result<()> {
+    let text = String::from_utf8_lossy(body);
+    let mut rows = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    for i in 0..h.count {
+        let (no, line) = rows.next().ok_or_else(|| {
+            bad(
+                path,
+                format!(
+                    "the file ends after {i} of the {} vertices its header declares",
+                    h.count
+                ),
+            )
+        })?;
+        let line_no = h.lines + no;
+        let words: Vec<&str> = line.split_whitespace().collect();
+        if words.len() < h.props.len() {
+            return Err(bad(
+                path,
+                format!(
+                    "line {line_no} (vertex {i}): {} values, expected {}",
+                    words.len(),
+                    h.props.len()
+                ),
+            ));
+        }
+        let mut p = [0.0; 3];
+        for (k, ((ty, name), word)) in h.props.iter().zip(&words).enumerate() {
+            let fail = || {
+                bad(
+                    path,
+                    format!("line {line_no} (vertex {i}): cannot read {name} `{word}` as {ty}"),
+                )
+            };
+            if let Some(a) = axes.iter().position(|&x| x == k) {
+                p[a] = parse_float(word).ok_or_else(fail)?;
+            } else if let Some(c) = slot[k] {
+                encode_text(word, *ty, &mut columns[c].data).ok_or_else(fail)?;
+            }
+        }
+        xyz.push(p);
+    }
+    Ok(())
+}
+
+fn parse_float(w: &str) -> Option<f64> {
+    match w {
+        "nan" | "NaN" | "-nan" | "-NaN" => Some(f64::NAN),
+        _ => w.parse().ok(),
+    }
+}
+
+/// Parses a text value as `ty` and appends its little-endian bytes.
+pub(crate) fn encode_text(w: &str, ty: ScalarType, out: &mut Vec<u8>) -> Option<()> {
+    macro_rules! int {
+        ($t:ty) => {{
+            let v: $t = w.parse().ok().or_else(|| {
+                // Integers written as floats ("255.0").
+                let f: f64 = w.parse().ok()?;
+                (f.fract() == 0.0).then_some(())?;
+                <$t>::try_from(f as i128).ok()
+            })?;
+            out.extend_from_slice(&v.to_le_bytes());
+        }};
     }
     match ty {
-        "char" | "int8" => f64::from(a[0] as i8),
-        "uchar" | "uint8" => f64::from(a[0]),
-        "short" | "int16" => f64::from(i16::from_le_bytes([a[0], a[1]])),
-        "ushort" | "uint16" => f64::from(u16::from_le_bytes([a[0], a[1]])),
-        "int" | "int32" => f64::from(i32::from_le_bytes([a[0], a[1], a[2], a[3]])),
-        "uint" | "uint32" => f64::from(u32::from_le_bytes([a[0], a[1], a[2], a[3]])),
-        "float" | "float32" => f64::from(f32::from_le_bytes([a[0], a[1], a[2], a[3]])),
-        _ => f64::from_le_bytes(a),
+        ScalarType::I8 => int!(i8),
+        ScalarType::U8 => int!(u8),
+        ScalarType::I16 => int!(i16),
+        ScalarType::U16 => int!(u16),
+        ScalarType::I32 => int!(i32),
+        ScalarType::U32 => int!(u32),
+        ScalarType::I64 => int!(i64),
+        ScalarType::U64 => int!(u64),
+        #[allow(clippy::cast_possible_truncation, reason = "a float property is f32")]
+        ScalarType::F32 => out.extend_from_slice(&(parse_float(w)? as f32).to_le_bytes()),
+        ScalarType::F64 => out.extend_from_slice(&parse_float(w)?.to_le_bytes()),
     }
-}
-
-/// Writes the chosen points as binary little-endian PLY: x, y, z exactly as read (double,
-/// from `world`, the input's coordinates), then score, weight (1 / (M π_i)), multiplicity
-/// and index (the point's index in the input). Written to a temporary file, then renamed:
-/// a failed write never leaves a partial file.
-pub fn write_sample(path: &Path, world: &[[f64; 3]], sample: &crate::sample::Sample, scores: &[f32]) -> Result<()> {
-    use std::io::Write as _;
-    let header = format!(
-        "ply\nformat binary_little_endian 1.0\ncomment written by pcresample\nelement vertex {}\n\
-         property double x\nproperty double y\nproperty double z\nproperty float score\n\
-         property float weight\nproperty uint multiplicity\nproperty uint index\nend_header\n",
-        sample.indices.len()
-    );
-    let mut bytes = header.into_bytes();
-    for (k, &i) in sample.indices.iter().enumerate() {
-        for c in world[i as usize] {
-            bytes.extend_from_slice(&c.to_le_bytes());
-        }
-        bytes.extend_from_slice(&scores[i as usize].to_le_bytes());
-        bytes.extend_from_slice(&sample.weight[k].to_le_bytes());
-        bytes.extend_from_slice(&sample.multiplicity[k].to_le_bytes());
-        bytes.extend_from_slice(&i.to_le_bytes());
-    }
-    let tmp = path.with_extension("ply.partial");
-    let mut f = std::fs::File::create(&tmp).map_err(|e| bad(&tmp, e))?;
-    f.write_all(&bytes).map_err(|e| bad(&tmp, e))?;
-    f.sync_all().map_err(|e| bad(&tmp, e))?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(|e| bad(path, e))?;
-    Ok(())
+    Some(())
 }

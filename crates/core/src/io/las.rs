@@ -1,0 +1,300 @@
+//! LAS and LAZ (1.0–1.4). `.las` is read straight from a memory map: the public header
+//! (magic, version, point data offset, format, record length, count, scale, offset), then
+//! every fixed-size record, xyz scaled to f64, with `intensity` (u16), `return_number`,
+//! `number_of_returns`, `classification` (u8) and, for formats with colour, `red`, `green`,
+//! `blue` (u16) as columns. `.laz` (and any LAS whose format byte flags compression) goes
+//! through the `las` crate with its `laz` decoder. The header's bounds are not trusted: the
+//! pipeline computes its own from the points.
+//!
+//! [`write_selected`] writes chosen points as LAS or LAZ, keeping the input's header (scale,
+//! offset, version, format, CRS and other VLRs) and each chosen point's whole record.
+
+use super::{bad, map, temp_name, Column, Format, ScalarType, Table};
+use crate::error::Result;
+use std::path::Path;
+
+/// Column names of the LAS attributes, in order.
+const NAMES: [&str; 8] = [
+    "intensity",
+    "return_number",
+    "number_of_returns",
+    "classification",
+    "red",
+    "green",
+    "blue",
+    "gps_time",
+];
+
+/// Reads a LAS or LAZ file.
+pub fn read(path: &Path) -> Result<Table> {
+    let data = map(path)?;
+    if data.len() < 4 || &data[..4] != b"LASF" {
+        return Err(bad(path, "not a LAS/LAZ file (no `LASF` magic at offset 0)"));
+    }
+    if data.len() < 227 {
+        return Err(bad(
+            path,
+            format!("LAS header truncated: {} bytes, at least 227 needed", data.len()),
+        ));
+    }
+    let format_byte = data[104];
+    if format_byte & 0xc0 != 0 || Format::of(path)? == Format::Laz {
+        drop(data);
+        return read_laz(path);
+    }
+    read_raw(path, &data)
+}
+
+fn u16_at(d: &[u8], o: usize) -> u16 {
+    u16::from_le_bytes([d[o], d[o + 1]])
+}
+fn u32_at(d: &[u8], o: usize) -> u32 {
+    u32::from_le_bytes([d[o], d[o + 1], d[o + 2], d[o + 3]])
+}
+fn f64_at(d: &[u8], o: usize) -> f64 {
+    f64::from_le_bytes(d[o..o + 8].try_into().unwrap_or_default())
+}
+
+/// Where a format's fields sit: (minimum record length, colour offset, gps offset,
+/// extended (6+) layout).
+fn layout(format: u8) -> Option<(usize, Option<usize>, Option<usize>, bool)> {
+    Some(match format {
+        0 => (20, None, None, false),
+        1 => (28, None, Some(20), false),
+        2 => (26, Some(20), None, false),
+        3 => (34, Some(28), Some(20), false),
+        4 => (57, None, Some(20), false),
+        5 => (63, Some(28), Some(20), false),
+        6 => (30, None, Some(22), true),
+        7 => (36, Some(30), Some(22), true),
+        8 => (38, Some(30), Some(22), true),
+        9 => (59, None, Some(22), true),
+        10 => (67, Some(30), Some(22), true),
+        _ => return None,
+    })
+}
+
+fn read_raw(path: &Path, d: &[u8]) -> Result<Table> {
+    let (major, minor) = (d[24], d[25]);
+    let header_size = usize::from(u16_at(d, 94));
+    let offset = u32_at(d, 96) as usize;
+    let format = d[104];
+    let record = usize::from(u16_at(d, 105));
+    let mut count = u64::from(u32_at(d, 107));
+    if (major, minor) >= (1, 4) && header_size >= 375 && d.len() >= 255 {
+        let wide = u64::from_le_bytes(d[247..255].try_into().unwrap_or_default());
+        if wide != 0 {
+            count = wide;
+        }
+    }
+    let (min_len, colour, gps, extended) = layout(format).ok_or_else(|| {
+        bad(
+            path,
+            format!("unknown LAS point data format {format} (header offset 104)"),
+        )
+    })?;
+    if record < min_len {
+        return Err(bad(
+            path,
+            format!("point format {format} needs records of at least {min_len} bytes, the header says {record}"),
+        ));
+    }
+    let n = usize::try_from(count).map_err(|_| bad(path, "point count does not fit memory"))?;
+    let available = d.len().saturating_sub(offset) / record;
+    if offset > d.len() || available < n {
+        return Err(bad(
+            path,
+            format!(
+                "point data truncated: the header declares {n} records of {record} bytes from offset {offset}, \
+                 the file holds {available} (it ends at offset {})",
+                d.len()
+            ),
+        ));
+    }
+    let scale = [f64_at(d, 131), f64_at(d, 139), f64_at(d, 147)];
+    let origin = [f64_at(d, 155), f64_at(d, 163), f64_at(d, 171)];
+    let mut xyz = Vec::with_capacity(n);
+    let mut intensity = Vec::with_capacity(2 * n);
+    let mut ret = Vec::with_capacity(n);
+    let mut rets = Vec::with_capacity(n);
+    let mut class = Vec::with_capacity(n);
+    let mut rgb = colour.map(|_| {
+        [
+            Vec::with_capacity(2 * n),
+            Vec::with_capacity(2 * n),
+            Vec::with_capacity(2 * n),
+        ]
+    });
+    let mut time = gps.map(|_| Vec::with_capacity(8 * n));
+    for r in d[offset..offset + n * record].chunks_exact(record) {
+        let c = |a: usize| f64::from(i32::from_le_bytes([r[4 * a], r[4 * a + 1], r[4 * a + 2], r[4 * a + 3]]));
+        xyz.push([0, 1, 2].map(|a| c(a) * scale[a] + origin[a]));
+        intensity.extend_from_slice(&r[12..14]);
+        if extended {
+            ret.push(r[14] & 0x0f);
+            rets.push(r[14] >> 4);
+            class.push(r[16]);
+        } else {
+            ret.push(r[14] & 0x07);
+            rets.push((r[14] >> 3) & 0x07);
+            class.push(r[15] & 0x1f);
+        }
+        if let (Some(o), Some(ch)) = (colour, rgb.as_mut()) {
+            for (k, v) in ch.iter_mut().enumerate() {
+                v.extend_from_slice(&r[o + 2 * k..o + 2 * k + 2]);
+            }
+        }
+        if let (Some(o), Some(t)) = (gps, time.as_mut()) {
+            t.extend_from_slice(&r[o..o + 8]);
+        }
+    }
+    let mut columns = vec![
+        col(NAMES[0], ScalarType::U16, intensity),
+        col(NAMES[1], ScalarType::U8, ret),
+        col(NAMES[2], ScalarType::U8, rets),
+        col(NAMES[3], ScalarType::U8, class),
+    ];
+    if let Some([r, g, b]) = rgb {
+        columns.push(col(NAMES[4], ScalarType::U16, r));
+        columns.push(col(NAMES[5], ScalarType::U16, g));
+        columns.push(col(NAMES[6], ScalarType::U16, b));
+    }
+    if let Some(t) = time {
+        columns.push(col(NAMES[7], ScalarType::F64, t));
+    }
+    Ok(Table {
+        xyz,
+        columns,
+        format: Format::Las,
+        skipped: 0,
+    })
+}
+
+fn col(name: &str, ty: ScalarType, data: Vec<u8>) -> Column {
+    Column {
+        name: name.to_owned(),
+        ty,
+        data,
+    }
+}
+
+fn read_laz(path: &Path) -> Result<Table> {
+    let mut reader = las::Reader::from_path(path).map_err(|e| bad(path, format!("LAS/LAZ header: {e}")))?;
+    let header = reader.header().clone();
+    let declared = header.number_of_points();
+    let n = usize::try_from(declared).unwrap_or(0);
+    let format = header.point_format();
+    let mut xyz = Vec::with_capacity(n);
+    let mut cols: Vec<Vec<u8>> = vec![Vec::with_capacity(2 * n), Vec::new(), Vec::new(), Vec::new()];
+    let mut rgb = [Vec::new(), Vec::new(), Vec::new()];
+    let mut time = Vec::new();
+    for (i, p) in reader.points().enumerate() {
+        let p = p.map_err(|e| bad(path, format!("point {i} of {declared}: {e}")))?;
+        xyz.push([p.x, p.y, p.z]);
+        cols[0].extend_from_slice(&p.intensity.to_le_bytes());
+        cols[1].push(p.return_number);
+        cols[2].push(p.number_of_returns);
+        cols[3].push(u8::from(p.classification));
+        if let Some(c) = p.color {
+            for (v, x) in rgb.iter_mut().zip([c.red, c.green, c.blue]) {
+                v.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        if let Some(t) = p.gps_time {
+            time.extend_from_slice(&t.to_le_bytes());
+        }
+    }
+    if xyz.len() as u64 != declared {
+        return Err(bad(
+            path,
+            format!("the header declares {declared} points, the file holds {}", xyz.len()),
+        ));
+    }
+    let [a, b, c, d] = <[Vec<u8>; 4]>::try_from(cols).unwrap_or_default();
+    let mut columns = vec![
+        col(NAMES[0], ScalarType::U16, a),
+        col(NAMES[1], ScalarType::U8, b),
+        col(NAMES[2], ScalarType::U8, c),
+        col(NAMES[3], ScalarType::U8, d),
+    ];
+    if format.has_color {
+        let [r, g, b] = rgb;
+        columns.push(col(NAMES[4], ScalarType::U16, r));
+        columns.push(col(NAMES[5], ScalarType::U16, g));
+        columns.push(col(NAMES[6], ScalarType::U16, b));
+    }
+    if format.has_gps_time {
+        columns.push(col(NAMES[7], ScalarType::F64, time));
+    }
+    Ok(Table {
+        xyz,
+        columns,
+        format: Format::Laz,
+        skipped: 0,
+    })
+}
+
+/// Writes the points `keep` of the LAS/LAZ file `input` (in that order) to `output`, LAZ
+/// when `compress`, with the input's header (version, point format, scale, offset, VLRs
+/// such as the CRS; counts and bounds recomputed), via a temporary file and a rename.
+pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool) -> Result<()> {
+    let mut reader = las::Reader::from_path(input).map_err(|e| bad(input, e))?;
+    let mut builder = las::Builder::from(reader.header().clone());
+    builder.point_format.is_compressed = compress;
+    // The LASzip VLR describes the input's compression; the writer adds its own.
+    builder
+        .vlrs
+        .retain(|v| !(v.user_id == "laszip encoded" && v.record_id == 22204));
+    let header = builder.into_header().map_err(|e| bad(output, e))?;
+    // Gather the chosen records in one pass over the input, then write them in `keep` order.
+    let mut slot = std::collections::HashMap::with_capacity(keep.len());
+    for (k, &i) in keep.iter().enumerate() {
+        slot.entry(i).or_insert(k);
+    }
+    let mut chosen: Vec<Option<las::Point>> = vec![None; keep.len()];
+    for (i, p) in reader.points().enumerate() {
+        let p = p.map_err(|e| bad(input, format!("point {i}: {e}")))?;
+        if let Some(&k) = u32::try_from(i).ok().and_then(|i| slot.get(&i)) {
+            chosen[k] = Some(p);
+        }
+    }
+    // LAS before 1.4 counts returns 1 to 5 only; a file holding later returns is written as
+    // 1.4 (the records are unchanged), or the writer's check refuses it.
+    let mut header = header;
+    if chosen.iter().flatten().any(|p| p.return_number > 5) && header.version() < las::Version::new(1, 4) {
+        let mut b = las::Builder::from(header);
+        b.version = las::Version::new(1, 4);
+        header = b.into_header().map_err(|e| bad(output, e))?;
+    }
+    let tmp = temp_name(output);
+    let result = (|| {
+        let file = std::fs::File::create(&tmp).map_err(|e| bad(&tmp, e))?;
+        let mut w = las::Writer::new(std::io::BufWriter::new(file), header).map_err(|e| bad(output, e))?;
+        let mut written = Ok(());
+        for &i in keep {
+            let p = chosen[slot[&i]].clone();
+            written = match p {
+                Some(p) => w.write_point(p).map_err(|e| bad(output, e)),
+                None => Err(bad(input, format!("point {i} is past the end of the file"))),
+            };
+            if written.is_err() {
+                break;
+            }
+        }
+        if written.is_ok() {
+            written = w.close().map_err(|e| bad(output, e));
+        }
+        if written.is_err() {
+            // The writer's Drop would try to finish the file again (and the laz encoder
+            // can panic on a half-written stream): drop it without finishing.
+            std::mem::forget(w);
+            return written;
+        }
+        drop(w);
+        std::fs::rename(&tmp, output).map_err(|e| bad(output, e))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
