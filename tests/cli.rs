@@ -97,17 +97,14 @@ fn resample_a_real_scan_and_map_back() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     assert_eq!(v["points_in"], 656_837, "every point of zurich.laz read");
     assert!(v["sigma"].as_f64().expect("sigma") > 0.0);
-    let kept = pcresample::io::read_points(&out).expect("own reader");
+    let kept = pcresample::io::read(&out, &Default::default()).expect("own reader");
     assert_eq!(kept.len() as u64, v["points_out"].as_u64().expect("count"));
     // The index column maps back to identical input points.
     let original = pcresample::io::read_points(&input).expect("input");
-    let bytes = std::fs::read(&out).expect("output");
-    let body = bytes.windows(11).position(|w| w == b"end_header\n").expect("header") + 11;
-    let record = 8 * 3 + 4 * 4;
-    for (k, p) in kept.iter().enumerate().step_by(97) {
-        let at = body + k * record + 8 * 3 + 12;
-        let index = u32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes")) as usize;
-        assert_eq!(*p, original[index], "row {k} is input point {index}");
+    let index = kept.column("index").expect("index column");
+    for k in (0..kept.len()).step_by(97) {
+        let i = index.get(k) as usize;
+        assert_eq!(kept.xyz[k], original[i], "row {k} is input point {i}");
     }
     // Refuses to overwrite its input.
     let o = pcresample()
@@ -149,4 +146,183 @@ fn info_and_denoise_real_scans() {
         .map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt())
         .fold(0.0, f64::max);
     assert!(far < 20.0 * spacing, "but only locally (at most {far} m)");
+}
+
+fn run_ok(args: &[&std::ffi::OsStr]) -> serde_json::Value {
+    let o = pcresample().args(args).output().expect("run");
+    assert!(o.status.success(), "{:?}: {}", args, String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).expect("one JSON object")
+}
+
+fn table(path: &std::path::Path) -> pcresample::io::Table {
+    pcresample::io::read(path, &Default::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A real coloured LiDAR scan through `resample` with colour and intensity signals: the output
+/// opens with the project's reader, `index` maps back to identical input points, and every
+/// input attribute is preserved byte for byte.
+#[test]
+fn resample_with_attributes_keeps_them_byte_for_byte() {
+    let dir = temp_dir("attributes");
+    let input = crate::common::shared_data("autzen_trim.las");
+    let out = dir.join("kept.ply");
+    let v = run_ok(&[
+        "-q".as_ref(),
+        "resample".as_ref(),
+        input.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--ratio=0.03".as_ref(),
+        "--attributes=rgb:0.5,intensity:0.002".as_ref(),
+        "--device=cpu".as_ref(),
+        "--json".as_ref(),
+    ]);
+    assert_eq!(v["attributes"][0]["channels"], 3, "rgb is three channels: {v}");
+    assert_eq!(v["attributes"][1]["name"], "intensity");
+    let original = table(&input);
+    let kept = table(&out);
+    assert_eq!(kept.len(), 3300);
+    let index = kept.column("index").expect("index");
+    for k in 0..kept.len() {
+        let i = index.get(k) as usize;
+        assert_eq!(kept.xyz[k], original.xyz[i], "row {k}");
+        for c in &original.columns {
+            assert_eq!(
+                kept.column(&c.name).expect("kept").bytes(k),
+                c.bytes(i),
+                "{} of row {k}",
+                c.name
+            );
+        }
+    }
+    for name in ["score", "weight", "multiplicity"] {
+        assert!(kept.column(name).is_some(), "{name}");
+    }
+    // Colour changes the choice: without the signals another sample comes out.
+    let plain = dir.join("plain.ply");
+    run_ok(&[
+        "-q".as_ref(),
+        "resample".as_ref(),
+        input.as_os_str(),
+        "-o".as_ref(),
+        plain.as_os_str(),
+        "--ratio=0.03".as_ref(),
+        "--device=cpu".as_ref(),
+        "--json".as_ref(),
+    ]);
+    assert_ne!(table(&plain).column("index"), kept.column("index"));
+}
+
+/// `--ratios` writes nested samples (prefixes of one progressive sample); `bank:` writes the band.
+#[test]
+fn nested_ratios_and_filter_banks() {
+    let dir = temp_dir("ratios");
+    let input = crate::common::shared_data("bun_zipper_res2.ply");
+    let out = dir.join("b.ply");
+    let v = run_ok(&[
+        "-q".as_ref(),
+        "resample".as_ref(),
+        input.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--ratios=0.01,0.05,0.2".as_ref(),
+        "--device=cpu".as_ref(),
+        "--json".as_ref(),
+    ]);
+    assert_eq!(v["outputs"].as_array().expect("outputs").len(), 3);
+    let idx = |r: &str| {
+        table(&dir.join(format!("b-{r}.ply")))
+            .column("index")
+            .expect("index")
+            .data
+            .clone()
+    };
+    let (a, b, c) = (idx("0.01"), idx("0.05"), idx("0.2"));
+    assert_eq!((a.len() / 4, b.len() / 4, c.len() / 4), (82, 409, 1634));
+    assert!(c.starts_with(&b) && b.starts_with(&a), "nested");
+    let bank = dir.join("bank.csv");
+    let v = run_ok(&[
+        "-q".as_ref(),
+        "resample".as_ref(),
+        input.as_os_str(),
+        "-o".as_ref(),
+        bank.as_os_str(),
+        "--count=200".as_ref(),
+        "--filter=bank:high-pass=0.7,polynomial:1,-1=0.3".as_ref(),
+        "--device=cpu".as_ref(),
+        "--json".as_ref(),
+    ]);
+    assert_eq!(v["bands"][1]["filter"], "polynomial:1,-1@transition", "{v}");
+    let t = table(&bank);
+    let band = t.column("band").expect("band");
+    let ones = (0..t.len()).filter(|&k| band.get(k) == 1.0).count();
+    assert_eq!((t.len(), ones), (200, 60));
+}
+
+/// Failed runs exit 1 with the file and the problem, and leave no file behind.
+#[test]
+fn failed_runs_leave_nothing_behind() {
+    let dir = temp_dir("failures");
+    let empty = dir.join("empty.ply");
+    std::fs::write(
+        &empty,
+        "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nend_header\n",
+    )
+    .expect("write");
+    let nan = dir.join("nan.xyz");
+    std::fs::write(&nan, "1 2 3\n4 5 6\n7 8 9\n1 nan 2\n3 3 3\n").expect("write");
+    let bunny = crate::common::shared_data("bun_zipper_res4.ply");
+    let out = dir.join("out");
+    let cases: [(&std::path::Path, &[&str], &str); 5] = [
+        (&empty, &["resample"], "holds no point"),
+        (&nan, &["resample", "--strict"], "the first is point 3 (--strict)"),
+        (
+            &bunny,
+            &["resample", "--format=las"],
+            "LAS/LAZ output needs a LAS/LAZ input",
+        ),
+        (
+            &bunny,
+            &["score", "--attributes=rgb:1"],
+            "has no attribute `rgb` (it has: confidence, intensity)",
+        ),
+        (
+            &bunny,
+            &["resample", "--filter=bank:nonsense=1"],
+            "invalid filter `nonsense`",
+        ),
+    ];
+    for (input, args, what) in cases {
+        let o = pcresample()
+            .args(args)
+            .arg(input)
+            .args(["--device=cpu", "-o"])
+            .arg(out.with_extension("ply"))
+            .output()
+            .expect("run");
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(what), "{args:?}: {err}");
+    }
+    let mut left: Vec<_> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .map(|e| e.expect("e").file_name())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["empty.ply", "nan.xyz"], "no output, no temporary file");
+    // Without --strict the NaN row is skipped and counted.
+    let v = run_ok(&[
+        "-q".as_ref(),
+        "score".as_ref(),
+        nan.as_os_str(),
+        "-o".as_ref(),
+        dir.join("s.csv").as_os_str(),
+        "--device=cpu".as_ref(),
+        "--json".as_ref(),
+    ]);
+    assert_eq!(
+        (v["points_in"].as_u64(), v["skipped_non_finite"].as_u64()),
+        (Some(4), Some(1))
+    );
+    assert_eq!(table(&dir.join("s.csv")).len(), 4);
 }

@@ -39,10 +39,38 @@ pub fn read(path: &Path) -> Result<Table> {
     }
     let format_byte = data[104];
     if format_byte & 0xc0 != 0 || Format::of(path)? == Format::Laz {
+        check_chunk_table(path, &data)?;
         drop(data);
         return read_laz(path);
     }
     read_raw(path, &data)
+}
+
+/// A LAZ file's point data starts with the offset of its chunk table (or -1, and then the
+/// offset is the file's last 8 bytes); the table must lie inside the file.
+fn check_chunk_table(path: &Path, d: &[u8]) -> Result<()> {
+    let at = u32_at(d, 96) as usize;
+    let read = |o: usize| {
+        d.get(o..o + 8)
+            .map(|b| i64::from_le_bytes(b.try_into().unwrap_or_default()))
+    };
+    let mut table = read(at).ok_or_else(|| bad(path, format!("LAZ point data truncated at offset {at}")))?;
+    let from = if table == -1 { d.len().saturating_sub(8) } else { at };
+    if table == -1 {
+        table = read(from).unwrap_or(-1);
+    }
+    let end = d.len() as u64;
+    match u64::try_from(table) {
+        Ok(t) if t >= at as u64 + 8 && t + 8 <= end => Ok(()),
+        _ => Err(bad(
+            path,
+            format!(
+                "LAZ chunk table missing: the offset stored at byte {from} is {table}, the chunk table \
+                 needs at least 8 bytes between offset {} and the end of the file ({end})",
+                at + 8
+            ),
+        )),
+    }
 }
 
 fn u16_at(d: &[u8], o: usize) -> u16 {

@@ -171,7 +171,7 @@ pub fn read(path: &Path) -> Result<Table> {
                         if let Some(a) = axes.iter().position(|&x| x == k) {
                             p[a] = match word {
                                 "nan" | "NaN" | "-nan" => f64::NAN,
-                                s => s.parse().map_err(|_| fail())?,
+                                s => super::ply::as_declared(s.parse().map_err(|_| fail())?, types[k]),
                             };
                         } else if let Some(c) = slots[k][e] {
                             super::ply::encode_text(word, types[k], &mut columns[c].data).ok_or_else(fail)?;

@@ -208,7 +208,7 @@ fn read_ascii(
                 ),
             )
         })?;
-        let line_no = h.lines + no;
+        let line_no = h.lines + 1 + no;
         let words: Vec<&str> = line.split_whitespace().collect();
         if words.len() < h.props.len() {
             return Err(bad(
@@ -229,7 +229,7 @@ fn read_ascii(
                 )
             };
             if let Some(a) = axes.iter().position(|&x| x == k) {
-                p[a] = parse_float(word).ok_or_else(fail)?;
+                p[a] = as_declared(parse_float(word).ok_or_else(fail)?, *ty);
             } else if let Some(c) = slot[k] {
                 encode_text(word, *ty, &mut columns[c].data).ok_or_else(fail)?;
             }
@@ -237,6 +237,20 @@ fn read_ascii(
         xyz.push(p);
     }
     Ok(())
+}
+
+/// A text coordinate rounded to the type the header declares (so ascii and binary files of
+/// the same points read the same).
+#[allow(
+    clippy::cast_possible_truncation,
+    reason = "rounding to the declared f32 is the point"
+)]
+pub(crate) fn as_declared(v: f64, ty: ScalarType) -> f64 {
+    if ty == ScalarType::F32 {
+        f64::from(v as f32)
+    } else {
+        v
+    }
 }
 
 fn parse_float(w: &str) -> Option<f64> {
