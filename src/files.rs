@@ -65,7 +65,10 @@ pub(crate) fn read_table(input: &Path, io: &IoArgs) -> Result<(Table, PointCloud
 }
 
 /// `--attributes rgb:0.5,intensity:2`: (name, weight) pairs, checked against the table.
-fn attributes(spec: Option<&str>, table: &Table, input: &Path) -> Result<Vec<(String, f32, Vec<Vec<f32>>)>> {
+/// An attribute signal: its name, weight and channels (rgb: three).
+type Signal = (String, f32, Vec<Vec<f32>>);
+
+fn attributes(spec: Option<&str>, table: &Table, input: &Path) -> Result<Vec<Signal>> {
     let Some(spec) = spec else { return Ok(Vec::new()) };
     let mut out = Vec::new();
     for item in spec.split(',').filter(|s| !s.is_empty()) {

@@ -146,7 +146,8 @@ fn attributes_of_the_shared_scans() {
 #[test]
 fn ply_round_trips_ascii_and_binary_with_attributes() {
     let dir = scratch("ply");
-    let rows: [(f32, f32, f32, u8, u8, u8, i16, u32, f64, i8); 3] = [
+    type Row = (f32, f32, f32, u8, u8, u8, i16, u32, f64, i8);
+    let rows: [Row; 3] = [
         (1.5, -2.25, 3.0, 255, 0, 17, -300, 70_000, 0.125, -5),
         (0.0, 1e-3, -7.5, 1, 2, 3, 32_000, 0, -1e300, 127),
         (4.0, 5.0, 6.0, 9, 8, 7, 0, u32::MAX, 2.5, 0),

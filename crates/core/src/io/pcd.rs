@@ -197,8 +197,8 @@ pub fn read(path: &Path) -> Result<Table> {
             for rec in body[..n * stride].chunks_exact(stride.max(1)) {
                 out.push(axes.map(|k| types[k].decode(&rec[offs[k]..])));
                 for (k, f) in fields.iter().enumerate() {
-                    for e in 0..f.count {
-                        if let Some(c) = slots[k][e] {
+                    for (e, slot) in slots[k].iter().enumerate() {
+                        if let Some(c) = *slot {
                             let o = offs[k] + e * f.size;
                             columns[c].data.extend_from_slice(&rec[o..o + f.size]);
                         }
@@ -236,8 +236,8 @@ pub fn read(path: &Path) -> Result<Table> {
                 }));
             }
             for (k, f) in fields.iter().enumerate() {
-                for e in 0..f.count {
-                    if let Some(c) = slots[k][e] {
+                for (e, slot) in slots[k].iter().enumerate() {
+                    if let Some(c) = *slot {
                         let col = &mut columns[c].data;
                         for i in 0..n {
                             let o = field_at[k] + (i * f.count + e) * f.size;

@@ -267,8 +267,10 @@ pub(crate) fn encode_text(w: &str, ty: ScalarType, out: &mut Vec<u8>) -> Option<
             let v: $t = w.parse().ok().or_else(|| {
                 // Integers written as floats ("255.0").
                 let f: f64 = w.parse().ok()?;
-                (f.fract() == 0.0).then_some(())?;
-                <$t>::try_from(f as i128).ok()
+                (f.fract() == 0.0 && f.abs() < 1e19).then_some(())?;
+                #[allow(clippy::cast_possible_truncation, reason = "a whole number below 1e19")]
+                let whole = f as i128;
+                <$t>::try_from(whole).ok()
             })?;
             out.extend_from_slice(&v.to_le_bytes());
         }};

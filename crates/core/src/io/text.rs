@@ -9,7 +9,7 @@ use super::{atomic_write, bad, map, Column, Format, ScalarType, Table};
 use crate::error::Result;
 use std::path::Path;
 
-fn split<'a>(line: &'a str, sep: Option<char>) -> Vec<&'a str> {
+fn split(line: &str, sep: Option<char>) -> Vec<&str> {
     match sep {
         Some(c) => line.split(c).map(str::trim).collect(),
         None => line.split_whitespace().collect(),
