@@ -189,15 +189,18 @@ enum Command {
     },
     /// Write a deterministic test scene as raw little-endian f32 xyz triples.
     Generate {
-        /// Scene: uniform-cube, cube, sphere, plane, line, city or hinge.
+        /// Scene: city, hinge, cube, cone, sphere, noisy-sphere, line, plane or uniform-cube.
         scene: String,
-        /// Number of points.
+        /// Number of points (streamed: 10^8 take constant memory).
         #[arg(long, default_value_t = 100_000)]
         points: usize,
+        /// Gaussian noise added to every coordinate (standard deviation; noisy-sphere: 0.01).
+        #[arg(long, default_value_t = 0.0)]
+        noise: f64,
         /// Seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Output file (.f32).
+        /// Output file: .ply (binary, float x y z) or .f32 (raw little-endian triples).
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -311,18 +314,38 @@ pub(crate) fn try_main() -> Result<()> {
             args,
             io,
         } => denoise_file(&input, &output, &args, &io, cli.quiet),
-        Command::Info { input, json, io } => info_file(&input, &io, json),
+        Command::Info { input, json, io } => info_file(&input, &io, json, cli.quiet),
         Command::Generate {
             scene,
             points,
+            noise,
             seed,
             output,
         } => {
-            let s = Scene::by_name(&scene).with_context(|| format!("unknown scene `{scene}`"))?;
-            let cloud = PointCloud::from_f64(&generate(s, points, seed))?;
-            pcresample::io::write_f32(&output, cloud.positions())?;
+            let s = Scene::by_name(&scene).with_context(|| {
+                let names: Vec<&str> = Scene::ALL.iter().map(|(n, _)| *n).collect();
+                format!("unknown scene `{scene}` (one of {})", names.join(", "))
+            })?;
+            anyhow::ensure!(
+                noise >= 0.0 && noise.is_finite(),
+                "--noise must be a non-negative number"
+            );
+            let bar =
+                crate::progress::Stage::start("generate", Some(points as u64), crate::progress::enabled(cli.quiet));
+            let t = Instant::now();
+            pcresample::io::stream::write_points(
+                &output,
+                points,
+                pcresample::generate::stream(s, points, seed, noise),
+                &mut |done| bar.set(done as u64),
+            )?;
+            bar.done();
             if !cli.quiet {
-                eprintln!("wrote {points} points of `{scene}` to {}", output.display());
+                eprintln!(
+                    "wrote {points} points of `{scene}` (seed {seed}, noise {noise}) to {} in {:.2} s",
+                    output.display(),
+                    t.elapsed().as_secs_f64()
+                );
             }
             Ok(())
         }

@@ -2,6 +2,7 @@
 //! attributes, run the library, write PLY (default), LAS/LAZ (when the input was LAS/LAZ)
 //! or XYZ/CSV text, and print the summary (text, or one JSON object with `--json`).
 
+use crate::progress::Stage;
 use anyhow::{Context, Result};
 use pcresample::filter::{reference_preset, Filter};
 use pcresample::io::{self, ply_write, Column, Format, ReadOptions, Table};
@@ -217,8 +218,11 @@ pub(crate) fn resample_file(
 ) -> Result<()> {
     check_output(&job.input, &job.output)?;
     let engine = crate::cli::open_engine(args.device, quiet)?;
+    let show = crate::progress::enabled(quiet);
     let t = Instant::now();
+    let stage = Stage::start("reading", None, show);
     let (table, cloud) = read_table(&job.input, iox)?;
+    stage.done();
     let format = output_format(&job.output, iox, &table)?;
     let t_read = t.elapsed().as_secs_f64();
     let n = cloud.len();
@@ -293,8 +297,11 @@ pub(crate) fn resample_file(
         kind: config.request.kind,
         count: config.request.count,
     };
+    let stage = Stage::start("graph, filter and sample", None, show);
     let r = builder.sample(&cloud, sampler, config.request.seed)?;
+    stage.done();
     let t = Instant::now();
+    let stage = Stage::start("writing", None, show);
     let mut outputs = Vec::new();
     if score_only {
         let all = score_all(&r.scores);
@@ -322,6 +329,7 @@ pub(crate) fn resample_file(
             outputs.push(json!({ "file": file.display().to_string(), "ratio": ratio, "points": prefix.indices.len() }));
         }
     }
+    stage.done();
     let t_write = t.elapsed().as_secs_f64();
     let attr_json: Vec<Value> = attrs
         .iter()
@@ -433,7 +441,9 @@ fn bank_file(
 ) -> Result<()> {
     let graph = graph_config(args);
     let t = Instant::now();
+    let stage = Stage::start("filter bank", None, crate::progress::enabled(quiet));
     let b = resample_bank(engine, cloud, &graph, &bands, m, job.seed)?;
+    stage.done();
     let t_run = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let mut index = Column::with_capacity("index", io::ScalarType::U32, b.indices.len());
@@ -487,6 +497,7 @@ pub(crate) fn denoise_file(
     check_output(input, output)?;
     let engine = crate::cli::open_engine(args.device, quiet)?;
     let t = Instant::now();
+    let stage = Stage::start("reading and denoising", None, crate::progress::enabled(quiet));
     let (mut table, cloud) = read_table(input, iox)?;
     let format = output_format(output, iox, &table)?;
     anyhow::ensure!(
@@ -511,6 +522,7 @@ pub(crate) fn denoise_file(
         index.data.extend_from_slice(&i.to_le_bytes());
     }
     write_output(input, output, format, &table, &keep, &[index])?;
+    stage.done();
     if args.json {
         println!(
             "{}",
@@ -530,9 +542,11 @@ pub(crate) fn denoise_file(
 }
 
 /// `info`: count, box, attributes and spacing.
-pub(crate) fn info_file(input: &Path, iox: &IoArgs, json_out: bool) -> Result<()> {
+pub(crate) fn info_file(input: &Path, iox: &IoArgs, json_out: bool, quiet: bool) -> Result<()> {
     let t = Instant::now();
+    let stage = Stage::start("reading", None, crate::progress::enabled(quiet));
     let (table, cloud) = read_table(input, iox)?;
+    stage.done();
     let t_read = t.elapsed().as_secs_f64();
     let pts = &table.xyz;
     let mut lo = [f64::INFINITY; 3];

@@ -3,6 +3,7 @@
 
 mod cli;
 mod files;
+mod progress;
 
 fn main() {
     let code = match cli::try_main() {

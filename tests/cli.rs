@@ -326,3 +326,47 @@ fn failed_runs_leave_nothing_behind() {
     );
     assert_eq!(table(&dir.join("s.csv")).len(), 4);
 }
+
+/// `generate` streams PLY and .f32 with the same points, deterministically.
+#[test]
+fn generate_streams_ply_and_f32() {
+    let dir = temp_dir("generate");
+    let gen = |scene: &str, file: &str, extra: &[&str]| {
+        let o = pcresample()
+            .args(["-q", "generate", scene, "--points", "5001", "-o"])
+            .arg(dir.join(file))
+            .args(extra)
+            .output()
+            .expect("run");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read(dir.join(file)).expect("file")
+    };
+    let ply = gen("cone", "cone.ply", &[]);
+    let f32s = gen("cone", "cone.f32", &[]);
+    assert_eq!(ply, gen("cone", "again.ply", &[]), "deterministic");
+    assert!(ply.ends_with(&f32s), "the PLY body is the .f32 triples");
+    let t = table(&dir.join("cone.ply"));
+    assert_eq!(t.len(), 5001);
+    let want = pcresample::generate::generate(pcresample::generate::Scene::Cone, 5001, 1);
+    for (got, want) in t.xyz.iter().zip(&want) {
+        for a in 0..3 {
+            assert_eq!(got[a], f64::from(want[a] as f32));
+        }
+    }
+    // Noise moves points off the sphere.
+    gen("sphere", "s.ply", &[]);
+    gen("sphere", "n.ply", &["--noise", "0.05"]);
+    let off = |f: &str| {
+        table(&dir.join(f))
+            .xyz
+            .iter()
+            .map(|p| ((p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() - 1.0).abs())
+            .fold(0.0, f64::max)
+    };
+    assert!(
+        off("s.ply") < 1e-6 && off("n.ply") > 0.05,
+        "{} {}",
+        off("s.ply"),
+        off("n.ply")
+    );
+}

@@ -65,6 +65,10 @@ pub enum Scene {
     City,
     /// Two unit squares meeting at a 120 degree fold.
     Hinge,
+    /// The lateral surface of a cone (unit base radius and height).
+    Cone,
+    /// The unit sphere with Gaussian noise (σ = 0.01 unless given).
+    NoisySphere,
 }
 
 impl Scene {
@@ -77,6 +81,8 @@ impl Scene {
         ("line", Scene::Line),
         ("city", Scene::City),
         ("hinge", Scene::Hinge),
+        ("cone", Scene::Cone),
+        ("noisy-sphere", Scene::NoisySphere),
     ];
 
     /// The scene called `name`.
@@ -87,21 +93,54 @@ impl Scene {
 
 /// `n` points of `scene` from `seed`.
 pub fn generate(scene: Scene, n: usize, seed: u64) -> Vec<[f64; 3]> {
-    let mut r = SplitMix::new(seed);
-    match scene {
-        Scene::UniformCube => (0..n).map(|_| [r.unit(), r.unit(), r.unit()]).collect(),
-        Scene::Cube => (0..n).map(|_| cube_face_point(&mut r, [0.0; 3], [1.0; 3])).collect(),
-        Scene::Sphere => (0..n).map(|_| sphere_point(&mut r)).collect(),
-        Scene::Plane => (0..n).map(|_| [r.unit(), r.unit(), 0.0]).collect(),
-        Scene::Line => (0..n)
-            .map(|i| {
+    stream(scene, n, seed, 0.0).collect()
+}
+
+/// The same points as [`generate`] one at a time (constant memory, for 10^8 points), with
+/// Gaussian noise of standard deviation `noise` added to every coordinate when it is > 0.
+pub fn stream(scene: Scene, n: usize, seed: u64, noise: f64) -> Points {
+    Points {
+        scene,
+        n,
+        i: 0,
+        noise,
+        rng: SplitMix::new(seed),
+        boxes: if scene == Scene::City { city_boxes() } else { Vec::new() },
+    }
+}
+
+/// Iterator over a scene's points (see [`stream`]).
+#[derive(Debug, Clone)]
+pub struct Points {
+    scene: Scene,
+    n: usize,
+    i: usize,
+    noise: f64,
+    rng: SplitMix,
+    boxes: Vec<([f64; 3], [f64; 3])>,
+}
+
+impl Iterator for Points {
+    type Item = [f64; 3];
+
+    fn next(&mut self) -> Option<[f64; 3]> {
+        if self.i >= self.n {
+            return None;
+        }
+        let (i, n) = (self.i, self.n);
+        self.i += 1;
+        let r = &mut self.rng;
+        let mut p = match self.scene {
+            Scene::UniformCube => [r.unit(), r.unit(), r.unit()],
+            Scene::Cube => cube_face_point(r, [0.0; 3], [1.0; 3]),
+            Scene::Sphere | Scene::NoisySphere => sphere_point(r),
+            Scene::Plane => [r.unit(), r.unit(), 0.0],
+            Scene::Line => {
                 let t = i as f64 / (n.max(2) - 1) as f64;
                 [t, 0.5 * t, 0.25 * t]
-            })
-            .collect(),
-        Scene::City => city(&mut r, n),
-        Scene::Hinge => (0..n)
-            .map(|_| {
+            }
+            Scene::City => city_point(r, &self.boxes),
+            Scene::Hinge => {
                 let (u, v) = (r.unit(), r.unit());
                 if r.below(2) == 0 {
                     [u, v, 0.0]
@@ -109,8 +148,31 @@ pub fn generate(scene: Scene, n: usize, seed: u64) -> Vec<[f64; 3]> {
                     let a = 60f64.to_radians();
                     [-u * a.cos(), v, u * a.sin()]
                 }
-            })
-            .collect(),
+            }
+            Scene::Cone => {
+                // Lateral surface of a cone, apex at z = 1, unit base radius: the radius
+                // grows as the square root of a uniform number (uniform by area).
+                let t = r.unit().sqrt();
+                let a = r.range(0.0, TAU);
+                [t * a.cos(), t * a.sin(), 1.0 - t]
+            }
+        };
+        let sigma = if self.scene == Scene::NoisySphere && self.noise == 0.0 {
+            0.01
+        } else {
+            self.noise
+        };
+        if sigma > 0.0 {
+            for c in &mut p {
+                *c += sigma * r.normal();
+            }
+        }
+        Some(p)
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let left = self.n - self.i;
+        (left, Some(left))
     }
 }
 
@@ -177,22 +239,17 @@ pub fn city_edge_distance(p: [f64; 3]) -> f64 {
     best
 }
 
-/// Ground with a street, and box buildings (walls and flat roofs), about 100 m across.
-fn city(r: &mut SplitMix, n: usize) -> Vec<[f64; 3]> {
-    let boxes = city_boxes();
-    let ground_share = 0.35;
-    (0..n)
-        .map(|_| {
-            if r.unit() < ground_share {
-                [r.range(0.0, 100.0), r.range(0.0, 100.0), 0.0]
-            } else {
-                let (lo, hi) = boxes[r.below(boxes.len() as u64) as usize];
-                let mut p = cube_face_point(r, lo, hi);
-                if p[2] == 0.0 {
-                    p[2] = hi[2];
-                }
-                p
-            }
-        })
-        .collect()
+/// One point of the city: ground with a street (35%), or a wall or flat roof of a box
+/// building, about 100 m across.
+fn city_point(r: &mut SplitMix, boxes: &[([f64; 3], [f64; 3])]) -> [f64; 3] {
+    if r.unit() < 0.35 {
+        [r.range(0.0, 100.0), r.range(0.0, 100.0), 0.0]
+    } else {
+        let (lo, hi) = boxes[r.below(boxes.len() as u64) as usize];
+        let mut p = cube_face_point(r, lo, hi);
+        if p[2] == 0.0 {
+            p[2] = hi[2];
+        }
+        p
+    }
 }

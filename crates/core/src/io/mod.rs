@@ -14,6 +14,7 @@ pub mod las;
 pub mod pcd;
 pub mod ply;
 pub mod ply_write;
+pub mod stream;
 pub mod text;
 
 pub use column::{Column, ScalarType};
