@@ -166,7 +166,8 @@ enum Command {
     Bench {
         /// A point file (.las, .laz, .ply, .f32); default: generated scenes.
         input: Option<PathBuf>,
-        /// Stage to time: graph, filter, sample or all.
+        /// Stage to time: read (INPUT against a plain copy of its bytes), graph, filter,
+        /// sample or all.
         #[arg(long, default_value = "graph")]
         stage: String,
         /// Sizes of the generated scene, comma separated.
@@ -480,9 +481,13 @@ fn bench(
     quiet: bool,
 ) -> Result<()> {
     anyhow::ensure!(
-        matches!(stage, "graph" | "filter" | "sample" | "all"),
-        "unknown stage `{stage}` (graph, filter, sample or all)"
+        matches!(stage, "read" | "graph" | "filter" | "sample" | "all"),
+        "unknown stage `{stage}` (read, graph, filter, sample or all)"
     );
+    if stage == "read" {
+        let input = input.context("--stage read needs an INPUT file")?;
+        return bench_read(&input, repeat, args.json, quiet);
+    }
     if stage == "filter" || stage == "all" {
         bench_filter(sizes, scene, repeat, args.json, quiet)?;
         if stage == "filter" {
@@ -606,6 +611,30 @@ fn bench_sample(repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
         }
     }
     print_summary("sample", repeat, &rows, json_out);
+    Ok(())
+}
+
+/// The reader on one file (best of `repeat`, attributes included) against a plain read of
+/// the file's bytes into memory in the same run (the I/O floor).
+fn bench_read(input: &std::path::Path, repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
+    let mut n = 0;
+    let read_s = best_of(repeat, &mut || {
+        n = pcresample::io::read(input, &Default::default())?.len();
+        Ok(())
+    })?;
+    let mut bytes = 0;
+    let copy_s = best_of(repeat, &mut || {
+        bytes = std::fs::read(input).with_context(|| input.display().to_string())?.len();
+        Ok(())
+    })?;
+    let row = json!({
+        "bench": "read", "input": input.display().to_string(), "points": n, "bytes": bytes,
+        "read_seconds": read_s, "points_per_s": n as f64 / read_s, "copy_seconds": copy_s,
+        "read_over_copy_time": read_s / copy_s,
+    });
+    let mut rows = Vec::new();
+    emit(&mut rows, row, quiet || json_out);
+    print_summary("read", repeat, &rows, json_out);
     Ok(())
 }
 

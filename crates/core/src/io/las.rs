@@ -216,20 +216,30 @@ fn read_laz(path: &Path) -> Result<Table> {
     let mut cols: Vec<Vec<u8>> = vec![Vec::with_capacity(2 * n), Vec::new(), Vec::new(), Vec::new()];
     let mut rgb = [Vec::new(), Vec::new(), Vec::new()];
     let mut time = Vec::new();
-    for (i, p) in reader.points().enumerate() {
-        let p = p.map_err(|e| bad(path, format!("point {i} of {declared}: {e}")))?;
-        xyz.push([p.x, p.y, p.z]);
-        cols[0].extend_from_slice(&p.intensity.to_le_bytes());
-        cols[1].push(p.return_number);
-        cols[2].push(p.number_of_returns);
-        cols[3].push(u8::from(p.classification));
-        if let Some(c) = p.color {
-            for (v, x) in rgb.iter_mut().zip([c.red, c.green, c.blue]) {
-                v.extend_from_slice(&x.to_le_bytes());
-            }
+    // In batches, so the parallel LAZ decoder works on whole chunks at a time.
+    let mut batch = Vec::new();
+    loop {
+        batch.clear();
+        let got = reader
+            .read_points_into(1 << 20, &mut batch)
+            .map_err(|e| bad(path, format!("points from {} of {declared}: {e}", xyz.len())))?;
+        if got == 0 {
+            break;
         }
-        if let Some(t) = p.gps_time {
-            time.extend_from_slice(&t.to_le_bytes());
+        for p in &batch {
+            xyz.push([p.x, p.y, p.z]);
+            cols[0].extend_from_slice(&p.intensity.to_le_bytes());
+            cols[1].push(p.return_number);
+            cols[2].push(p.number_of_returns);
+            cols[3].push(u8::from(p.classification));
+            if let Some(c) = p.color {
+                for (v, x) in rgb.iter_mut().zip([c.red, c.green, c.blue]) {
+                    v.extend_from_slice(&x.to_le_bytes());
+                }
+            }
+            if let Some(t) = p.gps_time {
+                time.extend_from_slice(&t.to_le_bytes());
+            }
         }
     }
     if xyz.len() as u64 != declared {
