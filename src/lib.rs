@@ -3,24 +3,45 @@
 //! GPU resampling of large 3D point clouds through graph signal processing (Chen et al.,
 //! "Fast Resampling of 3D Point Clouds via Graphs", IEEE TSP 2018), in Rust on wgpu.
 //!
-//! This facade re-exports the public API of `pcresample-core`. The pipeline runs
-//! read -> graph -> filter -> score -> sample ([`pipeline::resample`] does it in one call);
-//! the graph on its own:
+//! This facade re-exports the public API of `pcresample-core` and adds [`Resampler`], the
+//! whole job in one call: read -> graph -> filter -> score -> sample.
 //!
 //! ```
-//! use pcresample::{build_graph, generate, DeviceChoice, Engine, GraphConfig, GraphKind, PointCloud};
+//! use pcresample::{filter::Filter, generate, DeviceChoice, Engine, GraphKind, PointCloud, Resampler, Sampler};
 //!
 //! # fn main() -> pcresample::Result<()> {
-//! let points = generate::generate(generate::Scene::Cube, 2_000, 1);
-//! let cloud = PointCloud::from_f64(&points)?;
-//! let engine = Engine::open(DeviceChoice::Cpu)?; // or DeviceChoice::Auto for a GPU
-//! let config = GraphConfig { kind: GraphKind::knn(10), ..Default::default() };
-//! let graph = build_graph(&engine, &cloud, &config)?;
-//! assert_eq!(graph.row(0).neighbors.len(), 10);
-//! println!("sigma = {}", graph.sigma);
+//! let points = generate::generate(generate::Scene::Cube, 4_000, 1); // or your f64 xyz
+//! let cloud = PointCloud::from_f64(&points)?; // recentred on an f64 origin
+//! let engine = Engine::open(DeviceChoice::Cpu)?; // DeviceChoice::Auto: a GPU when one opens
+//! let kept = Resampler::new(&engine)
+//!     .graph(GraphKind::knn(40)) // a few dozen neighbours let contours stand out
+//!     .filter(Filter::HighPass { power: 2 })
+//!     .sample(&cloud, Sampler::distinct(200), 7)?;
+//! assert_eq!(kept.sample.indices.len(), 200);
+//! // The paper's weights 1/(M pi_i), and every point's score.
+//! assert!(kept.sample.weight.iter().all(|&w| w > 0.0));
+//! assert_eq!(kept.scores.len(), cloud.len());
+//! // The high-pass filter prefers the cube's edges: 19% of the points lie within 0.05 of
+//! // one (38 of 200 if uniform).
+//! let near = |c: f64| c < 0.05 || c > 0.95;
+//! let on_edge = |i: u32| points[i as usize].iter().filter(|&&c| near(c)).count() >= 2;
+//! let hits = kept.sample.indices.iter().filter(|&&i| on_edge(i)).count();
+//! assert!(hits > 2 * 38, "{hits} of 200 near an edge");
+//!
+//! // Attributes join as signals (here a made-up one that marks half the points).
+//! let marks: Vec<f32> = (0..cloud.len()).map(|i| (i % 2) as f32).collect();
+//! let coloured = Resampler::new(&engine).attribute(&marks, 0.5).sample(&cloud, Sampler::iid(100), 7)?;
+//! assert_eq!(coloured.sample.draws, 100);
+//!
+//! // Files: every attribute read as a typed column, written back byte for byte.
+//! let err = pcresample::io::read(std::path::Path::new("missing.ply"), &Default::default()).unwrap_err();
+//! assert!(matches!(err, pcresample::Error::File { .. }));
 //! # Ok(())
 //! # }
 //! ```
+//!
+//! Errors are one typed enum, [`Error`] (thiserror): bad input names the file and what is
+//! wrong (`Error::File`), never a panic.
 
 mod resampler;
 
