@@ -2,6 +2,8 @@
 //! 2 usage error).
 
 mod cli;
+mod files;
+mod progress;
 
 fn main() {
     let code = match cli::try_main() {
