@@ -1,0 +1,442 @@
+//! The point renderer: a wgpu render pipeline that draws a cloud as instanced screen-space
+//! sprites into its own colour + depth target ([`Target`]), then a composite pass (eye-dome
+//! lighting, background) into any colour attachment. The same two calls serve the egui
+//! paint callback ([`crate::callback`]: points in `prepare`, composite in `paint`) and the
+//! headless path ([`offscreen`]: composite into a texture, read back).
+
+pub mod cloud;
+pub mod offscreen;
+pub mod target;
+pub mod uniforms;
+
+pub use cloud::{CloudBuffers, OrderSlot, FLAG_BAND_SHIFT, FLAG_GRAPH, FLAG_UNIFORM};
+pub use target::Target;
+
+use crate::colormap::ColorMap;
+use uniforms::{CompositeUniform, ViewUniform};
+
+/// Format of the point pass's colour target.
+pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// Format of the point pass's depth target.
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Most views per frame (side by side: two).
+pub const MAX_VIEWS: usize = 2;
+const VIEW_STRIDE: u64 = 256;
+
+/// What colours a point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ColorMode {
+    /// Its score through the colour map.
+    #[default]
+    Score,
+    /// Its own RGB.
+    Rgb,
+    /// Orange when in the view's sample, grey otherwise.
+    Sampled,
+    /// The filter-bank band that chose it.
+    Band,
+}
+
+/// How the score maps to the colour map.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScoreScale {
+    /// Score at the low end.
+    pub lo: f32,
+    /// Score at the high end.
+    pub hi: f32,
+    /// Map log(score) (lo and hi are still plain scores).
+    pub log: bool,
+}
+
+impl ScoreScale {
+    fn ends(&self) -> (f32, f32) {
+        if self.log {
+            (self.lo.max(1e-30).ln(), self.hi.max(1e-30).ln())
+        } else {
+            (self.lo, self.hi)
+        }
+    }
+}
+
+/// Which points a view draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Selection {
+    /// Every point.
+    All,
+    /// The first `count` indices of an order buffer.
+    Order(OrderSlot, u32),
+    /// Every `stride`-th point.
+    Stride(u32),
+}
+
+/// One view of the frame: where in the target, from where, which points.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViewDraw {
+    /// x, y, width, height in target pixels.
+    pub rect: [f32; 4],
+    /// Projection times view.
+    pub view_proj: glam::Mat4,
+    /// Which points.
+    pub selection: Selection,
+    /// Fade the points outside the sample (`sample_bit`).
+    pub highlight: bool,
+    /// Flag bit of the view's sample ([`FLAG_GRAPH`] or [`FLAG_UNIFORM`]).
+    pub sample_bit: u32,
+}
+
+/// Everything else a frame needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Style {
+    /// Sprite diameter in pixels.
+    pub point_size: f32,
+    /// Colour source.
+    pub color_mode: ColorMode,
+    /// Score range.
+    pub scale: ScoreScale,
+    /// Round sprites shaded as spheres.
+    pub round: bool,
+    /// Eye-dome lighting strength (0: off).
+    pub edl: f32,
+    /// Background (sRGB).
+    pub background: [f32; 3],
+    /// Near and far clip planes of the camera (for EDL's linear depth).
+    pub near_far: (f32, f32),
+}
+
+impl Default for Style {
+    fn default() -> Self {
+        Self {
+            point_size: 2.0,
+            color_mode: ColorMode::Score,
+            scale: ScoreScale {
+                lo: 0.0,
+                hi: 1.0,
+                log: false,
+            },
+            round: false,
+            edl: 1.0,
+            background: [0.08, 0.08, 0.1],
+            near_far: (0.1, 100.0),
+        }
+    }
+}
+
+/// Pipelines, layouts, the colour-map table and the uniform buffers (built once).
+pub struct PointRenderer {
+    points: wgpu::RenderPipeline,
+    composite: wgpu::RenderPipeline,
+    pub(crate) cloud_layout: wgpu::BindGroupLayout,
+    pub(crate) order_layout: wgpu::BindGroupLayout,
+    composite_layout: wgpu::BindGroupLayout,
+    view_buffer: wgpu::Buffer,
+    view_group: wgpu::BindGroup,
+    lut: wgpu::Buffer,
+    composite_buffer: wgpu::Buffer,
+    map: ColorMap,
+    output_format: wgpu::TextureFormat,
+}
+
+fn storage_entry(binding: u32, vis: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: vis,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: true },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn uniform_entry(binding: u32, vis: wgpu::ShaderStages, dynamic: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: vis,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: dynamic,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+impl PointRenderer {
+    /// Builds the pipelines; the composite writes `output_format` (egui's target format, or
+    /// [`COLOR_FORMAT`] offscreen).
+    pub fn new(device: &wgpu::Device, output_format: wgpu::TextureFormat) -> Self {
+        use wgpu::ShaderStages as S;
+        let vf = S::VERTEX | S::FRAGMENT;
+        let view_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("points.view"),
+            entries: &[uniform_entry(0, vf, true), storage_entry(1, S::VERTEX)],
+        });
+        let cloud_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("points.cloud"),
+            entries: &(0..4).map(|b| storage_entry(b, S::VERTEX)).collect::<Vec<_>>(),
+        });
+        let order_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("points.order"),
+            entries: &[storage_entry(0, S::VERTEX)],
+        });
+        let tex = |binding, sample_type| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: S::FRAGMENT,
+            ty: wgpu::BindingType::Texture {
+                sample_type,
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        };
+        let composite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("composite"),
+            entries: &[
+                uniform_entry(0, S::FRAGMENT, false),
+                tex(1, wgpu::TextureSampleType::Float { filterable: false }),
+                tex(2, wgpu::TextureSampleType::Depth),
+            ],
+        });
+        let points_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("points.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("points.wgsl").into()),
+        });
+        let composite_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("composite.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("composite.wgsl").into()),
+        });
+        let points_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("points"),
+            bind_group_layouts: &[Some(&view_layout), Some(&cloud_layout), Some(&order_layout)],
+            immediate_size: 0,
+        });
+        let points = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("points"),
+            layout: Some(&points_pl),
+            vertex: wgpu::VertexState {
+                module: &points_module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &points_module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(COLOR_FORMAT.into())],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let composite_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("composite"),
+            bind_group_layouts: &[Some(&composite_layout)],
+            immediate_size: 0,
+        });
+        let composite = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("composite"),
+            layout: Some(&composite_pl),
+            vertex: wgpu::VertexState {
+                module: &composite_module,
+                entry_point: Some("vs_full"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &composite_module,
+                entry_point: Some("fs_composite"),
+                compilation_options: Default::default(),
+                targets: &[Some(output_format.into())],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let view_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("points.view"),
+            size: VIEW_STRIDE * MAX_VIEWS as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let map = ColorMap::default();
+        let lut = wgpu::util::DeviceExt::create_buffer_init(
+            device,
+            &wgpu::util::BufferInitDescriptor {
+                label: Some("points.lut"),
+                contents: bytemuck::cast_slice(&map.lut()),
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            },
+        );
+        let view_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("points.view"),
+            layout: &view_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer: &view_buffer,
+                        offset: 0,
+                        size: wgpu::BufferSize::new(std::mem::size_of::<ViewUniform>() as u64),
+                    }),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: lut.as_entire_binding(),
+                },
+            ],
+        });
+        let composite_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("composite.uniform"),
+            size: std::mem::size_of::<CompositeUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Self {
+            points,
+            composite,
+            cloud_layout,
+            order_layout,
+            composite_layout,
+            view_buffer,
+            view_group,
+            lut,
+            composite_buffer,
+            map,
+            output_format,
+        }
+    }
+
+    /// The format the composite writes.
+    pub fn output_format(&self) -> wgpu::TextureFormat {
+        self.output_format
+    }
+
+    /// Switches the colour map (rewrites the 4 KiB table when it changes).
+    pub fn set_color_map(&mut self, queue: &wgpu::Queue, map: ColorMap) {
+        if map != self.map {
+            self.map = map;
+            queue.write_buffer(&self.lut, 0, bytemuck::cast_slice(&map.lut()));
+        }
+    }
+
+    /// A target of `size` pixels with its composite bind group; reuse it while the size holds.
+    pub fn target(&self, device: &wgpu::Device, size: [u32; 2]) -> Target {
+        Target::new(device, size, &self.composite_layout, &self.composite_buffer)
+    }
+
+    /// Records the point pass: clears `target`, draws each view of `cloud`, and writes the
+    /// uniforms (the composite's too) to `queue`. `origin` is where the composite's
+    /// rectangle starts in its attachment, in pixels (0, 0 offscreen).
+    #[allow(clippy::too_many_arguments, reason = "one frame's inputs, each distinct")]
+    pub fn draw_points(
+        &self,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &Target,
+        cloud: &CloudBuffers,
+        views: &[ViewDraw],
+        style: &Style,
+        origin: [f32; 2],
+    ) {
+        let (lo, hi) = style.scale.ends();
+        for (k, v) in views.iter().take(MAX_VIEWS).enumerate() {
+            let (select, stride) = match v.selection {
+                Selection::All => (0, 1),
+                Selection::Order(..) => (1, 1),
+                Selection::Stride(s) => (2, s.max(1)),
+            };
+            let u = ViewUniform {
+                view_proj: v.view_proj.to_cols_array_2d(),
+                viewport: [v.rect[2].max(1.0), v.rect[3].max(1.0)],
+                point_size: style.point_size,
+                color_mode: style.color_mode as u32,
+                score_lo: lo,
+                score_hi: hi,
+                log_scale: u32::from(style.scale.log),
+                select,
+                stride,
+                highlight: u32::from(v.highlight),
+                sample_bit: v.sample_bit,
+                round: u32::from(style.round),
+            };
+            queue.write_buffer(&self.view_buffer, k as u64 * VIEW_STRIDE, bytemuck::bytes_of(&u));
+        }
+        let bg = style.background;
+        let c = CompositeUniform {
+            background: [bg[0], bg[1], bg[2], 1.0],
+            near: style.near_far.0,
+            far: style.near_far.1,
+            edl_strength: style.edl,
+            edl_radius: 1.5,
+            size: target.size,
+            origin,
+        };
+        queue.write_buffer(&self.composite_buffer, 0, bytemuck::bytes_of(&c));
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("points"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &target.color_view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &target.depth_view,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Store,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&self.points);
+        pass.set_bind_group(1, &cloud.group, &[]);
+        for (k, v) in views.iter().take(MAX_VIEWS).enumerate() {
+            let [x, y, w, h] = v.rect;
+            let (tw, th) = (target.size[0] as f32, target.size[1] as f32);
+            let (x0, y0) = (x.clamp(0.0, tw), y.clamp(0.0, th));
+            let (w, h) = ((x + w).min(tw) - x0, (y + h).min(th) - y0);
+            if w < 1.0 || h < 1.0 {
+                continue;
+            }
+            pass.set_viewport(x0, y0, w, h, 0.0, 1.0);
+            #[allow(clippy::cast_possible_truncation, reason = "two views")]
+            pass.set_bind_group(0, &self.view_group, &[(k as u64 * VIEW_STRIDE) as u32]);
+            let (slot, count) = match v.selection {
+                Selection::All => (OrderSlot::Graph, cloud.len),
+                Selection::Order(slot, n) => (slot, n.min(cloud.order_len(slot))),
+                Selection::Stride(s) => (OrderSlot::Graph, cloud.len.div_ceil(s.max(1))),
+            };
+            pass.set_bind_group(2, cloud.order_group(slot), &[]);
+            if count > 0 {
+                pass.draw(0..6, 0..count);
+            }
+        }
+    }
+
+    /// Draws the composite (one full-screen triangle) into `pass`, whose viewport the
+    /// caller has set to the target's rectangle.
+    pub fn composite(&self, pass: &mut wgpu::RenderPass<'_>, target: &Target) {
+        pass.set_pipeline(&self.composite);
+        pass.set_bind_group(0, &target.composite_group, &[]);
+        pass.draw(0..3, 0..1);
+    }
+}

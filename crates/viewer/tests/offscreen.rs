@@ -1,0 +1,292 @@
+//! Headless tests of the point renderer: a generated scene drawn offscreen with a fixed
+//! camera, checked by robust image statistics (background vs covered fractions in regions
+//! where the scene must or must not be, colour-map endpoints present where the scores put
+//! them), never by pixel-exact goldens. They need a GPU adapter (lavapipe in CI) and fail
+//! loudly without one unless PCRESAMPLE_ALLOW_NO_GPU=1 is set by hand.
+
+use glam::Vec3;
+use pcresample_core::generate::{generate, Scene};
+use pcresample_core::GpuContext;
+use pcresample_viewer::camera::OrbitCamera;
+use pcresample_viewer::colormap::ColorMap;
+use pcresample_viewer::render::offscreen::{render_image, Image};
+use pcresample_viewer::render::{
+    CloudBuffers, ColorMode, OrderSlot, PointRenderer, ScoreScale, Selection, Style, ViewDraw, COLOR_FORMAT, FLAG_GRAPH,
+};
+use std::sync::Arc;
+
+fn gpu() -> Option<Arc<GpuContext>> {
+    match GpuContext::new_headless() {
+        Ok(ctx) => Some(ctx),
+        Err(e) if std::env::var("PCRESAMPLE_ALLOW_NO_GPU").as_deref() == Ok("1") => {
+            eprintln!("SKIPPED (PCRESAMPLE_ALLOW_NO_GPU=1): {e}");
+            None
+        }
+        Err(e) => panic!(
+            "GPU tests need an adapter: {e}\nOn Debian/Ubuntu install lavapipe with \
+             `apt-get install mesa-vulkan-drivers`; set PCRESAMPLE_ALLOW_NO_GPU=1 only to skip by hand."
+        ),
+    }
+}
+
+const SIZE: u32 = 200;
+const BG: [f32; 3] = [0.0, 0.0, 0.0];
+
+/// The unit sphere, scored by height: score = (z + 1) / 2.
+fn sphere(n: usize) -> (Vec<[f32; 3]>, Vec<f32>) {
+    let pts: Vec<[f32; 3]> = generate(Scene::Sphere, n, 3)
+        .iter()
+        .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+        .collect();
+    let scores = pts.iter().map(|p| (p[2] + 1.0) * 0.5).collect();
+    (pts, scores)
+}
+
+fn camera() -> OrbitCamera {
+    let mut cam = OrbitCamera {
+        yaw: 0.3,
+        pitch: 0.0,
+        ..Default::default()
+    };
+    cam.fit(Vec3::splat(-1.0), Vec3::splat(1.0));
+    cam
+}
+
+fn style(cam: &OrbitCamera) -> Style {
+    Style {
+        point_size: 3.0,
+        color_mode: ColorMode::Score,
+        scale: ScoreScale {
+            lo: 0.1,
+            hi: 0.9,
+            log: false,
+        },
+        round: false,
+        edl: 0.0,
+        background: BG,
+        near_far: cam.near_far(),
+    }
+}
+
+fn view(cam: &OrbitCamera, rect: [f32; 4], selection: Selection) -> ViewDraw {
+    ViewDraw {
+        rect,
+        view_proj: cam.view_proj(rect[2] / rect[3]),
+        selection,
+        highlight: false,
+        sample_bit: FLAG_GRAPH,
+    }
+}
+
+fn is_bg(p: [u8; 4]) -> bool {
+    p[0] < 3 && p[1] < 3 && p[2] < 3
+}
+
+/// Share of covered pixels in the box x0..x1, y0..y1.
+fn covered(img: &Image, x0: u32, x1: u32, y0: u32, y1: u32) -> f64 {
+    let mut c = 0;
+    for y in y0..y1 {
+        for x in x0..x1 {
+            c += usize::from(!is_bg(img.pixel(x, y)));
+        }
+    }
+    c as f64 / f64::from((x1 - x0) * (y1 - y0))
+}
+
+/// Pixels within 2 levels of `want`, and their mean row.
+fn matching(img: &Image, want: [u8; 3]) -> (usize, f64) {
+    let (mut n, mut ysum) = (0usize, 0f64);
+    for y in 0..img.height {
+        for x in 0..img.width {
+            let p = img.pixel(x, y);
+            if (0..3).all(|c| p[c].abs_diff(want[c]) <= 2) {
+                n += 1;
+                ysum += f64::from(y);
+            }
+        }
+    }
+    (n, if n > 0 { ysum / n as f64 } else { f64::NAN })
+}
+
+struct Setup {
+    ctx: Arc<GpuContext>,
+    renderer: PointRenderer,
+    cloud: CloudBuffers,
+}
+
+fn setup(n: usize) -> Option<Setup> {
+    let ctx = gpu()?;
+    let renderer = PointRenderer::new(&ctx.device, COLOR_FORMAT);
+    let (pts, scores) = sphere(n);
+    let cloud = CloudBuffers::new(&renderer, &ctx.device, &pts, None);
+    cloud.set_scores(&ctx.queue, &scores);
+    Some(Setup { ctx, renderer, cloud })
+}
+
+fn render(s: &Setup, views: &[ViewDraw], st: &Style) -> Image {
+    let target = s.renderer.target(&s.ctx.device, [SIZE, SIZE]);
+    let img = render_image(&s.ctx.device, &s.ctx.queue, &s.renderer, &target, &s.cloud, views, st).expect("render");
+    if let Ok(dir) = std::env::var("VIEWER_TEST_DUMP") {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        static K: AtomicUsize = AtomicUsize::new(0);
+        let mut ppm = format!("P6 {} {} 255\n", img.width, img.height).into_bytes();
+        for px in img.rgba.chunks(4) {
+            ppm.extend_from_slice(&px[..3]);
+        }
+        let k = K.fetch_add(1, Ordering::SeqCst);
+        std::fs::write(format!("{dir}/img{k}.ppm"), ppm).expect("dump");
+    }
+    img
+}
+
+#[test]
+fn sphere_covers_the_centre_not_the_corners_and_shows_both_colour_map_ends() {
+    let Some(s) = setup(40_000) else { return };
+    let cam = camera();
+    let full = [0.0, 0.0, SIZE as f32, SIZE as f32];
+    let img = render(&s, &[view(&cam, full, Selection::All)], &style(&cam));
+    let (a, b) = (SIZE * 2 / 5, SIZE * 3 / 5);
+    let centre = covered(&img, a, b, a, b);
+    assert!(centre > 0.95, "centre covered {centre:.3}");
+    let corner = SIZE / 10;
+    for (x0, y0) in [
+        (0, 0),
+        (SIZE - corner, 0),
+        (0, SIZE - corner),
+        (SIZE - corner, SIZE - corner),
+    ] {
+        let c = covered(&img, x0, x0 + corner, y0, y0 + corner);
+        assert!(c < 0.01, "corner at {x0},{y0} covered {c:.3}");
+    }
+    // Scores below lo / above hi clamp to the table's ends: the bottom and top caps.
+    let (n_lo, y_lo) = matching(&img, ColorMap::Turbo.rgb8(0.0));
+    let (n_hi, y_hi) = matching(&img, ColorMap::Turbo.rgb8(1.0));
+    assert!(n_lo > 100 && n_hi > 100, "endpoint pixels: low {n_lo}, high {n_hi}");
+    assert!(
+        y_hi < y_lo,
+        "high scores (top, z up) at row {y_hi:.0}, low ones at {y_lo:.0}"
+    );
+    // The colour map switches without new points.
+    let mut r = s.renderer;
+    r.set_color_map(&s.ctx.queue, ColorMap::Viridis);
+    let s = Setup { renderer: r, ..s };
+    let img = render(&s, &[view(&cam, full, Selection::All)], &style(&cam));
+    assert!(
+        matching(&img, ColorMap::Viridis.rgb8(1.0)).0 > 100,
+        "viridis top end missing"
+    );
+    assert_eq!(
+        matching(&img, ColorMap::Turbo.rgb8(1.0)).0,
+        0,
+        "turbo colours after the switch"
+    );
+}
+
+#[test]
+fn selections_draw_fewer_points_and_side_by_side_fills_both_halves() {
+    let Some(mut s) = setup(40_000) else { return };
+    let cam = camera();
+    let full = [0.0, 0.0, SIZE as f32, SIZE as f32];
+    let st = Style {
+        point_size: 2.0,
+        ..style(&cam)
+    };
+    let all = covered(&render(&s, &[view(&cam, full, Selection::All)], &st), 0, SIZE, 0, SIZE);
+    let few: Vec<u32> = (0..40_000).step_by(100).collect();
+    s.cloud
+        .set_order(&s.renderer, &s.ctx.device, &s.ctx.queue, OrderSlot::Graph, &few);
+    let sub = covered(
+        &render(&s, &[view(&cam, full, Selection::Order(OrderSlot::Graph, 400))], &st),
+        0,
+        SIZE,
+        0,
+        SIZE,
+    );
+    let stride = covered(
+        &render(&s, &[view(&cam, full, Selection::Stride(100))], &st),
+        0,
+        SIZE,
+        0,
+        SIZE,
+    );
+    assert!(all > 0.06, "all points cover {all:.3}");
+    assert!(
+        sub > 0.002 && sub < all * 0.5,
+        "400 of 40000 cover {sub:.3} vs {all:.3}"
+    );
+    assert!(
+        stride > 0.002 && stride < all * 0.5,
+        "every 100th covers {stride:.3} vs {all:.3}"
+    );
+    // An order prefix longer than the buffer is clamped, not read past its end.
+    let clamped = covered(
+        &render(
+            &s,
+            &[view(&cam, full, Selection::Order(OrderSlot::Graph, 1_000_000))],
+            &st,
+        ),
+        0,
+        SIZE,
+        0,
+        SIZE,
+    );
+    assert!((clamped - sub).abs() < 1e-9, "prefix clamp: {clamped} vs {sub}");
+
+    let h = SIZE as f32;
+    let half = h / 2.0;
+    let views = [
+        view(&cam, [0.0, 0.0, half, h], Selection::All),
+        view(&cam, [half, 0.0, half, h], Selection::Order(OrderSlot::Graph, 400)),
+    ];
+    let img = render(&s, &views, &st);
+    let (q, m) = (SIZE / 4, SIZE / 2);
+    let left = covered(&img, q - 10, q + 10, m - 10, m + 10);
+    let right = covered(&img, m + q - 10, m + q + 10, m - 10, m + 10);
+    let seam = covered(&img, m - 2, m + 2, 0, SIZE);
+    assert!(left > 0.9, "left view centre covered {left:.3}");
+    assert!(
+        right > 0.0 && right < left,
+        "right view (400 points) centre covered {right:.3}"
+    );
+    assert!(seam < 0.05, "the two views overlap at the seam: {seam:.3}");
+}
+
+#[test]
+fn eye_dome_lighting_darkens_without_changing_coverage_and_highlight_fades_others() {
+    let Some(s) = setup(40_000) else { return };
+    let cam = camera();
+    let full = [0.0, 0.0, SIZE as f32, SIZE as f32];
+    let flat = style(&cam);
+    let lit = Style { edl: 1.0, ..flat };
+    let a = render(&s, &[view(&cam, full, Selection::All)], &flat);
+    let b = render(&s, &[view(&cam, full, Selection::All)], &lit);
+    let (ca, cb) = (covered(&a, 0, SIZE, 0, SIZE), covered(&b, 0, SIZE, 0, SIZE));
+    assert!((ca - cb).abs() < 0.01, "coverage {ca:.3} vs {cb:.3} with EDL");
+    let sum = |img: &Image| {
+        img.rgba
+            .chunks(4)
+            .map(|p| p[..3].iter().map(|&v| u64::from(v)).sum::<u64>())
+            .sum::<u64>()
+    };
+    assert!(sum(&b) < sum(&a), "EDL did not darken anything");
+
+    // Highlight: no point has the sample flag, so every point is faded (darker).
+    let hv = ViewDraw {
+        highlight: true,
+        ..view(&cam, full, Selection::All)
+    };
+    let c = render(&s, &[hv], &flat);
+    assert!(
+        sum(&c) * 10 < sum(&a) * 8,
+        "faded frame not darker: {} vs {}",
+        sum(&c),
+        sum(&a)
+    );
+    // Flag half the points: those are drawn in full colour again.
+    let flags: Vec<u32> = (0..40_000u32)
+        .map(|i| if i % 2 == 0 { FLAG_GRAPH } else { 0 })
+        .collect();
+    s.cloud.set_flags(&s.ctx.queue, &flags);
+    let d = render(&s, &[hv], &flat);
+    assert!(sum(&d) > sum(&c), "sampled points not highlighted");
+}
