@@ -37,17 +37,17 @@ impl Default for OrbitCamera {
 const PITCH_LIMIT: f32 = 89.0 * std::f32::consts::PI / 180.0;
 
 impl OrbitCamera {
-    /// A camera that frames the box `lo..hi` from the current direction.
-    pub fn fit(&mut self, lo: Vec3, hi: Vec3) {
+    /// A camera that frames the box `lo..hi` from the current direction in a viewport of
+    /// aspect `w / h`.
+    pub fn fit(&mut self, lo: Vec3, hi: Vec3, aspect: f32) {
         let centre = (lo + hi) * 0.5;
         let radius = ((hi - lo).length() * 0.5).max(1e-6);
         self.target = centre;
         self.scene_radius = radius;
-        // The bounding sphere fits in the narrower of the two fields of view, for any
-        // viewport of aspect w / h >= 0.6.
+        // The bounding sphere fits in the narrower of the two fields of view.
         let tan_y = (self.fov_y * 0.5).tan();
-        let half = (self.fov_y * 0.5).min((0.6 * tan_y).atan());
-        self.distance = radius / half.sin() * 1.05;
+        let half = (self.fov_y * 0.5).min((aspect.max(0.1) * tan_y).atan());
+        self.distance = radius / half.sin();
     }
 
     /// Unit vector from the target to the eye.

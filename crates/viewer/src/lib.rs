@@ -1,7 +1,15 @@
 //! pcresample-viewer's library: the point renderer (egui paint callback and offscreen), the
-//! orbit camera, colour maps, level of detail and the app itself; `main.rs` only parses the
-//! command line and starts eframe.
+//! orbit camera, colour maps, level of detail, background recomputes and the app itself;
+//! `main.rs` only parses the command line and starts eframe.
 
+pub mod app;
+pub mod callback;
 pub mod camera;
+pub mod cli;
 pub mod colormap;
+pub mod compute;
+pub mod lod;
 pub mod render;
+pub mod settings;
+pub mod stats;
+pub mod ui;

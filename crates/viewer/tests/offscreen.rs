@@ -48,7 +48,7 @@ fn camera() -> OrbitCamera {
         pitch: 0.0,
         ..Default::default()
     };
-    cam.fit(Vec3::splat(-1.0), Vec3::splat(1.0));
+    cam.fit(Vec3::splat(-1.0), Vec3::splat(1.0), 1.0);
     cam
 }
 

@@ -1,0 +1,128 @@
+//! The command line: `pcresample-viewer [FILE] [--screenshot OUT.png [--frames N]]
+//! [--size WxH] [--view V] [--color C] [--points N] [--orbit] [--no-lod] [--cpu]`.
+
+use crate::app::Options;
+use crate::compute::Source;
+use crate::render::ColorMode;
+use crate::settings::ViewMode;
+use clap::Parser;
+use std::path::PathBuf;
+
+/// Interactive viewer of pcresample's scores and resampled point clouds.
+#[derive(Debug, Parser)]
+#[command(name = "pcresample-viewer", version)]
+pub struct Args {
+    /// Cloud to open (.ply, .pcd, .las, .laz, .f32); the built-in demo city when absent.
+    pub file: Option<PathBuf>,
+    /// Render, save the last frame to this PNG and exit (prints the average frame time).
+    #[arg(long, value_name = "OUT.png")]
+    pub screenshot: Option<PathBuf>,
+    /// Frames drawn (and timed) before the screenshot, after the data and scores are ready.
+    #[arg(long, default_value_t = 3)]
+    pub frames: u32,
+    /// Window size in pixels.
+    #[arg(long, default_value = "1280x800", value_parser = parse_size)]
+    pub size: [u32; 2],
+    /// View: all, resampled, highlight or side-by-side.
+    #[arg(long, default_value = "highlight", value_parser = parse_view)]
+    pub view: ViewMode,
+    /// Colour: score, sampled or band.
+    #[arg(long, default_value = "score", value_parser = parse_color)]
+    pub color: ColorMode,
+    /// Points of the demo city.
+    #[arg(long, default_value_t = 200_000)]
+    pub points: usize,
+    /// Turn the camera every frame (frame times while moving, level of detail active).
+    #[arg(long)]
+    pub orbit: bool,
+    /// Draw every point even while the camera moves.
+    #[arg(long)]
+    pub no_lod: bool,
+    /// Compute on the CPU path instead of the viewer's GPU device.
+    #[arg(long)]
+    pub cpu: bool,
+}
+
+fn parse_size(s: &str) -> Result<[u32; 2], String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("{s}: expected WxH, e.g. 1280x800"))?;
+    let p = |v: &str| v.trim().parse::<u32>().ok().filter(|&v| (64..=16384).contains(&v));
+    match (p(w), p(h)) {
+        (Some(w), Some(h)) => Ok([w, h]),
+        _ => Err(format!("{s}: width and height must be 64 to 16384 pixels")),
+    }
+}
+
+fn parse_view(s: &str) -> Result<ViewMode, String> {
+    ViewMode::ALL
+        .iter()
+        .find(|(_, n)| *n == s)
+        .map(|&(m, _)| m)
+        .ok_or_else(|| format!("{s}: expected all, resampled, highlight or side-by-side"))
+}
+
+fn parse_color(s: &str) -> Result<ColorMode, String> {
+    match s {
+        "score" => Ok(ColorMode::Score),
+        "sampled" => Ok(ColorMode::Sampled),
+        "band" => Ok(ColorMode::Band),
+        _ => Err(format!("{s}: expected score, sampled or band")),
+    }
+}
+
+impl Args {
+    /// The app's options.
+    pub fn options(&self) -> Options {
+        Options {
+            source: self.file.clone().map_or(Source::Demo(self.points), Source::File),
+            screenshot: self.screenshot.clone(),
+            frames: self.frames,
+            view: self.view,
+            color: self.color,
+            orbit: self.orbit,
+            lod: !self.no_lod,
+            cpu: self.cpu,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_the_documented_flags() {
+        let a = Args::try_parse_from([
+            "v",
+            "scan.ply",
+            "--screenshot",
+            "o.png",
+            "--frames",
+            "9",
+            "--size",
+            "640x480",
+            "--view",
+            "side-by-side",
+            "--color",
+            "sampled",
+            "--orbit",
+            "--no-lod",
+        ])
+        .expect("parses");
+        let o = a.options();
+        assert_eq!(o.source, Source::File("scan.ply".into()));
+        assert_eq!(a.size, [640, 480]);
+        assert_eq!(
+            (o.frames, o.view, o.color, o.orbit, o.lod),
+            (9, ViewMode::SideBySide, ColorMode::Sampled, true, false)
+        );
+        let d = Args::try_parse_from(["v", "--points", "5000"])
+            .expect("parses")
+            .options();
+        assert_eq!(d.source, Source::Demo(5000));
+        assert!(Args::try_parse_from(["v", "--size", "12"]).is_err());
+        assert!(Args::try_parse_from(["v", "--view", "sideways"]).is_err());
+        assert!(Args::try_parse_from(["v", "--color", "rgb"]).is_err());
+    }
+}

@@ -1,0 +1,264 @@
+//! Background work: loading a file (or generating the demo city) and recomputing scores and
+//! samples, each on its own thread so the UI never blocks. Results come back over a channel
+//! tagged with the job number; stale ones are dropped by the app.
+//!
+//! A recompute runs core's pipeline on the engine the viewer opened (the GPU context built
+//! on eframe's own device, or the CPU path): graph, filter scores and the chosen sampler
+//! (or a filter bank), then a uniform sample of the same M (for the side-by-side view) and
+//! the level-of-detail order (a distinct sample of the score distribution with a uniform
+//! floor, whose every prefix is itself a valid sample). Core returns CPU vectors, so the
+//! app uploads scores, flags and orders to the renderer's buffers once per recompute.
+
+use glam::Vec3;
+use pcresample_core::filter::{self, Filter};
+use pcresample_core::generate::{generate, Scene};
+use pcresample_core::pipeline::{resample, resample_bank, Band, ResampleConfig};
+use pcresample_core::sample::{sample_cpu, sample_gpu, Sample, SampleRequest, SamplerKind};
+use pcresample_core::{Engine, GraphConfig, PointCloud};
+use std::path::PathBuf;
+use std::sync::mpsc::Sender;
+use std::time::Instant;
+
+/// Largest level-of-detail order (points drawn while moving never exceed it).
+pub const LOD_MAX: usize = 1_000_000;
+/// Uniform share mixed into the LOD distribution, so flat regions stay visible.
+pub const LOD_FLOOR: f32 = 0.5;
+
+/// Where a cloud comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Source {
+    /// The built-in city block with this many points.
+    Demo(usize),
+    /// A file (any format core reads).
+    File(PathBuf),
+}
+
+/// A loaded cloud.
+pub struct LoadedCloud {
+    /// A short name for the title.
+    pub name: String,
+    /// The input's own coordinates (what an export writes).
+    pub world: Vec<[f64; 3]>,
+    /// Recentred f32 coordinates (what is drawn and computed on).
+    pub cloud: std::sync::Arc<PointCloud>,
+    /// Bounding box of the recentred coordinates.
+    pub bounds: (Vec3, Vec3),
+    /// Seconds spent reading.
+    pub seconds: f64,
+}
+
+/// How the sample is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SampleMode {
+    /// One filter and a sampler.
+    Single(SamplerKind),
+    /// A filter bank: the filter with `share` of M, the low-pass filter with the rest.
+    Bank {
+        /// Share of the main filter, 0 to 1.
+        share: f32,
+    },
+}
+
+/// Everything a recompute needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Params {
+    /// The graph.
+    pub graph: GraphConfig,
+    /// The filter.
+    pub filter: Filter,
+    /// Sampler or bank.
+    pub mode: SampleMode,
+    /// M / N.
+    pub ratio: f32,
+    /// Seed of every random number.
+    pub seed: u64,
+    /// Uniform floor of the sampler.
+    pub floor: f32,
+}
+
+/// What a recompute produces.
+pub struct Computed {
+    /// Every point's score.
+    pub scores: Vec<f32>,
+    /// The graph-based sample.
+    pub sample: Sample,
+    /// Band of each sample point (filter bank only).
+    pub bands: Option<Vec<u8>>,
+    /// A uniform sample of the same size.
+    pub uniform: Vec<u32>,
+    /// Level-of-detail order: a progressive distinct sample.
+    pub lod: Vec<u32>,
+    /// Named stage times in seconds.
+    pub stages: Vec<(&'static str, f64)>,
+    /// The graph's sigma.
+    pub sigma: f32,
+}
+
+/// A message from a worker.
+pub enum Message {
+    /// A stage started (job, stage name).
+    Stage(u64, &'static str),
+    /// A load finished.
+    Loaded(u64, Result<LoadedCloud, String>),
+    /// A recompute finished.
+    Computed(u64, Result<Computed, String>),
+}
+
+/// Reads or generates a cloud.
+pub fn load(source: &Source) -> Result<LoadedCloud, String> {
+    let t = Instant::now();
+    let (name, world) = match source {
+        Source::Demo(n) => (format!("demo city ({n} points)"), generate(Scene::City, *n, 1)),
+        Source::File(path) => {
+            let pts = pcresample_core::io::read_points(path).map_err(|e| e.to_string())?;
+            let name = path
+                .file_name()
+                .map_or_else(|| path.display().to_string(), |f| f.to_string_lossy().into_owned());
+            (name, pts)
+        }
+    };
+    if world.is_empty() {
+        return Err(format!("{name}: no points"));
+    }
+    if u32::try_from(world.len()).is_err() {
+        return Err(format!(
+            "{name}: {} points, the viewer draws at most 2^32 - 1",
+            world.len()
+        ));
+    }
+    let cloud = PointCloud::from_f64(&world).map_err(|e| format!("{name}: {e}"))?;
+    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+    for p in cloud.positions() {
+        lo = lo.min(Vec3::from(*p));
+        hi = hi.max(Vec3::from(*p));
+    }
+    Ok(LoadedCloud {
+        name,
+        world,
+        cloud: std::sync::Arc::new(cloud),
+        bounds: (lo, hi),
+        seconds: t.elapsed().as_secs_f64(),
+    })
+}
+
+/// M for a ratio of N points (at least 1, at most N).
+pub fn sample_size(n: usize, ratio: f32) -> usize {
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "a count below N")]
+    let m = (n as f64 * f64::from(ratio)).round() as usize;
+    m.clamp(1, n.max(1))
+}
+
+fn draw(engine: &Engine, pi: &[f32], req: &SampleRequest) -> Result<Sample, String> {
+    match engine {
+        Engine::Gpu(ctx) => sample_gpu(ctx, pi, req),
+        Engine::Cpu(_) => sample_cpu(pi, req),
+    }
+    .map_err(|e| e.to_string())
+}
+
+/// Runs one recompute, reporting each stage as it starts.
+pub fn compute(
+    engine: &Engine,
+    cloud: &PointCloud,
+    p: &Params,
+    job: u64,
+    tx: &Sender<Message>,
+) -> Result<Computed, String> {
+    let n = cloud.len();
+    let m = sample_size(n, p.ratio);
+    let stage = |s| {
+        let _ = tx.send(Message::Stage(job, s));
+    };
+    let mut stages = Vec::new();
+    stage("graph, filter and sample");
+    let kind = match p.mode {
+        SampleMode::Single(k) => k,
+        SampleMode::Bank { .. } => SamplerKind::Distinct,
+    };
+    let mut request = SampleRequest::new(kind, m, p.seed);
+    request.uniform_floor = p.floor;
+    let config = ResampleConfig {
+        graph: p.graph,
+        filter: p.filter,
+        request,
+    };
+    let r = resample(engine, cloud, &config).map_err(|e| e.to_string())?;
+    stages.push(("graph", r.seconds.graph));
+    stages.push(("filter", r.seconds.filter));
+    stages.push(("sample", r.seconds.sample));
+    let (sample, bands) = match p.mode {
+        SampleMode::Single(_) => (r.sample, None),
+        SampleMode::Bank { share } => {
+            stage("filter bank");
+            let t = Instant::now();
+            let share = share.clamp(0.0, 1.0);
+            let bands = [
+                Band {
+                    filter: p.filter,
+                    share,
+                },
+                Band {
+                    filter: Filter::LowPass,
+                    share: 1.0 - share,
+                },
+            ];
+            let b = resample_bank(engine, cloud, &p.graph, &bands, m, p.seed).map_err(|e| e.to_string())?;
+            stages.push(("filter bank", t.elapsed().as_secs_f64()));
+            let count = b.indices.len();
+            let sample = Sample {
+                indices: b.indices,
+                multiplicity: vec![1; count],
+                probability: vec![0.0; count],
+                weight: vec![1.0; count],
+                draws: count,
+            };
+            (sample, Some(b.band))
+        }
+    };
+    stage("uniform sample");
+    let t = Instant::now();
+    let flat = vec![1.0f32; n];
+    let uniform = draw(
+        engine,
+        &flat,
+        &SampleRequest::new(SamplerKind::Uniform, m, p.seed ^ 0x5eed),
+    )?
+    .indices;
+    stages.push(("uniform sample", t.elapsed().as_secs_f64()));
+    stage("level-of-detail order");
+    let t = Instant::now();
+    let pi = filter::distribution(&r.scores);
+    let mut lod_req = SampleRequest::new(SamplerKind::Distinct, n.min(LOD_MAX), p.seed ^ 0x10d);
+    lod_req.uniform_floor = LOD_FLOOR;
+    let lod = draw(engine, &pi, &lod_req)?.indices;
+    stages.push(("LOD order", t.elapsed().as_secs_f64()));
+    Ok(Computed {
+        scores: r.scores,
+        sample,
+        bands,
+        uniform,
+        lod,
+        stages,
+        sigma: r.sigma,
+    })
+}
+
+/// Spawns a load on its own thread.
+pub fn spawn_load(source: Source, job: u64, tx: Sender<Message>) {
+    std::thread::spawn(move || {
+        let _ = tx.send(Message::Stage(job, "loading"));
+        let r = load(&source);
+        let _ = tx.send(Message::Loaded(job, r));
+    });
+}
+
+/// Spawns a recompute on its own thread.
+pub fn spawn_compute(engine: Engine, cloud: std::sync::Arc<PointCloud>, params: Params, job: u64, tx: Sender<Message>) {
+    std::thread::spawn(move || {
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            compute(&engine, &cloud, &params, job, &tx)
+        }))
+        .unwrap_or_else(|_| Err("the recompute failed unexpectedly (see the log)".to_owned()));
+        let _ = tx.send(Message::Computed(job, r));
+    });
+}

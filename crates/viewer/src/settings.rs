@@ -1,0 +1,137 @@
+//! The user's choices (view, colours, pipeline parameters) as plain data, with the names the
+//! command line and the panels use.
+
+use crate::compute::{Params, SampleMode};
+use pcresample_core::filter::Filter;
+use pcresample_core::sample::SamplerKind;
+use pcresample_core::{GraphConfig, GraphKind, Sigma};
+
+/// Which points the view shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ViewMode {
+    /// Every point.
+    All,
+    /// Only the graph-based sample.
+    Resampled,
+    /// The sample highlighted over the faded rest.
+    #[default]
+    Highlight,
+    /// Uniform (left) against graph-based (right) at the same M.
+    SideBySide,
+}
+
+impl ViewMode {
+    /// Every mode with its name.
+    pub const ALL: [(ViewMode, &'static str); 4] = [
+        (ViewMode::All, "all"),
+        (ViewMode::Resampled, "resampled"),
+        (ViewMode::Highlight, "highlight"),
+        (ViewMode::SideBySide, "side-by-side"),
+    ];
+}
+
+/// Filters offered in the panel.
+pub const FILTERS: [(&str, Filter); 5] = [
+    ("high-pass (|.|²)", Filter::HighPass { power: 2 }),
+    ("high-pass (|.|)", Filter::HighPass { power: 1 }),
+    ("pairwise", Filter::Pairwise),
+    ("low-pass", Filter::LowPass),
+    ("reference (Laplacian)", Filter::Reference),
+];
+
+/// Samplers offered in the panel (`None`: the high/low-pass filter bank).
+pub const SAMPLERS: [(&str, Option<SamplerKind>); 6] = [
+    ("distinct", Some(SamplerKind::Distinct)),
+    ("iid", Some(SamplerKind::Iid)),
+    ("systematic", Some(SamplerKind::Systematic)),
+    ("top", Some(SamplerKind::Top)),
+    ("uniform", Some(SamplerKind::Uniform)),
+    ("filter bank", None),
+];
+
+/// The pipeline's parameters as the panel edits them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PipelineUi {
+    /// kNN (else radius).
+    pub knn: bool,
+    /// k.
+    pub k: u32,
+    /// Radius τ.
+    pub radius: f32,
+    /// Radius graph's neighbour cap.
+    pub radius_cap: u32,
+    /// Auto sigma (else `sigma`).
+    pub sigma_auto: bool,
+    /// Fixed sigma.
+    pub sigma: f32,
+    /// Index into [`FILTERS`].
+    pub filter: usize,
+    /// Index into [`SAMPLERS`].
+    pub sampler: usize,
+    /// M / N.
+    pub ratio: f32,
+    /// Seed.
+    pub seed: u64,
+    /// Uniform floor.
+    pub floor: f32,
+    /// The bank's share of the main filter.
+    pub bank_share: f32,
+}
+
+impl Default for PipelineUi {
+    fn default() -> Self {
+        Self {
+            knn: true,
+            k: 10,
+            radius: 1.0,
+            radius_cap: 32,
+            sigma_auto: true,
+            sigma: 1.0,
+            filter: 0,
+            sampler: 0,
+            ratio: 0.05,
+            seed: 1,
+            floor: 0.0,
+            bank_share: 0.7,
+        }
+    }
+}
+
+impl PipelineUi {
+    /// The recompute's parameters.
+    pub fn params(&self) -> Params {
+        let kind = if self.knn {
+            GraphKind::knn(self.k)
+        } else {
+            GraphKind::Radius {
+                radius: self.radius,
+                max: Some(self.radius_cap),
+            }
+        };
+        let sigma = if self.sigma_auto {
+            Sigma::Auto
+        } else {
+            Sigma::Fixed(self.sigma)
+        };
+        let mode = match SAMPLERS[self.sampler.min(SAMPLERS.len() - 1)].1 {
+            Some(k) => SampleMode::Single(k),
+            None => SampleMode::Bank { share: self.bank_share },
+        };
+        Params {
+            graph: GraphConfig { kind, sigma },
+            filter: FILTERS[self.filter.min(FILTERS.len() - 1)].1,
+            mode,
+            ratio: self.ratio,
+            seed: self.seed,
+            floor: self.floor,
+        }
+    }
+
+    /// True when every prefix of the sample is itself a sample (distinct, uniform, bank).
+    pub fn progressive(&self) -> bool {
+        matches!(
+            SAMPLERS[self.sampler.min(SAMPLERS.len() - 1)].1,
+            Some(SamplerKind::Distinct | SamplerKind::Uniform) | None
+        )
+    }
+}
