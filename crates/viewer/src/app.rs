@@ -38,6 +38,10 @@ pub struct Options {
     pub lod: bool,
     /// Compute on the CPU path instead of the viewer's GPU device.
     pub cpu: bool,
+    /// Eye-dome lighting strength (0: off).
+    pub edl: f32,
+    /// Sprite diameter in pixels.
+    pub point_size: f32,
 }
 
 /// A running background job.

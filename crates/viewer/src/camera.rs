@@ -121,7 +121,7 @@ mod tests {
                     yaw,
                     ..Default::default()
                 };
-                cam.fit(lo, hi);
+                cam.fit(lo, hi, aspect);
                 let m = cam.view_proj(aspect);
                 for i in 0..8 {
                     let p = Vec3::new(

@@ -41,6 +41,12 @@ pub struct Args {
     /// Compute on the CPU path instead of the viewer's GPU device.
     #[arg(long)]
     pub cpu: bool,
+    /// Eye-dome lighting strength (0: off).
+    #[arg(long, default_value_t = 1.0)]
+    pub edl: f32,
+    /// Sprite diameter in pixels.
+    #[arg(long, default_value_t = 2.0)]
+    pub point_size: f32,
 }
 
 fn parse_size(s: &str) -> Result<[u32; 2], String> {
@@ -83,6 +89,8 @@ impl Args {
             orbit: self.orbit,
             lod: !self.no_lod,
             cpu: self.cpu,
+            edl: self.edl.max(0.0),
+            point_size: self.point_size.clamp(1.0, 16.0),
         }
     }
 }

@@ -47,6 +47,7 @@ impl ColorMap {
         (0..LUT_SIZE)
             .map(|i| {
                 let t = i as f32 / (LUT_SIZE - 1) as f32 * segments;
+                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "0..=segments")]
                 let k = (t.floor() as usize).min(keys.len() - 2);
                 let f = t - k as f32;
                 let (a, b) = (rgb(keys[k]), rgb(keys[k + 1]));

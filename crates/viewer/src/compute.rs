@@ -20,7 +20,7 @@ use std::sync::mpsc::Sender;
 use std::time::Instant;
 
 /// Largest level-of-detail order (points drawn while moving never exceed it).
-pub const LOD_MAX: usize = 1_000_000;
+pub const LOD_MAX: u32 = 1_000_000;
 /// Uniform share mixed into the LOD distribution, so flat regions stay visible.
 pub const LOD_FLOOR: f32 = 0.5;
 
@@ -228,7 +228,7 @@ pub fn compute(
     stage("level-of-detail order");
     let t = Instant::now();
     let pi = filter::distribution(&r.scores);
-    let mut lod_req = SampleRequest::new(SamplerKind::Distinct, n.min(LOD_MAX), p.seed ^ 0x10d);
+    let mut lod_req = SampleRequest::new(SamplerKind::Distinct, n.min(LOD_MAX as usize), p.seed ^ 0x10d);
     lod_req.uniform_floor = LOD_FLOOR;
     let lod = draw(engine, &pi, &lod_req)?.indices;
     stages.push(("LOD order", t.elapsed().as_secs_f64()));

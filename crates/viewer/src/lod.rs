@@ -58,7 +58,7 @@ impl Lod {
 
     /// Adapts the budget after a frame drawn while moving that took `frame_ms`.
     pub fn update(&mut self, moving: bool, frame_ms: f32, n: u32) {
-        if !(self.enabled && self.adaptive && moving) || !frame_ms.is_finite() || frame_ms <= 0.0 {
+        if !(self.enabled && self.adaptive && moving && frame_ms.is_finite() && frame_ms > 0.0) {
             return;
         }
         let ratio = self.target_ms / frame_ms;

@@ -256,12 +256,9 @@ fn view_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
     });
     if app.lod.enabled {
         ui.add(
-            egui::Slider::new(
-                &mut app.lod.budget,
-                crate::lod::MIN_BUDGET..=crate::compute::LOD_MAX as u32,
-            )
-            .logarithmic(true)
-            .text("moving budget"),
+            egui::Slider::new(&mut app.lod.budget, crate::lod::MIN_BUDGET..=crate::compute::LOD_MAX)
+                .logarithmic(true)
+                .text("moving budget"),
         );
     }
     if ui.button("Fit to view (F)").clicked() {

@@ -6,7 +6,7 @@
 
 use glam::Vec3;
 use pcresample_core::generate::{generate, Scene};
-use pcresample_core::GpuContext;
+use pcresample_core::{GpuContext, PointCloud};
 use pcresample_viewer::camera::OrbitCamera;
 use pcresample_viewer::colormap::ColorMap;
 use pcresample_viewer::render::offscreen::{render_image, Image};
@@ -34,10 +34,8 @@ const BG: [f32; 3] = [0.0, 0.0, 0.0];
 
 /// The unit sphere, scored by height: score = (z + 1) / 2.
 fn sphere(n: usize) -> (Vec<[f32; 3]>, Vec<f32>) {
-    let pts: Vec<[f32; 3]> = generate(Scene::Sphere, n, 3)
-        .iter()
-        .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
-        .collect();
+    let cloud = PointCloud::from_f64(&generate(Scene::Sphere, n, 3)).expect("finite");
+    let pts = cloud.positions().to_vec();
     let scores = pts.iter().map(|p| (p[2] + 1.0) * 0.5).collect();
     (pts, scores)
 }
@@ -234,14 +232,16 @@ fn selections_draw_fewer_points_and_side_by_side_fills_both_halves() {
 
     let h = SIZE as f32;
     let half = h / 2.0;
+    let mut narrow = cam;
+    narrow.fit(Vec3::splat(-1.0), Vec3::splat(1.0), 0.5);
     let views = [
-        view(&cam, [0.0, 0.0, half, h], Selection::All),
-        view(&cam, [half, 0.0, half, h], Selection::Order(OrderSlot::Graph, 400)),
+        view(&narrow, [0.0, 0.0, half, h], Selection::All),
+        view(&narrow, [half, 0.0, half, h], Selection::Order(OrderSlot::Graph, 400)),
     ];
     let img = render(&s, &views, &st);
     let (q, m) = (SIZE / 4, SIZE / 2);
-    let left = covered(&img, q - 10, q + 10, m - 10, m + 10);
-    let right = covered(&img, m + q - 10, m + q + 10, m - 10, m + 10);
+    let left = covered(&img, q - 5, q + 5, m - 5, m + 5);
+    let right = covered(&img, m + q - 5, m + q + 5, m - 5, m + 5);
     let seam = covered(&img, m - 2, m + 2, 0, SIZE);
     assert!(left > 0.9, "left view centre covered {left:.3}");
     assert!(

@@ -418,6 +418,13 @@ impl PointRenderer {
                 continue;
             }
             pass.set_viewport(x0, y0, w, h, 0.0, 1.0);
+            // Sprites straddling the view's edge stay inside it (side by side).
+            #[allow(
+                clippy::cast_possible_truncation,
+                clippy::cast_sign_loss,
+                reason = "clamped to the target"
+            )]
+            pass.set_scissor_rect(x0 as u32, y0 as u32, (w as u32).max(1), (h as u32).max(1));
             #[allow(clippy::cast_possible_truncation, reason = "two views")]
             pass.set_bind_group(0, &self.view_group, &[(k as u64 * VIEW_STRIDE) as u32]);
             let (slot, count) = match v.selection {
@@ -426,8 +433,10 @@ impl PointRenderer {
                 Selection::Stride(s) => (OrderSlot::Graph, cloud.len.div_ceil(s.max(1))),
             };
             pass.set_bind_group(2, cloud.order_group(slot), &[]);
-            if count > 0 {
-                pass.draw(0..6, 0..count);
+            // 3 vertices per sprite, within u32 for any cloud below 2^32 / 3 points.
+            let vertices = count.saturating_mul(3);
+            if vertices > 0 {
+                pass.draw(0..vertices, 0..1);
             }
         }
     }

@@ -1,7 +1,9 @@
-// Point sprites: one instance per drawn point, six vertices (two triangles) each, sized in
-// pixels in screen space, depth-tested. The point an instance draws is the instance index
-// itself (select 0), order[instance] (select 1: a sample's indices or a progressive LOD
-// prefix), or instance * stride (select 2). Colour from the score through the colour-map
+// Point sprites by vertex pulling: sprite k is vertices 3k..3k+2 of one non-instanced draw
+// (lavapipe pays a fixed cost per instance, about a microsecond, so true instancing of
+// 3-vertex sprites is several times slower there), one triangle each enclosing the sprite's
+// square (the rest discarded: half the triangle setups of a quad), sized in pixels in
+// screen space, depth-tested. The point sprite k draws is k itself (select 0), order[k]
+// (select 1: a sample's indices or a progressive LOD prefix), or k * stride (select 2). Colour from the score through the colour-map
 // table, the point's packed RGB, its sampled flag or its filter-bank band.
 // Mirror: render/uniforms.rs `ViewUniform` (112 bytes).
 
@@ -46,7 +48,9 @@ fn band_color(b: u32) -> vec3<f32> {
 }
 
 @vertex
-fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> VsOut {
+fn vs_main(@builtin(vertex_index) v: u32) -> VsOut {
+    let ii = v / 3u;
+    let vi = v - 3u * ii;
     var p = ii;
     if view.select == 1u {
         p = order[ii];
@@ -54,10 +58,7 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
         p = ii * view.stride;
     }
     let pos = vec3<f32>(positions[3u * p], positions[3u * p + 1u], positions[3u * p + 2u]);
-    var corners = array<vec2<f32>, 6>(
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(-1.0, 1.0),
-        vec2<f32>(-1.0, 1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
-    );
+    var corners = array<vec2<f32>, 3>(vec2<f32>(-1.0, -1.0), vec2<f32>(3.0, -1.0), vec2<f32>(-1.0, 3.0));
     let corner = corners[vi];
     let f = flags[p];
     let in_sample = (f & view.sample_bit) != 0u;
@@ -100,6 +101,9 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
 @fragment
 fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     var c = in.color;
+    if max(in.corner.x, in.corner.y) > 1.0 {
+        discard;
+    }
     if view.round == 1u {
         let r2 = dot(in.corner, in.corner);
         if r2 > 1.0 {
