@@ -27,16 +27,56 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "== cargo test (GPU tests on the first adapter found; lavapipe here)"
 log="$(mktemp)"
 cargo test --workspace --locked 2>&1 | tee "$log"
-echo "== viewer under Xvfb"
-shot="$(mktemp -d)/viewer.png"
-xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 cargo run -q --locked -p pcresample-viewer -- --screenshot "$shot" --frames 3
-python3 - "$shot" <<'PY'
+echo "== viewer under Xvfb (demo city, then a real scan)"
+# Each run loads, recomputes scores and samples on lavapipe, draws N frames, saves the last
+# and prints the average frame time; the check below decodes the PNG and requires a real
+# picture: the expected size, many colours, and the point view not a single colour.
+shots="$(mktemp -d)"
+cargo build -q --locked -p pcresample-viewer
+viewer=target/debug/pcresample-viewer
+xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" --screenshot "$shots/demo.png" --frames 3 --points 100000
+xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" ../shared/data/bun_zipper.ply \
+  --screenshot "$shots/bunny.png" --frames 3 --view all --color score --point-size 3
+# Side by side (uniform vs graph-based at the same M) on a small demo: it must run too.
+xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" --screenshot "$shots/side.png" --frames 2 \
+  --points 20000 --view side-by-side --color sampled
+python3 - "$shots/demo.png" "$shots/bunny.png" <<'PY'
 import sys, zlib, struct
-data = open(sys.argv[1], "rb").read()
-assert data[:8] == b"\x89PNG\r\n\x1a\n", "not a PNG"
-w, h = struct.unpack(">II", data[16:24])
-assert (w, h) == (1280, 800), f"unexpected size {w}x{h}"
-print(f"viewer screenshot {w}x{h}, {len(data)} bytes: ok")
+def decode(path):
+    data = open(path, "rb").read()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path}: not a PNG"
+    w, h, depth, ctype = struct.unpack(">IIBB", data[16:26])
+    assert (depth, ctype) == (8, 2), f"{path}: expected 8-bit RGB"
+    at, idat = 8, b""
+    while at < len(data):
+        n, kind = struct.unpack(">I4s", data[at:at + 8])
+        if kind == b"IDAT":
+            idat += data[at + 8:at + 8 + n]
+        at += 12 + n
+    raw, stride, prev, rows = zlib.decompress(idat), w * 3, bytearray(w * 3), []
+    for y in range(h):
+        f, line = raw[y * (stride + 1)], bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
+        for i in range(stride):
+            a = line[i - 3] if i >= 3 else 0
+            b, c = prev[i], (prev[i - 3] if i >= 3 else 0)
+            if f == 1: line[i] = (line[i] + a) & 255
+            elif f == 2: line[i] = (line[i] + b) & 255
+            elif f == 3: line[i] = (line[i] + (a + b) // 2) & 255
+            elif f == 4:
+                p = a + b - c; pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                line[i] = (line[i] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
+        rows.append(bytes(line)); prev = line
+    return w, h, rows
+for path in sys.argv[1:]:
+    w, h, rows = decode(path)
+    assert (w, h) == (1280, 800), f"{path}: unexpected size {w}x{h}"
+    # The point view: right of the 300-pixel side panel.
+    view = [r[x * 3:x * 3 + 3] for r in rows[::4] for x in range(320, w, 4)]
+    bg = max(set(view), key=view.count)
+    covered = sum(p != bg for p in view) / len(view)
+    colours = len(set(view))
+    assert covered > 0.02 and colours > 50, f"{path}: trivial point view ({covered:.1%} off the background, {colours} colours)"
+    print(f"{path}: {w}x{h}, point view {covered:.1%} covered, {colours} colours: ok")
 PY
 echo "== demo (the README's run command)"
 cargo run -q --locked -- demo --points 50000
