@@ -42,6 +42,8 @@ pub struct Options {
     pub edl: f32,
     /// Sprite diameter in pixels.
     pub point_size: f32,
+    /// The cloud's up axis is +y (else +z).
+    pub y_up: bool,
 }
 
 /// A running background job.
@@ -99,6 +101,7 @@ pub struct ViewerApp {
     pending_shot: Option<PathBuf>,
     inbox: Arc<std::sync::Mutex<Vec<String>>>,
     aspect: f32,
+    pub(crate) y_up: bool,
 }
 
 impl ViewerApp {
@@ -152,6 +155,8 @@ impl ViewerApp {
         };
         let style = Style {
             color_mode: opts.color,
+            edl: opts.edl,
+            point_size: opts.point_size,
             ..Style::default()
         };
         let script = opts.screenshot.clone().map(|path| Script {
@@ -202,6 +207,7 @@ impl ViewerApp {
             pending_shot: None,
             inbox: Arc::default(),
             aspect: 1.3,
+            y_up: opts.y_up,
         };
         app.open(opts.source);
         app
@@ -271,7 +277,8 @@ impl ViewerApp {
                             Self::with_gpu(frame, |device, _, state| {
                                 state.cloud = Some(CloudBuffers::new(&state.renderer, device, positions, None));
                             });
-                            self.camera.fit(scene.bounds.0, scene.bounds.1, self.aspect);
+                            let (lo, hi) = self.model_bounds(scene.bounds);
+                            self.camera.fit(lo, hi, self.aspect);
                             self.computed = None;
                             self.histogram.clear();
                             self.threshold = None;
@@ -484,7 +491,7 @@ impl ViewerApp {
             .sample(moving, OrderSlot::Graph, m, self.pipeline.progressive());
         let view = |rect: [f32; 4], selection, highlight, sample_bit| ViewDraw {
             rect,
-            view_proj: self.camera.view_proj(rect[2] / rect[3].max(1.0)),
+            view_proj: self.camera.view_proj(rect[2] / rect[3].max(1.0)) * self.model(),
             selection,
             highlight,
             sample_bit,
@@ -511,8 +518,34 @@ impl ViewerApp {
     /// Frames the whole cloud.
     pub(crate) fn fit(&mut self) {
         if let Some(s) = &self.scene {
-            self.camera.fit(s.bounds.0, s.bounds.1, self.aspect);
+            let (lo, hi) = self.model_bounds(s.bounds);
+            self.camera.fit(lo, hi, self.aspect);
         }
+    }
+
+    /// Display rotation: y-up clouds (most meshes' scans) turned so +y points up the screen.
+    pub(crate) fn model(&self) -> glam::Mat4 {
+        if self.y_up {
+            glam::Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2)
+        } else {
+            glam::Mat4::IDENTITY
+        }
+    }
+
+    fn model_bounds(&self, (lo, hi): (glam::Vec3, glam::Vec3)) -> (glam::Vec3, glam::Vec3) {
+        let m = self.model();
+        let (mut a, mut b) = (glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN));
+        for i in 0..8 {
+            let c = glam::Vec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            );
+            let p = m.transform_point3(c);
+            a = a.min(p);
+            b = b.max(p);
+        }
+        (a, b)
     }
 
     fn keys(&mut self, ctx: &egui::Context) {
@@ -522,6 +555,10 @@ impl ViewerApp {
         use egui::Key;
         let pressed = |k| ctx.input(|i| i.key_pressed(k));
         if pressed(Key::F) {
+            self.fit();
+        }
+        if pressed(Key::Y) {
+            self.y_up = !self.y_up;
             self.fit();
         }
         for (k, (mode, _)) in [Key::Num1, Key::Num2, Key::Num3, Key::Num4]

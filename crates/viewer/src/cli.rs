@@ -1,5 +1,6 @@
 //! The command line: `pcresample-viewer [FILE] [--screenshot OUT.png [--frames N]]
-//! [--size WxH] [--view V] [--color C] [--points N] [--orbit] [--no-lod] [--cpu]`.
+//! [--size WxH] [--view V] [--color C] [--points N] [--orbit] [--no-lod] [--cpu] [--edl S]
+//! [--point-size P] [--up y|z]`.
 
 use crate::app::Options;
 use crate::compute::Source;
@@ -47,6 +48,9 @@ pub struct Args {
     /// Sprite diameter in pixels.
     #[arg(long, default_value_t = 2.0)]
     pub point_size: f32,
+    /// The cloud's up axis: z (LiDAR, the demo) or y (most scanned meshes, e.g. the bunny).
+    #[arg(long, default_value = "z", value_parser = ["y", "z"])]
+    pub up: String,
 }
 
 fn parse_size(s: &str) -> Result<[u32; 2], String> {
@@ -91,6 +95,7 @@ impl Args {
             cpu: self.cpu,
             edl: self.edl.max(0.0),
             point_size: self.point_size.clamp(1.0, 16.0),
+            y_up: self.up == "y",
         }
     }
 }
@@ -121,6 +126,7 @@ mod tests {
         let o = a.options();
         assert_eq!(o.source, Source::File("scan.ply".into()));
         assert_eq!(a.size, [640, 480]);
+        assert!(o.y_up);
         assert_eq!(
             (o.frames, o.view, o.color, o.orbit, o.lod),
             (9, ViewMode::SideBySide, ColorMode::Sampled, true, false)

@@ -11,11 +11,12 @@ use anyhow::Context as _;
 use std::path::Path;
 
 /// The keyboard and mouse shortcuts, as the help window lists them.
-pub const SHORTCUTS: [(&str, &str); 14] = [
+pub const SHORTCUTS: [(&str, &str); 15] = [
     ("drag", "orbit"),
     ("shift + drag, right or middle drag", "pan"),
     ("scroll", "zoom"),
     ("double-click, F", "fit to view"),
+    ("Y", "up axis: z / y"),
     ("arrow keys", "orbit"),
     ("1 2 3 4", "view: all, resampled, highlight, side by side"),
     ("C", "cycle colour: score, sampled, band"),
@@ -261,9 +262,14 @@ fn view_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
                 .text("moving budget"),
         );
     }
-    if ui.button("Fit to view (F)").clicked() {
-        app.fit();
-    }
+    ui.horizontal(|ui| {
+        if ui.button("Fit to view (F)").clicked() {
+            app.fit();
+        }
+        if ui.checkbox(&mut app.y_up, "y up (Y)").changed() {
+            app.fit();
+        }
+    });
 }
 
 fn histogram(app: &ViewerApp, ui: &mut egui::Ui) {
