@@ -639,6 +639,10 @@ impl ViewerApp {
         let (ms, drawn, lod_on, moving) = (self.frame_ms, self.drawn, self.lod.enabled, self.moving());
         let n = self.scene.as_ref().map_or(0, |s| s.cloud.len());
         let errors = self.errors.join("; ");
+        let stages = self.computed.as_ref().map(|c| {
+            let v: Vec<String> = c.stages.iter().map(|(n, s)| format!("{n} {s:.3} s")).collect();
+            v.join(", ")
+        });
         let Some(s) = self.script.as_mut() else { return };
         if s.done.load(Ordering::SeqCst) {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
@@ -669,6 +673,9 @@ impl ViewerApp {
                     if lod_on { "on" } else { "off" },
                     if moving { "moving" } else { "still" },
                 );
+            }
+            if let Some(stages) = stages {
+                println!("recompute: {stages}");
             }
             let (path, done) = (s.path.clone(), s.done.clone());
             let code = s.exit_code.clone();
