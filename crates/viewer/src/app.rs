@@ -209,6 +209,16 @@ impl ViewerApp {
             aspect: 1.3,
             y_up: opts.y_up,
         };
+        if let Some(rs) = cc.wgpu_render_state.as_ref() {
+            // GPU errors (out of memory, validation) go to the panel instead of aborting.
+            let inbox = app.inbox.clone();
+            rs.device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+                log::error!("GPU error: {e}");
+                if let Ok(mut v) = inbox.lock() {
+                    v.push(format!("GPU error: {e}"));
+                }
+            }));
+        }
         app.open(opts.source);
         app
     }
@@ -272,6 +282,14 @@ impl ViewerApp {
                 Message::Loaded(id, r) if self.loading.as_ref().is_some_and(|j| j.id == id) => {
                     self.loading = None;
                     match r {
+                        Ok(scene) if !self.fits_gpu(scene.cloud.len(), frame) => {
+                            self.errors.push(format!(
+                                "{}: {} points need {} MiB of positions, more than this GPU's largest storage binding",
+                                scene.name,
+                                scene.cloud.len(),
+                                scene.cloud.len() * 12 >> 20
+                            ));
+                        }
                         Ok(scene) => {
                             let positions = scene.cloud.positions();
                             Self::with_gpu(frame, |device, _, state| {
@@ -307,6 +325,14 @@ impl ViewerApp {
         {
             self.start_compute();
         }
+    }
+
+    /// True when `n` points' positions fit one storage binding of the render device.
+    fn fits_gpu(&self, n: usize, frame: &eframe::Frame) -> bool {
+        frame.wgpu_render_state().is_none_or(|rs| {
+            let l = rs.device.limits();
+            (n as u64) * 12 <= l.max_storage_buffer_binding_size.min(l.max_buffer_size)
+        })
     }
 
     /// Uploads a recompute's scores, flags and orders (once per recompute).
