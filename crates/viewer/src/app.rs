@@ -287,7 +287,7 @@ impl ViewerApp {
                                 "{}: {} points need {} MiB of positions, more than this GPU's largest storage binding",
                                 scene.name,
                                 scene.cloud.len(),
-                                scene.cloud.len() * 12 >> 20
+                                (scene.cloud.len() * 12) >> 20
                             ));
                         }
                         Ok(scene) => {
