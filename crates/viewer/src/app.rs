@@ -369,7 +369,15 @@ impl ViewerApp {
             return;
         };
         let path = PathBuf::from(self.export_path.trim());
-        match pcresample_core::io::ply::write_sample(&path, &scene.world, &c.sample, &c.scores) {
+        use pcresample_core::io::{ply_write, Format, Table};
+        let table = Table {
+            xyz: scene.world.clone(),
+            columns: Vec::new(),
+            format: Format::Ply,
+            skipped: 0,
+        };
+        let extra = ply_write::sample_columns(&c.sample, &c.scores);
+        match ply_write::write(&path, &table, &c.sample.indices, &extra) {
             Ok(()) => log::info!("wrote {} points to {}", c.sample.indices.len(), path.display()),
             Err(e) => self.errors.push(format!("export: {e}")),
         }
