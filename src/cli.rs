@@ -11,11 +11,16 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 const EXAMPLES: &str = "Examples:
-  pcresample demo                              graph of the built-in city scene
-  pcresample demo --device cpu --json          the same on the CPU, as JSON
-  pcresample bench --stage graph               GPU vs CPU graph timings, 1M and 4M points
-  pcresample bench ../shared/data/zurich.laz   the same on a real scan
-  pcresample generate city --points 1000000 -o city.f32
+  pcresample demo                                                the main job on a built-in city block
+  pcresample resample scan.laz -o kept.laz --ratio 0.05          5% by high-pass, LAZ records kept
+  pcresample resample scan.ply -o kept.ply --attributes rgb:0.5  colour contrasts count too
+  pcresample resample scan.ply -o k.ply --ratios 0.01,0.05,0.2   k-0.01.ply, k-0.05.ply, k-0.2.ply, nested
+  pcresample resample scan.ply -o b.ply --count 10000 --filter bank:high-pass=0.7,low-pass=0.3
+  pcresample score scan.pcd -o scored.ply                        every point with its score
+  pcresample info scan.csv --columns x,y,z,intensity             count, box, attributes, spacing
+  pcresample bench --stage graph                                 GPU vs CPU graph timings, 1M and 4M points
+  pcresample bench --stage read big.ply                          reader throughput
+  pcresample generate city --points 100000000 -o city.ply        streamed, in constant memory
 
 Exit codes: 0 success, 1 failure (bad input, no device, ...), 2 usage error.";
 
@@ -627,11 +632,20 @@ fn bench_read(input: &std::path::Path, repeat: usize, json_out: bool, quiet: boo
         bytes = std::fs::read(input).with_context(|| input.display().to_string())?.len();
         Ok(())
     })?;
-    let row = json!({
+    let mut row = json!({
         "bench": "read", "input": input.display().to_string(), "points": n, "bytes": bytes,
         "read_seconds": read_s, "points_per_s": n as f64 / read_s, "copy_seconds": copy_s,
         "read_over_copy_time": read_s / copy_s,
     });
+    if pcresample::io::Format::of(input)? == pcresample::io::Format::Las {
+        // The las crate's point iterator on the same file: the peer baseline.
+        let crate_s = best_of(repeat, &mut || {
+            pcresample::io::las::read_with_las_crate(input)?;
+            Ok(())
+        })?;
+        row["las_crate_seconds"] = json!(crate_s);
+        row["las_crate_over_read_time"] = json!(crate_s / read_s);
+    }
     let mut rows = Vec::new();
     emit(&mut rows, row, quiet || json_out);
     print_summary("read", repeat, &rows, json_out);

@@ -41,7 +41,7 @@ pub fn read(path: &Path) -> Result<Table> {
     if format_byte & 0xc0 != 0 || Format::of(path)? == Format::Laz {
         check_chunk_table(path, &data)?;
         drop(data);
-        return read_laz(path);
+        return read_with_las_crate(path);
     }
     read_raw(path, &data)
 }
@@ -206,7 +206,9 @@ fn col(name: &str, ty: ScalarType, data: Vec<u8>) -> Column {
     }
 }
 
-fn read_laz(path: &Path) -> Result<Table> {
+/// Reads any LAS or LAZ file through the `las` crate's point iterator (the LAZ path; for
+/// `.las` the baseline that `pcresample bench --stage read` compares the own reader with).
+pub fn read_with_las_crate(path: &Path) -> Result<Table> {
     let mut reader = las::Reader::from_path(path).map_err(|e| bad(path, format!("LAS/LAZ header: {e}")))?;
     let header = reader.header().clone();
     let declared = header.number_of_points();
