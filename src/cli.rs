@@ -209,6 +209,9 @@ enum Command {
         /// Output file: .ply (binary, float x y z) or .f32 (raw little-endian triples).
         #[arg(short, long)]
         output: PathBuf,
+        /// Print one JSON object on stdout instead of text.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -327,6 +330,7 @@ pub(crate) fn try_main() -> Result<()> {
             noise,
             seed,
             output,
+            json,
         } => {
             let s = Scene::by_name(&scene).with_context(|| {
                 let names: Vec<&str> = Scene::ALL.iter().map(|(n, _)| *n).collect();
@@ -346,7 +350,13 @@ pub(crate) fn try_main() -> Result<()> {
                 &mut |done| bar.set(done as u64),
             )?;
             bar.done();
-            if !cli.quiet {
+            if json {
+                println!(
+                    "{}",
+                    json!({ "command": "generate", "scene": scene, "points": points, "seed": seed, "noise": noise,
+                            "output": output.display().to_string(), "seconds": t.elapsed().as_secs_f64() })
+                );
+            } else if !cli.quiet {
                 eprintln!(
                     "wrote {points} points of `{scene}` (seed {seed}, noise {noise}) to {} in {:.2} s",
                     output.display(),

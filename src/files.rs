@@ -320,13 +320,26 @@ pub(crate) fn resample_file(
         write_output(&job.input, &job.output, format, &table, &r.sample.indices, &extra)?;
         outputs.push(json!({ "file": job.output.display().to_string(), "points": r.sample.indices.len() }));
     } else {
+        let mut written: Vec<PathBuf> = Vec::new();
         for &ratio in &ratios {
             let file = ratio_path(&job.output, ratio);
-            check_output(&job.input, &file)?;
-            let prefix = prefix_sample(&r.sample, count_of(n, ratio)?);
-            let extra = ply_write::sample_columns(&prefix, &r.scores);
-            write_output(&job.input, &file, format, &table, &prefix.indices, &extra)?;
-            outputs.push(json!({ "file": file.display().to_string(), "ratio": ratio, "points": prefix.indices.len() }));
+            let done = check_output(&job.input, &file).and_then(|()| {
+                let prefix = prefix_sample(&r.sample, count_of(n, ratio)?);
+                let extra = ply_write::sample_columns(&prefix, &r.scores);
+                write_output(&job.input, &file, format, &table, &prefix.indices, &extra)?;
+                Ok(prefix.indices.len())
+            });
+            match done {
+                Ok(m) => outputs.push(json!({ "file": file.display().to_string(), "ratio": ratio, "points": m })),
+                Err(e) => {
+                    // One run, one result: no ratio's file stays behind when another fails.
+                    for f in &written {
+                        let _ = std::fs::remove_file(f);
+                    }
+                    return Err(e);
+                }
+            }
+            written.push(file);
         }
     }
     stage.done();

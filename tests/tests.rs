@@ -4,6 +4,7 @@
 
 mod cli;
 mod common;
+mod facade;
 mod filters;
 mod gpu_vs_cpu;
 mod io;
