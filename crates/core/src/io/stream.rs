@@ -39,7 +39,7 @@ pub fn write_points(
                 w.write_all(&buf).map_err(io)?;
                 buf.clear();
             }
-            if written % (1 << 20) == 0 {
+            if written.is_multiple_of(1 << 20) {
                 progress(written);
             }
         }
