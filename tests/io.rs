@@ -370,3 +370,49 @@ fn bad_input_suite() {
     let err = pcresample::io::read(&path, &strict).expect_err("strict").to_string();
     assert!(err.contains("nan.ply") && err.contains("the first is point 1"), "{err}");
 }
+
+/// Headers that claim absurd counts are refused without allocating for them.
+#[test]
+fn absurd_counts_are_errors_not_aborts() {
+    let dir = scratch("absurd");
+    let huge = "1000000000000000";
+    let cases: Vec<(&str, String, &str)> = vec![
+        (
+            "huge.ply",
+            format!("ply\nformat binary_little_endian 1.0\nelement vertex {huge}\nproperty float x\nproperty float y\nproperty float z\nend_header\n\0\0\0\0"),
+            "truncated",
+        ),
+        (
+            "huge_ascii.ply",
+            format!("ply\nformat ascii 1.0\nelement vertex {huge}\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n"),
+            "ends after 1 of the",
+        ),
+        ("huge.pcd", format!("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS {huge}\nDATA binary\n\0\0\0\0"), "truncated"),
+        (
+            "wide.pcd",
+            format!("FIELDS x y z f\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 {huge}\nPOINTS 1\nDATA ascii\n1 2 3 4\n"),
+            "COUNT",
+        ),
+        (
+            "overflow.pcd",
+            format!("FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nWIDTH {huge}{huge}\nHEIGHT 1\nDATA binary\n"),
+            "",
+        ),
+    ];
+    for (name, text, what) in &cases {
+        let path = dir.join(name);
+        std::fs::write(&path, text).expect("write");
+        let err = pcresample::io::read(&path, &Default::default())
+            .expect_err(name)
+            .to_string();
+        assert!(err.contains(name) && err.contains(what), "{name}: {err}");
+    }
+    let mut las = std::fs::read(shared_data("zurich.laz")).expect("laz");
+    las[107..111].copy_from_slice(&u32::MAX.to_le_bytes());
+    let path = dir.join("huge.laz");
+    std::fs::write(&path, &las).expect("write");
+    let err = pcresample::io::read(&path, &Default::default())
+        .expect_err("laz")
+        .to_string();
+    assert!(err.contains("huge.laz"), "{err}");
+}

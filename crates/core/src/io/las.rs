@@ -212,7 +212,9 @@ pub fn read_with_las_crate(path: &Path) -> Result<Table> {
     let mut reader = las::Reader::from_path(path).map_err(|e| bad(path, format!("LAS/LAZ header: {e}")))?;
     let header = reader.header().clone();
     let declared = header.number_of_points();
-    let n = usize::try_from(declared).unwrap_or(0);
+    // Room for what the file can hold (a header may claim any count; checked at the end).
+    let file_len = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    let n = usize::try_from(declared.min(file_len)).unwrap_or(0);
     let format = header.point_format();
     let mut xyz = Vec::with_capacity(n);
     let mut cols: Vec<Vec<u8>> = vec![Vec::with_capacity(2 * n), Vec::new(), Vec::new(), Vec::new()];

@@ -88,6 +88,12 @@ pub fn read(path: &Path) -> Result<Table> {
         f.size = sizes.get(k).copied().unwrap_or(4);
         f.kind = types.get(k).copied().unwrap_or(b'F');
         f.count = counts.get(k).copied().unwrap_or(1);
+        if f.count == 0 || f.count > 1 << 16 {
+            return Err(bad(
+                path,
+                format!("field {} has COUNT {}, expected 1 to 65536", f.name, f.count),
+            ));
+        }
         if ScalarType::from_pcd(f.kind, f.size).is_none() {
             return Err(bad(
                 path,
@@ -100,7 +106,7 @@ pub fn read(path: &Path) -> Result<Table> {
     }
     let n = points
         .or(match width_height {
-            (Some(w), Some(h)) => Some(w * h),
+            (Some(w), Some(h)) => w.checked_mul(h),
             _ => None,
         })
         .ok_or_else(|| bad(path, "no POINTS (or WIDTH and HEIGHT) line"))?;
@@ -112,6 +118,14 @@ pub fn read(path: &Path) -> Result<Table> {
     };
     let axes = [index("x")?, index("y")?, index("z")?];
     let stride: usize = fields.iter().map(|f| f.size * f.count).sum();
+    if n.checked_mul(stride).is_none_or(|b| b > isize::MAX as usize) {
+        return Err(bad(
+            path,
+            format!("POINTS {n} of {stride} bytes cannot be held in memory"),
+        ));
+    }
+    // Room for what the file can hold (the count is checked against the data below).
+    let room = n.min(data.len());
     let n_cols = |f: &Field| if f.name == "_" { 0 } else { f.count };
     // Output column of each (field, element); x, y and z are not columns.
     let mut columns: Vec<Column> = Vec::new();
@@ -129,7 +143,7 @@ pub fn read(path: &Path) -> Result<Table> {
                     } else {
                         format!("{}_{e}", f.name)
                     };
-                    columns.push(Column::with_capacity(&name, ty, n));
+                    columns.push(Column::with_capacity(&name, ty, room));
                     Some(columns.len() - 1)
                 })
                 .collect(),
@@ -139,7 +153,7 @@ pub fn read(path: &Path) -> Result<Table> {
         .iter()
         .map(|f| ScalarType::from_pcd(f.kind, f.size).unwrap_or(ScalarType::F32))
         .collect();
-    let mut out = Vec::with_capacity(n);
+    let mut out = Vec::with_capacity(room);
     match encoding.as_deref() {
         Some("ascii") => {
             let text = String::from_utf8_lossy(&data[at..]);
@@ -259,7 +273,8 @@ pub fn read(path: &Path) -> Result<Table> {
 
 /// Decompresses an LZF block (the format of liblzf, which PCL uses) of known size.
 pub fn lzf_decompress(input: &[u8], out_len: usize) -> std::result::Result<Vec<u8>, String> {
-    let mut out = Vec::with_capacity(out_len);
+    // LZF expands at most ~90x (a 264-byte back reference from 2 bytes).
+    let mut out = Vec::with_capacity(out_len.min(input.len().saturating_mul(132)));
     let mut i = 0;
     while i < input.len() {
         let ctrl = usize::from(input[i]);

@@ -106,6 +106,9 @@ pub fn read(path: &Path) -> Result<Table> {
     };
     let axes = [find("x")?, find("y")?, find("z")?];
     let n = h.count;
+    // Room for what the file can hold: a header may claim any count (each vertex takes at
+    // least one byte), and the count is checked against the data below.
+    let room = n.min(data.len());
     // Column k of the output for property p (None for x, y, z).
     let mut columns: Vec<Column> = Vec::new();
     let slot: Vec<Option<usize>> = h
@@ -116,12 +119,12 @@ pub fn read(path: &Path) -> Result<Table> {
             if axes.contains(&p) {
                 None
             } else {
-                columns.push(Column::with_capacity(name, *ty, n));
+                columns.push(Column::with_capacity(name, *ty, room));
                 Some(columns.len() - 1)
             }
         })
         .collect();
-    let mut xyz = Vec::with_capacity(n);
+    let mut xyz = Vec::with_capacity(room);
     if h.encoding == Encoding::Ascii {
         read_ascii(path, &data[h.body..], &h, &axes, &slot, &mut xyz, &mut columns)?;
     } else {
@@ -129,7 +132,7 @@ pub fn read(path: &Path) -> Result<Table> {
         let stride: usize = sizes.iter().sum();
         let body = &data[h.body..];
         let whole = body.len() / stride.max(1);
-        if whole < n {
+        if whole < n || n.checked_mul(stride).is_none() {
             return Err(bad(
                 path,
                 format!(
