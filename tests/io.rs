@@ -416,3 +416,34 @@ fn absurd_counts_are_errors_not_aborts() {
         .to_string();
     assert!(err.contains("huge.laz"), "{err}");
 }
+
+/// Truncated and corrupted copies of real files give errors or points, never a panic.
+#[test]
+fn damaged_files_never_panic() {
+    let dir = scratch("damaged");
+    let mut rng = pcresample::generate::SplitMix::new(11);
+    for name in ["bun_zipper_res4.ply", "igea.ply", "bunny.pcd", "milk_color.pcd", "autzen_trim.las", "zurich.laz"] {
+        let bytes = std::fs::read(shared_data(name)).expect("read");
+        let ext = name.rsplit('.').next().expect("ext");
+        for k in 0..24 {
+            let mut b = bytes.clone();
+            if k % 2 == 0 {
+                b.truncate(rng.below(bytes.len() as u64) as usize);
+            } else if ext != "laz" {
+                // Flip bytes in the header and the first records (LAZ: the decoder's own
+                // business; only truncation is checked there).
+                for _ in 0..8 {
+                    let at = rng.below(bytes.len().min(4096) as u64) as usize;
+                    b[at] ^= 1 << rng.below(8);
+                }
+            }
+            let path = dir.join(format!("d{k}.{ext}"));
+            std::fs::write(&path, &b).expect("write");
+            let got = std::panic::catch_unwind(|| pcresample::io::read(&path, &Default::default()).map(|t| t.len()));
+            assert!(got.is_ok(), "{name}, variant {k}: the reader panicked");
+            if let Ok(Err(e)) = got {
+                assert!(e.to_string().contains(&format!("d{k}.{ext}")), "{e}");
+            }
+        }
+    }
+}
