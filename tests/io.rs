@@ -422,7 +422,14 @@ fn absurd_counts_are_errors_not_aborts() {
 fn damaged_files_never_panic() {
     let dir = scratch("damaged");
     let mut rng = pcresample::generate::SplitMix::new(11);
-    for name in ["bun_zipper_res4.ply", "igea.ply", "bunny.pcd", "milk_color.pcd", "autzen_trim.las", "zurich.laz"] {
+    for name in [
+        "bun_zipper_res4.ply",
+        "igea.ply",
+        "bunny.pcd",
+        "milk_color.pcd",
+        "autzen_trim.las",
+        "zurich.laz",
+    ] {
         let bytes = std::fs::read(shared_data(name)).expect("read");
         let ext = name.rsplit('.').next().expect("ext");
         for k in 0..24 {

@@ -7,6 +7,7 @@
 use super::{atomic_write, bad, Column, ScalarType, Table};
 use crate::error::Result;
 use crate::sample::Sample;
+use std::borrow::Cow;
 use std::path::Path;
 
 /// The columns a sample adds, one value per chosen point: `score` (f32), `weight` (the
@@ -36,18 +37,39 @@ pub fn u8_column(name: &str, values: &[u8]) -> Column {
     }
 }
 
-/// The input columns as written for the rows `keep`: renamed `input_NAME` when a run
-/// column has the same name, plus unpacked `red`/`green`/`blue` for a packed colour.
-pub(crate) fn output_columns(table: &Table, keep: &[u32], extra: &[Column]) -> Vec<Column> {
-    let mut out: Vec<Column> = table
+/// A column as written: an input column read at the kept rows (`by_input`), or a column
+/// with one value per kept point (added, or unpacked colour).
+pub(crate) struct OutColumn<'a> {
+    pub(crate) name: String,
+    pub(crate) col: Cow<'a, Column>,
+    pub(crate) by_input: bool,
+}
+
+impl OutColumn<'_> {
+    /// The row of `col` that output row `k` reads.
+    pub(crate) fn row(&self, k: usize, keep: &[u32]) -> usize {
+        if self.by_input {
+            keep[k] as usize
+        } else {
+            k
+        }
+    }
+}
+
+/// Every column written for the rows `keep`: the input's (renamed `input_NAME` when an added
+/// column has the same name), unpacked `red`/`green`/`blue` for a packed colour, then `extra`.
+pub(crate) fn output_columns<'a>(table: &'a Table, keep: &[u32], extra: &'a [Column]) -> Vec<OutColumn<'a>> {
+    let mut out: Vec<OutColumn<'a>> = table
         .columns
         .iter()
-        .map(|c| {
-            let mut s = c.select(keep);
-            if extra.iter().any(|e| e.name == c.name) {
-                s.name = format!("input_{}", c.name);
-            }
-            s
+        .map(|c| OutColumn {
+            name: if extra.iter().any(|e| e.name == c.name) {
+                format!("input_{}", c.name)
+            } else {
+                c.name.clone()
+            },
+            col: Cow::Borrowed(c),
+            by_input: true,
         })
         .collect();
     let has_channels = ["red", "green", "blue"].iter().all(|n| table.column(n).is_some());
@@ -61,18 +83,45 @@ pub(crate) fn output_columns(table: &Table, keep: &[u32], extra: &[Column]) -> V
                 .iter()
                 .map(|&i| ((p.bits32(i as usize) >> shift) & 0xff) as u8)
                 .collect();
-            out.push(Column {
+            out.push(OutColumn {
                 name: name.to_owned(),
-                ty: ScalarType::U8,
-                data,
+                col: Cow::Owned(Column {
+                    name: name.to_owned(),
+                    ty: ScalarType::U8,
+                    data,
+                }),
+                by_input: false,
             });
         }
     }
+    out.extend(extra.iter().map(|c| OutColumn {
+        name: c.name.clone(),
+        col: Cow::Borrowed(c),
+        by_input: false,
+    }));
     out
 }
 
+/// Copies column values of `S` bytes into their slot of each row of `buf`.
+fn interleave<const S: usize>(
+    src: &[u8],
+    rows: impl Iterator<Item = usize>,
+    buf: &mut [u8],
+    stride: usize,
+    off: usize,
+) {
+    for (r, k) in rows.enumerate() {
+        let at = r * stride + off;
+        buf[at..at + S].copy_from_slice(&src[k * S..k * S + S]);
+    }
+}
+
+/// Rows per block of output (a few MiB).
+const BLOCK: usize = 1 << 16;
+
 /// Writes the points `keep` of `table` (in that order) with the `extra` columns (one value
-/// per kept point) as binary little-endian PLY, through a temporary file and a rename.
+/// per kept point) as binary little-endian PLY, through a temporary file and a rename. Rows
+/// are assembled column by column, a block at a time.
 pub fn write(path: &Path, table: &Table, keep: &[u32], extra: &[Column]) -> Result<()> {
     for e in extra {
         if e.len() != keep.len() {
@@ -83,33 +132,44 @@ pub fn write(path: &Path, table: &Table, keep: &[u32], extra: &[Column]) -> Resu
         }
     }
     let cols = output_columns(table, keep, extra);
-    let all: Vec<&Column> = cols.iter().chain(extra).collect();
     let mut header = format!(
         "ply\nformat binary_little_endian 1.0\ncomment written by pcresample\nelement vertex {}\n\
          property double x\nproperty double y\nproperty double z\n",
         keep.len()
     );
-    for c in &all {
-        header.push_str(&format!("property {} {}\n", c.ty.ply_name(), c.name));
+    let mut offs = Vec::with_capacity(cols.len());
+    let mut stride = 24;
+    for c in &cols {
+        header.push_str(&format!("property {} {}\n", c.col.ty.ply_name(), c.name));
+        offs.push(stride);
+        stride += c.col.ty.size();
     }
     header.push_str("end_header\n");
     atomic_write(path, |w| {
         let io = |e: std::io::Error| bad(path, e);
         w.write_all(header.as_bytes()).map_err(io)?;
-        let stride = 24 + all.iter().map(|c| c.ty.size()).sum::<usize>();
-        let mut buf = Vec::with_capacity(stride * 4096);
-        for (k, &i) in keep.iter().enumerate() {
-            for c in table.xyz[i as usize] {
-                buf.extend_from_slice(&c.to_le_bytes());
+        let mut buf = vec![0u8; stride * BLOCK.min(keep.len())];
+        for start in (0..keep.len()).step_by(BLOCK) {
+            let ks = &keep[start..keep.len().min(start + BLOCK)];
+            let buf = &mut buf[..ks.len() * stride];
+            for (r, &i) in ks.iter().enumerate() {
+                let p = table.xyz[i as usize];
+                for (a, c) in p.iter().enumerate() {
+                    buf[r * stride + 8 * a..r * stride + 8 * a + 8].copy_from_slice(&c.to_le_bytes());
+                }
             }
-            for c in &all {
-                buf.extend_from_slice(c.bytes(k));
+            for (c, &off) in cols.iter().zip(&offs) {
+                let rows = (start..start + ks.len()).map(|k| c.row(k, keep));
+                let src = &c.col.data;
+                match c.col.ty.size() {
+                    1 => interleave::<1>(src, rows, buf, stride, off),
+                    2 => interleave::<2>(src, rows, buf, stride, off),
+                    4 => interleave::<4>(src, rows, buf, stride, off),
+                    _ => interleave::<8>(src, rows, buf, stride, off),
+                }
             }
-            if buf.len() >= stride * 4096 {
-                w.write_all(&buf).map_err(io)?;
-                buf.clear();
-            }
+            w.write_all(buf).map_err(io)?;
         }
-        w.write_all(&buf).map_err(io)
+        Ok(())
     })
 }

@@ -125,8 +125,7 @@ pub fn read(path: &Path, names: Option<&[String]>) -> Result<Table> {
 /// CSV, ` ` for XYZ). Floats are written in their shortest exact form, so reading the file
 /// back gives the same values.
 pub fn write(path: &Path, table: &Table, keep: &[u32], extra: &[Column], sep: char) -> Result<()> {
-    let cols = super::ply_write::output_columns(table, keep, extra);
-    let all: Vec<&Column> = cols.iter().chain(extra).collect();
+    let all = super::ply_write::output_columns(table, keep, extra);
     atomic_write(path, |w| {
         let io = |e: std::io::Error| bad(path, e);
         let mut names = vec!["x".to_owned(), "y".to_owned(), "z".to_owned()];
@@ -140,8 +139,8 @@ pub fn write(path: &Path, table: &Table, keep: &[u32], extra: &[Column], sep: ch
             let p = table.xyz[i as usize];
             let _ = write!(line, "{}{sep}{}{sep}{}", p[0], p[1], p[2]);
             for c in &all {
-                let v = c.get(k);
-                match c.ty {
+                let v = c.col.get(c.row(k, keep));
+                match c.col.ty {
                     #[allow(clippy::cast_possible_truncation, reason = "an f32 column's value is an f32")]
                     ScalarType::F32 => write!(line, "{sep}{}", v as f32),
                     _ => write!(line, "{sep}{v}"),
