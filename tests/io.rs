@@ -286,7 +286,29 @@ fn las_and_laz_out_keep_header_and_records() {
         assert_eq!(a.point_format().to_u8().ok(), b.point_format().to_u8().ok());
         let crs = |h: &las::Header| h.vlrs().iter().filter(|v| v.user_id == "LASF_Projection").count();
         assert!(crs(&a) > 0 && crs(&a) == crs(&b), "CRS records kept");
+        assert_eq!(b.number_of_points(), keep.len() as u64);
+        let bounds = b.bounds();
+        let min_x = keep.iter().map(|&i| table.xyz[i as usize][0]).fold(f64::MAX, f64::min);
+        assert!((bounds.min.x - min_x).abs() < 1e-9, "bounds from the points");
     }
+    // LAS to LAS copies the header's bytes (but counts and bounds) and each record as stored.
+    let (src, out) = (
+        std::fs::read(&input).expect("in"),
+        std::fs::read(dir.join("out.las")).expect("out"),
+    );
+    let at = u32::from_le_bytes(src[96..100].try_into().expect("4")) as usize;
+    let rl = usize::from(u16::from_le_bytes([src[105], src[106]]));
+    assert_eq!(src[..107], out[..107], "header up to the counts");
+    assert_eq!(src[227..at], out[227..at], "VLRs");
+    for (k, &i) in keep.iter().enumerate() {
+        let i = i as usize;
+        assert_eq!(
+            src[at + i * rl..at + (i + 1) * rl],
+            out[at + k * rl..at + (k + 1) * rl],
+            "record {k}"
+        );
+    }
+    assert_eq!(out.len(), at + keep.len() * rl);
     assert_eq!(listing(&dir), ["out.las", "out.laz"]);
 }
 

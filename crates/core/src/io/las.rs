@@ -280,6 +280,13 @@ pub fn read_with_las_crate(path: &Path) -> Result<Table> {
 /// when `compress`, with the input's header (version, point format, scale, offset, VLRs
 /// such as the CRS; counts and bounds recomputed), via a temporary file and a rename.
 pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool) -> Result<()> {
+    {
+        let d = map(input)?;
+        if !compress && d.len() >= 227 && &d[..4] == b"LASF" && d[104] & 0xc0 == 0 && Format::of(input)? == Format::Las
+        {
+            return copy_records(input, &d, output, keep);
+        }
+    }
     let mut reader = las::Reader::from_path(input).map_err(|e| bad(input, e))?;
     let mut builder = las::Builder::from(reader.header().clone());
     builder.point_format.is_compressed = compress;
@@ -339,4 +346,78 @@ pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool)
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// LAS to LAS: the input's header and VLRs byte for byte with the counts, returns per number
+/// and bounds of the chosen points patched in, then each chosen record as stored, then the
+/// EVLRs (LAS 1.4) with their offset patched.
+fn copy_records(input: &Path, d: &[u8], output: &Path, keep: &[u32]) -> Result<()> {
+    let table = read_raw(input, d)?;
+    let offset = u32_at(d, 96) as usize;
+    let record = usize::from(u16_at(d, 105));
+    let header_size = usize::from(u16_at(d, 94));
+    let wide = (d[24], d[25]) >= (1, 4) && header_size >= 375 && offset >= 375;
+    let n = table.len();
+    let mut head = d[..offset].to_vec();
+    let m = keep.len() as u64;
+    let mut by_return = [0u64; 15];
+    let returns = table.column("return_number").map(|c| &c.data);
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for &i in keep {
+        let i = i as usize;
+        if i >= n {
+            return Err(bad(
+                input,
+                format!("point {i} is past the end of the file ({n} points)"),
+            ));
+        }
+        if let Some(r) = returns.and_then(|r| r.get(i)).filter(|&&r| (1..=15).contains(&r)) {
+            by_return[usize::from(*r) - 1] += 1;
+        }
+        for a in 0..3 {
+            lo[a] = lo[a].min(table.xyz[i][a]);
+            hi[a] = hi[a].max(table.xyz[i][a]);
+        }
+    }
+    if u32_at(d, 107) != 0 || !wide {
+        let legacy = u32::try_from(m).map_err(|_| bad(output, "more than 2^32 points for a LAS before 1.4"))?;
+        head[107..111].copy_from_slice(&legacy.to_le_bytes());
+        for (k, c) in by_return[..5].iter().enumerate() {
+            let c = u32::try_from(*c).unwrap_or(u32::MAX);
+            head[111 + 4 * k..115 + 4 * k].copy_from_slice(&c.to_le_bytes());
+        }
+    }
+    if m == 0 {
+        lo = [0.0; 3];
+        hi = [0.0; 3];
+    }
+    for a in 0..3 {
+        head[179 + 16 * a..187 + 16 * a].copy_from_slice(&hi[a].to_le_bytes());
+        head[187 + 16 * a..195 + 16 * a].copy_from_slice(&lo[a].to_le_bytes());
+    }
+    let mut evlrs: &[u8] = &[];
+    if wide {
+        head[247..255].copy_from_slice(&m.to_le_bytes());
+        for (k, c) in by_return.iter().enumerate() {
+            head[255 + 8 * k..263 + 8 * k].copy_from_slice(&c.to_le_bytes());
+        }
+        let start = u64::from_le_bytes(d[235..243].try_into().unwrap_or_default());
+        let count = u32_at(d, 243);
+        let end_of_points = (offset + n * record) as u64;
+        if count > 0 && start >= end_of_points && start <= d.len() as u64 {
+            evlrs = &d[usize::try_from(start).unwrap_or(d.len())..];
+            let new_start = offset as u64 + m * record as u64;
+            head[235..243].copy_from_slice(&new_start.to_le_bytes());
+        }
+    }
+    super::atomic_write(output, |w| {
+        let io = |e: std::io::Error| bad(output, e);
+        w.write_all(&head).map_err(io)?;
+        for &i in keep {
+            let at = offset + i as usize * record;
+            w.write_all(&d[at..at + record]).map_err(io)?;
+        }
+        w.write_all(evlrs).map_err(io)
+    })
 }
