@@ -136,8 +136,8 @@ fn write_output(
 ) -> Result<()> {
     match format {
         "ply" => ply_write::write(output, table, keep, extra)?,
-        "las" => io::las::write_selected(input, output, keep, false)?,
-        "laz" => io::las::write_selected(input, output, keep, true)?,
+        "las" => io::las::write_selected(input, output, keep, false, extra)?,
+        "laz" => io::las::write_selected(input, output, keep, true, extra)?,
         "csv" => io::text::write(output, table, keep, extra, ',')?,
         _ => io::text::write(output, table, keep, extra, ' ')?,
     }

@@ -264,7 +264,7 @@ fn las_and_laz_out_keep_header_and_records() {
     let keep: Vec<u32> = (0..110_000).step_by(37).rev().collect();
     for name in ["out.las", "out.laz"] {
         let out = dir.join(name);
-        pcresample::io::las::write_selected(&input, &out, &keep, name.ends_with("laz")).expect("write");
+        pcresample::io::las::write_selected(&input, &out, &keep, name.ends_with("laz"), &[]).expect("write");
         let back = read(&out);
         assert_eq!(back.len(), keep.len());
         for (k, &i) in keep.iter().enumerate() {
@@ -309,7 +309,29 @@ fn las_and_laz_out_keep_header_and_records() {
         );
     }
     assert_eq!(out.len(), at + keep.len() * rl);
-    assert_eq!(listing(&dir), ["out.las", "out.laz"]);
+    // With added columns: described extra bytes after each record, read back as columns; the
+    // las crate opens the file too.
+    let mut score = pcresample::io::Column::with_capacity("score", pcresample::io::ScalarType::F32, keep.len());
+    let mut index = pcresample::io::Column::with_capacity("index", pcresample::io::ScalarType::U32, keep.len());
+    for &i in &keep {
+        score.data.extend_from_slice(&(i as f32 * 0.5).to_le_bytes());
+        index.data.extend_from_slice(&i.to_le_bytes());
+    }
+    let extra = [score, index];
+    let out = dir.join("extra.las");
+    pcresample::io::las::write_selected(&input, &out, &keep, false, &extra).expect("write");
+    let back = read(&out);
+    assert_eq!(back.column("score").expect("score"), &extra[0]);
+    assert_eq!(back.column("index").expect("index"), &extra[1]);
+    for c in &table.columns {
+        assert_eq!(back.column(&c.name).expect("column"), &c.select(&keep), "{}", c.name);
+    }
+    let mut reader = las::Reader::from_path(&out).expect("the las crate opens it");
+    assert_eq!(reader.header().number_of_points(), keep.len() as u64);
+    let p = reader.points().next().expect("a point").expect("readable");
+    assert_eq!(p.extra_bytes.len(), 8);
+    assert_eq!(p.x, table.xyz[keep[0] as usize][0]);
+    assert_eq!(listing(&dir), ["extra.las", "out.las", "out.laz"]);
 }
 
 /// Every kind of broken input gives an error naming the file, where, and what is wrong.

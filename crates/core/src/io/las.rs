@@ -9,7 +9,7 @@
 //! [`write_selected`] writes chosen points as LAS or LAZ, keeping the input's header (scale,
 //! offset, version, format, CRS and other VLRs) and each chosen point's whole record.
 
-use super::{bad, map, temp_name, Column, Format, ScalarType, Table};
+use super::{bad, las_extra, map, temp_name, Column, Format, ScalarType, Table};
 use crate::error::Result;
 use std::path::Path;
 
@@ -190,6 +190,23 @@ fn read_raw(path: &Path, d: &[u8]) -> Result<Table> {
     if let Some(t) = time {
         columns.push(col(NAMES[7], ScalarType::F64, t));
     }
+    // Extra bytes described by a LASF_Spec 4 VLR: one column each, bytes as stored.
+    let described = las_extra::vlrs(d, header_size, u32_at(d, 100), offset)
+        .into_iter()
+        .find(|(user, id, _)| user == "LASF_Spec" && *id == 4)
+        .map(|(_, _, data)| las_extra::parse(data))
+        .unwrap_or_default();
+    for dim in described {
+        let (at, size) = (min_len + dim.offset, dim.ty.size());
+        if at + size > record || columns.iter().any(|c| c.name == dim.name) {
+            continue;
+        }
+        let mut data = Vec::with_capacity(n * size);
+        for r in d[offset..offset + n * record].chunks_exact(record) {
+            data.extend_from_slice(&r[at..at + size]);
+        }
+        columns.push(col(&dim.name, dim.ty, data));
+    }
     Ok(Table {
         xyz,
         columns,
@@ -279,12 +296,16 @@ pub fn read_with_las_crate(path: &Path) -> Result<Table> {
 /// Writes the points `keep` of the LAS/LAZ file `input` (in that order) to `output`, LAZ
 /// when `compress`, with the input's header (version, point format, scale, offset, VLRs
 /// such as the CRS; counts and bounds recomputed), via a temporary file and a rename.
-pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool) -> Result<()> {
+///
+/// LAS to LAS also appends the `extra` columns (one value per kept point, e.g. score,
+/// weight, index) to each record as described extra bytes; LAZ output (through the `las`
+/// crate) carries the records only.
+pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool, extra: &[Column]) -> Result<()> {
     {
         let d = map(input)?;
         if !compress && d.len() >= 227 && &d[..4] == b"LASF" && d[104] & 0xc0 == 0 && Format::of(input)? == Format::Las
         {
-            return copy_records(input, &d, output, keep);
+            return copy_records(input, &d, output, keep, extra);
         }
     }
     let mut reader = las::Reader::from_path(input).map_err(|e| bad(input, e))?;
@@ -351,14 +372,22 @@ pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool)
 /// LAS to LAS: the input's header and VLRs byte for byte with the counts, returns per number
 /// and bounds of the chosen points patched in, then each chosen record as stored, then the
 /// EVLRs (LAS 1.4) with their offset patched.
-fn copy_records(input: &Path, d: &[u8], output: &Path, keep: &[u32]) -> Result<()> {
+fn copy_records(input: &Path, d: &[u8], output: &Path, keep: &[u32], extra: &[Column]) -> Result<()> {
     let table = read_raw(input, d)?;
     let offset = u32_at(d, 96) as usize;
     let record = usize::from(u16_at(d, 105));
     let header_size = usize::from(u16_at(d, 94));
     let wide = (d[24], d[25]) >= (1, 4) && header_size >= 375 && offset >= 375;
     let n = table.len();
-    let mut head = d[..offset].to_vec();
+    for c in extra {
+        if c.len() != keep.len() {
+            return Err(bad(
+                output,
+                format!("column {} has {} values for {} points", c.name, c.len(), keep.len()),
+            ));
+        }
+    }
+    let (mut head, added) = header_with_extra(output, d, extra)?;
     let m = keep.len() as u64;
     let mut by_return = [0u64; 15];
     let returns = table.column("return_number").map(|c| &c.data);
@@ -407,17 +436,70 @@ fn copy_records(input: &Path, d: &[u8], output: &Path, keep: &[u32]) -> Result<(
         let end_of_points = (offset + n * record) as u64;
         if count > 0 && start >= end_of_points && start <= d.len() as u64 {
             evlrs = &d[usize::try_from(start).unwrap_or(d.len())..];
-            let new_start = offset as u64 + m * record as u64;
+            let new_start = head.len() as u64 + m * (record + added) as u64;
             head[235..243].copy_from_slice(&new_start.to_le_bytes());
         }
     }
     super::atomic_write(output, |w| {
         let io = |e: std::io::Error| bad(output, e);
         w.write_all(&head).map_err(io)?;
-        for &i in keep {
+        let mut buf = Vec::with_capacity(record + added);
+        for (k, &i) in keep.iter().enumerate() {
             let at = offset + i as usize * record;
-            w.write_all(&d[at..at + record]).map_err(io)?;
+            buf.clear();
+            buf.extend_from_slice(&d[at..at + record]);
+            for c in extra {
+                buf.extend_from_slice(c.bytes(k));
+            }
+            w.write_all(&buf).map_err(io)?;
         }
         w.write_all(evlrs).map_err(io)
     })
+}
+
+/// The input's header and VLRs with `extra` described in its extra-bytes VLR (extended, or
+/// added), the offset to the points, the VLR count and the record length patched; and the
+/// bytes each record grows by. Without extra columns: the bytes as they are.
+fn header_with_extra(output: &Path, d: &[u8], extra: &[Column]) -> Result<(Vec<u8>, usize)> {
+    let offset = u32_at(d, 96) as usize;
+    if extra.is_empty() {
+        return Ok((d[..offset].to_vec(), 0));
+    }
+    let header_size = usize::from(u16_at(d, 94));
+    let record = usize::from(u16_at(d, 105));
+    let (min_len, ..) = layout(d[104]).unwrap_or((record, None, None, false));
+    let count = u32_at(d, 100);
+    let vlrs = las_extra::vlrs(d, header_size, count, offset);
+    let added: usize = extra.iter().map(|c| c.ty.size()).sum();
+    let new_record = u16::try_from(record + added)
+        .map_err(|_| bad(output, format!("records of {record} bytes cannot take {added} more")))?;
+    let mut head = d[..header_size].to_vec();
+    let mut found = false;
+    let mut vlr_end = header_size;
+    for (user, id, data) in &vlrs {
+        if user == "LASF_Spec" && *id == 4 && !found {
+            found = true;
+            let gap = (record - min_len).saturating_sub(las_extra::described_len(data));
+            let mut body = data.to_vec();
+            body.extend_from_slice(&las_extra::entries(extra, gap));
+            let len = u16::try_from(body.len()).map_err(|_| bad(output, "extra-bytes VLR too long"))?;
+            head.extend_from_slice(&d[vlr_end..vlr_end + 54]);
+            let at = head.len() - 54;
+            head[at + 20..at + 22].copy_from_slice(&len.to_le_bytes());
+            head.extend_from_slice(&body);
+        } else {
+            head.extend_from_slice(&d[vlr_end..vlr_end + 54 + data.len()]);
+        }
+        vlr_end += 54 + data.len();
+    }
+    if !found {
+        head.extend_from_slice(&las_extra::vlr(&las_extra::entries(extra, record - min_len)));
+        head[100..104].copy_from_slice(&(count + 1).to_le_bytes());
+    }
+    // Whatever lay between the VLRs and the points (padding, user data) stays.
+    head.extend_from_slice(&d[vlr_end.min(offset)..offset]);
+    let points_at = u32::try_from(head.len()).map_err(|_| bad(output, "header too long"))?;
+    head[96..100].copy_from_slice(&points_at.to_le_bytes());
+    head[105..107].copy_from_slice(&new_record.to_le_bytes());
+    Ok((head, added))
 }

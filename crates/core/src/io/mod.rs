@@ -11,6 +11,7 @@
 
 pub mod column;
 pub mod las;
+mod las_extra;
 pub mod pcd;
 pub mod ply;
 pub mod ply_write;
