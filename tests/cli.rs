@@ -370,3 +370,38 @@ fn generate_streams_ply_and_f32() {
         off("n.ply")
     );
 }
+
+/// LAS in, LAS out, twice: the second run's score and index are its own, the first's kept
+/// as `input_score`, `input_index`.
+#[test]
+fn las_outputs_carry_scores_and_chain() {
+    let dir = temp_dir("las-chain");
+    let input = crate::common::shared_data("autzen_trim.las");
+    let first = dir.join("first.las");
+    let second = dir.join("second.las");
+    for (from, to) in [(input.as_path(), first.as_path()), (first.as_path(), second.as_path())] {
+        run_ok(&[
+            "-q".as_ref(),
+            "resample".as_ref(),
+            from.as_os_str(),
+            "-o".as_ref(),
+            to.as_os_str(),
+            "--ratio=0.1".as_ref(),
+            "--device=cpu".as_ref(),
+            "--json".as_ref(),
+        ]);
+    }
+    let (a, b, c) = (table(&input), table(&first), table(&second));
+    assert_eq!((b.len(), c.len()), (11_000, 1_100));
+    let (bi, ci, cin) = (
+        b.column("index").expect("index"),
+        c.column("index").expect("index"),
+        c.column("input_index").expect("the first run's index"),
+    );
+    for k in 0..c.len() {
+        let j = ci.get(k) as usize;
+        assert_eq!(c.xyz[k], b.xyz[j], "second row {k} is first-run row {j}");
+        assert_eq!(cin.get(k), bi.get(j));
+        assert_eq!(c.xyz[k], a.xyz[bi.get(j) as usize], "and an input point");
+    }
+}

@@ -481,6 +481,7 @@ fn header_with_extra(output: &Path, d: &[u8], extra: &[Column]) -> Result<(Vec<u
             found = true;
             let gap = (record - min_len).saturating_sub(las_extra::described_len(data));
             let mut body = data.to_vec();
+            las_extra::rename_clashes(&mut body, extra);
             body.extend_from_slice(&las_extra::entries(extra, gap));
             let len = u16::try_from(body.len()).map_err(|_| bad(output, "extra-bytes VLR too long"))?;
             head.extend_from_slice(&d[vlr_end..vlr_end + 54]);

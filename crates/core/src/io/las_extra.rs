@@ -84,6 +84,20 @@ pub(crate) fn parse(data: &[u8]) -> Vec<ExtraDim> {
     out
 }
 
+/// Renames described fields called like an added column to `input_NAME` (as the PLY
+/// writer does), so the added ones are found by their names.
+pub(crate) fn rename_clashes(data: &mut [u8], added: &[Column]) {
+    for e in data.chunks_exact_mut(192) {
+        let name = String::from_utf8_lossy(&e[4..36]).trim_end_matches('\0').to_owned();
+        if added.iter().any(|c| c.name == name) {
+            let new = format!("input_{name}");
+            let b = new.as_bytes();
+            e[4..36].fill(0);
+            e[4..4 + b.len().min(32)].copy_from_slice(&b[..b.len().min(32)]);
+        }
+    }
+}
+
 /// Bytes the described fields take.
 pub(crate) fn described_len(data: &[u8]) -> usize {
     let mut len = 0;
