@@ -12,6 +12,7 @@
 pub mod column;
 pub mod las;
 mod las_extra;
+mod las_write;
 pub mod pcd;
 pub mod ply;
 pub mod ply_write;

@@ -1,0 +1,257 @@
+//! `pcresample bench`: per-stage timings (read, graph, filter, sample), GPU and CPU paths
+//! side by side, best of `--repeat`, as JSON rows.
+
+use crate::cli::GraphArgs;
+use anyhow::{Context, Result};
+use pcresample::generate::{generate, Scene};
+use pcresample::gpu::build_graph_gpu;
+use pcresample::{cpu, GraphConfig, PointCloud};
+use serde_json::json;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[allow(clippy::too_many_arguments, reason = "mirrors the subcommand's flags")]
+pub(crate) fn bench(
+    input: Option<PathBuf>,
+    stage: &str,
+    sizes: &[usize],
+    scene: &str,
+    repeat: usize,
+    paths: &str,
+    write_points: Option<PathBuf>,
+    args: &GraphArgs,
+    quiet: bool,
+) -> Result<()> {
+    anyhow::ensure!(
+        matches!(stage, "read" | "graph" | "filter" | "sample" | "all"),
+        "unknown stage `{stage}` (read, graph, filter, sample or all)"
+    );
+    if stage == "read" {
+        let input = input.context("--stage read needs an INPUT file")?;
+        return bench_read(&input, repeat, args.json, quiet);
+    }
+    if stage == "filter" || stage == "all" {
+        bench_filter(sizes, scene, repeat, args.json, quiet)?;
+        if stage == "filter" {
+            return Ok(());
+        }
+    }
+    if stage == "sample" || stage == "all" {
+        bench_sample(repeat, args.json, quiet)?;
+        if stage == "sample" {
+            return Ok(());
+        }
+    }
+    let config = crate::files::graph_config(args);
+    let (run_gpu, run_cpu) = match paths {
+        "both" => (true, true),
+        "gpu" => (true, false),
+        "cpu" => (false, true),
+        _ => anyhow::bail!("--paths must be both, gpu or cpu"),
+    };
+    let gpu = if run_gpu {
+        Some(pcresample::GpuContext::new_headless()?)
+    } else {
+        None
+    };
+    let mut clouds = Vec::new();
+    if let Some(path) = &input {
+        let pts = pcresample::io::read_points(path)?;
+        clouds.push((
+            path.display().to_string(),
+            PointCloud::from_f64(&pts).with_context(|| path.display().to_string())?,
+        ));
+    } else {
+        let s = Scene::by_name(scene).with_context(|| format!("unknown scene `{scene}`"))?;
+        for &n in sizes {
+            clouds.push((format!("{scene} {n}"), PointCloud::from_f64(&generate(s, n, 1))?));
+        }
+    }
+    let mut rows = Vec::new();
+    for (name, cloud) in &clouds {
+        if let Some(dir) = &write_points {
+            std::fs::create_dir_all(dir)?;
+            let file = dir.join(format!("{}.f32", name.replace([' ', '/'], "_")));
+            pcresample::io::write_f32(&file, cloud.positions())?;
+        }
+        let n = cloud.len();
+        let mut row = json!({ "input": name, "points": n, "graph": config.kind.to_string() });
+        let best = |f: &mut dyn FnMut() -> Result<()>| best_of(repeat, f);
+        if run_cpu {
+            let t = best(&mut || cpu::build_graph(cloud, &config).map(|_| ()).map_err(Into::into))?;
+            row["cpu_seconds"] = json!(t);
+            row["cpu_points_per_s"] = json!(n as f64 / t);
+            row["cpu_threads"] = json!(rayon_threads());
+        }
+        if let Some(ctx) = &gpu {
+            let t = best(&mut || {
+                let g = build_graph_gpu(ctx, cloud, &config)?;
+                ctx.wait()?;
+                drop(g);
+                Ok(())
+            })?;
+            row["gpu_seconds"] = json!(t);
+            row["gpu_points_per_s"] = json!(n as f64 / t);
+            row["gpu_adapter"] = json!(format!(
+                "{} ({:?}, {:?})",
+                ctx.info.name, ctx.info.backend, ctx.info.device_type
+            ));
+        }
+        if let (Some(c), Some(g)) = (
+            row.get("cpu_seconds").and_then(|v| v.as_f64()),
+            row.get("gpu_seconds").and_then(|v| v.as_f64()),
+        ) {
+            row["gpu_over_cpu_time"] = json!(g / c);
+        }
+        emit(&mut rows, row, quiet || args.json);
+    }
+    print_summary("graph", repeat, &rows, args.json);
+    Ok(())
+}
+
+fn rayon_threads() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+}
+
+/// Scan throughput against a copy kernel (2^20 .. 2^26 elements, as far as one binding
+/// holds), and the samplers at M = 5% of 1M and 10M points, GPU and CPU.
+fn bench_sample(repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
+    use pcresample::sample::{gpu::time_cdf_and_copy, sample_cpu, sample_gpu, SampleRequest, SamplerKind};
+    let ctx = pcresample::GpuContext::new_headless()?;
+    let adapter = format!("{} ({:?}, {:?})", ctx.info.name, ctx.info.backend, ctx.info.device_type);
+    let mut rows = Vec::new();
+    for log2 in 20..=26u32 {
+        let n = 1usize << log2;
+        let row = match time_cdf_and_copy(&ctx, n, repeat) {
+            Ok((scan, copy)) => json!({
+                "bench": "scan", "elements": n, "scan_seconds": scan, "copy_seconds": copy,
+                "scan_over_copy_throughput": copy / scan, "adapter": adapter,
+            }),
+            Err(e) => json!({ "bench": "scan", "elements": n, "skipped": e.to_string() }),
+        };
+        emit(&mut rows, row, quiet || json_out);
+    }
+    for n in [1_000_000usize, 10_000_000] {
+        let mut r = pcresample::generate::SplitMix::new(5);
+        #[allow(clippy::cast_possible_truncation, reason = "random weights in f32")]
+        let w: Vec<f32> = (0..n).map(|_| r.unit() as f32).collect();
+        for kind in [
+            SamplerKind::Distinct,
+            SamplerKind::Iid,
+            SamplerKind::Systematic,
+            SamplerKind::Top,
+        ] {
+            let req = SampleRequest::new(kind, n / 20, 1);
+            let best = |f: &mut dyn FnMut() -> Result<()>| best_of(repeat, f);
+            let gpu_s = best(&mut || sample_gpu(&ctx, &w, &req).map(|_| ()).map_err(Into::into))?;
+            let cpu_s = best(&mut || sample_cpu(&w, &req).map(|_| ()).map_err(Into::into))?;
+            let row = json!({
+                "bench": "sampler", "points": n, "count": n / 20, "sampler": kind.to_string(),
+                "gpu_seconds": gpu_s, "cpu_seconds": cpu_s, "adapter": adapter,
+            });
+            emit(&mut rows, row, quiet || json_out);
+        }
+    }
+    print_summary("sample", repeat, &rows, json_out);
+    Ok(())
+}
+
+/// The reader on one file (best of `repeat`, attributes included) against a plain read of
+/// the file's bytes into memory in the same run (the I/O floor).
+fn bench_read(input: &std::path::Path, repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
+    let mut n = 0;
+    let read_s = best_of(repeat, &mut || {
+        n = pcresample::io::read(input, &Default::default())?.len();
+        Ok(())
+    })?;
+    let mut bytes = 0;
+    let copy_s = best_of(repeat, &mut || {
+        bytes = std::fs::read(input).with_context(|| input.display().to_string())?.len();
+        Ok(())
+    })?;
+    let mut row = json!({
+        "bench": "read", "input": input.display().to_string(), "points": n, "bytes": bytes,
+        "read_seconds": read_s, "points_per_s": n as f64 / read_s, "copy_seconds": copy_s,
+        "read_over_copy_time": read_s / copy_s,
+    });
+    if pcresample::io::Format::of(input)? == pcresample::io::Format::Las {
+        // The las crate's point iterator on the same file: the peer baseline.
+        let crate_s = best_of(repeat, &mut || {
+            pcresample::io::las::read_with_las_crate(input)?;
+            Ok(())
+        })?;
+        row["las_crate_seconds"] = json!(crate_s);
+        row["las_crate_over_read_time"] = json!(crate_s / read_s);
+    }
+    let mut rows = Vec::new();
+    emit(&mut rows, row, quiet || json_out);
+    print_summary("read", repeat, &rows, json_out);
+    Ok(())
+}
+
+/// Best wall time of `repeat` runs of `f` (at least one).
+fn best_of(repeat: usize, f: &mut dyn FnMut() -> Result<()>) -> Result<f64> {
+    let mut best = f64::INFINITY;
+    for _ in 0..repeat.max(1) {
+        let t = Instant::now();
+        f()?;
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    Ok(best)
+}
+
+/// Filter scores on a graph built once (kNN k = 10): high-pass, low-pass and a polynomial
+/// of degree 4, GPU and CPU paths.
+fn bench_filter(sizes: &[usize], scene: &str, repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
+    use pcresample::filter::{self, Filter, Operator, Polynomial};
+    let ctx = pcresample::GpuContext::new_headless()?;
+    let adapter = format!("{} ({:?}, {:?})", ctx.info.name, ctx.info.backend, ctx.info.device_type);
+    let s = Scene::by_name(scene).with_context(|| format!("unknown scene `{scene}`"))?;
+    let mut rows = Vec::new();
+    for &n in sizes {
+        let cloud = PointCloud::from_f64(&generate(s, n, 1))?;
+        let config = GraphConfig::default();
+        let g = build_graph_gpu(&ctx, &cloud, &config)?;
+        let c = cpu::build_graph(&cloud, &config)?;
+        let poly = Filter::Polynomial(Polynomial::new(
+            &[1.0, -0.5, 0.25, -0.125, 0.0625],
+            Operator::Transition,
+        )?);
+        for f in [Filter::HighPass { power: 2 }, Filter::LowPass, poly] {
+            let gpu_s = best_of(repeat, &mut || {
+                filter::gpu::scores_on_gpu(&g, f)?;
+                ctx.wait()?;
+                Ok(())
+            })?;
+            let cpu_s = best_of(repeat, &mut || {
+                filter::cpu::scores(cloud.positions(), &c, f);
+                Ok(())
+            })?;
+            let row = json!({
+                "bench": "filter", "input": format!("{scene} {n}"), "points": n, "graph": "knn:10",
+                "filter": f.to_string(), "gpu_seconds": gpu_s, "cpu_seconds": cpu_s, "adapter": adapter,
+            });
+            emit(&mut rows, row, quiet || json_out);
+        }
+    }
+    print_summary("filter", repeat, &rows, json_out);
+    Ok(())
+}
+
+/// Prints a benchmark row unless quiet (or JSON, which prints them all at the end), and keeps it.
+fn emit(rows: &mut Vec<serde_json::Value>, row: serde_json::Value, silent: bool) {
+    if !silent {
+        println!("{row}");
+    }
+    rows.push(row);
+}
+
+/// The JSON summary of one benchmark stage.
+fn print_summary(stage: &str, repeat: usize, rows: &[serde_json::Value], json_out: bool) {
+    if json_out {
+        println!(
+            "{}",
+            json!({ "command": "bench", "stage": stage, "repeat": repeat, "results": rows })
+        );
+    }
+}
