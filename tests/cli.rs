@@ -405,3 +405,38 @@ fn las_outputs_carry_scores_and_chain() {
         assert_eq!(c.xyz[k], a.xyz[bi.get(j) as usize], "and an input point");
     }
 }
+
+/// A PCD with packed colour (`rgba` U4) through `resample --attributes rgb`: the packed
+/// value is kept byte for byte and unpacked into red, green, blue for other tools.
+#[test]
+fn packed_pcd_colour_survives_resampling() {
+    let dir = temp_dir("pcd-colour");
+    let input = crate::common::shared_data("milk_color.pcd");
+    let out = dir.join("milk.ply");
+    let v = run_ok(&[
+        "-q".as_ref(),
+        "resample".as_ref(),
+        input.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--ratio=0.05".as_ref(),
+        "--attributes=rgb:2".as_ref(),
+        "--device=cpu".as_ref(),
+        "--json".as_ref(),
+    ]);
+    assert_eq!(v["points_out"], 685);
+    let (a, b) = (table(&input), table(&out));
+    let (src, kept, index) = (
+        a.column("rgba").expect("rgba"),
+        b.column("rgba").expect("rgba kept"),
+        b.column("index").expect("index"),
+    );
+    for k in 0..b.len() {
+        let i = index.get(k) as usize;
+        assert_eq!(b.xyz[k], a.xyz[i]);
+        assert_eq!(kept.bytes(k), src.bytes(i), "rgba of row {k}");
+        let bits = src.bits32(i);
+        assert_eq!(b.column("red").expect("red").get(k), f64::from((bits >> 16) & 0xff));
+        assert_eq!(b.column("blue").expect("blue").get(k), f64::from(bits & 0xff));
+    }
+}
