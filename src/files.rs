@@ -86,17 +86,7 @@ pub(crate) fn write_output(
     match format {
         "ply" => ply_write::write(output, table, keep, extra)?,
         "las" => io::las::write_selected(input, output, keep, false, extra)?,
-        "laz" => {
-            if !extra.is_empty() {
-                let names: Vec<&str> = extra.iter().map(|c| c.name.as_str()).collect();
-                log::warn!(
-                    "{}: LAZ output keeps the input's records only, without {} (write .las or .ply for those)",
-                    output.display(),
-                    names.join(", ")
-                );
-            }
-            io::las::write_selected(input, output, keep, true, extra)?
-        }
+        "laz" => io::las::write_selected(input, output, keep, true, extra)?,
         "csv" => io::text::write(output, table, keep, extra, ',')?,
         _ => io::text::write(output, table, keep, extra, ' ')?,
     }

@@ -371,13 +371,13 @@ fn generate_streams_ply_and_f32() {
     );
 }
 
-/// LAS in, LAS out, twice: the second run's score and index are its own, the first's kept
-/// as `input_score`, `input_index`.
+/// LAS in, LAZ out, LAS out: the second run's score and index are its own, the first's
+/// kept as `input_score`, `input_index`.
 #[test]
 fn las_outputs_carry_scores_and_chain() {
     let dir = temp_dir("las-chain");
     let input = crate::common::shared_data("autzen_trim.las");
-    let first = dir.join("first.las");
+    let first = dir.join("first.laz");
     let second = dir.join("second.las");
     for (from, to) in [(input.as_path(), first.as_path()), (first.as_path(), second.as_path())] {
         run_ok(&[

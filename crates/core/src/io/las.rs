@@ -240,6 +240,13 @@ pub fn read_with_las_crate(path: &Path) -> Result<Table> {
     let mut cols: Vec<Vec<u8>> = vec![Vec::with_capacity(2 * n), Vec::new(), Vec::new(), Vec::new()];
     let mut rgb = [Vec::new(), Vec::new(), Vec::new()];
     let mut time = Vec::new();
+    let dims = header
+        .vlrs()
+        .iter()
+        .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
+        .map(|v| las_extra::parse(&v.data))
+        .unwrap_or_default();
+    let mut extra: Vec<Vec<u8>> = vec![Vec::new(); dims.len()];
     // In batches, so the parallel LAZ decoder works on whole chunks at a time.
     let mut batch = Vec::new();
     loop {
@@ -264,6 +271,11 @@ pub fn read_with_las_crate(path: &Path) -> Result<Table> {
             if let Some(t) = p.gps_time {
                 time.extend_from_slice(&t.to_le_bytes());
             }
+            for (dim, out) in dims.iter().zip(&mut extra) {
+                if let Some(b) = p.extra_bytes.get(dim.offset..dim.offset + dim.ty.size()) {
+                    out.extend_from_slice(b);
+                }
+            }
         }
     }
     if xyz.len() as u64 != declared {
@@ -287,6 +299,11 @@ pub fn read_with_las_crate(path: &Path) -> Result<Table> {
     }
     if format.has_gps_time {
         columns.push(col(NAMES[7], ScalarType::F64, time));
+    }
+    for (dim, data) in dims.into_iter().zip(extra) {
+        if data.len() == xyz.len() * dim.ty.size() && !columns.iter().any(|c| c.name == dim.name) {
+            columns.push(col(&dim.name, dim.ty, data));
+        }
     }
     Ok(Table {
         xyz,

@@ -12,9 +12,8 @@ use std::path::Path;
 /// when `compress`, with the input's header (version, point format, scale, offset, VLRs
 /// such as the CRS; counts and bounds recomputed), via a temporary file and a rename.
 ///
-/// LAS to LAS also appends the `extra` columns (one value per kept point, e.g. score,
-/// weight, index) to each record as described extra bytes; LAZ output (through the `las`
-/// crate) carries the records only.
+/// The `extra` columns (one value per kept point, e.g. score, weight, index) are appended to
+/// each record as described extra bytes (LAS and LAZ alike).
 pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool, extra: &[Column]) -> Result<()> {
     {
         let d = map(input)?;
@@ -30,6 +29,29 @@ pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool,
     builder
         .vlrs
         .retain(|v| !(v.user_id == "laszip encoded" && v.record_id == 22204));
+    if !extra.is_empty() {
+        let had = usize::from(builder.point_format.extra_bytes);
+        let added: usize = extra.iter().map(|c| c.ty.size()).sum();
+        builder.point_format.extra_bytes =
+            u16::try_from(had + added).map_err(|_| bad(output, format!("records cannot take {added} more bytes")))?;
+        match builder
+            .vlrs
+            .iter_mut()
+            .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
+        {
+            Some(v) => {
+                let gap = had.saturating_sub(las_extra::described_len(&v.data));
+                las_extra::rename_clashes(&mut v.data, extra);
+                v.data.extend_from_slice(&las_extra::entries(extra, gap));
+            }
+            None => builder.vlrs.push(las::Vlr {
+                user_id: "LASF_Spec".into(),
+                record_id: 4,
+                description: "extra bytes".into(),
+                data: las_extra::entries(extra, had),
+            }),
+        }
+    }
     let header = builder.into_header().map_err(|e| bad(output, e))?;
     // Gather the chosen records in one pass over the input, then write them in `keep` order.
     let mut slot = std::collections::HashMap::with_capacity(keep.len());
@@ -56,10 +78,15 @@ pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool,
         let file = std::fs::File::create(&tmp).map_err(|e| bad(&tmp, e))?;
         let mut w = las::Writer::new(std::io::BufWriter::new(file), header).map_err(|e| bad(output, e))?;
         let mut written = Ok(());
-        for &i in keep {
+        for (k, &i) in keep.iter().enumerate() {
             let p = chosen[slot[&i]].clone();
             written = match p {
-                Some(p) => w.write_point(p).map_err(|e| bad(output, e)),
+                Some(mut p) => {
+                    for c in extra {
+                        p.extra_bytes.extend_from_slice(c.bytes(k));
+                    }
+                    w.write_point(p).map_err(|e| bad(output, e))
+                }
                 None => Err(bad(input, format!("point {i} is past the end of the file"))),
             };
             if written.is_err() {
