@@ -93,10 +93,18 @@ pub(crate) fn write_output(
     Ok(())
 }
 
-/// An output must not be the input.
+/// An output must not be the input, and its folder must exist (checked before any work).
 pub(crate) fn check_output(input: &Path, output: &Path) -> Result<()> {
     if let (Ok(a), Ok(b)) = (input.canonicalize(), output.canonicalize()) {
         anyhow::ensure!(a != b, "{}: refusing to overwrite the input", output.display());
+    }
+    if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        anyhow::ensure!(
+            dir.is_dir(),
+            "{}: the folder {} does not exist",
+            output.display(),
+            dir.display()
+        );
     }
     Ok(())
 }

@@ -270,7 +270,8 @@ fn read_f32(path: &Path) -> Result<Table> {
 pub fn atomic_write(path: &Path, write: impl FnOnce(&mut dyn std::io::Write) -> Result<()>) -> Result<()> {
     let tmp = temp_name(path);
     let result = (|| {
-        let file = std::fs::File::create(&tmp).map_err(|e| bad(&tmp, e))?;
+        let file = std::fs::File::create(&tmp)
+            .map_err(|e| bad(path, format!("cannot create the temporary file {}: {e}", tmp.display())))?;
         let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
         write(&mut w)?;
         let file = w.into_inner().map_err(|e| bad(&tmp, e.error()))?;
