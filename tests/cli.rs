@@ -304,6 +304,14 @@ fn failed_runs_leave_nothing_behind() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(what), "{args:?}: {err}");
     }
+    let o = pcresample()
+        .args(["resample", "--device=cpu", "-o"])
+        .arg(dir.join("missing/out.ply"))
+        .arg(&bunny)
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("missing does not exist"));
     let mut left: Vec<_> = std::fs::read_dir(&dir)
         .expect("dir")
         .map(|e| e.expect("e").file_name())
