@@ -304,6 +304,14 @@ fn failed_runs_leave_nothing_behind() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(what), "{args:?}: {err}");
     }
+    let o = pcresample()
+        .args(["resample", "--device=cpu", "-o"])
+        .arg(dir.join("missing/out.ply"))
+        .arg(&bunny)
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("missing does not exist"));
     let mut left: Vec<_> = std::fs::read_dir(&dir)
         .expect("dir")
         .map(|e| e.expect("e").file_name())
@@ -369,4 +377,74 @@ fn generate_streams_ply_and_f32() {
         off("s.ply"),
         off("n.ply")
     );
+}
+
+/// LAS in, LAZ out, LAS out: the second run's score and index are its own, the first's
+/// kept as `input_score`, `input_index`.
+#[test]
+fn las_outputs_carry_scores_and_chain() {
+    let dir = temp_dir("las-chain");
+    let input = crate::common::shared_data("autzen_trim.las");
+    let first = dir.join("first.laz");
+    let second = dir.join("second.las");
+    for (from, to) in [(input.as_path(), first.as_path()), (first.as_path(), second.as_path())] {
+        run_ok(&[
+            "-q".as_ref(),
+            "resample".as_ref(),
+            from.as_os_str(),
+            "-o".as_ref(),
+            to.as_os_str(),
+            "--ratio=0.1".as_ref(),
+            "--device=cpu".as_ref(),
+            "--json".as_ref(),
+        ]);
+    }
+    let (a, b, c) = (table(&input), table(&first), table(&second));
+    assert_eq!((b.len(), c.len()), (11_000, 1_100));
+    let (bi, ci, cin) = (
+        b.column("index").expect("index"),
+        c.column("index").expect("index"),
+        c.column("input_index").expect("the first run's index"),
+    );
+    for k in 0..c.len() {
+        let j = ci.get(k) as usize;
+        assert_eq!(c.xyz[k], b.xyz[j], "second row {k} is first-run row {j}");
+        assert_eq!(cin.get(k), bi.get(j));
+        assert_eq!(c.xyz[k], a.xyz[bi.get(j) as usize], "and an input point");
+    }
+}
+
+/// A PCD with packed colour (`rgba` U4) through `resample --attributes rgb`: the packed
+/// value is kept byte for byte and unpacked into red, green, blue for other tools.
+#[test]
+fn packed_pcd_colour_survives_resampling() {
+    let dir = temp_dir("pcd-colour");
+    let input = crate::common::shared_data("milk_color.pcd");
+    let out = dir.join("milk.ply");
+    let v = run_ok(&[
+        "-q".as_ref(),
+        "resample".as_ref(),
+        input.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--ratio=0.05".as_ref(),
+        "--attributes=rgb:2".as_ref(),
+        "--device=cpu".as_ref(),
+        "--json".as_ref(),
+    ]);
+    assert_eq!(v["points_out"], 685);
+    let (a, b) = (table(&input), table(&out));
+    let (src, kept, index) = (
+        a.column("rgba").expect("rgba"),
+        b.column("rgba").expect("rgba kept"),
+        b.column("index").expect("index"),
+    );
+    for k in 0..b.len() {
+        let i = index.get(k) as usize;
+        assert_eq!(b.xyz[k], a.xyz[i]);
+        assert_eq!(kept.bytes(k), src.bytes(i), "rgba of row {k}");
+        let bits = src.bits32(i);
+        assert_eq!(b.column("red").expect("red").get(k), f64::from((bits >> 16) & 0xff));
+        assert_eq!(b.column("blue").expect("blue").get(k), f64::from(bits & 0xff));
+    }
 }

@@ -264,7 +264,7 @@ fn las_and_laz_out_keep_header_and_records() {
     let keep: Vec<u32> = (0..110_000).step_by(37).rev().collect();
     for name in ["out.las", "out.laz"] {
         let out = dir.join(name);
-        pcresample::io::las::write_selected(&input, &out, &keep, name.ends_with("laz")).expect("write");
+        pcresample::io::las::write_selected(&input, &out, &keep, name.ends_with("laz"), &[]).expect("write");
         let back = read(&out);
         assert_eq!(back.len(), keep.len());
         for (k, &i) in keep.iter().enumerate() {
@@ -286,8 +286,52 @@ fn las_and_laz_out_keep_header_and_records() {
         assert_eq!(a.point_format().to_u8().ok(), b.point_format().to_u8().ok());
         let crs = |h: &las::Header| h.vlrs().iter().filter(|v| v.user_id == "LASF_Projection").count();
         assert!(crs(&a) > 0 && crs(&a) == crs(&b), "CRS records kept");
+        assert_eq!(b.number_of_points(), keep.len() as u64);
+        let bounds = b.bounds();
+        let min_x = keep.iter().map(|&i| table.xyz[i as usize][0]).fold(f64::MAX, f64::min);
+        assert!((bounds.min.x - min_x).abs() < 1e-9, "bounds from the points");
     }
-    assert_eq!(listing(&dir), ["out.las", "out.laz"]);
+    // LAS to LAS copies the header's bytes (but counts and bounds) and each record as stored.
+    let (src, out) = (
+        std::fs::read(&input).expect("in"),
+        std::fs::read(dir.join("out.las")).expect("out"),
+    );
+    let at = u32::from_le_bytes(src[96..100].try_into().expect("4")) as usize;
+    let rl = usize::from(u16::from_le_bytes([src[105], src[106]]));
+    assert_eq!(src[..107], out[..107], "header up to the counts");
+    assert_eq!(src[227..at], out[227..at], "VLRs");
+    for (k, &i) in keep.iter().enumerate() {
+        let i = i as usize;
+        assert_eq!(
+            src[at + i * rl..at + (i + 1) * rl],
+            out[at + k * rl..at + (k + 1) * rl],
+            "record {k}"
+        );
+    }
+    assert_eq!(out.len(), at + keep.len() * rl);
+    // With added columns: described extra bytes after each record, read back as columns; the
+    // las crate opens the file too.
+    let mut score = pcresample::io::Column::with_capacity("score", pcresample::io::ScalarType::F32, keep.len());
+    let mut index = pcresample::io::Column::with_capacity("index", pcresample::io::ScalarType::U32, keep.len());
+    for &i in &keep {
+        score.data.extend_from_slice(&(i as f32 * 0.5).to_le_bytes());
+        index.data.extend_from_slice(&i.to_le_bytes());
+    }
+    let extra = [score, index];
+    let out = dir.join("extra.las");
+    pcresample::io::las::write_selected(&input, &out, &keep, false, &extra).expect("write");
+    let back = read(&out);
+    assert_eq!(back.column("score").expect("score"), &extra[0]);
+    assert_eq!(back.column("index").expect("index"), &extra[1]);
+    for c in &table.columns {
+        assert_eq!(back.column(&c.name).expect("column"), &c.select(&keep), "{}", c.name);
+    }
+    let mut reader = las::Reader::from_path(&out).expect("the las crate opens it");
+    assert_eq!(reader.header().number_of_points(), keep.len() as u64);
+    let p = reader.points().next().expect("a point").expect("readable");
+    assert_eq!(p.extra_bytes.len(), 8);
+    assert_eq!(p.x, table.xyz[keep[0] as usize][0]);
+    assert_eq!(listing(&dir), ["extra.las", "out.las", "out.laz"]);
 }
 
 /// Every kind of broken input gives an error naming the file, where, and what is wrong.
@@ -369,4 +413,88 @@ fn bad_input_suite() {
     };
     let err = pcresample::io::read(&path, &strict).expect_err("strict").to_string();
     assert!(err.contains("nan.ply") && err.contains("the first is point 1"), "{err}");
+}
+
+/// Headers that claim absurd counts are refused without allocating for them.
+#[test]
+fn absurd_counts_are_errors_not_aborts() {
+    let dir = scratch("absurd");
+    let huge = "1000000000000000";
+    let cases: Vec<(&str, String, &str)> = vec![
+        (
+            "huge.ply",
+            format!("ply\nformat binary_little_endian 1.0\nelement vertex {huge}\nproperty float x\nproperty float y\nproperty float z\nend_header\n\0\0\0\0"),
+            "truncated",
+        ),
+        (
+            "huge_ascii.ply",
+            format!("ply\nformat ascii 1.0\nelement vertex {huge}\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n"),
+            "ends after 1 of the",
+        ),
+        ("huge.pcd", format!("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS {huge}\nDATA binary\n\0\0\0\0"), "truncated"),
+        (
+            "wide.pcd",
+            format!("FIELDS x y z f\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 {huge}\nPOINTS 1\nDATA ascii\n1 2 3 4\n"),
+            "COUNT",
+        ),
+        (
+            "overflow.pcd",
+            format!("FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nWIDTH {huge}{huge}\nHEIGHT 1\nDATA binary\n"),
+            "",
+        ),
+    ];
+    for (name, text, what) in &cases {
+        let path = dir.join(name);
+        std::fs::write(&path, text).expect("write");
+        let err = pcresample::io::read(&path, &Default::default())
+            .expect_err(name)
+            .to_string();
+        assert!(err.contains(name) && err.contains(what), "{name}: {err}");
+    }
+    let mut las = std::fs::read(shared_data("zurich.laz")).expect("laz");
+    las[107..111].copy_from_slice(&u32::MAX.to_le_bytes());
+    let path = dir.join("huge.laz");
+    std::fs::write(&path, &las).expect("write");
+    let err = pcresample::io::read(&path, &Default::default())
+        .expect_err("laz")
+        .to_string();
+    assert!(err.contains("huge.laz"), "{err}");
+}
+
+/// Truncated and corrupted copies of real files give errors or points, never a panic.
+#[test]
+fn damaged_files_never_panic() {
+    let dir = scratch("damaged");
+    let mut rng = pcresample::generate::SplitMix::new(11);
+    for name in [
+        "bun_zipper_res4.ply",
+        "igea.ply",
+        "bunny.pcd",
+        "milk_color.pcd",
+        "autzen_trim.las",
+        "zurich.laz",
+    ] {
+        let bytes = std::fs::read(shared_data(name)).expect("read");
+        let ext = name.rsplit('.').next().expect("ext");
+        for k in 0..24 {
+            let mut b = bytes.clone();
+            if k % 2 == 0 {
+                b.truncate(rng.below(bytes.len() as u64) as usize);
+            } else if ext != "laz" {
+                // Flip bytes in the header and the first records (LAZ: the decoder's own
+                // business; only truncation is checked there).
+                for _ in 0..8 {
+                    let at = rng.below(bytes.len().min(4096) as u64) as usize;
+                    b[at] ^= 1 << rng.below(8);
+                }
+            }
+            let path = dir.join(format!("d{k}.{ext}"));
+            std::fs::write(&path, &b).expect("write");
+            let got = std::panic::catch_unwind(|| pcresample::io::read(&path, &Default::default()).map(|t| t.len()));
+            assert!(got.is_ok(), "{name}, variant {k}: the reader panicked");
+            if let Ok(Err(e)) = got {
+                assert!(e.to_string().contains(&format!("d{k}.{ext}")), "{e}");
+            }
+        }
+    }
 }

@@ -6,10 +6,13 @@
 //! through the `las` crate with its `laz` decoder. The header's bounds are not trusted: the
 //! pipeline computes its own from the points.
 //!
-//! [`write_selected`] writes chosen points as LAS or LAZ, keeping the input's header (scale,
-//! offset, version, format, CRS and other VLRs) and each chosen point's whole record.
+//! [`write_selected`] (in `las_write.rs`) writes chosen points as LAS or LAZ, keeping the
+//! input's header (scale, offset, version, format, CRS and other VLRs) and each chosen
+//! point's whole record.
 
-use super::{bad, map, temp_name, Column, Format, ScalarType, Table};
+use super::{bad, las_extra, map, Column, Format, ScalarType, Table};
+
+pub use super::las_write::write_selected;
 use crate::error::Result;
 use std::path::Path;
 
@@ -41,7 +44,7 @@ pub fn read(path: &Path) -> Result<Table> {
     if format_byte & 0xc0 != 0 || Format::of(path)? == Format::Laz {
         check_chunk_table(path, &data)?;
         drop(data);
-        return read_laz(path);
+        return read_with_las_crate(path);
     }
     read_raw(path, &data)
 }
@@ -73,19 +76,19 @@ fn check_chunk_table(path: &Path, d: &[u8]) -> Result<()> {
     }
 }
 
-fn u16_at(d: &[u8], o: usize) -> u16 {
+pub(super) fn u16_at(d: &[u8], o: usize) -> u16 {
     u16::from_le_bytes([d[o], d[o + 1]])
 }
-fn u32_at(d: &[u8], o: usize) -> u32 {
+pub(super) fn u32_at(d: &[u8], o: usize) -> u32 {
     u32::from_le_bytes([d[o], d[o + 1], d[o + 2], d[o + 3]])
 }
-fn f64_at(d: &[u8], o: usize) -> f64 {
+pub(super) fn f64_at(d: &[u8], o: usize) -> f64 {
     f64::from_le_bytes(d[o..o + 8].try_into().unwrap_or_default())
 }
 
 /// Where a format's fields sit: (minimum record length, colour offset, gps offset,
 /// extended (6+) layout).
-fn layout(format: u8) -> Option<(usize, Option<usize>, Option<usize>, bool)> {
+pub(super) fn layout(format: u8) -> Option<(usize, Option<usize>, Option<usize>, bool)> {
     Some(match format {
         0 => (20, None, None, false),
         1 => (28, None, Some(20), false),
@@ -102,7 +105,7 @@ fn layout(format: u8) -> Option<(usize, Option<usize>, Option<usize>, bool)> {
     })
 }
 
-fn read_raw(path: &Path, d: &[u8]) -> Result<Table> {
+pub(super) fn read_raw(path: &Path, d: &[u8]) -> Result<Table> {
     let (major, minor) = (d[24], d[25]);
     let header_size = usize::from(u16_at(d, 94));
     let offset = u32_at(d, 96) as usize;
@@ -190,6 +193,23 @@ fn read_raw(path: &Path, d: &[u8]) -> Result<Table> {
     if let Some(t) = time {
         columns.push(col(NAMES[7], ScalarType::F64, t));
     }
+    // Extra bytes described by a LASF_Spec 4 VLR: one column each, bytes as stored.
+    let described = las_extra::vlrs(d, header_size, u32_at(d, 100), offset)
+        .into_iter()
+        .find(|(user, id, _)| user == "LASF_Spec" && *id == 4)
+        .map(|(_, _, data)| las_extra::parse(data))
+        .unwrap_or_default();
+    for dim in described {
+        let (at, size) = (min_len + dim.offset, dim.ty.size());
+        if at + size > record || columns.iter().any(|c| c.name == dim.name) {
+            continue;
+        }
+        let mut data = Vec::with_capacity(n * size);
+        for r in d[offset..offset + n * record].chunks_exact(record) {
+            data.extend_from_slice(&r[at..at + size]);
+        }
+        columns.push(col(&dim.name, dim.ty, data));
+    }
     Ok(Table {
         xyz,
         columns,
@@ -206,16 +226,27 @@ fn col(name: &str, ty: ScalarType, data: Vec<u8>) -> Column {
     }
 }
 
-fn read_laz(path: &Path) -> Result<Table> {
+/// Reads any LAS or LAZ file through the `las` crate's point iterator (the LAZ path; for
+/// `.las` the baseline that `pcresample bench --stage read` compares the own reader with).
+pub fn read_with_las_crate(path: &Path) -> Result<Table> {
     let mut reader = las::Reader::from_path(path).map_err(|e| bad(path, format!("LAS/LAZ header: {e}")))?;
     let header = reader.header().clone();
     let declared = header.number_of_points();
-    let n = usize::try_from(declared).unwrap_or(0);
+    // Room for what the file can hold (a header may claim any count; checked at the end).
+    let file_len = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    let n = usize::try_from(declared.min(file_len)).unwrap_or(0);
     let format = header.point_format();
     let mut xyz = Vec::with_capacity(n);
     let mut cols: Vec<Vec<u8>> = vec![Vec::with_capacity(2 * n), Vec::new(), Vec::new(), Vec::new()];
     let mut rgb = [Vec::new(), Vec::new(), Vec::new()];
     let mut time = Vec::new();
+    let dims = header
+        .vlrs()
+        .iter()
+        .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
+        .map(|v| las_extra::parse(&v.data))
+        .unwrap_or_default();
+    let mut extra: Vec<Vec<u8>> = vec![Vec::new(); dims.len()];
     // In batches, so the parallel LAZ decoder works on whole chunks at a time.
     let mut batch = Vec::new();
     loop {
@@ -239,6 +270,11 @@ fn read_laz(path: &Path) -> Result<Table> {
             }
             if let Some(t) = p.gps_time {
                 time.extend_from_slice(&t.to_le_bytes());
+            }
+            for (dim, out) in dims.iter().zip(&mut extra) {
+                if let Some(b) = p.extra_bytes.get(dim.offset..dim.offset + dim.ty.size()) {
+                    out.extend_from_slice(b);
+                }
             }
         }
     }
@@ -264,75 +300,15 @@ fn read_laz(path: &Path) -> Result<Table> {
     if format.has_gps_time {
         columns.push(col(NAMES[7], ScalarType::F64, time));
     }
+    for (dim, data) in dims.into_iter().zip(extra) {
+        if data.len() == xyz.len() * dim.ty.size() && !columns.iter().any(|c| c.name == dim.name) {
+            columns.push(col(&dim.name, dim.ty, data));
+        }
+    }
     Ok(Table {
         xyz,
         columns,
         format: Format::Laz,
         skipped: 0,
     })
-}
-
-/// Writes the points `keep` of the LAS/LAZ file `input` (in that order) to `output`, LAZ
-/// when `compress`, with the input's header (version, point format, scale, offset, VLRs
-/// such as the CRS; counts and bounds recomputed), via a temporary file and a rename.
-pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool) -> Result<()> {
-    let mut reader = las::Reader::from_path(input).map_err(|e| bad(input, e))?;
-    let mut builder = las::Builder::from(reader.header().clone());
-    builder.point_format.is_compressed = compress;
-    // The LASzip VLR describes the input's compression; the writer adds its own.
-    builder
-        .vlrs
-        .retain(|v| !(v.user_id == "laszip encoded" && v.record_id == 22204));
-    let header = builder.into_header().map_err(|e| bad(output, e))?;
-    // Gather the chosen records in one pass over the input, then write them in `keep` order.
-    let mut slot = std::collections::HashMap::with_capacity(keep.len());
-    for (k, &i) in keep.iter().enumerate() {
-        slot.entry(i).or_insert(k);
-    }
-    let mut chosen: Vec<Option<las::Point>> = vec![None; keep.len()];
-    for (i, p) in reader.points().enumerate() {
-        let p = p.map_err(|e| bad(input, format!("point {i}: {e}")))?;
-        if let Some(&k) = u32::try_from(i).ok().and_then(|i| slot.get(&i)) {
-            chosen[k] = Some(p);
-        }
-    }
-    // LAS before 1.4 counts returns 1 to 5 only; a file holding later returns is written as
-    // 1.4 (the records are unchanged), or the writer's check refuses it.
-    let mut header = header;
-    if chosen.iter().flatten().any(|p| p.return_number > 5) && header.version() < las::Version::new(1, 4) {
-        let mut b = las::Builder::from(header);
-        b.version = las::Version::new(1, 4);
-        header = b.into_header().map_err(|e| bad(output, e))?;
-    }
-    let tmp = temp_name(output);
-    let result = (|| {
-        let file = std::fs::File::create(&tmp).map_err(|e| bad(&tmp, e))?;
-        let mut w = las::Writer::new(std::io::BufWriter::new(file), header).map_err(|e| bad(output, e))?;
-        let mut written = Ok(());
-        for &i in keep {
-            let p = chosen[slot[&i]].clone();
-            written = match p {
-                Some(p) => w.write_point(p).map_err(|e| bad(output, e)),
-                None => Err(bad(input, format!("point {i} is past the end of the file"))),
-            };
-            if written.is_err() {
-                break;
-            }
-        }
-        if written.is_ok() {
-            written = w.close().map_err(|e| bad(output, e));
-        }
-        if written.is_err() {
-            // The writer's Drop would try to finish the file again (and the laz encoder
-            // can panic on a half-written stream): drop it without finishing.
-            std::mem::forget(w);
-            return written;
-        }
-        drop(w);
-        std::fs::rename(&tmp, output).map_err(|e| bad(output, e))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
 }
