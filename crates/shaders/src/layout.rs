@@ -315,8 +315,8 @@ pub struct ScanTileParams {
     pub is_f32: u32,
     /// gscan_apply*: 1 = inclusive, 0 = exclusive.
     pub inclusive: u32,
-    /// Padding.
-    pub _pad0: u32,
+    /// gscan_apply*: 1 = in place (read the output binding).
+    pub in_place: u32,
     /// Padding.
     pub _pad1: u32,
     /// Padding.

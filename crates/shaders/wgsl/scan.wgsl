@@ -26,7 +26,7 @@ fn gscan_apply(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id)
     for (var j = 0u; j < ITEMS_PER_THREAD; j = j + 1u) {
         var v = 0u;
         if base + j < params.n {
-            v = scan_in[base + j];
+            v = apply_input(base + j);
         }
         if params.inclusive == 1u {
             s = combine(s, v);

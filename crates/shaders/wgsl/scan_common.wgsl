@@ -16,7 +16,7 @@ struct ScanTileParams {
     tile_base: u32,  // global tile of this chunk's first tile (its slot in scan_sums)
     is_f32: u32,     // 1: the elements are f32 bits; 0: u32 (wrapping)
     inclusive: u32,  // gscan_apply*: 1 = inclusive, 0 = exclusive
-    _pad0: u32,
+    in_place: u32,   // gscan_apply*: 1 = read scan_out (scan_in is a stand-in)
     _pad1: u32,
     _pad2: u32,
 }
@@ -43,4 +43,12 @@ fn thread_total(base: u32) -> u32 {
         }
     }
     return s;
+}
+
+// Element i of this chunk, as gscan_apply* reads it (in place: from scan_out).
+fn apply_input(i: u32) -> u32 {
+    if params.in_place == 1u {
+        return scan_out[i];
+    }
+    return scan_in[i];
 }

@@ -61,7 +61,7 @@ fn gscan_apply_sg(
     for (var j = 0u; j < ITEMS_PER_THREAD; j = j + 1u) {
         var v = 0u;
         if base + j < params.n {
-            v = scan_in[base + j];
+            v = apply_input(base + j);
         }
         if params.inclusive == 1u {
             s = combine(s, v);

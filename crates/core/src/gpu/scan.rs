@@ -1,54 +1,28 @@
-//! Host side of the scans. prefix_sum.wgsl: an exclusive scan of u32 in place, recursing on
-//! the block sums (TILE = 2048 elements per workgroup, so 2^32 elements need three levels),
-//! used by the radix sort and the graph. scan.wgsl / scan_subgroup.wgsl: the general scan
-//! ([`record_scan`]): u32 or f32, inclusive or exclusive, over chunked buffers, with a
-//! subgroup fast path where the device has subgroups (forced off by
-//! [`ScanOptions::portable`]). CPU mirror: `sample::prefix_sum`.
+//! Host side of the general scan (scan.wgsl / scan_subgroup.wgsl, [`record_scan`]): u32 or
+//! f32, inclusive or exclusive, out of place over chunked buffers or in place over one,
+//! recursing on the tile totals (TILE = 2048 elements per workgroup, so 2^32 elements need
+//! three levels), with a subgroup fast path where the device has subgroups (forced off by
+//! [`ScanOptions::portable`]). [`exclusive_scan`] (in place, u32) serves the radix sort and
+//! the graph. CPU mirror: `sample::prefix_sum` (and `cpu::exclusive_scan` for u32).
 
 use super::buffers::{Slice, STORAGE};
 use super::context::GpuContext;
 use super::dispatch::{grid, Batch};
 use pcresample_shaders::consts::TILE;
-use pcresample_shaders::layout::{ScanParams, ScanTileParams};
+use pcresample_shaders::layout::ScanTileParams;
 
-/// Records an exclusive scan of the first `n` u32 of `data`.
+/// Records an exclusive scan of the first `n` u32 of `data`, in place (the radix sort's
+/// digit counts, the graph's CSR offsets): the general scan, subgroup path where offered.
 pub(crate) fn exclusive_scan(ctx: &GpuContext, batch: &mut Batch<'_>, data: &Slice, n: u64) {
-    scan_level(ctx, batch, data, n, 0);
-}
-
-fn scan_level(ctx: &GpuContext, batch: &mut Batch<'_>, data: &Slice, n: u64, depth: usize) {
-    if n == 0 {
-        return;
-    }
-    let blocks = n.div_ceil(u64::from(TILE));
-    let sums = Slice::head(
-        &ctx.pool.get(
-            &ctx.device,
-            &format!("scan.sums.{depth}"),
-            blocks * 4,
-            STORAGE,
-            ctx.max_binding(),
-        ),
-        blocks * 4,
-    );
-    let groups = grid(n, u64::from(TILE));
-    let params = ScanParams {
-        n: u32::try_from(n).expect("scan length fits u32"),
-        groups_x: groups.0,
-        ..Default::default()
+    let chunk = [data.clone()];
+    let bufs = ScanBuffers {
+        input: &chunk,
+        output: &chunk,
+        chunk: n.max(1),
+        n,
+        in_place: true,
     };
-    if blocks == 1 {
-        batch.clear(Slice::head(&sums.buffer, 4));
-    } else {
-        batch.dispatch(
-            "scan_reduce",
-            &params,
-            vec![(1, data.clone()), (2, sums.clone())],
-            groups,
-        );
-        scan_level(ctx, batch, &sums, blocks, depth + 1);
-    }
-    batch.dispatch("scan_apply", &params, vec![(1, data.clone()), (2, sums)], groups);
+    record_scan(ctx, batch, bufs, ScanElement::U32, ScanOptions::default());
 }
 
 /// Element type of the general scan.
@@ -74,12 +48,14 @@ pub struct ScanOptions {
 
 /// The chunked buffers of one general scan: `n` elements in `input` chunks of `chunk`
 /// elements each (a multiple of TILE, but the last), results into `output` (same sizes).
+/// `in_place`: `output` is `input` (then read and written through one binding).
 #[derive(Clone, Copy)]
 pub(crate) struct ScanBuffers<'a> {
     pub(crate) input: &'a [Slice],
     pub(crate) output: &'a [Slice],
     pub(crate) chunk: u64,
     pub(crate) n: u64,
+    pub(crate) in_place: bool,
 }
 
 /// Records the general scan (scan.wgsl / scan_subgroup.wgsl): tile totals, their exclusive
@@ -108,6 +84,7 @@ fn record_scan_level(
         output,
         chunk,
         n,
+        in_place,
     } = bufs;
     if n == 0 {
         return;
@@ -135,6 +112,7 @@ fn record_scan_level(
             tile_base: u32::try_from(start / tile).expect("tiles fit u32"),
             is_f32: u32::from(element == ScanElement::F32),
             inclusive: u32::from(options.inclusive),
+            in_place: u32::from(in_place),
             ..Default::default()
         };
         (p, g)
@@ -158,12 +136,16 @@ fn record_scan_level(
             output: &single,
             chunk: tiles,
             n: tiles,
+            in_place: false,
         };
         record_scan_level(ctx, batch, level, element, exclusive, depth + 1);
     }
+    // In place, binding 1 is a stand-in: one buffer may not be bound twice when written.
+    let stand_in = in_place.then(|| pooled("gscan.stand_in".to_owned(), 16));
     for (c, (inp, out)) in input.iter().zip(output).enumerate() {
         let (p, g) = params(c);
-        let bind = vec![(1, inp.clone()), (2, out.clone()), (3, offsets.clone())];
+        let read = stand_in.as_ref().unwrap_or(inp).clone();
+        let bind = vec![(1, read), (2, out.clone()), (3, offsets.clone())];
         batch.dispatch(apply, &p, bind, g);
     }
 }

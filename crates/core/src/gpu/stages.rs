@@ -73,6 +73,7 @@ fn scan_bits(ctx: &GpuContext, data: &[u32], element: ScanElement, options: &Sca
         output: &output,
         chunk: plan.size,
         n: plan.n,
+        in_place: false,
     };
     record_scan(ctx, &mut batch, bufs, element, *options);
     let _in_flight = batch.submit_held();

@@ -104,6 +104,7 @@ pub fn time_scans(ctx: &Arc<GpuContext>, n: usize, repeat: usize) -> Result<Scan
                 output: &outs,
                 chunk: plan.size,
                 n: plan.n,
+                in_place: false,
             };
             let options = ScanOptions {
                 inclusive: true,
