@@ -18,20 +18,6 @@ pub struct ReduceParams {
     pub _pad1: u32,
 }
 
-/// Mirror of `ScanParams` (prefix_sum.wgsl).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
-pub struct ScanParams {
-    /// Elements scanned.
-    pub n: u32,
-    /// Workgroups along x.
-    pub groups_x: u32,
-    /// Padding.
-    pub _pad0: u32,
-    /// Padding.
-    pub _pad1: u32,
-}
-
 /// Mirror of `SortParams` (radix_sort.wgsl).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]

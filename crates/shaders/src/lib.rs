@@ -34,13 +34,6 @@ pub const BBOX: ShaderSpec = ShaderSpec {
     entry_points: &["bbox_points", "bbox_partials"],
 };
 
-/// Exclusive prefix sum of u32 (reduce-then-scan).
-pub const PREFIX_SUM: ShaderSpec = ShaderSpec {
-    name: "prefix_sum",
-    source: wgsl!("common", "prefix_sum"),
-    entry_points: &["scan_reduce", "scan_apply"],
-};
-
 /// One stable counting-sort pass of the LSD radix sort.
 pub const RADIX_SORT: ShaderSpec = ShaderSpec {
     name: "radix_sort",
@@ -138,7 +131,6 @@ pub const SUBGROUP_MODULES: &[ShaderSpec] = &[SCAN_SUBGROUP];
 /// Every module, in pipeline order.
 pub const ALL: &[ShaderSpec] = &[
     BBOX,
-    PREFIX_SUM,
     RADIX_SORT,
     GRID_HASH,
     KNN_SEARCH,

@@ -174,7 +174,6 @@ fn layouts_match_wgsl() {
         [n, groups_x, tile_base, is_f32, inclusive, in_place, _pad1, _pad2]
     );
     check_layout!("bbox", ReduceParams, [n, groups_x, _pad0, _pad1]);
-    check_layout!("prefix_sum", ScanParams, [n, groups_x, _pad0, _pad1]);
     check_layout!("radix_sort", SortParams, [n, groups_x, shift, tiles]);
     check_layout!(
         "grid_hash",

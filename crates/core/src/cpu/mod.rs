@@ -4,7 +4,7 @@
 //! | kernel file | mirror |
 //! |---|---|
 //! | bbox.wgsl | [`bbox`] |
-//! | prefix_sum.wgsl | [`exclusive_scan`] |
+//! | scan.wgsl, scan_subgroup.wgsl (u32, exclusive) | [`exclusive_scan`] |
 //! | radix_sort.wgsl, grid_hash.wgsl | [`grid_hash`] |
 //! | search_common.wgsl, knn_search.wgsl, radius_search.wgsl | [`search`] |
 //! | graph_weights.wgsl | [`crate::graph::Graph::weigh`] |
@@ -45,7 +45,8 @@ pub fn bbox(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
         )
 }
 
-/// Exclusive prefix sum. Mirror of `scan_reduce` + `scan_apply`.
+/// Exclusive prefix sum. Mirror of the general scan's u32 exclusive mode (`gscan_totals` +
+/// `gscan_apply`; `sample::prefix_sum` mirrors it in kernel shape).
 pub fn exclusive_scan(data: &[u32]) -> Vec<u32> {
     let mut sum = 0u32;
     data.iter()
