@@ -18,20 +18,6 @@ pub struct ReduceParams {
     pub _pad1: u32,
 }
 
-/// Mirror of `ScanParams` (prefix_sum.wgsl).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
-pub struct ScanParams {
-    /// Elements scanned.
-    pub n: u32,
-    /// Workgroups along x.
-    pub groups_x: u32,
-    /// Padding.
-    pub _pad0: u32,
-    /// Padding.
-    pub _pad1: u32,
-}
-
 /// Mirror of `SortParams` (radix_sort.wgsl).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
@@ -353,8 +339,8 @@ pub struct ScanTileParams {
     pub is_f32: u32,
     /// gscan_apply*: 1 = inclusive, 0 = exclusive.
     pub inclusive: u32,
-    /// Padding.
-    pub _pad0: u32,
+    /// gscan_apply*: 1 = in place (read the output binding).
+    pub in_place: u32,
     /// Padding.
     pub _pad1: u32,
     /// Padding.
