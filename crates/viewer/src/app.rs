@@ -307,10 +307,23 @@ impl ViewerApp {
                         Err(e) => self.errors.push(e),
                     }
                 }
-                Message::Computed(id, r) if self.computing.as_ref().is_some_and(|j| j.id == id) => {
+                Message::Computed(id, r) if self.computing.as_ref().is_some_and(|j| j.id == id) => match r {
+                    Ok(mut c) => {
+                        c.shown_after = self
+                            .computing
+                            .as_ref()
+                            .map_or(0.0, |j| j.started.elapsed().as_secs_f64());
+                        self.install(frame, c);
+                    }
+                    Err(e) => {
+                        self.computing = None;
+                        self.errors.push(format!("recompute: {e}"));
+                    }
+                },
+                Message::Extras(id, r) if self.computing.as_ref().is_some_and(|j| j.id == id) => {
                     self.computing = None;
                     match r {
-                        Ok(c) => self.install(frame, c),
+                        Ok(e) => self.install_extras(frame, e),
                         Err(e) => self.errors.push(format!("recompute: {e}")),
                     }
                 }
@@ -351,6 +364,22 @@ impl ViewerApp {
         self.threshold = stats::top_threshold(&c.scores, c.sample.indices.len());
         self.computed = Some(c);
         self.refresh_range();
+    }
+
+    /// Uploads the uniform sample and the LOD order once they arrive.
+    fn install_extras(&mut self, frame: &eframe::Frame, e: compute::Extras) {
+        let Some(c) = self.computed.as_mut() else { return };
+        c.uniform = e.uniform;
+        c.lod = e.lod;
+        c.stages.extend(e.stages);
+        let flags = stats::flags(c.scores.len(), &c.sample.indices, &c.uniform, c.bands.as_deref());
+        Self::with_gpu(frame, |device, queue, state| {
+            if let Some(cloud) = state.cloud.as_mut() {
+                cloud.set_flags(queue, &flags);
+                cloud.set_order(&state.renderer, device, queue, OrderSlot::Uniform, &c.uniform);
+                cloud.set_order(&state.renderer, device, queue, OrderSlot::Lod, &c.lod);
+            }
+        });
     }
 
     /// Recomputes the colour range and the histogram (after a recompute or an axis change).
@@ -501,7 +530,8 @@ impl ViewerApp {
 
     fn views(&self, size: [u32; 2]) -> Vec<ViewDraw> {
         let (w, h) = (size[0] as f32, size[1] as f32);
-        let moving = self.moving();
+        // While a job runs, draw the cheap subset too: the frames share the GPU with it.
+        let moving = self.moving() || self.busy();
         let n = self
             .scene
             .as_ref()
@@ -667,11 +697,15 @@ impl ViewerApp {
         let errors = self.errors.join("; ");
         let stages = self.computed.as_ref().map(|c| {
             let v: Vec<String> = c.stages.iter().map(|(n, s)| format!("{n} {s:.3} s")).collect();
-            v.join(", ")
+            format!("scores and sample shown after {:.3} s; {}", c.shown_after, v.join(", "))
         });
         let Some(s) = self.script.as_mut() else { return };
         if s.done.load(Ordering::SeqCst) {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        if !ready && !failed {
+            ctx.request_repaint_after(Duration::from_millis(100));
             return;
         }
         ctx.request_repaint();
@@ -691,9 +725,14 @@ impl ViewerApp {
             s.requested = true;
             let timed = &s.times_ms[s.times_ms.len().min(1)..];
             if !timed.is_empty() {
-                let avg = timed.iter().sum::<f32>() / timed.len() as f32;
+                let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len().max(1) as f32;
+                let avg = mean(timed);
+                // The adaptive LOD budget settles within a few frames: the second half shows
+                // the settled rate.
+                let settled = mean(&timed[timed.len() / 2..]);
                 println!(
-                    "average frame time {avg:.2} ms ({:.1} fps) over {} frames; {n} points, {drawn} drawn per view; LOD {}; camera {}",
+                    "average frame time {avg:.2} ms ({:.1} fps) over {} frames, {settled:.2} ms over the last half; \
+                     {n} points, {drawn} drawn per view; LOD {}; camera {}",
                     1000.0 / avg,
                     timed.len(),
                     if lod_on { "on" } else { "off" },
@@ -737,7 +776,7 @@ impl eframe::App for ViewerApp {
         self.drop_files(&ctx);
         crate::ui::side_panel(self, ui);
         egui::CentralPanel::default()
-            .frame(egui::Frame::NONE.fill(egui::Color32::from_rgb(20, 20, 26)))
+            .frame(egui::Frame::NONE)
             .show(ui, |ui| self.central(ui));
         crate::ui::help(self, &ctx);
         if let Some(path) = self.pending_shot.take() {
@@ -761,8 +800,12 @@ impl eframe::App for ViewerApp {
                 }
             }
         }
-        if self.busy() || self.moving() {
+        if self.moving() {
             ctx.request_repaint_after(Duration::from_millis(16));
+        } else if self.busy() {
+            // A few frames a second for the spinner: on a software GPU every frame takes
+            // cores from the recompute.
+            ctx.request_repaint_after(Duration::from_millis(250));
         }
         self.script_step(&ctx);
     }

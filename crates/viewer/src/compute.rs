@@ -84,18 +84,22 @@ pub struct Computed {
     pub sample: Sample,
     /// Band of each sample point (filter bank only).
     pub bands: Option<Vec<u8>>,
-    /// A uniform sample of the same size.
+    /// A uniform sample of the same size (empty until the extras arrive).
     pub uniform: Vec<u32>,
-    /// Level-of-detail order: a progressive distinct sample.
+    /// Level-of-detail order: a progressive distinct sample (empty until the extras arrive).
     pub lod: Vec<u32>,
     /// Named stage times in seconds.
     pub stages: Vec<(&'static str, f64)>,
     /// The graph's sigma.
     pub sigma: f32,
+    /// Seconds from the recompute's start until its scores and sample were shown.
+    pub shown_after: f64,
 }
 
 /// A message from a worker.
 pub enum Message {
+    /// A recompute's extras finished (after its [`Message::Computed`]).
+    Extras(u64, Result<Extras, String>),
     /// A stage started (job, stage name).
     Stage(u64, &'static str),
     /// A load finished.
@@ -215,32 +219,58 @@ pub fn compute(
             (sample, Some(b.band))
         }
     };
-    stage("uniform sample");
+    Ok(Computed {
+        scores: r.scores,
+        sample,
+        bands,
+        uniform: Vec::new(),
+        lod: Vec::new(),
+        stages,
+        sigma: r.sigma,
+        shown_after: 0.0,
+    })
+}
+
+/// The viewer's extras after the main result is shown: a uniform sample of the same M (side
+/// by side) and the level-of-detail order.
+pub struct Extras {
+    /// The uniform sample's indices.
+    pub uniform: Vec<u32>,
+    /// The LOD order.
+    pub lod: Vec<u32>,
+    /// Named stage times in seconds.
+    pub stages: Vec<(&'static str, f64)>,
+}
+
+/// Computes the extras for `scores` (every point's) with M = `m`.
+pub fn extras(
+    engine: &Engine,
+    scores: &[f32],
+    m: usize,
+    seed: u64,
+    job: u64,
+    tx: &Sender<Message>,
+) -> Result<Extras, String> {
+    let n = scores.len();
+    let mut stages = Vec::new();
+    let _ = tx.send(Message::Stage(job, "uniform sample"));
     let t = Instant::now();
     let flat = vec![1.0f32; n];
     let uniform = draw(
         engine,
         &flat,
-        &SampleRequest::new(SamplerKind::Uniform, m, p.seed ^ 0x5eed),
+        &SampleRequest::new(SamplerKind::Uniform, m.min(n), seed ^ 0x5eed),
     )?
     .indices;
     stages.push(("uniform sample", t.elapsed().as_secs_f64()));
-    stage("level-of-detail order");
+    let _ = tx.send(Message::Stage(job, "level-of-detail order"));
     let t = Instant::now();
-    let pi = filter::distribution(&r.scores);
-    let mut lod_req = SampleRequest::new(SamplerKind::Distinct, n.min(LOD_MAX as usize), p.seed ^ 0x10d);
+    let pi = filter::distribution(scores);
+    let mut lod_req = SampleRequest::new(SamplerKind::Distinct, n.min(LOD_MAX as usize), seed ^ 0x10d);
     lod_req.uniform_floor = LOD_FLOOR;
     let lod = draw(engine, &pi, &lod_req)?.indices;
     stages.push(("LOD order", t.elapsed().as_secs_f64()));
-    Ok(Computed {
-        scores: r.scores,
-        sample,
-        bands,
-        uniform,
-        lod,
-        stages,
-        sigma: r.sigma,
-    })
+    Ok(Extras { uniform, lod, stages })
 }
 
 /// Spawns a load on its own thread.
@@ -255,10 +285,20 @@ pub fn spawn_load(source: Source, job: u64, tx: Sender<Message>) {
 /// Spawns a recompute on its own thread.
 pub fn spawn_compute(engine: Engine, cloud: std::sync::Arc<PointCloud>, params: Params, job: u64, tx: Sender<Message>) {
     std::thread::spawn(move || {
+        let failed = || "the recompute failed unexpectedly (see the log)".to_owned();
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             compute(&engine, &cloud, &params, job, &tx)
         }))
-        .unwrap_or_else(|_| Err("the recompute failed unexpectedly (see the log)".to_owned()));
+        .unwrap_or_else(|_| Err(failed()));
+        // The main result is shown first; the extras follow.
+        let next = r.as_ref().ok().map(|c| (c.scores.clone(), c.sample.indices.len()));
         let _ = tx.send(Message::Computed(job, r));
+        if let Some((scores, m)) = next {
+            let e = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                extras(&engine, &scores, m, params.seed, job, &tx)
+            }))
+            .unwrap_or_else(|_| Err(failed()));
+            let _ = tx.send(Message::Extras(job, e));
+        }
     });
 }
