@@ -541,7 +541,13 @@ impl ViewerApp {
             .computed
             .as_ref()
             .map_or((0, 0, 0), |c| (len(&c.sample.indices), len(&c.lod), len(&c.uniform)));
-        let all = self.lod.all_points(moving, n, lod_len);
+        // While a job shares the GPU, draw the smallest subset: frames then take little of it.
+        let lod = if self.busy() && self.lod.enabled {
+            Lod { budget: crate::lod::MIN_BUDGET, ..self.lod }
+        } else {
+            self.lod
+        };
+        let all = lod.all_points(moving, n, lod_len);
         let graph = self
             .lod
             .sample(moving, OrderSlot::Graph, m, self.pipeline.progressive());
@@ -560,7 +566,7 @@ impl ViewerApp {
             ViewMode::Highlight if computed => vec![view(full, all, true, FLAG_GRAPH)],
             ViewMode::SideBySide if computed => {
                 let half = (w / 2.0).floor();
-                let uniform = self.lod.sample(moving, OrderSlot::Uniform, m_uniform, true);
+                let uniform = lod.sample(moving, OrderSlot::Uniform, m_uniform, true);
                 vec![
                     view([0.0, 0.0, half, h], uniform, false, FLAG_UNIFORM),
                     view([half, 0.0, w - half, h], graph, false, FLAG_GRAPH),
@@ -705,7 +711,7 @@ impl ViewerApp {
             return;
         }
         if !ready && !failed {
-            ctx.request_repaint_after(Duration::from_millis(100));
+            ctx.request_repaint_after(Duration::from_millis(500));
             return;
         }
         ctx.request_repaint();
@@ -803,9 +809,9 @@ impl eframe::App for ViewerApp {
         if self.moving() {
             ctx.request_repaint_after(Duration::from_millis(16));
         } else if self.busy() {
-            // A few frames a second for the spinner: on a software GPU every frame takes
+            // Two frames a second for the spinner: on a software GPU every frame takes
             // cores from the recompute.
-            ctx.request_repaint_after(Duration::from_millis(250));
+            ctx.request_repaint_after(Duration::from_millis(500));
         }
         self.script_step(&ctx);
     }

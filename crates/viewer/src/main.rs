@@ -14,6 +14,16 @@ fn main() -> std::process::ExitCode {
     let opts = args.options();
     let scripted = opts.screenshot.is_some();
     let mut wgpu_options = eframe::egui_wgpu::WgpuConfiguration::default();
+    if let eframe::egui_wgpu::WgpuSetup::CreateNew(create) = &mut wgpu_options.wgpu_setup {
+        // The adapter's own limits (as core's headless context requests), not WebGPU's
+        // defaults: the recomputes run on this device.
+        create.device_descriptor = Arc::new(|adapter| wgpu::DeviceDescriptor {
+            label: Some("pcresample viewer"),
+            required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
+            required_limits: adapter.limits(),
+            ..Default::default()
+        });
+    }
     if scripted {
         // Frame times, not the display's refresh rate.
         wgpu_options.surface.present_mode = wgpu::PresentMode::AutoNoVsync;
