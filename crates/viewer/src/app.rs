@@ -543,14 +543,15 @@ impl ViewerApp {
             .map_or((0, 0, 0), |c| (len(&c.sample.indices), len(&c.lod), len(&c.uniform)));
         // While a job shares the GPU, draw the smallest subset: frames then take little of it.
         let lod = if self.busy() && self.lod.enabled {
-            Lod { budget: crate::lod::MIN_BUDGET, ..self.lod }
+            Lod {
+                budget: crate::lod::MIN_BUDGET,
+                ..self.lod
+            }
         } else {
             self.lod
         };
         let all = lod.all_points(moving, n, lod_len);
-        let graph = self
-            .lod
-            .sample(moving, OrderSlot::Graph, m, self.pipeline.progressive());
+        let graph = lod.sample(moving, OrderSlot::Graph, m, self.pipeline.progressive());
         let view = |rect: [f32; 4], selection, highlight, sample_bit| ViewDraw {
             rect,
             view_proj: self.camera.view_proj(rect[2] / rect[3].max(1.0)) * self.model(),

@@ -121,6 +121,8 @@ mod tests {
             "sampled",
             "--orbit",
             "--no-lod",
+            "--up",
+            "y",
         ])
         .expect("parses");
         let o = a.options();
