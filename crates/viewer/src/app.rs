@@ -1,20 +1,19 @@
-//! The eframe app: state, background jobs, the central point view with its camera input,
-//! level of detail, and the scripted screenshot mode the CLI and CI use. The panels live in
+//! The eframe app: state, background jobs (load, recompute) and their results uploaded to
+//! the renderer, export and screenshots. The point view and its input live in
+//! [`crate::view`], the scripted screenshot mode in [`crate::script`], the panels in
 //! [`crate::ui`].
 
-use crate::callback::{GpuState, PointsCallback};
+use crate::callback::GpuState;
 use crate::camera::OrbitCamera;
 use crate::colormap::ColorMap;
 use crate::compute::{self, Computed, LoadedCloud, Message, Source};
 use crate::lod::Lod;
-use crate::render::{
-    CloudBuffers, ColorMode, OrderSlot, ScoreScale, Selection, Style, ViewDraw, FLAG_GRAPH, FLAG_UNIFORM,
-};
+use crate::render::{CloudBuffers, ColorMode, OrderSlot, Style};
 use crate::settings::{PipelineUi, ViewMode};
 use crate::stats;
 use pcresample_core::Engine;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32};
 use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -54,27 +53,27 @@ pub(crate) struct Job {
 }
 
 /// Scripted-run state (screenshot mode).
-struct Script {
-    path: PathBuf,
-    frames_left: u32,
-    times_ms: Vec<f32>,
-    requested: bool,
-    done: Arc<AtomicBool>,
-    exit_code: Arc<AtomicI32>,
+pub(crate) struct Script {
+    pub(crate) path: PathBuf,
+    pub(crate) frames_left: u32,
+    pub(crate) times_ms: Vec<f32>,
+    pub(crate) requested: bool,
+    pub(crate) done: Arc<AtomicBool>,
+    pub(crate) exit_code: Arc<AtomicI32>,
 }
 
 /// The viewer.
 pub struct ViewerApp {
     pub(crate) engine: Option<Engine>,
     pub(crate) adapter: String,
-    tx: Sender<Message>,
-    rx: Receiver<Message>,
-    next_job: u64,
+    pub(crate) tx: Sender<Message>,
+    pub(crate) rx: Receiver<Message>,
+    pub(crate) next_job: u64,
     pub(crate) loading: Option<Job>,
     pub(crate) computing: Option<Job>,
     pub(crate) scene: Option<LoadedCloud>,
     pub(crate) computed: Option<Computed>,
-    submitted: Option<compute::Params>,
+    pub(crate) submitted: Option<compute::Params>,
     pub(crate) pipeline: PipelineUi,
     pub(crate) camera: OrbitCamera,
     pub(crate) style: Style,
@@ -92,15 +91,15 @@ pub struct ViewerApp {
     pub(crate) shot_path: String,
     pub(crate) show_help: bool,
     pub(crate) demo_points: usize,
-    moving_until: Instant,
-    last_frame: Option<Instant>,
+    pub(crate) moving_until: Instant,
+    pub(crate) last_frame: Option<Instant>,
     pub(crate) frame_ms: f32,
     pub(crate) drawn: u32,
-    orbit: bool,
-    script: Option<Script>,
-    pending_shot: Option<PathBuf>,
-    inbox: Arc<std::sync::Mutex<Vec<String>>>,
-    aspect: f32,
+    pub(crate) orbit: bool,
+    pub(crate) script: Option<Script>,
+    pub(crate) pending_shot: Option<PathBuf>,
+    pub(crate) inbox: Arc<std::sync::Mutex<Vec<String>>>,
+    pub(crate) aspect: f32,
     pub(crate) y_up: bool,
 }
 
@@ -413,355 +412,8 @@ impl ViewerApp {
         self.loading.is_some() || self.computing.is_some()
     }
 
-    fn moving(&self) -> bool {
+    pub(crate) fn moving(&self) -> bool {
         self.orbit || Instant::now() < self.moving_until
-    }
-
-    fn central(&mut self, ui: &mut egui::Ui) {
-        let rect = ui.available_rect_before_wrap();
-        let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
-        let mut moved = false;
-        let d = response.drag_delta();
-        let pan = ui.input(|i| i.modifiers.shift)
-            || response.dragged_by(egui::PointerButton::Secondary)
-            || response.dragged_by(egui::PointerButton::Middle);
-        if d != egui::Vec2::ZERO {
-            if pan {
-                self.camera.pan(d.x / rect.height(), d.y / rect.height());
-            } else {
-                self.camera.orbit(d.x * 0.01, d.y * 0.01);
-            }
-            moved = true;
-        }
-        if response.hovered() {
-            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
-            if scroll != 0.0 {
-                self.camera.zoom((-scroll * 0.002).exp());
-                moved = true;
-            }
-        }
-        if response.double_clicked() {
-            self.fit();
-        }
-        if self.orbit {
-            self.camera.orbit(0.02, 0.0);
-        }
-        if moved {
-            self.moving_until = Instant::now() + Duration::from_millis(200);
-        }
-        let ppp = ui.ctx().pixels_per_point();
-        let px = |v: f32| (v * ppp).round();
-        let origin = [px(rect.min.x), px(rect.min.y)];
-        #[allow(
-            clippy::cast_possible_truncation,
-            clippy::cast_sign_loss,
-            reason = "a window's size in pixels"
-        )]
-        let size = [
-            (px(rect.max.x) - origin[0]).max(1.0) as u32,
-            (px(rect.max.y) - origin[1]).max(1.0) as u32,
-        ];
-        self.aspect = match self.view {
-            ViewMode::SideBySide => size[0] as f32 * 0.5 / size[1] as f32,
-            _ => size[0] as f32 / size[1] as f32,
-        };
-        let views = self.views(size);
-        self.drawn = views.iter().map(|v| self.count(v.selection)).max().unwrap_or(0);
-        let style = Style {
-            scale: ScoreScale {
-                lo: self.range.0,
-                hi: self.range.1,
-                log: self.log_scale,
-            },
-            near_far: self.camera.near_far(),
-            ..self.style
-        };
-        if self.scene.is_some() {
-            let cb = PointsCallback {
-                views,
-                style,
-                map: self.map,
-                size_px: size,
-                origin_px: origin,
-            };
-            ui.painter()
-                .add(eframe::egui_wgpu::Callback::new_paint_callback(rect, cb));
-        }
-        if self.view == ViewMode::SideBySide {
-            let m = self.computed.as_ref().map_or(0, |c| c.sample.indices.len());
-            let font = egui::FontId::proportional(16.0);
-            let c = egui::Color32::WHITE;
-            ui.painter().text(
-                rect.left_top() + egui::vec2(8.0, 8.0),
-                egui::Align2::LEFT_TOP,
-                format!("uniform, M = {m}"),
-                font.clone(),
-                c,
-            );
-            ui.painter().text(
-                rect.center_top() + egui::vec2(8.0, 8.0),
-                egui::Align2::LEFT_TOP,
-                format!("graph-based, M = {m}"),
-                font,
-                c,
-            );
-        }
-        crate::ui::legend(self, ui, rect);
-    }
-
-    fn count(&self, s: Selection) -> u32 {
-        let n = self
-            .scene
-            .as_ref()
-            .map_or(0, |s| u32::try_from(s.cloud.len()).unwrap_or(u32::MAX));
-        match s {
-            Selection::All => n,
-            Selection::Order(slot, k) => {
-                let len = self.computed.as_ref().map_or(0, |c| match slot {
-                    OrderSlot::Graph => c.sample.indices.len(),
-                    OrderSlot::Uniform => c.uniform.len(),
-                    OrderSlot::Lod => c.lod.len(),
-                });
-                k.min(u32::try_from(len).unwrap_or(u32::MAX))
-            }
-            Selection::Stride(s) => n.div_ceil(s.max(1)),
-        }
-    }
-
-    fn views(&self, size: [u32; 2]) -> Vec<ViewDraw> {
-        let (w, h) = (size[0] as f32, size[1] as f32);
-        // While a job runs, draw the cheap subset too: the frames share the GPU with it.
-        let moving = self.moving() || self.busy();
-        let n = self
-            .scene
-            .as_ref()
-            .map_or(0, |s| u32::try_from(s.cloud.len()).unwrap_or(u32::MAX));
-        let len = |v: &[u32]| u32::try_from(v.len()).unwrap_or(u32::MAX);
-        let (m, lod_len, m_uniform) = self
-            .computed
-            .as_ref()
-            .map_or((0, 0, 0), |c| (len(&c.sample.indices), len(&c.lod), len(&c.uniform)));
-        // While a job shares the GPU, draw the smallest subset: frames then take little of it.
-        let lod = if self.busy() && self.lod.enabled {
-            Lod {
-                budget: crate::lod::MIN_BUDGET,
-                ..self.lod
-            }
-        } else {
-            self.lod
-        };
-        let all = lod.all_points(moving, n, lod_len);
-        let graph = lod.sample(moving, OrderSlot::Graph, m, self.pipeline.progressive());
-        let view = |rect: [f32; 4], selection, highlight, sample_bit| ViewDraw {
-            rect,
-            view_proj: self.camera.view_proj(rect[2] / rect[3].max(1.0)) * self.model(),
-            selection,
-            highlight,
-            sample_bit,
-        };
-        let full = [0.0, 0.0, w, h];
-        let computed = self.computed.is_some();
-        match self.view {
-            ViewMode::All => vec![view(full, all, false, FLAG_GRAPH)],
-            ViewMode::Resampled if computed => vec![view(full, graph, false, FLAG_GRAPH)],
-            ViewMode::Highlight if computed => vec![view(full, all, true, FLAG_GRAPH)],
-            ViewMode::SideBySide if computed => {
-                let half = (w / 2.0).floor();
-                let uniform = lod.sample(moving, OrderSlot::Uniform, m_uniform, true);
-                vec![
-                    view([0.0, 0.0, half, h], uniform, false, FLAG_UNIFORM),
-                    view([half, 0.0, w - half, h], graph, false, FLAG_GRAPH),
-                ]
-            }
-            // No sample yet: show every point.
-            _ => vec![view(full, all, false, FLAG_GRAPH)],
-        }
-    }
-
-    /// Frames the whole cloud.
-    pub(crate) fn fit(&mut self) {
-        if let Some(s) = &self.scene {
-            let (lo, hi) = self.model_bounds(s.bounds);
-            self.camera.fit(lo, hi, self.aspect);
-        }
-    }
-
-    /// Display rotation: y-up clouds (most meshes' scans) turned so +y points up the screen.
-    pub(crate) fn model(&self) -> glam::Mat4 {
-        if self.y_up {
-            glam::Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2)
-        } else {
-            glam::Mat4::IDENTITY
-        }
-    }
-
-    fn model_bounds(&self, (lo, hi): (glam::Vec3, glam::Vec3)) -> (glam::Vec3, glam::Vec3) {
-        let m = self.model();
-        let (mut a, mut b) = (glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN));
-        for i in 0..8 {
-            let c = glam::Vec3::new(
-                if i & 1 == 0 { lo.x } else { hi.x },
-                if i & 2 == 0 { lo.y } else { hi.y },
-                if i & 4 == 0 { lo.z } else { hi.z },
-            );
-            let p = m.transform_point3(c);
-            a = a.min(p);
-            b = b.max(p);
-        }
-        (a, b)
-    }
-
-    fn keys(&mut self, ctx: &egui::Context) {
-        if ctx.egui_wants_keyboard_input() {
-            return;
-        }
-        use egui::Key;
-        let pressed = |k| ctx.input(|i| i.key_pressed(k));
-        if pressed(Key::F) {
-            self.fit();
-        }
-        if pressed(Key::Y) {
-            self.y_up = !self.y_up;
-            self.fit();
-        }
-        for (k, (mode, _)) in [Key::Num1, Key::Num2, Key::Num3, Key::Num4]
-            .into_iter()
-            .zip(ViewMode::ALL)
-        {
-            if pressed(k) {
-                self.view = mode;
-            }
-        }
-        if pressed(Key::C) {
-            self.style.color_mode = match self.style.color_mode {
-                ColorMode::Score => ColorMode::Sampled,
-                ColorMode::Sampled => ColorMode::Band,
-                ColorMode::Band | ColorMode::Rgb => ColorMode::Score,
-            };
-        }
-        if pressed(Key::L) {
-            self.log_scale = !self.log_scale;
-            self.refresh_range();
-        }
-        if pressed(Key::M) {
-            self.map = if self.map == ColorMap::Turbo {
-                ColorMap::Viridis
-            } else {
-                ColorMap::Turbo
-            };
-        }
-        if pressed(Key::E) {
-            self.style.edl = if self.style.edl > 0.0 { 0.0 } else { 1.0 };
-        }
-        if pressed(Key::D) {
-            self.lod.enabled = !self.lod.enabled;
-        }
-        if pressed(Key::Plus) || pressed(Key::Equals) {
-            self.style.point_size = (self.style.point_size + 1.0).min(16.0);
-        }
-        if pressed(Key::Minus) {
-            self.style.point_size = (self.style.point_size - 1.0).max(1.0);
-        }
-        if pressed(Key::H) || pressed(Key::F1) {
-            self.show_help = !self.show_help;
-        }
-        if pressed(Key::P) {
-            self.screenshot();
-        }
-        let arrows = [
-            (Key::ArrowLeft, -0.05, 0.0),
-            (Key::ArrowRight, 0.05, 0.0),
-            (Key::ArrowUp, 0.0, -0.05),
-            (Key::ArrowDown, 0.0, 0.05),
-        ];
-        for (k, dx, dy) in arrows {
-            if ctx.input(|i| i.key_down(k)) {
-                self.camera.orbit(dx, dy);
-                self.moving_until = Instant::now() + Duration::from_millis(200);
-            }
-        }
-    }
-
-    fn drop_files(&mut self, ctx: &egui::Context) {
-        let dropped = ctx.input(|i| {
-            i.raw
-                .dropped_files
-                .first()
-                .map(|f| f.path().to_path_buf())
-                .filter(|p| !p.as_os_str().is_empty())
-        });
-        if let Some(path) = dropped {
-            self.open_path = path.display().to_string();
-            self.open(Source::File(path));
-        }
-    }
-
-    fn script_step(&mut self, ctx: &egui::Context) {
-        let ready = self.scene.is_some() && !self.busy();
-        let failed = !self.errors.is_empty() && !self.busy();
-        let (ms, drawn, lod_on, moving) = (self.frame_ms, self.drawn, self.lod.enabled, self.moving());
-        let n = self.scene.as_ref().map_or(0, |s| s.cloud.len());
-        let errors = self.errors.join("; ");
-        let stages = self.computed.as_ref().map(|c| {
-            let v: Vec<String> = c.stages.iter().map(|(n, s)| format!("{n} {s:.3} s")).collect();
-            format!("scores and sample shown after {:.3} s; {}", c.shown_after, v.join(", "))
-        });
-        let Some(s) = self.script.as_mut() else { return };
-        if s.done.load(Ordering::SeqCst) {
-            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-            return;
-        }
-        if !ready && !failed {
-            ctx.request_repaint_after(Duration::from_millis(500));
-            return;
-        }
-        ctx.request_repaint();
-        if failed && !s.requested {
-            eprintln!("pcresample-viewer: {errors}");
-            s.exit_code.store(1, Ordering::SeqCst);
-        } else if !ready {
-            return;
-        }
-        if s.frames_left > 0 && !failed {
-            // The first frame after the data arrived uploads buffers: not timed.
-            if ms > 0.0 && s.frames_left > 0 {
-                s.times_ms.push(ms);
-            }
-            s.frames_left -= 1;
-        } else if !s.requested {
-            s.requested = true;
-            let timed = &s.times_ms[s.times_ms.len().min(1)..];
-            if !timed.is_empty() {
-                let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len().max(1) as f32;
-                let avg = mean(timed);
-                // The adaptive LOD budget settles within a few frames: the second half shows
-                // the settled rate.
-                let settled = mean(&timed[timed.len() / 2..]);
-                println!(
-                    "average frame time {avg:.2} ms ({:.1} fps) over {} frames, {settled:.2} ms over the last half; \
-                     {n} points, {drawn} drawn per view; LOD {}; camera {}",
-                    1000.0 / avg,
-                    timed.len(),
-                    if lod_on { "on" } else { "off" },
-                    if moving { "moving" } else { "still" },
-                );
-            }
-            if let Some(stages) = stages {
-                println!("recompute: {stages}");
-            }
-            let (path, done) = (s.path.clone(), s.done.clone());
-            let code = s.exit_code.clone();
-            ctx.request_screenshot(move |image| {
-                match crate::ui::save_png(&path, &image) {
-                    Ok(()) => eprintln!("saved {}", path.display()),
-                    Err(e) => {
-                        eprintln!("pcresample-viewer: {e:#}");
-                        code.store(1, Ordering::SeqCst);
-                    }
-                }
-                done.store(true, Ordering::SeqCst);
-            });
-        }
     }
 }
 

@@ -10,6 +10,8 @@ pub mod colormap;
 pub mod compute;
 pub mod lod;
 pub mod render;
+pub mod script;
 pub mod settings;
 pub mod stats;
 pub mod ui;
+pub mod view;

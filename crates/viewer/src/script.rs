@@ -1,0 +1,76 @@
+//! Scripted runs (`--screenshot`): wait for the load and the recompute, time N frames,
+//! print the average frame time and the recompute's stages, save the last frame, exit.
+
+use crate::app::ViewerApp;
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+impl ViewerApp {
+    pub(crate) fn script_step(&mut self, ctx: &egui::Context) {
+        let ready = self.scene.is_some() && !self.busy();
+        let failed = !self.errors.is_empty() && !self.busy();
+        let (ms, drawn, lod_on, moving) = (self.frame_ms, self.drawn, self.lod.enabled, self.moving());
+        let n = self.scene.as_ref().map_or(0, |s| s.cloud.len());
+        let errors = self.errors.join("; ");
+        let stages = self.computed.as_ref().map(|c| {
+            let v: Vec<String> = c.stages.iter().map(|(n, s)| format!("{n} {s:.3} s")).collect();
+            format!("scores and sample shown after {:.3} s; {}", c.shown_after, v.join(", "))
+        });
+        let Some(s) = self.script.as_mut() else { return };
+        if s.done.load(Ordering::SeqCst) {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        if !ready && !failed {
+            ctx.request_repaint_after(Duration::from_millis(500));
+            return;
+        }
+        ctx.request_repaint();
+        if failed && !s.requested {
+            eprintln!("pcresample-viewer: {errors}");
+            s.exit_code.store(1, Ordering::SeqCst);
+        } else if !ready {
+            return;
+        }
+        if s.frames_left > 0 && !failed {
+            // The first frame after the data arrived uploads buffers: not timed.
+            if ms > 0.0 && s.frames_left > 0 {
+                s.times_ms.push(ms);
+            }
+            s.frames_left -= 1;
+        } else if !s.requested {
+            s.requested = true;
+            let timed = &s.times_ms[s.times_ms.len().min(1)..];
+            if !timed.is_empty() {
+                let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len().max(1) as f32;
+                let avg = mean(timed);
+                // The adaptive LOD budget settles within a few frames: the second half shows
+                // the settled rate.
+                let settled = mean(&timed[timed.len() / 2..]);
+                println!(
+                    "average frame time {avg:.2} ms ({:.1} fps) over {} frames, {settled:.2} ms over the last half; \
+                     {n} points, {drawn} drawn per view; LOD {}; camera {}",
+                    1000.0 / avg,
+                    timed.len(),
+                    if lod_on { "on" } else { "off" },
+                    if moving { "moving" } else { "still" },
+                );
+            }
+            if let Some(stages) = stages {
+                println!("recompute: {stages}");
+            }
+            let (path, done) = (s.path.clone(), s.done.clone());
+            let code = s.exit_code.clone();
+            ctx.request_screenshot(move |image| {
+                match crate::ui::save_png(&path, &image) {
+                    Ok(()) => eprintln!("saved {}", path.display()),
+                    Err(e) => {
+                        eprintln!("pcresample-viewer: {e:#}");
+                        code.store(1, Ordering::SeqCst);
+                    }
+                }
+                done.store(true, Ordering::SeqCst);
+            });
+        }
+    }
+}
