@@ -124,6 +124,7 @@ fn setup(n: usize) -> Option<Setup> {
 fn render(s: &Setup, views: &[ViewDraw], st: &Style) -> Image {
     let target = s.renderer.target(&s.ctx.device, [SIZE, SIZE]);
     let img = render_image(&s.ctx.device, &s.ctx.queue, &s.renderer, &target, &s.cloud, views, st).expect("render");
+    // VIEWER_TEST_DUMP=DIR writes every rendered frame there as a PPM, to look at by hand.
     if let Ok(dir) = std::env::var("VIEWER_TEST_DUMP") {
         use std::sync::atomic::{AtomicUsize, Ordering};
         static K: AtomicUsize = AtomicUsize::new(0);
@@ -289,4 +290,69 @@ fn eye_dome_lighting_darkens_without_changing_coverage_and_highlight_fades_other
     s.cloud.set_flags(&s.ctx.queue, &flags);
     let d = render(&s, &[hv], &flat);
     assert!(sum(&d) > sum(&c), "sampled points not highlighted");
+}
+
+#[test]
+fn a_recompute_on_the_same_device_feeds_the_sample_views() {
+    use pcresample_viewer::compute::{compute, extras, load, Params, SampleMode, Source};
+    use pcresample_viewer::stats;
+    let Some(ctx) = gpu() else { return };
+    let scene = load(&Source::Demo(20_000)).expect("demo city");
+    let engine = pcresample_core::Engine::Gpu(ctx.clone());
+    let params = Params {
+        graph: pcresample_core::GraphConfig::default(),
+        filter: pcresample_core::filter::Filter::default(),
+        mode: SampleMode::Single(pcresample_core::sample::SamplerKind::Distinct),
+        ratio: 0.05,
+        seed: 3,
+        floor: 0.0,
+    };
+    let (tx, _rx) = std::sync::mpsc::channel();
+    let c = compute(&engine, &scene.cloud, &params, 1, &tx).expect("recompute");
+    assert_eq!(c.sample.indices.len(), 1000);
+    let e = extras(&engine, &c.scores, 1000, 3, 1, &tx).expect("extras");
+    assert_eq!(e.uniform.len(), 1000);
+    assert_eq!(e.lod.len(), 20_000, "the LOD order covers every point of a small cloud");
+    let mut sorted = e.lod.clone();
+    sorted.sort_unstable();
+    sorted.dedup();
+    assert_eq!(sorted.len(), 20_000, "the LOD order is a permutation");
+
+    let renderer = PointRenderer::new(&ctx.device, COLOR_FORMAT);
+    let mut cloud = CloudBuffers::new(&renderer, &ctx.device, scene.cloud.positions(), None);
+    cloud.set_scores(&ctx.queue, &c.scores);
+    cloud.set_flags(&ctx.queue, &stats::flags(20_000, &c.sample.indices, &e.uniform, None));
+    cloud.set_order(&renderer, &ctx.device, &ctx.queue, OrderSlot::Graph, &c.sample.indices);
+    cloud.set_order(&renderer, &ctx.device, &ctx.queue, OrderSlot::Lod, &e.lod);
+    let mut cam = OrbitCamera::default();
+    cam.fit(scene.bounds.0, scene.bounds.1, 1.0);
+    let st = Style {
+        color_mode: ColorMode::Sampled,
+        ..style(&cam)
+    };
+    let s = Setup { ctx, renderer, cloud };
+    let full = [0.0, 0.0, SIZE as f32, SIZE as f32];
+    let orange = [255, 115, 13];
+    let count = |img: &Image, want: [u8; 3]| matching(img, want).0;
+    // Every point: the sampled ones orange, the rest grey.
+    let all = render(&s, &[view(&cam, full, Selection::All)], &st);
+    let grey = [140, 145, 158];
+    assert!(
+        count(&all, orange) > 50 && count(&all, grey) > count(&all, orange),
+        "sampled vs not"
+    );
+    // The sample alone: orange only.
+    let only = render(&s, &[view(&cam, full, Selection::Order(OrderSlot::Graph, 1000))], &st);
+    assert!(count(&only, orange) > 50, "sample view empty");
+    assert_eq!(count(&only, grey), 0, "points outside the sample drawn");
+    // A LOD prefix draws fewer pixels than every point, more than nothing.
+    let lod = covered(
+        &render(&s, &[view(&cam, full, Selection::Order(OrderSlot::Lod, 2000))], &st),
+        0,
+        SIZE,
+        0,
+        SIZE,
+    );
+    let every = covered(&all, 0, SIZE, 0, SIZE);
+    assert!(lod > 0.0 && lod < every, "LOD prefix covers {lod:.3}, all {every:.3}");
 }
