@@ -356,3 +356,47 @@ fn a_recompute_on_the_same_device_feeds_the_sample_views() {
     let every = covered(&all, 0, SIZE, 0, SIZE);
     assert!(lod > 0.0 && lod < every, "LOD prefix covers {lod:.3}, all {every:.3}");
 }
+
+#[test]
+fn rgb_and_band_modes_draw_the_points_own_colours() {
+    let Some(s) = setup(40_000) else { return };
+    let cam = camera();
+    let full = [0.0, 0.0, SIZE as f32, SIZE as f32];
+    // Upper half of the sphere pure green, lower half pure blue (packed RGBA8, little endian).
+    let (pts, _) = sphere(40_000);
+    let rgb: Vec<u32> = pts
+        .iter()
+        .map(|p| if p[2] > 0.0 { 0xff00_ff00 } else { 0xffff_0000 })
+        .collect();
+    s.cloud.set_rgb(&s.ctx.queue, &rgb);
+    let img = render(
+        &s,
+        &[view(&cam, full, Selection::All)],
+        &Style {
+            color_mode: ColorMode::Rgb,
+            ..style(&cam)
+        },
+    );
+    let (g, yg) = matching(&img, [0, 255, 0]);
+    let (b, yb) = matching(&img, [0, 0, 255]);
+    assert!(g > 100 && b > 100, "rgb pixels: green {g}, blue {b}");
+    assert!(yg < yb, "green (z > 0) drawn above blue");
+    // Band mode: band 1 points take the first band colour, unflagged ones grey.
+    let flags: Vec<u32> = (0..40_000u32)
+        .map(|i| if i % 2 == 0 { FLAG_GRAPH | (1 << 8) } else { 0 })
+        .collect();
+    s.cloud.set_flags(&s.ctx.queue, &flags);
+    let img = render(
+        &s,
+        &[view(&cam, full, Selection::All)],
+        &Style {
+            color_mode: ColorMode::Band,
+            ..style(&cam)
+        },
+    );
+    assert!(matching(&img, [230, 77, 26]).0 > 100, "band colour missing");
+    assert!(
+        matching(&img, [115, 115, 122]).0 > 100,
+        "points without a band not grey"
+    );
+}
