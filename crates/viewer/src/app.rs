@@ -217,6 +217,13 @@ impl ViewerApp {
                     v.push(format!("GPU error: {e}"));
                 }
             }));
+            let inbox = app.inbox.clone();
+            rs.device.set_device_lost_callback(move |reason, msg| {
+                log::error!("GPU device lost ({reason:?}): {msg}");
+                if let Ok(mut v) = inbox.lock() {
+                    v.push(format!("GPU device lost ({reason:?}): {msg}; restart the viewer"));
+                }
+            });
         }
         app.open(opts.source);
         app

@@ -304,7 +304,36 @@ fn histogram(app: &ViewerApp, ui: &mut egui::Ui) {
 
 /// The colour legend over the view's bottom-left corner.
 pub(crate) fn legend(app: &ViewerApp, ui: &mut egui::Ui, rect: egui::Rect) {
-    if app.style.color_mode != ColorMode::Score || app.computed.is_none() {
+    if app.computed.is_none() {
+        return;
+    }
+    let swatches: &[([u8; 3], &str)] = match app.style.color_mode {
+        ColorMode::Score | ColorMode::Rgb => &[],
+        ColorMode::Sampled => &[([255, 115, 13], "in the sample"), ([140, 145, 158], "not sampled")],
+        ColorMode::Band => &[
+            ([230, 77, 26], "band 1 (the filter)"),
+            ([38, 140, 242], "band 2 (low-pass)"),
+            ([115, 115, 122], "no band"),
+        ],
+    };
+    if !swatches.is_empty() {
+        let font = egui::FontId::proportional(12.0);
+        for (k, (c, name)) in swatches.iter().enumerate() {
+            let at = rect.left_bottom() + egui::vec2(12.0, -20.0 - 18.0 * (swatches.len() - 1 - k) as f32);
+            let sq = egui::Rect::from_min_size(at, egui::vec2(12.0, 12.0));
+            ui.painter()
+                .rect_filled(sq, 2.0, egui::Color32::from_rgb(c[0], c[1], c[2]));
+            ui.painter().text(
+                at + egui::vec2(18.0, 6.0),
+                egui::Align2::LEFT_CENTER,
+                *name,
+                font.clone(),
+                egui::Color32::WHITE,
+            );
+        }
+        return;
+    }
+    if app.style.color_mode != ColorMode::Score {
         return;
     }
     let (w, h) = (200.0, 14.0);
