@@ -1,5 +1,5 @@
 //! Times the offscreen renderer alone (no egui, no window): `cargo run --release -p
-//! pcresample-viewer --example render_time -- N WxH [size] [edl]`.
+//! pcresample-viewer --example render_time -- N WxH [size] [edl] [stride]`.
 
 use glam::Vec3;
 use pcresample_core::generate::{generate, Scene};
@@ -45,7 +45,8 @@ fn main() -> anyhow::Result<()> {
         near_far: cam.near_far(),
         ..Style::default()
     };
-    for sel in [Selection::All, Selection::Stride(1000)] {
+    let stride: u32 = args.get(5).map_or(Ok(1000), |s| s.parse())?;
+    for sel in [Selection::All, Selection::Stride(stride)] {
         let v = ViewDraw { selection: sel, ..view };
         render_image(&ctx.device, &ctx.queue, &renderer, &target, &cloud, &[v], &style)?;
         let t = Instant::now();
