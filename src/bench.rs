@@ -296,12 +296,17 @@ fn precision_vs_f64(cloud: &PointCloud, graph: &pcresample::Graph, scores: &[f32
     let local: Vec<[f64; 3]> = cloud.positions().iter().map(|p| p.map(f64::from)).collect();
     let exact = pcresample::filter::cpu::local_variation_f64(&local, graph);
     let floor = 1e-3 * exact.iter().sum::<f64>() / exact.len().max(1) as f64;
+    // NaN-aware: a NaN score or reference makes the figure NaN, not a silent 0.
+    let floor = if floor.is_finite() { floor } else { f64::NAN };
     scores
         .iter()
         .zip(&exact)
-        .filter(|(_, &y)| y > floor)
+        .filter(|(_, &y)| !(y <= floor))
         .map(|(&x, &y)| (f64::from(x) - y).abs() / y)
-        .fold(0.0, f64::max)
+        .fold(
+            0.0,
+            |a: f64, e| if e.is_nan() || a.is_nan() { f64::NAN } else { a.max(e) },
+        )
 }
 
 /// Prints a benchmark row unless quiet (or JSON, which prints them all at the end), and keeps it.
