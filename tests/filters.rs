@@ -279,8 +279,8 @@ fn polynomial_one_minus_transition_is_the_high_pass() {
 #[test]
 fn low_pass_denoises_a_noisy_sphere() {
     let Some(ctx) = gpu() else { return };
-    // An evenly spread (Fibonacci) unit sphere with 1% radial noise: the paper's low-pass
-    // F = I + D^-1/2 W D^-1/2 keeps the scale where degrees are even, as here.
+    // An evenly spread (Fibonacci) unit sphere with 1% radial noise, smoothed by the Haar
+    // low-pass (I + D^-1 W) / 2.
     let mut r = SplitMix::new(10);
     let n = 20_000;
     let pts: Vec<[f64; 3]> = (0..n)
@@ -317,8 +317,8 @@ fn low_pass_denoises_a_noisy_sphere() {
         (r.iter().map(|v| (v - m).powi(2)).sum::<f64>() / r.len() as f64).sqrt()
     };
     let (before, after) = (radius_sd(cloud.positions()), radius_sd(&denoised));
-    // Measured: 0.00997 -> 0.00865 (one application of (I + A_norm) / 2 halves the weight of
-    // each point itself; repeated application or a wider graph smooths more).
+    // One application halves the weight of each point itself; repeated application or a
+    // wider graph smooths more.
     assert!(after < 0.92 * before, "radial noise {before:.5} -> {after:.5}");
     let worst = denoised
         .iter()
@@ -326,6 +326,59 @@ fn low_pass_denoises_a_noisy_sphere() {
         .map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).abs()).fold(0f32, f32::max))
         .fold(0f32, f32::max);
     assert!(worst < 1e-5, "GPU and CPU denoised clouds differ by {worst:e}");
+}
+
+/// Largest ratio of the distance a denoised point moved to half the distance of its
+/// farthest neighbour (a weighted average of neighbours, halved, cannot go further: <= 1).
+fn worst_shift(cloud: &PointCloud, denoised: &[[f32; 3]], graph: &pcresample::Graph) -> f32 {
+    (0..graph.len())
+        .map(|i| {
+            let (a, b) = (cloud.positions()[i], denoised[i]);
+            let moved = (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f32>().sqrt();
+            let reach = graph.row(i).dist2.iter().fold(0f32, |m, &d| m.max(d)).sqrt();
+            if reach > 0.0 {
+                moved / (0.5 * reach)
+            } else {
+                moved
+            }
+        })
+        .fold(0f32, f32::max)
+}
+
+#[test]
+fn denoising_keeps_flat_ground_and_a_lidar_tile_in_place() {
+    // A smoother must not drag points: on a plane (even the border, where degrees drop) and
+    // on a LiDAR tile every point stays within its own neighbourhood. (The normalised
+    // adjacency I + D^-1/2 W D^-1/2 moved the tile's points up to 304 ft.)
+    let plane = PointCloud::from_f64(&generate(Scene::Plane, 20_000, 3)).expect("finite");
+    let tile = pcresample::io::read_points(&crate::common::shared_data("autzen_trim.las")).expect("autzen");
+    let tile = PointCloud::from_f64(&tile).expect("finite");
+    for (name, cloud) in [("plane", &plane), ("autzen_trim.las", &tile)] {
+        let config = GraphConfig::default();
+        let c = cpu::build_graph(cloud, &config).expect("cpu graph");
+        let on_cpu = filter::cpu::denoise(cloud.positions(), &c);
+        let shift = worst_shift(cloud, &on_cpu, &c);
+        eprintln!("{name}: largest shift / half the farthest neighbour's distance {shift:.4}");
+        assert!(
+            shift <= 1.0 + 1e-3,
+            "{name}: a point moved {shift} x half its neighbourhood"
+        );
+        // Constants are kept: a flat plane stays flat.
+        if name == "plane" {
+            assert!(on_cpu.iter().all(|p| p[2].abs() < 1e-6), "the plane left z = 0");
+        }
+        if let Some(ctx) = gpu() {
+            let g = build_graph_gpu(&ctx, cloud, &config).expect("gpu graph");
+            let on_gpu = filter::gpu::denoise(&g).expect("denoise");
+            let diff = on_gpu
+                .iter()
+                .zip(&on_cpu)
+                .map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).abs()).fold(0f32, f32::max))
+                .fold(0f32, f32::max);
+            let extent = cloud.positions().iter().flatten().fold(0f32, |m, v| m.max(v.abs()));
+            assert!(diff <= 1e-6 * extent, "{name}: GPU vs CPU {diff} (extent {extent})");
+        }
+    }
 }
 
 #[test]

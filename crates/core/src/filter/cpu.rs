@@ -1,7 +1,7 @@
 //! CPU mirror of graph_filter.wgsl on a [`Graph`] in input order (the same formulas in
 //! f32), and an f64 oracle of the local variation straight from the coordinates.
 
-use super::{apply_power, ops, Filter, Operator, Polynomial, Signals};
+use super::{apply_power, ops, Filter, Signals};
 use crate::graph::Graph;
 use rayon::prelude::*;
 
@@ -126,12 +126,13 @@ pub fn local_variation_f64(points: &[[f64; 3]], graph: &Graph) -> Vec<f64> {
         .collect()
 }
 
-/// The low-pass response F X / 2, the denoised coordinates (input order). Mirror of
-/// [`super::gpu::denoise`].
+/// The denoised coordinates (input order): ½ (I + D⁻¹W) X in the difference form
+/// x_i − ½ Σ_j A_ij (x_i − x_j) (see [`super::gpu::denoise`], its mirror).
 pub fn denoise(points: &[[f32; 3]], graph: &Graph) -> Vec<[f32; 3]> {
-    let p = Polynomial::new(&[0.5, 0.5], Operator::Normalized).expect("valid taps");
-    let r = ops::polynomial_cpu(points, graph, &p);
-    (0..points.len()).map(|i| [r[0][i], r[1][i], r[2][i]]).collect()
+    let zero = vec![[0f32; 3]; points.len()];
+    // Horner with the transition high-pass response (op 4): y = -x/2, then Op(y) + x.
+    let y = ops::matvec3_cpu(graph, 0, Some((points, -0.5)), &zero);
+    ops::matvec3_cpu(graph, 4, Some((points, 1.0)), &y)
 }
 
 /// Scores with attribute signals on the CPU. Mirror of [`super::gpu::scores_with`].

@@ -1,7 +1,7 @@
 //! Host side of graph_filter.wgsl: scores on the graph where it lives (cell order), then
 //! read back in input order.
 
-use super::{apply_power, ops, Filter, Operator, Polynomial, Signals};
+use super::{apply_power, ops, Filter, Signals};
 use crate::error::Result;
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, run_until_done};
@@ -89,11 +89,18 @@ pub fn scores(graph: &GpuGraph, filter: Filter) -> Result<Vec<f32>> {
     Ok(out)
 }
 
-/// The low-pass response F X / 2 (F = I + D^-½WD^-½), the denoised coordinates (local
-/// frame of the cloud, input order).
+/// The denoised coordinates (local frame of the cloud, input order): the Haar low-pass
+/// ½ (I + A) with A = D⁻¹W, computed as x_i − ½ Σ_j A_ij (x_i − x_j).
+///
+/// The paper's low-pass I + D^-½WD^-½ (what [`Filter::LowPass`] samples by) has the same
+/// eigenvalues (D⁻¹W = D^-½ (D^-½WD^-½) D^½), but it does not keep constant signals where
+/// degrees vary, so as a smoother it would pull points toward the origin of the coordinates
+/// (hundreds of feet on a LiDAR tile's edges). The transition form is an exact weighted
+/// average: constants stay, isolated points stay, and nothing cancels in f32.
 pub fn denoise(graph: &GpuGraph) -> Result<Vec<[f32; 3]>> {
-    let p = Polynomial::new(&[0.5, 0.5], Operator::Normalized)?;
-    let r = ops::polynomial_on_gpu(graph, &p)?;
+    let status = ops::new_status(graph);
+    let r = [0, 1, 2].map(|a| ops::polynomial_of(graph, 4, &[1.0, -0.5], &graph.sorted[a], &status));
+    ops::status_ok(graph, &status)?;
     let [x, y, z] = [&r[0], &r[1], &r[2]].map(|b| ops::to_input_order(graph, b));
     let (x, y, z) = (x?, y?, z?);
     Ok((0..x.len()).map(|i| [x[i], y[i], z[i]]).collect())
