@@ -299,8 +299,17 @@ impl ViewerApp {
                         Ok(scene) => {
                             let positions = scene.cloud.positions();
                             Self::with_gpu(frame, |device, _, state| {
-                                state.cloud = Some(CloudBuffers::new(&state.renderer, device, positions, None));
+                                state.cloud = Some(CloudBuffers::new(
+                                    &state.renderer,
+                                    device,
+                                    positions,
+                                    scene.rgb.as_deref(),
+                                ));
                             });
+                            if scene.rgb.is_none() && self.style.color_mode == ColorMode::Rgb {
+                                log::warn!("{} has no colour: showing scores", scene.name);
+                                self.style.color_mode = ColorMode::Score;
+                            }
                             let (lo, hi) = self.model_bounds(scene.bounds);
                             self.camera.fit(lo, hi, self.aspect);
                             self.computed = None;
@@ -396,7 +405,7 @@ impl ViewerApp {
         }
     }
 
-    /// Saves the resampled cloud with core's PLY writer.
+    /// Saves the resampled cloud with core's PLY writer, keeping the input's attributes.
     pub(crate) fn export(&mut self) {
         let (Some(scene), Some(c)) = (&self.scene, &self.computed) else {
             self.errors
@@ -404,17 +413,9 @@ impl ViewerApp {
             return;
         };
         let path = PathBuf::from(self.export_path.trim());
-        use pcresample_core::io::{ply_write, Format, Table};
-        let table = Table {
-            xyz: scene.world.clone(),
-            columns: Vec::new(),
-            format: Format::Ply,
-            skipped: 0,
-        };
-        let extra = ply_write::sample_columns(&c.sample, &c.scores);
-        match ply_write::write(&path, &table, &c.sample.indices, &extra) {
+        match crate::attributes::export(&path, scene, c) {
             Ok(()) => log::info!("wrote {} points to {}", c.sample.indices.len(), path.display()),
-            Err(e) => self.errors.push(format!("export: {e}")),
+            Err(e) => self.errors.push(e),
         }
     }
 

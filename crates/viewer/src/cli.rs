@@ -27,7 +27,7 @@ pub struct Args {
     /// View: all, resampled, highlight or side-by-side.
     #[arg(long, default_value = "highlight", value_parser = parse_view)]
     pub view: ViewMode,
-    /// Colour: score, sampled or band.
+    /// Colour: score, sampled, band or rgb (the file's colour; score when it has none).
     #[arg(long, default_value = "score", value_parser = parse_color)]
     pub color: ColorMode,
     /// Points of the demo city.
@@ -77,7 +77,8 @@ fn parse_color(s: &str) -> Result<ColorMode, String> {
         "score" => Ok(ColorMode::Score),
         "sampled" => Ok(ColorMode::Sampled),
         "band" => Ok(ColorMode::Band),
-        _ => Err(format!("{s}: expected score, sampled or band")),
+        "rgb" => Ok(ColorMode::Rgb),
+        _ => Err(format!("{s}: expected score, sampled, band or rgb")),
     }
 }
 
@@ -139,6 +140,8 @@ mod tests {
         assert_eq!(d.source, Source::Demo(5000));
         assert!(Args::try_parse_from(["v", "--size", "12"]).is_err());
         assert!(Args::try_parse_from(["v", "--view", "sideways"]).is_err());
-        assert!(Args::try_parse_from(["v", "--color", "rgb"]).is_err());
+        let c = Args::try_parse_from(["v", "--color", "rgb"]).expect("parses");
+        assert_eq!(c.options().color, ColorMode::Rgb);
+        assert!(Args::try_parse_from(["v", "--color", "intensity"]).is_err());
     }
 }

@@ -12,6 +12,7 @@
 use glam::Vec3;
 use pcresample_core::filter::{self, Filter};
 use pcresample_core::generate::{generate, Scene};
+use pcresample_core::io::{self, Format, ReadOptions, Table};
 use pcresample_core::pipeline::{resample, resample_bank, Band, ResampleConfig};
 use pcresample_core::sample::{sample_cpu, sample_gpu, Sample, SampleRequest, SamplerKind};
 use pcresample_core::{Engine, GraphConfig, PointCloud};
@@ -37,8 +38,11 @@ pub enum Source {
 pub struct LoadedCloud {
     /// A short name for the title.
     pub name: String,
-    /// The input's own coordinates (what an export writes).
-    pub world: Vec<[f64; 3]>,
+    /// The input as read: its own coordinates and every attribute (what an export writes);
+    /// the demo's has coordinates only.
+    pub table: Table,
+    /// Colour packed RGBA8 for the renderer, when the file has one.
+    pub rgb: Option<Vec<u32>>,
     /// Recentred f32 coordinates (what is drawn and computed on).
     pub cloud: std::sync::Arc<PointCloud>,
     /// Bounding box of the recentred coordinates.
@@ -111,16 +115,25 @@ pub enum Message {
 /// Reads or generates a cloud.
 pub fn load(source: &Source) -> Result<LoadedCloud, String> {
     let t = Instant::now();
-    let (name, world) = match source {
-        Source::Demo(n) => (format!("demo city ({n} points)"), generate(Scene::City, *n, 1)),
+    let (name, table) = match source {
+        Source::Demo(n) => (
+            format!("demo city ({n} points)"),
+            Table {
+                xyz: generate(Scene::City, *n, 1),
+                columns: Vec::new(),
+                format: Format::Ply,
+                skipped: 0,
+            },
+        ),
         Source::File(path) => {
-            let pts = pcresample_core::io::read_points(path).map_err(|e| e.to_string())?;
+            let table = io::read(path, &ReadOptions::default()).map_err(|e| e.to_string())?;
             let name = path
                 .file_name()
                 .map_or_else(|| path.display().to_string(), |f| f.to_string_lossy().into_owned());
-            (name, pts)
+            (name, table)
         }
     };
+    let world = &table.xyz;
     if world.is_empty() {
         return Err(format!("{name}: no points"));
     }
@@ -130,7 +143,8 @@ pub fn load(source: &Source) -> Result<LoadedCloud, String> {
             world.len()
         ));
     }
-    let cloud = PointCloud::from_f64(&world).map_err(|e| format!("{name}: {e}"))?;
+    let cloud = PointCloud::from_f64(world).map_err(|e| format!("{name}: {e}"))?;
+    let rgb = crate::attributes::table_rgb(&table);
     let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
     for p in cloud.positions() {
         lo = lo.min(Vec3::from(*p));
@@ -138,7 +152,8 @@ pub fn load(source: &Source) -> Result<LoadedCloud, String> {
     }
     Ok(LoadedCloud {
         name,
-        world,
+        table,
+        rgb,
         cloud: std::sync::Arc::new(cloud),
         bounds: (lo, hi),
         seconds: t.elapsed().as_secs_f64(),

@@ -1,8 +1,9 @@
 //! pcresample-viewer's library: the point renderer (egui paint callback and offscreen), the
-//! orbit camera, colour maps, level of detail, background recomputes and the app itself;
+//! orbit camera, colour maps, the file's attributes (colour, export), level of detail, background recomputes and the app itself;
 //! `main.rs` only parses the command line and starts eframe.
 
 pub mod app;
+pub mod attributes;
 pub mod callback;
 pub mod camera;
 pub mod cli;

@@ -19,7 +19,10 @@ pub const SHORTCUTS: [(&str, &str); 15] = [
     ("Y", "up axis: z / y"),
     ("arrow keys", "orbit"),
     ("1 2 3 4", "view: all, resampled, highlight, side by side"),
-    ("C", "cycle colour: score, sampled, band"),
+    (
+        "C",
+        "cycle colour: score, sampled, band, rgb (when the file has colour)",
+    ),
     ("M", "colour map: turbo / viridis"),
     ("L", "log / linear score scale"),
     ("E", "eye-dome lighting on / off"),
@@ -222,12 +225,14 @@ fn view_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
             (ColorMode::Band, "band"),
             (ColorMode::Rgb, "rgb"),
         ];
+        let has_rgb = app.scene.as_ref().is_some_and(|s| s.rgb.is_some());
         for (mode, name) in modes {
-            // Core's readers return coordinates only, so no cloud has RGB yet.
-            let enabled = mode != ColorMode::Rgb;
+            let enabled = mode != ColorMode::Rgb || has_rgb;
             ui.add_enabled_ui(enabled, |ui| ui.selectable_value(&mut app.style.color_mode, mode, name))
                 .response
-                .on_disabled_hover_text("the loaded cloud has no colours");
+                .on_disabled_hover_text(
+                    "the loaded cloud has no colour (no red/green/blue or packed rgb field; the demo scene has none)",
+                );
         }
     });
     ui.horizontal(|ui| {

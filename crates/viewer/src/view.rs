@@ -227,9 +227,11 @@ impl ViewerApp {
             }
         }
         if pressed(Key::C) {
+            let has_rgb = self.scene.as_ref().is_some_and(|s| s.rgb.is_some());
             self.style.color_mode = match self.style.color_mode {
                 ColorMode::Score => ColorMode::Sampled,
                 ColorMode::Sampled => ColorMode::Band,
+                ColorMode::Band if has_rgb => ColorMode::Rgb,
                 ColorMode::Band | ColorMode::Rgb => ColorMode::Score,
             };
         }

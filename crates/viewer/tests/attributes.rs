@@ -1,0 +1,149 @@
+//! The loaded file's attributes in the viewer: a coloured scan's RGB reaches the renderer
+//! (drawn offscreen in the rgb colour mode, the picture's colours are the file's), the demo
+//! has none, and the export keeps the input's attribute columns for the chosen points.
+//! The render test needs a GPU adapter (lavapipe in CI) and fails loudly without one unless
+//! PCRESAMPLE_ALLOW_NO_GPU=1 is set by hand; the export test runs on the CPU path.
+
+use pcresample_core::io::{self, ReadOptions};
+use pcresample_core::GpuContext;
+use pcresample_viewer::camera::OrbitCamera;
+use pcresample_viewer::compute::{compute, load, LoadedCloud, Params, SampleMode, Source};
+use pcresample_viewer::render::offscreen::render_image;
+use pcresample_viewer::render::{
+    CloudBuffers, ColorMode, PointRenderer, ScoreScale, Selection, Style, ViewDraw, COLOR_FORMAT, FLAG_GRAPH,
+};
+use std::collections::HashSet;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+fn gpu() -> Option<Arc<GpuContext>> {
+    match GpuContext::new_headless() {
+        Ok(ctx) => Some(ctx),
+        Err(e) if std::env::var("PCRESAMPLE_ALLOW_NO_GPU").as_deref() == Ok("1") => {
+            eprintln!("SKIPPED (PCRESAMPLE_ALLOW_NO_GPU=1): {e}");
+            None
+        }
+        Err(e) => panic!(
+            "GPU tests need an adapter: {e}\nOn Debian/Ubuntu install lavapipe with \
+             `apt-get install mesa-vulkan-drivers`; set PCRESAMPLE_ALLOW_NO_GPU=1 only to skip by hand."
+        ),
+    }
+}
+
+fn shared_data(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data")
+        .join(name)
+}
+
+fn milk() -> LoadedCloud {
+    let path = shared_data("milk_color.pcd");
+    load(&Source::File(path.clone())).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn a_coloured_scan_is_drawn_in_its_own_colours() {
+    let scene = milk();
+    let rgb = scene.rgb.as_ref().expect("milk_color.pcd has a packed rgba field");
+    assert_eq!(rgb.len(), scene.cloud.len());
+    let palette: HashSet<u32> = rgb.iter().map(|c| c & 0x00ff_ffff).collect();
+    assert!(palette.len() > 50, "only {} distinct colours", palette.len());
+    assert!(
+        load(&Source::Demo(1000)).expect("demo").rgb.is_none(),
+        "the demo has no colour"
+    );
+
+    let Some(ctx) = gpu() else { return };
+    let renderer = PointRenderer::new(&ctx.device, COLOR_FORMAT);
+    let cloud = CloudBuffers::new(&renderer, &ctx.device, scene.cloud.positions(), scene.rgb.as_deref());
+    let mut cam = OrbitCamera::default();
+    cam.fit(scene.bounds.0, scene.bounds.1, 1.0);
+    let size = 200u32;
+    let style = Style {
+        point_size: 3.0,
+        color_mode: ColorMode::Rgb,
+        scale: ScoreScale {
+            lo: 0.0,
+            hi: 1.0,
+            log: false,
+        },
+        round: false,
+        edl: 0.0,
+        background: [0.0, 0.0, 0.0],
+        near_far: cam.near_far(),
+    };
+    let view = ViewDraw {
+        rect: [0.0, 0.0, size as f32, size as f32],
+        view_proj: cam.view_proj(1.0),
+        selection: Selection::All,
+        highlight: false,
+        sample_bit: FLAG_GRAPH,
+    };
+    let target = renderer.target(&ctx.device, [size, size]);
+    let img = render_image(&ctx.device, &ctx.queue, &renderer, &target, &cloud, &[view], &style).expect("render");
+    let covered: Vec<[u8; 3]> = img
+        .rgba
+        .chunks(4)
+        .map(|p| [p[0], p[1], p[2]])
+        .filter(|p| p.iter().any(|&v| v > 2))
+        .collect();
+    assert!(covered.len() > 2000, "{} pixels covered", covered.len());
+    let drawn: HashSet<[u8; 3]> = covered.iter().copied().collect();
+    assert!(drawn.len() > 30, "only {} distinct colours drawn", drawn.len());
+    let in_file = covered.iter().filter(|p| palette.contains(&pack(**p))).count();
+    assert!(
+        in_file * 10 >= covered.len() * 9,
+        "{in_file} of {} drawn pixels have a colour of the file",
+        covered.len()
+    );
+}
+
+fn pack(p: [u8; 3]) -> u32 {
+    u32::from(p[0]) | (u32::from(p[1]) << 8) | (u32::from(p[2]) << 16)
+}
+
+#[test]
+fn the_export_keeps_the_input_attributes_of_the_chosen_points() {
+    let scene = milk();
+    let engine = pcresample_core::Engine::Cpu(2);
+    let params = Params {
+        graph: pcresample_core::GraphConfig::default(),
+        filter: pcresample_core::filter::Filter::default(),
+        mode: SampleMode::Single(pcresample_core::sample::SamplerKind::Distinct),
+        ratio: 0.1,
+        seed: 5,
+        floor: 0.0,
+    };
+    let (tx, _rx) = std::sync::mpsc::channel();
+    let c = compute(&engine, &scene.cloud, &params, 1, &tx).expect("recompute");
+    let dir = std::env::temp_dir().join(format!("pcresample-viewer-export-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("resampled.ply");
+    pcresample_viewer::attributes::export(&path, &scene, &c).expect("export");
+    let back = io::read(&path, &ReadOptions::default()).expect("read the export back");
+    let _ = std::fs::remove_dir_all(&dir);
+
+    let keep = &c.sample.indices;
+    assert_eq!(back.len(), keep.len());
+    let src = scene.table.column("rgba").expect("input rgba column");
+    let out = back.column("rgba").expect("the export keeps the rgba column");
+    assert_eq!(out.ty, src.ty);
+    for (k, &i) in keep.iter().enumerate() {
+        assert_eq!(back.xyz[k], scene.table.xyz[i as usize], "coordinates of point {i}");
+        assert_eq!(out.bytes(k), src.bytes(i as usize), "rgba of point {i}");
+    }
+    let index = back.column("index").expect("index column");
+    let rows: Vec<f64> = (0..keep.len()).map(|k| index.get(k)).collect();
+    let want_rows: Vec<f64> = keep.iter().map(|&i| f64::from(i)).collect();
+    assert_eq!(rows, want_rows, "index column");
+    let rgb = back.rgb().expect("colour readable from the export");
+    let want = scene.table.rgb().expect("input colour");
+    for (k, &i) in keep.iter().enumerate().step_by(97) {
+        for ch in 0..3 {
+            assert!(
+                (rgb[ch][k] - want[ch][i as usize]).abs() < 1e-6,
+                "channel {ch} of point {i}"
+            );
+        }
+    }
+}
