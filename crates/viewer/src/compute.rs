@@ -281,9 +281,20 @@ pub fn extras(
     let _ = tx.send(Message::Stage(job, "level-of-detail order"));
     let t = Instant::now();
     let pi = filter::distribution(scores);
-    let mut lod_req = SampleRequest::new(SamplerKind::Distinct, n.min(LOD_MAX as usize), seed ^ 0x10d);
+    // Core's distinct sampler holds at most the points of positive score (the uniform floor
+    // aside): zero-score points (exact duplicates) stay out of the moving view.
+    let positive = pi.iter().filter(|&&p| p > 0.0).count();
+    let mut lod_req = SampleRequest::new(
+        SamplerKind::Distinct,
+        n.min(LOD_MAX as usize).min(positive),
+        seed ^ 0x10d,
+    );
     lod_req.uniform_floor = LOD_FLOOR;
-    let lod = draw(engine, &pi, &lod_req)?.indices;
+    let lod = if positive == 0 {
+        Vec::new()
+    } else {
+        draw(engine, &pi, &lod_req)?.indices
+    };
     stages.push(("LOD order", t.elapsed().as_secs_f64()));
     Ok(Extras { uniform, lod, stages })
 }

@@ -7,7 +7,7 @@
 use pcresample_core::io::{self, ReadOptions};
 use pcresample_core::GpuContext;
 use pcresample_viewer::camera::OrbitCamera;
-use pcresample_viewer::compute::{compute, load, LoadedCloud, Params, SampleMode, Source};
+use pcresample_viewer::compute::{compute, extras, load, LoadedCloud, Params, SampleMode, Source};
 use pcresample_viewer::render::offscreen::render_image;
 use pcresample_viewer::render::{
     CloudBuffers, ColorMode, PointRenderer, ScoreScale, Selection, Style, ViewDraw, COLOR_FORMAT, FLAG_GRAPH,
@@ -116,6 +116,11 @@ fn the_export_keeps_the_input_attributes_of_the_chosen_points() {
     };
     let (tx, _rx) = std::sync::mpsc::channel();
     let c = compute(&engine, &scene.cloud, &params, 1, &tx).expect("recompute");
+    // The scan has exact duplicates (zero scores): the LOD order still comes, without them.
+    let e = extras(&engine, &c.scores, c.sample.indices.len(), 5, 1, &tx).expect("extras on a scan with duplicates");
+    let zero = c.scores.iter().filter(|&&s| s <= 0.0).count();
+    assert!(zero > 0, "milk_color.pcd has duplicate points");
+    assert_eq!(e.lod.len(), scene.cloud.len() - zero);
     let dir = std::env::temp_dir().join(format!("pcresample-viewer-export-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let path = dir.join("resampled.ply");
