@@ -246,9 +246,10 @@ impl ViewerApp {
     }
 
     fn start_compute(&mut self) {
-        let (Some(engine), Some(cloud)) = (self.engine.clone(), self.scene.as_ref().map(|s| s.cloud.clone())) else {
+        let (Some(engine), Some(scene)) = (self.engine.clone(), self.scene.as_ref()) else {
             return;
         };
+        let (cloud, attrs) = (scene.cloud.clone(), scene.signals.clone());
         let params = self.pipeline.params();
         if let Err(e) = params.graph.validate() {
             self.submitted = Some(params);
@@ -262,7 +263,7 @@ impl ViewerApp {
             started: Instant::now(),
         });
         self.submitted = Some(params);
-        compute::spawn_compute(engine, cloud, params, id, self.tx.clone());
+        compute::spawn_compute(engine, cloud, attrs, params, id, self.tx.clone());
     }
 
     fn with_gpu<R>(

@@ -1,11 +1,115 @@
 //! The loaded file's attributes in the viewer: its colour packed for the renderer (RGBA8,
-//! what `points.wgsl` unpacks) and the export of the resampled cloud through core's PLY
-//! writer, which keeps every input attribute of the chosen points byte for byte and adds
-//! the sample's columns (score, weight, multiplicity, index, and band for a filter bank).
+//! what `points.wgsl` unpacks), its colour and intensity as filter signals with the side
+//! panel's weights (scored on the viewer's engine, GPU or CPU, as the CLI's `--attributes`
+//! does), and the export of the resampled cloud through core's PLY writer, which keeps
+//! every input attribute of the chosen points byte for byte and adds the sample's columns
+//! (score, weight, multiplicity, index, and band for a filter bank).
 
 use crate::compute::{Computed, LoadedCloud};
+use pcresample_core::filter::{self, Attribute, Signals};
 use pcresample_core::io::{ply_write, Table};
+use pcresample_core::pipeline::{resample, ResampleConfig, Resampled, Timings};
+use pcresample_core::sample::{sample_cpu, sample_gpu, SamplerKind};
+use pcresample_core::{Engine, PointCloud};
 use std::path::Path;
+use std::time::Instant;
+
+/// The attribute signals a file offers the filter.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct AttrSignals {
+    /// Colour, three channels in [0, 1].
+    pub rgb: Option<[Vec<f32>; 3]>,
+    /// Intensity divided by its largest magnitude (so one weight range suits every file).
+    pub intensity: Option<Vec<f32>>,
+}
+
+impl AttrSignals {
+    /// The signals of `table`: its colour and its `intensity` column.
+    pub fn of(table: &Table) -> Self {
+        let intensity = table.column("intensity").map(|c| {
+            let v = c.to_f32();
+            let max = v.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+            if max > 0.0 && max.is_finite() {
+                v.into_iter().map(|x| x / max).collect()
+            } else {
+                v
+            }
+        });
+        Self {
+            rgb: table.rgb(),
+            intensity,
+        }
+    }
+
+    /// The signals with the weights (an absent attribute or a zero weight adds nothing).
+    pub fn with(&self, w: Weights) -> Signals<'_> {
+        let mut attributes = Vec::new();
+        if let Some(rgb) = self.rgb.as_ref().filter(|_| w.rgb != 0.0) {
+            attributes.extend(rgb.iter().map(|values| Attribute { values, weight: w.rgb }));
+        }
+        if let Some(values) = self.intensity.as_ref().filter(|_| w.intensity != 0.0) {
+            attributes.push(Attribute {
+                values,
+                weight: w.intensity,
+            });
+        }
+        Signals { attributes, c: None }
+    }
+}
+
+/// The side panel's attribute weights.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Weights {
+    /// Weight of each colour channel.
+    pub rgb: f32,
+    /// Weight of the normalised intensity.
+    pub intensity: f32,
+}
+
+/// Resamples `cloud` with attribute `signals` on `engine`: core's pipeline when there is no
+/// attribute (or the uniform sampler, which needs no scores), else graph, scores with the
+/// signals, distribution and sample, each stage timed (core's error for a filter that takes
+/// no attributes, e.g. pairwise).
+pub fn resample_with(
+    engine: &Engine,
+    cloud: &PointCloud,
+    config: &ResampleConfig,
+    signals: &Signals<'_>,
+) -> pcresample_core::Result<Resampled> {
+    if signals.attributes.is_empty() || config.request.kind == SamplerKind::Uniform {
+        return resample(engine, cloud, config);
+    }
+    config.graph.validate()?;
+    let mut seconds = Timings::default();
+    let t = Instant::now();
+    let (scores, sigma) = match engine {
+        Engine::Gpu(ctx) => {
+            let g = pcresample_core::gpu::build_graph_gpu(ctx, cloud, &config.graph)?;
+            seconds.graph = t.elapsed().as_secs_f64();
+            (filter::gpu::scores_with(&g, config.filter, signals)?, g.sigma)
+        }
+        Engine::Cpu(_) => {
+            let g = pcresample_core::cpu::build_graph(cloud, &config.graph)?;
+            seconds.graph = t.elapsed().as_secs_f64();
+            let s = filter::cpu::scores_with(cloud.positions(), &g, config.filter, signals)?;
+            (s, g.sigma)
+        }
+    };
+    let pi = filter::distribution(&scores);
+    seconds.filter = t.elapsed().as_secs_f64() - seconds.graph;
+    let t = Instant::now();
+    let sample = match engine {
+        Engine::Gpu(ctx) => sample_gpu(ctx, &pi, &config.request)?,
+        Engine::Cpu(_) => sample_cpu(&pi, &config.request)?,
+    };
+    seconds.sample = t.elapsed().as_secs_f64();
+    Ok(Resampled {
+        sample,
+        scores,
+        sigma,
+        seconds,
+    })
+}
 
 /// Packs three channels in [0, 1] as RGBA8 (red in the low byte, opaque), one per point.
 pub fn pack_rgb(channels: &[Vec<f32>; 3]) -> Vec<u32> {

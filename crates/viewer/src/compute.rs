@@ -9,11 +9,12 @@
 //! floor, whose every prefix is itself a valid sample). Core returns CPU vectors, so the
 //! app uploads scores, flags and orders to the renderer's buffers once per recompute.
 
+use crate::attributes::{resample_with, AttrSignals, Weights};
 use glam::Vec3;
 use pcresample_core::filter::{self, Filter};
 use pcresample_core::generate::{generate, Scene};
 use pcresample_core::io::{self, Format, ReadOptions, Table};
-use pcresample_core::pipeline::{resample, resample_bank, Band, ResampleConfig};
+use pcresample_core::pipeline::{resample_bank, Band, ResampleConfig};
 use pcresample_core::sample::{sample_cpu, sample_gpu, Sample, SampleRequest, SamplerKind};
 use pcresample_core::{Engine, GraphConfig, PointCloud};
 use std::path::PathBuf;
@@ -43,6 +44,8 @@ pub struct LoadedCloud {
     pub table: Table,
     /// Colour packed RGBA8 for the renderer, when the file has one.
     pub rgb: Option<Vec<u32>>,
+    /// Colour and intensity as filter signals.
+    pub signals: std::sync::Arc<AttrSignals>,
     /// Recentred f32 coordinates (what is drawn and computed on).
     pub cloud: std::sync::Arc<PointCloud>,
     /// Bounding box of the recentred coordinates.
@@ -78,6 +81,8 @@ pub struct Params {
     pub seed: u64,
     /// Uniform floor of the sampler.
     pub floor: f32,
+    /// Attribute weights (single filter only; a filter bank scores geometry alone).
+    pub weights: Weights,
 }
 
 /// What a recompute produces.
@@ -145,6 +150,7 @@ pub fn load(source: &Source) -> Result<LoadedCloud, String> {
     }
     let cloud = PointCloud::from_f64(world).map_err(|e| format!("{name}: {e}"))?;
     let rgb = crate::attributes::table_rgb(&table);
+    let signals = std::sync::Arc::new(AttrSignals::of(&table));
     let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
     for p in cloud.positions() {
         lo = lo.min(Vec3::from(*p));
@@ -154,6 +160,7 @@ pub fn load(source: &Source) -> Result<LoadedCloud, String> {
         name,
         table,
         rgb,
+        signals,
         cloud: std::sync::Arc::new(cloud),
         bounds: (lo, hi),
         seconds: t.elapsed().as_secs_f64(),
@@ -175,10 +182,11 @@ fn draw(engine: &Engine, pi: &[f32], req: &SampleRequest) -> Result<Sample, Stri
     .map_err(|e| e.to_string())
 }
 
-/// Runs one recompute, reporting each stage as it starts.
+/// Runs one recompute with the cloud's attribute signals, reporting each stage as it starts.
 pub fn compute(
     engine: &Engine,
     cloud: &PointCloud,
+    attrs: &AttrSignals,
     p: &Params,
     job: u64,
     tx: &Sender<Message>,
@@ -201,7 +209,11 @@ pub fn compute(
         filter: p.filter,
         request,
     };
-    let r = resample(engine, cloud, &config).map_err(|e| e.to_string())?;
+    let signals = match p.mode {
+        SampleMode::Single(_) => attrs.with(p.weights),
+        SampleMode::Bank { .. } => filter::Signals::default(),
+    };
+    let r = resample_with(engine, cloud, &config, &signals).map_err(|e| e.to_string())?;
     stages.push(("graph", r.seconds.graph));
     stages.push(("filter", r.seconds.filter));
     stages.push(("sample", r.seconds.sample));
@@ -309,11 +321,18 @@ pub fn spawn_load(source: Source, job: u64, tx: Sender<Message>) {
 }
 
 /// Spawns a recompute on its own thread.
-pub fn spawn_compute(engine: Engine, cloud: std::sync::Arc<PointCloud>, params: Params, job: u64, tx: Sender<Message>) {
+pub fn spawn_compute(
+    engine: Engine,
+    cloud: std::sync::Arc<PointCloud>,
+    attrs: std::sync::Arc<AttrSignals>,
+    params: Params,
+    job: u64,
+    tx: Sender<Message>,
+) {
     std::thread::spawn(move || {
         let failed = || "the recompute failed unexpectedly (see the log)".to_owned();
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            compute(&engine, &cloud, &params, job, &tx)
+            compute(&engine, &cloud, &attrs, &params, job, &tx)
         }))
         .unwrap_or_else(|_| Err(failed()));
         // The main result is shown first; the extras follow.

@@ -1,6 +1,7 @@
 //! The user's choices (view, colours, pipeline parameters) as plain data, with the names the
 //! command line and the panels use.
 
+use crate::attributes::Weights;
 use crate::compute::{Params, SampleMode};
 use pcresample_core::filter::Filter;
 use pcresample_core::sample::SamplerKind;
@@ -76,6 +77,8 @@ pub struct PipelineUi {
     pub floor: f32,
     /// The bank's share of the main filter.
     pub bank_share: f32,
+    /// Attribute weights (0: geometry alone).
+    pub weights: Weights,
 }
 
 impl Default for PipelineUi {
@@ -93,6 +96,7 @@ impl Default for PipelineUi {
             seed: 1,
             floor: 0.0,
             bank_share: 0.7,
+            weights: Weights::default(),
         }
     }
 }
@@ -124,6 +128,7 @@ impl PipelineUi {
             ratio: self.ratio,
             seed: self.seed,
             floor: self.floor,
+            weights: self.weights,
         }
     }
 

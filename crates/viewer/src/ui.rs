@@ -177,6 +177,35 @@ fn pipeline_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
     if let Some(s) = &app.scene {
         ui.label(format!("M = {}", sample_size(s.cloud.len(), app.pipeline.ratio)));
     }
+    weights_section(app, ui);
+}
+
+/// Attribute weights: how much colour and intensity contrasts count against geometry.
+fn weights_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
+    let (has_rgb, has_intensity) = app.scene.as_ref().map_or((false, false), |s| {
+        (s.signals.rgb.is_some(), s.signals.intensity.is_some())
+    });
+    let bank = SAMPLERS[app.pipeline.sampler].1.is_none();
+    let w = &mut app.pipeline.weights;
+    let why = if bank {
+        "a filter bank scores geometry alone"
+    } else {
+        "the loaded cloud has no such attribute"
+    };
+    ui.add_enabled_ui(has_rgb && !bank, |ui| {
+        ui.add(egui::Slider::new(&mut w.rgb, 0.0..=4.0).text("rgb weight"))
+    })
+    .response
+    .on_hover_text("colour contrasts count in the score (0: geometry alone)")
+    .on_disabled_hover_text(why);
+    if has_intensity {
+        ui.add_enabled_ui(!bank, |ui| {
+            ui.add(egui::Slider::new(&mut w.intensity, 0.0..=4.0).text("intensity weight"))
+        })
+        .response
+        .on_hover_text("intensity (divided by its maximum) counts in the score")
+        .on_disabled_hover_text(why);
+    }
 }
 
 fn progress_section(app: &mut ViewerApp, ui: &mut egui::Ui) {

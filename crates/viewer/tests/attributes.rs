@@ -6,6 +6,7 @@
 
 use pcresample_core::io::{self, ReadOptions};
 use pcresample_core::GpuContext;
+use pcresample_viewer::attributes::Weights;
 use pcresample_viewer::camera::OrbitCamera;
 use pcresample_viewer::compute::{compute, extras, load, LoadedCloud, Params, SampleMode, Source};
 use pcresample_viewer::render::offscreen::render_image;
@@ -102,20 +103,59 @@ fn pack(p: [u8; 3]) -> u32 {
     u32::from(p[0]) | (u32::from(p[1]) << 8) | (u32::from(p[2]) << 16)
 }
 
-#[test]
-fn the_export_keeps_the_input_attributes_of_the_chosen_points() {
-    let scene = milk();
-    let engine = pcresample_core::Engine::Cpu(2);
-    let params = Params {
+fn params(rgb_weight: f32) -> Params {
+    Params {
         graph: pcresample_core::GraphConfig::default(),
         filter: pcresample_core::filter::Filter::default(),
         mode: SampleMode::Single(pcresample_core::sample::SamplerKind::Distinct),
         ratio: 0.1,
         seed: 5,
         floor: 0.0,
-    };
+        weights: Weights {
+            rgb: rgb_weight,
+            intensity: 0.0,
+        },
+    }
+}
+
+/// Share of points whose scores differ by more than `rel` relative (of the larger).
+fn share_differing(a: &[f32], b: &[f32], rel: f32) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let d = a
+        .iter()
+        .zip(b)
+        .filter(|(x, y)| (**x - **y).abs() > rel * x.abs().max(y.abs()).max(1e-12))
+        .count();
+    d as f64 / a.len() as f64
+}
+
+#[test]
+fn the_rgb_weight_changes_the_scores_alike_on_gpu_and_cpu() {
+    let scene = milk();
     let (tx, _rx) = std::sync::mpsc::channel();
-    let c = compute(&engine, &scene.cloud, &params, 1, &tx).expect("recompute");
+    let cpu = pcresample_core::Engine::Cpu(2);
+    let plain = compute(&cpu, &scene.cloud, &scene.signals, &params(0.0), 1, &tx).expect("geometry alone");
+    let coloured = compute(&cpu, &scene.cloud, &scene.signals, &params(2.0), 1, &tx).expect("with rgb");
+    let changed = share_differing(&plain.scores, &coloured.scores, 0.01);
+    assert!(changed > 0.2, "the rgb weight changed only {changed:.3} of the scores");
+    assert_ne!(plain.sample.indices, coloured.sample.indices, "same sample with colour");
+    let Some(ctx) = gpu() else { return };
+    let gpu = pcresample_core::Engine::Gpu(ctx);
+    let on_gpu = compute(&gpu, &scene.cloud, &scene.signals, &params(2.0), 1, &tx).expect("with rgb on the GPU");
+    let off = share_differing(&on_gpu.scores, &coloured.scores, 1e-3);
+    assert!(
+        off < 0.01,
+        "GPU and CPU scores with rgb differ at {off:.4} of the points"
+    );
+}
+
+#[test]
+fn the_export_keeps_the_input_attributes_of_the_chosen_points() {
+    let scene = milk();
+    let engine = pcresample_core::Engine::Cpu(2);
+    let params = params(0.0);
+    let (tx, _rx) = std::sync::mpsc::channel();
+    let c = compute(&engine, &scene.cloud, &scene.signals, &params, 1, &tx).expect("recompute");
     // The scan has exact duplicates (zero scores): the LOD order still comes, without them.
     let e = extras(&engine, &c.scores, c.sample.indices.len(), 5, 1, &tx).expect("extras on a scan with duplicates");
     let zero = c.scores.iter().filter(|&&s| s <= 0.0).count();

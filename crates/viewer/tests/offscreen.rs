@@ -306,9 +306,10 @@ fn a_recompute_on_the_same_device_feeds_the_sample_views() {
         ratio: 0.05,
         seed: 3,
         floor: 0.0,
+        weights: Default::default(),
     };
     let (tx, _rx) = std::sync::mpsc::channel();
-    let c = compute(&engine, &scene.cloud, &params, 1, &tx).expect("recompute");
+    let c = compute(&engine, &scene.cloud, &scene.signals, &params, 1, &tx).expect("recompute");
     assert_eq!(c.sample.indices.len(), 1000);
     let e = extras(&engine, &c.scores, 1000, 3, 1, &tx).expect("extras");
     assert_eq!(e.uniform.len(), 1000);
