@@ -13,7 +13,7 @@ use std::path::PathBuf;
 #[derive(Debug, Parser)]
 #[command(name = "pcresample-viewer", version)]
 pub struct Args {
-    /// Cloud to open (.ply, .pcd, .las, .laz, .f32); the built-in demo city when absent.
+    /// Cloud to open (.ply, .pcd, .las, .laz, .xyz/.csv/.txt, .f32); the demo city when absent.
     pub file: Option<PathBuf>,
     /// Render, save the last frame to this PNG and exit (prints the average frame time).
     #[arg(long, value_name = "OUT.png")]
