@@ -43,6 +43,8 @@ pub struct Options {
     pub point_size: f32,
     /// The cloud's up axis is +y (else +z).
     pub y_up: bool,
+    /// Initial attribute weights (colour, intensity).
+    pub weights: crate::attributes::Weights,
 }
 
 /// A running background job.
@@ -177,7 +179,10 @@ impl ViewerApp {
             scene: None,
             computed: None,
             submitted: None,
-            pipeline: PipelineUi::default(),
+            pipeline: PipelineUi {
+                weights: opts.weights,
+                ..PipelineUi::default()
+            },
             camera: OrbitCamera::default(),
             style,
             map: ColorMap::default(),

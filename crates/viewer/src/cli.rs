@@ -1,6 +1,6 @@
 //! The command line: `pcresample-viewer [FILE] [--screenshot OUT.png [--frames N]]
 //! [--size WxH] [--view V] [--color C] [--points N] [--orbit] [--no-lod] [--cpu] [--edl S]
-//! [--point-size P] [--up y|z]`.
+//! [--point-size P] [--up y|z] [--rgb-weight W] [--intensity-weight W]`.
 
 use crate::app::Options;
 use crate::compute::Source;
@@ -51,6 +51,12 @@ pub struct Args {
     /// The cloud's up axis: z (LiDAR, the demo) or y (most scanned meshes, e.g. the bunny).
     #[arg(long, default_value = "z", value_parser = ["y", "z"])]
     pub up: String,
+    /// Weight of the file's colour in the scores (0: geometry alone).
+    #[arg(long, default_value_t = 0.0)]
+    pub rgb_weight: f32,
+    /// Weight of the file's intensity (divided by its maximum) in the scores.
+    #[arg(long, default_value_t = 0.0)]
+    pub intensity_weight: f32,
 }
 
 fn parse_size(s: &str) -> Result<[u32; 2], String> {
@@ -97,6 +103,10 @@ impl Args {
             edl: self.edl.max(0.0),
             point_size: self.point_size.clamp(1.0, 16.0),
             y_up: self.up == "y",
+            weights: crate::attributes::Weights {
+                rgb: self.rgb_weight,
+                intensity: self.intensity_weight,
+            },
         }
     }
 }
@@ -124,12 +134,15 @@ mod tests {
             "--no-lod",
             "--up",
             "y",
+            "--rgb-weight",
+            "0.5",
         ])
         .expect("parses");
         let o = a.options();
         assert_eq!(o.source, Source::File("scan.ply".into()));
         assert_eq!(a.size, [640, 480]);
         assert!(o.y_up);
+        assert_eq!((o.weights.rgb, o.weights.intensity), (0.5, 0.0));
         assert_eq!(
             (o.frames, o.view, o.color, o.orbit, o.lod),
             (9, ViewMode::SideBySide, ColorMode::Sampled, true, false)
