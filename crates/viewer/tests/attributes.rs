@@ -192,3 +192,35 @@ fn the_export_keeps_the_input_attributes_of_the_chosen_points() {
         }
     }
 }
+
+#[test]
+fn a_filter_bank_export_adds_the_band_column() {
+    let scene = milk();
+    let (tx, _rx) = std::sync::mpsc::channel();
+    let p = Params {
+        mode: SampleMode::Bank { share: 0.6 },
+        ..params(1.0)
+    };
+    let c = compute(
+        &pcresample_core::Engine::Cpu(2),
+        &scene.cloud,
+        &scene.signals,
+        &p,
+        1,
+        &tx,
+    )
+    .expect("bank");
+    let bands = c.bands.clone().expect("a bank has bands");
+    let dir = std::env::temp_dir().join(format!("pcresample-viewer-bank-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("bank.ply");
+    pcresample_viewer::attributes::export(&path, &scene, &c).expect("export");
+    let back = io::read(&path, &ReadOptions::default()).expect("read the export back");
+    let _ = std::fs::remove_dir_all(&dir);
+    let band = back.column("band").expect("band column");
+    let got: Vec<f64> = (0..band.len()).map(|k| band.get(k)).collect();
+    let want: Vec<f64> = bands.iter().map(|&b| f64::from(b)).collect();
+    assert_eq!(got, want);
+    assert!(back.column("rgba").is_some(), "input colour kept");
+    assert!(pcresample_viewer::attributes::export("".as_ref(), &scene, &c).is_err());
+}
