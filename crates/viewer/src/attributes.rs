@@ -1,5 +1,5 @@
-//! The loaded file's attributes in the viewer: its colour packed for the renderer (RGBA8,
-//! what `points.wgsl` unpacks), its colour and intensity as filter signals with the side
+//! The loaded file's attributes in the viewer: its colour (or, without one, its intensity as
+//! grey) packed for the renderer (RGBA8, what `points.wgsl` unpacks), its colour and intensity as filter signals with the side
 //! panel's weights (scored on the viewer's engine, GPU or CPU, as the CLI's `--attributes`
 //! does), and the export of the resampled cloud through core's PLY writer, which keeps
 //! every input attribute of the chosen points byte for byte and adds the sample's columns
@@ -130,9 +130,24 @@ pub fn pack_rgb(channels: &[Vec<f32>; 3]) -> Vec<u32> {
         .collect()
 }
 
-/// The table's colour packed for the renderer, when it has one.
-pub fn table_rgb(table: &Table) -> Option<Vec<u32>> {
-    table.rgb().map(|c| pack_rgb(&c))
+/// The table's colour packed for the renderer and what it shows: `"rgb"` (the file's
+/// colour) or, for a file with intensity but no colour, `"intensity"` as grey (stretched
+/// from its 1st to its 99th percentile).
+pub fn table_rgb(table: &Table) -> Option<(Vec<u32>, &'static str)> {
+    if let Some(c) = table.rgb() {
+        return Some((pack_rgb(&c), "rgb"));
+    }
+    let v = table.column("intensity")?.to_f32();
+    let mut sorted: Vec<f32> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if sorted.is_empty() {
+        return None;
+    }
+    sorted.sort_unstable_by(f32::total_cmp);
+    let at = |q: usize| sorted[(sorted.len() - 1) * q / 100];
+    let (lo, hi) = (at(1), at(99));
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    let grey: Vec<f32> = v.iter().map(|x| (x - lo) / span).collect();
+    Some((pack_rgb(&[grey.clone(), grey.clone(), grey]), "intensity"))
 }
 
 /// Writes the resampled cloud to `path` (binary PLY, via a temporary file and a rename):
@@ -156,5 +171,30 @@ mod tests {
     fn packs_red_in_the_low_byte_and_clamps() {
         let c = [vec![1.0, 0.0, 2.0], vec![0.0, 0.5, -1.0], vec![0.0, 1.0, 0.0]];
         assert_eq!(pack_rgb(&c), vec![0xff00_00ff, 0xffff_8000, 0xff00_00ff]);
+    }
+
+    #[test]
+    fn intensity_without_colour_is_drawn_as_stretched_grey() {
+        use pcresample_core::io::{Column, Format, ScalarType};
+        let mut col = Column::with_capacity("intensity", ScalarType::U16, 101);
+        for i in 0..=100u16 {
+            col.data.extend_from_slice(&(i * 10).to_le_bytes());
+        }
+        let table = Table {
+            xyz: vec![[0.0; 3]; 101],
+            columns: vec![col],
+            format: Format::Las,
+            skipped: 0,
+        };
+        let (rgb, from) = table_rgb(&table).expect("intensity gives grey");
+        assert_eq!(from, "intensity");
+        assert_eq!(rgb[0], 0xff00_0000, "below the 1st percentile: black");
+        assert_eq!(rgb[100], 0xffff_ffff, "above the 99th: white");
+        assert_eq!(rgb[50] & 0xff, (rgb[50] >> 8) & 0xff, "grey");
+        let none = Table {
+            columns: Vec::new(),
+            ..table
+        };
+        assert!(table_rgb(&none).is_none());
     }
 }

@@ -27,7 +27,8 @@ pub struct Args {
     /// View: all, resampled, highlight or side-by-side.
     #[arg(long, default_value = "highlight", value_parser = parse_view)]
     pub view: ViewMode,
-    /// Colour: score, sampled, band or rgb (the file's colour; score when it has none).
+    /// Colour: score, sampled, band or rgb (the file's colour, else its intensity as grey;
+    /// score when it has neither).
     #[arg(long, default_value = "score", value_parser = parse_color)]
     pub color: ColorMode,
     /// Points of the demo city.

@@ -42,8 +42,10 @@ pub struct LoadedCloud {
     /// The input as read: its own coordinates and every attribute (what an export writes);
     /// the demo's has coordinates only.
     pub table: Table,
-    /// Colour packed RGBA8 for the renderer, when the file has one.
+    /// Colour packed RGBA8 for the renderer, when the file has colour or intensity.
     pub rgb: Option<Vec<u32>>,
+    /// What `rgb` shows: `"rgb"` or `"intensity"` (grey).
+    pub rgb_from: &'static str,
     /// Colour and intensity as filter signals.
     pub signals: std::sync::Arc<AttrSignals>,
     /// Recentred f32 coordinates (what is drawn and computed on).
@@ -149,7 +151,7 @@ pub fn load(source: &Source) -> Result<LoadedCloud, String> {
         ));
     }
     let cloud = PointCloud::from_f64(world).map_err(|e| format!("{name}: {e}"))?;
-    let rgb = crate::attributes::table_rgb(&table);
+    let (rgb, rgb_from) = crate::attributes::table_rgb(&table).map_or((None, "rgb"), |(c, f)| (Some(c), f));
     let signals = std::sync::Arc::new(AttrSignals::of(&table));
     let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
     for p in cloud.positions() {
@@ -160,6 +162,7 @@ pub fn load(source: &Source) -> Result<LoadedCloud, String> {
         name,
         table,
         rgb,
+        rgb_from,
         signals,
         cloud: std::sync::Arc::new(cloud),
         bounds: (lo, hi),

@@ -255,12 +255,14 @@ fn view_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
             (ColorMode::Rgb, "rgb"),
         ];
         let has_rgb = app.scene.as_ref().is_some_and(|s| s.rgb.is_some());
+        let rgb_name = app.scene.as_ref().map_or("rgb", |s| s.rgb_from);
         for (mode, name) in modes {
+            let name = if mode == ColorMode::Rgb { rgb_name } else { name };
             let enabled = mode != ColorMode::Rgb || has_rgb;
             ui.add_enabled_ui(enabled, |ui| ui.selectable_value(&mut app.style.color_mode, mode, name))
                 .response
                 .on_disabled_hover_text(
-                    "the loaded cloud has no colour (no red/green/blue or packed rgb field; the demo scene has none)",
+                    "the loaded cloud has no colour or intensity (no red/green/blue, packed rgb or intensity field; the demo scene has none)",
                 );
         }
     });

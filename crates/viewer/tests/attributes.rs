@@ -49,10 +49,15 @@ fn a_coloured_scan_is_drawn_in_its_own_colours() {
     assert_eq!(rgb.len(), scene.cloud.len());
     let palette: HashSet<u32> = rgb.iter().map(|c| c & 0x00ff_ffff).collect();
     assert!(palette.len() > 50, "only {} distinct colours", palette.len());
+    assert_eq!(scene.rgb_from, "rgb");
     assert!(
         load(&Source::Demo(1000)).expect("demo").rgb.is_none(),
         "the demo has no colour"
     );
+    let bunny = load(&Source::File(shared_data("bun_zipper_res4.ply"))).expect("bun_zipper_res4.ply");
+    assert_eq!(bunny.rgb_from, "intensity", "the bunny has intensity and no colour");
+    let greys: HashSet<u32> = bunny.rgb.as_ref().expect("intensity as grey").iter().copied().collect();
+    assert!(greys.len() > 5, "only {} grey levels", greys.len());
 
     let Some(ctx) = gpu() else { return };
     let renderer = PointRenderer::new(&ctx.device, COLOR_FORMAT);
