@@ -43,6 +43,8 @@ pub struct Options {
     pub point_size: f32,
     /// The cloud's up axis is +y (else +z).
     pub y_up: bool,
+    /// Initial attribute weights (colour, intensity).
+    pub weights: crate::attributes::Weights,
 }
 
 /// A running background job.
@@ -177,7 +179,10 @@ impl ViewerApp {
             scene: None,
             computed: None,
             submitted: None,
-            pipeline: PipelineUi::default(),
+            pipeline: PipelineUi {
+                weights: opts.weights,
+                ..PipelineUi::default()
+            },
             camera: OrbitCamera::default(),
             style,
             map: ColorMap::default(),
@@ -246,9 +251,10 @@ impl ViewerApp {
     }
 
     fn start_compute(&mut self) {
-        let (Some(engine), Some(cloud)) = (self.engine.clone(), self.scene.as_ref().map(|s| s.cloud.clone())) else {
+        let (Some(engine), Some(scene)) = (self.engine.clone(), self.scene.as_ref()) else {
             return;
         };
+        let (cloud, attrs) = (scene.cloud.clone(), scene.signals.clone());
         let params = self.pipeline.params();
         if let Err(e) = params.graph.validate() {
             self.submitted = Some(params);
@@ -262,7 +268,7 @@ impl ViewerApp {
             started: Instant::now(),
         });
         self.submitted = Some(params);
-        compute::spawn_compute(engine, cloud, params, id, self.tx.clone());
+        compute::spawn_compute(engine, cloud, attrs, params, id, self.tx.clone());
     }
 
     fn with_gpu<R>(
@@ -299,8 +305,17 @@ impl ViewerApp {
                         Ok(scene) => {
                             let positions = scene.cloud.positions();
                             Self::with_gpu(frame, |device, _, state| {
-                                state.cloud = Some(CloudBuffers::new(&state.renderer, device, positions, None));
+                                state.cloud = Some(CloudBuffers::new(
+                                    &state.renderer,
+                                    device,
+                                    positions,
+                                    scene.rgb.as_deref(),
+                                ));
                             });
+                            if scene.rgb.is_none() && self.style.color_mode == ColorMode::Rgb {
+                                log::warn!("{} has no colour: showing scores", scene.name);
+                                self.style.color_mode = ColorMode::Score;
+                            }
                             let (lo, hi) = self.model_bounds(scene.bounds);
                             self.camera.fit(lo, hi, self.aspect);
                             self.computed = None;
@@ -396,7 +411,7 @@ impl ViewerApp {
         }
     }
 
-    /// Saves the resampled cloud with core's PLY writer.
+    /// Saves the resampled cloud with core's PLY writer, keeping the input's attributes.
     pub(crate) fn export(&mut self) {
         let (Some(scene), Some(c)) = (&self.scene, &self.computed) else {
             self.errors
@@ -404,17 +419,9 @@ impl ViewerApp {
             return;
         };
         let path = PathBuf::from(self.export_path.trim());
-        use pcresample_core::io::{ply_write, Format, Table};
-        let table = Table {
-            xyz: scene.world.clone(),
-            columns: Vec::new(),
-            format: Format::Ply,
-            skipped: 0,
-        };
-        let extra = ply_write::sample_columns(&c.sample, &c.scores);
-        match ply_write::write(&path, &table, &c.sample.indices, &extra) {
+        match crate::attributes::export(&path, scene, c) {
             Ok(()) => log::info!("wrote {} points to {}", c.sample.indices.len(), path.display()),
-            Err(e) => self.errors.push(format!("export: {e}")),
+            Err(e) => self.errors.push(e),
         }
     }
 

@@ -1,6 +1,6 @@
 //! The command line: `pcresample-viewer [FILE] [--screenshot OUT.png [--frames N]]
 //! [--size WxH] [--view V] [--color C] [--points N] [--orbit] [--no-lod] [--cpu] [--edl S]
-//! [--point-size P] [--up y|z]`.
+//! [--point-size P] [--up y|z] [--rgb-weight W] [--intensity-weight W]`.
 
 use crate::app::Options;
 use crate::compute::Source;
@@ -13,7 +13,7 @@ use std::path::PathBuf;
 #[derive(Debug, Parser)]
 #[command(name = "pcresample-viewer", version)]
 pub struct Args {
-    /// Cloud to open (.ply, .pcd, .las, .laz, .f32); the built-in demo city when absent.
+    /// Cloud to open (.ply, .pcd, .las, .laz, .xyz/.csv/.txt, .f32); the demo city when absent.
     pub file: Option<PathBuf>,
     /// Render, save the last frame to this PNG and exit (prints the average frame time).
     #[arg(long, value_name = "OUT.png")]
@@ -27,7 +27,8 @@ pub struct Args {
     /// View: all, resampled, highlight or side-by-side.
     #[arg(long, default_value = "highlight", value_parser = parse_view)]
     pub view: ViewMode,
-    /// Colour: score, sampled or band.
+    /// Colour: score, sampled, band or rgb (the file's colour, else its intensity as grey;
+    /// score when it has neither).
     #[arg(long, default_value = "score", value_parser = parse_color)]
     pub color: ColorMode,
     /// Points of the demo city.
@@ -51,6 +52,12 @@ pub struct Args {
     /// The cloud's up axis: z (LiDAR, the demo) or y (most scanned meshes, e.g. the bunny).
     #[arg(long, default_value = "z", value_parser = ["y", "z"])]
     pub up: String,
+    /// Weight of the file's colour in the scores (0: geometry alone).
+    #[arg(long, default_value_t = 0.0)]
+    pub rgb_weight: f32,
+    /// Weight of the file's intensity (divided by its maximum) in the scores.
+    #[arg(long, default_value_t = 0.0)]
+    pub intensity_weight: f32,
 }
 
 fn parse_size(s: &str) -> Result<[u32; 2], String> {
@@ -77,7 +84,8 @@ fn parse_color(s: &str) -> Result<ColorMode, String> {
         "score" => Ok(ColorMode::Score),
         "sampled" => Ok(ColorMode::Sampled),
         "band" => Ok(ColorMode::Band),
-        _ => Err(format!("{s}: expected score, sampled or band")),
+        "rgb" => Ok(ColorMode::Rgb),
+        _ => Err(format!("{s}: expected score, sampled, band or rgb")),
     }
 }
 
@@ -96,6 +104,10 @@ impl Args {
             edl: self.edl.max(0.0),
             point_size: self.point_size.clamp(1.0, 16.0),
             y_up: self.up == "y",
+            weights: crate::attributes::Weights {
+                rgb: self.rgb_weight,
+                intensity: self.intensity_weight,
+            },
         }
     }
 }
@@ -123,12 +135,15 @@ mod tests {
             "--no-lod",
             "--up",
             "y",
+            "--rgb-weight",
+            "0.5",
         ])
         .expect("parses");
         let o = a.options();
         assert_eq!(o.source, Source::File("scan.ply".into()));
         assert_eq!(a.size, [640, 480]);
         assert!(o.y_up);
+        assert_eq!((o.weights.rgb, o.weights.intensity), (0.5, 0.0));
         assert_eq!(
             (o.frames, o.view, o.color, o.orbit, o.lod),
             (9, ViewMode::SideBySide, ColorMode::Sampled, true, false)
@@ -139,6 +154,8 @@ mod tests {
         assert_eq!(d.source, Source::Demo(5000));
         assert!(Args::try_parse_from(["v", "--size", "12"]).is_err());
         assert!(Args::try_parse_from(["v", "--view", "sideways"]).is_err());
-        assert!(Args::try_parse_from(["v", "--color", "rgb"]).is_err());
+        let c = Args::try_parse_from(["v", "--color", "rgb"]).expect("parses");
+        assert_eq!(c.options().color, ColorMode::Rgb);
+        assert!(Args::try_parse_from(["v", "--color", "intensity"]).is_err());
     }
 }

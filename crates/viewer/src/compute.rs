@@ -9,10 +9,12 @@
 //! floor, whose every prefix is itself a valid sample). Core returns CPU vectors, so the
 //! app uploads scores, flags and orders to the renderer's buffers once per recompute.
 
+use crate::attributes::{resample_with, AttrSignals, Weights};
 use glam::Vec3;
 use pcresample_core::filter::{self, Filter};
 use pcresample_core::generate::{generate, Scene};
-use pcresample_core::pipeline::{resample, resample_bank, Band, ResampleConfig};
+use pcresample_core::io::{self, Format, ReadOptions, Table};
+use pcresample_core::pipeline::{resample_bank, Band, ResampleConfig};
 use pcresample_core::sample::{sample_cpu, sample_gpu, Sample, SampleRequest, SamplerKind};
 use pcresample_core::{Engine, GraphConfig, PointCloud};
 use std::path::PathBuf;
@@ -37,8 +39,15 @@ pub enum Source {
 pub struct LoadedCloud {
     /// A short name for the title.
     pub name: String,
-    /// The input's own coordinates (what an export writes).
-    pub world: Vec<[f64; 3]>,
+    /// The input as read: its own coordinates and every attribute (what an export writes);
+    /// the demo's has coordinates only.
+    pub table: Table,
+    /// Colour packed RGBA8 for the renderer, when the file has colour or intensity.
+    pub rgb: Option<Vec<u32>>,
+    /// What `rgb` shows: `"rgb"` or `"intensity"` (grey).
+    pub rgb_from: &'static str,
+    /// Colour and intensity as filter signals.
+    pub signals: std::sync::Arc<AttrSignals>,
     /// Recentred f32 coordinates (what is drawn and computed on).
     pub cloud: std::sync::Arc<PointCloud>,
     /// Bounding box of the recentred coordinates.
@@ -74,6 +83,8 @@ pub struct Params {
     pub seed: u64,
     /// Uniform floor of the sampler.
     pub floor: f32,
+    /// Attribute weights (single filter only; a filter bank scores geometry alone).
+    pub weights: Weights,
 }
 
 /// What a recompute produces.
@@ -111,16 +122,25 @@ pub enum Message {
 /// Reads or generates a cloud.
 pub fn load(source: &Source) -> Result<LoadedCloud, String> {
     let t = Instant::now();
-    let (name, world) = match source {
-        Source::Demo(n) => (format!("demo city ({n} points)"), generate(Scene::City, *n, 1)),
+    let (name, table) = match source {
+        Source::Demo(n) => (
+            format!("demo city ({n} points)"),
+            Table {
+                xyz: generate(Scene::City, *n, 1),
+                columns: Vec::new(),
+                format: Format::Ply,
+                skipped: 0,
+            },
+        ),
         Source::File(path) => {
-            let pts = pcresample_core::io::read_points(path).map_err(|e| e.to_string())?;
+            let table = io::read(path, &ReadOptions::default()).map_err(|e| e.to_string())?;
             let name = path
                 .file_name()
                 .map_or_else(|| path.display().to_string(), |f| f.to_string_lossy().into_owned());
-            (name, pts)
+            (name, table)
         }
     };
+    let world = &table.xyz;
     if world.is_empty() {
         return Err(format!("{name}: no points"));
     }
@@ -130,7 +150,9 @@ pub fn load(source: &Source) -> Result<LoadedCloud, String> {
             world.len()
         ));
     }
-    let cloud = PointCloud::from_f64(&world).map_err(|e| format!("{name}: {e}"))?;
+    let cloud = PointCloud::from_f64(world).map_err(|e| format!("{name}: {e}"))?;
+    let (rgb, rgb_from) = crate::attributes::table_rgb(&table).map_or((None, "rgb"), |(c, f)| (Some(c), f));
+    let signals = std::sync::Arc::new(AttrSignals::of(&table));
     let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
     for p in cloud.positions() {
         lo = lo.min(Vec3::from(*p));
@@ -138,7 +160,10 @@ pub fn load(source: &Source) -> Result<LoadedCloud, String> {
     }
     Ok(LoadedCloud {
         name,
-        world,
+        table,
+        rgb,
+        rgb_from,
+        signals,
         cloud: std::sync::Arc::new(cloud),
         bounds: (lo, hi),
         seconds: t.elapsed().as_secs_f64(),
@@ -160,10 +185,11 @@ fn draw(engine: &Engine, pi: &[f32], req: &SampleRequest) -> Result<Sample, Stri
     .map_err(|e| e.to_string())
 }
 
-/// Runs one recompute, reporting each stage as it starts.
+/// Runs one recompute with the cloud's attribute signals, reporting each stage as it starts.
 pub fn compute(
     engine: &Engine,
     cloud: &PointCloud,
+    attrs: &AttrSignals,
     p: &Params,
     job: u64,
     tx: &Sender<Message>,
@@ -186,7 +212,11 @@ pub fn compute(
         filter: p.filter,
         request,
     };
-    let r = resample(engine, cloud, &config).map_err(|e| e.to_string())?;
+    let signals = match p.mode {
+        SampleMode::Single(_) => attrs.with(p.weights),
+        SampleMode::Bank { .. } => filter::Signals::default(),
+    };
+    let r = resample_with(engine, cloud, &config, &signals).map_err(|e| e.to_string())?;
     stages.push(("graph", r.seconds.graph));
     stages.push(("filter", r.seconds.filter));
     stages.push(("sample", r.seconds.sample));
@@ -266,9 +296,20 @@ pub fn extras(
     let _ = tx.send(Message::Stage(job, "level-of-detail order"));
     let t = Instant::now();
     let pi = filter::distribution(scores);
-    let mut lod_req = SampleRequest::new(SamplerKind::Distinct, n.min(LOD_MAX as usize), seed ^ 0x10d);
+    // Core's distinct sampler holds at most the points of positive score (the uniform floor
+    // aside): zero-score points (exact duplicates) stay out of the moving view.
+    let positive = pi.iter().filter(|&&p| p > 0.0).count();
+    let mut lod_req = SampleRequest::new(
+        SamplerKind::Distinct,
+        n.min(LOD_MAX as usize).min(positive),
+        seed ^ 0x10d,
+    );
     lod_req.uniform_floor = LOD_FLOOR;
-    let lod = draw(engine, &pi, &lod_req)?.indices;
+    let lod = if positive == 0 {
+        Vec::new()
+    } else {
+        draw(engine, &pi, &lod_req)?.indices
+    };
     stages.push(("LOD order", t.elapsed().as_secs_f64()));
     Ok(Extras { uniform, lod, stages })
 }
@@ -283,11 +324,18 @@ pub fn spawn_load(source: Source, job: u64, tx: Sender<Message>) {
 }
 
 /// Spawns a recompute on its own thread.
-pub fn spawn_compute(engine: Engine, cloud: std::sync::Arc<PointCloud>, params: Params, job: u64, tx: Sender<Message>) {
+pub fn spawn_compute(
+    engine: Engine,
+    cloud: std::sync::Arc<PointCloud>,
+    attrs: std::sync::Arc<AttrSignals>,
+    params: Params,
+    job: u64,
+    tx: Sender<Message>,
+) {
     std::thread::spawn(move || {
         let failed = || "the recompute failed unexpectedly (see the log)".to_owned();
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            compute(&engine, &cloud, &params, job, &tx)
+            compute(&engine, &cloud, &attrs, &params, job, &tx)
         }))
         .unwrap_or_else(|_| Err(failed()));
         // The main result is shown first; the extras follow.

@@ -19,7 +19,10 @@ pub const SHORTCUTS: [(&str, &str); 15] = [
     ("Y", "up axis: z / y"),
     ("arrow keys", "orbit"),
     ("1 2 3 4", "view: all, resampled, highlight, side by side"),
-    ("C", "cycle colour: score, sampled, band"),
+    (
+        "C",
+        "cycle colour: score, sampled, band, rgb (when the file has colour)",
+    ),
     ("M", "colour map: turbo / viridis"),
     ("L", "log / linear score scale"),
     ("E", "eye-dome lighting on / off"),
@@ -174,6 +177,35 @@ fn pipeline_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
     if let Some(s) = &app.scene {
         ui.label(format!("M = {}", sample_size(s.cloud.len(), app.pipeline.ratio)));
     }
+    weights_section(app, ui);
+}
+
+/// Attribute weights: how much colour and intensity contrasts count against geometry.
+fn weights_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
+    let (has_rgb, has_intensity) = app.scene.as_ref().map_or((false, false), |s| {
+        (s.signals.rgb.is_some(), s.signals.intensity.is_some())
+    });
+    let bank = SAMPLERS[app.pipeline.sampler].1.is_none();
+    let w = &mut app.pipeline.weights;
+    let why = if bank {
+        "a filter bank scores geometry alone"
+    } else {
+        "the loaded cloud has no such attribute"
+    };
+    ui.add_enabled_ui(has_rgb && !bank, |ui| {
+        ui.add(egui::Slider::new(&mut w.rgb, 0.0..=4.0).text("rgb weight"))
+    })
+    .response
+    .on_hover_text("colour contrasts count in the score (0: geometry alone)")
+    .on_disabled_hover_text(why);
+    if has_intensity {
+        ui.add_enabled_ui(!bank, |ui| {
+            ui.add(egui::Slider::new(&mut w.intensity, 0.0..=4.0).text("intensity weight"))
+        })
+        .response
+        .on_hover_text("intensity (divided by its maximum) counts in the score")
+        .on_disabled_hover_text(why);
+    }
 }
 
 fn progress_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
@@ -222,12 +254,16 @@ fn view_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
             (ColorMode::Band, "band"),
             (ColorMode::Rgb, "rgb"),
         ];
+        let has_rgb = app.scene.as_ref().is_some_and(|s| s.rgb.is_some());
+        let rgb_name = app.scene.as_ref().map_or("rgb", |s| s.rgb_from);
         for (mode, name) in modes {
-            // Core's readers return coordinates only, so no cloud has RGB yet.
-            let enabled = mode != ColorMode::Rgb;
+            let name = if mode == ColorMode::Rgb { rgb_name } else { name };
+            let enabled = mode != ColorMode::Rgb || has_rgb;
             ui.add_enabled_ui(enabled, |ui| ui.selectable_value(&mut app.style.color_mode, mode, name))
                 .response
-                .on_disabled_hover_text("the loaded cloud has no colours");
+                .on_disabled_hover_text(
+                    "the loaded cloud has no colour or intensity (no red/green/blue, packed rgb or intensity field; the demo scene has none)",
+                );
         }
     });
     ui.horizontal(|ui| {
