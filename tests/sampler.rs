@@ -559,3 +559,28 @@ fn hundred_million_weights() {
     );
     assert!(gd.indices == cd.indices, "distinct over 10^8 weights");
 }
+
+#[test]
+fn a_uniform_floor_lets_distinct_take_zero_weight_points() {
+    // Half the weights are zero: without a floor a distinct sample holds at most the other
+    // half; with a floor every point has a positive weight, so M up to N works.
+    let w: Vec<f32> = (0..1000)
+        .map(|i| if i % 2 == 0 { 0.0 } else { 1.0 + i as f32 })
+        .collect();
+    let plain = SampleRequest::new(SamplerKind::Distinct, 800, 5);
+    assert!(sample_cpu(&w, &plain).is_err(), "800 of 500 positive points");
+    let floored = SampleRequest {
+        uniform_floor: 0.1,
+        ..plain
+    };
+    let s = sample_cpu(&w, &floored).expect("cpu with a floor");
+    assert_eq!(s.indices.len(), 800);
+    assert!(
+        s.indices.iter().any(|&i| i % 2 == 0),
+        "zero-weight points are drawn through the floor"
+    );
+    let Some(ctx) = gpu() else { return };
+    assert!(sample_gpu(&ctx, &w, &plain).is_err());
+    let g = sample_gpu(&ctx, &w, &floored).expect("gpu with a floor");
+    assert_eq!(g.indices, s.indices, "GPU and CPU draw the same points");
+}

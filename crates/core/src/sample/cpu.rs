@@ -219,7 +219,13 @@ pub fn sample_cpu(weights: &[f32], request: &SampleRequest) -> Result<Sample> {
             Ok(Sample::finish(idx, mult, w, total64, m))
         }
         SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform => {
-            let positive = if kind == SamplerKind::Distinct { positive } else { n };
+            // A uniform floor gives every point a positive weight.
+            let floored = request.uniform_floor > 0.0;
+            let positive = if kind == SamplerKind::Distinct && !floored {
+                positive
+            } else {
+                n
+            };
             if m > positive {
                 return Err(too_few_positive(m, positive));
             }
