@@ -45,9 +45,13 @@ fn gpu_scores_match_cpu_and_f64() {
         // Measured: about 2e-6 on lavapipe (exp and division differ in the last bits).
         assert!(rel < 1e-4, "{f}: GPU vs CPU max relative difference {rel:e}");
         if f == (Filter::HighPass { power: 2 }) {
-            let rel64 = max_rel(&on_cpu, &exact, 1e-3 * mean);
-            // The difference form keeps f32 within ~1e-5 of f64 on recentred coordinates.
-            assert!(rel64 < 1e-3, "f32 vs f64 max relative error {rel64:e}");
+            // The difference form keeps f32 within ~1e-5 of f64 on recentred coordinates
+            // (the textbook form x_i - sum_j A_ij x_j loses whole digits here).
+            for (path, scores) in [("CPU", &on_cpu), ("GPU", &on_gpu)] {
+                let rel64 = max_rel(scores, &exact, 1e-3 * mean);
+                eprintln!("{path} f32 vs f64 max relative error {rel64:.2e}");
+                assert!(rel64 < 1e-4, "{path} f32 vs f64 max relative error {rel64:e}");
+            }
         }
     }
 }
@@ -491,4 +495,80 @@ fn filter_bank_shares_the_samples_without_duplicates() {
             "the uniform band's share"
         );
     }
+}
+
+#[test]
+fn low_pass_response_norms_change_under_shift_unless_recentred() {
+    // The paper: a rotation-variant feature such as the low-pass response F X depends on
+    // where the origin is. PointCloud recentres every input, so the pipeline is immune; fed
+    // raw shifted coordinates, the response-norm scores move while the theorem's
+    // distribution (row norms of F, no coordinates) and the high-pass do not.
+    let pts = generate(Scene::Cube, 3_000, 4);
+    let cloud = PointCloud::from_f64(&pts).expect("finite");
+    let shifted_pts: Vec<[f64; 3]> = pts.iter().map(|p| [p[0] + 3.0, p[1] - 2.0, p[2] + 1.0]).collect();
+    let shifted_cloud = PointCloud::from_f64(&shifted_pts).expect("finite");
+    let config = GraphConfig {
+        kind: GraphKind::knn(16),
+        ..Default::default()
+    };
+    let g = cpu::build_graph(&cloud, &config).expect("graph");
+    let raw_shift: Vec<[f32; 3]> = cloud
+        .positions()
+        .iter()
+        .map(|p| [p[0] + 3.0, p[1] - 2.0, p[2] + 1.0])
+        .collect();
+    let response =
+        Filter::Polynomial(filter::Polynomial::new(&[1.0, 1.0], filter::Operator::Normalized).expect("taps"));
+    let rel = |a: &[f32], b: &[f32]| {
+        a.iter()
+            .zip(b)
+            .map(|(&x, &y)| f64::from((x - y).abs()) / f64::from(y.abs().max(1e-12)))
+            .fold(0.0, f64::max)
+    };
+    let pi = |s: Vec<f32>| filter::distribution(&s);
+    let here = pi(filter::cpu::scores(cloud.positions(), &g, response));
+    let moved = pi(filter::cpu::scores(&raw_shift, &g, response));
+    assert!(rel(&moved, &here) > 0.1, "the response norms ignore a shift");
+    let recentred = pi(filter::cpu::scores(shifted_cloud.positions(), &g, response));
+    assert!(rel(&recentred, &here) < 1e-4, "recentring undoes the shift");
+    for f in [Filter::LowPass, Filter::HighPass { power: 2 }] {
+        let a = pi(filter::cpu::scores(cloud.positions(), &g, f));
+        let b = pi(filter::cpu::scores(&raw_shift, &g, f));
+        assert!(rel(&a, &b) < 1e-3, "{f} changed under a shift");
+    }
+}
+
+#[test]
+fn expected_error_is_the_mean_squared_reconstruction_error() {
+    use pcresample::sample::{sample_cpu, SampleRequest, SamplerKind};
+    // By hand: pi = (1/2, 1/4, 1/4), |f|^2 = (1, 4, 0), M = 2: ((2-1) 1 + (4-1) 4) / 2.
+    let e = filter::expected_error(&[0.5, 0.25, 0.25], &[1.0, 4.0, 0.0], 2);
+    assert!((e - 6.5).abs() < 1e-9, "{e}");
+    assert!(filter::expected_error(&[1.0, 0.0], &[1.0, 2.0], 3).is_infinite());
+    // Monte Carlo: iid draws reweighted by 1/(M pi_i) reconstruct each feature,
+    // f_hat_i = multiplicity_i * weight_i * f_i; the mean of |f_hat - f|^2 over many seeds
+    // approaches the formula.
+    let f2: Vec<f32> = (0..40).map(|i| ((i * 7) % 11) as f32 + 0.5).collect();
+    let pi = filter::distribution(&f2.iter().map(|v| v.sqrt()).collect::<Vec<_>>());
+    let m = 25;
+    let want = filter::expected_error(&pi, &f2, m);
+    let seeds = 4000;
+    let mut total = 0.0;
+    for seed in 0..seeds {
+        let s = sample_cpu(&pi, &SampleRequest::new(SamplerKind::Iid, m, seed)).expect("iid");
+        let mut hat = vec![0f64; f2.len()];
+        for (k, &i) in s.indices.iter().enumerate() {
+            hat[i as usize] = f64::from(s.multiplicity[k]) * f64::from(s.weight[k]);
+        }
+        total += f2
+            .iter()
+            .zip(&hat)
+            .map(|(&f, &h)| (h - 1.0).powi(2) * f64::from(f))
+            .sum::<f64>();
+    }
+    let got = total / f64::from(seeds as u32);
+    assert!(
+        (got - want).abs() < 0.05 * want,
+        "Monte Carlo {got:.3} vs formula {want:.3}"
+    );
 }

@@ -65,7 +65,7 @@ fn ideal_low_pass_estimates_the_exact_leverage_scores_on_the_bunny() {
                 "b = {band}: GPU mean relative error {gerr:.4}, max relative difference to the CPU mirror {mirror:.2e}"
             );
             assert!(gerr <= 0.15, "b = {band}: GPU mean relative error {gerr}");
-            assert!(mirror < 1e-3, "b = {band}: GPU vs CPU mirror {mirror}");
+            assert!(mirror < 1e-4, "b = {band}: GPU vs CPU mirror {mirror}");
             assert!((ginfo.cutoff - info.cutoff).abs() < 1e-4, "same cutoff");
         }
     }
@@ -115,7 +115,7 @@ fn polynomial_row_norms_are_exact_for_two_taps_and_estimated_beyond() {
                 let buf = probes::polynomial_row_norms_on_gpu(gg, &p, 128, 7).expect("gpu row norms");
                 let on_gpu = ops::to_input_order(gg, &buf).expect("read");
                 let diff = max_rel32(&on_gpu, &got);
-                assert!(diff < 1e-3, "{op} {taps:?}: GPU vs CPU mirror {diff}");
+                assert!(diff < 1e-4, "{op} {taps:?}: GPU vs CPU mirror {diff}");
             }
         }
     }
@@ -181,7 +181,9 @@ fn ideal_low_pass_and_variant_polynomials_parse_and_score_on_both_paths() {
         if let Some(ctx) = gpu() {
             let gg = build_graph_gpu(&ctx, &cloud, &config).expect("gpu graph");
             let on_gpu = filter::gpu::scores(&gg, f).expect("gpu scores");
-            assert!(max_rel32(&on_gpu, &on_cpu) < 1e-3, "{f}: GPU vs CPU");
+            let d = max_rel32(&on_gpu, &on_cpu);
+            eprintln!("{f}: GPU vs CPU max relative difference {d:.2e}");
+            assert!(d < 1e-4, "{f}: GPU vs CPU {d}");
         }
     }
 }
@@ -222,7 +224,8 @@ fn ideal_low_pass_with_an_attribute_agrees_on_both_paths() {
     let gg = build_graph_gpu(&ctx, &cloud, &config).expect("gpu graph");
     let on_gpu = filter::gpu::scores_with(&gg, f, &signals(2.0)).expect("gpu");
     let diff = max_rel32(&on_gpu, &with);
-    assert!(diff < 1e-3, "GPU vs CPU {diff}");
+    eprintln!("ideal low-pass with an attribute: GPU vs CPU {diff:.2e}");
+    assert!(diff < 1e-4, "GPU vs CPU {diff}");
 }
 
 #[test]
@@ -255,7 +258,7 @@ fn ideal_low_pass_and_row_norms_stay_finite_on_degenerate_clouds() {
                 let gg = build_graph_gpu(&ctx, &cloud, &config).expect("gpu graph");
                 let on_gpu = filter::gpu::scores(&gg, f).expect("gpu scores");
                 assert!(
-                    max_rel32(&on_gpu, &s) < 1e-3,
+                    max_rel32(&on_gpu, &s) < 1e-4,
                     "{f} on {} points: GPU {on_gpu:?} vs CPU {s:?}",
                     pts.len()
                 );
