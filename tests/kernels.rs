@@ -90,3 +90,34 @@ fn cdf_matches_cpu_bit_for_bit() {
         }
     }
 }
+
+#[test]
+fn the_gpu_timer_measures_submitted_work() {
+    let Some(ctx) = gpu() else { return };
+    if ctx.is_software() {
+        assert!(ctx.has_timestamps(), "lavapipe offers timestamp queries");
+    }
+    let cloud = pcresample::PointCloud::from_f64(&pcresample::generate::generate(
+        pcresample::generate::Scene::City,
+        200_000,
+        3,
+    ))
+    .expect("finite");
+    let config = pcresample::GraphConfig::default();
+    assert_eq!(ctx.stop_gpu_timer().expect("idle"), None, "no timer running");
+    let started = ctx.start_gpu_timer();
+    let t = std::time::Instant::now();
+    let g = pcresample::gpu::build_graph_gpu(&ctx, &cloud, &config).expect("graph");
+    // Other tests share the context: their batches in this window count too, and all of
+    // them run (the queue is serial) before stop_gpu_timer's wait returns.
+    let gpu_s = ctx.stop_gpu_timer().expect("timer");
+    let wall = t.elapsed().as_secs_f64();
+    drop(g);
+    if started {
+        let s = gpu_s.expect("seconds");
+        eprintln!("graph of 200k points: GPU timestamps {s:.4} s, wall {wall:.4} s");
+        assert!(s > 0.0 && s <= wall * 1.05, "GPU time {s} vs wall {wall}");
+    } else {
+        assert_eq!(gpu_s, None);
+    }
+}

@@ -27,6 +27,8 @@ pub struct GpuContext {
     pub(crate) pipelines: Pipelines,
     pub(crate) pool: BufferPool,
     timestamps: bool,
+    /// While a GPU timer runs: the resolved timestamp pair of every batch since its start.
+    pub(crate) timer: std::sync::Mutex<Option<Vec<Arc<wgpu::Buffer>>>>,
 }
 
 impl std::fmt::Debug for GpuContext {
@@ -149,6 +151,7 @@ impl GpuContext {
             limits,
             pipelines,
             timestamps,
+            timer: std::sync::Mutex::new(None),
         }))
     }
 
@@ -165,6 +168,39 @@ impl GpuContext {
     /// True when the device can time passes with timestamp queries.
     pub fn has_timestamps(&self) -> bool {
         self.timestamps
+    }
+
+    /// Starts timing the GPU with timestamp queries: from now on every batch on this
+    /// context (from any thread) records when its first compute pass began and its last
+    /// one ended. False (and nothing recorded)
+    /// when the device has no timestamp queries; then time by wall clock after [`Self::wait`].
+    pub fn start_gpu_timer(&self) -> bool {
+        if self.timestamps {
+            *self.timer.lock().expect("timer lock") = Some(Vec::new());
+        }
+        self.timestamps
+    }
+
+    /// Stops the timer and returns the GPU seconds of the batches submitted since
+    /// [`Self::start_gpu_timer`] (the sum of each batch's first-begin to last-end span; work
+    /// on the host between batches does not count). None when no timer was running.
+    pub fn stop_gpu_timer(&self) -> Result<Option<f64>> {
+        let Some(pairs) = self.timer.lock().expect("timer lock").take() else {
+            return Ok(None);
+        };
+        self.wait()?;
+        let slices: Vec<super::buffers::Slice> = pairs.iter().map(|b| super::buffers::Slice::head(b, 16)).collect();
+        let bytes = super::readback::read_slices(self, &slices)?;
+        let period = f64::from(self.queue.get_timestamp_period());
+        let ticks: u64 = bytes
+            .iter()
+            .map(|b| {
+                let t: Vec<u64> = bytemuck::pod_collect_to_vec(b);
+                t[1].saturating_sub(t[0])
+            })
+            .sum();
+        #[allow(clippy::cast_precision_loss, reason = "nanoseconds as f64")]
+        Ok(Some(ticks as f64 * period * 1e-9))
     }
 
     /// Largest storage binding in bytes (at most 4 GiB - 4: indices are u32).

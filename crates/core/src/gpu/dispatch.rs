@@ -120,6 +120,18 @@ impl<'a> Batch<'a> {
                 Op::Copy { src, dst } => held.extend([src.buffer.clone(), dst.buffer.clone()]),
             }
         }
+        // A running GPU timer gets this batch's first-begin and last-end timestamps.
+        let dispatches = self.ops.iter().filter(|op| matches!(op, Op::Dispatch { .. })).count();
+        let timing = if dispatches > 0 && ctx.timer.lock().expect("timer lock").is_some() {
+            Some(device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("pcresample.timer"),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2,
+            }))
+        } else {
+            None
+        };
+        let mut seen = 0;
         for op in self.ops {
             match op {
                 Op::Dispatch {
@@ -152,9 +164,19 @@ impl<'a> Batch<'a> {
                         layout: &layout,
                         entries: &entries,
                     });
+                    seen += 1;
+                    let writes = timing.as_ref().and_then(|qs| {
+                        let begin = (seen == 1).then_some(0);
+                        let end = (seen == dispatches).then_some(1);
+                        (begin.is_some() || end.is_some()).then_some(wgpu::ComputePassTimestampWrites {
+                            query_set: qs,
+                            beginning_of_pass_write_index: begin,
+                            end_of_pass_write_index: end,
+                        })
+                    });
                     let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                         label: Some(entry),
-                        timestamp_writes: None,
+                        timestamp_writes: writes,
                     });
                     pass.set_pipeline(pipeline);
                     pass.set_bind_group(0, &group, &[]);
@@ -170,6 +192,18 @@ impl<'a> Batch<'a> {
                         src.size.min(dst.size),
                     );
                 }
+            }
+        }
+        if let Some(qs) = &timing {
+            let resolved = std::sync::Arc::new(device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("pcresample.timer.resolved"),
+                size: 256,
+                usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            }));
+            encoder.resolve_query_set(qs, 0..2, &resolved, 0);
+            if let Some(list) = ctx.timer.lock().expect("timer lock").as_mut() {
+                list.push(resolved);
             }
         }
         ctx.queue.submit([encoder.finish()]);
