@@ -301,7 +301,7 @@ fn precision_vs_f64(cloud: &PointCloud, graph: &pcresample::Graph, scores: &[f32
     scores
         .iter()
         .zip(&exact)
-        .filter(|(_, &y)| !(y <= floor))
+        .filter(|(_, &y)| y > floor || y.is_nan() || floor.is_nan())
         .map(|(&x, &y)| (f64::from(x) - y).abs() / y)
         .fold(
             0.0,
