@@ -480,9 +480,9 @@ fn damaged_files_never_panic() {
             let mut b = bytes.clone();
             if k % 2 == 0 {
                 b.truncate(rng.below(bytes.len() as u64) as usize);
-            } else if ext != "laz" {
-                // Flip bytes in the header and the first records (LAZ: the decoder's own
-                // business; only truncation is checked there).
+            } else {
+                // Flip bytes in the header and the first records (LAZ: the first chunk,
+                // where the arithmetic decoder's own checks panic in a debug build).
                 for _ in 0..8 {
                     let at = rng.below(bytes.len().min(4096) as u64) as usize;
                     b[at] ^= 1 << rng.below(8);
@@ -495,6 +495,28 @@ fn damaged_files_never_panic() {
             if let Ok(Err(e)) = got {
                 assert!(e.to_string().contains(&format!("d{k}.{ext}")), "{e}");
             }
+        }
+    }
+}
+
+/// One flipped bit in a LAZ chunk (which trips the `laz` decoder's `debug_assert!` in a
+/// debug build, and its I/O error in release) is an error naming the file, not a panic.
+#[test]
+fn a_flipped_bit_in_laz_is_an_error() {
+    let dir = scratch("laz_bit");
+    let bytes = std::fs::read(shared_data("zurich.laz")).expect("laz");
+    // Point data starts at 329 (8 bytes of chunk-table offset, then chunk 0); 20,000 lies in
+    // chunk 1, after the first 50,000 points.
+    for (at, reached) in [(400, "after 0 points"), (20_000, "after 50000 points")] {
+        let mut b = bytes.clone();
+        b[at] ^= 1;
+        let path = dir.join(format!("bit{at}.laz"));
+        std::fs::write(&path, &b).expect("write");
+        let got = std::panic::catch_unwind(|| pcresample::io::read(&path, &Default::default()).map(|t| t.len()));
+        let err = got.expect("no panic").expect_err("corrupted").to_string();
+        assert!(err.contains(&format!("bit{at}.laz")), "{err}");
+        if cfg!(debug_assertions) {
+            assert!(err.contains(reached), "{err}");
         }
     }
 }

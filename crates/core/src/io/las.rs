@@ -10,10 +10,11 @@
 //! input's header (scale, offset, version, format, CRS and other VLRs) and each chosen
 //! point's whole record.
 
-use super::{bad, las_extra, map, Column, Format, ScalarType, Table};
+use super::{bad, las_extra, map, unwind, Column, Format, ScalarType, Table};
 
 pub use super::las_write::write_selected;
 use crate::error::Result;
+use std::cell::Cell;
 use std::path::Path;
 
 /// Column names of the LAS attributes, in order.
@@ -228,7 +229,14 @@ fn col(name: &str, ty: ScalarType, data: Vec<u8>) -> Column {
 
 /// Reads any LAS or LAZ file through the `las` crate's point iterator (the LAZ path; for
 /// `.las` the baseline that `pcresample bench --stage read` compares the own reader with).
+/// A panic in the decoder (corrupted LAZ data in a debug build) is an error naming the file
+/// and the points decoded before it.
 pub fn read_with_las_crate(path: &Path) -> Result<Table> {
+    let reached = Cell::new(0);
+    unwind::guarded(path, &reached, || decode_with_las_crate(path, &reached))
+}
+
+fn decode_with_las_crate(path: &Path, reached: &Cell<u64>) -> Result<Table> {
     let mut reader = las::Reader::from_path(path).map_err(|e| bad(path, format!("LAS/LAZ header: {e}")))?;
     let header = reader.header().clone();
     let declared = header.number_of_points();
@@ -247,12 +255,13 @@ pub fn read_with_las_crate(path: &Path) -> Result<Table> {
         .map(|v| las_extra::parse(&v.data))
         .unwrap_or_default();
     let mut extra: Vec<Vec<u8>> = vec![Vec::new(); dims.len()];
-    // In batches, so the parallel LAZ decoder works on whole chunks at a time.
+    // In batches of a typical LAZ chunk (50,000 points), counting the points decoded.
     let mut batch = Vec::new();
     loop {
+        reached.set(xyz.len() as u64);
         batch.clear();
         let got = reader
-            .read_points_into(1 << 20, &mut batch)
+            .read_points_into(50_000, &mut batch)
             .map_err(|e| bad(path, format!("points from {} of {declared}: {e}", xyz.len())))?;
         if got == 0 {
             break;

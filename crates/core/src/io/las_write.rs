@@ -4,7 +4,7 @@
 //! extra bytes. LAZ in or out goes through the `las` crate (records only).
 
 use super::las::{layout, read_raw, u16_at, u32_at};
-use super::{bad, las_extra, map, temp_name, Column, Format};
+use super::{bad, las_extra, map, temp_name, unwind, Column, Format};
 use crate::error::Result;
 use std::path::Path;
 
@@ -59,12 +59,17 @@ pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool,
         slot.entry(i).or_insert(k);
     }
     let mut chosen: Vec<Option<las::Point>> = vec![None; keep.len()];
-    for (i, p) in reader.points().enumerate() {
-        let p = p.map_err(|e| bad(input, format!("point {i}: {e}")))?;
-        if let Some(&k) = u32::try_from(i).ok().and_then(|i| slot.get(&i)) {
-            chosen[k] = Some(p);
+    let reached = std::cell::Cell::new(0);
+    unwind::guarded(input, &reached, || {
+        for (i, p) in reader.points().enumerate() {
+            reached.set(i as u64);
+            let p = p.map_err(|e| bad(input, format!("point {i}: {e}")))?;
+            if let Some(&k) = u32::try_from(i).ok().and_then(|i| slot.get(&i)) {
+                chosen[k] = Some(p);
+            }
         }
-    }
+        Ok(())
+    })?;
     // LAS before 1.4 counts returns 1 to 5 only; a file holding later returns is written as
     // 1.4 (the records are unchanged), or the writer's check refuses it.
     let mut header = header;

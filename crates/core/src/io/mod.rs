@@ -18,6 +18,7 @@ pub mod ply;
 pub mod ply_write;
 pub mod stream;
 pub mod text;
+mod unwind;
 
 pub use column::{Column, ScalarType};
 
