@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use pcresample::io::{self, ply_write, Column, Format, ReadOptions, Table};
 use pcresample::{cpu, Engine, GraphConfig, GraphKind, PointCloud, Sigma};
 use serde_json::{json, Value};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Input and output options shared by the file commands.
@@ -107,6 +107,55 @@ pub(crate) fn check_output(input: &Path, output: &Path) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Writes several outputs all or none: `write(k, staged)` writes output `k` to a hidden
+/// name beside `targets[k]`, and only when every write succeeded are the staged files
+/// renamed over their targets. A failed write removes the staged files (never a target), so
+/// files that existed before the run stay as they were.
+pub(crate) fn write_all_or_none<T>(
+    targets: &[PathBuf],
+    mut write: impl FnMut(usize, &Path) -> Result<T>,
+) -> Result<Vec<T>> {
+    for t in targets {
+        anyhow::ensure!(!t.is_dir(), "{}: is a folder, not a file", t.display());
+    }
+    let staged: Vec<PathBuf> = targets
+        .iter()
+        .map(|t| {
+            let name = t
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            t.with_file_name(format!(".{name}.staged-{}", std::process::id()))
+        })
+        .collect();
+    let discard = |from: usize| {
+        for s in &staged[from..] {
+            let _ = std::fs::remove_file(s);
+        }
+    };
+    let mut done = Vec::with_capacity(targets.len());
+    for (k, (s, t)) in staged.iter().zip(targets).enumerate() {
+        match write(k, s).with_context(|| format!("writing {}", t.display())) {
+            Ok(v) => done.push(v),
+            Err(e) => {
+                discard(0);
+                return Err(e);
+            }
+        }
+    }
+    for (k, (s, t)) in staged.iter().zip(targets).enumerate() {
+        if let Err(e) = std::fs::rename(s, t) {
+            discard(k);
+            let renamed: Vec<String> = targets[..k].iter().map(|t| t.display().to_string()).collect();
+            anyhow::bail!(
+                "{}: cannot rename the written file into place: {e} (already in place: {renamed:?})",
+                t.display()
+            );
+        }
+    }
+    Ok(done)
 }
 
 pub(crate) fn graph_config(args: &crate::cli::GraphArgs) -> GraphConfig {
@@ -233,4 +282,37 @@ pub(crate) fn info_file(input: &Path, iox: &IoArgs, json_out: bool, quiet: bool)
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A failure at the second output leaves the first target (which existed) untouched and
+    /// no staged file behind; a full success replaces both.
+    #[test]
+    fn all_or_none_keeps_existing_files_on_failure() {
+        let dir = std::env::temp_dir().join(format!("pcresample-staged-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("dir");
+        let targets = vec![dir.join("a.txt"), dir.join("b.txt")];
+        std::fs::write(&targets[0], "old").expect("write");
+        let got = write_all_or_none(&targets, |k, p| {
+            anyhow::ensure!(k == 0, "disk full");
+            std::fs::write(p, "new").map_err(Into::into)
+        });
+        let e = format!("{:#}", got.expect_err("second fails"));
+        assert!(e.contains("b.txt") && e.contains("disk full"), "{e}");
+        assert_eq!(std::fs::read_to_string(&targets[0]).expect("a"), "old");
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .expect("dir")
+            .map(|e| e.expect("entry").file_name())
+            .collect();
+        assert_eq!(left, vec![std::ffi::OsString::from("a.txt")]);
+        write_all_or_none(&targets, |_, p| std::fs::write(p, "new").map_err(Into::into)).expect("both");
+        for t in &targets {
+            assert_eq!(std::fs::read_to_string(t).expect("t"), "new");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -135,6 +135,13 @@ pub(crate) fn resample_file(
         (None, Some(r), _) | (None, None, Some(r)) => count_of(n, r)?,
         (None, None, None) => count_of(n, 0.05)?,
     };
+    // Every ratio's count and file are checked before any work.
+    let files: Vec<PathBuf> = ratios.iter().map(|&r| ratio_path(&job.output, r)).collect();
+    let mut counts = Vec::with_capacity(ratios.len());
+    for (&ratio, file) in ratios.iter().zip(&files) {
+        check_output(&job.input, file)?;
+        counts.push(count_of(n, ratio)?);
+    }
     let attrs = attributes(job.attributes.as_deref(), &table, &job.input)?;
     if let Some(bank) = job.filter.strip_prefix("bank:") {
         anyhow::ensure!(
@@ -223,26 +230,16 @@ pub(crate) fn resample_file(
         write_output(&job.input, &job.output, format, &table, &r.sample.indices, &extra)?;
         outputs.push(json!({ "file": job.output.display().to_string(), "points": r.sample.indices.len() }));
     } else {
-        let mut written: Vec<PathBuf> = Vec::new();
-        for &ratio in &ratios {
-            let file = ratio_path(&job.output, ratio);
-            let done = check_output(&job.input, &file).and_then(|()| {
-                let prefix = prefix_sample(&r.sample, count_of(n, ratio)?);
-                let extra = ply_write::sample_columns(&prefix, &r.scores);
-                write_output(&job.input, &file, format, &table, &prefix.indices, &extra)?;
-                Ok(prefix.indices.len())
-            });
-            match done {
-                Ok(m) => outputs.push(json!({ "file": file.display().to_string(), "ratio": ratio, "points": m })),
-                Err(e) => {
-                    // One run, one result: no ratio's file stays behind when another fails.
-                    for f in &written {
-                        let _ = std::fs::remove_file(f);
-                    }
-                    return Err(e);
-                }
-            }
-            written.push(file);
+        // Each ratio is written to a staged file; only when all succeeded are they renamed
+        // into place (a failure leaves existing files as they were).
+        let written = crate::files::write_all_or_none(&files, |k, staged| {
+            let prefix = prefix_sample(&r.sample, counts[k]);
+            let extra = ply_write::sample_columns(&prefix, &r.scores);
+            write_output(&job.input, staged, format, &table, &prefix.indices, &extra)?;
+            Ok(prefix.indices.len())
+        })?;
+        for ((file, ratio), m) in files.iter().zip(&ratios).zip(written) {
+            outputs.push(json!({ "file": file.display().to_string(), "ratio": ratio, "points": m }));
         }
     }
     stage.done();

@@ -335,6 +335,49 @@ fn failed_runs_leave_nothing_behind() {
     assert_eq!(table(&dir.join("s.csv")).len(), 4);
 }
 
+/// A failed `--ratios` run neither replaces nor deletes a file that existed before it: a bad
+/// later ratio fails before any write, and a folder in the way of a later output fails
+/// before any rename; a successful run replaces the old files.
+#[test]
+fn failed_ratios_keep_existing_files() {
+    let dir = temp_dir("ratios_keep");
+    let bunny = crate::common::shared_data("bun_zipper_res4.ply");
+    let out = dir.join("k.ply");
+    let old = dir.join("k-0.1.ply");
+    std::fs::write(&old, "old").expect("write");
+    std::fs::create_dir(dir.join("k-0.3.ply")).expect("dir");
+    for (ratios, what) in [("0.1,2", "ratio 2 must be in (0, 1]"), ("0.1,0.3", "is a folder")] {
+        let o = pcresample()
+            .args(["resample", "--device=cpu", "--ratios", ratios, "-o"])
+            .arg(&out)
+            .arg(&bunny)
+            .output()
+            .expect("run");
+        assert_eq!(o.status.code(), Some(1), "{ratios}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(what), "{ratios}: {err}");
+        assert_eq!(std::fs::read_to_string(&old).expect("kept"), "old", "{ratios}");
+        let mut left: Vec<_> = std::fs::read_dir(&dir)
+            .expect("dir")
+            .map(|e| e.expect("e").file_name())
+            .collect();
+        left.sort();
+        assert_eq!(left, ["k-0.1.ply", "k-0.3.ply"], "{ratios}: no output, no staged file");
+    }
+    run_ok(&[
+        "-q".as_ref(),
+        "resample".as_ref(),
+        bunny.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--ratios=0.1,0.2".as_ref(),
+        "--device=cpu".as_ref(),
+        "--json".as_ref(),
+    ]);
+    assert_eq!(table(&old).len(), 45);
+    assert_eq!(table(&dir.join("k-0.2.ply")).len(), 91);
+}
+
 /// `generate` streams PLY and .f32 with the same points, deterministically.
 #[test]
 fn generate_streams_ply_and_f32() {
