@@ -30,8 +30,32 @@ pub(crate) fn bench(
         let input = input.context("--stage read needs an INPUT file")?;
         return bench_read(&input, repeat, args.json, quiet);
     }
+    anyhow::ensure!(
+        args.device == pcresample::DeviceChoice::Auto,
+        "bench picks its paths with --paths both|gpu|cpu, not --device"
+    );
+    if stage == "sample" {
+        anyhow::ensure!(
+            input.is_none() && args.graph.is_none(),
+            "--stage sample times the scans and samplers on generated weights (1M and 10M); it takes no INPUT or --graph"
+        );
+    }
+    let config = crate::files::graph_config(args);
+    // INPUT (read with the project's reader), else the generated scenes.
+    let clouds = || -> Result<Vec<(String, PointCloud)>> {
+        if let Some(path) = &input {
+            let pts = pcresample::io::read_points(path)?;
+            let cloud = PointCloud::from_f64(&pts).with_context(|| path.display().to_string())?;
+            return Ok(vec![(path.display().to_string(), cloud)]);
+        }
+        let s = Scene::by_name(scene).with_context(|| format!("unknown scene `{scene}`"))?;
+        sizes
+            .iter()
+            .map(|&n| Ok((format!("{scene} {n}"), PointCloud::from_f64(&generate(s, n, 1))?)))
+            .collect()
+    };
     if stage == "filter" || stage == "all" {
-        bench_filter(sizes, scene, repeat, args.json, quiet)?;
+        bench_filter(&clouds()?, &config, repeat, args.json, quiet)?;
         if stage == "filter" {
             return Ok(());
         }
@@ -42,7 +66,6 @@ pub(crate) fn bench(
             return Ok(());
         }
     }
-    let config = crate::files::graph_config(args);
     let (run_gpu, run_cpu) = match paths {
         "both" => (true, true),
         "gpu" => (true, false),
@@ -54,19 +77,7 @@ pub(crate) fn bench(
     } else {
         None
     };
-    let mut clouds = Vec::new();
-    if let Some(path) = &input {
-        let pts = pcresample::io::read_points(path)?;
-        clouds.push((
-            path.display().to_string(),
-            PointCloud::from_f64(&pts).with_context(|| path.display().to_string())?,
-        ));
-    } else {
-        let s = Scene::by_name(scene).with_context(|| format!("unknown scene `{scene}`"))?;
-        for &n in sizes {
-            clouds.push((format!("{scene} {n}"), PointCloud::from_f64(&generate(s, n, 1))?));
-        }
-    }
+    let clouds = clouds()?;
     let mut rows = Vec::new();
     for (name, cloud) in &clouds {
         if let Some(dir) = &write_points {
@@ -224,20 +235,24 @@ fn best_of(repeat: usize, f: &mut dyn FnMut() -> Result<()>) -> Result<f64> {
     Ok(best)
 }
 
-/// Filter scores on a graph built once (kNN k = 10): high-pass, low-pass and a polynomial
-/// of degree 4, GPU and CPU paths.
-fn bench_filter(sizes: &[usize], scene: &str, repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
+/// Filter scores on a graph built once (`--graph`, default kNN k = 10) of each cloud:
+/// high-pass, low-pass and a polynomial of degree 4, GPU and CPU paths.
+fn bench_filter(
+    clouds: &[(String, PointCloud)],
+    config: &GraphConfig,
+    repeat: usize,
+    json_out: bool,
+    quiet: bool,
+) -> Result<()> {
     use pcresample::filter::{self, Filter, Operator, Polynomial};
     let ctx = pcresample::GpuContext::new_headless()?;
     let adapter = format!("{} ({:?}, {:?})", ctx.info.name, ctx.info.backend, ctx.info.device_type);
-    let s = Scene::by_name(scene).with_context(|| format!("unknown scene `{scene}`"))?;
+    let graph = config.kind.to_string();
     let mut rows = Vec::new();
-    for (at, &n) in sizes.iter().enumerate() {
-        let cloud = PointCloud::from_f64(&generate(s, n, 1))?;
-        let input = format!("{scene} {n}");
-        let config = GraphConfig::default();
-        let g = build_graph_gpu(&ctx, &cloud, &config)?;
-        let c = cpu::build_graph(&cloud, &config)?;
+    for (at, (input, cloud)) in clouds.iter().enumerate() {
+        let n = cloud.len();
+        let g = build_graph_gpu(&ctx, cloud, config)?;
+        let c = cpu::build_graph(cloud, config)?;
         let poly = Filter::Polynomial(Polynomial::new(
             &[1.0, -0.5, 0.25, -0.125, 0.0625],
             Operator::Transition,
@@ -264,11 +279,11 @@ fn bench_filter(sizes: &[usize], scene: &str, repeat: usize, json_out: bool, qui
                 Ok(())
             })?;
             let mut row = json!({
-                "bench": "filter", "input": input, "points": n, "graph": "knn:10",
+                "bench": "filter", "input": input, "points": n, "graph": graph,
                 "filter": f.to_string(), "gpu_seconds": gpu_s, "cpu_seconds": cpu_s, "adapter": adapter,
             });
             if f == (Filter::HighPass { power: 2 }) {
-                row["max_rel_error_vs_f64"] = json!(precision_vs_f64(&cloud, &c, &filter::gpu::scores(&g, f)?));
+                row["max_rel_error_vs_f64"] = json!(precision_vs_f64(cloud, &c, &filter::gpu::scores(&g, f)?));
             }
             emit(&mut rows, row, quiet || json_out);
         }
@@ -280,7 +295,7 @@ fn bench_filter(sizes: &[usize], scene: &str, repeat: usize, json_out: bool, qui
             Ok(())
         })?;
         let row = json!({
-            "bench": "matvec", "input": input, "points": n, "graph": "knn:10", "edges": c.edge_count(),
+            "bench": "matvec", "input": input, "points": n, "graph": graph, "edges": c.edge_count(),
             "gpu_matvec_seconds": t.matvec_s, "gpu_copy_seconds": t.copy_s, "bytes": t.matvec_bytes,
             "gpu_bandwidth_ratio_to_copy": t.ratio(), "cpu_seconds_3_columns": cpu_s, "adapter": adapter,
         });

@@ -86,7 +86,7 @@ enum Command {
         /// Share of the points to keep.
         #[arg(long, default_value_t = 0.02)]
         ratio: f64,
-        /// Folder for uniform.ply and high-pass.ply.
+        /// Folder for uniform.ply, high-pass.ply and high-pass-top.ply.
         #[arg(long, default_value = "pcresample-demo")]
         out: PathBuf,
         #[command(flatten)]
@@ -123,8 +123,9 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// `reference`: the authors' published code (Laplacian, radius graph capped at 100,
-        /// 20% uniform floor, distinct); needs --graph radius:T.
-        #[arg(long)]
+        /// 20% uniform floor, distinct); needs --graph radius:T, takes --sigma, and refuses
+        /// --filter, --sampler and --uniform-floor (the preset fixes them).
+        #[arg(long, conflicts_with_all = ["filter", "sampler", "uniform_floor"])]
         preset: Option<String>,
         #[command(flatten)]
         args: GraphArgs,
@@ -167,12 +168,17 @@ enum Command {
         #[command(flatten)]
         io: IoArgs,
     },
-    /// Time pipeline stages, GPU and CPU paths side by side.
+    /// Time pipeline stages, GPU and CPU paths side by side (chosen with --paths for the
+    /// graph stage; filter and sample time both and need a GPU adapter; --device is refused).
     Bench {
-        /// A point file (.las, .laz, .ply, .f32); default: generated scenes.
+        /// A point file in any format the readers take (.las, .laz, .ply, .pcd, .xyz, .csv,
+        /// .txt, .f32), read with the project's reader: the file for --stage read, and the
+        /// cloud of the graph and filter stages instead of the generated scenes (--points and
+        /// --scene then unused). --stage sample refuses it (it times generated weights).
         input: Option<PathBuf>,
-        /// Stage to time: read (INPUT against a plain copy of its bytes), graph, filter,
-        /// sample or all.
+        /// Stage to time: read (INPUT against a plain copy of its bytes), graph, filter (on
+        /// the --graph graph, default knn:10), sample (scans and samplers on generated weights
+        /// of 1M and 10M points) or all.
         #[arg(long, default_value = "graph")]
         stage: String,
         /// Sizes of the generated scene, comma separated.
@@ -193,7 +199,8 @@ enum Command {
         #[command(flatten)]
         args: GraphArgs,
     },
-    /// Write a deterministic test scene as raw little-endian f32 xyz triples.
+    /// Write a deterministic test scene, streamed: binary PLY (float x y z) or raw
+    /// little-endian f32 xyz triples, by the output's extension.
     Generate {
         /// Scene: city, hinge, cube, cone, sphere, noisy-sphere, line, plane or uniform-cube.
         scene: String,

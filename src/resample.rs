@@ -166,7 +166,10 @@ pub(crate) fn resample_file(
             let Some(GraphKind::Radius { radius, .. }) = args.graph else {
                 anyhow::bail!("--preset reference needs --graph radius:T (the radius in the cloud's units)");
             };
-            reference_preset(radius, m, job.seed)
+            // The preset fixes the graph's kind (a radius capped at 100), not its sigma.
+            let mut preset = reference_preset(radius, m, job.seed);
+            preset.graph.sigma = args.sigma;
+            preset
         }
         Some(other) => anyhow::bail!("unknown preset `{other}` (only `reference`)"),
         None => pcresample::pipeline::ResampleConfig {

@@ -80,6 +80,79 @@ fn errors_name_the_problem_and_exit_codes_differ() {
     assert_eq!(o.status.code(), Some(2));
 }
 
+/// `--preset reference` takes `--sigma` and refuses the options it fixes; `bench` refuses
+/// what a stage would ignore, and `--stage filter` runs on INPUT with `--graph`.
+#[test]
+fn presets_and_bench_honour_or_refuse_options() {
+    let dir = temp_dir("preset");
+    let bunny = crate::common::shared_data("bun_zipper_res4.ply");
+    let out = dir.join("p.ply");
+    let preset = [
+        "resample",
+        "--preset=reference",
+        "--graph=radius:0.01",
+        "--device=cpu",
+        "-q",
+    ];
+    for extra in ["--filter=low-pass", "--sampler=iid", "--uniform-floor=0.1"] {
+        let o = pcresample()
+            .args(preset)
+            .arg(extra)
+            .arg(&bunny)
+            .arg("-o")
+            .arg(&out)
+            .output()
+            .expect("run");
+        assert_eq!(o.status.code(), Some(2), "{extra} is a usage error");
+        let flag = extra.split('=').next().expect("flag");
+        assert!(String::from_utf8_lossy(&o.stderr).contains(flag), "{extra}");
+    }
+    assert!(!out.exists());
+    let mut args: Vec<&std::ffi::OsStr> = preset.iter().map(|a| a.as_ref()).collect();
+    args.extend([
+        bunny.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--sigma=0.003".as_ref(),
+        "--json".as_ref(),
+    ]);
+    let v = run_ok(&args);
+    assert_eq!(
+        (v["sigma_rule"].as_str(), v["filter"].as_str()),
+        (Some("0.003"), Some("reference")),
+        "{v}"
+    );
+    assert!((v["sigma"].as_f64().expect("sigma") - 0.003).abs() < 1e-9, "{v}");
+    for (extra, what) in [
+        (["--stage=sample"], "takes no INPUT"),
+        (["--device=cpu"], "not --device"),
+    ] {
+        let o = pcresample().arg("bench").args(extra).arg(&bunny).output().expect("run");
+        assert_eq!(o.status.code(), Some(1), "{extra:?}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains(what), "{extra:?}");
+    }
+    if crate::common::gpu().is_none() {
+        return; // PCRESAMPLE_ALLOW_NO_GPU=1: the filter stage needs an adapter.
+    }
+    let v = run_ok(&[
+        "bench".as_ref(),
+        bunny.as_os_str(),
+        "--stage=filter".as_ref(),
+        "--graph=knn:8".as_ref(),
+        "--repeat=1".as_ref(),
+        "--json".as_ref(),
+    ]);
+    let rows = v["results"].as_array().expect("rows");
+    assert!(!rows.is_empty());
+    for r in rows {
+        assert_eq!(
+            (r["points"].as_u64(), r["graph"].as_str()),
+            (Some(453), Some("knn:8")),
+            "{r}"
+        );
+    }
+}
+
 #[test]
 fn resample_a_real_scan_and_map_back() {
     let dir = temp_dir("resample");
