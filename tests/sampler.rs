@@ -40,6 +40,18 @@ fn counts(s: &Sample, n: usize) -> Vec<u64> {
     c
 }
 
+/// A sampler under test: the CPU mirror or the GPU path.
+type Draw<'a> = &'a dyn Fn(&[f32], &SampleRequest) -> Result<Sample, String>;
+
+/// Runs `check` on the CPU mirror, then on the GPU (`gpu()` fails loudly without an adapter;
+/// PCRESAMPLE_ALLOW_NO_GPU=1 skips only the GPU half).
+fn on_cpu_then_gpu(check: impl Fn(&str, Draw<'_>)) {
+    check("cpu", &|w, r| sample_cpu(w, r).map_err(|e| e.to_string()));
+    if let Some(ctx) = gpu() {
+        check("gpu", &|w, r| sample_gpu(&ctx, w, r).map_err(|e| e.to_string()));
+    }
+}
+
 #[test]
 fn gpu_draws_what_the_cpu_draws() {
     let Some(ctx) = gpu() else { return };
@@ -70,60 +82,62 @@ fn iid_follows_the_distribution() {
     // Chi-square goodness of fit, 50 cells, 49 degrees of freedom: the critical value at
     // p = 1e-4 is 94.6 (scipy.stats.chi2.ppf(1 - 1e-4, 49)). Fixed seeds, so the test is
     // deterministic; a correct sampler fails it for one seed in 10,000.
-    let Some(ctx) = gpu() else { return };
     let w: Vec<f32> = (0..50).map(|i| 1.0 / ((i + 1) as f32).powf(1.5)).collect();
     let total: f64 = w.iter().map(|&v| f64::from(v)).sum();
     let m = 200_000usize;
-    for seed in [1u64, 2, 3] {
-        let s = sample_gpu(&ctx, &w, &SampleRequest::new(SamplerKind::Iid, m, seed)).expect("gpu");
-        let c = counts(&s, w.len());
-        let chi2: f64 = c
-            .iter()
-            .zip(&w)
-            .map(|(&o, &wi)| {
-                let e = m as f64 * f64::from(wi) / total;
-                (o as f64 - e).powi(2) / e
-            })
-            .sum();
-        assert!(chi2 < 94.6, "seed {seed}: chi2 {chi2:.1} over 49 dof");
-        for (k, (&i, &p)) in s.indices.iter().zip(&s.probability).enumerate() {
-            let want = f64::from(w[i as usize]) / total;
-            assert!((f64::from(p) - want).abs() < 1e-6 * want.max(1e-3), "pi of {i}");
-            let rw = 1.0 / (m as f64 * want);
-            assert!((f64::from(s.weight[k]) - rw).abs() < 1e-4 * rw, "weight of {i}");
+    on_cpu_then_gpu(|path, draw| {
+        for seed in [1u64, 2, 3] {
+            let s = draw(&w, &SampleRequest::new(SamplerKind::Iid, m, seed)).expect(path);
+            let c = counts(&s, w.len());
+            let chi2: f64 = c
+                .iter()
+                .zip(&w)
+                .map(|(&o, &wi)| {
+                    let e = m as f64 * f64::from(wi) / total;
+                    (o as f64 - e).powi(2) / e
+                })
+                .sum();
+            assert!(chi2 < 94.6, "{path} seed {seed}: chi2 {chi2:.1} over 49 dof");
+            for (k, (&i, &p)) in s.indices.iter().zip(&s.probability).enumerate() {
+                let want = f64::from(w[i as usize]) / total;
+                assert!((f64::from(p) - want).abs() < 1e-6 * want.max(1e-3), "{path}: pi of {i}");
+                let rw = 1.0 / (m as f64 * want);
+                assert!((f64::from(s.weight[k]) - rw).abs() < 1e-4 * rw, "{path}: weight of {i}");
+            }
         }
-    }
+    });
 }
 
 #[test]
 fn seeds_reproduce_and_differ() {
-    let Some(ctx) = gpu() else { return };
     let w = random_weights(10_000, 2, false);
     let req = SampleRequest::new(SamplerKind::Iid, 2_000, 7);
-    let a = sample_gpu(&ctx, &w, &req).expect("gpu");
-    let b = sample_gpu(&ctx, &w, &req).expect("gpu");
-    assert_eq!(a, b, "same seed, same draws");
-    let c = sample_gpu(&ctx, &w, &SampleRequest { seed: 8, ..req }).expect("gpu");
-    assert_ne!(a.indices, c.indices, "another seed, other draws");
+    on_cpu_then_gpu(|path, draw| {
+        let a = draw(&w, &req).expect(path);
+        assert_eq!(Ok(a.clone()), draw(&w, &req), "{path}: same seed, same draws");
+        let c = draw(&w, &SampleRequest { seed: 8, ..req }).expect(path);
+        assert_ne!(a.indices, c.indices, "{path}: another seed, other draws");
+    });
 }
 
 #[test]
 fn systematic_takes_floor_or_ceil() {
-    let Some(ctx) = gpu() else { return };
     let w = random_weights(1_000, 3, true);
     let total: f64 = w.iter().map(|&v| f64::from(v)).sum();
-    for m in [777usize, 5_000] {
-        let s = sample_gpu(&ctx, &w, &SampleRequest::new(SamplerKind::Systematic, m, 11)).expect("gpu");
-        let c = counts(&s, w.len());
-        for (i, (&got, &wi)) in c.iter().zip(&w).enumerate() {
-            let e = m as f64 * f64::from(wi) / total;
-            assert!(
-                got == e.floor() as u64 || got == e.ceil() as u64,
-                "point {i}: taken {got} times, M pi = {e:.4}"
-            );
+    on_cpu_then_gpu(|path, draw| {
+        for m in [777usize, 5_000] {
+            let s = draw(&w, &SampleRequest::new(SamplerKind::Systematic, m, 11)).expect(path);
+            let c = counts(&s, w.len());
+            for (i, (&got, &wi)) in c.iter().zip(&w).enumerate() {
+                let e = m as f64 * f64::from(wi) / total;
+                assert!(
+                    got == e.floor() as u64 || got == e.ceil() as u64,
+                    "{path} point {i}: taken {got} times, M pi = {e:.4}"
+                );
+            }
+            assert_eq!(c.iter().sum::<u64>(), m as u64, "{path}");
         }
-        assert_eq!(c.iter().sum::<u64>(), m as u64);
-    }
+    });
 }
 
 /// Exact inclusion probabilities of successive sampling of 2 from `w` (without
@@ -144,12 +158,13 @@ fn inclusion_two(w: &[f64]) -> Vec<f64> {
 
 #[test]
 fn distinct_follows_without_replacement_theory() {
-    // 20,000 seeds on the CPU mirror (the GPU draws the same: checked on 100 of them).
-    let Some(ctx) = gpu() else { return };
+    // 20,000 seeds on the CPU mirror (the GPU draws the same: checked on 100 of them, when
+    // an adapter opens).
     let w = [1.0f32, 2.0, 3.0, 4.0, 10.0];
     let theory = inclusion_two(&w.map(f64::from));
     let runs = 20_000u64;
     let mut hits = [0u64; 5];
+    let mut first = Vec::new();
     for seed in 0..runs {
         let s = sample_cpu(&w, &SampleRequest::new(SamplerKind::Distinct, 2, seed)).expect("cpu");
         assert_eq!(s.indices.len(), 2);
@@ -158,8 +173,7 @@ fn distinct_follows_without_replacement_theory() {
             hits[i as usize] += 1;
         }
         if seed < 100 {
-            let g = sample_gpu(&ctx, &w, &SampleRequest::new(SamplerKind::Distinct, 2, seed)).expect("gpu");
-            assert_eq!(g.indices, s.indices, "seed {seed}: GPU and CPU");
+            first.push(s.indices);
         }
     }
     for i in 0..5 {
@@ -172,23 +186,29 @@ fn distinct_follows_without_replacement_theory() {
             4.0 * sd
         );
     }
+    let Some(ctx) = gpu() else { return };
+    for (seed, cpu) in (0u64..).zip(&first) {
+        let g = sample_gpu(&ctx, &w, &SampleRequest::new(SamplerKind::Distinct, 2, seed)).expect("gpu");
+        assert_eq!(&g.indices, cpu, "seed {seed}: GPU and CPU");
+    }
 }
 
 #[test]
 fn distinct_prefixes_are_nested_and_top_is_sorted() {
-    let Some(ctx) = gpu() else { return };
     let w = random_weights(20_000, 4, true);
-    let big = sample_gpu(&ctx, &w, &SampleRequest::new(SamplerKind::Distinct, 2_000, 5)).expect("gpu");
-    let small = sample_gpu(&ctx, &w, &SampleRequest::new(SamplerKind::Distinct, 200, 5)).expect("gpu");
-    assert_eq!(&big.indices[..200], &small.indices[..], "progressive order");
-    assert!(
-        big.indices.iter().all(|&i| w[i as usize] > 0.0),
-        "zero weights never chosen"
-    );
-    let top = sample_gpu(&ctx, &w, &SampleRequest::new(SamplerKind::Top, 100, 0)).expect("gpu");
     let mut sorted: Vec<u32> = (0..w.len() as u32).collect();
     sorted.sort_by(|&a, &b| w[b as usize].total_cmp(&w[a as usize]).then(a.cmp(&b)));
-    assert_eq!(top.indices, &sorted[..100]);
+    on_cpu_then_gpu(|path, draw| {
+        let big = draw(&w, &SampleRequest::new(SamplerKind::Distinct, 2_000, 5)).expect(path);
+        let small = draw(&w, &SampleRequest::new(SamplerKind::Distinct, 200, 5)).expect(path);
+        assert_eq!(&big.indices[..200], &small.indices[..], "{path}: progressive order");
+        assert!(
+            big.indices.iter().all(|&i| w[i as usize] > 0.0),
+            "{path}: zero weights never chosen"
+        );
+        let top = draw(&w, &SampleRequest::new(SamplerKind::Top, 100, 0)).expect(path);
+        assert_eq!(top.indices, &sorted[..100], "{path}");
+    });
 }
 
 #[test]
@@ -228,54 +248,42 @@ fn two_to_the_25_equal_weights_keep_both_ends() {
 
 #[test]
 fn edge_cases() {
-    let Some(ctx) = gpu() else { return };
     let w = random_weights(1_000, 6, true);
-    for kind in ALL {
-        let s = sample_gpu(&ctx, &w, &SampleRequest::new(kind, 0, 1)).expect("M = 0");
-        assert!(s.indices.is_empty(), "{kind}: M = 0");
-    }
-    let all = sample_gpu(
-        &ctx,
-        &vec![1.0; 777],
-        &SampleRequest::new(SamplerKind::Distinct, 777, 1),
-    )
-    .expect("M = N");
-    let mut got = all.indices.clone();
-    got.sort_unstable();
-    assert_eq!(got, (0..777).collect::<Vec<u32>>());
     let mut one = vec![0.0f32; 500];
     one[123] = 2.5;
-    let iid = sample_gpu(&ctx, &one, &SampleRequest::new(SamplerKind::Iid, 1_000, 1)).expect("one point");
-    assert_eq!(
-        (iid.indices.as_slice(), iid.multiplicity.as_slice()),
-        (&[123u32][..], &[1000u32][..])
-    );
-    let d1 = sample_gpu(&ctx, &one, &SampleRequest::new(SamplerKind::Distinct, 1, 1)).expect("one point");
-    assert_eq!(d1.indices, vec![123]);
-    let err = sample_gpu(&ctx, &one, &SampleRequest::new(SamplerKind::Distinct, 2, 1))
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("only 1 point"), "{err}");
-    let err = sample_gpu(&ctx, &w, &SampleRequest::new(SamplerKind::Distinct, 1_001, 1))
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("at most N = 1000"), "{err}");
-    let iid = sample_gpu(&ctx, &w, &SampleRequest::new(SamplerKind::Iid, 50_000, 3)).expect("zeros");
-    assert!(
-        iid.indices.iter().all(|&i| w[i as usize] > 0.0),
-        "zero weights never drawn"
-    );
-    for bad in [f32::NAN, -1.0, f32::INFINITY] {
-        let mut b = w.clone();
-        b[321] = bad;
-        for s in [
-            sample_gpu(&ctx, &b, &SampleRequest::new(SamplerKind::Iid, 10, 1)),
-            sample_cpu(&b, &SampleRequest::new(SamplerKind::Iid, 10, 1)),
-        ] {
-            let e = s.unwrap_err().to_string();
-            assert!(e.contains("index 321"), "{bad}: {e}");
+    on_cpu_then_gpu(|path, draw| {
+        for kind in ALL {
+            let s = draw(&w, &SampleRequest::new(kind, 0, 1)).expect(path);
+            assert!(s.indices.is_empty(), "{path} {kind}: M = 0");
         }
-    }
+        let all = draw(&[1.0; 777], &SampleRequest::new(SamplerKind::Distinct, 777, 1)).expect(path);
+        let mut got = all.indices.clone();
+        got.sort_unstable();
+        assert_eq!(got, (0..777).collect::<Vec<u32>>(), "{path}: M = N");
+        let iid = draw(&one, &SampleRequest::new(SamplerKind::Iid, 1_000, 1)).expect(path);
+        assert_eq!(
+            (iid.indices.as_slice(), iid.multiplicity.as_slice()),
+            (&[123u32][..], &[1000u32][..]),
+            "{path}: one point"
+        );
+        let d1 = draw(&one, &SampleRequest::new(SamplerKind::Distinct, 1, 1)).expect(path);
+        assert_eq!(d1.indices, vec![123], "{path}");
+        let err = draw(&one, &SampleRequest::new(SamplerKind::Distinct, 2, 1)).unwrap_err();
+        assert!(err.contains("only 1 point"), "{path}: {err}");
+        let err = draw(&w, &SampleRequest::new(SamplerKind::Distinct, 1_001, 1)).unwrap_err();
+        assert!(err.contains("at most N = 1000"), "{path}: {err}");
+        let iid = draw(&w, &SampleRequest::new(SamplerKind::Iid, 50_000, 3)).expect(path);
+        assert!(
+            iid.indices.iter().all(|&i| w[i as usize] > 0.0),
+            "{path}: zero weights never drawn"
+        );
+        for bad in [f32::NAN, -1.0, f32::INFINITY] {
+            let mut b = w.clone();
+            b[321] = bad;
+            let e = draw(&b, &SampleRequest::new(SamplerKind::Iid, 10, 1)).unwrap_err();
+            assert!(e.contains("index 321"), "{path} {bad}: {e}");
+        }
+    });
 }
 
 /// Chunks of three tiles (6,144 points): 20,000 points span four chunks, the last partial.
