@@ -175,9 +175,12 @@ pub(crate) fn denoise_file(
 ) -> Result<()> {
     check_output(input, output)?;
     let engine = crate::cli::open_engine(args.device, quiet)?;
+    let show = crate::progress::enabled(quiet);
     let t = Instant::now();
-    let stage = Stage::start("reading and denoising", None, crate::progress::enabled(quiet));
+    let stage = Stage::start("reading", None, show);
     let (mut table, cloud) = read_table(input, iox)?;
+    stage.done();
+    let t_read = t.elapsed().as_secs_f64();
     let format = output_format(output, iox, &table)?;
     anyhow::ensure!(
         !matches!(format, "las" | "laz"),
@@ -185,10 +188,35 @@ pub(crate) fn denoise_file(
         output.display()
     );
     let config = graph_config(args);
-    let local = match &engine {
-        Engine::Gpu(ctx) => pcresample::filter::gpu::denoise(&pcresample::gpu::build_graph_gpu(ctx, &cloud, &config)?)?,
-        Engine::Cpu(_) => pcresample::filter::cpu::denoise(cloud.positions(), &cpu::build_graph(&cloud, &config)?),
+    let (t_graph, t_filter, sigma, local) = match &engine {
+        Engine::Gpu(ctx) => {
+            let t = Instant::now();
+            let stage = Stage::start("graph", None, show);
+            let g = pcresample::gpu::build_graph_gpu(ctx, &cloud, &config)?;
+            ctx.wait()?;
+            stage.done();
+            let t_graph = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let stage = Stage::start("denoising", None, show);
+            let local = pcresample::filter::gpu::denoise(&g)?;
+            stage.done();
+            (t_graph, t.elapsed().as_secs_f64(), g.sigma, local)
+        }
+        Engine::Cpu(_) => {
+            let t = Instant::now();
+            let stage = Stage::start("graph", None, show);
+            let g = cpu::build_graph(&cloud, &config)?;
+            stage.done();
+            let t_graph = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let stage = Stage::start("denoising", None, show);
+            let local = pcresample::filter::cpu::denoise(cloud.positions(), &g);
+            stage.done();
+            (t_graph, t.elapsed().as_secs_f64(), g.sigma, local)
+        }
     };
+    let t = Instant::now();
+    let stage = Stage::start("writing", None, show);
     let o = cloud.origin();
     table.xyz = local
         .iter()
@@ -202,18 +230,20 @@ pub(crate) fn denoise_file(
     }
     write_output(input, output, format, &table, &keep, &[index])?;
     stage.done();
+    let t_write = t.elapsed().as_secs_f64();
     if args.json {
         println!(
             "{}",
             json!({ "command": "denoise", "input": input.display().to_string(), "output": output.display().to_string(),
                     "format": format, "points": n, "skipped_non_finite": table.skipped, "graph": config.kind.to_string(),
-                    "sigma_rule": config.sigma.to_string(), "device": engine.describe(), "seconds": t.elapsed().as_secs_f64() })
+                    "sigma_rule": config.sigma.to_string(), "sigma": sigma, "device": engine.describe(),
+                    "seconds": { "read": t_read, "graph": t_graph, "filter": t_filter, "write": t_write } })
         );
     } else if !quiet {
         println!(
-            "{n} points denoised (low-pass I + D^-1/2 W D^-1/2, halved; graph {}) in {:.2} s -> {}",
+            "{n} points denoised (low-pass I + D^-1/2 W D^-1/2, halved; graph {} (sigma {sigma:.4}), device {}); read {t_read:.2} s, graph {t_graph:.2} s, filter {t_filter:.2} s, write {t_write:.2} s -> {}",
             config.kind,
-            t.elapsed().as_secs_f64(),
+            engine.describe(),
             output.display()
         );
     }

@@ -219,6 +219,29 @@ fn info_and_denoise_real_scans() {
         .map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt())
         .fold(0.0, f64::max);
     assert!(far < 20.0 * spacing, "but only locally (at most {far} m)");
+    // The summary names the sigma `auto` chose (the graph's own) and the time per stage.
+    let v = run_ok(&[
+        "-q".as_ref(),
+        "denoise".as_ref(),
+        "--device=cpu".as_ref(),
+        "--json".as_ref(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        input.as_os_str(),
+    ]);
+    let cloud = pcresample::PointCloud::from_f64(&original).expect("cloud");
+    let want = pcresample::cpu::build_graph(&cloud, &Default::default())
+        .expect("graph")
+        .sigma;
+    let got = v["sigma"].as_f64().expect("sigma");
+    assert!(
+        (got - f64::from(want)).abs() <= 1e-6 * f64::from(want),
+        "{got} vs {want}"
+    );
+    assert_eq!(v["sigma_rule"], "auto");
+    for stage in ["read", "graph", "filter", "write"] {
+        assert!(v["seconds"][stage].as_f64().is_some_and(|s| s >= 0.0), "{stage}: {v}");
+    }
 }
 
 fn run_ok(args: &[&std::ffi::OsStr]) -> serde_json::Value {
