@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use pcresample::io::{self, ply_write, Column, Format, ReadOptions, Table};
 use pcresample::{cpu, Engine, GraphConfig, GraphKind, PointCloud, Sigma};
 use serde_json::{json, Value};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Input and output options shared by the file commands.
@@ -109,6 +109,55 @@ pub(crate) fn check_output(input: &Path, output: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Writes several outputs all or none: `write(k, staged)` writes output `k` to a hidden
+/// name beside `targets[k]`, and only when every write succeeded are the staged files
+/// renamed over their targets. A failed write removes the staged files (never a target), so
+/// files that existed before the run stay as they were.
+pub(crate) fn write_all_or_none<T>(
+    targets: &[PathBuf],
+    mut write: impl FnMut(usize, &Path) -> Result<T>,
+) -> Result<Vec<T>> {
+    for t in targets {
+        anyhow::ensure!(!t.is_dir(), "{}: is a folder, not a file", t.display());
+    }
+    let staged: Vec<PathBuf> = targets
+        .iter()
+        .map(|t| {
+            let name = t
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            t.with_file_name(format!(".{name}.staged-{}", std::process::id()))
+        })
+        .collect();
+    let discard = |from: usize| {
+        for s in &staged[from..] {
+            let _ = std::fs::remove_file(s);
+        }
+    };
+    let mut done = Vec::with_capacity(targets.len());
+    for (k, (s, t)) in staged.iter().zip(targets).enumerate() {
+        match write(k, s).with_context(|| format!("writing {}", t.display())) {
+            Ok(v) => done.push(v),
+            Err(e) => {
+                discard(0);
+                return Err(e);
+            }
+        }
+    }
+    for (k, (s, t)) in staged.iter().zip(targets).enumerate() {
+        if let Err(e) = std::fs::rename(s, t) {
+            discard(k);
+            let renamed: Vec<String> = targets[..k].iter().map(|t| t.display().to_string()).collect();
+            anyhow::bail!(
+                "{}: cannot rename the written file into place: {e} (already in place: {renamed:?})",
+                t.display()
+            );
+        }
+    }
+    Ok(done)
+}
+
 pub(crate) fn graph_config(args: &crate::cli::GraphArgs) -> GraphConfig {
     GraphConfig {
         kind: args.graph.unwrap_or_default(),
@@ -126,9 +175,12 @@ pub(crate) fn denoise_file(
 ) -> Result<()> {
     check_output(input, output)?;
     let engine = crate::cli::open_engine(args.device, quiet)?;
+    let show = crate::progress::enabled(quiet);
     let t = Instant::now();
-    let stage = Stage::start("reading and denoising", None, crate::progress::enabled(quiet));
+    let stage = Stage::start("reading", None, show);
     let (mut table, cloud) = read_table(input, iox)?;
+    stage.done();
+    let t_read = t.elapsed().as_secs_f64();
     let format = output_format(output, iox, &table)?;
     anyhow::ensure!(
         !matches!(format, "las" | "laz"),
@@ -136,10 +188,35 @@ pub(crate) fn denoise_file(
         output.display()
     );
     let config = graph_config(args);
-    let local = match &engine {
-        Engine::Gpu(ctx) => pcresample::filter::gpu::denoise(&pcresample::gpu::build_graph_gpu(ctx, &cloud, &config)?)?,
-        Engine::Cpu(_) => pcresample::filter::cpu::denoise(cloud.positions(), &cpu::build_graph(&cloud, &config)?),
+    let (t_graph, t_filter, sigma, local) = match &engine {
+        Engine::Gpu(ctx) => {
+            let t = Instant::now();
+            let stage = Stage::start("graph", None, show);
+            let g = pcresample::gpu::build_graph_gpu(ctx, &cloud, &config)?;
+            ctx.wait()?;
+            stage.done();
+            let t_graph = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let stage = Stage::start("denoising", None, show);
+            let local = pcresample::filter::gpu::denoise(&g)?;
+            stage.done();
+            (t_graph, t.elapsed().as_secs_f64(), g.sigma, local)
+        }
+        Engine::Cpu(_) => {
+            let t = Instant::now();
+            let stage = Stage::start("graph", None, show);
+            let g = cpu::build_graph(&cloud, &config)?;
+            stage.done();
+            let t_graph = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let stage = Stage::start("denoising", None, show);
+            let local = pcresample::filter::cpu::denoise(cloud.positions(), &g);
+            stage.done();
+            (t_graph, t.elapsed().as_secs_f64(), g.sigma, local)
+        }
     };
+    let t = Instant::now();
+    let stage = Stage::start("writing", None, show);
     let o = cloud.origin();
     table.xyz = local
         .iter()
@@ -153,18 +230,20 @@ pub(crate) fn denoise_file(
     }
     write_output(input, output, format, &table, &keep, &[index])?;
     stage.done();
+    let t_write = t.elapsed().as_secs_f64();
     if args.json {
         println!(
             "{}",
             json!({ "command": "denoise", "input": input.display().to_string(), "output": output.display().to_string(),
                     "format": format, "points": n, "skipped_non_finite": table.skipped, "graph": config.kind.to_string(),
-                    "sigma_rule": config.sigma.to_string(), "device": engine.describe(), "seconds": t.elapsed().as_secs_f64() })
+                    "sigma_rule": config.sigma.to_string(), "sigma": sigma, "device": engine.describe(),
+                    "seconds": { "read": t_read, "graph": t_graph, "filter": t_filter, "write": t_write } })
         );
     } else if !quiet {
         println!(
-            "{n} points denoised (low-pass I + D^-1/2 W D^-1/2, halved; graph {}) in {:.2} s -> {}",
+            "{n} points denoised (low-pass I + D^-1/2 W D^-1/2, halved; graph {} (sigma {sigma:.4}), device {}); read {t_read:.2} s, graph {t_graph:.2} s, filter {t_filter:.2} s, write {t_write:.2} s -> {}",
             config.kind,
-            t.elapsed().as_secs_f64(),
+            engine.describe(),
             output.display()
         );
     }
@@ -233,4 +312,37 @@ pub(crate) fn info_file(input: &Path, iox: &IoArgs, json_out: bool, quiet: bool)
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A failure at the second output leaves the first target (which existed) untouched and
+    /// no staged file behind; a full success replaces both.
+    #[test]
+    fn all_or_none_keeps_existing_files_on_failure() {
+        let dir = std::env::temp_dir().join(format!("pcresample-staged-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("dir");
+        let targets = vec![dir.join("a.txt"), dir.join("b.txt")];
+        std::fs::write(&targets[0], "old").expect("write");
+        let got = write_all_or_none(&targets, |k, p| {
+            anyhow::ensure!(k == 0, "disk full");
+            std::fs::write(p, "new").map_err(Into::into)
+        });
+        let e = format!("{:#}", got.expect_err("second fails"));
+        assert!(e.contains("b.txt") && e.contains("disk full"), "{e}");
+        assert_eq!(std::fs::read_to_string(&targets[0]).expect("a"), "old");
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .expect("dir")
+            .map(|e| e.expect("entry").file_name())
+            .collect();
+        assert_eq!(left, vec![std::ffi::OsString::from("a.txt")]);
+        write_all_or_none(&targets, |_, p| std::fs::write(p, "new").map_err(Into::into)).expect("both");
+        for t in &targets {
+            assert_eq!(std::fs::read_to_string(t).expect("t"), "new");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -80,6 +80,79 @@ fn errors_name_the_problem_and_exit_codes_differ() {
     assert_eq!(o.status.code(), Some(2));
 }
 
+/// `--preset reference` takes `--sigma` and refuses the options it fixes; `bench` refuses
+/// what a stage would ignore, and `--stage filter` runs on INPUT with `--graph`.
+#[test]
+fn presets_and_bench_honour_or_refuse_options() {
+    let dir = temp_dir("preset");
+    let bunny = crate::common::shared_data("bun_zipper_res4.ply");
+    let out = dir.join("p.ply");
+    let preset = [
+        "resample",
+        "--preset=reference",
+        "--graph=radius:0.01",
+        "--device=cpu",
+        "-q",
+    ];
+    for extra in ["--filter=low-pass", "--sampler=iid", "--uniform-floor=0.1"] {
+        let o = pcresample()
+            .args(preset)
+            .arg(extra)
+            .arg(&bunny)
+            .arg("-o")
+            .arg(&out)
+            .output()
+            .expect("run");
+        assert_eq!(o.status.code(), Some(2), "{extra} is a usage error");
+        let flag = extra.split('=').next().expect("flag");
+        assert!(String::from_utf8_lossy(&o.stderr).contains(flag), "{extra}");
+    }
+    assert!(!out.exists());
+    let mut args: Vec<&std::ffi::OsStr> = preset.iter().map(|a| a.as_ref()).collect();
+    args.extend([
+        bunny.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--sigma=0.003".as_ref(),
+        "--json".as_ref(),
+    ]);
+    let v = run_ok(&args);
+    assert_eq!(
+        (v["sigma_rule"].as_str(), v["filter"].as_str()),
+        (Some("0.003"), Some("reference")),
+        "{v}"
+    );
+    assert!((v["sigma"].as_f64().expect("sigma") - 0.003).abs() < 1e-9, "{v}");
+    for (extra, what) in [
+        (["--stage=sample"], "takes no INPUT"),
+        (["--device=cpu"], "not --device"),
+    ] {
+        let o = pcresample().arg("bench").args(extra).arg(&bunny).output().expect("run");
+        assert_eq!(o.status.code(), Some(1), "{extra:?}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains(what), "{extra:?}");
+    }
+    if crate::common::gpu().is_none() {
+        return; // PCRESAMPLE_ALLOW_NO_GPU=1: the filter stage needs an adapter.
+    }
+    let v = run_ok(&[
+        "bench".as_ref(),
+        bunny.as_os_str(),
+        "--stage=filter".as_ref(),
+        "--graph=knn:8".as_ref(),
+        "--repeat=1".as_ref(),
+        "--json".as_ref(),
+    ]);
+    let rows = v["results"].as_array().expect("rows");
+    assert!(!rows.is_empty());
+    for r in rows {
+        assert_eq!(
+            (r["points"].as_u64(), r["graph"].as_str()),
+            (Some(453), Some("knn:8")),
+            "{r}"
+        );
+    }
+}
+
 #[test]
 fn resample_a_real_scan_and_map_back() {
     let dir = temp_dir("resample");
@@ -146,6 +219,29 @@ fn info_and_denoise_real_scans() {
         .map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt())
         .fold(0.0, f64::max);
     assert!(far < 20.0 * spacing, "but only locally (at most {far} m)");
+    // The summary names the sigma `auto` chose (the graph's own) and the time per stage.
+    let v = run_ok(&[
+        "-q".as_ref(),
+        "denoise".as_ref(),
+        "--device=cpu".as_ref(),
+        "--json".as_ref(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        input.as_os_str(),
+    ]);
+    let cloud = pcresample::PointCloud::from_f64(&original).expect("cloud");
+    let want = pcresample::cpu::build_graph(&cloud, &Default::default())
+        .expect("graph")
+        .sigma;
+    let got = v["sigma"].as_f64().expect("sigma");
+    assert!(
+        (got - f64::from(want)).abs() <= 1e-6 * f64::from(want),
+        "{got} vs {want}"
+    );
+    assert_eq!(v["sigma_rule"], "auto");
+    for stage in ["read", "graph", "filter", "write"] {
+        assert!(v["seconds"][stage].as_f64().is_some_and(|s| s >= 0.0), "{stage}: {v}");
+    }
 }
 
 fn run_ok(args: &[&std::ffi::OsStr]) -> serde_json::Value {
@@ -333,6 +429,49 @@ fn failed_runs_leave_nothing_behind() {
         (Some(4), Some(1))
     );
     assert_eq!(table(&dir.join("s.csv")).len(), 4);
+}
+
+/// A failed `--ratios` run neither replaces nor deletes a file that existed before it: a bad
+/// later ratio fails before any write, and a folder in the way of a later output fails
+/// before any rename; a successful run replaces the old files.
+#[test]
+fn failed_ratios_keep_existing_files() {
+    let dir = temp_dir("ratios_keep");
+    let bunny = crate::common::shared_data("bun_zipper_res4.ply");
+    let out = dir.join("k.ply");
+    let old = dir.join("k-0.1.ply");
+    std::fs::write(&old, "old").expect("write");
+    std::fs::create_dir(dir.join("k-0.3.ply")).expect("dir");
+    for (ratios, what) in [("0.1,2", "ratio 2 must be in (0, 1]"), ("0.1,0.3", "is a folder")] {
+        let o = pcresample()
+            .args(["resample", "--device=cpu", "--ratios", ratios, "-o"])
+            .arg(&out)
+            .arg(&bunny)
+            .output()
+            .expect("run");
+        assert_eq!(o.status.code(), Some(1), "{ratios}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(what), "{ratios}: {err}");
+        assert_eq!(std::fs::read_to_string(&old).expect("kept"), "old", "{ratios}");
+        let mut left: Vec<_> = std::fs::read_dir(&dir)
+            .expect("dir")
+            .map(|e| e.expect("e").file_name())
+            .collect();
+        left.sort();
+        assert_eq!(left, ["k-0.1.ply", "k-0.3.ply"], "{ratios}: no output, no staged file");
+    }
+    run_ok(&[
+        "-q".as_ref(),
+        "resample".as_ref(),
+        bunny.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--ratios=0.1,0.2".as_ref(),
+        "--device=cpu".as_ref(),
+        "--json".as_ref(),
+    ]);
+    assert_eq!(table(&old).len(), 45);
+    assert_eq!(table(&dir.join("k-0.2.ply")).len(), 91);
 }
 
 /// `generate` streams PLY and .f32 with the same points, deterministically.
