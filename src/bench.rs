@@ -95,13 +95,14 @@ pub(crate) fn bench(
             row["cpu_threads"] = json!(rayon_threads());
         }
         if let Some(ctx) = &gpu {
-            let t = best(&mut || {
+            let (t, stamps) = best_gpu(ctx, repeat, &mut || {
                 let g = build_graph_gpu(ctx, cloud, &config)?;
                 ctx.wait()?;
                 drop(g);
                 Ok(())
             })?;
             row["gpu_seconds"] = json!(t);
+            row["gpu_timestamp_seconds"] = json!(stamps);
             row["gpu_points_per_s"] = json!(n as f64 / t);
             row["gpu_adapter"] = json!(format!(
                 "{} ({:?}, {:?})",
@@ -224,6 +225,28 @@ fn bench_read(input: &std::path::Path, repeat: usize, json_out: bool, quiet: boo
     Ok(())
 }
 
+/// Best wall time of `repeat` runs of GPU work `f` (it waits for the device itself), and the
+/// GPU's own time of that run from timestamp queries where the adapter has them.
+fn best_gpu(
+    ctx: &pcresample::GpuContext,
+    repeat: usize,
+    f: &mut dyn FnMut() -> Result<()>,
+) -> Result<(f64, Option<f64>)> {
+    let mut best = (f64::INFINITY, None);
+    for _ in 0..repeat.max(1) {
+        ctx.start_gpu_timer();
+        let t = Instant::now();
+        let run = f();
+        let wall = t.elapsed().as_secs_f64();
+        let gpu = ctx.stop_gpu_timer()?;
+        run?;
+        if wall < best.0 {
+            best = (wall, gpu);
+        }
+    }
+    Ok(best)
+}
+
 /// Best wall time of `repeat` runs of `f` (at least one).
 fn best_of(repeat: usize, f: &mut dyn FnMut() -> Result<()>) -> Result<f64> {
     let mut best = f64::INFINITY;
@@ -269,7 +292,7 @@ fn bench_filter(
             } else {
                 repeat
             };
-            let gpu_s = best_of(repeat, &mut || {
+            let (gpu_s, stamps) = best_gpu(&ctx, repeat, &mut || {
                 filter::gpu::scores_on_gpu(&g, f)?;
                 ctx.wait()?;
                 Ok(())
@@ -280,7 +303,8 @@ fn bench_filter(
             })?;
             let mut row = json!({
                 "bench": "filter", "input": input, "points": n, "graph": graph,
-                "filter": f.to_string(), "gpu_seconds": gpu_s, "cpu_seconds": cpu_s, "adapter": adapter,
+                "filter": f.to_string(), "gpu_seconds": gpu_s, "gpu_timestamp_seconds": stamps,
+                "cpu_seconds": cpu_s, "adapter": adapter,
             });
             if f == (Filter::HighPass { power: 2 }) {
                 row["max_rel_error_vs_f64"] = json!(precision_vs_f64(cloud, &c, &filter::gpu::scores(&g, f)?));
