@@ -40,6 +40,9 @@ xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" ../shared/data/bun_
 # Side by side (uniform vs graph-based at the same M) on a small demo: it must run too.
 xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" --screenshot "$shots/side.png" --frames 2 \
   --points 50000 --view side-by-side --color sampled --point-size 4
+# A coloured scan in its own colours (the rgb mode reads the file's attributes).
+xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" ../shared/data/milk_color.pcd \
+  --screenshot "$shots/milk.png" --frames 3 --view all --color rgb --point-size 3
 # A broken file: the error is shown (and printed) and the run fails, without a crash.
 printf 'ply\nformat ascii 1.0\n' > "$shots/broken.ply"
 if xvfb-run -a -s "-screen 0 1280x800x24" timeout 120 "$viewer" "$shots/broken.ply" \
@@ -49,7 +52,7 @@ fi
 grep -q "broken.ply" "$shots/broken.err" || { echo "viewer error does not name the file:"; cat "$shots/broken.err"; exit 1; }
 [ -s "$shots/broken.png" ] || { echo "viewer died on a broken file instead of showing the error"; exit 1; }
 echo "broken file: error shown, viewer kept running: ok"
-python3 - "$shots/demo.png" "$shots/bunny.png" "$shots/side.png" <<'PY'
+python3 - "$shots/demo.png" "$shots/bunny.png" "$shots/side.png" "$shots/milk.png" <<'PY'
 import sys, zlib, struct
 def decode(path):
     data = open(path, "rb").read()
