@@ -193,6 +193,11 @@ pub(crate) fn resample_file(
     if score_only {
         config.request.kind = SamplerKind::Top;
     }
+    // Distinct, top and uniform samples are in rank order: the output says each point's rank.
+    let progressive = matches!(
+        config.request.kind,
+        SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform
+    );
     let mut builder = Resampler::new(&engine)
         .graph(config.graph.kind)
         .sigma(config.graph.sigma)
@@ -229,7 +234,10 @@ pub(crate) fn resample_file(
         )?;
         outputs.push(json!({ "file": job.output.display().to_string(), "points": n }));
     } else if ratios.is_empty() {
-        let extra = ply_write::sample_columns(&r.sample, &r.scores);
+        let mut extra = ply_write::sample_columns(&r.sample, &r.scores);
+        if progressive {
+            extra.push(ply_write::rank_column(r.sample.indices.len()));
+        }
         write_output(&job.input, &job.output, format, &table, &r.sample.indices, &extra)?;
         outputs.push(json!({ "file": job.output.display().to_string(), "points": r.sample.indices.len() }));
     } else {
@@ -237,7 +245,8 @@ pub(crate) fn resample_file(
         // into place (a failure leaves existing files as they were).
         let written = crate::files::write_all_or_none(&files, |k, staged| {
             let prefix = prefix_sample(&r.sample, counts[k]);
-            let extra = ply_write::sample_columns(&prefix, &r.scores);
+            let mut extra = ply_write::sample_columns(&prefix, &r.scores);
+            extra.push(ply_write::rank_column(prefix.indices.len()));
             write_output(&job.input, staged, format, &table, &prefix.indices, &extra)?;
             Ok(prefix.indices.len())
         })?;

@@ -587,3 +587,39 @@ fn packed_pcd_colour_survives_resampling() {
         assert_eq!(b.column("blue").expect("blue").get(k), f64::from(bits & 0xff));
     }
 }
+
+#[test]
+fn progressive_samples_carry_their_rank() {
+    let dir = temp_dir("rank");
+    let input = crate::common::shared_data("bun_zipper_res3.ply");
+    for (sampler, ranked) in [("distinct", true), ("top", true), ("iid", false)] {
+        let out = dir.join(format!("{sampler}.ply"));
+        let st = pcresample()
+            .args([
+                "-q",
+                "resample",
+                "--device",
+                "cpu",
+                "--count",
+                "60",
+                "--sampler",
+                sampler,
+                "-o",
+            ])
+            .arg(&out)
+            .arg(&input)
+            .status()
+            .expect("run");
+        assert!(st.success(), "{sampler}");
+        let t = pcresample::io::read(&out, &Default::default()).expect("read back");
+        match t.column("rank") {
+            Some(rank) => {
+                assert!(ranked, "{sampler} has no rank order");
+                let r: Vec<f64> = (0..t.len()).map(|i| rank.get(i)).collect();
+                let want: Vec<f64> = (0..t.len()).map(|i| i as f64).collect();
+                assert_eq!(r, want, "{sampler}: rows are in rank order");
+            }
+            None => assert!(!ranked, "{sampler}: no rank column"),
+        }
+    }
+}

@@ -28,6 +28,17 @@ pub fn sample_columns(sample: &Sample, scores: &[f32]) -> Vec<Column> {
     vec![score, weight, mult, index]
 }
 
+/// The `rank` column (u32, 0, 1, 2, ...) of a progressive sample (distinct, top, uniform):
+/// its points in rank order, so every prefix of ranks is itself a sample.
+pub fn rank_column(m: usize) -> Column {
+    let mut rank = Column::with_capacity("rank", ScalarType::U32, m);
+    for k in 0..m {
+        let k = u32::try_from(k).expect("point indices are u32");
+        rank.data.extend_from_slice(&k.to_le_bytes());
+    }
+    rank
+}
+
 /// A column of u8 values (e.g. the band of a filter bank).
 pub fn u8_column(name: &str, values: &[u8]) -> Column {
     Column {
