@@ -89,6 +89,15 @@ fn fine_cell(g: vec3<f32>, bits: vec4<u32>) -> vec3<u32> {
     return vec3<u32>(c);
 }
 
+// 1 / sqrt(d) of a degree, 0 for an isolated point (the normalised operators' rule).
+// Mirror: filter::ops (inv_sqrt in the CPU mirrors).
+fn inv_sqrt_degree(d: f32) -> f32 {
+    if d > 0.0 {
+        return inverseSqrt(d);
+    }
+    return 0.0;
+}
+
 // PCG hash (Jarzynski and Olano, "Hash Functions for GPU Rendering", JCGT 2020): the
 // counter-based generator of every sampler. Mirror: sample::random.
 fn pcg_hash(v: u32) -> u32 {

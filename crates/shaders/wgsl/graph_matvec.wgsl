@@ -30,13 +30,6 @@ struct MatvecParams {
 @group(0) @binding(7) var<storage, read_write> status: array<atomic<u32>>; // [0]: rows too long
 @group(0) @binding(8) var<storage, read> perm: array<u32>;               // n: cell -> input
 
-fn inv_sqrt_degree(d: f32) -> f32 {
-    if d > 0.0 {
-        return inverseSqrt(d);
-    }
-    return 0.0;
-}
-
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn matvec(@builtin(global_invocation_id) gid: vec3<u32>) {
     let local = linear_index(gid, params.groups_x);

@@ -59,13 +59,6 @@ fn probe_sign(r: u32, i: u32) -> f32 {
     return select(-1.0, 1.0, (bits >> 31u) == 1u);
 }
 
-fn inv_sqrt_deg(d: f32) -> f32 {
-    if d > 0.0 {
-        return inverseSqrt(d);
-    }
-    return 0.0;
-}
-
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn probe_init(@builtin(global_invocation_id) gid: vec3<u32>) {
     let t = linear_index(gid, params.groups_x);
@@ -110,7 +103,7 @@ fn probe_step(@builtin(global_invocation_id) gid: vec3<u32>) {
         let w = bitcast<f32>(edge.y);
         switch params.op {
             case 2u: {
-                sum = sum + w * inv_sqrt_deg(degrees[j]) * u[base + j];
+                sum = sum + w * inv_sqrt_degree(degrees[j]) * u[base + j];
             }
             case 3u: {
                 sum = sum + w * (ui - u[base + j]);
@@ -125,7 +118,7 @@ fn probe_step(@builtin(global_invocation_id) gid: vec3<u32>) {
     if params.op == 1u {
         au = select(0.0, sum / wsum, wsum > 0.0);
     } else if params.op == 2u {
-        au = sum * inv_sqrt_deg(degrees[i]);
+        au = sum * inv_sqrt_degree(degrees[i]);
     }
     let v = params.alpha * au + params.beta * out[base + i];
     out[base + i] = v;
