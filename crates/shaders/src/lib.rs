@@ -86,7 +86,7 @@ pub const GRAPH_FILTER: ShaderSpec = ShaderSpec {
 pub const GRAPH_MATVEC: ShaderSpec = ShaderSpec {
     name: "graph_matvec",
     source: wgsl!("common", "graph_matvec"),
-    entry_points: &["matvec", "row_norms", "row_norms_linear", "add_squares", "gather"],
+    entry_points: &["matvec", "row_norms_linear", "add_squares", "gather"],
 };
 
 /// Graph filters on blocks of random probe vectors (row norms of polynomials, leverage

@@ -4,9 +4,10 @@
 // 3 Laplacian D - W, as sum_j W_ij (y_i - y_j); 4 the high-pass response of the transition
 // matrix, sum_j A_ij (y_i - y_j) (difference forms avoid f32 cancellation). A row longer
 // than the loop budget is not computed: it is counted in `status` and the host reports it.
-// row_norms writes |F_i|^2 of the low-pass F = I + D^-1/2 W D^-1/2 (1 + sum_j W_ij^2 /
-// (d_i d_j)); add_squares accumulates w * v_i^2 into an f32 array; gather puts a signal
-// given in input order into cell order. Mirror: filter::cpu and filter::ops.
+// row_norms_linear writes the row norms of a one- or two-tap polynomial (the low-pass
+// F = I + D^-1/2 W D^-1/2 among them: 1 + sum_j W_ij^2 / (d_i d_j)); add_squares
+// accumulates w * v_i^2 into an f32 array; gather puts a signal given in input order into
+// cell order. Mirror: filter::cpu and filter::ops.
 
 // Mirror: layout::MatvecParams.
 struct MatvecParams {
@@ -71,29 +72,6 @@ fn matvec(@builtin(global_invocation_id) gid: vec3<u32>) {
         r = acc * inv_sqrt_degree(di);
     }
     out[i] = r + params.h * x[i];
-}
-
-@compute @workgroup_size(WORKGROUP_SIZE)
-fn row_norms(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let local = linear_index(gid, params.groups_x);
-    if local >= params.rows {
-        return;
-    }
-    let i = params.row0 + local;
-    let first = offsets[i] - offsets[params.row0];
-    let last = offsets[i + 1u] - offsets[params.row0];
-    if last - first > params.budget {
-        atomicAdd(&status[0], 1u);
-        return;
-    }
-    let si = inv_sqrt_degree(degrees[i]);
-    var acc = 0.0;
-    for (var e = first; e < last; e = e + 1u) {
-        let edge = edges[e];
-        let a = bitcast<f32>(edge.y) * si * inv_sqrt_degree(degrees[edge.x]);
-        acc = acc + a * a;
-    }
-    out[i] = 1.0 + acc;
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)

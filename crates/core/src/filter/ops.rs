@@ -217,26 +217,14 @@ pub fn polynomial_of_cpu(graph: &Graph, op: u32, taps: &[f32], x: &[f32]) -> Vec
     y
 }
 
-/// |F_i|^2 of the low-pass F = I + D^-½ W D^-½ on the CPU. Mirror of `row_norms`.
+/// |F_i|^2 of the low-pass F = I + D^-½ W D^-½ on the CPU: the two-tap row norms.
 pub fn low_pass_row_norms_cpu(graph: &Graph) -> Vec<f32> {
-    let inv_sqrt = |d: f32| if d > 0.0 { 1.0 / d.sqrt() } else { 0.0 };
-    (0..graph.len())
-        .into_par_iter()
-        .map(|i| {
-            let row = graph.row(i);
-            let si = inv_sqrt(graph.degrees[i]);
-            let acc: f32 = row
-                .neighbors
-                .iter()
-                .zip(row.weights)
-                .map(|(&j, &w)| {
-                    let a = w * si * inv_sqrt(graph.degrees[j as usize]);
-                    a * a
-                })
-                .sum();
-            1.0 + acc
-        })
-        .collect()
+    linear_row_norms_cpu(graph, &low_pass())
+}
+
+/// The Haar low-pass I + D^-½ W D^-½ as a polynomial.
+fn low_pass() -> Polynomial {
+    Polynomial::new(&[1.0, 1.0], Operator::Normalized).expect("valid taps")
 }
 
 /// One signal on the GPU (n f32, cell order), pooled: reused once nobody holds it.
@@ -440,16 +428,9 @@ pub fn to_input_order(graph: &GpuGraph, buf: &Arc<wgpu::Buffer>) -> Result<Vec<f
     Ok(out)
 }
 
-/// |F_i|^2 of the low-pass filter on the GPU (cell order).
+/// |F_i|^2 of the low-pass filter on the GPU (cell order): the two-tap row norms.
 pub fn low_pass_row_norms_on_gpu(graph: &GpuGraph) -> Result<Arc<wgpu::Buffer>> {
-    let out = signal(graph, "filter.rownorms");
-    let status = status_buffer(graph);
-    let mut batch = Batch::new(graph.context());
-    let dummy = signal(graph, "filter.dummy");
-    record_matvec(graph, &mut batch, "row_norms", 0, &dummy, &dummy, &out, 0.0, &status);
-    batch.submit();
-    check_status(graph, &status)?;
-    Ok(out)
+    linear_row_norms_on_gpu(graph, &low_pass())
 }
 
 /// The two taps (h0, h1) of a one- or two-tap polynomial.
