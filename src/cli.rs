@@ -146,7 +146,7 @@ enum Command {
         #[command(flatten)]
         io: IoArgs,
     },
-    /// The low-pass filtered cloud (F X / 2 with F = I + D^-1/2 W D^-1/2), attributes kept.
+    /// The low-pass filtered cloud ((I + D^-1 W) X / 2, which keeps constants), attributes kept.
     Denoise {
         /// Input (.las, .laz, .ply, .pcd, .xyz, .csv, .txt, .f32).
         input: PathBuf,

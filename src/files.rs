@@ -241,7 +241,7 @@ pub(crate) fn denoise_file(
         );
     } else if !quiet {
         println!(
-            "{n} points denoised (low-pass I + D^-1/2 W D^-1/2, halved; graph {} (sigma {sigma:.4}), device {}); read {t_read:.2} s, graph {t_graph:.2} s, filter {t_filter:.2} s, write {t_write:.2} s -> {}",
+            "{n} points denoised (low-pass (I + D^-1 W) / 2; graph {} (sigma {sigma}), device {}); read {t_read:.2} s, graph {t_graph:.2} s, filter {t_filter:.2} s, write {t_write:.2} s -> {}",
             config.kind,
             engine.describe(),
             output.display()

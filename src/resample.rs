@@ -286,7 +286,7 @@ fn print_summary(v: &Value, r: &Resampled, json_out: bool, quiet: bool) {
             .map(|a| a.iter().filter_map(|o| o["file"].as_str()).collect())
             .unwrap_or_default();
         println!(
-            "{} in, {} out, graph {} (sigma {:.4}), filter {}, sampler {}, seed {}, device {}; read {:.2} s, graph {:.2} s, filter {:.2} s, sample {:.2} s, write {:.2} s -> {}",
+            "{} in, {} out, graph {} (sigma {}), filter {}, sampler {}, seed {}, device {}; read {:.2} s, graph {:.2} s, filter {:.2} s, sample {:.2} s, write {:.2} s -> {}",
             v["points_in"],
             v["points_out"],
             v["graph"].as_str().unwrap_or(""),
@@ -397,7 +397,7 @@ fn bank_file(
         println!("{v}");
     } else if !quiet {
         println!(
-            "{} in, {} out, graph {} (sigma {:.4}), filter bank {}, sampler distinct, seed {}, device {}; read {t_read:.2} s, bank {t_run:.2} s, write {t_write:.2} s -> {}",
+            "{} in, {} out, graph {} (sigma {}), filter bank {}, sampler distinct, seed {}, device {}; read {t_read:.2} s, bank {t_run:.2} s, write {t_write:.2} s -> {}",
             cloud.len(),
             b.indices.len(),
             graph.kind,

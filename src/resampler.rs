@@ -136,11 +136,17 @@ impl<'a> Resampler<'a> {
             Engine::Gpu(ctx) => {
                 let g = pcresample_core::gpu::build_graph_gpu(ctx, cloud, &self.graph)?;
                 seconds.graph = t.elapsed().as_secs_f64();
+                if matches!(self.graph.sigma, pcresample_core::Sigma::Fixed(_)) {
+                    pcresample_core::graph::csr::warn_underflow(g.underflowed_rows()?, g.sigma);
+                }
                 (filter::gpu::scores_with(&g, self.filter, &self.signals)?, g.sigma)
             }
             Engine::Cpu(_) => {
                 let g = pcresample_core::cpu::build_graph(cloud, &self.graph)?;
                 seconds.graph = t.elapsed().as_secs_f64();
+                if matches!(self.graph.sigma, pcresample_core::Sigma::Fixed(_)) {
+                    pcresample_core::graph::csr::warn_underflow(g.underflowed_rows(), g.sigma);
+                }
                 (
                     filter::cpu::scores_with(points, &g, self.filter, &self.signals)?,
                     g.sigma,

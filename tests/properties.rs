@@ -147,3 +147,31 @@ fn far_from_origin_coordinates_keep_their_precision() {
         row.dist2[0].sqrt()
     );
 }
+
+#[test]
+fn underflowed_rows_are_counted_alike_on_both_paths() {
+    // sigma far below the spacing: every weight of every row underflows to 0.
+    let pts = pcresample::generate::generate(pcresample::generate::Scene::Sphere, 2_000, 9);
+    let cloud = pcresample::PointCloud::from_f64(&pts).expect("finite");
+    for (sigma, want_all) in [(pcresample::Sigma::Fixed(1e-7), true), (pcresample::Sigma::Auto, false)] {
+        let config = pcresample::GraphConfig {
+            sigma,
+            ..Default::default()
+        };
+        let g = pcresample::cpu::build_graph(&cloud, &config).expect("graph");
+        let rows = g.underflowed_rows();
+        assert_eq!(
+            rows == g.len(),
+            want_all,
+            "{sigma:?}: {rows} of {} rows underflowed",
+            g.len()
+        );
+        if !want_all {
+            assert_eq!(rows, 0);
+        }
+        if let Some(ctx) = crate::common::gpu() {
+            let gg = pcresample::gpu::build_graph_gpu(&ctx, &cloud, &config).expect("gpu graph");
+            assert_eq!(gg.underflowed_rows().expect("read"), rows, "{sigma:?}: GPU count");
+        }
+    }
+}

@@ -57,11 +57,17 @@ pub fn resample(engine: &Engine, cloud: &PointCloud, config: &ResampleConfig) ->
             Engine::Gpu(ctx) => {
                 let g = crate::gpu::build_graph_gpu(ctx, cloud, &config.graph)?;
                 seconds.graph = t.elapsed().as_secs_f64();
+                if matches!(config.graph.sigma, crate::graph::Sigma::Fixed(_)) {
+                    crate::graph::csr::warn_underflow(g.underflowed_rows()?, g.sigma);
+                }
                 (filter::gpu::scores(&g, config.filter)?, g.sigma)
             }
             Engine::Cpu(_) => {
                 let g = crate::cpu::build_graph(cloud, &config.graph)?;
                 seconds.graph = t.elapsed().as_secs_f64();
+                if matches!(config.graph.sigma, crate::graph::Sigma::Fixed(_)) {
+                    crate::graph::csr::warn_underflow(g.underflowed_rows(), g.sigma);
+                }
                 (filter::cpu::scores(cloud.positions(), &g, config.filter), g.sigma)
             }
         }

@@ -7,7 +7,10 @@
 //! * `pairwise` — the baseline s_i = Σ_j W_ij ‖x_i − x_j‖².
 //! * `all-pass` — h(A) = I: with coordinates only, the uniform distribution.
 //! * `low-pass` — Haar low-pass I + D^-½WD^-½: π_i ∝ ‖F_i‖ (rotation-variant features); the
-//!   response F X / 2 is the denoised cloud ([`gpu::denoise`], [`cpu::denoise`]).
+//!   denoised cloud is its similar transition form (I + D⁻¹W) X / 2, which keeps constants
+//!   ([`gpu::denoise`], [`cpu::denoise`]).
+//! * `polynomial-rv:..` and `ideal-low-pass:B` — filters of h(A) itself (row norms and
+//!   leverage scores from random probes: [`probes`], [`chebyshev`]).
 //! * `polynomial:h0,h1,..[@operator]` — h(A) = Σ h_l A^l by Horner's scheme, score
 //!   ‖(h(A) X)_i‖², A one of W, transition (default), normalized, laplacian.
 //!
@@ -44,7 +47,7 @@ pub enum Filter {
     /// The pairwise local variation baseline.
     Pairwise,
     /// Haar low-pass I + D^-½WD^-½ (rotation-variant): π_i ∝ c ‖F_i‖ with c = 1 and
-    /// coordinates only (Theorem of the paper); its response F X / 2 is the denoised cloud.
+    /// coordinates only (Theorem of the paper); the denoised cloud is (I + D⁻¹W) X / 2.
     LowPass,
     /// h(A) = Σ_l h_l A^l applied to the coordinates; score ‖(h(A) X)_i‖².
     Polynomial(Polynomial),

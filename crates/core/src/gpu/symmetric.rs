@@ -19,6 +19,25 @@ impl GpuGraph {
         self.with_edges(&g)
     }
 
+    /// Rows with neighbours whose weights all underflowed (see [`Graph::underflowed_rows`]);
+    /// reads the offsets and degrees back.
+    pub fn underflowed_rows(&self) -> Result<usize> {
+        if self.n == 0 {
+            return Ok(0);
+        }
+        let n = u64::from(self.n);
+        let b = super::readback::read_slices(
+            &self.ctx,
+            &[
+                super::buffers::Slice::head(&self.offsets, (n + 1) * 4),
+                super::buffers::Slice::head(&self.degrees, n * 4),
+            ],
+        )?;
+        let offsets: Vec<u32> = bytemuck::pod_collect_to_vec(&b[0]);
+        let degrees: Vec<f32> = bytemuck::pod_collect_to_vec(&b[1]);
+        Ok(crate::graph::csr::underflowed(&offsets, &degrees))
+    }
+
     /// This graph's points with the edges of `graph` (input order, same points).
     pub fn with_edges(&self, graph: &Graph) -> Result<GpuGraph> {
         let ctx = &self.ctx;

@@ -104,6 +104,34 @@ impl Graph {
     }
 }
 
+impl Graph {
+    /// Rows that have neighbours but degree 0: every weight underflowed (a fixed sigma far
+    /// below the spacing, or a far outlier).
+    pub fn underflowed_rows(&self) -> usize {
+        underflowed(&self.offsets, &self.degrees)
+    }
+}
+
+/// Rows i with offsets[i] < offsets[i + 1] and degrees[i] == 0.
+pub(crate) fn underflowed<O: Copy + PartialOrd>(offsets: &[O], degrees: &[f32]) -> usize {
+    degrees
+        .iter()
+        .enumerate()
+        .filter(|&(i, &d)| d <= 0.0 && offsets[i] < offsets[i + 1])
+        .count()
+}
+
+/// Logs what a fixed sigma that underflows every weight of some rows does to the filters.
+pub fn warn_underflow(rows: usize, sigma: f32) {
+    if rows > 0 {
+        log::warn!(
+            "{rows} point(s) have neighbours but every weight exp(-d^2/sigma^2) underflowed to 0 \
+             (sigma {sigma:e} is far below their spacing): the high-pass rescales such rows, the \
+             other filters treat them as isolated points; `--sigma auto` avoids it"
+        );
+    }
+}
+
 /// Mean of sqrt(d2), summed in f64; 0 for no edges.
 pub fn mean_edge_length(dist2: &[f32]) -> f32 {
     if dist2.is_empty() {
