@@ -1,11 +1,10 @@
 //! The one-call library API: `Resampler::new(&engine).graph(..).filter(..).sample(&cloud,
 //! Sampler::distinct(m), seed)`, with optional attribute signals (colour, intensity, ...).
 
-use pcresample_core::filter::{self, Attribute, Filter, Signals};
-use pcresample_core::pipeline::{resample, ResampleConfig, Resampled, Timings};
-use pcresample_core::sample::{sample_cpu, sample_gpu, SampleRequest, SamplerKind};
+use pcresample_core::filter::{Attribute, Filter, Signals};
+use pcresample_core::pipeline::{resample_with, ResampleConfig, Resampled};
+use pcresample_core::sample::{SampleRequest, SamplerKind};
 use pcresample_core::{Engine, GraphConfig, GraphKind, PointCloud, Result, Sigma};
-use std::time::Instant;
 
 /// Which sampler draws how many points.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -120,52 +119,11 @@ impl<'a> Resampler<'a> {
             uniform_floor: self.uniform_floor,
             ..SampleRequest::new(sampler.kind, sampler.count, seed)
         };
-        if self.signals.attributes.is_empty() {
-            let config = ResampleConfig {
-                graph: self.graph,
-                filter: self.filter,
-                request,
-            };
-            return resample(self.engine, cloud, &config);
-        }
-        self.graph.validate()?;
-        let mut seconds = Timings::default();
-        let t = Instant::now();
-        let points = cloud.positions();
-        let (scores, sigma) = match self.engine {
-            Engine::Gpu(ctx) => {
-                let g = pcresample_core::gpu::build_graph_gpu(ctx, cloud, &self.graph)?;
-                seconds.graph = t.elapsed().as_secs_f64();
-                if matches!(self.graph.sigma, pcresample_core::Sigma::Fixed(_)) {
-                    pcresample_core::graph::csr::warn_underflow(g.underflowed_rows()?, g.sigma);
-                }
-                (filter::gpu::scores_with(&g, self.filter, &self.signals)?, g.sigma)
-            }
-            Engine::Cpu(_) => {
-                let g = pcresample_core::cpu::build_graph(cloud, &self.graph)?;
-                seconds.graph = t.elapsed().as_secs_f64();
-                if matches!(self.graph.sigma, pcresample_core::Sigma::Fixed(_)) {
-                    pcresample_core::graph::csr::warn_underflow(g.underflowed_rows(), g.sigma);
-                }
-                (
-                    filter::cpu::scores_with(points, &g, self.filter, &self.signals)?,
-                    g.sigma,
-                )
-            }
+        let config = ResampleConfig {
+            graph: self.graph,
+            filter: self.filter,
+            request,
         };
-        let pi = filter::distribution(&scores);
-        seconds.filter = t.elapsed().as_secs_f64() - seconds.graph;
-        let t = Instant::now();
-        let sample = match self.engine {
-            Engine::Gpu(ctx) => sample_gpu(ctx, &pi, &request)?,
-            Engine::Cpu(_) => sample_cpu(&pi, &request)?,
-        };
-        seconds.sample = t.elapsed().as_secs_f64();
-        Ok(Resampled {
-            sample,
-            scores,
-            sigma,
-            seconds,
-        })
+        resample_with(self.engine, cloud, &config, &self.signals)
     }
 }

@@ -3,7 +3,7 @@
 
 use crate::device::Engine;
 use crate::error::Result;
-use crate::filter::{self, Filter};
+use crate::filter::{self, Filter, Signals};
 use crate::graph::GraphConfig;
 use crate::points::PointCloud;
 use crate::sample::{sample_cpu, sample_gpu, Sample, SampleRequest, SamplerKind};
@@ -46,9 +46,22 @@ pub struct Resampled {
 
 /// Resamples `cloud`. The `uniform` sampler needs no graph and skips it.
 pub fn resample(engine: &Engine, cloud: &PointCloud, config: &ResampleConfig) -> Result<Resampled> {
+    resample_with(engine, cloud, config, &Signals::default())
+}
+
+/// [`resample`] with attribute `signals` (colour, intensity, ... with their weights; see
+/// [`filter::signals`]); without attributes exactly [`resample`].
+pub fn resample_with(
+    engine: &Engine,
+    cloud: &PointCloud,
+    config: &ResampleConfig,
+    signals: &Signals<'_>,
+) -> Result<Resampled> {
     config.graph.validate()?;
     let mut seconds = Timings::default();
-    let needs_graph = config.request.kind != SamplerKind::Uniform && config.filter != Filter::AllPass;
+    let plain_all_pass = config.filter == Filter::AllPass && signals.attributes.is_empty();
+    let needs_graph = config.request.kind != SamplerKind::Uniform && !plain_all_pass;
+    let fixed_sigma = matches!(config.graph.sigma, crate::graph::Sigma::Fixed(_));
     let t = Instant::now();
     let (scores, sigma) = if !needs_graph {
         (vec![1.0; cloud.len()], 0.0)
@@ -57,18 +70,19 @@ pub fn resample(engine: &Engine, cloud: &PointCloud, config: &ResampleConfig) ->
             Engine::Gpu(ctx) => {
                 let g = crate::gpu::build_graph_gpu(ctx, cloud, &config.graph)?;
                 seconds.graph = t.elapsed().as_secs_f64();
-                if matches!(config.graph.sigma, crate::graph::Sigma::Fixed(_)) {
+                if fixed_sigma {
                     crate::graph::csr::warn_underflow(g.underflowed_rows()?, g.sigma);
                 }
-                (filter::gpu::scores(&g, config.filter)?, g.sigma)
+                (filter::gpu::scores_with(&g, config.filter, signals)?, g.sigma)
             }
             Engine::Cpu(_) => {
                 let g = crate::cpu::build_graph(cloud, &config.graph)?;
                 seconds.graph = t.elapsed().as_secs_f64();
-                if matches!(config.graph.sigma, crate::graph::Sigma::Fixed(_)) {
+                if fixed_sigma {
                     crate::graph::csr::warn_underflow(g.underflowed_rows(), g.sigma);
                 }
-                (filter::cpu::scores(cloud.positions(), &g, config.filter), g.sigma)
+                let s = filter::cpu::scores_with(cloud.positions(), &g, config.filter, signals)?;
+                (s, g.sigma)
             }
         }
     };

@@ -6,13 +6,9 @@
 //! (score, weight, multiplicity, index, and band for a filter bank).
 
 use crate::compute::{Computed, LoadedCloud};
-use pcresample_core::filter::{self, Attribute, Signals};
+use pcresample_core::filter::{Attribute, Signals};
 use pcresample_core::io::{ply_write, Table};
-use pcresample_core::pipeline::{resample, ResampleConfig, Resampled, Timings};
-use pcresample_core::sample::{sample_cpu, sample_gpu, SamplerKind};
-use pcresample_core::{Engine, PointCloud};
 use std::path::Path;
-use std::time::Instant;
 
 /// The attribute signals a file offers the filter.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -64,51 +60,6 @@ pub struct Weights {
     pub rgb: f32,
     /// Weight of the normalised intensity.
     pub intensity: f32,
-}
-
-/// Resamples `cloud` with attribute `signals` on `engine`: core's pipeline when there is no
-/// attribute (or the uniform sampler, which needs no scores), else graph, scores with the
-/// signals, distribution and sample, each stage timed (core's error for a filter that takes
-/// no attributes, e.g. pairwise).
-pub fn resample_with(
-    engine: &Engine,
-    cloud: &PointCloud,
-    config: &ResampleConfig,
-    signals: &Signals<'_>,
-) -> pcresample_core::Result<Resampled> {
-    if signals.attributes.is_empty() || config.request.kind == SamplerKind::Uniform {
-        return resample(engine, cloud, config);
-    }
-    config.graph.validate()?;
-    let mut seconds = Timings::default();
-    let t = Instant::now();
-    let (scores, sigma) = match engine {
-        Engine::Gpu(ctx) => {
-            let g = pcresample_core::gpu::build_graph_gpu(ctx, cloud, &config.graph)?;
-            seconds.graph = t.elapsed().as_secs_f64();
-            (filter::gpu::scores_with(&g, config.filter, signals)?, g.sigma)
-        }
-        Engine::Cpu(_) => {
-            let g = pcresample_core::cpu::build_graph(cloud, &config.graph)?;
-            seconds.graph = t.elapsed().as_secs_f64();
-            let s = filter::cpu::scores_with(cloud.positions(), &g, config.filter, signals)?;
-            (s, g.sigma)
-        }
-    };
-    let pi = filter::distribution(&scores);
-    seconds.filter = t.elapsed().as_secs_f64() - seconds.graph;
-    let t = Instant::now();
-    let sample = match engine {
-        Engine::Gpu(ctx) => sample_gpu(ctx, &pi, &config.request)?,
-        Engine::Cpu(_) => sample_cpu(&pi, &config.request)?,
-    };
-    seconds.sample = t.elapsed().as_secs_f64();
-    Ok(Resampled {
-        sample,
-        scores,
-        sigma,
-        seconds,
-    })
 }
 
 /// Packs three channels in [0, 1] as RGBA8 (red in the low byte, opaque), one per point.

@@ -9,12 +9,12 @@
 //! floor, whose every prefix is itself a valid sample). Core returns CPU vectors, so the
 //! app uploads scores, flags and orders to the renderer's buffers once per recompute.
 
-use crate::attributes::{resample_with, AttrSignals, Weights};
+use crate::attributes::{AttrSignals, Weights};
 use glam::Vec3;
 use pcresample_core::filter::{self, Filter};
 use pcresample_core::generate::{generate, Scene};
 use pcresample_core::io::{self, Format, ReadOptions, Table};
-use pcresample_core::pipeline::{resample_bank, Band, ResampleConfig};
+use pcresample_core::pipeline::{resample_bank, resample_with, Band, ResampleConfig};
 use pcresample_core::sample::{sample_cpu, sample_gpu, Sample, SampleRequest, SamplerKind};
 use pcresample_core::{Engine, GraphConfig, PointCloud};
 use std::path::PathBuf;
