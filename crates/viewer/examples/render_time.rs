@@ -4,7 +4,7 @@
 use glam::Vec3;
 use pcresample_core::generate::{generate, Scene};
 use pcresample_viewer::camera::OrbitCamera;
-use pcresample_viewer::render::offscreen::render_image;
+use pcresample_viewer::render::offscreen::{composite_into, render_image};
 use pcresample_viewer::render::{CloudBuffers, PointRenderer, Selection, Style, ViewDraw, COLOR_FORMAT, FLAG_GRAPH};
 use std::time::Instant;
 
@@ -88,23 +88,7 @@ fn main() -> anyhow::Result<()> {
                 renderer.draw_points(&ctx.queue, &mut enc, &target, &cloud, &[view], &style, [0.0, 0.0]);
             }
             if composite {
-                let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: None,
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view: &out_view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })],
-                    depth_stencil_attachment: None,
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                });
-                renderer.composite(&mut pass, &target);
+                composite_into(&mut enc, &renderer, &target, &out_view);
             }
             ctx.queue.submit([enc.finish()]);
             ctx.device.poll(wgpu::PollType::wait_indefinitely())?;

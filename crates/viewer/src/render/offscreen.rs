@@ -66,25 +66,7 @@ pub fn render_image(
         label: Some("offscreen"),
     });
     renderer.draw_points(queue, &mut encoder, target, cloud, views, style, [0.0, 0.0]);
-    {
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("offscreen.composite"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &out_view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        renderer.composite(&mut pass, target);
-    }
+    composite_into(&mut encoder, renderer, target, &out_view);
     encoder.copy_texture_to_buffer(
         out.as_image_copy(),
         wgpu::TexelCopyBufferInfo {
@@ -125,4 +107,31 @@ pub fn render_image(
         height: h,
         rgba,
     })
+}
+
+/// Records the composite pass of `target` into `view` (cleared to black first): what the
+/// egui callback's paint does, here for a plain texture.
+pub fn composite_into(
+    encoder: &mut wgpu::CommandEncoder,
+    renderer: &PointRenderer,
+    target: &Target,
+    view: &wgpu::TextureView,
+) {
+    let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some("offscreen.composite"),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: None,
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    });
+    renderer.composite(&mut pass, target);
 }
