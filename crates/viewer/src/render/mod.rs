@@ -125,9 +125,11 @@ impl Default for Style {
 pub struct PointRenderer {
     points: wgpu::RenderPipeline,
     composite: wgpu::RenderPipeline,
+    edl: wgpu::RenderPipeline,
     pub(crate) cloud_layout: wgpu::BindGroupLayout,
     pub(crate) order_layout: wgpu::BindGroupLayout,
     composite_layout: wgpu::BindGroupLayout,
+    edl_layout: wgpu::BindGroupLayout,
     view_buffer: wgpu::Buffer,
     view_group: wgpu::BindGroup,
     lut: wgpu::Buffer,
@@ -195,6 +197,12 @@ impl PointRenderer {
             entries: &[
                 uniform_entry(0, S::FRAGMENT, false),
                 tex(1, wgpu::TextureSampleType::Float { filterable: false }),
+            ],
+        });
+        let edl_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("edl"),
+            entries: &[
+                uniform_entry(0, S::FRAGMENT, false),
                 tex(2, wgpu::TextureSampleType::Depth),
             ],
         });
@@ -264,6 +272,55 @@ impl PointRenderer {
             multiview_mask: None,
             cache: None,
         });
+        let edl_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("edl"),
+            bind_group_layouts: &[Some(&edl_layout)],
+            immediate_size: 0,
+        });
+        // Multiplies the eye-dome factor into the colour; alpha (covered or not) stays.
+        let multiply = wgpu::BlendState {
+            color: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::Zero,
+                dst_factor: wgpu::BlendFactor::Src,
+                operation: wgpu::BlendOperation::Add,
+            },
+            alpha: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::Zero,
+                dst_factor: wgpu::BlendFactor::One,
+                operation: wgpu::BlendOperation::Add,
+            },
+        };
+        let edl = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("edl"),
+            layout: Some(&edl_pl),
+            vertex: wgpu::VertexState {
+                module: &composite_module,
+                entry_point: Some("vs_far"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(false),
+                depth_compare: Some(wgpu::CompareFunction::Greater),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &composite_module,
+                entry_point: Some("fs_edl"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: COLOR_FORMAT,
+                    blend: Some(multiply),
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
         let view_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("points.view"),
             size: VIEW_STRIDE * MAX_VIEWS as u64,
@@ -306,9 +363,11 @@ impl PointRenderer {
         Self {
             points,
             composite,
+            edl,
             cloud_layout,
             order_layout,
             composite_layout,
+            edl_layout,
             view_buffer,
             view_group,
             lut,
@@ -333,11 +392,17 @@ impl PointRenderer {
 
     /// A target of `size` pixels with its composite bind group; reuse it while the size holds.
     pub fn target(&self, device: &wgpu::Device, size: [u32; 2]) -> Target {
-        Target::new(device, size, &self.composite_layout, &self.composite_buffer)
+        Target::new(
+            device,
+            size,
+            [&self.composite_layout, &self.edl_layout],
+            &self.composite_buffer,
+        )
     }
 
-    /// Records the point pass: clears `target`, draws each view of `cloud`, and writes the
-    /// uniforms (the composite's too) to `queue`. `origin` is where the composite's
+    /// Records the point pass (clears `target`, draws each view of `cloud`) and, with
+    /// eye-dome lighting on, the eye-dome pass; writes the uniforms (the composite's too) to
+    /// `queue`. `origin` is where the composite's
     /// rectangle starts in its attachment, in pixels (0, 0 offscreen).
     #[allow(clippy::too_many_arguments, reason = "one frame's inputs, each distinct")]
     pub fn draw_points(
@@ -391,7 +456,8 @@ impl PointRenderer {
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    // Alpha 0 marks the background for the composite.
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
                     store: wgpu::StoreOp::Store,
                 },
             })],
@@ -439,6 +505,38 @@ impl PointRenderer {
                 pass.draw(0..vertices, 0..1);
             }
         }
+        drop(pass);
+        if style.edl > 0.0 {
+            self.eye_dome(encoder, target);
+        }
+    }
+
+    /// Records the eye-dome pass into `target`: shaded where a point is (depth test against
+    /// the point pass's depth, read only), the factor multiplied into the colour.
+    fn eye_dome(&self, encoder: &mut wgpu::CommandEncoder, target: &Target) {
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("edl"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &target.color_view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &target.depth_view,
+                depth_ops: None,
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&self.edl);
+        pass.set_bind_group(0, &target.edl_group, &[]);
+        pass.draw(0..3, 0..1);
     }
 
     /// Draws the composite (one full-screen triangle) into `pass`, whose viewport the

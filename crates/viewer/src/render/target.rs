@@ -3,20 +3,21 @@
 
 use super::{COLOR_FORMAT, DEPTH_FORMAT};
 
-/// Colour + depth of one size, and the composite's bind group over them.
+/// Colour + depth of one size, and the composite's and the eye-dome pass's bind groups.
 pub struct Target {
     /// Width, height in pixels.
     pub size: [u32; 2],
     pub(crate) color_view: wgpu::TextureView,
     pub(crate) depth_view: wgpu::TextureView,
     pub(crate) composite_group: wgpu::BindGroup,
+    pub(crate) edl_group: wgpu::BindGroup,
 }
 
 impl Target {
     pub(crate) fn new(
         device: &wgpu::Device,
         size: [u32; 2],
-        layout: &wgpu::BindGroupLayout,
+        [layout, edl_layout]: [&wgpu::BindGroupLayout; 2],
         uniform: &wgpu::Buffer,
     ) -> Self {
         let size = [size[0].max(1), size[1].max(1)];
@@ -50,6 +51,16 @@ impl Target {
                     binding: 1,
                     resource: wgpu::BindingResource::TextureView(&color_view),
                 },
+            ],
+        });
+        let edl_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("edl"),
+            layout: edl_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                },
                 wgpu::BindGroupEntry {
                     binding: 2,
                     resource: wgpu::BindingResource::TextureView(&depth_view),
@@ -61,6 +72,7 @@ impl Target {
             color_view,
             depth_view,
             composite_group,
+            edl_group,
         }
     }
 }
