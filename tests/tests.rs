@@ -11,5 +11,6 @@ mod io;
 mod kernels;
 mod lavapipe_limits;
 mod properties;
+mod resident;
 mod sampler;
 mod spectral;

@@ -1,12 +1,19 @@
 //! The whole job in one call: graph -> filter scores -> distribution -> sample, on the
-//! engine the caller opened (GPU or CPU), with the time of each stage.
+//! engine the caller opened (GPU or CPU), with the time of each stage. On the GPU the
+//! scores stay on the device for the sampler ([`resample_on_gpu`] also hands them and the
+//! sample's indices to callers that draw from them); the sampler normalises the scores
+//! itself (π_i = s_i / Σ s), on both paths alike.
 
 use crate::device::Engine;
 use crate::error::Result;
 use crate::filter::{self, Filter, Signals};
+use crate::gpu::buffers::{owned, Slice};
+use crate::gpu::readback::read_f32;
+use crate::gpu::GpuContext;
 use crate::graph::GraphConfig;
 use crate::points::PointCloud;
-use crate::sample::{sample_cpu, sample_gpu, Sample, SampleRequest, SamplerKind};
+use crate::sample::{sample_cpu, sample_gpu, sample_gpu_resident, Sample, SampleRequest, SamplerKind};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// What to do.
@@ -57,42 +64,124 @@ pub fn resample_with(
     config: &ResampleConfig,
     signals: &Signals<'_>,
 ) -> Result<Resampled> {
-    config.graph.validate()?;
-    let mut seconds = Timings::default();
+    match engine {
+        Engine::Gpu(ctx) => Ok(resample_on_gpu(ctx, cloud, config, signals)?.0),
+        Engine::Cpu(_) => resample_on_cpu(cloud, config, signals),
+    }
+}
+
+/// What [`resample_on_gpu`] leaves on the device, for callers that keep working there (the
+/// viewer draws from these buffers instead of uploading the results again).
+#[derive(Debug, Clone)]
+pub struct OnGpu {
+    /// Every point's score in input order (n f32: the values of [`Resampled::scores`]).
+    pub scores: Arc<wgpu::Buffer>,
+    /// The sample's point indices (M u32, as [`Sample::indices`]).
+    pub indices: Slice,
+}
+
+fn needs_graph(config: &ResampleConfig, signals: &Signals<'_>) -> bool {
     let plain_all_pass = config.filter == Filter::AllPass && signals.attributes.is_empty();
-    let needs_graph = config.request.kind != SamplerKind::Uniform && !plain_all_pass;
-    let fixed_sigma = matches!(config.graph.sigma, crate::graph::Sigma::Fixed(_));
+    config.request.kind != SamplerKind::Uniform && !plain_all_pass
+}
+
+/// The weights the sampler draws from: the scores themselves (π_i = s_i / Σ s, the sampler
+/// normalises), or ones when every score is zero.
+fn sampling_weights(scores: &[f32]) -> Option<Vec<f32>> {
+    let total: f64 = scores.iter().map(|&s| f64::from(s)).sum();
+    if total > 0.0 && !total.is_nan() {
+        return None;
+    }
+    // The same fallback (and warning) as filter::distribution.
+    Some(filter::distribution(scores))
+}
+
+/// [`resample_with`] on the GPU, keeping the scores and the sample's indices on the device
+/// ([`OnGpu`]): graph, scores finished in input order, and the sampler drawing from that
+/// buffer; the host reads back the scores and the sample once.
+pub fn resample_on_gpu(
+    ctx: &Arc<GpuContext>,
+    cloud: &PointCloud,
+    config: &ResampleConfig,
+    signals: &Signals<'_>,
+) -> Result<(Resampled, OnGpu)> {
+    config.graph.validate()?;
+    signals.validate(cloud.len())?;
+    let mut seconds = Timings::default();
     let t = Instant::now();
-    let (scores, sigma) = if !needs_graph {
-        (vec![1.0; cloud.len()], 0.0)
-    } else {
-        match engine {
-            Engine::Gpu(ctx) => {
-                let g = crate::gpu::build_graph_gpu(ctx, cloud, &config.graph)?;
-                seconds.graph = t.elapsed().as_secs_f64();
-                if fixed_sigma {
-                    crate::graph::csr::warn_underflow(g.underflowed_rows()?, g.sigma);
-                }
-                (filter::gpu::scores_with(&g, config.filter, signals)?, g.sigma)
-            }
-            Engine::Cpu(_) => {
-                let g = crate::cpu::build_graph(cloud, &config.graph)?;
-                seconds.graph = t.elapsed().as_secs_f64();
-                if fixed_sigma {
-                    crate::graph::csr::warn_underflow(g.underflowed_rows(), g.sigma);
-                }
-                let s = filter::cpu::scores_with(cloud.positions(), &g, config.filter, signals)?;
-                (s, g.sigma)
-            }
+    let (buffer, scores, sigma) = if needs_graph(config, signals) {
+        let g = crate::gpu::build_graph_gpu(ctx, cloud, &config.graph)?;
+        seconds.graph = t.elapsed().as_secs_f64();
+        if matches!(config.graph.sigma, crate::graph::Sigma::Fixed(_)) {
+            crate::graph::csr::warn_underflow(g.underflowed_rows()?, g.sigma);
         }
+        let buffer = filter::gpu::final_scores_on_gpu(&g, config.filter, signals)?;
+        let n = cloud.len() as u64;
+        let scores = if n == 0 {
+            Vec::new()
+        } else {
+            read_f32(ctx, Slice::head(&buffer, n * 4))?
+        };
+        (Some(buffer), scores, g.sigma)
+    } else {
+        (None, vec![1.0; cloud.len()], 0.0)
     };
-    let pi = filter::distribution(&scores);
     seconds.filter = t.elapsed().as_secs_f64() - seconds.graph;
     let t = Instant::now();
-    let sample = match engine {
-        Engine::Gpu(ctx) => sample_gpu(ctx, &pi, &config.request)?,
-        Engine::Cpu(_) => sample_cpu(&pi, &config.request)?,
+    let fallback = sampling_weights(&scores);
+    let (weights, device) = match &fallback {
+        Some(w) => (w.as_slice(), None),
+        None => (scores.as_slice(), buffer.as_ref()),
     };
+    let (sample, indices) = sample_gpu_resident(ctx, device, weights, &config.request)?;
+    seconds.sample = t.elapsed().as_secs_f64();
+    let scores_buf = match buffer {
+        Some(b) => b,
+        None => upload_scores(ctx, &scores),
+    };
+    let on_gpu = OnGpu {
+        scores: scores_buf,
+        indices,
+    };
+    Ok((
+        Resampled {
+            sample,
+            scores,
+            sigma,
+            seconds,
+        },
+        on_gpu,
+    ))
+}
+
+/// The constant scores of a run without a graph, on the GPU.
+fn upload_scores(ctx: &Arc<GpuContext>, scores: &[f32]) -> Arc<wgpu::Buffer> {
+    let b = owned(&ctx.device, "pipeline.scores", scores.len() as u64 * 4);
+    if !scores.is_empty() {
+        ctx.queue.write_buffer(&b, 0, bytemuck::cast_slice(scores));
+    }
+    b
+}
+
+fn resample_on_cpu(cloud: &PointCloud, config: &ResampleConfig, signals: &Signals<'_>) -> Result<Resampled> {
+    config.graph.validate()?;
+    let mut seconds = Timings::default();
+    let t = Instant::now();
+    let (scores, sigma) = if needs_graph(config, signals) {
+        let g = crate::cpu::build_graph(cloud, &config.graph)?;
+        seconds.graph = t.elapsed().as_secs_f64();
+        if matches!(config.graph.sigma, crate::graph::Sigma::Fixed(_)) {
+            crate::graph::csr::warn_underflow(g.underflowed_rows(), g.sigma);
+        }
+        let s = filter::cpu::scores_with(cloud.positions(), &g, config.filter, signals)?;
+        (s, g.sigma)
+    } else {
+        (vec![1.0; cloud.len()], 0.0)
+    };
+    seconds.filter = t.elapsed().as_secs_f64() - seconds.graph;
+    let t = Instant::now();
+    let fallback = sampling_weights(&scores);
+    let sample = sample_cpu(fallback.as_deref().unwrap_or(&scores), &config.request)?;
     seconds.sample = t.elapsed().as_secs_f64();
     Ok(Resampled {
         sample,

@@ -86,7 +86,7 @@ pub const GRAPH_FILTER: ShaderSpec = ShaderSpec {
 pub const GRAPH_MATVEC: ShaderSpec = ShaderSpec {
     name: "graph_matvec",
     source: wgsl!("common", "graph_matvec"),
-    entry_points: &["matvec", "row_norms_linear", "add_squares", "gather"],
+    entry_points: &["matvec", "row_norms_linear", "add_squares", "gather", "finish_scores"],
 };
 
 /// Graph filters on blocks of random probe vectors (row norms of polynomials, leverage
@@ -110,11 +110,11 @@ pub const CDF: ShaderSpec = ShaderSpec {
     entry_points: &["cdf_tiles", "apply_floor", "copy_f32"],
 };
 
-/// Draws from the CDF and sort keys of the key-based samplers.
+/// Draws from the CDF, sort keys of the key-based samplers, and sample flags.
 pub const SAMPLE: ShaderSpec = ShaderSpec {
     name: "sample",
     source: wgsl!("common", "sample"),
-    entry_points: &["draw_tiles", "draw_points", "draw_keys"],
+    entry_points: &["draw_tiles", "draw_points", "draw_keys", "mark_indices"],
 };
 
 /// Top-M radix select of u32 keys (histogram passes, threshold, ordered compaction).

@@ -7,7 +7,8 @@
 // row_norms_linear writes the row norms of a one- or two-tap polynomial (the low-pass
 // F = I + D^-1/2 W D^-1/2 among them: 1 + sum_j W_ij^2 / (d_i d_j)); add_squares
 // accumulates w * v_i^2 into an f32 array; gather puts a signal given in input order into
-// cell order. Mirror: filter::cpu and filter::ops.
+// cell order; finish_scores turns accumulated values (cell order) into scores in input
+// order. Mirror: filter::cpu, filter::ops and filter::Finish.
 
 // Mirror: layout::MatvecParams.
 struct MatvecParams {
@@ -91,6 +92,18 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     out[i] = x[perm[i]];
+}
+
+// Scores from the accumulated values, in input order: out[perm[i]] = t, or sqrt(t) when
+// params.op = 1, with t = x_i * params.weight. Mirror: filter::Finish::value.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn finish_scores(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = linear_index(gid, params.groups_x);
+    if i >= params.rows {
+        return;
+    }
+    let t = x[i] * params.weight;
+    out[perm[i]] = select(t, sqrt(t), params.op == 1u);
 }
 
 // |(h0 I + h1 A)_i|^2 = (h0 + h1 a_ii)^2 + h1^2 sum_j a_ij^2 (params.h = h0, params.weight =

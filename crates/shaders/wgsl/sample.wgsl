@@ -8,7 +8,8 @@
 // the remaining position); draw_points then runs once per chunk and finishes the draws
 // whose tile lies in that chunk. draw_keys writes sort keys for the key-based samplers:
 // Efraimidis-Spirakis keys -ln(u) / w (distinct, uniform), or the inverted bits of the
-// score (top). Mirror: sample::cpu.
+// score (top). mark_indices sets a flag bit for the points of a list of indices (a
+// renderer's sample flags). Mirror: sample::cpu.
 
 // Mirror: layout::SampleParams.
 struct SampleParams {
@@ -38,6 +39,7 @@ struct SampleParams {
 @group(0) @binding(8) var<storage, read_write> vals: array<u32>;    // n (draw_keys)
 @group(0) @binding(9) var<storage, read_write> tile_of: array<u32>; // M: level-0 tile of each draw
 @group(0) @binding(10) var<storage, read_write> resid: array<f32>;  // M: systematic position in it
+@group(0) @binding(11) var<storage, read_write> marks: array<atomic<u32>>; // n flags (mark_indices)
 
 fn cdf_at(level: u32, i: u32) -> f32 {
     switch level {
@@ -159,4 +161,14 @@ fn draw_keys(@builtin(global_invocation_id) gid: vec3<u32>) {
     if params.aux == 1u {
         vals[local] = i;
     }
+}
+
+// flags[drawn[k]] |= params.aux for k < params.draws (atomic: a list may repeat a point).
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn mark_indices(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let k = linear_index(gid, params.groups_x);
+    if k >= params.draws {
+        return;
+    }
+    atomicOr(&marks[drawn[k]], params.aux);
 }

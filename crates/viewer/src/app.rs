@@ -369,17 +369,28 @@ impl ViewerApp {
         })
     }
 
-    /// Uploads a recompute's scores, flags and orders (once per recompute).
+    /// Hands a recompute's scores, flags and orders to the renderer: core's GPU buffers
+    /// bound as they are and the flags set on the GPU when the recompute ran on this
+    /// device, else uploaded once.
     fn install(&mut self, frame: &eframe::Frame, c: Computed) {
-        let n = c.scores.len();
-        let flags = stats::flags(n, &c.sample.indices, &c.uniform, c.bands.as_deref());
+        let engine = self.engine.clone();
+        let m = u32::try_from(c.sample.indices.len()).unwrap_or(u32::MAX);
         Self::with_gpu(frame, |device, queue, state| {
-            if let Some(cloud) = state.cloud.as_mut() {
-                cloud.set_scores(queue, &c.scores);
-                cloud.set_flags(queue, &flags);
-                cloud.set_order(&state.renderer, device, queue, OrderSlot::Graph, &c.sample.indices);
-                cloud.set_order(&state.renderer, device, queue, OrderSlot::Uniform, &c.uniform);
-                cloud.set_order(&state.renderer, device, queue, OrderSlot::Lod, &c.lod);
+            let Some(cloud) = state.cloud.as_mut() else { return };
+            match (&c.gpu, &engine) {
+                (Some(g), Some(Engine::Gpu(ctx))) => {
+                    if let Err(e) = cloud.show_from_gpu(&state.renderer, ctx, g, m) {
+                        log::error!("sample flags: {e}");
+                    }
+                }
+                _ => {
+                    let flags = stats::flags(c.scores.len(), &c.sample.indices, &c.uniform, c.bands.as_deref());
+                    cloud.set_scores(&state.renderer, device, queue, &c.scores);
+                    cloud.set_flags(queue, &flags);
+                    cloud.set_order(&state.renderer, device, queue, OrderSlot::Graph, &c.sample.indices);
+                    cloud.set_order(&state.renderer, device, queue, OrderSlot::Uniform, &c.uniform);
+                    cloud.set_order(&state.renderer, device, queue, OrderSlot::Lod, &c.lod);
+                }
             }
         });
         self.threshold = stats::top_threshold(&c.scores, c.sample.indices.len());
@@ -387,18 +398,35 @@ impl ViewerApp {
         self.refresh_range();
     }
 
-    /// Uploads the uniform sample and the LOD order once they arrive.
+    /// Hands the uniform sample and the LOD order to the renderer once they arrive (bound
+    /// from the GPU, or uploaded, as [`Self::install`]).
     fn install_extras(&mut self, frame: &eframe::Frame, e: compute::Extras) {
         let Some(c) = self.computed.as_mut() else { return };
         c.uniform = e.uniform;
         c.lod = e.lod;
         c.stages.extend(e.stages);
-        let flags = stats::flags(c.scores.len(), &c.sample.indices, &c.uniform, c.bands.as_deref());
+        let engine = self.engine.clone();
+        let len = |v: &[u32]| u32::try_from(v.len()).unwrap_or(u32::MAX);
         Self::with_gpu(frame, |device, queue, state| {
-            if let Some(cloud) = state.cloud.as_mut() {
-                cloud.set_flags(queue, &flags);
-                cloud.set_order(&state.renderer, device, queue, OrderSlot::Uniform, &c.uniform);
-                cloud.set_order(&state.renderer, device, queue, OrderSlot::Lod, &c.lod);
+            let Some(cloud) = state.cloud.as_mut() else { return };
+            match (&e.gpu, &engine, c.gpu.is_some()) {
+                (Some([uniform, lod]), Some(Engine::Gpu(ctx)), true) => {
+                    let shown = cloud.show_extras_from_gpu(
+                        &state.renderer,
+                        ctx,
+                        (uniform, len(&c.uniform)),
+                        (lod, len(&c.lod)),
+                    );
+                    if let Err(e) = shown {
+                        log::error!("sample flags: {e}");
+                    }
+                }
+                _ => {
+                    let flags = stats::flags(c.scores.len(), &c.sample.indices, &c.uniform, c.bands.as_deref());
+                    cloud.set_flags(queue, &flags);
+                    cloud.set_order(&state.renderer, device, queue, OrderSlot::Uniform, &c.uniform);
+                    cloud.set_order(&state.renderer, device, queue, OrderSlot::Lod, &c.lod);
+                }
             }
         });
     }

@@ -6,16 +6,19 @@
 //! on eframe's own device, or the CPU path): graph, filter scores and the chosen sampler
 //! (or a filter bank), then a uniform sample of the same M (for the side-by-side view) and
 //! the level-of-detail order (a distinct sample of the score distribution with a uniform
-//! floor, whose every prefix is itself a valid sample). Core returns CPU vectors, so the
-//! app uploads scores, flags and orders to the renderer's buffers once per recompute.
+//! floor, whose every prefix is itself a valid sample). On the GPU engine core also leaves
+//! the scores and every sample's indices on the device ([`OnGpu`]) and the renderer binds
+//! those buffers; the host copies serve the histogram, the legend and the export. On the
+//! CPU path (and for a filter bank) the app uploads them once per recompute.
 
 use crate::attributes::{AttrSignals, Weights};
 use glam::Vec3;
 use pcresample_core::filter::{self, Filter};
 use pcresample_core::generate::{generate, Scene};
+use pcresample_core::gpu::buffers::Slice;
 use pcresample_core::io::{self, Format, ReadOptions, Table};
-use pcresample_core::pipeline::{resample_bank, resample_with, Band, ResampleConfig};
-use pcresample_core::sample::{sample_cpu, sample_gpu, Sample, SampleRequest, SamplerKind};
+use pcresample_core::pipeline::{resample_bank, resample_on_gpu, resample_with, Band, OnGpu, ResampleConfig};
+use pcresample_core::sample::{sample_cpu, sample_gpu_resident, Sample, SampleRequest, SamplerKind};
 use pcresample_core::{Engine, GraphConfig, PointCloud};
 use std::path::PathBuf;
 use std::sync::mpsc::Sender;
@@ -105,6 +108,8 @@ pub struct Computed {
     pub sigma: f32,
     /// Seconds from the recompute's start until its scores and sample were shown.
     pub shown_after: f64,
+    /// The scores and the sample's indices on the compute device (GPU engine, one filter).
+    pub gpu: Option<OnGpu>,
 }
 
 /// A message from a worker.
@@ -177,10 +182,19 @@ pub fn sample_size(n: usize, ratio: f32) -> usize {
     m.clamp(1, n.max(1))
 }
 
-fn draw(engine: &Engine, pi: &[f32], req: &SampleRequest) -> Result<Sample, String> {
+/// Draws on `engine`; on the GPU the indices also stay there, and `device` (when given)
+/// holds the weights already.
+fn draw(
+    engine: &Engine,
+    device: Option<&OnGpu>,
+    weights: &[f32],
+    req: &SampleRequest,
+) -> Result<(Sample, Option<Slice>), String> {
     match engine {
-        Engine::Gpu(ctx) => sample_gpu(ctx, pi, req),
-        Engine::Cpu(_) => sample_cpu(pi, req),
+        Engine::Gpu(ctx) => {
+            sample_gpu_resident(ctx, device.map(|g| &g.scores), weights, req).map(|(s, i)| (s, Some(i)))
+        }
+        Engine::Cpu(_) => sample_cpu(weights, req).map(|s| (s, None)),
     }
     .map_err(|e| e.to_string())
 }
@@ -216,7 +230,16 @@ pub fn compute(
         SampleMode::Single(_) => attrs.with(p.weights),
         SampleMode::Bank { .. } => filter::Signals::default(),
     };
-    let r = resample_with(engine, cloud, &config, &signals).map_err(|e| e.to_string())?;
+    let (r, gpu) = match (engine, p.mode) {
+        (Engine::Gpu(ctx), SampleMode::Single(_)) => {
+            let (r, g) = resample_on_gpu(ctx, cloud, &config, &signals).map_err(|e| e.to_string())?;
+            (r, Some(g))
+        }
+        _ => (
+            resample_with(engine, cloud, &config, &signals).map_err(|e| e.to_string())?,
+            None,
+        ),
+    };
     stages.push(("graph", r.seconds.graph));
     stages.push(("filter", r.seconds.filter));
     stages.push(("sample", r.seconds.sample));
@@ -258,6 +281,7 @@ pub fn compute(
         stages,
         sigma: r.sigma,
         shown_after: 0.0,
+        gpu,
     })
 }
 
@@ -270,12 +294,16 @@ pub struct Extras {
     pub lod: Vec<u32>,
     /// Named stage times in seconds.
     pub stages: Vec<(&'static str, f64)>,
+    /// The uniform sample's and the LOD order's indices on the GPU (GPU engine).
+    pub gpu: Option<[Slice; 2]>,
 }
 
-/// Computes the extras for `scores` (every point's) with M = `m`.
+/// Computes the extras for `scores` (every point's; on the GPU engine also `on_gpu`, the
+/// same scores there) with M = `m`.
 pub fn extras(
     engine: &Engine,
     scores: &[f32],
+    on_gpu: Option<&OnGpu>,
     m: usize,
     seed: u64,
     job: u64,
@@ -286,32 +314,42 @@ pub fn extras(
     let _ = tx.send(Message::Stage(job, "uniform sample"));
     let t = Instant::now();
     let flat = vec![1.0f32; n];
-    let uniform = draw(
+    let (uniform, uniform_gpu) = draw(
         engine,
+        None,
         &flat,
         &SampleRequest::new(SamplerKind::Uniform, m.min(n), seed ^ 0x5eed),
-    )?
-    .indices;
+    )?;
     stages.push(("uniform sample", t.elapsed().as_secs_f64()));
     let _ = tx.send(Message::Stage(job, "level-of-detail order"));
     let t = Instant::now();
-    let pi = filter::distribution(scores);
     // Core's distinct sampler holds at most the points of positive score (the uniform floor
-    // aside): zero-score points (exact duplicates) stay out of the moving view.
-    let positive = pi.iter().filter(|&&p| p > 0.0).count();
+    // aside): zero-score points (exact duplicates) stay out of the moving view. It draws
+    // from the scores themselves (π_i = s_i / Σ s).
+    let positive = scores.iter().filter(|&&p| p > 0.0).count();
     let mut lod_req = SampleRequest::new(
         SamplerKind::Distinct,
         n.min(LOD_MAX as usize).min(positive),
         seed ^ 0x10d,
     );
     lod_req.uniform_floor = LOD_FLOOR;
-    let lod = if positive == 0 {
-        Vec::new()
+    let (lod, lod_gpu) = if positive == 0 {
+        (Vec::new(), None)
     } else {
-        draw(engine, &pi, &lod_req)?.indices
+        let (s, g) = draw(engine, on_gpu, scores, &lod_req)?;
+        (s.indices, g)
     };
     stages.push(("LOD order", t.elapsed().as_secs_f64()));
-    Ok(Extras { uniform, lod, stages })
+    let gpu = match (uniform_gpu, lod_gpu) {
+        (Some(u), Some(l)) => Some([u, l]),
+        _ => None,
+    };
+    Ok(Extras {
+        uniform: uniform.indices,
+        lod,
+        stages,
+        gpu,
+    })
 }
 
 /// Spawns a load on its own thread.
@@ -339,11 +377,14 @@ pub fn spawn_compute(
         }))
         .unwrap_or_else(|_| Err(failed()));
         // The main result is shown first; the extras follow.
-        let next = r.as_ref().ok().map(|c| (c.scores.clone(), c.sample.indices.len()));
+        let next = r
+            .as_ref()
+            .ok()
+            .map(|c| (c.scores.clone(), c.gpu.clone(), c.sample.indices.len()));
         let _ = tx.send(Message::Computed(job, r));
-        if let Some((scores, m)) = next {
+        if let Some((scores, on_gpu, m)) = next {
             let e = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                extras(&engine, &scores, m, params.seed, job, &tx)
+                extras(&engine, &scores, on_gpu.as_ref(), m, params.seed, job, &tx)
             }))
             .unwrap_or_else(|_| Err(failed()));
             let _ = tx.send(Message::Extras(job, e));

@@ -11,7 +11,8 @@ use pcresample_viewer::camera::OrbitCamera;
 use pcresample_viewer::colormap::ColorMap;
 use pcresample_viewer::render::offscreen::{render_image, Image};
 use pcresample_viewer::render::{
-    CloudBuffers, ColorMode, OrderSlot, PointRenderer, ScoreScale, Selection, Style, ViewDraw, COLOR_FORMAT, FLAG_GRAPH,
+    CloudBuffers, ColorMode, OrderSlot, PointRenderer, ScoreScale, Selection, Style, ViewDraw, COLOR_FORMAT,
+    FLAG_GRAPH, FLAG_UNIFORM,
 };
 use std::sync::Arc;
 
@@ -116,8 +117,8 @@ fn setup(n: usize) -> Option<Setup> {
     let ctx = gpu()?;
     let renderer = PointRenderer::new(&ctx.device, COLOR_FORMAT);
     let (pts, scores) = sphere(n);
-    let cloud = CloudBuffers::new(&renderer, &ctx.device, &pts, None);
-    cloud.set_scores(&ctx.queue, &scores);
+    let mut cloud = CloudBuffers::new(&renderer, &ctx.device, &pts, None);
+    cloud.set_scores(&renderer, &ctx.device, &ctx.queue, &scores);
     Some(Setup { ctx, renderer, cloud })
 }
 
@@ -311,7 +312,7 @@ fn a_recompute_on_the_same_device_feeds_the_sample_views() {
     let (tx, _rx) = std::sync::mpsc::channel();
     let c = compute(&engine, &scene.cloud, &scene.signals, &params, 1, &tx).expect("recompute");
     assert_eq!(c.sample.indices.len(), 1000);
-    let e = extras(&engine, &c.scores, 1000, 3, 1, &tx).expect("extras");
+    let e = extras(&engine, &c.scores, c.gpu.as_ref(), 1000, 3, 1, &tx).expect("extras");
     assert_eq!(e.uniform.len(), 1000);
     assert_eq!(e.lod.len(), 20_000, "the LOD order covers every point of a small cloud");
     let mut sorted = e.lod.clone();
@@ -319,20 +320,63 @@ fn a_recompute_on_the_same_device_feeds_the_sample_views() {
     sorted.dedup();
     assert_eq!(sorted.len(), 20_000, "the LOD order is a permutation");
 
+    // The renderer fed from core's buffers on the GPU (what the app does after a recompute
+    // on its own device) ...
     let renderer = PointRenderer::new(&ctx.device, COLOR_FORMAT);
     let mut cloud = CloudBuffers::new(&renderer, &ctx.device, scene.cloud.positions(), None);
-    cloud.set_scores(&ctx.queue, &c.scores);
-    cloud.set_flags(&ctx.queue, &stats::flags(20_000, &c.sample.indices, &e.uniform, None));
-    cloud.set_order(&renderer, &ctx.device, &ctx.queue, OrderSlot::Graph, &c.sample.indices);
-    cloud.set_order(&renderer, &ctx.device, &ctx.queue, OrderSlot::Lod, &e.lod);
+    let on_gpu = c.gpu.as_ref().expect("a GPU recompute leaves its buffers");
+    let [uniform, lod] = e.gpu.as_ref().expect("and the extras theirs");
+    cloud.show_from_gpu(&renderer, &ctx, on_gpu, 1000).expect("bind");
+    cloud
+        .show_extras_from_gpu(&renderer, &ctx, (uniform, 1000), (lod, 20_000))
+        .expect("bind extras");
+    // ... draws what uploading the host copies draws.
+    let mut uploaded = CloudBuffers::new(&renderer, &ctx.device, scene.cloud.positions(), None);
+    uploaded.set_scores(&renderer, &ctx.device, &ctx.queue, &c.scores);
+    uploaded.set_flags(&ctx.queue, &stats::flags(20_000, &c.sample.indices, &e.uniform, None));
+    uploaded.set_order(&renderer, &ctx.device, &ctx.queue, OrderSlot::Graph, &c.sample.indices);
+    uploaded.set_order(&renderer, &ctx.device, &ctx.queue, OrderSlot::Uniform, &e.uniform);
+    uploaded.set_order(&renderer, &ctx.device, &ctx.queue, OrderSlot::Lod, &e.lod);
     let mut cam = OrbitCamera::default();
     cam.fit(scene.bounds.0, scene.bounds.1, 1.0);
     let st = Style {
         color_mode: ColorMode::Sampled,
         ..style(&cam)
     };
-    let s = Setup { ctx, renderer, cloud };
     let full = [0.0, 0.0, SIZE as f32, SIZE as f32];
+    let a = Setup {
+        ctx: ctx.clone(),
+        renderer,
+        cloud,
+    };
+    let b = Setup {
+        ctx,
+        renderer: PointRenderer::new(&a.ctx.device, COLOR_FORMAT),
+        cloud: uploaded,
+    };
+    for (sel, sample_bit, mode) in [
+        (Selection::All, FLAG_GRAPH, ColorMode::Sampled),
+        (Selection::All, FLAG_GRAPH, ColorMode::Score),
+        (Selection::All, FLAG_UNIFORM, ColorMode::Sampled),
+        (
+            Selection::Order(OrderSlot::Uniform, 1000),
+            FLAG_UNIFORM,
+            ColorMode::Score,
+        ),
+        (Selection::Order(OrderSlot::Lod, 3000), FLAG_GRAPH, ColorMode::Score),
+    ] {
+        let v = ViewDraw {
+            sample_bit,
+            ..view(&cam, full, sel)
+        };
+        let st = Style { color_mode: mode, ..st };
+        let (ia, ib) = (render(&a, &[v], &st), render(&b, &[v], &st));
+        assert!(
+            ia.rgba == ib.rgba,
+            "{sel:?} {mode:?}: GPU-bound and uploaded buffers draw differently"
+        );
+    }
+    let s = a;
     let orange = [255, 115, 13];
     let count = |img: &Image, want: [u8; 3]| matching(img, want).0;
     // Every point: the sampled ones orange, the rest grey.

@@ -1,17 +1,20 @@
 //! Host side of graph_filter.wgsl: scores on the graph where it lives (cell order), then
-//! read back in input order.
+//! finished into input order on the GPU ([`final_scores_on_gpu`], where a sampler or a
+//! renderer can use them) and read back ([`scores`], [`scores_with`]).
 
-use super::{apply_power, ops, Filter, Signals};
+use super::{ops, Filter, Finish, Signals};
 use crate::error::Result;
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, run_until_done};
 use crate::gpu::graph::{GpuGraph, SEARCH_BUDGET};
+use crate::gpu::readback::read_f32;
 use pcresample_shaders::layout::{FilterParams, FILTER_STATE_ROW_BYTES, STATE_HEADER_BYTES};
+use std::sync::Arc;
 
 /// Scores of every point on the GPU, in cell order, left in a GPU buffer (n f32), before
 /// the final transform that [`scores`] applies: squared norms for high-pass, pairwise and
 /// polynomial, |F_i|^2 for low-pass, ones for all-pass.
-pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<std::sync::Arc<wgpu::Buffer>> {
+pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<Arc<wgpu::Buffer>> {
     let ctx = graph.context();
     let n = u64::from(graph.n);
     match filter {
@@ -77,16 +80,16 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<std::sync::Arc<
 
 /// Scores of every point, computed on the GPU and read back in input order.
 pub fn scores(graph: &GpuGraph, filter: Filter) -> Result<Vec<f32>> {
-    let score = scores_on_gpu(graph, filter)?;
-    let mut out = ops::to_input_order(graph, &score)?;
-    if matches!(
-        filter,
-        Filter::LowPass | Filter::Reference | Filter::PolynomialVariant { .. } | Filter::IdealLowPass(_)
-    ) {
-        out.iter_mut().for_each(|v| *v = v.sqrt());
+    scores_with(graph, filter, &Signals::default())
+}
+
+/// Reads an input-order score buffer of `graph`'s points.
+fn read_scores(graph: &GpuGraph, buf: &Arc<wgpu::Buffer>) -> Result<Vec<f32>> {
+    let n = u64::from(graph.n);
+    if n == 0 {
+        return Ok(Vec::new());
     }
-    apply_power(filter, &mut out);
-    Ok(out)
+    read_f32(graph.context(), Slice::head(buf, n * 4))
 }
 
 /// The denoised coordinates (local frame of the cloud, input order): the Haar low-pass
@@ -106,12 +109,20 @@ pub fn denoise(graph: &GpuGraph) -> Result<Vec<[f32; 3]>> {
     Ok((0..x.len()).map(|i| [x[i], y[i], z[i]]).collect())
 }
 
-/// Scores with attribute signals (see [`super::signals`]); the coordinates' spectral norm
-/// comes from a GPU reduction ([`spectral_norm_on_gpu`]).
+/// Scores with attribute signals (see [`super::signals`]), read back in input order.
 pub fn scores_with(graph: &GpuGraph, filter: Filter, signals: &Signals<'_>) -> Result<Vec<f32>> {
+    read_scores(graph, &final_scores_on_gpu(graph, filter, signals)?)
+}
+
+/// Every point's score with attribute `signals` (none: the geometry alone), left on the GPU
+/// in input order (n f32): the values [`scores_with`] reads back, for callers that keep
+/// working on the device (the sampler, a renderer). The coordinates' spectral norm comes
+/// from a GPU reduction ([`spectral_norm_on_gpu`]).
+pub fn final_scores_on_gpu(graph: &GpuGraph, filter: Filter, signals: &Signals<'_>) -> Result<Arc<wgpu::Buffer>> {
     signals.validate(graph.n as usize)?;
     if signals.attributes.is_empty() {
-        return scores(graph, filter);
+        let base = scores_on_gpu(graph, filter)?;
+        return Ok(ops::finish_on_gpu(graph, &base, Finish::of(filter, 1.0)));
     }
     let (op, taps) = match filter {
         Filter::Pairwise => return Err(crate::error::invalid("filter", filter, "pairwise takes no attributes")),
@@ -146,11 +157,9 @@ pub fn scores_with(graph: &GpuGraph, filter: Filter, signals: &Signals<'_>) -> R
         responses.push((r, w));
     }
     ops::status_ok(graph, &status)?;
-    let refs: Vec<(&std::sync::Arc<wgpu::Buffer>, f32)> = responses.iter().map(|(r, w)| (r, *w)).collect();
+    let refs: Vec<(&Arc<wgpu::Buffer>, f32)> = responses.iter().map(|(r, w)| (r, *w)).collect();
     ops::add_squares_into(graph, &base, &refs);
-    let mut out = ops::to_input_order(graph, &base)?;
-    super::finish_with_attributes(filter, alpha, &mut out);
-    Ok(out)
+    Ok(ops::finish_on_gpu(graph, &base, Finish::of(filter, alpha)))
 }
 
 /// The spectral norm of the coordinates recentred on their mean (as
@@ -205,7 +214,7 @@ pub fn spectral_norm_on_gpu(graph: &GpuGraph) -> Result<f64> {
 }
 
 /// The ideal low-pass with attributes: s_i = sqrt(c² ‖F_i‖² + Σ_a w_a² (F x_a)_i²).
-fn ideal_low_pass_with(graph: &GpuGraph, f: &super::IdealLowPass, signals: &Signals<'_>) -> Result<Vec<f32>> {
+fn ideal_low_pass_with(graph: &GpuGraph, f: &super::IdealLowPass, signals: &Signals<'_>) -> Result<Arc<wgpu::Buffer>> {
     let sym = graph.symmetrised()?;
     let inputs: Vec<_> = signals
         .attributes
@@ -215,13 +224,15 @@ fn ideal_low_pass_with(graph: &GpuGraph, f: &super::IdealLowPass, signals: &Sign
     let (base, responses, _) = super::probes::ideal_low_pass_on_gpu(&sym, f, &inputs)?;
     let alpha = super::coordinate_factor_with(Filter::IdealLowPass(*f), signals, || 1.0);
     #[allow(clippy::cast_possible_truncation, reason = "weights in f32")]
-    let refs: Vec<(&std::sync::Arc<wgpu::Buffer>, f32)> = responses
+    let refs: Vec<(&Arc<wgpu::Buffer>, f32)> = responses
         .iter()
         .zip(&signals.attributes)
         .map(|(r, a)| (r, (f64::from(a.weight).powi(2) / alpha) as f32))
         .collect();
     ops::add_squares_into(&sym, &base, &refs);
-    let mut out = ops::to_input_order(&sym, &base)?;
-    super::finish_with_attributes(Filter::IdealLowPass(*f), alpha, &mut out);
-    Ok(out)
+    Ok(ops::finish_on_gpu(
+        &sym,
+        &base,
+        Finish::of(Filter::IdealLowPass(*f), alpha),
+    ))
 }

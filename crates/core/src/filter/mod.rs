@@ -187,8 +187,47 @@ pub fn expected_error(pi: &[f32], feature_norm2: &[f32], m: usize) -> f64 {
 /// Applies the power of the high-pass score (the kernels produce squared norms).
 pub(crate) fn apply_power(filter: Filter, scores: &mut [f32]) {
     if let Filter::HighPass { power: 1 } = filter {
-        for s in scores {
-            *s = s.sqrt();
+        let root = Finish { alpha: 1.0, root: true };
+        scores.iter_mut().for_each(|s| *s = root.value(*s));
+    }
+}
+
+/// The last step from the kernels' accumulated values to scores: t = alpha v, then sqrt(t)
+/// for the filters scored by a norm rather than a squared norm. The same arithmetic on
+/// both paths: [`Finish::value`] on the CPU, `finish_scores` (graph_matvec.wgsl) on the GPU.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Finish {
+    /// The scale (1 without attributes; see [`coordinate_factor`]).
+    pub(crate) alpha: f32,
+    /// Take the square root.
+    pub(crate) root: bool,
+}
+
+impl Finish {
+    /// Filter `f`'s finish with scale `alpha` (1 without attributes: a product with 1 is
+    /// exact, so the scores are the plain (rooted) values).
+    pub(crate) fn of(f: Filter, alpha: f64) -> Self {
+        #[allow(clippy::cast_possible_truncation, reason = "scores in f32")]
+        let alpha = alpha as f32;
+        let root = matches!(
+            f,
+            Filter::LowPass
+                | Filter::AllPass
+                | Filter::Reference
+                | Filter::HighPass { power: 1 }
+                | Filter::PolynomialVariant { .. }
+                | Filter::IdealLowPass(_)
+        );
+        Self { alpha, root }
+    }
+
+    /// One value's score.
+    pub(crate) fn value(self, v: f32) -> f32 {
+        let t = v * self.alpha;
+        if self.root {
+            t.sqrt()
+        } else {
+            t
         }
     }
 }
@@ -233,24 +272,10 @@ pub(crate) fn coordinate_factor_with(f: Filter, signals: &Signals<'_>, norm: imp
 }
 
 /// From the kernels' accumulated values to scores: scale back by alpha, then the filter's
-/// transform (sqrt for low-pass and all-pass, the power for high-pass).
+/// transform (sqrt for low-pass and all-pass, the power for high-pass); see [`Finish`].
 pub(crate) fn finish_with_attributes(f: Filter, alpha: f64, values: &mut [f32]) {
-    #[allow(clippy::cast_possible_truncation, reason = "scores in f32")]
-    let a = alpha as f32;
-    for v in values.iter_mut() {
-        *v *= a;
-        if matches!(
-            f,
-            Filter::LowPass
-                | Filter::AllPass
-                | Filter::Reference
-                | Filter::HighPass { power: 1 }
-                | Filter::PolynomialVariant { .. }
-                | Filter::IdealLowPass(_)
-        ) {
-            *v = v.sqrt();
-        }
-    }
+    let finish = Finish::of(f, alpha);
+    values.iter_mut().for_each(|v| *v = finish.value(*v));
 }
 
 /// The Laplacian polynomial behind [`Filter::Reference`]: L X = (D − W) X.

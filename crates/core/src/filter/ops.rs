@@ -409,6 +409,39 @@ pub fn squared_norms_on_gpu(graph: &GpuGraph, signals: &[(&Arc<wgpu::Buffer>, f3
     acc
 }
 
+/// Scores from a cell-order buffer of accumulated values (`finish_scores`): a new n-f32
+/// buffer in input order, which stays on the GPU for callers that keep working there.
+pub(crate) fn finish_on_gpu(graph: &GpuGraph, values: &Arc<wgpu::Buffer>, finish: super::Finish) -> Arc<wgpu::Buffer> {
+    let ctx = graph.context();
+    let n = u64::from(graph.n);
+    let out = ctx
+        .pool
+        .get(&ctx.device, "filter.final", (n * 4).max(16), STORAGE, ctx.max_binding());
+    if n == 0 {
+        return out;
+    }
+    let p = MatvecParams {
+        rows: graph.n,
+        groups_x: grid_per_item(n).0,
+        op: u32::from(finish.root),
+        weight: finish.alpha,
+        ..Default::default()
+    };
+    let mut batch = Batch::new(ctx);
+    batch.dispatch(
+        "finish_scores",
+        &p,
+        vec![
+            (4, Slice::head(values, n * 4)),
+            (6, Slice::head(&out, n * 4)),
+            (8, Slice::head(&graph.perm, n * 4)),
+        ],
+        grid_per_item(n),
+    );
+    batch.submit();
+    out
+}
+
 /// Reads an n-f32 buffer in cell order back in input order.
 pub fn to_input_order(graph: &GpuGraph, buf: &Arc<wgpu::Buffer>) -> Result<Vec<f32>> {
     let n = u64::from(graph.n);

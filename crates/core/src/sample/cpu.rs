@@ -245,3 +245,10 @@ pub fn sample_cpu(weights: &[f32], request: &SampleRequest) -> Result<Sample> {
         }
     }
 }
+
+/// Sets flag `bit` of every point listed in `indices`. Mirror of `mark_indices`.
+pub fn mark(flags: &mut [u32], indices: &[u32], bit: u32) {
+    for &i in indices {
+        flags[i as usize] |= bit;
+    }
+}

@@ -57,13 +57,50 @@ pub fn sample_gpu_with(
     request: &SampleRequest,
     options: &GpuSampleOptions,
 ) -> Result<Sample> {
+    Ok(sample_weights(ctx, None, weights, request, options)?.0)
+}
+
+/// Samples from weights already on the GPU, e.g. the scores of
+/// [`crate::filter::gpu::final_scores_on_gpu`]: `buffer` holds `host.len()` f32 equal to
+/// `host` (the caller's copy, for the reported probabilities and error messages; nothing
+/// is uploaded; `None`: `host` is uploaded). Returns the sample and its indices left on the
+/// GPU (M u32, in the order of [`Sample::indices`]), for a caller that keeps working there
+/// (the viewer draws them). The same points as [`sample_gpu`] on `host`.
+pub fn sample_gpu_resident(
+    ctx: &Arc<GpuContext>,
+    buffer: Option<&Arc<wgpu::Buffer>>,
+    host: &[f32],
+    request: &SampleRequest,
+) -> Result<(Sample, Slice)> {
+    let Some(buffer) = buffer else {
+        return sample_weights(ctx, None, host, request, &GpuSampleOptions::default());
+    };
+    if buffer.size() < host.len() as u64 * 4 {
+        return Err(invalid(
+            "weights buffer",
+            format!("{} bytes", buffer.size()),
+            format!("at least {} bytes for {} weights", host.len() * 4, host.len()),
+        ));
+    }
+    sample_weights(ctx, Some(buffer), host, request, &GpuSampleOptions::default())
+}
+
+/// The sampler: `device` holds the weights when given (else `weights` is uploaded).
+fn sample_weights(
+    ctx: &Arc<GpuContext>,
+    device: Option<&Arc<wgpu::Buffer>>,
+    weights: &[f32],
+    request: &SampleRequest,
+    options: &GpuSampleOptions,
+) -> Result<(Sample, Slice)> {
     let n = weights.len();
     request.validate(n)?;
     let kind = request.kind;
     let m = request.count;
     if n == 0 || m == 0 {
         super::check_weights(weights)?;
-        return Ok(Sample::finish(Vec::new(), Vec::new(), weights, 0.0, 0));
+        let empty = pooled(ctx, "sample.none", 16);
+        return Ok((Sample::finish(Vec::new(), Vec::new(), weights, 0.0, 0), empty));
     }
     let n64 = n as u64;
     let plan = ChunkPlan::new(ctx, n64, options.chunk_points);
@@ -78,7 +115,16 @@ pub fn sample_gpu_with(
     } else {
         Cow::Borrowed(weights)
     };
-    let wbufs = plan.upload(ctx, "sample.weights", &input);
+    let wbufs = match device {
+        // Chunks start at whole tiles: 8 KiB apart, aligned for a storage binding.
+        Some(buf) if kind != SamplerKind::Uniform => (0..plan.count())
+            .map(|c| {
+                let (start, len) = plan.range(c);
+                Slice::range(buf, start * 4, len * 4)
+            })
+            .collect(),
+        _ => plan.upload(ctx, "sample.weights", &input),
+    };
     let stats = pooled(ctx, "sample.stats", 16);
     let none = WeightStats {
         first_bad: u32::MAX,
@@ -153,7 +199,13 @@ pub fn sample_gpu_with(
             }
             let sorted = draw_and_sort(ctx, &plan, &cdf, params, kind, request.seed)?;
             let (idx, mult) = runs(&sorted);
-            return Ok(Sample::finish(idx, mult, &w_host, total64, m));
+            // The distinct indices are counted here; the GPU copy is uploaded (M u32).
+            let on_gpu = pooled(ctx, "sample.indices", (idx.len() as u64 * 4).max(4));
+            if !idx.is_empty() {
+                ctx.queue.write_buffer(&on_gpu.buffer, 0, bytemuck::cast_slice(&idx));
+            }
+            let on_gpu = Slice::head(&on_gpu.buffer, (idx.len() as u64 * 4).max(4));
+            return Ok((Sample::finish(idx, mult, &w_host, total64, m), on_gpu));
         }
         SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform => {
             // A uniform floor gives every point a positive weight.
@@ -170,7 +222,8 @@ pub fn sample_gpu_with(
         }
     };
     drop(in_flight);
-    Ok(Sample::finish(idx, vec![1; m], &w_host, total64, m))
+    let (idx, on_gpu) = idx;
+    Ok((Sample::finish(idx, vec![1; m], &w_host, total64, m), on_gpu))
 }
 
 /// iid and systematic: every draw's level-0 tile from the upper levels, then the points
@@ -223,7 +276,8 @@ fn draw_and_sort(
     Ok(bytemuck::pod_collect_to_vec(&bytes[0]))
 }
 
-/// distinct, top and uniform: a key per point, then the M smallest in rank order.
+/// distinct, top and uniform: a key per point, then the M smallest in rank order (read
+/// back, and left on the GPU).
 fn select_keys(
     ctx: &GpuContext,
     plan: &ChunkPlan,
@@ -232,7 +286,7 @@ fn select_keys(
     kind: SamplerKind,
     seed: u64,
     full_sort: bool,
-) -> Result<Vec<u32>> {
+) -> Result<(Vec<u32>, Slice)> {
     let m = u64::from(params.draws);
     let keys = plan.buffers(ctx, "sample.keys", 4);
     let vals = if full_sort {
@@ -264,8 +318,41 @@ fn select_keys(
         record_select(ctx, &mut batch, plan, &keys, m)?
     };
     let _in_flight = batch.submit_held();
-    let bytes = read_slices(ctx, &[order])?;
-    Ok(bytemuck::pod_collect_to_vec(&bytes[0]))
+    let bytes = read_slices(ctx, std::slice::from_ref(&order))?;
+    Ok((bytemuck::pod_collect_to_vec(&bytes[0]), order))
+}
+
+/// Sets flag `bit` in `flags` (one u32 per point) for the points of the first `count`
+/// entries of `indices` (u32 point indices, e.g. a sample's [`sample_gpu_resident`]
+/// left on the GPU), without reading anything back: how a renderer marks a sample.
+/// CPU mirror: [`super::cpu::mark`].
+pub fn mark_on_gpu(ctx: &Arc<GpuContext>, flags: &Slice, indices: &Slice, count: u32, bit: u32) -> Result<()> {
+    if u64::from(count) * 4 > indices.size {
+        return Err(invalid(
+            "mark",
+            format!("{count} indices"),
+            format!("at most {} in the given buffer", indices.size / 4),
+        ));
+    }
+    if count == 0 {
+        return Ok(());
+    }
+    let g = grid_per_item(u64::from(count));
+    let params = SampleParams {
+        draws: count,
+        groups_x: g.0,
+        aux: bit,
+        ..Default::default()
+    };
+    let mut batch = Batch::new(ctx);
+    batch.dispatch(
+        "mark_indices",
+        &params,
+        vec![(5, indices.clone()), (11, flags.clone())],
+        g,
+    );
+    batch.submit();
+    Ok(())
 }
 
 pub use super::inspect::{cdf_levels_gpu, cdf_levels_gpu_chunked, time_scans, ScanTimes};

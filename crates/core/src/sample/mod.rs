@@ -32,7 +32,7 @@ use std::fmt;
 use std::str::FromStr;
 
 pub use cpu::sample_cpu;
-pub use gpu::{sample_gpu, sample_gpu_with, GpuSampleOptions};
+pub use gpu::{mark_on_gpu, sample_gpu, sample_gpu_resident, sample_gpu_with, GpuSampleOptions};
 
 /// How the M points are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -1,9 +1,17 @@
 //! A cloud's GPU buffers for the renderer: positions, scores, flags and RGB (one bind
 //! group), and three order buffers (graph sample, uniform sample, level-of-detail order),
-//! each a list of point indices drawn as a prefix. Buffers are uploaded once per load or
-//! recompute; drawing never touches the CPU copies.
+//! each a list of point indices drawn as a prefix. Positions and RGB are uploaded once per
+//! load. After a recompute on the same device the renderer binds core's own buffers (the
+//! scores and the samples' indices, [`CloudBuffers::bind_scores`], [`CloudBuffers::bind_order`])
+//! and the flags are set on the GPU; the upload setters serve the CPU path. Drawing never
+//! touches the CPU copies.
 
 use super::PointRenderer;
+use pcresample_core::gpu::buffers::Slice;
+use pcresample_core::pipeline::OnGpu;
+use pcresample_core::sample::mark_on_gpu;
+use pcresample_core::GpuContext;
+use std::sync::Arc;
 use wgpu::util::DeviceExt as _;
 
 /// Flag bit: in the graph-based sample.
@@ -25,7 +33,10 @@ pub enum OrderSlot {
 }
 
 struct Order {
-    buffer: wgpu::Buffer,
+    /// The indices (a buffer of its own, or core's, from `offset`).
+    buffer: Arc<wgpu::Buffer>,
+    /// Whether `buffer` is the renderer's own (rewritten in place by uploads).
+    own: bool,
     group: wgpu::BindGroup,
     len: u32,
 }
@@ -35,8 +46,11 @@ pub struct CloudBuffers {
     /// Points.
     pub len: u32,
     positions: wgpu::Buffer,
-    scores: wgpu::Buffer,
-    flags: wgpu::Buffer,
+    /// The renderer's own scores (CPU path).
+    own_scores: Arc<wgpu::Buffer>,
+    /// What is bound: `own_scores` or core's buffer.
+    scores: Arc<wgpu::Buffer>,
+    flags: Arc<wgpu::Buffer>,
     rgb: wgpu::Buffer,
     pub(crate) group: wgpu::BindGroup,
     orders: [Order; 3],
@@ -49,6 +63,26 @@ fn storage(device: &wgpu::Device, label: &str, bytes: &[u8]) -> wgpu::Buffer {
         label: Some(label),
         contents: if bytes.is_empty() { &zero } else { bytes },
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+fn cloud_group(
+    renderer: &PointRenderer,
+    device: &wgpu::Device,
+    [positions, scores, flags, rgb]: [&wgpu::Buffer; 4],
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry<'_>> = [positions, scores, flags, rgb]
+        .iter()
+        .zip(0..)
+        .map(|(b, binding)| wgpu::BindGroupEntry {
+            binding,
+            resource: b.as_entire_binding(),
+        })
+        .collect();
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("cloud"),
+        layout: &renderer.cloud_layout,
+        entries: &entries,
     })
 }
 
@@ -68,37 +102,19 @@ impl CloudBuffers {
         let len = u32::try_from(n).unwrap_or(u32::MAX);
         let positions = storage(device, "cloud.positions", bytemuck::cast_slice(positions));
         let zeros = vec![0u32; n];
-        let scores = storage(device, "cloud.scores", bytemuck::cast_slice(&zeros));
-        let flags = storage(device, "cloud.flags", bytemuck::cast_slice(&zeros));
+        let scores = Arc::new(storage(device, "cloud.scores", bytemuck::cast_slice(&zeros)));
+        let flags = Arc::new(storage(device, "cloud.flags", bytemuck::cast_slice(&zeros)));
         let grey = vec![0xffb0_b0b0u32; n];
         let rgb = storage(device, "cloud.rgb", bytemuck::cast_slice(rgb.unwrap_or(&grey)));
-        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("cloud"),
-            layout: &renderer.cloud_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: positions.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: scores.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: flags.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: rgb.as_entire_binding(),
-                },
-            ],
+        let group = cloud_group(renderer, device, [&positions, &scores, &flags, &rgb]);
+        let orders = ["cloud.order.graph", "cloud.order.uniform", "cloud.order.lod"].map(|label| {
+            let buffer = Arc::new(storage(device, label, &[]));
+            Self::make_order(renderer, device, buffer, true, 0, 0)
         });
-        let orders = ["cloud.order.graph", "cloud.order.uniform", "cloud.order.lod"]
-            .map(|label| Self::make_order(renderer, device, label, &[]));
         Self {
             len,
             positions,
+            own_scores: scores.clone(),
             scores,
             flags,
             rgb,
@@ -107,27 +123,117 @@ impl CloudBuffers {
         }
     }
 
-    fn make_order(renderer: &PointRenderer, device: &wgpu::Device, label: &str, indices: &[u32]) -> Order {
-        let buffer = storage(device, label, bytemuck::cast_slice(indices));
+    /// An order over `len` u32 of `buffer` from byte `offset`.
+    fn make_order(
+        renderer: &PointRenderer,
+        device: &wgpu::Device,
+        buffer: Arc<wgpu::Buffer>,
+        own: bool,
+        offset: u64,
+        len: u32,
+    ) -> Order {
+        let size = wgpu::BufferSize::new((u64::from(len) * 4).max(4));
         let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(label),
+            label: Some("cloud.order"),
             layout: &renderer.order_layout,
             entries: &[wgpu::BindGroupEntry {
                 binding: 0,
-                resource: buffer.as_entire_binding(),
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &buffer,
+                    offset,
+                    size,
+                }),
             }],
         });
         Order {
             buffer,
+            own,
             group,
-            len: u32::try_from(indices.len()).unwrap_or(u32::MAX),
+            len,
         }
     }
 
-    /// Writes every point's score (length N).
-    pub fn set_scores(&self, queue: &wgpu::Queue, scores: &[f32]) {
+    /// Binds core's score buffer (N f32 in input order, on this device) instead of
+    /// uploading the scores.
+    pub fn bind_scores(&mut self, renderer: &PointRenderer, device: &wgpu::Device, scores: Arc<wgpu::Buffer>) {
+        if scores.size() < u64::from(self.len) * 4 {
+            log::error!(
+                "a score buffer of {} bytes for {} points: not bound",
+                scores.size(),
+                self.len
+            );
+            return;
+        }
+        self.scores = scores;
+        self.group = cloud_group(
+            renderer,
+            device,
+            [&self.positions, &self.scores, &self.flags, &self.rgb],
+        );
+    }
+
+    /// Binds `len` point indices of core's `indices` (on this device) as the order `slot`
+    /// instead of uploading them.
+    pub fn bind_order(
+        &mut self,
+        renderer: &PointRenderer,
+        device: &wgpu::Device,
+        slot: OrderSlot,
+        indices: &Slice,
+        len: u32,
+    ) {
+        let len = len.min(u32::try_from(indices.size / 4).unwrap_or(u32::MAX));
+        let k = slot_index(slot);
+        self.orders[k] = Self::make_order(renderer, device, indices.buffer.clone(), false, indices.offset, len);
+    }
+
+    /// The flags (N u32), for marking samples on the GPU.
+    pub fn flags_slice(&self) -> Slice {
+        Slice::head(&self.flags, (u64::from(self.len) * 4).max(4))
+    }
+
+    /// Shows a recompute that ran on this device: binds core's scores and the sample's
+    /// `m` indices, clears the flags and marks the sample's on the GPU; the uniform sample
+    /// and the LOD order are emptied until [`Self::show_extras_from_gpu`].
+    pub fn show_from_gpu(
+        &mut self,
+        renderer: &PointRenderer,
+        ctx: &Arc<GpuContext>,
+        on_gpu: &OnGpu,
+        m: u32,
+    ) -> pcresample_core::Result<()> {
+        let (device, queue) = (&ctx.device, &ctx.queue);
+        self.bind_scores(renderer, device, on_gpu.scores.clone());
+        self.bind_order(renderer, device, OrderSlot::Graph, &on_gpu.indices, m);
+        self.set_order(renderer, device, queue, OrderSlot::Uniform, &[]);
+        self.set_order(renderer, device, queue, OrderSlot::Lod, &[]);
+        let mut enc = device.create_command_encoder(&Default::default());
+        enc.clear_buffer(&self.flags, 0, None);
+        queue.submit([enc.finish()]);
+        mark_on_gpu(ctx, &self.flags_slice(), &on_gpu.indices, m, FLAG_GRAPH)
+    }
+
+    /// Shows the extras of a recompute on this device: binds the uniform sample's and the
+    /// LOD order's indices (with their lengths) and marks the uniform sample's flags.
+    pub fn show_extras_from_gpu(
+        &mut self,
+        renderer: &PointRenderer,
+        ctx: &Arc<GpuContext>,
+        (uniform, uniform_len): (&Slice, u32),
+        (lod, lod_len): (&Slice, u32),
+    ) -> pcresample_core::Result<()> {
+        self.bind_order(renderer, &ctx.device, OrderSlot::Uniform, uniform, uniform_len);
+        self.bind_order(renderer, &ctx.device, OrderSlot::Lod, lod, lod_len);
+        mark_on_gpu(ctx, &self.flags_slice(), uniform, uniform_len, FLAG_UNIFORM)
+    }
+
+    /// Writes every point's score (length N) into the renderer's own buffer and binds it.
+    pub fn set_scores(&mut self, renderer: &PointRenderer, device: &wgpu::Device, queue: &wgpu::Queue, scores: &[f32]) {
         if scores.len() == self.len as usize && !scores.is_empty() {
-            queue.write_buffer(&self.scores, 0, bytemuck::cast_slice(scores));
+            queue.write_buffer(&self.own_scores, 0, bytemuck::cast_slice(scores));
+        }
+        if !Arc::ptr_eq(&self.scores, &self.own_scores) {
+            self.bind_scores(renderer, device, self.own_scores.clone());
         }
     }
 
@@ -145,7 +251,8 @@ impl CloudBuffers {
         }
     }
 
-    /// Replaces an order buffer (indices below N); reuses the buffer when it is big enough.
+    /// Uploads an order (indices below N) into the renderer's own buffer for `slot`,
+    /// reusing it when it is big enough.
     pub fn set_order(
         &mut self,
         renderer: &PointRenderer,
@@ -155,14 +262,18 @@ impl CloudBuffers {
         indices: &[u32],
     ) {
         let k = slot_index(slot);
+        let len = u32::try_from(indices.len()).unwrap_or(u32::MAX);
         let bytes = (indices.len() * 4) as u64;
-        if bytes > self.orders[k].buffer.size() {
-            self.orders[k] = Self::make_order(renderer, device, "cloud.order", indices);
-        } else {
+        let old = &self.orders[k];
+        if old.own && bytes <= old.buffer.size() {
             if !indices.is_empty() {
-                queue.write_buffer(&self.orders[k].buffer, 0, bytemuck::cast_slice(indices));
+                queue.write_buffer(&old.buffer, 0, bytemuck::cast_slice(indices));
             }
-            self.orders[k].len = u32::try_from(indices.len()).unwrap_or(u32::MAX);
+            let buffer = old.buffer.clone();
+            self.orders[k] = Self::make_order(renderer, device, buffer, true, 0, len);
+        } else {
+            let buffer = Arc::new(storage(device, "cloud.order", bytemuck::cast_slice(indices)));
+            self.orders[k] = Self::make_order(renderer, device, buffer, true, 0, len);
         }
     }
 
@@ -175,12 +286,12 @@ impl CloudBuffers {
         &self.orders[slot_index(slot)].group
     }
 
-    /// Bytes held on the GPU.
+    /// Bytes of the renderer's own buffers on the GPU (core's bound buffers not counted).
     pub fn gpu_bytes(&self) -> u64 {
-        [&self.positions, &self.scores, &self.flags, &self.rgb]
+        [&self.positions, &*self.own_scores, &*self.flags, &self.rgb]
             .iter()
             .map(|b| b.size())
-            .chain(self.orders.iter().map(|o| o.buffer.size()))
+            .chain(self.orders.iter().filter(|o| o.own).map(|o| o.buffer.size()))
             .sum()
     }
 }
