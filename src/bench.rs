@@ -1,5 +1,6 @@
-//! `pcresample bench`: per-stage timings (read, graph, filter, sample), GPU and CPU paths
-//! side by side, best of `--repeat`, as JSON rows.
+//! `pcresample bench`: per-stage timings (read, graph, filter, sample) and the whole job
+//! (graph, scores and sample in one call, what `resample` runs after reading), GPU and CPU
+//! paths side by side, best of `--repeat`, as JSON rows.
 
 use crate::cli::GraphArgs;
 use anyhow::{Context, Result};
@@ -23,8 +24,8 @@ pub(crate) fn bench(
     quiet: bool,
 ) -> Result<()> {
     anyhow::ensure!(
-        matches!(stage, "read" | "graph" | "filter" | "sample" | "all"),
-        "unknown stage `{stage}` (read, graph, filter, sample or all)"
+        matches!(stage, "read" | "graph" | "filter" | "sample" | "job" | "all"),
+        "unknown stage `{stage}` (read, graph, filter, sample, job or all)"
     );
     if stage == "read" {
         let input = input.context("--stage read needs an INPUT file")?;
@@ -78,6 +79,12 @@ pub(crate) fn bench(
         None
     };
     let clouds = clouds()?;
+    if stage == "job" || stage == "all" {
+        bench_job(&clouds, &config, repeat, gpu.as_ref(), run_cpu, args.json, quiet)?;
+        if stage == "job" {
+            return Ok(());
+        }
+    }
     let mut rows = Vec::new();
     for (name, cloud) in &clouds {
         if let Some(dir) = &write_points {
@@ -245,6 +252,65 @@ fn best_gpu(
         }
     }
     Ok(best)
+}
+
+/// The whole job after reading, as `resample` runs it with its defaults (the `--graph`
+/// graph, the high-pass filter, 5% by the distinct sampler, seed 1): wall time of
+/// `pipeline::resample` from the cloud to the chosen indices, and its stages, per path.
+fn bench_job(
+    clouds: &[(String, PointCloud)],
+    config: &GraphConfig,
+    repeat: usize,
+    gpu: Option<&std::sync::Arc<pcresample::GpuContext>>,
+    run_cpu: bool,
+    json_out: bool,
+    quiet: bool,
+) -> Result<()> {
+    use pcresample::pipeline::{resample, ResampleConfig};
+    use pcresample::sample::{SampleRequest, SamplerKind};
+    let mut rows = Vec::new();
+    for (name, cloud) in clouds {
+        let n = cloud.len();
+        let m = ((n as f64 * 0.05).round() as usize).clamp(1, n.max(1));
+        let job = ResampleConfig {
+            graph: *config,
+            filter: pcresample::filter::Filter::default(),
+            request: SampleRequest::new(SamplerKind::Distinct, m, 1),
+        };
+        let mut row = json!({
+            "stage": "job", "input": name, "points": n, "graph": config.kind.to_string(),
+            "filter": job.filter.to_string(), "sampler": "distinct", "count": m,
+        });
+        let mut engines = Vec::new();
+        if let Some(ctx) = gpu {
+            engines.push(("gpu", pcresample::Engine::Gpu(ctx.clone())));
+        }
+        if run_cpu {
+            engines.push(("cpu", pcresample::Engine::Cpu(rayon_threads())));
+        }
+        for (path, engine) in &engines {
+            let mut stages = None;
+            let mut best_wall = f64::INFINITY;
+            for _ in 0..repeat.max(1) {
+                let t = Instant::now();
+                let r = resample(engine, cloud, &job)?;
+                let wall = t.elapsed().as_secs_f64();
+                if wall < best_wall {
+                    best_wall = wall;
+                    stages = Some(r.seconds);
+                }
+            }
+            let s = stages.unwrap_or_default();
+            row[format!("{path}_seconds")] = json!(best_wall);
+            row[format!("{path}_stage_seconds")] = json!({ "graph": s.graph, "filter": s.filter, "sample": s.sample });
+        }
+        if let Some(ctx) = gpu {
+            row["gpu_adapter"] = json!(format!("{} ({:?})", ctx.info.name, ctx.info.backend));
+        }
+        emit(&mut rows, row, quiet || json_out);
+    }
+    print_summary("job", repeat, &rows, json_out);
+    Ok(())
 }
 
 /// Best wall time of `repeat` runs of `f` (at least one).

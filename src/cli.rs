@@ -178,7 +178,9 @@ enum Command {
         input: Option<PathBuf>,
         /// Stage to time: read (INPUT against a plain copy of its bytes), graph, filter (on
         /// the --graph graph, default knn:10), sample (scans and samplers on generated weights
-        /// of 1M and 10M points) or all.
+        /// of 1M and 10M points), job (graph, high-pass scores and 5% by the distinct sampler
+        /// in one call, what `resample` runs after reading; the viewer's default recompute)
+        /// or all.
         #[arg(long, default_value = "graph")]
         stage: String,
         /// Sizes of the generated scene, comma separated.

@@ -1,5 +1,6 @@
-//! The eframe app: state, background jobs (load, recompute) and their results uploaded to
-//! the renderer, export and screenshots. The point view and its input live in
+//! The eframe app: state, background jobs (load, recompute) and their results handed to
+//! the renderer (core's GPU buffers bound, or the CPU path's uploaded), export and
+//! screenshots. The point view and its input live in
 //! [`crate::view`], the scripted screenshot mode in [`crate::script`], the panels in
 //! [`crate::ui`].
 
@@ -103,6 +104,8 @@ pub struct ViewerApp {
     pub(crate) inbox: Arc<std::sync::Mutex<Vec<String>>>,
     pub(crate) aspect: f32,
     pub(crate) y_up: bool,
+    /// Woken by the background jobs when they finish.
+    pub(crate) ui: egui::Context,
 }
 
 impl ViewerApp {
@@ -212,6 +215,7 @@ impl ViewerApp {
             inbox: Arc::default(),
             aspect: 1.3,
             y_up: opts.y_up,
+            ui: cc.egui_ctx.clone(),
         };
         if let Some(rs) = cc.wgpu_render_state.as_ref() {
             // GPU errors (out of memory, validation) go to the panel instead of aborting.
@@ -247,7 +251,7 @@ impl ViewerApp {
             stage: "loading",
             started: Instant::now(),
         });
-        compute::spawn_load(source, id, self.tx.clone());
+        compute::spawn_load(source, id, self.tx.clone(), self.ui.clone());
     }
 
     fn start_compute(&mut self) {
@@ -268,7 +272,7 @@ impl ViewerApp {
             started: Instant::now(),
         });
         self.submitted = Some(params);
-        compute::spawn_compute(engine, cloud, attrs, params, id, self.tx.clone());
+        compute::spawn_compute(engine, cloud, attrs, params, id, self.tx.clone(), self.ui.clone());
     }
 
     fn with_gpu<R>(

@@ -352,16 +352,18 @@ pub fn extras(
     })
 }
 
-/// Spawns a load on its own thread.
-pub fn spawn_load(source: Source, job: u64, tx: Sender<Message>) {
+/// Spawns a load on its own thread; `ui` is woken when it ends.
+pub fn spawn_load(source: Source, job: u64, tx: Sender<Message>, ui: egui::Context) {
     std::thread::spawn(move || {
         let _ = tx.send(Message::Stage(job, "loading"));
         let r = load(&source);
         let _ = tx.send(Message::Loaded(job, r));
+        ui.request_repaint();
     });
 }
 
-/// Spawns a recompute on its own thread.
+/// Spawns a recompute on its own thread; `ui` is woken as soon as the result and the
+/// extras are ready (while busy the UI otherwise redraws only twice a second).
 pub fn spawn_compute(
     engine: Engine,
     cloud: std::sync::Arc<PointCloud>,
@@ -369,6 +371,7 @@ pub fn spawn_compute(
     params: Params,
     job: u64,
     tx: Sender<Message>,
+    ui: egui::Context,
 ) {
     std::thread::spawn(move || {
         let failed = || "the recompute failed unexpectedly (see the log)".to_owned();
@@ -382,12 +385,14 @@ pub fn spawn_compute(
             .ok()
             .map(|c| (c.scores.clone(), c.gpu.clone(), c.sample.indices.len()));
         let _ = tx.send(Message::Computed(job, r));
+        ui.request_repaint();
         if let Some((scores, on_gpu, m)) = next {
             let e = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                 extras(&engine, &scores, on_gpu.as_ref(), m, params.seed, job, &tx)
             }))
             .unwrap_or_else(|_| Err(failed()));
             let _ = tx.send(Message::Extras(job, e));
+            ui.request_repaint();
         }
     });
 }

@@ -1,6 +1,7 @@
 //! Score statistics for the legend and the histogram: robust display ranges (quantiles),
 //! histogram bins on a linear or log axis, the top-M score threshold and the per-point flags
-//! uploaded to the renderer. Pure CPU code, unit tested.
+//! the CPU path uploads to the renderer (on the GPU they are marked by core's
+//! `sample::mark_on_gpu`, which core tests against its CPU mirror). Pure CPU code, unit tested.
 
 use crate::render::{FLAG_BAND_SHIFT, FLAG_GRAPH, FLAG_UNIFORM};
 

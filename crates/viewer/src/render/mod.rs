@@ -1,8 +1,9 @@
-//! The point renderer: a wgpu render pipeline that draws a cloud as instanced screen-space
-//! sprites into its own colour + depth target ([`Target`]), then a composite pass (eye-dome
-//! lighting, background) into any colour attachment. The same two calls serve the egui
-//! paint callback ([`crate::callback`]: points in `prepare`, composite in `paint`) and the
-//! headless path ([`offscreen`]: composite into a texture, read back).
+//! The point renderer: a wgpu render pipeline that draws a cloud as screen-space sprites
+//! into its own colour + depth target ([`Target`]), with eye-dome lighting as a
+//! depth-tested pass in that target (covered pixels only), then a composite pass
+//! (background where no point is) into any colour attachment. The same two calls serve the
+//! egui paint callback ([`crate::callback`]: points in `prepare`, composite in `paint`) and
+//! the headless path ([`offscreen`]: composite into a texture, read back).
 
 pub mod cloud;
 pub mod offscreen;
