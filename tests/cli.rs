@@ -62,6 +62,28 @@ fn generate_then_bench_a_file() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     assert_eq!(v["results"][0]["points"], 3000);
+    // The whole job on both paths: 5% by the distinct sampler, with its stages.
+    let o = pcresample()
+        .args(["bench", "--stage", "job", "--repeat", "1", "--json"])
+        .arg(&file)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let row = &v["results"][0];
+    assert_eq!((v["stage"].as_str(), row["count"].as_u64()), (Some("job"), Some(150)));
+    for path in ["gpu", "cpu"] {
+        let wall = row[format!("{path}_seconds")].as_f64().expect("wall time");
+        let s = &row[format!("{path}_stage_seconds")];
+        let parts: f64 = ["graph", "filter", "sample"]
+            .iter()
+            .map(|k| s[k].as_f64().expect("stage"))
+            .sum();
+        assert!(
+            wall > 0.0 && parts <= wall * 1.01 + 1e-3,
+            "{path}: stages {parts} within {wall}"
+        );
+    }
 }
 
 #[test]
