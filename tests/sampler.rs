@@ -537,6 +537,83 @@ fn general_scan_matches_cpu_on_both_paths() {
     }
 }
 
+/// Tile-local scans by definition (u32, wrapping): every TILE of `data` scanned on its own,
+/// each next level over the tile totals of the one below, up to one tile.
+fn naive_hierarchy(data: &[u32], inclusive: bool) -> Vec<Vec<u32>> {
+    let mut levels = Vec::new();
+    let mut input = data.to_vec();
+    loop {
+        let mut level = Vec::with_capacity(input.len());
+        let mut totals = Vec::new();
+        for tile in input.chunks(2048) {
+            let mut acc = 0u32;
+            for &v in tile {
+                let before = acc;
+                acc = acc.wrapping_add(v);
+                level.push(if inclusive { acc } else { before });
+            }
+            totals.push(acc);
+        }
+        let single = input.len() <= 2048;
+        levels.push(level);
+        if single {
+            return levels;
+        }
+        input = totals;
+    }
+}
+
+#[test]
+fn hierarchical_scan_matches_cpu() {
+    // The general scan's hierarchical mode (what the CDF uses): u32 exactly as the tile-local
+    // scans by definition, f32 bit for bit as the CPU mirror, inclusive and exclusive, chunked
+    // or not; 4.2M elements take three levels.
+    use pcresample::gpu::scan::ScanOptions;
+    use pcresample::gpu::stages::{hierarchical_scan_f32, hierarchical_scan_u32};
+    use pcresample::sample::prefix_sum;
+    let Some(ctx) = gpu() else { return };
+    let mut r = SplitMix::new(23);
+    for (n, levels) in [(1usize, 1usize), (2_048, 1), (2_049, 2), (20_000, 2), (4_200_000, 3)] {
+        let u: Vec<u32> = (0..n).map(|_| (r.next_u64() >> 36) as u32 | 0x8000_0000).collect();
+        let f: Vec<f32> = (0..n).map(|_| r.unit() as f32).collect();
+        for inclusive in [false, true] {
+            let want_u = naive_hierarchy(&u, inclusive);
+            assert_eq!(want_u.len(), levels, "n {n}: levels");
+            assert!(
+                prefix_sum::hierarchical_scan_u32(&u, inclusive) == want_u,
+                "n {n} inclusive {inclusive}: u32 mirror"
+            );
+            let want_f = prefix_sum::hierarchical_scan_f32(&f, inclusive);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            for chunk in [None, Some(3 * 2048), Some(256 * 2048)] {
+                if n > 100_000 && chunk == Some(3 * 2048) {
+                    continue;
+                }
+                let what = format!("n {n} inclusive {inclusive} chunk {chunk:?}");
+                let opts = ScanOptions {
+                    inclusive,
+                    portable: true,
+                    chunk_elements: chunk,
+                };
+                let gu = hierarchical_scan_u32(&ctx, &u, &opts).expect("gpu u32");
+                assert_eq!(gu.len(), levels, "{what}: u32 levels");
+                for (l, (a, b)) in gu.iter().zip(&want_u).enumerate() {
+                    assert!(
+                        a == b,
+                        "{what}: u32 level {l} differs at {:?}",
+                        a.iter().zip(b).position(|(x, y)| x != y)
+                    );
+                }
+                let gf = hierarchical_scan_f32(&ctx, &f, &opts).expect("gpu f32");
+                assert_eq!(gf.len(), levels, "{what}: f32 levels");
+                for (l, (a, b)) in gf.iter().zip(&want_f).enumerate() {
+                    assert!(bits(a) == bits(b), "{what}: f32 level {l} not bit for bit");
+                }
+            }
+        }
+    }
+}
+
 #[test]
 #[ignore = "10^8 weights: about 3 GB and a minute on lavapipe; run with --release -- --ignored"]
 fn hundred_million_weights() {

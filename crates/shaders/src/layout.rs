@@ -337,14 +337,15 @@ pub struct ScanTileParams {
     pub tile_base: u32,
     /// 1: f32 elements (as bits); 0: u32.
     pub is_f32: u32,
-    /// gscan_apply*: 1 = inclusive, 0 = exclusive.
+    /// gscan_apply*, gscan_local: 1 = inclusive, 0 = exclusive.
     pub inclusive: u32,
     /// gscan_apply*: 1 = in place (read the output binding).
     pub in_place: u32,
-    /// Padding.
-    pub _pad1: u32,
-    /// Padding.
-    pub _pad2: u32,
+    /// gscan_local, f32: 1 = count bad elements (NaN, infinite, negative) into the
+    /// `WeightStats` binding and scan them as 0.
+    pub validate: u32,
+    /// gscan_local: global index of the chunk's element 0 (for `first_bad`).
+    pub base: u32,
 }
 
 /// Bytes of the header (`unfinished` counter and padding) of `SearchState` / `WeightState`.

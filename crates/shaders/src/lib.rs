@@ -124,11 +124,12 @@ pub const RADIX_SELECT: ShaderSpec = ShaderSpec {
     entry_points: &["select_histogram", "select_pick", "select_count", "select_scatter"],
 };
 
-/// The general scan (u32 or f32, inclusive or exclusive), portable kernels.
+/// The general scan (u32 or f32, inclusive or exclusive), portable kernels, with its
+/// single-pass hierarchical mode (`gscan_local`, the sampler's CDF).
 pub const SCAN: ShaderSpec = ShaderSpec {
     name: "scan",
     source: wgsl!("common", "scan_common", "scan"),
-    entry_points: &["gscan_totals", "gscan_apply"],
+    entry_points: &["gscan_totals", "gscan_apply", "gscan_local"],
 };
 
 /// The general scan's subgroup fast path: built only on devices with subgroups.

@@ -193,7 +193,7 @@ fn layouts_match_wgsl() {
     check_layout!(
         "scan",
         ScanTileParams,
-        [n, groups_x, tile_base, is_f32, inclusive, in_place, _pad1, _pad2]
+        [n, groups_x, tile_base, is_f32, inclusive, in_place, validate, base]
     );
     check_layout!("bbox", ReduceParams, [n, groups_x, _pad0, _pad1]);
     check_layout!("radix_sort", SortParams, [n, groups_x, shift, tiles]);

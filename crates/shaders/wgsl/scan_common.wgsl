@@ -3,10 +3,12 @@
 // tiles, u32 or f32 (as bits) picked by a uniform, inclusive or exclusive: gscan_totals*
 // writes each tile's total to scan_sums[tile_base + tile]; the host scans those totals
 // (exclusive, recursively, with the same kernels); gscan_apply* then scans each tile again
-// and adds its tile's offset. Invocation t owns ITEMS_PER_THREAD consecutive elements and
-// adds them sequentially; the partial sums of the invocations are combined with two
-// barriers in all (no tree of barriers: lavapipe pays for each). No workgroup waits on
-// another (WebGPU promises no forward progress between them).
+// and adds its tile's offset. The hierarchical mode is one pass, gscan_local (portable
+// only): each tile scanned on its own, its total to scan_sums (the next level's input),
+// optionally validating f32 input into scan_stats. Invocation t owns ITEMS_PER_THREAD
+// consecutive elements and adds them sequentially; the partial sums of the invocations
+// are combined with two barriers in all (no tree of barriers: lavapipe pays for each). No
+// workgroup waits on another (WebGPU promises no forward progress between them).
 // Mirror: sample::prefix_sum.
 
 // Mirror: layout::ScanTileParams.
@@ -15,17 +17,26 @@ struct ScanTileParams {
     groups_x: u32,   // workgroups along x
     tile_base: u32,  // global tile of this chunk's first tile (its slot in scan_sums)
     is_f32: u32,     // 1: the elements are f32 bits; 0: u32 (wrapping)
-    inclusive: u32,  // gscan_apply*: 1 = inclusive, 0 = exclusive
+    inclusive: u32,  // gscan_apply*, gscan_local: 1 = inclusive, 0 = exclusive
     in_place: u32,   // gscan_apply*: 1 = read scan_out (scan_in is a stand-in)
-    _pad1: u32,
-    _pad2: u32,
+    validate: u32,   // gscan_local, f32: 1 = count bad elements into scan_stats, scan them as 0
+    base: u32,       // gscan_local: global index of this chunk's element 0 (for first_bad)
+}
+
+// Mirror: layout::WeightStats.
+struct WeightStats {
+    bad: atomic<u32>,        // NaN, infinite or negative elements
+    first_bad: atomic<u32>,  // smallest global index of one (0xffffffff: none)
+    positive: atomic<u32>,   // elements > 0
+    _pad: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: ScanTileParams;
 @group(0) @binding(1) var<storage, read> scan_in: array<u32>;         // n (one chunk)
-@group(0) @binding(2) var<storage, read_write> scan_out: array<u32>;  // n (gscan_apply*)
-// gscan_totals*: the tile totals (all chunks); gscan_apply*: their exclusive scan.
+@group(0) @binding(2) var<storage, read_write> scan_out: array<u32>;  // n (gscan_apply*, gscan_local)
+// gscan_totals*, gscan_local: the tile totals (all chunks); gscan_apply*: their exclusive scan.
 @group(0) @binding(3) var<storage, read_write> scan_sums: array<u32>;
+@group(0) @binding(4) var<storage, read_write> scan_stats: WeightStats;  // gscan_local, validate
 
 fn combine(a: u32, b: u32) -> u32 {
     if params.is_f32 == 1u {

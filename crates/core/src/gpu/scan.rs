@@ -3,13 +3,24 @@
 //! recursing on the tile totals (TILE = 2048 elements per workgroup, so 2^32 elements need
 //! three levels), with a subgroup fast path where the device has subgroups (forced off by
 //! [`ScanOptions::portable`]). [`exclusive_scan`] (in place, u32) serves the radix sort and
-//! the graph. CPU mirror: `sample::prefix_sum` (and `cpu::exclusive_scan` for u32).
+//! the graph.
+//!
+//! The hierarchical mode ([`record_hierarchical_scan`], what the sampler's CDF uses) stops
+//! short of a global scan: one pass of `gscan_local` scans each tile on its own and writes
+//! the tile totals, which are the next level's input, until one tile is left (at most
+//! [`MAX_LEVELS`]). One read and one write per element, and an f32 value never resolves an
+//! element against more than one tile's total. It can validate f32 input on the way.
+//! CPU mirror: `sample::prefix_sum` (and `cpu::exclusive_scan` for u32).
 
 use super::buffers::{Slice, STORAGE};
 use super::context::GpuContext;
 use super::dispatch::{grid, Batch};
+use crate::error::{Error, Result};
 use pcresample_shaders::consts::TILE;
 use pcresample_shaders::layout::ScanTileParams;
+
+/// Most levels of the hierarchical mode (2048^4 elements).
+pub(crate) const MAX_LEVELS: usize = 4;
 
 /// Records an exclusive scan of the first `n` u32 of `data`, in place (the radix sort's
 /// digit counts, the graph's CSR offsets): the general scan, subgroup path where offered.
@@ -148,4 +159,104 @@ fn record_scan_level(
         let bind = vec![(1, read), (2, out.clone()), (3, offsets.clone())];
         batch.dispatch(apply, &p, bind, g);
     }
+}
+
+/// The levels of a hierarchical scan. Level 0 is the caller's output chunks.
+pub(crate) struct ScanLevels {
+    /// Levels 1 and up, one buffer each: level l + 1 is the tile-local scan of level l's
+    /// tile totals.
+    pub(crate) upper: Vec<Slice>,
+    /// Elements of every level (level 0: all chunks).
+    pub(crate) lens: Vec<u64>,
+}
+
+/// Records the general scan's hierarchical mode (`gscan_local`, scan.wgsl): every tile of
+/// the chunked input scanned on its own into `output` (inclusive or exclusive per
+/// `options`), then the same over the tile totals, level by level (pooled under `label`),
+/// until one tile is left. The kernel is portable only ([`ScanOptions::portable`] changes
+/// nothing), so f32 results equal the CPU mirror bit for bit. With `validate_stats`
+/// (f32 only) level 0 counts NaN, infinite and negative elements into that
+/// [`WeightStats`](pcresample_shaders::layout::WeightStats) binding, which the caller
+/// initialises, and scans them as 0. Out of place only.
+pub(crate) fn record_hierarchical_scan(
+    ctx: &GpuContext,
+    batch: &mut Batch<'_>,
+    bufs: ScanBuffers<'_>,
+    element: ScanElement,
+    options: ScanOptions,
+    validate_stats: Option<&Slice>,
+    label: &str,
+) -> Result<ScanLevels> {
+    let ScanBuffers {
+        input,
+        output,
+        chunk,
+        n,
+        in_place,
+    } = bufs;
+    assert!(!in_place, "the hierarchical scan runs out of place");
+    assert!(
+        validate_stats.is_none() || element == ScanElement::F32,
+        "only f32 input is validated"
+    );
+    let tile = u64::from(TILE);
+    let mut lens = vec![n];
+    while *lens.last().expect("level 0") > tile {
+        let below = *lens.last().expect("level 0");
+        lens.push(below.div_ceil(tile));
+    }
+    if lens.len() > MAX_LEVELS {
+        return Err(Error::TooLarge(format!("{n} elements: at most 2048^{MAX_LEVELS}")));
+    }
+    let mut upper = Vec::new();
+    if n == 0 {
+        return Ok(ScanLevels { upper, lens });
+    }
+    let pooled = |label: String, len: u64| {
+        Slice::head(
+            &ctx.pool.get(&ctx.device, &label, len * 4, STORAGE, ctx.max_binding()),
+            len * 4,
+        )
+    };
+    // gscan_local binds the stats at every level; only a validating one touches them.
+    let stats = validate_stats
+        .cloned()
+        .unwrap_or_else(|| pooled(format!("{label}.stats_unused"), 4)); // 16 bytes: one WeightStats
+    let params = |len: u64, tile_base: u64, base: Option<u64>| {
+        let g = grid(len, tile);
+        let p = ScanTileParams {
+            n: u32::try_from(len).expect("a chunk fits one binding"),
+            groups_x: g.0,
+            tile_base: u32::try_from(tile_base).expect("tiles fit u32"),
+            is_f32: u32::from(element == ScanElement::F32),
+            inclusive: u32::from(options.inclusive),
+            validate: u32::from(base.is_some()),
+            base: u32::try_from(base.unwrap_or(0)).expect("validated input has u32 indices"),
+            ..Default::default()
+        };
+        (p, g)
+    };
+    let mut sums = pooled(format!("{label}.sums0"), n.div_ceil(tile));
+    for (c, (inp, out)) in input.iter().zip(output).enumerate() {
+        let start = c as u64 * chunk;
+        let base = validate_stats.map(|_| start);
+        let (p, g) = params(chunk.min(n - start), start / tile, base);
+        let bind = vec![
+            (1, inp.clone()),
+            (2, out.clone()),
+            (3, sums.clone()),
+            (4, stats.clone()),
+        ];
+        batch.dispatch("gscan_local", &p, bind, g);
+    }
+    for (level, &len) in lens.iter().enumerate().skip(1) {
+        let out = pooled(format!("{label}.level{level}"), len);
+        let next = pooled(format!("{label}.sums{level}"), len.div_ceil(tile));
+        let (p, g) = params(len, 0, None);
+        let bind = vec![(1, sums), (2, out.clone()), (3, next.clone()), (4, stats.clone())];
+        batch.dispatch("gscan_local", &p, bind, g);
+        upper.push(out);
+        sums = next;
+    }
+    Ok(ScanLevels { upper, lens })
 }

@@ -5,7 +5,7 @@ use super::buffers::{Slice, STORAGE};
 use super::context::GpuContext;
 use super::dispatch::Batch;
 use super::readback::read_slices;
-use super::scan::{exclusive_scan, record_scan, ScanBuffers, ScanElement, ScanOptions};
+use super::scan::{exclusive_scan, record_hierarchical_scan, record_scan, ScanBuffers, ScanElement, ScanOptions};
 use super::sort::radix_sort;
 use crate::error::Result;
 
@@ -82,4 +82,59 @@ fn scan_bits(ctx: &GpuContext, data: &[u32], element: ScanElement, options: &Sca
         .iter()
         .flat_map(|b| bytemuck::pod_collect_to_vec::<u8, u32>(b))
         .collect())
+}
+
+/// The general scan's hierarchical mode of u32 (wrapping) on the GPU, level 0 chunked
+/// past one binding: every level read back. Mirror: `sample::prefix_sum::hierarchical_scan_u32`.
+pub fn hierarchical_scan_u32(ctx: &GpuContext, data: &[u32], options: &ScanOptions) -> Result<Vec<Vec<u32>>> {
+    hierarchical_bits(ctx, data, ScanElement::U32, options)
+}
+
+/// The general scan's hierarchical mode of f32 on the GPU, level 0 chunked past one
+/// binding: every level read back. Mirror: `sample::prefix_sum::hierarchical_scan_f32` (bit
+/// for bit).
+pub fn hierarchical_scan_f32(ctx: &GpuContext, data: &[f32], options: &ScanOptions) -> Result<Vec<Vec<f32>>> {
+    let bits: &[u32] = bytemuck::cast_slice(data);
+    let levels = hierarchical_bits(ctx, bits, ScanElement::F32, options)?;
+    Ok(levels.into_iter().map(bytemuck::cast_vec).collect())
+}
+
+fn hierarchical_bits(
+    ctx: &GpuContext,
+    data: &[u32],
+    element: ScanElement,
+    options: &ScanOptions,
+) -> Result<Vec<Vec<u32>>> {
+    if data.is_empty() {
+        return Ok(vec![Vec::new()]);
+    }
+    let plan = crate::sample::chunks::ChunkPlan::new(ctx, data.len() as u64, options.chunk_elements);
+    let input = plan.upload(ctx, "stages.hscan.in", bytemuck::cast_slice(data));
+    let output = plan.buffers(ctx, "stages.hscan.out", 4);
+    let mut batch = Batch::new(ctx);
+    let bufs = ScanBuffers {
+        input: &input,
+        output: &output,
+        chunk: plan.size,
+        n: plan.n,
+        in_place: false,
+    };
+    let levels = record_hierarchical_scan(ctx, &mut batch, bufs, element, *options, None, "stages.hscan")?;
+    let _in_flight = batch.submit_held();
+    let mut slices = output.clone();
+    slices.extend(
+        levels
+            .upper
+            .iter()
+            .zip(&levels.lens[1..])
+            .map(|(l, &len)| Slice::head(&l.buffer, len * 4)),
+    );
+    let back = read_slices(ctx, &slices)?;
+    let level0 = back[..output.len()]
+        .iter()
+        .flat_map(|b| bytemuck::pod_collect_to_vec::<u8, u32>(b))
+        .collect();
+    let mut out = vec![level0];
+    out.extend(back[output.len()..].iter().map(|b| bytemuck::pod_collect_to_vec(b)));
+    Ok(out)
 }

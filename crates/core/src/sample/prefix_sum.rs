@@ -4,7 +4,9 @@
 //! totals are scanned (exclusive) by the same algorithm, recursively; an element's result
 //! is (tile offset + run offset) + its running sum inside the run. For f32 that is the
 //! portable GPU path bit for bit; the subgroup path groups the run totals differently and
-//! agrees to rounding. u32 sums wrap, as on the GPU.
+//! agrees to rounding. u32 sums wrap, as on the GPU. The hierarchical mode (`gscan_local`)
+//! scans each tile without a tile offset (an element's result is run offset + running sum)
+//! and takes the tile totals as the next level, up to one tile.
 
 use pcresample_shaders::consts::{ITEMS_PER_THREAD, TILE, WORKGROUP_SIZE};
 
@@ -20,6 +22,35 @@ pub fn scan_u32(data: &[u32], inclusive: bool) -> Vec<u32> {
 /// Inclusive or exclusive scan of f32, as the portable kernels compute it (bit for bit).
 pub fn scan_f32(data: &[f32], inclusive: bool) -> Vec<f32> {
     scan(data, inclusive, 0.0, |a, b| a + b)
+}
+
+/// The hierarchical mode of u32 (wrapping): level 0 scans each tile of `data` on its own,
+/// each next level the tile totals of the one below, up to a single tile.
+pub fn hierarchical_scan_u32(data: &[u32], inclusive: bool) -> Vec<Vec<u32>> {
+    hierarchical(data, inclusive, 0, u32::wrapping_add)
+}
+
+/// The hierarchical mode of f32, as `gscan_local` computes it (bit for bit).
+pub fn hierarchical_scan_f32(data: &[f32], inclusive: bool) -> Vec<Vec<f32>> {
+    hierarchical(data, inclusive, 0.0, |a, b| a + b)
+}
+
+fn hierarchical<T: Copy>(data: &[T], inclusive: bool, zero: T, add: fn(T, T) -> T) -> Vec<Vec<T>> {
+    let mut levels = Vec::new();
+    let mut input = data.to_vec();
+    loop {
+        let mut out = Vec::with_capacity(input.len());
+        let totals: Vec<T> = input
+            .chunks(TILE_US)
+            .map(|tile| scan_tile(tile, inclusive, None, zero, add, &mut out))
+            .collect();
+        let single = input.len() <= TILE_US;
+        levels.push(out);
+        if single {
+            return levels;
+        }
+        input = totals;
+    }
 }
 
 /// Totals of every run of one tile (mirror of `thread_total`).
@@ -49,23 +80,38 @@ fn scan<T: Copy>(data: &[T], inclusive: bool, zero: T, add: fn(T, T) -> T) -> Ve
     // gscan_apply.
     let mut out = Vec::with_capacity(data.len());
     for (tile, &tile_offset) in data.chunks(TILE_US).zip(&offsets) {
-        let totals = run_totals(tile, zero, add);
-        let mut acc = zero;
-        for (t, &total) in totals.iter().enumerate() {
-            let offset = add(tile_offset, acc);
-            acc = add(acc, total);
-            let run = tile.get(t * ITEMS..tile.len().min((t + 1) * ITEMS)).unwrap_or(&[]);
-            let mut s = zero;
-            for &v in run {
-                if inclusive {
-                    s = add(s, v);
-                    out.push(add(offset, s));
-                } else {
-                    out.push(add(offset, s));
-                    s = add(s, v);
-                }
+        scan_tile(tile, inclusive, Some(tile_offset), zero, add, &mut out);
+    }
+    out
+}
+
+/// One tile as gscan_apply (with `tile_offset`) or gscan_local (without) scans it: each
+/// element is (tile offset + run offset) + its running sum, or run offset + running sum.
+/// Returns the tile's total (gscan_local's scan_sums entry).
+fn scan_tile<T: Copy>(
+    tile: &[T],
+    inclusive: bool,
+    tile_offset: Option<T>,
+    zero: T,
+    add: fn(T, T) -> T,
+    out: &mut Vec<T>,
+) -> T {
+    let totals = run_totals(tile, zero, add);
+    let mut acc = zero;
+    for (t, &total) in totals.iter().enumerate() {
+        let offset = tile_offset.map_or(acc, |o| add(o, acc));
+        acc = add(acc, total);
+        let run = tile.get(t * ITEMS..tile.len().min((t + 1) * ITEMS)).unwrap_or(&[]);
+        let mut s = zero;
+        for &v in run {
+            if inclusive {
+                s = add(s, v);
+                out.push(add(offset, s));
+            } else {
+                out.push(add(offset, s));
+                s = add(s, v);
             }
         }
     }
-    out
+    acc
 }
