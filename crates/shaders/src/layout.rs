@@ -225,33 +225,26 @@ pub const FILTER_STATE_ROW_BYTES: u64 = 32;
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
 pub struct CdfParams {
-    /// Elements of this level.
+    /// Elements of this chunk.
     pub n: u32,
     /// Workgroups along x.
     pub groups_x: u32,
-    /// 1 at level 0: count bad and positive weights.
-    pub validate: u32,
-    /// Global index of element 0 (level 0 is chunked across buffers).
-    pub base: u32,
     /// apply_floor: w' = w * scale + offset.
     pub scale: f32,
     /// apply_floor offset.
     pub offset: f32,
-    /// Global tile of the chunk's first tile (its slot in `sums`).
-    pub tile_base: u32,
-    /// Padding.
-    pub _pad0: u32,
 }
 
-/// Mirror of `WeightStats` (cdf.wgsl).
+/// Mirror of `WeightStats` (scan_common.wgsl): what `gscan_local` counts when it validates
+/// f32 input (the CDF's weights).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
 pub struct WeightStats {
-    /// NaN, infinite or negative weights.
+    /// NaN, infinite or negative elements.
     pub bad: u32,
-    /// Smallest index of one (u32::MAX: none).
+    /// Smallest global index of one (u32::MAX: none).
     pub first_bad: u32,
-    /// Weights > 0.
+    /// Elements > 0.
     pub positive: u32,
     /// Padding.
     pub _pad: u32,

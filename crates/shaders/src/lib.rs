@@ -103,11 +103,12 @@ pub const GRAPH_PROBES: ShaderSpec = ShaderSpec {
     ],
 };
 
-/// The hierarchical CDF of a sampling distribution.
+/// The uniform floor of a sampling distribution, and the copy kernel that the CDF (the
+/// general scan's hierarchical mode, [`SCAN`]) is benchmarked against.
 pub const CDF: ShaderSpec = ShaderSpec {
     name: "cdf",
     source: wgsl!("common", "cdf"),
-    entry_points: &["cdf_tiles", "apply_floor", "copy_f32"],
+    entry_points: &["apply_floor", "copy_f32"],
 };
 
 /// Draws from the CDF and sort keys of the key-based samplers.

@@ -1,4 +1,5 @@
-// sample.wgsl: drawing from the hierarchical CDF (cdf.wgsl). A draw descends from the top
+// sample.wgsl: drawing from the hierarchical CDF (the general scan's hierarchical mode,
+// gscan_local in scan.wgsl, inclusive). A draw descends from the top
 // level (one tile) to the points: at each level a binary search finds the first element
 // of the chosen tile whose local CDF exceeds the target. iid takes a fresh uniform per
 // level (P(i) = P(tile) P(i | tile), exactly the distribution); systematic carries one

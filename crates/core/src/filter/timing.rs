@@ -67,7 +67,7 @@ pub fn time_matvec_and_copy(graph: &GpuGraph, repeat: usize) -> Result<MatvecTim
             batch.dispatch(
                 "copy_f32",
                 &p,
-                vec![(1, Slice::head(&src, elems * 4)), (5, Slice::head(&dst, elems * 4))],
+                vec![(1, Slice::head(&src, elems * 4)), (2, Slice::head(&dst, elems * 4))],
                 grid_per_item(elems),
             );
         }

@@ -3,17 +3,15 @@
 //! runs once per chunk with the chunk's global `base` index and first tile `tile_base`.
 //! Tiles never straddle chunks, so the level-0 tile totals of all chunks form one array
 //! (level 1 of the CDF, 4 bytes per 2048 points) and everything above level 0 is
-//! unchunked. [`record_cdf`] is the host side of cdf.wgsl over such chunks.
+//! unchunked. [`record_cdf`] records the CDF over such chunks (the general scan's
+//! hierarchical mode, `gscan_local` in scan.wgsl).
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::gpu::buffers::{Slice, STORAGE};
-use crate::gpu::dispatch::{grid, Batch};
+use crate::gpu::dispatch::Batch;
+use crate::gpu::scan::{record_hierarchical_scan, ScanBuffers, ScanElement, ScanLevels, ScanOptions, MAX_LEVELS};
 use crate::gpu::GpuContext;
 use pcresample_shaders::consts::TILE;
-use pcresample_shaders::layout::CdfParams;
-
-/// Most CDF levels (2048^4 points).
-pub(crate) const MAX_LEVELS: usize = 4;
 
 /// How `n` points are split into chunks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -130,8 +128,9 @@ impl GpuCdf {
     }
 }
 
-/// Records the CDF of the chunked `weights` (levels pooled under `label`); level 0
-/// validates the weights into `stats`.
+/// Records the CDF of the chunked `weights`: the general scan's hierarchical mode (f32,
+/// inclusive, portable, so the CPU mirror [`super::cpu::build_cdf`] matches it bit for
+/// bit), level 0 into chunk buffers under `label` and validating the weights into `stats`.
 pub(crate) fn record_cdf(
     ctx: &GpuContext,
     batch: &mut Batch<'_>,
@@ -140,66 +139,20 @@ pub(crate) fn record_cdf(
     stats: &Slice,
     label: &str,
 ) -> Result<GpuCdf> {
-    let cap = ctx.max_binding();
     let chunks = plan.buffers(ctx, &format!("{label}.cdf0"), 4);
-    let tiles = plan.tiles();
-    let sums_at = |level: usize, len: u64| {
-        Slice::head(
-            &ctx.pool
-                .get(&ctx.device, &format!("{label}.sums{level}"), len * 4, STORAGE, cap),
-            len * 4,
-        )
+    let bufs = ScanBuffers {
+        input: weights,
+        output: &chunks,
+        chunk: plan.size,
+        n: plan.n,
+        in_place: false,
     };
-    let mut input = sums_at(0, tiles);
-    for (c, (w, cdf)) in weights.iter().zip(&chunks).enumerate() {
-        let (start, len) = plan.range(c);
-        let g = grid(len, u64::from(TILE));
-        let params = CdfParams {
-            n: u32::try_from(len).expect("a chunk fits one binding"),
-            groups_x: g.0,
-            validate: 1,
-            base: u32::try_from(start).expect("checked by the caller"),
-            tile_base: plan.tile_base(c),
-            ..Default::default()
-        };
-        let bind = vec![(1, w.clone()), (2, cdf.clone()), (3, input.clone()), (4, stats.clone())];
-        batch.dispatch("cdf_tiles", &params, bind, g);
-    }
-    let mut upper = Vec::new();
-    let mut lens = vec![plan.n];
-    let mut len = tiles;
-    if plan.n <= u64::from(TILE) {
-        return Ok(GpuCdf { chunks, upper, lens });
-    }
-    for level in 1..MAX_LEVELS {
-        let bytes = len * 4;
-        let cdf = Slice::head(
-            &ctx.pool
-                .get(&ctx.device, &format!("{label}.cdf{level}"), bytes, STORAGE, cap),
-            bytes,
-        );
-        let next = len.div_ceil(u64::from(TILE)).max(1);
-        let sums = sums_at(level, next);
-        let g = grid(len, u64::from(TILE));
-        let params = CdfParams {
-            n: u32::try_from(len).expect("tiles fit u32"),
-            groups_x: g.0,
-            ..Default::default()
-        };
-        let bind = vec![
-            (1, input.clone()),
-            (2, cdf.clone()),
-            (3, sums.clone()),
-            (4, stats.clone()),
-        ];
-        batch.dispatch("cdf_tiles", &params, bind, g);
-        upper.push(cdf);
-        lens.push(len);
-        if len <= u64::from(TILE) {
-            return Ok(GpuCdf { chunks, upper, lens });
-        }
-        input = sums;
-        len = next;
-    }
-    Err(Error::TooLarge(format!("{} weights: at most 2048^4", plan.n)))
+    let options = ScanOptions {
+        inclusive: true,
+        portable: true,
+        chunk_elements: None,
+    };
+    let ScanLevels { upper, lens } =
+        record_hierarchical_scan(ctx, batch, bufs, ScanElement::F32, options, Some(stats), label)?;
+    Ok(GpuCdf { chunks, upper, lens })
 }

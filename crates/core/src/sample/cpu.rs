@@ -1,71 +1,30 @@
-//! CPU mirror of cdf.wgsl and sample.wgsl, operation for operation, so that for the same
-//! seed the CPU path draws what the GPU draws; also the CPU sampler itself.
+//! CPU mirror of the CDF (the general scan's hierarchical mode), cdf.wgsl and sample.wgsl,
+//! operation for operation, so that for the same seed the CPU path draws what the GPU
+//! draws; also the CPU sampler itself.
 
 #![allow(
     clippy::cast_possible_truncation,
     reason = "point indices are below 2^32: SampleRequest::validate checks n"
 )]
 
+use super::prefix_sum::hierarchical_scan_f32;
 use super::random::{neg_log, random_u32, stream_key, streams, unit_open};
 use super::{check_weights, too_few_positive, Sample, SampleRequest, SamplerKind};
 use crate::error::{invalid, Result};
-use pcresample_shaders::consts::{ITEMS_PER_THREAD, TILE, WORKGROUP_SIZE};
+use pcresample_shaders::consts::TILE;
 
 const TILE_US: usize = TILE as usize;
 
-/// Local inclusive CDF of each tile and the tile totals. Mirror of `cdf_tiles`.
-pub fn cdf_tiles(weights: &[f32]) -> (Vec<f32>, Vec<f32>) {
-    let mut cdf = vec![0f32; weights.len()];
-    let tiles = weights.len().div_ceil(TILE_US).max(1);
-    let mut sums = vec![0f32; tiles];
-    let items = ITEMS_PER_THREAD as usize;
-    for (tile, total) in sums.iter_mut().enumerate() {
-        let mut partial = [0f32; WORKGROUP_SIZE as usize];
-        let mut running = vec![[0f32; ITEMS_PER_THREAD as usize]; WORKGROUP_SIZE as usize];
-        for (t, run) in running.iter_mut().enumerate() {
-            let base = tile * TILE_US + t * items;
-            let mut r = 0f32;
-            for (j, slot) in run.iter_mut().enumerate() {
-                let w = weights.get(base + j).copied().unwrap_or(0.0);
-                let w = if (0.0..=f32::MAX).contains(&w) { w } else { 0.0 };
-                r += w;
-                *slot = r;
-            }
-            partial[t] = r;
-        }
-        let mut acc = 0f32;
-        for p in partial.iter_mut() {
-            let e = acc;
-            acc += *p;
-            *p = e;
-        }
-        *total = acc;
-        for (t, run) in running.iter().enumerate() {
-            let base = tile * TILE_US + t * items;
-            for (j, &r) in run.iter().enumerate() {
-                if base + j < weights.len() {
-                    cdf[base + j] = partial[t] + r;
-                }
-            }
-        }
-    }
-    (cdf, sums)
-}
-
-/// The hierarchical CDF: level 0 over the points, each next level over the previous one's
-/// tile totals, up to a single tile.
+/// The hierarchical CDF, as `record_cdf` builds it: the general scan's hierarchical mode
+/// (inclusive, [`hierarchical_scan_f32`], the mirror of `gscan_local`) over the weights,
+/// with NaN, infinite and negative weights as 0 (level 0's validation). Level 0 scans each
+/// tile of the weights, each next level the tile totals of the one below, up to one tile.
 pub fn build_cdf(weights: &[f32]) -> Vec<Vec<f32>> {
-    let mut levels = Vec::new();
-    let mut input = weights.to_vec();
-    loop {
-        let (cdf, sums) = cdf_tiles(&input);
-        let single = input.len() <= TILE_US;
-        levels.push(cdf);
-        if single {
-            return levels;
-        }
-        input = sums;
-    }
+    let valid: Vec<f32> = weights
+        .iter()
+        .map(|&w| if (0.0..=f32::MAX).contains(&w) { w } else { 0.0 })
+        .collect();
+    hierarchical_scan_f32(&valid, true)
 }
 
 /// The total weight, as the kernels see it (the top tile's last value).

@@ -1,9 +1,10 @@
-//! Host side of cdf.wgsl, sample.wgsl and radix_select.wgsl: the hierarchical CDF and the
-//! draws on the GPU, over per-point buffers chunked to fit the device's storage binding
-//! (see [`super::chunks`]). Reads back the weight statistics with the total (validation),
-//! then only what the caller asked for: the M draws (iid, systematic: sorted on the GPU,
-//! runs counted here) or the M selected keys' indices in rank order (distinct, top,
-//! uniform: a top-M radix select, then a sort of those M).
+//! Host side of cdf.wgsl, sample.wgsl and radix_select.wgsl: the hierarchical CDF (the
+//! general scan's hierarchical mode, [`super::chunks::record_cdf`]) and the draws on the
+//! GPU, over per-point buffers chunked to fit the device's storage binding (see
+//! [`super::chunks`]). Reads back the weight statistics with the total (validation), then
+//! only what the caller asked for: the M draws (iid, systematic: sorted on the GPU, runs
+//! counted here) or the M selected keys' indices in rank order (distinct, top, uniform: a
+//! top-M radix select, then a sort of those M).
 
 #![allow(
     clippy::cast_possible_truncation,
@@ -125,9 +126,8 @@ pub fn sample_gpu_with(
                 groups_x: grid_per_item(len).0,
                 scale,
                 offset,
-                ..Default::default()
             };
-            let bind = vec![(1, w.clone()), (5, f.clone())];
+            let bind = vec![(1, w.clone()), (2, f.clone())];
             batch.dispatch("apply_floor", &p, bind, grid_per_item(len));
         }
         cdf = record_cdf(ctx, &mut batch, &plan, &floored, &stats, "sample.floor")?;

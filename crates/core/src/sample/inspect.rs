@@ -125,7 +125,7 @@ pub fn time_scans(ctx: &Arc<GpuContext>, n: usize, repeat: usize) -> Result<Scan
                 groups_x: grid_per_item(len).0,
                 ..Default::default()
             };
-            batch.dispatch("copy_f32", &p, vec![(1, w.clone()), (5, o.clone())], grid_per_item(len));
+            batch.dispatch("copy_f32", &p, vec![(1, w.clone()), (2, o.clone())], grid_per_item(len));
         }
         Ok(())
     })?;
