@@ -103,11 +103,12 @@ pub const GRAPH_PROBES: ShaderSpec = ShaderSpec {
     ],
 };
 
-/// The hierarchical CDF of a sampling distribution.
+/// The uniform floor of a sampling distribution, and the copy kernel that the CDF (the
+/// general scan's hierarchical mode, [`SCAN`]) is benchmarked against.
 pub const CDF: ShaderSpec = ShaderSpec {
     name: "cdf",
     source: wgsl!("common", "cdf"),
-    entry_points: &["cdf_tiles", "apply_floor", "copy_f32"],
+    entry_points: &["apply_floor", "copy_f32"],
 };
 
 /// Draws from the CDF, sort keys of the key-based samplers, and sample flags.
@@ -124,11 +125,12 @@ pub const RADIX_SELECT: ShaderSpec = ShaderSpec {
     entry_points: &["select_histogram", "select_pick", "select_count", "select_scatter"],
 };
 
-/// The general scan (u32 or f32, inclusive or exclusive), portable kernels.
+/// The general scan (u32 or f32, inclusive or exclusive), portable kernels, with its
+/// single-pass hierarchical mode (`gscan_local`, the sampler's CDF).
 pub const SCAN: ShaderSpec = ShaderSpec {
     name: "scan",
     source: wgsl!("common", "scan_common", "scan"),
-    entry_points: &["gscan_totals", "gscan_apply"],
+    entry_points: &["gscan_totals", "gscan_apply", "gscan_local"],
 };
 
 /// The general scan's subgroup fast path: built only on devices with subgroups.

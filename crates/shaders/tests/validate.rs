@@ -173,12 +173,8 @@ fn layouts_match_wgsl() {
         FilterParams,
         [row0, rows, groups_x, budget, mode, sigma, _pad0, _pad1]
     );
-    check_layout!(
-        "cdf",
-        CdfParams,
-        [n, groups_x, validate, base, scale, offset, tile_base, _pad0]
-    );
-    check_layout!("cdf", WeightStats, [bad, first_bad, positive, _pad]);
+    check_layout!("cdf", CdfParams, [n, groups_x, scale, offset]);
+    check_layout!("scan", WeightStats, [bad, first_bad, positive, _pad]);
     check_layout!(
         "sample",
         SampleParams,
@@ -193,7 +189,7 @@ fn layouts_match_wgsl() {
     check_layout!(
         "scan",
         ScanTileParams,
-        [n, groups_x, tile_base, is_f32, inclusive, in_place, _pad1, _pad2]
+        [n, groups_x, tile_base, is_f32, inclusive, in_place, validate, base]
     );
     check_layout!("bbox", ReduceParams, [n, groups_x, _pad0, _pad1]);
     check_layout!("radix_sort", SortParams, [n, groups_x, shift, tiles]);
