@@ -283,6 +283,14 @@ fn edge_cases() {
             let e = draw(&b, &SampleRequest::new(SamplerKind::Iid, 10, 1)).unwrap_err();
             assert!(e.contains("index 321"), "{path} {bad}: {e}");
         }
+        // Sums past f32's range: inside one tile, and only across tiles (level 1). (uniform
+        // draws without the weights.)
+        for huge in [vec![3e38f32; 2], vec![1e35f32; 5_000]] {
+            for &kind in &ALL[..4] {
+                let e = draw(&huge, &SampleRequest::new(kind, 1, 1)).unwrap_err();
+                assert!(e.contains("overflows f32"), "{path} {kind}: {e}");
+            }
+        }
     });
 }
 

@@ -149,6 +149,9 @@ fn sample_weights(
             format!("{} weight(s) are NaN, infinite or negative", st.bad),
         ));
     }
+    if !total.is_finite() {
+        return Err(super::overflow());
+    }
     let positive = st.positive as usize;
 
     // The uniform floor: w' = w (1 - f) / S + f / N, then the CDF again.

@@ -204,7 +204,20 @@ pub(crate) fn check_weights(weights: &[f32]) -> Result<usize> {
             format!("{bad} weight(s) are NaN, infinite or negative"),
         ));
     }
+    let total: f64 = weights.iter().map(|&w| f64::from(w)).sum();
+    if total > f64::from(f32::MAX) {
+        return Err(overflow());
+    }
     Ok(positive)
+}
+
+/// The error when the weights' sum overflows the f32 CDF (on either path).
+pub(crate) fn overflow() -> crate::Error {
+    invalid(
+        "weights",
+        "their sum",
+        "overflows f32 (above 3.4e38): scale the weights down",
+    )
 }
 
 /// The error when a distinct sample asks for more points than have positive weight.
