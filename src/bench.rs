@@ -220,7 +220,7 @@ fn bench_read(input: &std::path::Path, repeat: usize, json_out: bool, quiet: boo
     if pcresample::io::Format::of(input)? == pcresample::io::Format::Las {
         // The las crate's point iterator on the same file: the peer baseline.
         let crate_s = best_of(repeat, &mut || {
-            pcresample::io::las::read_with_las_crate(input)?;
+            pcresample::io::las::read_with_las_crate(input, &pcresample::io::Progress::default())?;
             Ok(())
         })?;
         row["las_crate_seconds"] = json!(crate_s);
@@ -271,6 +271,7 @@ fn bench_job(
     let mut rows = Vec::new();
     for (name, cloud) in clouds {
         let n = cloud.len();
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "5% of a count")]
         let m = ((n as f64 * 0.05).round() as usize).clamp(1, n.max(1));
         let job = ResampleConfig {
             graph: *config,

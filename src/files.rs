@@ -25,13 +25,29 @@ pub(crate) struct IoArgs {
     pub(crate) format: Option<String>,
 }
 
-/// Reads a file for a command: the table (attributes included) and its cloud.
-pub(crate) fn read_table(input: &Path, io: &IoArgs) -> Result<(Table, PointCloud)> {
+/// Reads a file for a command: the table (attributes included) and its cloud, with a
+/// progress bar on stderr when `show` and the read lasts over a second.
+pub(crate) fn read_table(input: &Path, io: &IoArgs, show: bool) -> Result<(Table, PointCloud)> {
     let options = ReadOptions {
         strict: io.strict,
         columns: io.columns.clone(),
+        progress: io::Progress::watched(),
     };
-    let table = io::read(input, &options)?;
+    let stage = Stage::start_percent("reading", show);
+    let reading = std::sync::atomic::AtomicBool::new(true);
+    let table = std::thread::scope(|s| {
+        let poller = s.spawn(|| {
+            while reading.load(std::sync::atomic::Ordering::Relaxed) {
+                stage.set_fraction(options.progress.fraction());
+                std::thread::park_timeout(std::time::Duration::from_millis(100));
+            }
+        });
+        let table = io::read(input, &options);
+        reading.store(false, std::sync::atomic::Ordering::Relaxed);
+        poller.thread().unpark();
+        table
+    })?;
+    stage.done();
     anyhow::ensure!(
         !table.is_empty(),
         "{}: the file holds no point{}",
@@ -177,9 +193,7 @@ pub(crate) fn denoise_file(
     let engine = crate::cli::open_engine(args.device, quiet)?;
     let show = crate::progress::enabled(quiet);
     let t = Instant::now();
-    let stage = Stage::start("reading", None, show);
-    let (mut table, cloud) = read_table(input, iox)?;
-    stage.done();
+    let (mut table, cloud) = read_table(input, iox, show)?;
     let t_read = t.elapsed().as_secs_f64();
     let format = output_format(output, iox, &table)?;
     anyhow::ensure!(
@@ -253,9 +267,7 @@ pub(crate) fn denoise_file(
 /// `info`: count, box, attributes and spacing.
 pub(crate) fn info_file(input: &Path, iox: &IoArgs, json_out: bool, quiet: bool) -> Result<()> {
     let t = Instant::now();
-    let stage = Stage::start("reading", None, crate::progress::enabled(quiet));
-    let (table, cloud) = read_table(input, iox)?;
-    stage.done();
+    let (table, cloud) = read_table(input, iox, crate::progress::enabled(quiet))?;
     let t_read = t.elapsed().as_secs_f64();
     let pts = &table.xyz;
     let mut lo = [f64::INFINITY; 3];

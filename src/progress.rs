@@ -41,6 +41,21 @@ impl Stage {
         Self { bar }
     }
 
+    /// A stage whose progress is a fraction, drawn as a percentage.
+    pub(crate) fn start_percent(what: &str, show: bool) -> Self {
+        let s = Self::start(what, Some(1000), show);
+        if let Ok(style) = ProgressStyle::with_template("{msg:>10} [{bar:40}] {percent:>3}% eta {eta}") {
+            s.bar.set_style(style.progress_chars("=> "));
+        }
+        s
+    }
+
+    /// Sets the position from a fraction done (0 to 1) of a [`Stage::start_percent`] stage.
+    pub(crate) fn set_fraction(&self, f: f32) {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "permille")]
+        self.bar.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+    }
+
     /// Sets the position (steps done).
     pub(crate) fn set(&self, done: u64) {
         self.bar.set_position(done);

@@ -123,9 +123,7 @@ pub(crate) fn resample_file(
     let engine = crate::cli::open_engine(args.device, quiet)?;
     let show = crate::progress::enabled(quiet);
     let t = Instant::now();
-    let stage = Stage::start("reading", None, show);
-    let (table, cloud) = read_table(&job.input, iox)?;
-    stage.done();
+    let (table, cloud) = read_table(&job.input, iox, show)?;
     let format = output_format(&job.output, iox, &table)?;
     let t_read = t.elapsed().as_secs_f64();
     let n = cloud.len();

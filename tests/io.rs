@@ -520,3 +520,57 @@ fn a_flipped_bit_in_laz_is_an_error() {
         }
     }
 }
+
+#[test]
+fn readers_report_their_progress() {
+    use pcresample::io::{read, Progress, ReadOptions};
+    let watched = || ReadOptions {
+        progress: Progress::watched(),
+        ..Default::default()
+    };
+    // Every format ends at 1 (zurich.laz: 657k points through the las crate, in batches).
+    for name in [
+        "bun_zipper.ply",
+        "igea.ply",
+        "bunny.pcd",
+        "room_scan1.pcd",
+        "autzen_trim.las",
+        "zurich.laz",
+    ] {
+        let options = watched();
+        assert_eq!(options.progress.fraction(), 0.0, "{name}: starts at 0");
+        read(&shared_data(name), &options).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(options.progress.fraction(), 1.0, "{name}: ends at 1");
+    }
+    // A file that ends early stops where the reader was: 65,536 of 200,000 declared vertices
+    // (ascii PLY) and 2 × 65,536 of 300,000 (ascii PCD), the last updates before the end.
+    let dir = scratch("progress");
+    let rows = |n: usize| (0..n).map(|i| format!("{i} 0 1\n")).collect::<String>();
+    let cases = [
+        (
+            "short.ply",
+            format!("ply\nformat ascii 1.0\nelement vertex 200000\nproperty float x\nproperty float y\nproperty float z\nend_header\n{}", rows(100_000)),
+            65_536.0 / 200_000.0,
+        ),
+        (
+            "short.pcd",
+            format!("VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 300000\nHEIGHT 1\nPOINTS 300000\nDATA ascii\n{}", rows(140_000)),
+            131_072.0 / 300_000.0,
+        ),
+    ];
+    for (name, text, want) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, text).expect("write");
+        let options = watched();
+        let err = read(&path, &options).expect_err(name);
+        let got = options.progress.fraction();
+        assert!((got - want).abs() < 1e-5, "{name}: {got} after `{err}`");
+    }
+    // A text file reports bytes done: a short last chunk leaves it close to the end.
+    let path = dir.join("bad.xyz");
+    std::fs::write(&path, format!("{}1 2 x\n", rows(10_000))).expect("write");
+    let options = watched();
+    read(&path, &options).expect_err("a bad number on the last line");
+    let got = options.progress.fraction();
+    assert!(got > 0.75 && got < 1.0, "text: {got}");
+}

@@ -53,6 +53,8 @@ pub(crate) struct Job {
     pub(crate) id: u64,
     pub(crate) stage: &'static str,
     pub(crate) started: Instant,
+    /// How far a file's reader has come (loads of a file only).
+    pub(crate) progress: Option<pcresample_core::io::Progress>,
 }
 
 /// Scripted-run state (screenshot mode).
@@ -246,12 +248,14 @@ impl ViewerApp {
     /// Starts loading `source` in the background.
     pub(crate) fn open(&mut self, source: Source) {
         let id = self.job_id();
+        let progress = pcresample_core::io::Progress::watched();
         self.loading = Some(Job {
             id,
             stage: "loading",
             started: Instant::now(),
+            progress: matches!(source, Source::File(_)).then(|| progress.clone()),
         });
-        compute::spawn_load(source, id, self.tx.clone(), self.ui.clone());
+        compute::spawn_load(source, progress, id, self.tx.clone(), self.ui.clone());
     }
 
     fn start_compute(&mut self) {
@@ -270,6 +274,7 @@ impl ViewerApp {
             id,
             stage: "starting",
             started: Instant::now(),
+            progress: None,
         });
         self.submitted = Some(params);
         compute::spawn_compute(engine, cloud, attrs, params, id, self.tx.clone(), self.ui.clone());

@@ -126,6 +126,11 @@ pub enum Message {
 
 /// Reads or generates a cloud.
 pub fn load(source: &Source) -> Result<LoadedCloud, String> {
+    load_with(source, &io::Progress::default())
+}
+
+/// [`load`], reporting how far the reader has come to `progress`.
+pub fn load_with(source: &Source, progress: &io::Progress) -> Result<LoadedCloud, String> {
     let t = Instant::now();
     let (name, table) = match source {
         Source::Demo(n) => (
@@ -138,7 +143,11 @@ pub fn load(source: &Source) -> Result<LoadedCloud, String> {
             },
         ),
         Source::File(path) => {
-            let table = io::read(path, &ReadOptions::default()).map_err(|e| e.to_string())?;
+            let options = ReadOptions {
+                progress: progress.clone(),
+                ..ReadOptions::default()
+            };
+            let table = io::read(path, &options).map_err(|e| e.to_string())?;
             let name = path
                 .file_name()
                 .map_or_else(|| path.display().to_string(), |f| f.to_string_lossy().into_owned());
@@ -352,11 +361,11 @@ pub fn extras(
     })
 }
 
-/// Spawns a load on its own thread; `ui` is woken when it ends.
-pub fn spawn_load(source: Source, job: u64, tx: Sender<Message>, ui: egui::Context) {
+/// Spawns a load on its own thread, reporting to `progress`; `ui` is woken when it ends.
+pub fn spawn_load(source: Source, progress: io::Progress, job: u64, tx: Sender<Message>, ui: egui::Context) {
     std::thread::spawn(move || {
         let _ = tx.send(Message::Stage(job, "loading"));
-        let r = load(&source);
+        let r = load_with(&source, &progress);
         let _ = tx.send(Message::Loaded(job, r));
         ui.request_repaint();
     });

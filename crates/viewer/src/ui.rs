@@ -219,6 +219,10 @@ fn progress_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
                     job.started.elapsed().as_secs_f32()
                 ));
             });
+            if let Some(p) = &job.progress {
+                let f = p.fraction();
+                ui.add(egui::ProgressBar::new(f).show_percentage());
+            }
         }
     }
     if let Some(c) = &app.computed {

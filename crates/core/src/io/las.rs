@@ -10,6 +10,7 @@
 //! input's header (scale, offset, version, format, CRS and other VLRs) and each chosen
 //! point's whole record.
 
+use super::progress::Progress;
 use super::{bad, las_extra, map, unwind, Column, Format, ScalarType, Table};
 
 pub use super::las_write::write_selected;
@@ -30,7 +31,7 @@ const NAMES: [&str; 8] = [
 ];
 
 /// Reads a LAS or LAZ file.
-pub fn read(path: &Path) -> Result<Table> {
+pub fn read(path: &Path, progress: &Progress) -> Result<Table> {
     let data = map(path)?;
     if data.len() < 4 || &data[..4] != b"LASF" {
         return Err(bad(path, "not a LAS/LAZ file (no `LASF` magic at offset 0)"));
@@ -45,9 +46,9 @@ pub fn read(path: &Path) -> Result<Table> {
     if format_byte & 0xc0 != 0 || Format::of(path)? == Format::Laz {
         check_chunk_table(path, &data)?;
         drop(data);
-        return read_with_las_crate(path);
+        return read_with_las_crate(path, progress);
     }
-    read_raw(path, &data)
+    read_raw(path, &data, progress)
 }
 
 /// A LAZ file's point data starts with the offset of its chunk table (or -1, and then the
@@ -106,7 +107,7 @@ pub(super) fn layout(format: u8) -> Option<(usize, Option<usize>, Option<usize>,
     })
 }
 
-pub(super) fn read_raw(path: &Path, d: &[u8]) -> Result<Table> {
+pub(super) fn read_raw(path: &Path, d: &[u8], progress: &Progress) -> Result<Table> {
     let (major, minor) = (d[24], d[25]);
     let header_size = usize::from(u16_at(d, 94));
     let offset = u32_at(d, 96) as usize;
@@ -161,6 +162,7 @@ pub(super) fn read_raw(path: &Path, d: &[u8]) -> Result<Table> {
     for r in d[offset..offset + n * record].chunks_exact(record) {
         let c = |a: usize| f64::from(i32::from_le_bytes([r[4 * a], r[4 * a + 1], r[4 * a + 2], r[4 * a + 3]]));
         xyz.push([0, 1, 2].map(|a| c(a) * scale[a] + origin[a]));
+        progress.tick(xyz.len(), n);
         intensity.extend_from_slice(&r[12..14]);
         if extended {
             ret.push(r[14] & 0x0f);
@@ -231,12 +233,12 @@ fn col(name: &str, ty: ScalarType, data: Vec<u8>) -> Column {
 /// `.las` the baseline that `pcresample bench --stage read` compares the own reader with).
 /// A panic in the decoder (corrupted LAZ data in a debug build) is an error naming the file
 /// and the points decoded before it.
-pub fn read_with_las_crate(path: &Path) -> Result<Table> {
+pub fn read_with_las_crate(path: &Path, progress: &Progress) -> Result<Table> {
     let reached = Cell::new(0);
-    unwind::guarded(path, &reached, || decode_with_las_crate(path, &reached))
+    unwind::guarded(path, &reached, || decode_with_las_crate(path, &reached, progress))
 }
 
-fn decode_with_las_crate(path: &Path, reached: &Cell<u64>) -> Result<Table> {
+fn decode_with_las_crate(path: &Path, reached: &Cell<u64>, progress: &Progress) -> Result<Table> {
     let mut reader = las::Reader::from_path(path).map_err(|e| bad(path, format!("LAS/LAZ header: {e}")))?;
     let header = reader.header().clone();
     let declared = header.number_of_points();
@@ -259,6 +261,7 @@ fn decode_with_las_crate(path: &Path, reached: &Cell<u64>) -> Result<Table> {
     let mut batch = Vec::new();
     loop {
         reached.set(xyz.len() as u64);
+        progress.at(xyz.len(), usize::try_from(declared).unwrap_or(usize::MAX));
         batch.clear();
         let got = reader
             .read_points_into(50_000, &mut batch)

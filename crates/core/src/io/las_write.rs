@@ -120,7 +120,7 @@ pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool,
 /// and bounds of the chosen points patched in, then each chosen record as stored, then the
 /// EVLRs (LAS 1.4) with their offset patched.
 fn copy_records(input: &Path, d: &[u8], output: &Path, keep: &[u32], extra: &[Column]) -> Result<()> {
-    let table = read_raw(input, d)?;
+    let table = read_raw(input, d, &super::Progress::default())?;
     let offset = u32_at(d, 96) as usize;
     let record = usize::from(u16_at(d, 105));
     let header_size = usize::from(u16_at(d, 94));

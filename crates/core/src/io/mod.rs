@@ -16,11 +16,13 @@ mod las_write;
 pub mod pcd;
 pub mod ply;
 pub mod ply_write;
+pub mod progress;
 pub mod stream;
 pub mod text;
 mod unwind;
 
 pub use column::{Column, ScalarType};
+pub use progress::Progress;
 
 use crate::error::{Error, Result};
 use crate::points::PointCloud;
@@ -82,6 +84,8 @@ pub struct ReadOptions {
     pub strict: bool,
     /// Column names of a text file without a header (e.g. `x,y,z,intensity`).
     pub columns: Option<Vec<String>>,
+    /// Where the reader reports how far it has come (for a progress bar).
+    pub progress: Progress,
 }
 
 /// The points of a file: coordinates and attributes, in file order (less skipped points).
@@ -199,13 +203,15 @@ impl Table {
 /// Reads every point of `path` with its attributes (format by extension).
 pub fn read(path: &Path, options: &ReadOptions) -> Result<Table> {
     let format = Format::of(path)?;
+    let p = &options.progress;
     let table = match format {
-        Format::Las | Format::Laz => las::read(path)?,
-        Format::Ply => ply::read(path)?,
-        Format::Pcd => pcd::read(path)?,
-        Format::Text => text::read(path, options.columns.as_deref())?,
+        Format::Las | Format::Laz => las::read(path, p)?,
+        Format::Ply => ply::read(path, p)?,
+        Format::Pcd => pcd::read(path, p)?,
+        Format::Text => text::read(path, options.columns.as_deref(), p)?,
         Format::F32 => read_f32(path)?,
     };
+    p.at(1, 1);
     table.finish(path, options.strict)
 }
 

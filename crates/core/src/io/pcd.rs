@@ -6,6 +6,7 @@
 //! x, y or z is NaN (the invalid pixels of organised RGB-D frames) are skipped by
 //! [`super::read`] with a warning that says how many.
 
+use super::progress::Progress;
 use super::{bad, Column, Format, ScalarType, Table};
 use crate::error::Result;
 use std::path::Path;
@@ -18,7 +19,7 @@ struct Field {
 }
 
 /// Reads every point of a PCD file (NaN points included; [`super::read`] drops them).
-pub fn read(path: &Path) -> Result<Table> {
+pub fn read(path: &Path, progress: &Progress) -> Result<Table> {
     let data = super::map(path)?;
     let mut at = 0usize;
     let mut fields: Vec<Field> = Vec::new();
@@ -160,6 +161,7 @@ pub fn read(path: &Path) -> Result<Table> {
             let mut rows = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
             let column: Vec<usize> = starts(&fields, |f| f.count);
             for i in 0..n {
+                progress.tick(i, n);
                 let (no, line) = rows
                     .next()
                     .ok_or_else(|| bad(path, format!("DATA ends after {i} of {n} points")))?;
@@ -210,6 +212,7 @@ pub fn read(path: &Path) -> Result<Table> {
             let offs: Vec<usize> = starts(&fields, |f| f.size * f.count);
             for rec in body[..n * stride].chunks_exact(stride.max(1)) {
                 out.push(axes.map(|k| types[k].decode(&rec[offs[k]..])));
+                progress.tick(out.len(), n);
                 for (k, f) in fields.iter().enumerate() {
                     for (e, slot) in slots[k].iter().enumerate() {
                         if let Some(c) = *slot {
@@ -244,6 +247,7 @@ pub fn read(path: &Path) -> Result<Table> {
             // Field by field: all of field 0, then all of field 1, ...
             let field_at: Vec<usize> = starts(&fields, |f| n * f.size * f.count);
             for i in 0..n {
+                progress.tick(i, n);
                 out.push(axes.map(|k| {
                     let f = &fields[k];
                     types[k].decode(&raw[field_at[k] + i * f.size * f.count..])

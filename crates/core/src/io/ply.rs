@@ -5,6 +5,7 @@
 //! keywords (the Stanford scans' stray `bye`) are skipped. Binary data is parsed straight
 //! from a memory map, one pass, property by property.
 
+use super::progress::Progress;
 use super::{bad, map, Column, Format, ScalarType, Table};
 use crate::error::Result;
 use std::path::Path;
@@ -95,7 +96,7 @@ fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
 }
 
 /// Reads the vertices of a PLY file with all their scalar properties.
-pub fn read(path: &Path) -> Result<Table> {
+pub fn read(path: &Path, progress: &Progress) -> Result<Table> {
     let data = map(path)?;
     let h = parse_header(path, &data)?;
     let find = |name: &str| {
@@ -126,7 +127,14 @@ pub fn read(path: &Path) -> Result<Table> {
         .collect();
     let mut xyz = Vec::with_capacity(room);
     if h.encoding == Encoding::Ascii {
-        read_ascii(path, &data[h.body..], &h, &axes, &slot, &mut xyz, &mut columns)?;
+        read_ascii(
+            path,
+            &data[h.body..],
+            &h,
+            (&axes, &slot),
+            (&mut xyz, &mut columns),
+            progress,
+        )?;
     } else {
         let sizes: Vec<usize> = h.props.iter().map(|(t, _)| t.size()).collect();
         let stride: usize = sizes.iter().sum();
@@ -170,6 +178,7 @@ pub fn read(path: &Path) -> Result<Table> {
                 };
             }
             xyz.push(p);
+            progress.tick(xyz.len(), n);
             for &(off, size, c) in &cols {
                 let v = &rec[off..off + size];
                 if big {
@@ -194,14 +203,14 @@ fn read_ascii(
     path: &Path,
     body: &[u8],
     h: &Header,
-    axes: &[usize; 3],
-    slot: &[Option<usize>],
-    xyz: &mut Vec<[f64; 3]>,
-    columns: &mut [Column],
+    (axes, slot): (&[usize; 3], &[Option<usize>]),
+    (xyz, columns): (&mut Vec<[f64; 3]>, &mut [Column]),
+    progress: &Progress,
 ) -> Result<()> {
     let text = String::from_utf8_lossy(body);
     let mut rows = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
     for i in 0..h.count {
+        progress.tick(i, h.count);
         let (no, line) = rows.next().ok_or_else(|| {
             bad(
                 path,

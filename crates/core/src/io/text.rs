@@ -5,6 +5,7 @@
 //! unless the caller gives names. The coordinates are the columns named x, y, z (any case);
 //! every other column becomes an f64 attribute (integers written as such stay exact).
 
+use super::progress::Progress;
 use super::{atomic_write, bad, map, Column, Format, ScalarType, Table};
 use crate::error::Result;
 use std::path::Path;
@@ -21,7 +22,7 @@ fn detect(line: &str) -> Option<char> {
 }
 
 /// Reads a text point file; `names` overrides (or supplies) the column names.
-pub fn read(path: &Path, names: Option<&[String]>) -> Result<Table> {
+pub fn read(path: &Path, names: Option<&[String]>, progress: &Progress) -> Result<Table> {
     let data = map(path)?;
     let text =
         std::str::from_utf8(&data).map_err(|e| bad(path, format!("not UTF-8 text at offset {}", e.valid_up_to())))?;
@@ -32,6 +33,10 @@ pub fn read(path: &Path, names: Option<&[String]>) -> Result<Table> {
     let mut axes = [0usize; 3];
     let mut started = false;
     for (no, raw) in text.lines().enumerate() {
+        if no.is_multiple_of(4096) {
+            // Bytes done of the file (a line's start within the text).
+            progress.at(raw.as_ptr() as usize - text.as_ptr() as usize, text.len());
+        }
         let line_no = no + 1;
         let line = raw.trim();
         if line.is_empty() {
