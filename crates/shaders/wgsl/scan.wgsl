@@ -8,6 +8,18 @@ var<workgroup> local_bad: atomic<u32>;
 var<workgroup> local_first: atomic<u32>;
 var<workgroup> local_positive: atomic<u32>;
 
+// Invocation 0: the invocations' partial sums, in order, into their exclusive scan in
+// place; returns the tile's total.
+fn scan_partials() -> u32 {
+    var acc = 0u;
+    for (var t = 0u; t < WORKGROUP_SIZE; t = t + 1u) {
+        let e = acc;
+        acc = combine(acc, scan_partial[t]);
+        scan_partial[t] = e;
+    }
+    return acc;
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn gscan_totals(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3<u32>) {
     let tile = linear_group(wid, params.groups_x);
@@ -44,12 +56,7 @@ fn gscan_apply(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id)
     scan_partial[lid] = s;
     workgroupBarrier();
     if lid == 0u {
-        var acc = 0u;
-        for (var t = 0u; t < WORKGROUP_SIZE; t = t + 1u) {
-            let e = acc;
-            acc = combine(acc, scan_partial[t]);
-            scan_partial[t] = e;
-        }
+        scan_partials();
     }
     workgroupBarrier();
     if tile * TILE >= params.n {
@@ -112,12 +119,7 @@ fn gscan_local(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id)
         atomicAdd(&local_positive, positive);
     }
     if lid == 0u {
-        var acc = 0u;
-        for (var t = 0u; t < WORKGROUP_SIZE; t = t + 1u) {
-            let e = acc;
-            acc = combine(acc, scan_partial[t]);
-            scan_partial[t] = e;
-        }
+        let acc = scan_partials();
         if tile * TILE < params.n {
             scan_sums[params.tile_base + tile] = acc;
         }

@@ -5,7 +5,7 @@ use super::buffers::{Slice, STORAGE};
 use super::context::GpuContext;
 use super::dispatch::Batch;
 use super::readback::read_slices;
-use super::scan::{exclusive_scan, record_hierarchical_scan, record_scan, ScanBuffers, ScanElement, ScanOptions};
+use super::scan::{exclusive_scan, record_hierarchical_scan, record_scan, ScanElement, ScanOptions};
 use super::sort::radix_sort;
 use crate::error::Result;
 
@@ -60,22 +60,27 @@ pub fn scan_f32(ctx: &GpuContext, data: &[f32], options: &ScanOptions) -> Result
     Ok(bytemuck::cast_vec(scan_bits(ctx, bits, ScanElement::F32, options)?))
 }
 
+/// `data` uploaded in chunks of `options.chunk_elements` (`label.in`) and output chunks
+/// of the same sizes (`label.out`).
+fn staged(
+    ctx: &GpuContext,
+    data: &[u32],
+    options: &ScanOptions,
+    label: &str,
+) -> (crate::sample::chunks::ChunkPlan, Vec<Slice>, Vec<Slice>) {
+    let plan = crate::sample::chunks::ChunkPlan::new(ctx, data.len() as u64, options.chunk_elements);
+    let input = plan.upload(ctx, &format!("{label}.in"), bytemuck::cast_slice(data));
+    let output = plan.buffers(ctx, &format!("{label}.out"), 4);
+    (plan, input, output)
+}
+
 fn scan_bits(ctx: &GpuContext, data: &[u32], element: ScanElement, options: &ScanOptions) -> Result<Vec<u32>> {
     if data.is_empty() {
         return Ok(Vec::new());
     }
-    let plan = crate::sample::chunks::ChunkPlan::new(ctx, data.len() as u64, options.chunk_elements);
-    let input = plan.upload(ctx, "stages.gscan.in", bytemuck::cast_slice(data));
-    let output = plan.buffers(ctx, "stages.gscan.out", 4);
+    let (plan, input, output) = staged(ctx, data, options, "stages.gscan");
     let mut batch = Batch::new(ctx);
-    let bufs = ScanBuffers {
-        input: &input,
-        output: &output,
-        chunk: plan.size,
-        n: plan.n,
-        in_place: false,
-    };
-    record_scan(ctx, &mut batch, bufs, element, *options);
+    record_scan(ctx, &mut batch, plan.scan_buffers(&input, &output), element, *options);
     let _in_flight = batch.submit_held();
     let back = read_slices(ctx, &output)?;
     Ok(back
@@ -108,17 +113,9 @@ fn hierarchical_bits(
     if data.is_empty() {
         return Ok(vec![Vec::new()]);
     }
-    let plan = crate::sample::chunks::ChunkPlan::new(ctx, data.len() as u64, options.chunk_elements);
-    let input = plan.upload(ctx, "stages.hscan.in", bytemuck::cast_slice(data));
-    let output = plan.buffers(ctx, "stages.hscan.out", 4);
+    let (plan, input, output) = staged(ctx, data, options, "stages.hscan");
     let mut batch = Batch::new(ctx);
-    let bufs = ScanBuffers {
-        input: &input,
-        output: &output,
-        chunk: plan.size,
-        n: plan.n,
-        in_place: false,
-    };
+    let bufs = plan.scan_buffers(&input, &output);
     let levels = record_hierarchical_scan(ctx, &mut batch, bufs, element, *options, None, "stages.hscan")?;
     let _in_flight = batch.submit_held();
     let mut slices = output.clone();

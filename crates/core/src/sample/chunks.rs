@@ -23,6 +23,17 @@ pub(crate) struct ChunkPlan {
 }
 
 impl ChunkPlan {
+    /// The general scan's view of `input` chunks of this plan scanned into `output` chunks.
+    pub(crate) fn scan_buffers<'a>(&self, input: &'a [Slice], output: &'a [Slice]) -> ScanBuffers<'a> {
+        ScanBuffers {
+            input,
+            output,
+            chunk: self.size,
+            n: self.n,
+            in_place: false,
+        }
+    }
+
     /// Chunks of at most `requested` points (rounded down to whole tiles, at least one tile),
     /// and never more than one binding of f32 holds.
     pub(crate) fn new(ctx: &GpuContext, n: u64, requested: Option<usize>) -> Self {
@@ -140,13 +151,7 @@ pub(crate) fn record_cdf(
     label: &str,
 ) -> Result<GpuCdf> {
     let chunks = plan.buffers(ctx, &format!("{label}.cdf0"), 4);
-    let bufs = ScanBuffers {
-        input: weights,
-        output: &chunks,
-        chunk: plan.size,
-        n: plan.n,
-        in_place: false,
-    };
+    let bufs = plan.scan_buffers(weights, &chunks);
     let options = ScanOptions {
         inclusive: true,
         portable: true,

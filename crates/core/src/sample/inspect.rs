@@ -7,7 +7,7 @@ use crate::error::Result;
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, Batch};
 use crate::gpu::readback::read_slices;
-use crate::gpu::scan::{record_scan, ScanBuffers, ScanElement, ScanOptions};
+use crate::gpu::scan::{record_scan, ScanElement, ScanOptions};
 use crate::gpu::GpuContext;
 use pcresample_shaders::layout::CdfParams;
 use std::sync::Arc;
@@ -99,13 +99,7 @@ pub fn time_scans(ctx: &Arc<GpuContext>, n: usize, repeat: usize) -> Result<Scan
     })?;
     let scan = |portable: bool| {
         best(repeat, ctx, &mut |batch| {
-            let bufs = ScanBuffers {
-                input: &wbufs,
-                output: &outs,
-                chunk: plan.size,
-                n: plan.n,
-                in_place: false,
-            };
+            let bufs = plan.scan_buffers(&wbufs, &outs);
             let options = ScanOptions {
                 inclusive: true,
                 portable,
