@@ -280,13 +280,15 @@ fn edge_cases() {
         for bad in [f32::NAN, -1.0, f32::INFINITY] {
             let mut b = w.clone();
             b[321] = bad;
-            let e = draw(&b, &SampleRequest::new(SamplerKind::Iid, 10, 1)).unwrap_err();
-            assert!(e.contains("index 321"), "{path} {bad}: {e}");
+            for kind in ALL {
+                let e = draw(&b, &SampleRequest::new(kind, 10, 1)).unwrap_err();
+                assert!(e.contains("index 321"), "{path} {kind} {bad}: {e}");
+            }
         }
-        // Sums past f32's range: inside one tile, and only across tiles (level 1). (uniform
-        // draws without the weights.)
+        // Sums past f32's range: inside one tile, and only across tiles (level 1); uniform
+        // draws without the weights but checks them alike.
         for huge in [vec![3e38f32; 2], vec![1e35f32; 5_000]] {
-            for &kind in &ALL[..4] {
+            for kind in ALL {
                 let e = draw(&huge, &SampleRequest::new(kind, 1, 1)).unwrap_err();
                 assert!(e.contains("overflows f32"), "{path} {kind}: {e}");
             }

@@ -112,6 +112,8 @@ fn sample_weights(
         )));
     }
     let input: Cow<'_, [f32]> = if kind == SamplerKind::Uniform {
+        // Drawn without the weights, but they are checked as on the CPU path.
+        super::check_weights(weights)?;
         Cow::Owned(vec![1.0; n])
     } else {
         Cow::Borrowed(weights)
