@@ -39,20 +39,7 @@ fn gscan_apply(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id)
     let tile = linear_group(wid, params.groups_x);
     let base = tile * TILE + lid * ITEMS_PER_THREAD;
     var run: array<u32, ITEMS_PER_THREAD>;
-    var s = 0u;
-    for (var j = 0u; j < ITEMS_PER_THREAD; j = j + 1u) {
-        var v = 0u;
-        if base + j < params.n {
-            v = apply_input(base + j);
-        }
-        if params.inclusive == 1u {
-            s = combine(s, v);
-            run[j] = s;
-        } else {
-            run[j] = s;
-            s = combine(s, v);
-        }
-    }
+    let s = apply_run(base, &run);
     scan_partial[lid] = s;
     workgroupBarrier();
     if lid == 0u {

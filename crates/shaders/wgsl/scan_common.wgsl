@@ -63,3 +63,21 @@ fn apply_input(i: u32) -> u32 {
     }
     return scan_in[i];
 }
+
+// gscan_apply*: this invocation's ITEMS_PER_THREAD elements from `base` scanned in order
+// into `run` (inclusive or exclusive per params), returning their sum. A select, not a
+// branch, picks the mode: lavapipe runs the branch ~15% slower (see gscan_local).
+fn apply_run(base: u32, run: ptr<function, array<u32, ITEMS_PER_THREAD>>) -> u32 {
+    let inclusive = params.inclusive == 1u;
+    var s = 0u;
+    for (var j = 0u; j < ITEMS_PER_THREAD; j = j + 1u) {
+        var v = 0u;
+        if base + j < params.n {
+            v = apply_input(base + j);
+        }
+        let before = s;
+        s = combine(s, v);
+        (*run)[j] = select(before, s, inclusive);
+    }
+    return s;
+}
