@@ -17,9 +17,31 @@ fi
 for comp in rustfmt clippy; do
   rustup component list --installed 2>/dev/null | grep -q "^$comp" || rustup component add "$comp"
 done
+# The real scans live beside the repository (../shared/data). Without them (a clone alone),
+# the tests that read them say SKIPPED and return, and so do the viewer runs below; CI sets
+# PCRESAMPLE_SHARED_DATA=required (.ci/run), and there a missing folder fails.
+# (PCRESAMPLE_SHARED_DATA=absent plays such a clone: every test that reads the folder
+# without returning first then fails.)
+if [ -f ../shared/data/README.md ] && [ "${PCRESAMPLE_SHARED_DATA:-}" != absent ]; then
+  shared=yes
+else
+  [ "${PCRESAMPLE_SHARED_DATA:-}" = required ] && { echo "../shared/data is absent and PCRESAMPLE_SHARED_DATA=required"; exit 1; }
+  shared=no
+  echo "SKIPPED: ../shared/data is absent: tests and viewer runs on real scans are skipped (fixtures in the repository still run)"
+fi
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp/xdg-runtime-$(id -u)}"
 mkdir -p "$XDG_RUNTIME_DIR" && chmod 700 "$XDG_RUNTIME_DIR"
 
+echo "== LAS/LAZ fixtures against laspy + lazrs (the independent reader)"
+if ! python3 -c "import laspy, lazrs" 2>/dev/null; then
+  if ! python3 -m pip --version >/dev/null 2>&1; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-pip >/dev/null
+  fi
+  # Debian's own Python refuses installs without --break-system-packages (PEP 668).
+  python3 -m pip install --quiet laspy lazrs 2>/dev/null \
+    || python3 -m pip install --quiet --break-system-packages laspy lazrs
+fi
+python3 scripts/las_fixtures.py
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
 echo "== cargo clippy"
@@ -34,15 +56,32 @@ echo "== viewer under Xvfb (demo city, then a real scan)"
 shots="$(mktemp -d)"
 cargo build -q --locked -p pcresample-viewer
 viewer=target/debug/pcresample-viewer
+echo "== cargo install (the README's install commands, into a temporary root)"
+# --debug and the workspace's target folder reuse the build above; the README's commands
+# build the release profile, otherwise the same.
+root="$(mktemp -d)"
+cargo install -q --locked --debug --path . --root "$root" --target-dir target
+cargo install -q --locked --debug --path crates/viewer --root "$root" --target-dir target
+"$root/bin/pcresample" --version
+"$root/bin/pcresample" completions bash > "$root/pcresample.bash"
+grep -q "complete -F" "$root/pcresample.bash" || { echo "no bash completions"; exit 1; }
+"$root/bin/pcresample" man > "$root/pcresample.1"
+grep -q '^\.TH pcresample' "$root/pcresample.1" || { echo "no manual page"; exit 1; }
+"$root/bin/pcresample-viewer" --help >/dev/null
+echo "installed pcresample and pcresample-viewer into a temporary root: ok"
 xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" --screenshot "$shots/demo.png" --frames 3 --points 100000
+if [ "$shared" = yes ]; then
 xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" ../shared/data/bun_zipper.ply \
   --screenshot "$shots/bunny.png" --frames 3 --view all --color score --point-size 3
+fi
 # Side by side (uniform vs graph-based at the same M) on a small demo: it must run too.
 xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" --screenshot "$shots/side.png" --frames 2 \
   --points 50000 --view side-by-side --color sampled --point-size 4
 # A coloured scan in its own colours (the rgb mode reads the file's attributes).
+if [ "$shared" = yes ]; then
 xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" ../shared/data/milk_color.pcd \
   --screenshot "$shots/milk.png" --frames 3 --view all --color rgb --point-size 3
+fi
 # A broken file: the error is shown (and printed) and the run fails, without a crash.
 printf 'ply\nformat ascii 1.0\n' > "$shots/broken.ply"
 if xvfb-run -a -s "-screen 0 1280x800x24" timeout 120 "$viewer" "$shots/broken.ply" \
@@ -52,7 +91,9 @@ fi
 grep -q "broken.ply" "$shots/broken.err" || { echo "viewer error does not name the file:"; cat "$shots/broken.err"; exit 1; }
 [ -s "$shots/broken.png" ] || { echo "viewer died on a broken file instead of showing the error"; exit 1; }
 echo "broken file: error shown, viewer kept running: ok"
-python3 - "$shots/demo.png" "$shots/bunny.png" "$shots/side.png" "$shots/milk.png" <<'PY'
+pngs=("$shots/demo.png" "$shots/side.png")
+[ "$shared" = yes ] && pngs+=("$shots/bunny.png" "$shots/milk.png")
+python3 - "${pngs[@]}" <<'PY'
 import sys, zlib, struct
 def decode(path):
     data = open(path, "rb").read()

@@ -3,6 +3,7 @@
 //! paths side by side, best of `--repeat`, as JSON rows.
 
 use crate::cli::GraphArgs;
+use crate::usage::usage_ensure;
 use anyhow::{Context, Result};
 use pcresample::generate::{generate, Scene};
 use pcresample::gpu::build_graph_gpu;
@@ -23,20 +24,22 @@ pub(crate) fn bench(
     args: &GraphArgs,
     quiet: bool,
 ) -> Result<()> {
-    anyhow::ensure!(
+    usage_ensure!(
         matches!(stage, "read" | "graph" | "filter" | "sample" | "job" | "all"),
         "unknown stage `{stage}` (read, graph, filter, sample, job or all)"
     );
     if stage == "read" {
-        let input = input.context("--stage read needs an INPUT file")?;
+        let Some(input) = input else {
+            crate::usage::usage_bail!("--stage read needs an INPUT file");
+        };
         return bench_read(&input, repeat, args.json, quiet);
     }
-    anyhow::ensure!(
+    usage_ensure!(
         args.device == pcresample::DeviceChoice::Auto,
         "bench picks its paths with --paths both|gpu|cpu, not --device"
     );
     if stage == "sample" {
-        anyhow::ensure!(
+        usage_ensure!(
             input.is_none() && args.graph.is_none(),
             "--stage sample times the scans and samplers on generated weights (1M and 10M); it takes no INPUT or --graph"
         );
@@ -71,7 +74,7 @@ pub(crate) fn bench(
         "both" => (true, true),
         "gpu" => (true, false),
         "cpu" => (false, true),
-        _ => anyhow::bail!("--paths must be both, gpu or cpu"),
+        _ => crate::usage::usage_bail!("--paths must be both, gpu or cpu"),
     };
     let gpu = if run_gpu {
         Some(pcresample::GpuContext::new_headless()?)

@@ -19,35 +19,63 @@ pub(crate) struct IoArgs {
     /// Column names of a text input without a header, e.g. x,y,z,intensity.
     #[arg(long, value_delimiter = ',')]
     pub(crate) columns: Option<Vec<String>>,
-    /// Output format: ply, las, laz (input LAS/LAZ only), xyz or csv (default: by the
-    /// output's extension).
-    #[arg(long)]
+    /// Output format: ply, las, laz (input LAS/LAZ only), xyz (or txt) or csv (default: by
+    /// the output's extension).
+    #[arg(long, value_parser = ["ply", "las", "laz", "xyz", "txt", "csv"])]
     pub(crate) format: Option<String>,
+    /// Read only the points inside the box minx,miny,minz,maxx,maxy,maxz (any format; a COPC
+    /// file decodes only the octree nodes that meet it).
+    #[arg(long, value_parser = parse_bounds, allow_hyphen_values = true)]
+    pub(crate) bounds: Option<io::Bounds>,
+    /// COPC files only: read the octree nodes down to this depth (0: the root node).
+    #[arg(long)]
+    pub(crate) max_depth: Option<u32>,
 }
 
-/// Reads a file for a command: the table (attributes included) and its cloud, with a
-/// progress bar on stderr when `show` and the read lasts over a second.
-pub(crate) fn read_table(input: &Path, io: &IoArgs, show: bool) -> Result<(Table, PointCloud)> {
-    let options = ReadOptions {
+fn parse_bounds(s: &str) -> std::result::Result<io::Bounds, String> {
+    io::Bounds::parse(s)
+}
+
+/// The read options of a command's input.
+fn read_options(io: &IoArgs) -> ReadOptions {
+    ReadOptions {
         strict: io.strict,
         columns: io.columns.clone(),
         progress: io::Progress::watched(),
-    };
+        bounds: io.bounds,
+        max_depth: io.max_depth,
+    }
+}
+
+/// Runs `read` (a reader given `options`) with a percentage bar on stderr fed from the
+/// reader's progress, shown when `show` and the read lasts over a second.
+fn with_progress<T>(options: &ReadOptions, show: bool, read: impl FnOnce() -> T + Send) -> T
+where
+    T: Send,
+{
     let stage = Stage::start_percent("reading", show);
     let reading = std::sync::atomic::AtomicBool::new(true);
-    let table = std::thread::scope(|s| {
+    let out = std::thread::scope(|s| {
         let poller = s.spawn(|| {
             while reading.load(std::sync::atomic::Ordering::Relaxed) {
                 stage.set_fraction(options.progress.fraction());
                 std::thread::park_timeout(std::time::Duration::from_millis(100));
             }
         });
-        let table = io::read(input, &options);
+        let out = read();
         reading.store(false, std::sync::atomic::Ordering::Relaxed);
         poller.thread().unpark();
-        table
-    })?;
+        out
+    });
     stage.done();
+    out
+}
+
+/// Reads a file for a command: the table (attributes included) and its cloud, with a
+/// progress bar on stderr when `show` and the read lasts over a second.
+pub(crate) fn read_table(input: &Path, io: &IoArgs, show: bool) -> Result<(Table, PointCloud)> {
+    let options = read_options(io);
+    let table = with_progress(&options, show, || io::read(input, &options))?;
     anyhow::ensure!(
         !table.is_empty(),
         "{}: the file holds no point{}",
@@ -86,8 +114,53 @@ pub(crate) fn output_format(output: &Path, io: &IoArgs, table: &Table) -> Result
             "{}: LAS/LAZ output needs a LAS/LAZ input (its header and records are kept)",
             output.display()
         );
+        // The LAS writer copies the input's records by their index in the file, and a box or
+        // depth keeps only some of them.
+        anyhow::ensure!(
+            io.bounds.is_none() && io.max_depth.is_none(),
+            "{}: LAS/LAZ output copies the input's records by index, so it needs the whole input: \
+             drop --bounds/--max-depth, or write PLY or text",
+            output.display()
+        );
     }
     Ok(f)
+}
+
+/// Read options that the input cannot honour, as usage errors before any work: `--columns`
+/// names the columns of a text file without a header and means nothing for other formats.
+pub(crate) fn check_read_args(input: &Path, io: &IoArgs) -> Result<()> {
+    if io.columns.is_some() {
+        crate::usage::usage_ensure!(
+            matches!(Format::of(input), Ok(Format::Text)),
+            "{}: --columns names the columns of a text input (.xyz, .csv, .txt); this file's format names its own",
+            input.display()
+        );
+    }
+    Ok(())
+}
+
+/// The output format's checks that need no reading, as usage errors before any work: a
+/// known format (by `--format` or the extension), and LAS/LAZ output only from LAS/LAZ input.
+pub(crate) fn check_output_format(input: &Path, output: &Path, io: &IoArgs) -> Result<()> {
+    let by_ext = output
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let f = io.format.as_deref().unwrap_or(by_ext.as_str());
+    crate::usage::usage_ensure!(
+        matches!(f, "ply" | "las" | "laz" | "xyz" | "txt" | "csv"),
+        "{}: unknown output format `{f}` (ply, las, laz, xyz or csv; by --format or the extension)",
+        output.display()
+    );
+    if matches!(f, "las" | "laz") {
+        crate::usage::usage_ensure!(
+            matches!(Format::of(input), Ok(Format::Las | Format::Laz)),
+            "{}: LAS/LAZ output needs a LAS/LAZ input (its header and records are kept)",
+            output.display()
+        );
+    }
+    Ok(())
 }
 
 /// Writes the rows `keep` with the `extra` columns in the chosen format.
@@ -114,6 +187,11 @@ pub(crate) fn check_output(input: &Path, output: &Path) -> Result<()> {
     if let (Ok(a), Ok(b)) = (input.canonicalize(), output.canonicalize()) {
         anyhow::ensure!(a != b, "{}: refusing to overwrite the input", output.display());
     }
+    check_folder(output)
+}
+
+/// The folder an output goes into must exist.
+pub(crate) fn check_folder(output: &Path) -> Result<()> {
     if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
         anyhow::ensure!(
             dir.is_dir(),
@@ -136,34 +214,17 @@ pub(crate) fn write_all_or_none<T>(
     for t in targets {
         anyhow::ensure!(!t.is_dir(), "{}: is a folder, not a file", t.display());
     }
-    let staged: Vec<PathBuf> = targets
+    // Registered staged files: removed on failure, on drop and by the signal handler.
+    let staged: Vec<io::staging::Staged> = targets
         .iter()
-        .map(|t| {
-            let name = t
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            t.with_file_name(format!(".{name}.staged-{}", std::process::id()))
-        })
+        .map(|t| io::staging::Staged::with_tag(t, "staged"))
         .collect();
-    let discard = |from: usize| {
-        for s in &staged[from..] {
-            let _ = std::fs::remove_file(s);
-        }
-    };
     let mut done = Vec::with_capacity(targets.len());
     for (k, (s, t)) in staged.iter().zip(targets).enumerate() {
-        match write(k, s).with_context(|| format!("writing {}", t.display())) {
-            Ok(v) => done.push(v),
-            Err(e) => {
-                discard(0);
-                return Err(e);
-            }
-        }
+        done.push(write(k, s.path()).with_context(|| format!("writing {}", t.display()))?);
     }
-    for (k, (s, t)) in staged.iter().zip(targets).enumerate() {
-        if let Err(e) = std::fs::rename(s, t) {
-            discard(k);
+    for (k, (s, t)) in staged.into_iter().zip(targets).enumerate() {
+        if let Err(e) = s.commit(t) {
             let renamed: Vec<String> = targets[..k].iter().map(|t| t.display().to_string()).collect();
             anyhow::bail!(
                 "{}: cannot rename the written file into place: {e} (already in place: {renamed:?})",
@@ -181,7 +242,8 @@ pub(crate) fn graph_config(args: &crate::cli::GraphArgs) -> GraphConfig {
     }
 }
 
-/// `denoise`: the low-pass filtered cloud, every attribute kept.
+/// `denoise`: the low-pass filtered cloud, every attribute kept (LAS/LAZ: every record with
+/// its X, Y, Z re-quantised).
 pub(crate) fn denoise_file(
     input: &Path,
     output: &Path,
@@ -196,11 +258,6 @@ pub(crate) fn denoise_file(
     let (mut table, cloud) = read_table(input, iox, show)?;
     let t_read = t.elapsed().as_secs_f64();
     let format = output_format(output, iox, &table)?;
-    anyhow::ensure!(
-        !matches!(format, "las" | "laz"),
-        "{}: denoise moves points, so it writes PLY or text, not the input's LAS records",
-        output.display()
-    );
     let config = graph_config(args);
     let (t_graph, t_filter, sigma, local) = match &engine {
         Engine::Gpu(ctx) => {
@@ -242,17 +299,26 @@ pub(crate) fn denoise_file(
     for i in &keep {
         index.data.extend_from_slice(&i.to_le_bytes());
     }
-    write_output(input, output, format, &table, &keep, &[index])?;
+    // LAS/LAZ: the input's records with X, Y, Z re-quantised (the scale and offset widened,
+    // with a warning, only if a moved point leaves their range).
+    let mut quantised = Value::Null;
+    if matches!(format, "las" | "laz") {
+        let q = io::las::write_moved(input, output, &table.xyz, format == "laz", &[index])?;
+        quantised = json!({ "scale": q.scale, "offset": q.offset, "widened": q.widened });
+    } else {
+        write_output(input, output, format, &table, &keep, &[index])?;
+    }
     stage.done();
     let t_write = t.elapsed().as_secs_f64();
     if args.json {
-        println!(
-            "{}",
-            json!({ "command": "denoise", "input": input.display().to_string(), "output": output.display().to_string(),
+        let mut v = json!({ "command": "denoise", "input": input.display().to_string(), "output": output.display().to_string(),
                     "format": format, "points": n, "skipped_non_finite": table.skipped, "graph": config.kind.to_string(),
                     "sigma_rule": config.sigma.to_string(), "sigma": sigma, "device": engine.describe(),
-                    "seconds": { "read": t_read, "graph": t_graph, "filter": t_filter, "write": t_write } })
-        );
+                    "seconds": { "read": t_read, "graph": t_graph, "filter": t_filter, "write": t_write } });
+        if !quantised.is_null() {
+            v["quantisation"] = quantised;
+        }
+        println!("{v}");
     } else if !quiet {
         println!(
             "{n} points denoised (low-pass (I + D^-1 W) / 2; graph {} (sigma {sigma}), device {}); read {t_read:.2} s, graph {t_graph:.2} s, filter {t_filter:.2} s, write {t_write:.2} s -> {}",
@@ -264,21 +330,38 @@ pub(crate) fn denoise_file(
     Ok(())
 }
 
-/// `info`: count, box, attributes and spacing.
+/// Points `info` keeps for the spacing: every point of a file this size or smaller, a
+/// regular subsample (every 2nd, 4th, ... point) of a larger one, so memory stays bounded.
+const INFO_SAMPLE: usize = 1 << 21;
+
+/// Reads a file for `info` batch by batch (`io::scan::summarize`: nothing per point kept
+/// but the spacing sample), with the progress bar of [`read_table`].
+fn summarize_input(input: &Path, io: &IoArgs, show: bool) -> Result<io::scan::Summary> {
+    let options = read_options(io);
+    let summary = with_progress(&options, show, || io::scan::summarize(input, &options, INFO_SAMPLE))?;
+    anyhow::ensure!(
+        summary.points > 0,
+        "{}: the file holds no point{}",
+        input.display(),
+        if summary.skipped > 0 {
+            format!(" with finite coordinates ({} skipped)", summary.skipped)
+        } else {
+            String::new()
+        }
+    );
+    Ok(summary)
+}
+
+/// `info`: count, box, attributes and spacing, read as a stream (bounded memory); for
+/// LAS/LAZ also the header (version, point format, scale, offset, CRS, VLRs, point fields).
 pub(crate) fn info_file(input: &Path, iox: &IoArgs, json_out: bool, quiet: bool) -> Result<()> {
     let t = Instant::now();
-    let (table, cloud) = read_table(input, iox, crate::progress::enabled(quiet))?;
+    let summary = summarize_input(input, iox, crate::progress::enabled(quiet))?;
+    let cloud = PointCloud::from_f64(&summary.sample).with_context(|| input.display().to_string())?;
     let t_read = t.elapsed().as_secs_f64();
-    let pts = &table.xyz;
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in pts {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    // Spacing: the median nearest-neighbour distance of every point (kNN k = 1, CPU path).
+    let (lo, hi) = (summary.min, summary.max);
+    // Spacing: the median nearest-neighbour distance of every point (kNN k = 1, CPU path),
+    // of the sample's points in a file over INFO_SAMPLE points.
     let g = cpu::build_graph(
         &cloud,
         &GraphConfig {
@@ -290,26 +373,46 @@ pub(crate) fn info_file(input: &Path, iox: &IoArgs, json_out: bool, quiet: bool)
     d.sort_by(f32::total_cmp);
     let median = d.get(d.len() / 2).copied().unwrap_or(0.0);
     let duplicates = d.iter().filter(|&&v| v == 0.0).count();
-    let attrs: Vec<Value> = table
+    let attrs: Vec<Value> = summary
         .columns
         .iter()
-        .map(|c| json!({ "name": c.name, "type": c.ty.ply_name() }))
+        .map(|(name, ty)| json!({ "name": name, "type": ty.ply_name() }))
         .collect();
-    let v = json!({
-        "input": input.display().to_string(), "points": pts.len(), "skipped_non_finite": table.skipped,
-        "min": lo, "max": hi, "attributes": attrs, "rgb": table.rgb().is_some(),
+    let las = match Format::of(input) {
+        Ok(Format::Las | Format::Laz) => Some(io::las::info(input)?),
+        _ => None,
+    };
+    let mut v = json!({
+        "input": input.display().to_string(), "points": summary.points, "skipped_non_finite": summary.skipped,
+        "min": lo, "max": hi, "attributes": attrs, "rgb": summary.rgb,
         "median_spacing": median, "mean_spacing": g.sigma, "points_with_a_duplicate": duplicates,
+        "spacing_points": summary.sample.len(), "spacing_every": summary.sample_every,
+        "bounds": iox.bounds.map(|b| [b.min, b.max]), "max_depth": iox.max_depth,
         "seconds_read": t_read,
     });
+    if let Some(h) = &las {
+        v["las"] = json!({
+            "version": format!("{}.{}", h.version.0, h.version.1), "point_format": h.point_format,
+            "compressed": h.compressed, "record_length": h.record_length, "points": h.points,
+            "scale": h.scale, "offset": h.offset, "crs": h.crs,
+            "vlrs": h.vlrs.iter().map(|r| json!({ "user_id": r.user_id, "record_id": r.record_id,
+                "description": r.description, "length": r.length, "extended": r.extended })).collect::<Vec<_>>(),
+            "fields": h.fields.iter().map(|(n, t)| json!({ "name": n, "type": t.ply_name() })).collect::<Vec<_>>(),
+        });
+    }
     if json_out {
         println!("{v}");
     } else {
-        let names: Vec<String> = table.columns.iter().map(|c| format!("{} ({})", c.name, c.ty)).collect();
+        let names: Vec<String> = summary
+            .columns
+            .iter()
+            .map(|(name, ty)| format!("{name} ({ty})"))
+            .collect();
         println!(
-            "{}: {} points{}; x {:.3}..{:.3}, y {:.3}..{:.3}, z {:.3}..{:.3}; attributes: {}; nearest-neighbour spacing median {:.4}, mean {:.4}; {} points have an exact duplicate; read in {:.2} s",
+            "{}: {} points{}; x {:.3}..{:.3}, y {:.3}..{:.3}, z {:.3}..{:.3}; attributes: {}; nearest-neighbour spacing median {}, mean {}; {} points have an exact duplicate; read in {:.2} s",
             input.display(),
-            pts.len(),
-            if table.skipped > 0 { format!(" ({} non-finite skipped)", table.skipped) } else { String::new() },
+            summary.points,
+            if summary.skipped > 0 { format!(" ({} non-finite skipped)", summary.skipped) } else { String::new() },
             lo[0],
             hi[0],
             lo[1],
@@ -317,13 +420,65 @@ pub(crate) fn info_file(input: &Path, iox: &IoArgs, json_out: bool, quiet: bool)
             lo[2],
             hi[2],
             if names.is_empty() { "none".to_owned() } else { names.join(", ") },
-            median,
-            g.sigma,
+            significant(f64::from(median)),
+            significant(f64::from(g.sigma)),
             duplicates,
             t_read
         );
+        if summary.sample_every > 1 {
+            println!(
+                "  (spacing and duplicates of every {}th point: {} of the {} points; memory stays bounded)",
+                summary.sample_every,
+                summary.sample.len(),
+                summary.points
+            );
+        }
+        if let Some(h) = &las {
+            let g = |v: [f64; 3]| v.map(|x| x.to_string()).join(" ");
+            let records: Vec<String> = h
+                .vlrs
+                .iter()
+                .map(|r| {
+                    let kind = if r.extended { "EVLR " } else { "" };
+                    format!(
+                        "{kind}{}/{} \"{}\" ({} B)",
+                        r.user_id, r.record_id, r.description, r.length
+                    )
+                })
+                .collect();
+            let fields: Vec<String> = h.fields.iter().map(|(n, t)| format!("{n} ({t})")).collect();
+            println!(
+                "{}LAS {}.{}, point format {} ({}-byte records, {} points declared); scale {}, offset {}; CRS: {}; records: {}; point fields: x, y, z, {}",
+                if h.compressed { "LAZ: " } else { "" },
+                h.version.0,
+                h.version.1,
+                h.point_format,
+                h.record_length,
+                h.points,
+                g(h.scale),
+                g(h.offset),
+                h.crs.as_deref().unwrap_or("none"),
+                if records.is_empty() { "none".to_owned() } else { records.join(", ") },
+                fields.join(", ")
+            );
+        }
     }
     Ok(())
+}
+
+/// `v` to 4 significant digits: plain from 0.001 to 99999, else in exponent notation
+/// (`1.234e-5`); 0 as `0`.
+fn significant(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return if v == 0.0 { "0".to_owned() } else { v.to_string() };
+    }
+    #[allow(clippy::cast_possible_truncation, reason = "a decimal exponent of a finite f64")]
+    let e = v.abs().log10().floor() as i32;
+    if (-3..5).contains(&e) {
+        format!("{v:.*}", usize::try_from(3 - e).unwrap_or(0))
+    } else {
+        format!("{v:.3e}")
+    }
 }
 
 #[cfg(test)]

@@ -18,7 +18,7 @@
 //!     .filter(Filter::HighPass { power: 2 })
 //!     .sample(&cloud, Sampler::distinct(200), 7)?;
 //! assert_eq!(kept.sample.indices.len(), 200);
-//! // The paper's weights 1/(M pi_i), and every point's score.
+//! // Design weights 1/pi_i (inclusion probabilities), and every point's score.
 //! assert!(kept.sample.weight.iter().all(|&w| w > 0.0));
 //! assert_eq!(kept.scores.len(), cloud.len());
 //! // The high-pass filter prefers the cube's edges: 19% of the points lie within 0.05 of

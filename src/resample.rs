@@ -2,10 +2,12 @@
 //! bank), write the chosen points with their attributes and the added columns, print the
 //! summary. Nested `--ratios` outputs are prefixes of one progressive sample.
 
+use crate::cli::{FilterSpec, Preset, RatioArg};
 use crate::files::{check_output, graph_config, output_format, read_table, write_output, IoArgs};
 use crate::progress::Stage;
-use anyhow::{Context, Result};
-use pcresample::filter::{reference_preset, Filter};
+use crate::usage::{usage_bail, usage_ensure};
+use anyhow::Result;
+use pcresample::filter::reference_preset;
 use pcresample::io::{self, ply_write, Column, Table};
 use pcresample::pipeline::{resample_bank, Band, Resampled};
 use pcresample::sample::{Sample, SamplerKind};
@@ -18,16 +20,81 @@ use std::time::Instant;
 pub(crate) struct Job {
     pub(crate) input: PathBuf,
     pub(crate) output: PathBuf,
-    pub(crate) filter: String,
+    pub(crate) filter: FilterSpec,
     pub(crate) ratio: Option<f64>,
-    pub(crate) ratios: Option<Vec<f64>>,
+    /// `--ratios`, as given (empty when not given).
+    pub(crate) ratios: Vec<RatioArg>,
     pub(crate) count: Option<usize>,
-    pub(crate) sampler: String,
+    /// `--sampler` when given (default distinct).
+    pub(crate) sampler: Option<SamplerKind>,
     pub(crate) uniform_floor: f32,
     pub(crate) seed: u64,
-    pub(crate) preset: Option<String>,
+    pub(crate) preset: Option<Preset>,
     pub(crate) attributes: Option<String>,
     pub(crate) c: Option<f32>,
+}
+
+impl Job {
+    /// The sampler asked for (distinct by default).
+    fn sampler_kind(&self) -> SamplerKind {
+        self.sampler.unwrap_or_default()
+    }
+
+    /// Every check of the arguments that needs no input: contradictions are usage errors
+    /// before any work. `score_only`: the `score` command.
+    fn check(&self, args: &crate::cli::GraphArgs, score_only: bool) -> Result<()> {
+        let progressive = matches!(
+            self.sampler_kind(),
+            SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform
+        );
+        for (k, r) in self.ratios.iter().enumerate() {
+            if let Some(same) = self.ratios[..k].iter().find(|q| q.value == r.value) {
+                usage_bail!(
+                    "--ratios: `{}` and `{}` are the same ratio (each ratio writes its own file)",
+                    same.text,
+                    r.text
+                );
+            }
+        }
+        usage_ensure!(
+            self.ratios.is_empty() || progressive,
+            "--ratios needs a progressive sampler (distinct, top or uniform): each output is a prefix of one sample"
+        );
+        if let FilterSpec::Bank(_) = self.filter {
+            usage_ensure!(!score_only, "score takes one filter, not a bank");
+            usage_ensure!(
+                self.sampler.is_none(),
+                "a filter bank draws each band by the distinct sampler: --sampler is not honoured with --filter bank:"
+            );
+            usage_ensure!(
+                self.ratios.is_empty(),
+                "a filter bank takes one --ratio or --count, not --ratios"
+            );
+            usage_ensure!(self.uniform_floor == 0.0, "a filter bank takes no --uniform-floor");
+            usage_ensure!(self.attributes.is_none(), "a filter bank takes no --attributes yet");
+            usage_ensure!(
+                self.c.is_none(),
+                "a filter bank takes no --c (it scores geometry alone)"
+            );
+        }
+        usage_ensure!(
+            self.c.is_none() || self.attributes.is_some(),
+            "--c weighs the coordinates against the attribute signals: give --attributes too"
+        );
+        if !score_only {
+            usage_ensure!(
+                self.uniform_floor == 0.0 || !matches!(self.sampler, Some(SamplerKind::Top | SamplerKind::Uniform)),
+                "--uniform-floor mixes the uniform distribution into pi: `top` ranks the scores and `uniform` ignores them, so neither uses it"
+            );
+        }
+        if self.preset == Some(Preset::Reference) {
+            usage_ensure!(
+                matches!(args.graph, Some(GraphKind::Radius { .. })),
+                "--preset reference needs --graph radius:T (the radius in the cloud's units)"
+            );
+        }
+        Ok(())
+    }
 }
 
 /// An attribute signal: its name, weight and channels (rgb: three).
@@ -39,14 +106,13 @@ fn attributes(spec: Option<&str>, table: &Table, input: &Path) -> Result<Vec<Sig
     let mut out = Vec::new();
     for item in spec.split(',').filter(|s| !s.is_empty()) {
         let (name, w) = item.split_once(':').unwrap_or((item, "1"));
-        let weight: f32 = w
-            .parse()
-            .ok()
-            .filter(|w: &f32| w.is_finite())
-            .with_context(|| format!("--attributes: bad weight `{w}` for `{name}` (NAME:WEIGHT)"))?;
-        let channels = table.signal(name).with_context(|| {
+        let weight: f32 =
+            w.parse().ok().filter(|w: &f32| w.is_finite()).ok_or_else(|| {
+                crate::usage::Usage(format!("--attributes: bad weight `{w}` for `{name}` (NAME:WEIGHT)"))
+            })?;
+        let channels = table.signal(name).ok_or_else(|| {
             let have: Vec<&str> = table.columns.iter().map(|c| c.name.as_str()).collect();
-            format!(
+            crate::usage::Usage(format!(
                 "--attributes: {} has no attribute `{name}` (it has: {}{})",
                 input.display(),
                 if have.is_empty() {
@@ -55,15 +121,15 @@ fn attributes(spec: Option<&str>, table: &Table, input: &Path) -> Result<Vec<Sig
                     have.join(", ")
                 },
                 if table.rgb().is_some() { ", rgb" } else { "" }
-            )
+            ))
         })?;
         out.push((name.to_owned(), weight, channels));
     }
     Ok(out)
 }
 
-/// `OUT.ply` with ratio `0.05` -> `OUT-0.05.ply`.
-pub(crate) fn ratio_path(output: &Path, ratio: f64) -> PathBuf {
+/// `OUT.ply` with ratio `0.05` -> `OUT-0.05.ply` (the ratio as given).
+pub(crate) fn ratio_path(output: &Path, ratio: &str) -> PathBuf {
     let stem = output
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -80,35 +146,8 @@ pub(crate) fn ratio_path(output: &Path, ratio: f64) -> PathBuf {
     clippy::cast_sign_loss,
     reason = "a positive count"
 )]
-fn count_of(n: usize, r: f64) -> Result<usize> {
-    anyhow::ensure!(r > 0.0 && r <= 1.0, "ratio {r} must be in (0, 1]");
-    Ok(((n as f64 * r).round() as usize).max(1))
-}
-
-/// A filter bank `bank:FILTER=SHARE,FILTER=SHARE,...` (filters may hold commas).
-fn parse_bank(spec: &str) -> Result<Vec<Band>> {
-    let mut bands = Vec::new();
-    let mut pending = String::new();
-    for token in spec.split(',') {
-        if !pending.is_empty() {
-            pending.push(',');
-        }
-        pending.push_str(token);
-        if let Some((f, share)) = pending.rsplit_once('=') {
-            let filter: Filter = f.trim().parse()?;
-            let share: f32 = share
-                .trim()
-                .parse()
-                .with_context(|| format!("bank: bad share `{share}` for `{f}`"))?;
-            bands.push(Band { filter, share });
-            pending.clear();
-        }
-    }
-    anyhow::ensure!(
-        pending.is_empty() && !bands.is_empty(),
-        "bank: expected bank:FILTER=SHARE,FILTER=SHARE,... (e.g. bank:high-pass=0.7,low-pass=0.3)"
-    );
-    Ok(bands)
+fn count_of(n: usize, r: f64) -> usize {
+    ((n as f64 * r).round() as usize).max(1)
 }
 
 /// `resample` (and `score`, which keeps every point in input order).
@@ -119,7 +158,12 @@ pub(crate) fn resample_file(
     quiet: bool,
     score_only: bool,
 ) -> Result<()> {
-    check_output(&job.input, &job.output)?;
+    job.check(args, score_only)?;
+    let files: Vec<PathBuf> = job.ratios.iter().map(|r| ratio_path(&job.output, &r.text)).collect();
+    for file in files.iter().chain([&job.output]) {
+        check_output(&job.input, file)?;
+        crate::files::check_output_format(&job.input, file, iox)?;
+    }
     let engine = crate::cli::open_engine(args.device, quiet)?;
     let show = crate::progress::enabled(quiet);
     let t = Instant::now();
@@ -127,67 +171,63 @@ pub(crate) fn resample_file(
     let format = output_format(&job.output, iox, &table)?;
     let t_read = t.elapsed().as_secs_f64();
     let n = cloud.len();
-    let ratios = job.ratios.clone().unwrap_or_default();
-    let m = match (job.count, job.ratio, ratios.iter().copied().reduce(f64::max)) {
+    let largest = job.ratios.iter().map(|r| r.value).reduce(f64::max);
+    let m = match (job.count, job.ratio, largest) {
         (Some(m), _, _) => m,
-        (None, Some(r), _) | (None, None, Some(r)) => count_of(n, r)?,
-        (None, None, None) => count_of(n, 0.05)?,
+        (None, Some(r), _) | (None, None, Some(r)) => count_of(n, r),
+        (None, None, None) => count_of(n, 0.05),
     };
-    // Every ratio's count and file are checked before any work.
-    let files: Vec<PathBuf> = ratios.iter().map(|&r| ratio_path(&job.output, r)).collect();
-    let mut counts = Vec::with_capacity(ratios.len());
-    for (&ratio, file) in ratios.iter().zip(&files) {
-        check_output(&job.input, file)?;
-        counts.push(count_of(n, ratio)?);
+    let counts: Vec<usize> = job.ratios.iter().map(|r| count_of(n, r.value)).collect();
+    let kind = if job.preset.is_some() {
+        SamplerKind::Distinct
+    } else {
+        job.sampler_kind()
+    };
+    if matches!(kind, SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform)
+        || matches!(job.filter, FilterSpec::Bank(_))
+    {
+        usage_ensure!(
+            m <= n,
+            "--count {m}: {} holds {n} points, and a sample of distinct points holds at most that many",
+            job.input.display()
+        );
     }
     let attrs = attributes(job.attributes.as_deref(), &table, &job.input)?;
-    if let Some(bank) = job.filter.strip_prefix("bank:") {
-        anyhow::ensure!(
-            !score_only && ratios.is_empty(),
-            "a filter bank works with `resample` and one --ratio or --count"
-        );
-        anyhow::ensure!(attrs.is_empty(), "a filter bank takes no --attributes yet");
-        return bank_file(
-            job,
-            args,
-            &engine,
-            (&table, &cloud),
-            parse_bank(bank)?,
-            m,
-            format,
-            t_read,
-            quiet,
-        );
-    }
-    let mut config = match job.preset.as_deref() {
-        Some("reference") => {
+    let filter = match &job.filter {
+        FilterSpec::Bank(bands) => {
+            return bank_file(
+                job,
+                args,
+                &engine,
+                (&table, &cloud),
+                bands.clone(),
+                m,
+                format,
+                t_read,
+                quiet,
+            );
+        }
+        FilterSpec::One(f) => *f,
+    };
+    let mut config = match job.preset {
+        Some(Preset::Reference) => {
             let Some(GraphKind::Radius { radius, .. }) = args.graph else {
-                anyhow::bail!("--preset reference needs --graph radius:T (the radius in the cloud's units)");
+                usage_bail!("--preset reference needs --graph radius:T (the radius in the cloud's units)");
             };
             // The preset fixes the graph's kind (a radius capped at 100), not its sigma.
             let mut preset = reference_preset(radius, m, job.seed);
             preset.graph.sigma = args.sigma;
             preset
         }
-        Some(other) => anyhow::bail!("unknown preset `{other}` (only `reference`)"),
         None => pcresample::pipeline::ResampleConfig {
             graph: graph_config(args),
-            filter: job.filter.parse::<Filter>()?,
+            filter,
             request: pcresample::sample::SampleRequest {
                 uniform_floor: job.uniform_floor,
-                ..pcresample::sample::SampleRequest::new(job.sampler.parse::<SamplerKind>()?, m, job.seed)
+                ..pcresample::sample::SampleRequest::new(kind, m, job.seed)
             },
         },
     };
-    if !ratios.is_empty() {
-        anyhow::ensure!(
-            matches!(
-                config.request.kind,
-                SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform
-            ),
-            "--ratios needs a progressive sampler (distinct, top or uniform): each output is a prefix of one sample"
-        );
-    }
     if score_only {
         config.request.kind = SamplerKind::Top;
     }
@@ -220,7 +260,7 @@ pub(crate) fn resample_file(
     let stage = Stage::start("writing", None, show);
     let mut outputs = Vec::new();
     if score_only {
-        let all = score_all(&r.scores);
+        let all = Sample::every_point(&r.scores);
         let keep = all.indices.clone();
         write_output(
             &job.input,
@@ -231,7 +271,7 @@ pub(crate) fn resample_file(
             &ply_write::sample_columns(&all, &r.scores),
         )?;
         outputs.push(json!({ "file": job.output.display().to_string(), "points": n }));
-    } else if ratios.is_empty() {
+    } else if job.ratios.is_empty() {
         let mut extra = ply_write::sample_columns(&r.sample, &r.scores);
         if progressive {
             extra.push(ply_write::rank_column(r.sample.indices.len()));
@@ -242,14 +282,14 @@ pub(crate) fn resample_file(
         // Each ratio is written to a staged file; only when all succeeded are they renamed
         // into place (a failure leaves existing files as they were).
         let written = crate::files::write_all_or_none(&files, |k, staged| {
-            let prefix = prefix_sample(&r.sample, counts[k]);
+            let prefix = r.sample.prefix(counts[k]);
             let mut extra = ply_write::sample_columns(&prefix, &r.scores);
             extra.push(ply_write::rank_column(prefix.indices.len()));
             write_output(&job.input, staged, format, &table, &prefix.indices, &extra)?;
             Ok(prefix.indices.len())
         })?;
-        for ((file, ratio), m) in files.iter().zip(&ratios).zip(written) {
-            outputs.push(json!({ "file": file.display().to_string(), "ratio": ratio, "points": m }));
+        for ((file, ratio), m) in files.iter().zip(&job.ratios).zip(written) {
+            outputs.push(json!({ "file": file.display().to_string(), "ratio": ratio.value, "points": m }));
         }
     }
     stage.done();
@@ -259,18 +299,28 @@ pub(crate) fn resample_file(
         .map(|(name, w, ch)| json!({ "name": name, "weight": w, "channels": ch.len() }))
         .collect();
     let points_out: usize = if score_only { n } else { r.sample.indices.len() };
-    let summary = json!({
+    let mut summary = json!({
         "command": if score_only { "score" } else { "resample" },
         "input": job.input.display().to_string(), "output": job.output.display().to_string(), "format": format,
         "outputs": outputs, "points_in": n, "points_out": points_out, "draws": r.sample.draws,
         "skipped_non_finite": table.skipped,
         "graph": config.graph.kind.to_string(), "sigma_rule": config.graph.sigma.to_string(), "sigma": r.sigma,
-        "filter": config.filter.to_string(), "sampler": config.request.kind.to_string(),
+        "filter": config.filter.to_string(),
+        // `score` draws nothing: no sampler, seed or floor.
+        "sampler": config.request.kind.to_string(),
         "uniform_floor": config.request.uniform_floor, "seed": config.request.seed, "c": job.c.unwrap_or(1.0),
         "attributes": attr_json, "device": engine.describe(),
         "seconds": { "read": t_read, "graph": r.seconds.graph, "filter": r.seconds.filter,
                      "sample": r.seconds.sample, "write": t_write },
     });
+    if score_only {
+        // Every point is kept in input order: no sampler, seed or draw took part.
+        if let Some(o) = summary.as_object_mut() {
+            for key in ["sampler", "seed", "uniform_floor", "draws"] {
+                o.remove(key);
+            }
+        }
+    }
     print_summary(&summary, &r, args.json, quiet);
     Ok(())
 }
@@ -283,15 +333,16 @@ fn print_summary(v: &Value, r: &Resampled, json_out: bool, quiet: bool) {
             .as_array()
             .map(|a| a.iter().filter_map(|o| o["file"].as_str()).collect())
             .unwrap_or_default();
+        let sampled = match v["sampler"].as_str() {
+            Some(kind) => format!("{} out, sampler {kind}, seed {}", v["points_out"], v["seed"]),
+            None => format!("{} scored", v["points_out"]),
+        };
         println!(
-            "{} in, {} out, graph {} (sigma {}), filter {}, sampler {}, seed {}, device {}; read {:.2} s, graph {:.2} s, filter {:.2} s, sample {:.2} s, write {:.2} s -> {}",
+            "{} in, {sampled}, graph {} (sigma {}), filter {}, device {}; read {:.2} s, graph {:.2} s, filter {:.2} s, sample {:.2} s, write {:.2} s -> {}",
             v["points_in"],
-            v["points_out"],
             v["graph"].as_str().unwrap_or(""),
             r.sigma,
             v["filter"].as_str().unwrap_or(""),
-            v["sampler"].as_str().unwrap_or(""),
-            v["seed"],
             v["device"].as_str().unwrap_or(""),
             v["seconds"]["read"].as_f64().unwrap_or(0.0),
             r.seconds.graph,
@@ -300,53 +351,6 @@ fn print_summary(v: &Value, r: &Resampled, json_out: bool, quiet: bool) {
             v["seconds"]["write"].as_f64().unwrap_or(0.0),
             files.join(", ")
         );
-    }
-}
-
-/// Every point in input order, with its probability and weight for the whole cloud.
-fn score_all(scores: &[f32]) -> Sample {
-    let n = scores.len();
-    let pi = pcresample::filter::distribution(scores);
-    #[allow(clippy::cast_possible_truncation, reason = "weights in f32")]
-    let weight = pi
-        .iter()
-        .map(|&p| {
-            if p > 0.0 {
-                (1.0 / (n as f64 * f64::from(p))) as f32
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    Sample {
-        indices: (0..u32::try_from(n).unwrap_or(u32::MAX)).collect(),
-        multiplicity: vec![1; n],
-        weight,
-        probability: pi,
-        draws: n,
-    }
-}
-
-/// The first `m` points of a progressive sample, reweighted 1/(m π_i).
-fn prefix_sample(s: &Sample, m: usize) -> Sample {
-    let m = m.min(s.indices.len());
-    #[allow(clippy::cast_possible_truncation, reason = "weights in f32")]
-    let weight = s.probability[..m]
-        .iter()
-        .map(|&p| {
-            if p > 0.0 {
-                (1.0 / (m as f64 * f64::from(p))) as f32
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    Sample {
-        indices: s.indices[..m].to_vec(),
-        multiplicity: s.multiplicity[..m].to_vec(),
-        probability: s.probability[..m].to_vec(),
-        weight,
-        draws: m,
     }
 }
 
@@ -400,7 +404,11 @@ fn bank_file(
             b.indices.len(),
             graph.kind,
             b.sigma,
-            job.filter.trim_start_matches("bank:"),
+            bands
+                .iter()
+                .map(|b| format!("{}={}", b.filter, b.share))
+                .collect::<Vec<_>>()
+                .join(","),
             job.seed,
             engine.describe(),
             job.output.display()

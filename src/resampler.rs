@@ -112,8 +112,8 @@ impl<'a> Resampler<'a> {
         self
     }
 
-    /// Scores `cloud`, builds the distribution and draws the sample: indices, the paper's
-    /// weights 1/(M π_i), every point's score and the time per stage.
+    /// Scores `cloud`, builds the distribution and draws the sample: indices, design
+    /// weights (`sample::design`), every point's score and the time per stage.
     pub fn sample(&self, cloud: &PointCloud, sampler: Sampler, seed: u64) -> Result<Resampled> {
         let request = SampleRequest {
             uniform_floor: self.uniform_floor,

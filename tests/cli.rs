@@ -106,6 +106,9 @@ fn errors_name_the_problem_and_exit_codes_differ() {
 /// what a stage would ignore, and `--stage filter` runs on INPUT with `--graph`.
 #[test]
 fn presets_and_bench_honour_or_refuse_options() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let dir = temp_dir("preset");
     let bunny = crate::common::shared_data("bun_zipper_res4.ply");
     let out = dir.join("p.ply");
@@ -150,7 +153,7 @@ fn presets_and_bench_honour_or_refuse_options() {
         (["--device=cpu"], "not --device"),
     ] {
         let o = pcresample().arg("bench").args(extra).arg(&bunny).output().expect("run");
-        assert_eq!(o.status.code(), Some(1), "{extra:?}");
+        assert_eq!(o.status.code(), Some(2), "{extra:?} is a usage error");
         assert!(String::from_utf8_lossy(&o.stderr).contains(what), "{extra:?}");
     }
     if crate::common::gpu().is_none() {
@@ -177,6 +180,9 @@ fn presets_and_bench_honour_or_refuse_options() {
 
 #[test]
 fn resample_a_real_scan_and_map_back() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let dir = temp_dir("resample");
     let input = crate::common::shared_data("zurich.laz");
     let out = dir.join("kept.ply");
@@ -214,6 +220,9 @@ fn resample_a_real_scan_and_map_back() {
 
 #[test]
 fn info_and_denoise_real_scans() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let input = crate::common::shared_data("bun_zipper_res2.ply");
     let o = pcresample().args(["info", "--json"]).arg(&input).output().expect("run");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -281,6 +290,9 @@ fn table(path: &std::path::Path) -> pcresample::io::Table {
 /// input attribute is preserved byte for byte.
 #[test]
 fn resample_with_attributes_keeps_them_byte_for_byte() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let dir = temp_dir("attributes");
     let input = crate::common::shared_data("autzen_trim.las");
     let out = dir.join("kept.ply");
@@ -334,6 +346,9 @@ fn resample_with_attributes_keeps_them_byte_for_byte() {
 /// `--ratios` writes nested samples (prefixes of one progressive sample); `bank:` writes the band.
 #[test]
 fn nested_ratios_and_filter_banks() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let dir = temp_dir("ratios");
     let input = crate::common::shared_data("bun_zipper_res2.ply");
     let out = dir.join("b.ply");
@@ -380,6 +395,9 @@ fn nested_ratios_and_filter_banks() {
 /// Failed runs exit 1 with the file and the problem, and leave no file behind.
 #[test]
 fn failed_runs_leave_nothing_behind() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let dir = temp_dir("failures");
     let empty = dir.join("empty.ply");
     std::fs::write(
@@ -391,26 +409,30 @@ fn failed_runs_leave_nothing_behind() {
     std::fs::write(&nan, "1 2 3\n4 5 6\n7 8 9\n1 nan 2\n3 3 3\n").expect("write");
     let bunny = crate::common::shared_data("bun_zipper_res4.ply");
     let out = dir.join("out");
-    let cases: [(&std::path::Path, &[&str], &str); 5] = [
-        (&empty, &["resample"], "holds no point"),
-        (&nan, &["resample", "--strict"], "the first is point 3 (--strict)"),
+    // Bad files fail at run time (1); arguments the file cannot honour are usage errors (2).
+    let cases: [(&std::path::Path, &[&str], &str, i32); 5] = [
+        (&empty, &["resample"], "holds no point", 1),
+        (&nan, &["resample", "--strict"], "the first is point 3 (--strict)", 1),
         (
             &bunny,
             &["resample", "--format=las"],
             "LAS/LAZ output needs a LAS/LAZ input",
+            2,
         ),
         (
             &bunny,
             &["score", "--attributes=rgb:1"],
             "has no attribute `rgb` (it has: confidence, intensity)",
+            2,
         ),
         (
             &bunny,
             &["resample", "--filter=bank:nonsense=1"],
             "invalid filter `nonsense`",
+            2,
         ),
     ];
-    for (input, args, what) in cases {
+    for (input, args, what, code) in cases {
         let o = pcresample()
             .args(args)
             .arg(input)
@@ -418,7 +440,7 @@ fn failed_runs_leave_nothing_behind() {
             .arg(out.with_extension("ply"))
             .output()
             .expect("run");
-        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        assert_eq!(o.status.code(), Some(code), "{args:?}");
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(what), "{args:?}: {err}");
     }
@@ -451,6 +473,12 @@ fn failed_runs_leave_nothing_behind() {
         (Some(4), Some(1))
     );
     assert_eq!(table(&dir.join("s.csv")).len(), 4);
+    // `score` draws nothing: no sampler or seed in the summary, no design weight written.
+    assert!(v["sampler"].is_null() && v["seed"].is_null(), "{v}");
+    assert!(
+        table(&dir.join("s.csv")).column("weight").is_none(),
+        "score writes no weight"
+    );
 }
 
 /// A failed `--ratios` run neither replaces nor deletes a file that existed before it: a bad
@@ -458,20 +486,23 @@ fn failed_runs_leave_nothing_behind() {
 /// before any rename; a successful run replaces the old files.
 #[test]
 fn failed_ratios_keep_existing_files() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let dir = temp_dir("ratios_keep");
     let bunny = crate::common::shared_data("bun_zipper_res4.ply");
     let out = dir.join("k.ply");
     let old = dir.join("k-0.1.ply");
     std::fs::write(&old, "old").expect("write");
     std::fs::create_dir(dir.join("k-0.3.ply")).expect("dir");
-    for (ratios, what) in [("0.1,2", "ratio 2 must be in (0, 1]"), ("0.1,0.3", "is a folder")] {
+    for (ratios, what, code) in [("0.1,2", "`2` must be in (0, 1]", 2), ("0.1,0.3", "is a folder", 1)] {
         let o = pcresample()
             .args(["resample", "--device=cpu", "--ratios", ratios, "-o"])
             .arg(&out)
             .arg(&bunny)
             .output()
             .expect("run");
-        assert_eq!(o.status.code(), Some(1), "{ratios}");
+        assert_eq!(o.status.code(), Some(code), "{ratios}");
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(what), "{ratios}: {err}");
         assert_eq!(std::fs::read_to_string(&old).expect("kept"), "old", "{ratios}");
@@ -544,6 +575,9 @@ fn generate_streams_ply_and_f32() {
 /// kept as `input_score`, `input_index`.
 #[test]
 fn las_outputs_carry_scores_and_chain() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let dir = temp_dir("las-chain");
     let input = crate::common::shared_data("autzen_trim.las");
     let first = dir.join("first.laz");
@@ -579,6 +613,9 @@ fn las_outputs_carry_scores_and_chain() {
 /// value is kept byte for byte and unpacked into red, green, blue for other tools.
 #[test]
 fn packed_pcd_colour_survives_resampling() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let dir = temp_dir("pcd-colour");
     let input = crate::common::shared_data("milk_color.pcd");
     let out = dir.join("milk.ply");
@@ -612,6 +649,9 @@ fn packed_pcd_colour_survives_resampling() {
 
 #[test]
 fn progressive_samples_carry_their_rank() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let dir = temp_dir("rank");
     let input = crate::common::shared_data("bun_zipper_res3.ply");
     for (sampler, ranked) in [("distinct", true), ("top", true), ("iid", false)] {

@@ -351,6 +351,9 @@ fn worst_shift(cloud: &PointCloud, denoised: &[[f32; 3]], graph: &pcresample::Gr
 
 #[test]
 fn denoising_keeps_flat_ground_and_a_lidar_tile_in_place() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     // A smoother must not drag points: on a plane (even the border, where degrees drop) and
     // on a LiDAR tile every point stays within its own neighbourhood. (The normalised
     // adjacency I + D^-1/2 W D^-1/2 moved the tile's points up to 304 ft.)

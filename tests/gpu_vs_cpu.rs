@@ -139,6 +139,9 @@ fn tiny_clouds() {
 
 #[test]
 fn real_scan_bunny() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let path = shared_data("bun_zipper_res2.ply");
     let pts = pcresample_core_test_ply(&path);
     assert_eq!(pts.len(), 8171, "{}", path.display());

@@ -4,6 +4,9 @@ use crate::common::shared_data;
 
 #[test]
 fn every_shared_scan_loads() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let expected = [
         ("bun_zipper.ply", 35_947),
         ("bun_zipper_res2.ply", 8_171),
@@ -20,6 +23,8 @@ fn every_shared_scan_loads() {
         ("room_scan1.pcd", 112_586),
         ("autzen_trim.las", 110_000),
         ("zurich.laz", 656_837),
+        ("test.laz", 11_781),
+        ("1.2-with-color.copc.laz", 1_065),
     ];
     for (name, count) in expected {
         let path = shared_data(name);
@@ -27,7 +32,19 @@ fn every_shared_scan_loads() {
         assert_eq!(pts.len(), count, "{name}: valid points");
         assert!(pts.iter().all(|p| p.iter().all(|c| c.is_finite())), "{name}: finite");
     }
-    // Spot checks against the README's bounding boxes.
+    // Spot checks against the README's bounding boxes. test.laz is LASzip 1.0's pointwise
+    // layout (compressor 1, no chunk table): every point, in the README's box.
+    let old = pcresample::io::read_points(&shared_data("test.laz")).expect("test.laz");
+    let (lo, hi) = old.iter().fold(([f64::MAX; 3], [f64::MIN; 3]), |(lo, hi), p| {
+        ([0, 1, 2].map(|a| lo[a].min(p[a])), [0, 1, 2].map(|a| hi[a].max(p[a])))
+    });
+    for (got, want) in lo
+        .iter()
+        .chain(&hi)
+        .zip([2483569.14, 366203.87, 1480.88, 2484009.38, 366616.60, 1581.78])
+    {
+        assert!((got - want).abs() < 1e-6, "test.laz box {lo:?}..{hi:?}");
+    }
     let igea = pcresample::io::read_points(&shared_data("igea.ply")).expect("igea");
     let max_x = igea.iter().map(|p| p[0]).fold(f64::MIN, f64::max);
     assert!((max_x - 0.03456).abs() < 1e-5, "igea x max {max_x}");
@@ -77,6 +94,9 @@ fn listing(dir: &std::path::Path) -> Vec<String> {
 
 #[test]
 fn attributes_of_the_shared_scans() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     use pcresample::io::ScalarType;
     let autzen = read(&shared_data("autzen_trim.las"));
     for (name, ty) in [
@@ -258,6 +278,9 @@ fn pcd_and_text_round_trips() {
 
 #[test]
 fn las_and_laz_out_keep_header_and_records() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let dir = scratch("las");
     let input = shared_data("autzen_trim.las");
     let table = read(&input);
@@ -337,6 +360,9 @@ fn las_and_laz_out_keep_header_and_records() {
 /// Every kind of broken input gives an error naming the file, where, and what is wrong.
 #[test]
 fn bad_input_suite() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let dir = scratch("bad");
     let las = std::fs::read(shared_data("autzen_trim.las")).expect("las");
     let laz = std::fs::read(shared_data("zurich.laz")).expect("laz");
@@ -418,6 +444,9 @@ fn bad_input_suite() {
 /// Headers that claim absurd counts are refused without allocating for them.
 #[test]
 fn absurd_counts_are_errors_not_aborts() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let dir = scratch("absurd");
     let huge = "1000000000000000";
     let cases: Vec<(&str, String, &str)> = vec![
@@ -464,6 +493,9 @@ fn absurd_counts_are_errors_not_aborts() {
 /// Truncated and corrupted copies of real files give errors or points, never a panic.
 #[test]
 fn damaged_files_never_panic() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let dir = scratch("damaged");
     let mut rng = pcresample::generate::SplitMix::new(11);
     for name in [
@@ -503,11 +535,19 @@ fn damaged_files_never_panic() {
 /// debug build, and its I/O error in release) is an error naming the file, not a panic.
 #[test]
 fn a_flipped_bit_in_laz_is_an_error() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let dir = scratch("laz_bit");
     let bytes = std::fs::read(shared_data("zurich.laz")).expect("laz");
-    // Point data starts at 329 (8 bytes of chunk-table offset, then chunk 0); 20,000 lies in
-    // chunk 1, after the first 50,000 points.
-    for (at, reached) in [(400, "after 0 points"), (20_000, "after 50000 points")] {
+    // Point data starts at 329 (8 bytes of chunk-table offset, then chunk 0, 188,052 bytes to
+    // offset 188,389, per its chunk table); 200,000 lies in chunk 1, after the first 50,000
+    // points. Each chunk decodes from its own bytes, so the error names the damaged chunk.
+    for (at, reached) in [
+        (400, "after 0 points"),
+        (20_000, "after 0 points"),
+        (200_000, "after 50000 points"),
+    ] {
         let mut b = bytes.clone();
         b[at] ^= 1;
         let path = dir.join(format!("bit{at}.laz"));
@@ -515,14 +555,15 @@ fn a_flipped_bit_in_laz_is_an_error() {
         let got = std::panic::catch_unwind(|| pcresample::io::read(&path, &Default::default()).map(|t| t.len()));
         let err = got.expect("no panic").expect_err("corrupted").to_string();
         assert!(err.contains(&format!("bit{at}.laz")), "{err}");
-        if cfg!(debug_assertions) {
-            assert!(err.contains(reached), "{err}");
-        }
+        assert!(err.contains(reached), "{err}");
     }
 }
 
 #[test]
 fn readers_report_their_progress() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     use pcresample::io::{read, Progress, ReadOptions};
     let watched = || ReadOptions {
         progress: Progress::watched(),

@@ -65,11 +65,10 @@ fn gpu_draws_what_the_cpu_draws() {
             let g = sample_gpu(&ctx, &w, &req).expect("gpu");
             let c = sample_cpu(&w, &req).expect("cpu");
             assert_eq!(g.draws, c.draws);
-            let (cg, cc) = (counts(&g, w.len()), counts(&c, w.len()));
-            let differing = cg.iter().zip(&cc).filter(|(a, b)| a != b).count();
-            // Only a uniform within f32 rounding of a CDF boundary (or a key within rounding
-            // of another) may land differently: the two paths do the same float operations.
-            assert!(differing <= 5, "{kind} floor {floor}: {differing} points differ");
+            // The same points in the same order, probabilities and design weights: the two
+            // paths do the same correctly rounded float operations (+, -, *, comparisons)
+            // and the keys are integer arithmetic.
+            assert_eq!(g, c, "{kind} floor {floor}: GPU and CPU samples differ");
             if matches!(kind, SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform) {
                 assert_eq!(g.indices.len(), 5_000, "{kind}: M distinct points");
             }
@@ -320,7 +319,7 @@ fn chunked_cdf_is_the_unchunked_cdf() {
 #[test]
 fn chunked_sampling_is_unchunked_sampling() {
     // Chunking changes no arithmetic: every sampler gives exactly the unchunked result, which
-    // matches the CPU mirror (up to the rare float-boundary cases of gpu_draws_what_the_cpu_draws).
+    // is exactly the CPU mirror's.
     let Some(ctx) = gpu() else { return };
     let w = random_weights(20_000, 10, true);
     for kind in ALL {
@@ -333,12 +332,7 @@ fn chunked_sampling_is_unchunked_sampling() {
             let whole = sample_gpu(&ctx, &w, &req).expect("whole");
             assert_eq!(chunked, whole, "{kind} floor {floor}: chunked = unchunked");
             let c = sample_cpu(&w, &req).expect("cpu");
-            let (cg, cc) = (counts(&chunked, w.len()), counts(&c, w.len()));
-            let differing = cg.iter().zip(&cc).filter(|(a, b)| a != b).count();
-            assert!(
-                differing <= 5,
-                "{kind} floor {floor}: {differing} points differ from the CPU"
-            );
+            assert_eq!(chunked, c, "{kind} floor {floor}: chunked GPU and CPU samples differ");
         }
     }
     let mut bad = w.clone();
@@ -447,9 +441,8 @@ fn past_one_binding() {
     let iid = SampleRequest::new(SamplerKind::Iid, 1 << 16, 5);
     let g = sample_gpu(&ctx, &w, &iid).expect("iid past one binding");
     let c = sample_cpu(&w, &iid).expect("cpu");
-    let (cg, cc) = (counts(&g, n), counts(&c, n));
-    let differing = cg.iter().zip(&cc).filter(|(a, b)| a != b).count();
-    assert!(differing <= 5, "iid: {differing} points differ from the CPU");
+    assert_eq!(g, c, "iid past one binding: GPU and CPU samples differ");
+    let cg = counts(&g, n);
     // The last 3,000 points hold 3e6 / (2^25 + 3e6) = 8.2% of the mass.
     let tail: u64 = cg[n - 3_000..].iter().sum();
     let p = 3_000.0 * 1_003.0 / (3_000.0 * 1_003.0 + (n - 3_000) as f64);
@@ -678,4 +671,151 @@ fn a_uniform_floor_lets_distinct_take_zero_weight_points() {
     assert!(sample_gpu(&ctx, &w, &plain).is_err());
     let g = sample_gpu(&ctx, &w, &floored).expect("gpu with a floor");
     assert_eq!(g.indices, s.indices, "GPU and CPU draw the same points");
+}
+
+/// Weights over a wide range (2^-140 .. 2^40, subnormals included), ties and zeros.
+fn wide_weights(n: usize, seed: u64) -> Vec<f32> {
+    let mut r = SplitMix::new(seed);
+    (0..n)
+        .map(|i| match i % 10 {
+            0 => 0.0,
+            1 => 1.5,
+            2 => f32::from_bits(1 + r.below(0x7f_ffff) as u32),
+            _ => (2f64.powf(r.unit() * 180.0 - 140.0)) as f32,
+        })
+        .collect()
+}
+
+#[test]
+fn key_samplers_rank_identically_on_gpu_and_cpu() {
+    // The keys are integer arithmetic on both sides (sample.wgsl `log2_neg_ln`,
+    // `log2_weight`), so the rank order (not only the set) is the same bit for bit, also at
+    // M = N where every near-tie of two keys shows.
+    let Some(ctx) = gpu() else { return };
+    let sets = [
+        ("random", random_weights(100_000, 3, true)),
+        ("wide", wide_weights(100_000, 4)),
+        ("equal", vec![0.25f32; 30_000]),
+    ];
+    let mut report = Vec::new();
+    for (name, w) in &sets {
+        let positive = w.iter().filter(|&&v| v > 0.0).count();
+        for kind in [SamplerKind::Distinct, SamplerKind::Top, SamplerKind::Uniform] {
+            for floor in [0.0, 0.2] {
+                for m in [5_000, positive] {
+                    let req = SampleRequest {
+                        uniform_floor: floor,
+                        ..SampleRequest::new(kind, m, 42)
+                    };
+                    let g = sample_gpu(&ctx, w, &req).expect("gpu");
+                    let c = sample_cpu(w, &req).expect("cpu");
+                    let differing = g.indices.iter().zip(&c.indices).filter(|(a, b)| a != b).count();
+                    if differing > 0 || g.indices.len() != c.indices.len() {
+                        report.push(format!(
+                            "{name} {kind} floor {floor} m {m}: {differing} positions differ"
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        report.is_empty(),
+        "GPU and CPU rank orders differ:\n{}",
+        report.join("\n")
+    );
+}
+
+/// Mean and standard error of the mean.
+fn mean_se(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
+#[test]
+fn design_weights_estimate_n_and_totals() {
+    // Horvitz–Thompson over 400 seeds: Σ weight estimates N and Σ weight x estimates Σ x for
+    // distinct (Rosén's inclusion probabilities, also for a prefix and with a floor),
+    // uniform (N / M) and iid (1 / (M π) per draw, times the multiplicity). The paper's
+    // 1 / (M π) for distinct, the former weight, is far off (tested too).
+    let n = 20_000;
+    let mut r = SplitMix::new(8);
+    let w: Vec<f32> = (0..n).map(|_| (0.01 + 10.0 * r.unit() * r.unit()) as f32).collect();
+    let x: Vec<f64> = (0..n).map(|i| 1.0 + (i % 37) as f64).collect();
+    let total_x: f64 = x.iter().sum();
+    let cases = [
+        (SamplerKind::Distinct, 0.0, None),
+        (SamplerKind::Distinct, 0.0, Some(1_000)),
+        (SamplerKind::Distinct, 0.3, None),
+        (SamplerKind::Uniform, 0.0, None),
+        (SamplerKind::Iid, 0.0, None),
+    ];
+    for (kind, floor, prefix) in cases {
+        let (mut sum_w, mut sum_wx, mut old) = (Vec::new(), Vec::new(), Vec::new());
+        for seed in 0..400 {
+            let req = SampleRequest {
+                uniform_floor: floor,
+                ..SampleRequest::new(kind, 4_000, seed)
+            };
+            let full = sample_cpu(&w, &req).expect("sample");
+            let s = prefix.map_or(full.clone(), |m| full.prefix(m));
+            let m = s.indices.len() as f64;
+            let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
+            for k in 0..s.indices.len() {
+                let (i, wt) = (
+                    s.indices[k] as usize,
+                    f64::from(s.weight[k]) * f64::from(s.multiplicity[k]),
+                );
+                a += wt;
+                b += wt * x[i];
+                c += 1.0 / (m * f64::from(s.probability[k]));
+            }
+            sum_w.push(a);
+            sum_wx.push(b);
+            old.push(c);
+        }
+        let what = format!("{kind} floor {floor} prefix {prefix:?}");
+        let (mw, se_w) = mean_se(&sum_w);
+        let (mx, se_x) = mean_se(&sum_wx);
+        // The standard errors are small enough for the test to mean something.
+        assert!(
+            se_w < 0.01 * n as f64 && se_x < 0.01 * total_x,
+            "{what}: se {se_w}, {se_x}"
+        );
+        let n = n as f64;
+        assert!(
+            (mw - n).abs() <= 4.0 * se_w + 1e-9 * n,
+            "{what}: mean Σ w = {mw}, N = {n}, se {se_w}"
+        );
+        assert!(
+            (mx - total_x).abs() <= 4.0 * se_x + 1e-9 * total_x,
+            "{what}: mean Σ w x = {mx}, Σ x = {total_x}, se {se_x}"
+        );
+        if kind == SamplerKind::Distinct && prefix.is_none() {
+            // At a sampling fraction of 20%, 1 / (M π) overestimates N (Σ π_i / (M p_i)).
+            let (mo, se_o) = mean_se(&old);
+            assert!(
+                (mo - n).abs() > 10.0 * se_o,
+                "{what}: 1 / (M π) would not be biased: {mo}"
+            );
+        }
+    }
+}
+
+#[test]
+fn top_and_scores_write_no_weight() {
+    use pcresample::io::ply_write::sample_columns;
+    let w = random_weights(1_000, 2, false);
+    let names = |s: &Sample| -> Vec<String> { sample_columns(s, &w).into_iter().map(|c| c.name).collect() };
+    let top = sample_cpu(&w, &SampleRequest::new(SamplerKind::Top, 100, 0)).expect("top");
+    assert!(top.weight.is_empty(), "top is a score rank: no design weight");
+    assert_eq!(names(&top), ["score", "multiplicity", "index"]);
+    assert_eq!(names(&Sample::every_point(&w)), ["score", "multiplicity", "index"]);
+    let d = sample_cpu(&w, &SampleRequest::new(SamplerKind::Distinct, 100, 0)).expect("distinct");
+    assert_eq!(names(&d), ["score", "weight", "multiplicity", "index"]);
+    // A prefix has its own, larger weights: each point is less likely in a smaller sample.
+    let p = d.prefix(10);
+    assert!(p.weight.iter().zip(&d.weight).all(|(a, b)| a > b), "prefix weights");
 }

@@ -32,6 +32,9 @@ fn max_rel32(a: &[f32], b: &[f32]) -> f64 {
 
 #[test]
 fn ideal_low_pass_estimates_the_exact_leverage_scores_on_the_bunny() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let cloud = bunny();
     let config = GraphConfig::default();
     let sym = cpu::build_graph(&cloud, &config).expect("graph").symmetrised();
@@ -89,6 +92,9 @@ fn dense_row_norms(g: &Graph, p: &Polynomial) -> Vec<f64> {
 
 #[test]
 fn polynomial_row_norms_are_exact_for_two_taps_and_estimated_beyond() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let pts = pcresample::io::read_points(&shared_data("bun_zipper_res4.ply")).expect("bunny");
     let cloud = PointCloud::from_f64(&pts).expect("finite");
     let config = GraphConfig::default();
@@ -123,6 +129,9 @@ fn polynomial_row_norms_are_exact_for_two_taps_and_estimated_beyond() {
 
 #[test]
 fn the_symmetrised_graph_keeps_every_edge_both_ways() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let cloud = bunny();
     let config = GraphConfig::default();
     let g = cpu::build_graph(&cloud, &config).expect("graph");
@@ -166,6 +175,9 @@ fn spectral_norm_on_the_gpu_matches_the_cpu() {
 
 #[test]
 fn ideal_low_pass_and_variant_polynomials_parse_and_score_on_both_paths() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     let f: filter::Filter = "ideal-low-pass:40,30,16,3".parse().expect("parse");
     assert_eq!(f.to_string(), "ideal-low-pass:40,30,16,3");
     assert!("ideal-low-pass:0".parse::<filter::Filter>().is_err());
@@ -190,6 +202,9 @@ fn ideal_low_pass_and_variant_polynomials_parse_and_score_on_both_paths() {
 
 #[test]
 fn ideal_low_pass_with_an_attribute_agrees_on_both_paths() {
+    if crate::common::no_shared_data() {
+        return;
+    }
     use pcresample::filter::{Attribute, Filter, Signals};
     let cloud = bunny();
     let config = GraphConfig::default();

@@ -3,14 +3,18 @@
 #![allow(clippy::cast_possible_truncation, reason = "test arithmetic on small, known values")]
 
 mod cli;
+mod cli_usage;
 mod common;
+mod copc;
 mod facade;
 mod filters;
 mod gpu_vs_cpu;
 mod io;
 mod kernels;
+mod las_variants;
 mod lavapipe_limits;
 mod properties;
 mod resident;
 mod sampler;
 mod spectral;
+mod writers;

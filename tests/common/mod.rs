@@ -26,8 +26,42 @@ pub(crate) fn gpu() -> Option<Arc<GpuContext>> {
     }
 }
 
-/// Path of a file in ../shared/data.
+/// True (after one line on stderr saying so) when ../shared/data, the real scans, is absent:
+/// the calling test then returns early, so a clone of the repository alone tests its own
+/// fixtures. CI sets PCRESAMPLE_SHARED_DATA=required, and there a missing folder fails.
+pub(crate) fn no_shared_data() -> bool {
+    static ABSENT: OnceLock<bool> = OnceLock::new();
+    *ABSENT.get_or_init(|| {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+        // PCRESAMPLE_SHARED_DATA=absent plays a clone without the folder (to check the skips).
+        let absent =
+            !dir.join("README.md").is_file() || std::env::var("PCRESAMPLE_SHARED_DATA").as_deref() == Ok("absent");
+        if absent {
+            assert!(
+                std::env::var("PCRESAMPLE_SHARED_DATA").as_deref() != Ok("required"),
+                "{} is absent and PCRESAMPLE_SHARED_DATA=required: the tests on real scans must run here",
+                dir.display()
+            );
+            // Straight to stderr: the test harness captures only print!/eprint!.
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "SKIPPED: {} is absent, so the tests that read the real scans return early \
+                 (place the data folder beside the repository to run them)",
+                dir.display()
+            );
+        }
+        absent
+    })
+}
+
+/// Path of a file in ../shared/data (a test must call [`no_shared_data`] first: with
+/// PCRESAMPLE_SHARED_DATA=absent, a test that does not fails here).
 pub(crate) fn shared_data(name: &str) -> std::path::PathBuf {
+    assert!(
+        std::env::var("PCRESAMPLE_SHARED_DATA").as_deref() != Ok("absent"),
+        "{name}: this test reads ../shared/data without returning on `no_shared_data()` first"
+    );
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../shared/data")
         .join(name)

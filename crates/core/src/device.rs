@@ -63,6 +63,10 @@ impl Engine {
             DeviceChoice::Gpu => Ok(Self::Gpu(GpuContext::new_headless()?)),
             DeviceChoice::Auto => match GpuContext::new_headless_hardware() {
                 Ok(ctx) => Ok(Self::Gpu(ctx)),
+                Err(Error::NoAdapter(why)) => {
+                    log::info!("no hardware GPU adapter{why}; using the CPU path");
+                    Ok(Self::cpu())
+                }
                 Err(e) => {
                     log::info!("{e}; using the CPU path");
                     Ok(Self::cpu())

@@ -47,7 +47,15 @@ impl PointCloud {
                     (p[2] - origin[2]) as f32,
                 ]
             })
-            .collect();
+            .collect::<Vec<[f32; 3]>>();
+        // Recentred coordinates past f32's range (a span above ~3.4e38) cannot be graphed.
+        if let Some(i) = positions.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
+            return Err(crate::error::invalid(
+                "coordinates",
+                format!("{:?} at index {i}", points[i]),
+                "the cloud spans past f32's range (3.4e38) around its centre",
+            ));
+        }
         Ok(Self { origin, positions })
     }
 

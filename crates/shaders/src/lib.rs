@@ -9,6 +9,7 @@
 
 pub mod consts;
 pub mod layout;
+pub mod log2;
 
 /// One WGSL module: its name (the file stem), full source and compute entry points.
 #[derive(Debug, Clone, Copy)]

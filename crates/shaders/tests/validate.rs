@@ -3,7 +3,7 @@
 //! `layout` struct has the size and field offsets of its WGSL twin.
 
 use naga::valid::{Capabilities, ValidationFlags, Validator};
-use pcresample_shaders::{consts, layout, ALL, SUBGROUP_MODULES};
+use pcresample_shaders::{consts, layout, log2, ALL, SUBGROUP_MODULES};
 use std::mem::{offset_of, size_of};
 
 fn parse(name: &str, source: &str) -> naga::Module {
@@ -260,4 +260,19 @@ fn state_layouts_match_wgsl() {
         let stride = if name == "SearchState" { 32 } else { 8 };
         assert_eq!(row, stride, "{name} row bytes");
     }
+}
+
+#[test]
+fn log2_key_constants_match_rust() {
+    // The tables themselves are uploaded from pcresample_shaders::log2 (binding 12).
+    let spec = ALL.iter().find(|s| s.name == "sample").expect("sample.wgsl");
+    let module = parse(spec.name, spec.source);
+    assert_eq!(const_u32(&module, "KEY_BIAS"), Some(160 << 23), "KEY_BIAS");
+    assert_eq!(const_u32(&module, "PHI_OFFSET"), Some(log2::PHI_OFFSET), "PHI_OFFSET");
+    assert_eq!(
+        log2::PHI_OFFSET as usize,
+        log2::LOG2_TABLE.len(),
+        "PHI_TABLE follows LOG2_TABLE"
+    );
+    assert_eq!(log2::KEY_TABLES_LEN, 6146, "binding 12 holds 6146 u32");
 }

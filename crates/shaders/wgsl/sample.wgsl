@@ -8,8 +8,9 @@
 // descends the levels above 0 and writes each draw's level-0 tile (and, for systematic,
 // the remaining position); draw_points then runs once per chunk and finishes the draws
 // whose tile lies in that chunk. draw_keys writes sort keys for the key-based samplers:
-// Efraimidis-Spirakis keys -ln(u) / w (distinct, uniform), or the inverted bits of the
-// score (top). mark_indices sets a flag bit for the points of a list of indices (a
+// Efraimidis-Spirakis keys, ordered as -ln(u) / w (distinct, uniform: its log2 in fixed
+// point, integer arithmetic only), or the inverted bits of the score (top). mark_indices
+// sets a flag bit for the points of a list of indices (a
 // renderer's sample flags). Mirror: sample::cpu.
 
 // Mirror: layout::SampleParams.
@@ -41,6 +42,8 @@ struct SampleParams {
 @group(0) @binding(9) var<storage, read_write> tile_of: array<u32>; // M: level-0 tile of each draw
 @group(0) @binding(10) var<storage, read_write> resid: array<f32>;  // M: systematic position in it
 @group(0) @binding(11) var<storage, read_write> marks: array<atomic<u32>>; // n flags (mark_indices)
+// 6146 (draw_keys): LOG2_TABLE then PHI_TABLE of pcresample_shaders::log2 (log2_lin, log2_neg_ln).
+@group(0) @binding(12) var<storage, read> log2_tables: array<u32>;
 
 fn cdf_at(level: u32, i: u32) -> f32 {
     switch level {
@@ -130,14 +133,68 @@ fn draw_points(@builtin(global_invocation_id) gid: vec3<u32>) {
     drawn[d] = params.base + search(0u, lo, hi, t);
 }
 
-// -ln(u) for u in (0, 1); near 1 by its series, where log's absolute error would dominate.
-fn neg_log(u: f32) -> f32 {
-    let v = 1.0 - u;
-    if v < 0.015625 {
-        return v + v * v * (0.5 + v * (0.33333334 + v * (0.25 + v * 0.2)));
-    }
-    return -log(u);
+// The Efraimidis-Spirakis keys in integer arithmetic only, so every device computes the same
+// bits as the CPU (sample::random): WGSL's log and f32 division are not correctly rounded,
+// and a driver may fuse a * b + c. Mirror: sample::random::{log2_lin, es_key, ...}.
+
+// The tables are a storage buffer (binding 12, uploaded by the host) rather than private
+// arrays, which lavapipe re-initialises in every invocation (ten times slower).
+
+// Index of PHI_TABLE in log2_tables (pcresample_shaders::log2::PHI_OFFSET).
+const PHI_OFFSET: u32 = 4097u;
+
+// tables[t] + (tables[t + 1] - tables[t]) r / 2^15 (one u32 product: steps below 2^17).
+fn interp(t: u32, r: u32) -> u32 {
+    let a = log2_tables[t];
+    return a + (((log2_tables[t + 1u] - a) * r) >> 15u);
 }
+
+// log2(x / 2^31) in units of 2^-28 for x >= 2^31: LOG2_TABLE at the 12 bits below the
+// leading one, interpolated over the next 15.
+fn log2_lin(x: u32) -> u32 {
+    return interp((x >> 19u) & 0xfffu, (x >> 4u) & 0x7fffu);
+}
+
+// log2(x) in units of 2^-23 (rounded) for x > 0.
+fn log2_int(x: u32) -> u32 {
+    let z = countLeadingZeros(x);
+    return ((31u - z) << 23u) + ((log2_lin(x << z) + 16u) >> 5u);
+}
+
+// log2(-ln(u)) in units of 2^-23 (i32 bits) for u = unit_open(bits) = j 2^-24: below 1/2,
+// log2(24 - log2 j) + log2(ln 2); above, with k = 2^24 - j, log2 k - 24 + PHI_TABLE at k.
+// The halves are chosen by select (the same operations for every u).
+fn log2_neg_ln(bits: u32) -> u32 {
+    let j = ((bits >> 9u) << 1u) | 1u;
+    let k = (1u << 24u) - j;
+    let hi = j > (1u << 23u);
+    let s = select(j, k, hi);
+    let zs = countLeadingZeros(s);
+    let y = ((31u - zs) << 26u) + ((log2_lin(s << zs) + 2u) >> 2u); // log2 j or log2 k, 2^-26
+    let l = (24u << 26u) - y;
+    let zl = countLeadingZeros(l);
+    let n = l << zl;
+    let t = select((n >> 19u) & 0xfffu, PHI_OFFSET + (k >> 12u), hi);
+    let r = select((n >> 4u) & 0x7fffu, (k & 0xfffu) << 3u, hi);
+    let q = (interp(t, r) + 16u) >> 5u;
+    let above = ((y + 4u) >> 3u) - (24u << 23u);
+    let below = ((31u - zl) << 23u) - (26u << 23u) - 4435614u; // log2(ln 2) 2^23 = -4435614
+    return select(below, above, hi) + q;
+}
+
+// log2(w) in units of 2^-23 (i32 bits) for w > 0 finite, subnormals included.
+fn log2_weight(w: f32) -> u32 {
+    let b = bitcast<u32>(w);
+    let e = b >> 23u;
+    let m = b & 0x7fffffu;
+    if e == 0u {
+        return log2_int(m) - (149u << 23u);
+    }
+    return (e << 23u) - (127u << 23u) + ((log2_lin(0x80000000u | (m << 8u)) + 16u) >> 5u);
+}
+
+// log2(-ln(u) / w) 2^23 + KEY_BIAS: in (8, 314) 2^23, ordered as -ln(u) / w.
+const KEY_BIAS: u32 = 1342177280u; // 160 << 23
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn draw_keys(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -147,15 +204,15 @@ fn draw_keys(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let i = params.base + local;
     let w = weights[local];
-    var key = 0x7f800000u;
+    var key = 0xffffffffu;
     if params.mode == 1u {
         key = ~bitcast<u32>(max(w, 0.0));
     } else {
-        let e = neg_log(unit_open(random_u32(params.key0, params.key1, i)));
+        let e = log2_neg_ln(random_u32(params.key0, params.key1, i));
         if params.mode == 2u {
-            key = bitcast<u32>(e);
+            key = e + KEY_BIAS;
         } else if w > 0.0 {
-            key = bitcast<u32>(e / w);
+            key = e - log2_weight(w) + KEY_BIAS;
         }
     }
     keys[local] = key;

@@ -18,7 +18,7 @@ use pcresample_core::generate::{generate, Scene};
 use pcresample_core::gpu::buffers::Slice;
 use pcresample_core::io::{self, Format, ReadOptions, Table};
 use pcresample_core::pipeline::{resample_bank, resample_on_gpu, resample_with, Band, OnGpu, ResampleConfig};
-use pcresample_core::sample::{sample_cpu, sample_gpu_resident, Sample, SampleRequest, SamplerKind};
+use pcresample_core::sample::{sample_cpu, sample_gpu_resident, Design, Sample, SampleRequest, SamplerKind};
 use pcresample_core::{Engine, GraphConfig, PointCloud};
 use std::path::PathBuf;
 use std::sync::mpsc::Sender;
@@ -275,8 +275,10 @@ pub fn compute(
                 indices: b.indices,
                 multiplicity: vec![1; count],
                 probability: vec![0.0; count],
-                weight: vec![1.0; count],
+                // A filter bank's points carry no design weight.
+                weight: Vec::new(),
                 draws: count,
+                design: Design::None,
             };
             (sample, Some(b.band))
         }

@@ -31,7 +31,37 @@ fn gpu() -> Option<Arc<GpuContext>> {
     }
 }
 
+/// True (after one line on stderr) when ../shared/data is absent; see the root tests'
+/// `common::no_shared_data` (PCRESAMPLE_SHARED_DATA=required makes it a failure).
+fn no_shared_data() -> bool {
+    static ABSENT: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ABSENT.get_or_init(|| {
+        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
+        // PCRESAMPLE_SHARED_DATA=absent plays a clone without the folder (to check the skips).
+        let absent =
+            !dir.join("README.md").is_file() || std::env::var("PCRESAMPLE_SHARED_DATA").as_deref() == Ok("absent");
+        if absent {
+            assert!(
+                std::env::var("PCRESAMPLE_SHARED_DATA").as_deref() != Ok("required"),
+                "{} is absent and PCRESAMPLE_SHARED_DATA=required",
+                dir.display()
+            );
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "SKIPPED: {} is absent, so the viewer tests on real scans return early",
+                dir.display()
+            );
+        }
+        absent
+    })
+}
+
 fn shared_data(name: &str) -> PathBuf {
+    assert!(
+        std::env::var("PCRESAMPLE_SHARED_DATA").as_deref() != Ok("absent"),
+        "{name}: this test reads ../shared/data without returning on `no_shared_data()` first"
+    );
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../../shared/data")
         .join(name)
@@ -44,6 +74,9 @@ fn milk() -> LoadedCloud {
 
 #[test]
 fn a_coloured_scan_is_drawn_in_its_own_colours() {
+    if no_shared_data() {
+        return;
+    }
     let scene = milk();
     let rgb = scene.rgb.as_ref().expect("milk_color.pcd has a packed rgba field");
     assert_eq!(rgb.len(), scene.cloud.len());
@@ -136,6 +169,9 @@ fn share_differing(a: &[f32], b: &[f32], rel: f32) -> f64 {
 
 #[test]
 fn the_rgb_weight_changes_the_scores_alike_on_gpu_and_cpu() {
+    if no_shared_data() {
+        return;
+    }
     let scene = milk();
     let (tx, _rx) = std::sync::mpsc::channel();
     let cpu = pcresample_core::Engine::Cpu(2);
@@ -156,6 +192,9 @@ fn the_rgb_weight_changes_the_scores_alike_on_gpu_and_cpu() {
 
 #[test]
 fn the_export_keeps_the_input_attributes_of_the_chosen_points() {
+    if no_shared_data() {
+        return;
+    }
     let scene = milk();
     let engine = pcresample_core::Engine::Cpu(2);
     let params = params(0.0);
@@ -201,6 +240,9 @@ fn the_export_keeps_the_input_attributes_of_the_chosen_points() {
 
 #[test]
 fn a_filter_bank_export_adds_the_band_column() {
+    if no_shared_data() {
+        return;
+    }
     let scene = milk();
     let (tx, _rx) = std::sync::mpsc::channel();
     let p = Params {

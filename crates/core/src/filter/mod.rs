@@ -135,6 +135,8 @@ impl fmt::Display for Filter {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::AllPass => f.write_str("all-pass"),
+            // The default (the paper's squared norm) prints as the name the help offers.
+            Self::HighPass { power: 2 } => f.write_str("high-pass"),
             Self::HighPass { power } => write!(f, "high-pass:{power}"),
             Self::Pairwise => f.write_str("pairwise"),
             Self::LowPass => f.write_str("low-pass"),

@@ -38,14 +38,17 @@ impl GridLayout {
     pub fn new(lo: [f32; 3], hi: [f32; 3], n: usize) -> Self {
         let extent = [0, 1, 2].map(|a| (hi[a] - lo[a]).max(0.0));
         let e_max = extent.iter().copied().fold(0.0f32, f32::max);
-        let (h0, bits) = if e_max > 0.0 && e_max.is_finite() {
+        // A cell side must be a normal float whose inverse is finite: a box of subnormal
+        // extent (all points within ~1e-38 of each other) is treated as a single point's box.
+        let usable = |h: f32| h.is_normal() && (1.0 / h).is_finite();
+        let (h0, bits) = if e_max > 0.0 && e_max.is_finite() && usable(e_max) {
             (0..=MAX_AXIS_BITS)
                 .rev()
                 .find_map(|b| {
                     // Slightly larger than e_max / 2^b so the largest point stays inside.
                     let h = e_max / (1u64 << b) as f32 * (1.0 + 1e-6);
                     let bits = extent.map(|e| axis_bits(e, h));
-                    (bits.iter().sum::<u32>() <= MAX_TOTAL_BITS).then_some((h, bits))
+                    (usable(h) && bits.iter().sum::<u32>() <= MAX_TOTAL_BITS).then_some((h, bits))
                 })
                 .unwrap_or((e_max, [0; 3]))
         } else {

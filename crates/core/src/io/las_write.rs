@@ -1,10 +1,17 @@
 //! LAS and LAZ out: [`write_selected`]. LAS to LAS copies the input's header, VLRs, chosen
 //! records and EVLRs byte for byte from a memory map, patching only the counts, returns per
 //! number, bounds and offsets, and appends added columns (score, weight, ...) as described
-//! extra bytes. LAZ in or out goes through the `las` crate (records only).
+//! extra bytes. LAZ in or out goes through the `las` crate (records only). Either way the
+//! header bounds are the quantised extremes of the written records, and a COPC input's info
+//! VLR and hierarchy EVLR are dropped: a reordered subset is not a COPC octree.
+//!
+//! [`write_moved`] writes every point with new coordinates (`denoise`): each record's X, Y, Z
+//! re-quantised to the input's scale and offset (widened only when a point leaves the range
+//! they represent), every other field as stored.
 
-use super::las::{layout, read_raw, u16_at, u32_at};
-use super::{bad, las_extra, map, temp_name, unwind, Column, Format};
+use super::las::f64_at;
+use super::las_copy::copy_records;
+use super::{bad, las_extra, map, staging, unwind, Column, Format};
 use crate::error::Result;
 use std::path::Path;
 
@@ -15,20 +22,161 @@ use std::path::Path;
 /// The `extra` columns (one value per kept point, e.g. score, weight, index) are appended to
 /// each record as described extra bytes (LAS and LAZ alike).
 pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool, extra: &[Column]) -> Result<()> {
+    write_records(input, output, keep, compress, extra, None)
+}
+
+/// The scale and offset of a file written by [`write_moved`], per axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Quantisation {
+    /// Scale per axis (x, y, z).
+    pub scale: [f64; 3],
+    /// Offset per axis.
+    pub offset: [f64; 3],
+    /// True when the input's scale and offset could not represent a moved point, so the
+    /// offset (and, if the span needs it, the scale) changed; a warning says so.
+    pub widened: bool,
+}
+
+impl Quantisation {
+    /// The record integer of coordinate `v` on axis `a` (rounded, as the `las` crate does).
+    pub(super) fn integer(&self, v: f64, a: usize) -> f64 {
+        ((v - self.offset[a]) / self.scale[a]).round()
+    }
+
+    fn fits(&self, v: f64, a: usize) -> bool {
+        (f64::from(i32::MIN)..=f64::from(i32::MAX)).contains(&self.integer(v, a))
+    }
+}
+
+/// Writes every point of the LAS/LAZ file `input` with the coordinates `xyz` (one per point,
+/// in file order) to `output`, LAZ when `compress`: X, Y, Z re-quantised to the input's scale
+/// and offset, every other field of each record as stored, header bounds from the written
+/// records. When a point falls outside what the input's scale and offset can represent
+/// (32-bit integers), the offset moves by whole scale steps to the middle of the points
+/// (coarsening the scale tenfold at a time only if their span needs it), with a warning.
+pub fn write_moved(
+    input: &Path,
+    output: &Path,
+    xyz: &[[f64; 3]],
+    compress: bool,
+    extra: &[Column],
+) -> Result<Quantisation> {
+    let q = {
+        let d = map(input)?;
+        if d.len() < 227 || &d[..4] != b"LASF" {
+            return Err(bad(input, "not a LAS/LAZ file (no `LASF` magic at offset 0)"));
+        }
+        let scale = [f64_at(&d, 131), f64_at(&d, 139), f64_at(&d, 147)];
+        let offset = [f64_at(&d, 155), f64_at(&d, 163), f64_at(&d, 171)];
+        quantisation(output, xyz, scale, offset)?
+    };
+    let n = u32::try_from(xyz.len()).map_err(|_| bad(output, "more than 2^32 points"))?;
+    let keep: Vec<u32> = (0..n).collect();
+    write_records(input, output, &keep, compress, extra, Some((xyz, &q)))?;
+    Ok(q)
+}
+
+/// The input's scale and offset if every point fits, else the widened ones (see
+/// [`write_moved`]).
+fn quantisation(output: &Path, xyz: &[[f64; 3]], scale: [f64; 3], offset: [f64; 3]) -> Result<Quantisation> {
+    let mut q = Quantisation {
+        scale,
+        offset,
+        widened: false,
+    };
+    for a in 0..3 {
+        let (lo, hi) = xyz.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+            (l.min(p[a]), h.max(p[a]))
+        });
+        if xyz.is_empty() || (q.fits(lo, a) && q.fits(hi, a)) {
+            continue;
+        }
+        let axis = ["x", "y", "z"][a];
+        if !(lo.is_finite() && hi.is_finite() && scale[a] > 0.0) {
+            return Err(bad(
+                output,
+                format!("{axis} from {lo} to {hi} cannot be stored with scale {}", scale[a]),
+            ));
+        }
+        // A span of at most 4e9 steps, centred, stays within i32 (±2.147e9).
+        let mut s = scale[a];
+        while (hi - lo) / s > 4.0e9 {
+            s *= 10.0;
+        }
+        let o = offset[a] + ((0.5 * (lo + hi) - offset[a]) / s).round() * s;
+        log::warn!(
+            "{}: the moved points reach {axis} {lo}..{hi}, beyond what scale {} and offset {} store in 32 bits; \
+             written with scale {s} and offset {o}",
+            output.display(),
+            scale[a],
+            offset[a]
+        );
+        q.scale[a] = s;
+        q.offset[a] = o;
+        q.widened = true;
+        if !(q.fits(lo, a) && q.fits(hi, a)) {
+            return Err(bad(
+                output,
+                format!("{axis} from {lo} to {hi} cannot be stored in 32 bits"),
+            ));
+        }
+    }
+    Ok(q)
+}
+
+/// Moved coordinates and the scale and offset they are stored with.
+pub(super) type Moved<'a> = Option<(&'a [[f64; 3]], &'a Quantisation)>;
+
+pub(super) fn is_copc(user: &str, id: u16) -> bool {
+    user == "copc" && (id == 1 || id == 1000)
+}
+
+fn write_records(
+    input: &Path,
+    output: &Path,
+    keep: &[u32],
+    compress: bool,
+    extra: &[Column],
+    moved: Moved<'_>,
+) -> Result<()> {
     {
         let d = map(input)?;
         if !compress && d.len() >= 227 && &d[..4] == b"LASF" && d[104] & 0xc0 == 0 && Format::of(input)? == Format::Las
         {
-            return copy_records(input, &d, output, keep, extra);
+            return copy_records(input, &d, output, keep, extra, moved);
         }
     }
     let mut reader = las::Reader::from_path(input).map_err(|e| bad(input, e))?;
+    if let Some((xyz, _)) = moved {
+        let n = reader.header().number_of_points();
+        if n != xyz.len() as u64 {
+            return Err(bad(output, format!("{} coordinates for {n} points", xyz.len())));
+        }
+    }
     let mut builder = las::Builder::from(reader.header().clone());
     builder.point_format.is_compressed = compress;
-    // The LASzip VLR describes the input's compression; the writer adds its own.
+    // The LASzip VLR describes the input's compression; the writer adds its own. A subset in
+    // another order is no COPC octree: its info VLR and hierarchy EVLR go.
     builder
         .vlrs
-        .retain(|v| !(v.user_id == "laszip encoded" && v.record_id == 22204));
+        .retain(|v| !(is_copc(&v.user_id, v.record_id) || v.user_id == "laszip encoded" && v.record_id == 22204));
+    builder.evlrs.retain(|v| !is_copc(&v.user_id, v.record_id));
+    if let Some((_, q)) = moved {
+        builder.transforms = las::Vector {
+            x: las::Transform {
+                scale: q.scale[0],
+                offset: q.offset[0],
+            },
+            y: las::Transform {
+                scale: q.scale[1],
+                offset: q.offset[1],
+            },
+            z: las::Transform {
+                scale: q.scale[2],
+                offset: q.offset[2],
+            },
+        };
+    }
     if !extra.is_empty() {
         let had = usize::from(builder.point_format.extra_bytes);
         let added: usize = extra.iter().map(|c| c.ty.size()).sum();
@@ -78,15 +226,38 @@ pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool,
         b.version = las::Version::new(1, 4);
         header = b.into_header().map_err(|e| bad(output, e))?;
     }
-    let tmp = temp_name(output);
+    let extended = header.point_format().is_extended;
+    let t = header.transforms();
+    let q = Quantisation {
+        scale: [t.x.scale, t.y.scale, t.z.scale],
+        offset: [t.x.offset, t.y.offset, t.z.offset],
+        widened: false,
+    };
+    // The record integers' extremes, for the header's bounds (the crate rounds its bounds
+    // outwards, a scale step past the points).
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    let staged = staging::Staged::new(output);
+    let tmp = staged.path();
     let result = (|| {
-        let file = std::fs::File::create(&tmp).map_err(|e| bad(&tmp, e))?;
+        let file = std::fs::File::create(tmp).map_err(|e| bad(tmp, e))?;
         let mut w = las::Writer::new(std::io::BufWriter::new(file), header).map_err(|e| bad(output, e))?;
         let mut written = Ok(());
         for (k, &i) in keep.iter().enumerate() {
             let p = chosen[slot[&i]].clone();
             written = match p {
                 Some(mut p) => {
+                    if let Some((xyz, _)) = moved {
+                        [p.x, p.y, p.z] = xyz[i as usize];
+                    }
+                    if extended {
+                        p.scan_angle = exact_scan_angle(p.scan_angle);
+                    }
+                    for (a, v) in [p.x, p.y, p.z].into_iter().enumerate() {
+                        let r = q.integer(v, a);
+                        lo[a] = lo[a].min(r);
+                        hi[a] = hi[a].max(r);
+                    }
                     for c in extra {
                         p.extra_bytes.extend_from_slice(c.bytes(k));
                     }
@@ -108,146 +279,39 @@ pub fn write_selected(input: &Path, output: &Path, keep: &[u32], compress: bool,
             return written;
         }
         drop(w);
-        std::fs::rename(&tmp, output).map_err(|e| bad(output, e))
+        if !keep.is_empty() {
+            patch_bounds(tmp, &q, lo, hi).map_err(|e| bad(tmp, e))?;
+        }
+        Ok(())
     })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    result?;
+    staged.commit(output).map_err(|e| bad(output, e))
 }
 
-/// LAS to LAS: the input's header and VLRs byte for byte with the counts, returns per number
-/// and bounds of the chosen points patched in, then each chosen record as stored, then the
-/// EVLRs (LAS 1.4) with their offset patched.
-fn copy_records(input: &Path, d: &[u8], output: &Path, keep: &[u32], extra: &[Column]) -> Result<()> {
-    let table = read_raw(input, d, &super::Progress::default())?;
-    let offset = u32_at(d, 96) as usize;
-    let record = usize::from(u16_at(d, 105));
-    let header_size = usize::from(u16_at(d, 94));
-    let wide = (d[24], d[25]) >= (1, 4) && header_size >= 375 && offset >= 375;
-    let n = table.len();
-    for c in extra {
-        if c.len() != keep.len() {
-            return Err(bad(
-                output,
-                format!("column {} has {} values for {} points", c.name, c.len(), keep.len()),
-            ));
-        }
+/// The crate stores a format 6–10 scan angle (its f32 degrees) as `(degrees / 0.006) as
+/// i16`, truncating: a read angle of n steps often comes back as n - 1. This gives the f32
+/// whose truncation is n: half a step further from zero.
+fn exact_scan_angle(degrees: f32) -> f32 {
+    let n = (degrees / 0.006_f32).round();
+    if n == 0.0 {
+        0.0
+    } else {
+        (n + 0.5_f32.copysign(n)) * 0.006_f32
     }
-    let (mut head, added) = header_with_extra(output, d, extra)?;
-    let m = keep.len() as u64;
-    let mut by_return = [0u64; 15];
-    let returns = table.column("return_number").map(|c| &c.data);
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for &i in keep {
-        let i = i as usize;
-        if i >= n {
-            return Err(bad(
-                input,
-                format!("point {i} is past the end of the file ({n} points)"),
-            ));
-        }
-        if let Some(r) = returns.and_then(|r| r.get(i)).filter(|&&r| (1..=15).contains(&r)) {
-            by_return[usize::from(*r) - 1] += 1;
-        }
-        for a in 0..3 {
-            lo[a] = lo[a].min(table.xyz[i][a]);
-            hi[a] = hi[a].max(table.xyz[i][a]);
-        }
-    }
-    if u32_at(d, 107) != 0 || !wide {
-        let legacy = u32::try_from(m).map_err(|_| bad(output, "more than 2^32 points for a LAS before 1.4"))?;
-        head[107..111].copy_from_slice(&legacy.to_le_bytes());
-        for (k, c) in by_return[..5].iter().enumerate() {
-            let c = u32::try_from(*c).unwrap_or(u32::MAX);
-            head[111 + 4 * k..115 + 4 * k].copy_from_slice(&c.to_le_bytes());
-        }
-    }
-    if m == 0 {
-        lo = [0.0; 3];
-        hi = [0.0; 3];
-    }
+}
+
+/// Writes the bounds of record integers `lo`..`hi` (stored as `scale * i + offset`, as the
+/// readers compute coordinates) into the header of the written file `path`.
+fn patch_bounds(path: &Path, q: &Quantisation, lo: [f64; 3], hi: [f64; 3]) -> std::io::Result<()> {
+    use std::io::{Seek, Write};
+    let mut b = [0u8; 48];
     for a in 0..3 {
-        head[179 + 16 * a..187 + 16 * a].copy_from_slice(&hi[a].to_le_bytes());
-        head[187 + 16 * a..195 + 16 * a].copy_from_slice(&lo[a].to_le_bytes());
+        let v = |i: f64| q.scale[a] * i + q.offset[a];
+        b[16 * a..16 * a + 8].copy_from_slice(&v(hi[a]).to_le_bytes());
+        b[16 * a + 8..16 * a + 16].copy_from_slice(&v(lo[a]).to_le_bytes());
     }
-    let mut evlrs: &[u8] = &[];
-    if wide {
-        head[247..255].copy_from_slice(&m.to_le_bytes());
-        for (k, c) in by_return.iter().enumerate() {
-            head[255 + 8 * k..263 + 8 * k].copy_from_slice(&c.to_le_bytes());
-        }
-        let start = u64::from_le_bytes(d[235..243].try_into().unwrap_or_default());
-        let count = u32_at(d, 243);
-        let end_of_points = (offset + n * record) as u64;
-        if count > 0 && start >= end_of_points && start <= d.len() as u64 {
-            evlrs = &d[usize::try_from(start).unwrap_or(d.len())..];
-            let new_start = head.len() as u64 + m * (record + added) as u64;
-            head[235..243].copy_from_slice(&new_start.to_le_bytes());
-        }
-    }
-    super::atomic_write(output, |w| {
-        let io = |e: std::io::Error| bad(output, e);
-        w.write_all(&head).map_err(io)?;
-        let mut buf = Vec::with_capacity(record + added);
-        for (k, &i) in keep.iter().enumerate() {
-            let at = offset + i as usize * record;
-            buf.clear();
-            buf.extend_from_slice(&d[at..at + record]);
-            for c in extra {
-                buf.extend_from_slice(c.bytes(k));
-            }
-            w.write_all(&buf).map_err(io)?;
-        }
-        w.write_all(evlrs).map_err(io)
-    })
-}
-
-/// The input's header and VLRs with `extra` described in its extra-bytes VLR (extended, or
-/// added), the offset to the points, the VLR count and the record length patched; and the
-/// bytes each record grows by. Without extra columns: the bytes as they are.
-fn header_with_extra(output: &Path, d: &[u8], extra: &[Column]) -> Result<(Vec<u8>, usize)> {
-    let offset = u32_at(d, 96) as usize;
-    if extra.is_empty() {
-        return Ok((d[..offset].to_vec(), 0));
-    }
-    let header_size = usize::from(u16_at(d, 94));
-    let record = usize::from(u16_at(d, 105));
-    let (min_len, ..) = layout(d[104]).unwrap_or((record, None, None, false));
-    let count = u32_at(d, 100);
-    let vlrs = las_extra::vlrs(d, header_size, count, offset);
-    let added: usize = extra.iter().map(|c| c.ty.size()).sum();
-    let new_record = u16::try_from(record + added)
-        .map_err(|_| bad(output, format!("records of {record} bytes cannot take {added} more")))?;
-    let mut head = d[..header_size].to_vec();
-    let mut found = false;
-    let mut vlr_end = header_size;
-    for (user, id, data) in &vlrs {
-        if user == "LASF_Spec" && *id == 4 && !found {
-            found = true;
-            let gap = (record - min_len).saturating_sub(las_extra::described_len(data));
-            let mut body = data.to_vec();
-            las_extra::rename_clashes(&mut body, extra);
-            body.extend_from_slice(&las_extra::entries(extra, gap));
-            let len = u16::try_from(body.len()).map_err(|_| bad(output, "extra-bytes VLR too long"))?;
-            head.extend_from_slice(&d[vlr_end..vlr_end + 54]);
-            let at = head.len() - 54;
-            head[at + 20..at + 22].copy_from_slice(&len.to_le_bytes());
-            head.extend_from_slice(&body);
-        } else {
-            head.extend_from_slice(&d[vlr_end..vlr_end + 54 + data.len()]);
-        }
-        vlr_end += 54 + data.len();
-    }
-    if !found {
-        head.extend_from_slice(&las_extra::vlr(&las_extra::entries(extra, record - min_len)));
-        head[100..104].copy_from_slice(&(count + 1).to_le_bytes());
-    }
-    // Whatever lay between the VLRs and the points (padding, user data) stays.
-    head.extend_from_slice(&d[vlr_end.min(offset)..offset]);
-    let points_at = u32::try_from(head.len()).map_err(|_| bad(output, "header too long"))?;
-    head[96..100].copy_from_slice(&points_at.to_le_bytes());
-    head[105..107].copy_from_slice(&new_record.to_le_bytes());
-    Ok((head, added))
+    let mut f = std::fs::OpenOptions::new().write(true).open(path)?;
+    f.seek(std::io::SeekFrom::Start(179))?;
+    f.write_all(&b)?;
+    f.sync_all()
 }

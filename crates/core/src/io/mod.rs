@@ -2,31 +2,44 @@
 //! per-point field as a typed [`Column`] (bytes as stored, little endian), so writers keep
 //! attributes byte for byte and filters can use them as signals.
 //!
-//! Formats: LAS (a memory-mapped reader of the point records) and LAZ (the `las` crate with
-//! its pure-Rust `laz` decoder), PLY (ascii, binary little/big endian), PCD (ascii, binary,
-//! LZF `binary_compressed`), XYZ/CSV text and raw little-endian f32 triples (`.f32`).
+//! Formats: LAS (a memory-mapped reader of the point records), LAZ and COPC (`laz.rs`,
+//! `copc.rs`: the pure-Rust `laz` decoder, chunk by chunk, in parallel), PLY (ascii, binary
+//! little/big endian), PCD (ascii, binary, LZF `binary_compressed`), XYZ/CSV text and raw
+//! little-endian f32 triples (`.f32`).
 //! Writers: binary PLY ([`ply_write`]), LAS/LAZ keeping the input's header ([`las`]),
 //! text ([`text`]) and `.f32`. Every writer goes through a temporary file and a rename
 //! ([`atomic_write`]), so a failed run never leaves a partial or clobbered file.
+//! [`ReadOptions`] can ask for part of a file (a box; COPC octree levels: [`select`]), and
+//! [`scan`] reads batch by batch in bounded memory.
 
 pub mod column;
+mod copc;
 pub mod las;
+mod las_copy;
 mod las_extra;
+mod las_info;
 mod las_write;
+mod laz;
+mod laz_layout;
 pub mod pcd;
 pub mod ply;
 pub mod ply_write;
 pub mod progress;
+pub mod scan;
+pub mod select;
+pub mod staging;
 pub mod stream;
 pub mod text;
 mod unwind;
 
 pub use column::{Column, ScalarType};
+pub use copc::Node as CopcNode;
 pub use progress::Progress;
+pub use select::Bounds;
 
 use crate::error::{Error, Result};
 use crate::points::PointCloud;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 pub(crate) fn bad(path: &Path, why: impl std::fmt::Display) -> Error {
     Error::File {
@@ -86,6 +99,11 @@ pub struct ReadOptions {
     pub columns: Option<Vec<String>>,
     /// Where the reader reports how far it has come (for a progress bar).
     pub progress: Progress,
+    /// Keep only the points inside this box (COPC: decode only the nodes that meet it).
+    pub bounds: Option<Bounds>,
+    /// COPC only: read the octree nodes down to this level (0: the root); an error for
+    /// other files.
+    pub max_depth: Option<u32>,
 }
 
 /// The points of a file: coordinates and attributes, in file order (less skipped points).
@@ -204,7 +222,16 @@ impl Table {
 pub fn read(path: &Path, options: &ReadOptions) -> Result<Table> {
     let format = Format::of(path)?;
     let p = &options.progress;
+    let partial = options.bounds.is_some() || options.max_depth.is_some();
+    if options.max_depth.is_some() && !matches!(format, Format::Las | Format::Laz) {
+        return Err(bad(
+            path,
+            "--max-depth selects levels of a COPC octree (.copc.laz), and this format has none \
+             (read it whole, or choose points with --bounds)",
+        ));
+    }
     let table = match format {
+        Format::Las | Format::Laz if partial => scan::read_las(path, options)?,
         Format::Las | Format::Laz => las::read(path, p)?,
         Format::Ply => ply::read(path, p)?,
         Format::Pcd => pcd::read(path, p)?,
@@ -212,7 +239,10 @@ pub fn read(path: &Path, options: &ReadOptions) -> Result<Table> {
         Format::F32 => read_f32(path)?,
     };
     p.at(1, 1);
-    table.finish(path, options.strict)
+    Ok(select::retain(
+        table.finish(path, options.strict)?,
+        options.bounds.as_ref(),
+    ))
 }
 
 /// Reads the xyz coordinates of every point of `path` (non-finite points skipped).
@@ -233,6 +263,25 @@ impl std::ops::Deref for Bytes {
             Self::Mapped(m) => m,
             Self::Empty => &[],
         }
+    }
+}
+
+impl Bytes {
+    /// Drops the whole pages inside `from..to` from this process's resident memory (read
+    /// again from the file if touched later): a stream done with them stays bounded.
+    pub(crate) fn release(&self, from: usize, to: usize) {
+        #[cfg(unix)]
+        if let Self::Mapped(m) = self {
+            const PAGE: usize = 4096;
+            let (a, b) = (from.next_multiple_of(PAGE), to.min(m.len()) / PAGE * PAGE);
+            if b > a {
+                // SAFETY: a read-only map of a file: dropped pages are read back from it.
+                #[allow(unsafe_code, reason = "madvise(DONTNEED) on a read-only file map")]
+                let _ = unsafe { m.unchecked_advise_range(memmap2::UncheckedAdvice::DontNeed, a, b - a) };
+            }
+        }
+        #[cfg(not(unix))]
+        let _ = (from, to);
     }
 }
 
@@ -272,33 +321,20 @@ fn read_f32(path: &Path) -> Result<Table> {
     })
 }
 
-/// Writes `path` through `write`: into a temporary file beside it, synced, then renamed
-/// over `path`. On any error the temporary file is removed and `path` is left as it was.
+/// Writes `path` through `write`: into a staged temporary file beside it ([`staging`]),
+/// synced, then renamed over `path`. On any error (or an interruption, through the command
+/// line's signal handler) the temporary file is removed and `path` is left as it was.
 pub fn atomic_write(path: &Path, write: impl FnOnce(&mut dyn std::io::Write) -> Result<()>) -> Result<()> {
-    let tmp = temp_name(path);
-    let result = (|| {
-        let file = std::fs::File::create(&tmp)
-            .map_err(|e| bad(path, format!("cannot create the temporary file {}: {e}", tmp.display())))?;
-        let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
-        write(&mut w)?;
-        let file = w.into_inner().map_err(|e| bad(&tmp, e.error()))?;
-        file.sync_all().map_err(|e| bad(&tmp, e))?;
-        std::fs::rename(&tmp, path).map_err(|e| bad(path, e))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
-}
-
-/// `dir/.name.partial-PID`: hidden, beside the target (same file system, so the rename is
-/// atomic).
-pub(crate) fn temp_name(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!(".{name}.partial-{}", std::process::id()))
+    let staged = staging::Staged::new(path);
+    let tmp = staged.path();
+    let file = std::fs::File::create(tmp)
+        .map_err(|e| bad(path, format!("cannot create the temporary file {}: {e}", tmp.display())))?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+    write(&mut w)?;
+    let file = w.into_inner().map_err(|e| bad(tmp, e.error()))?;
+    file.sync_all().map_err(|e| bad(tmp, e))?;
+    drop(file);
+    staged.commit(path).map_err(|e| bad(path, e))
 }
 
 /// Writes raw little-endian f32 triples (via a temporary file, then a rename).

@@ -1,6 +1,7 @@
 //! PLY reader: ascii, binary_little_endian and binary_big_endian; the `vertex` element's
 //! x, y, z of any scalar type, and every other scalar vertex property (normals, red, green,
-//! blue, alpha, intensity, confidence, ...) kept as a [`Column`] of its declared type.
+//! blue, alpha, intensity, confidence, ...) kept as a [`Column`] of its declared type; list
+//! properties of the vertex element are skipped with a warning.
 //! Elements after `vertex` (faces, range grids) are ignored; header lines that are not PLY
 //! keywords (the Stanford scans' stray `bye`) are skipped. Binary data is parsed straight
 //! from a memory map, one pass, property by property.
@@ -9,6 +10,14 @@ use super::progress::Progress;
 use super::{bad, map, Column, Format, ScalarType, Table};
 use crate::error::Result;
 use std::path::Path;
+
+/// One property of a vertex record: scalar property `k` of `Header::props`, or a list
+/// (count type, item type) that is skipped.
+#[derive(Clone, Copy)]
+enum Slot {
+    Scalar(usize),
+    List(ScalarType, ScalarType),
+}
 
 #[derive(Clone, Copy, PartialEq)]
 enum Encoding {
@@ -21,6 +30,8 @@ struct Header {
     encoding: Encoding,
     count: usize,
     props: Vec<(ScalarType, String)>,
+    /// The vertex element's layout when it holds list properties (skipped), else empty.
+    layout: Vec<Slot>,
     /// Byte offset of the body.
     body: usize,
     /// Lines in the header (for ascii line numbers).
@@ -46,6 +57,8 @@ fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
     let mut encoding = None;
     let mut count = None;
     let mut props = Vec::new();
+    let mut layout = Vec::new();
+    let mut lists = Vec::new();
     let mut in_vertex = false;
     let mut vertex_first = true;
     let mut lines = 1;
@@ -72,10 +85,20 @@ fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
                 }
                 in_vertex = false;
             }
-            ["property", "list", ..] if in_vertex => return Err(at("list property in the vertex element".into())),
+            ["property", "list", count, item, name] if in_vertex => {
+                let c = ScalarType::from_ply(count)
+                    .filter(|t| !matches!(t, ScalarType::F32 | ScalarType::F64))
+                    .ok_or_else(|| at(format!("bad list count type `{count}` of `{name}`")))?;
+                let i = ScalarType::from_ply(item)
+                    .ok_or_else(|| at(format!("unknown list item type `{item}` of `{name}`")))?;
+                layout.push(Slot::List(c, i));
+                lists.push((*name).to_owned());
+            }
+            ["property", "list", ..] if in_vertex => return Err(at(format!("bad list property `{line}`"))),
             ["property", ty, name] if in_vertex => {
                 let t =
                     ScalarType::from_ply(ty).ok_or_else(|| at(format!("unknown property type `{ty}` of `{name}`")))?;
+                layout.push(Slot::Scalar(props.len()));
                 props.push((t, (*name).to_owned()));
             }
             _ => {}
@@ -86,10 +109,21 @@ fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
     if !vertex_first {
         return Err(bad(path, "the vertex element is not the first element"));
     }
+    if lists.is_empty() {
+        layout.clear();
+    } else {
+        log::warn!(
+            "{}: skipped the vertex list propert{} {} (only scalar properties are read)",
+            path.display(),
+            if lists.len() == 1 { "y" } else { "ies" },
+            lists.join(", ")
+        );
+    }
     Ok(Header {
         encoding,
         count,
         props,
+        layout,
         body,
         lines,
     })
@@ -128,6 +162,15 @@ pub fn read(path: &Path, progress: &Progress) -> Result<Table> {
     let mut xyz = Vec::with_capacity(room);
     if h.encoding == Encoding::Ascii {
         read_ascii(
+            path,
+            &data[h.body..],
+            &h,
+            (&axes, &slot),
+            (&mut xyz, &mut columns),
+            progress,
+        )?;
+    } else if !h.layout.is_empty() {
+        read_binary_lists(
             path,
             &data[h.body..],
             &h,
@@ -221,7 +264,15 @@ fn read_ascii(
             )
         })?;
         let line_no = h.lines + 1 + no;
-        let words: Vec<&str> = line.split_whitespace().collect();
+        let mut words: Vec<&str> = line.split_whitespace().collect();
+        if !h.layout.is_empty() {
+            words = scalar_words(&words, &h.layout).ok_or_else(|| {
+                bad(
+                    path,
+                    format!("line {line_no} (vertex {i}): a list runs past the end of the line"),
+                )
+            })?;
+        }
         if words.len() < h.props.len() {
             return Err(bad(
                 path,
@@ -245,6 +296,94 @@ fn read_ascii(
             } else if let Some(c) = slot[k] {
                 encode_text(word, *ty, &mut columns[c].data).ok_or_else(fail)?;
             }
+        }
+        xyz.push(p);
+    }
+    Ok(())
+}
+
+/// The words of an ascii vertex line that hold its scalar properties, in order (each list's
+/// count and items left out); None when a list's count is bad or its items run short.
+fn scalar_words<'a>(words: &[&'a str], layout: &[Slot]) -> Option<Vec<&'a str>> {
+    let mut out = Vec::with_capacity(words.len());
+    let mut at = 0;
+    for slot in layout {
+        match slot {
+            Slot::Scalar(_) => out.push(*words.get(at)?),
+            Slot::List(..) => {
+                let n: usize = words.get(at)?.parse().ok()?;
+                at += n;
+                words.get(at)?;
+            }
+        }
+        at += 1;
+    }
+    out.extend_from_slice(words.get(at..).unwrap_or_default());
+    Some(out)
+}
+
+/// Binary vertices with list properties (variable length records): walks each record,
+/// property by property, keeping the scalars and skipping each list by its count.
+fn read_binary_lists(
+    path: &Path,
+    body: &[u8],
+    h: &Header,
+    (axes, slot): (&[usize; 3], &[Option<usize>]),
+    (xyz, columns): (&mut Vec<[f64; 3]>, &mut [Column]),
+    progress: &Progress,
+) -> Result<()> {
+    let big = h.encoding == Encoding::Big;
+    // Value bytes at `at` of `ty`, little endian.
+    fn value<'a>(body: &[u8], at: usize, ty: ScalarType, big: bool, tmp: &'a mut [u8; 8]) -> Option<&'a [u8]> {
+        let s = ty.size();
+        tmp[..s].copy_from_slice(body.get(at..at + s)?);
+        if big {
+            tmp[..s].reverse();
+        }
+        Some(&tmp[..s])
+    }
+    let mut tmp = [0u8; 8];
+    let mut at = 0;
+    for i in 0..h.count {
+        progress.tick(i, h.count);
+        let short = |at: usize| {
+            bad(
+                path,
+                format!(
+                    "binary vertex data truncated in vertex {i} of the {} the header declares (offset {})",
+                    h.count,
+                    h.body + at
+                ),
+            )
+        };
+        let mut p = [0.0; 3];
+        for s in &h.layout {
+            match *s {
+                Slot::Scalar(k) => {
+                    let ty = h.props[k].0;
+                    let v = value(body, at, ty, big, &mut tmp).ok_or_else(|| short(at))?;
+                    if let Some(a) = axes.iter().position(|&x| x == k) {
+                        p[a] = ty.decode(v);
+                    } else if let Some(c) = slot[k] {
+                        columns[c].data.extend_from_slice(v);
+                    }
+                    at += ty.size();
+                }
+                Slot::List(count, item) => {
+                    let n = value(body, at, count, big, &mut tmp)
+                        .map(|v| count.decode(v))
+                        .ok_or_else(|| short(at))?;
+                    if !(0.0..=1e12).contains(&n) {
+                        return Err(bad(path, format!("vertex {i}: list count {n}")));
+                    }
+                    #[allow(clippy::cast_possible_truncation, reason = "a whole count below 1e12")]
+                    let n = n as usize;
+                    at += count.size() + n * item.size();
+                }
+            }
+        }
+        if at > body.len() {
+            return Err(short(at));
         }
         xyz.push(p);
     }

@@ -26,14 +26,16 @@ pub(crate) fn guarded<T>(path: &Path, reached: &Cell<u64>, decode: impl FnOnce()
     let quiet = Quiet::enter();
     let result = panic::catch_unwind(AssertUnwindSafe(decode));
     drop(quiet);
-    result.unwrap_or_else(|payload| {
-        let why = payload
-            .downcast_ref::<&str>()
-            .map(|s| (*s).to_owned())
-            .or_else(|| payload.downcast_ref::<String>().cloned())
-            .unwrap_or_else(|| "no message".to_owned());
-        Err(corrupt(path, reached.get(), &why))
-    })
+    result.unwrap_or_else(|payload| Err(corrupt(path, reached.get(), &message(payload.as_ref()))))
+}
+
+/// The message of a caught panic.
+pub(crate) fn message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| (*s).to_owned())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "no message".to_owned())
 }
 
 fn corrupt(path: &Path, reached: u64, why: &str) -> Error {
@@ -46,8 +48,9 @@ fn corrupt(path: &Path, reached: u64, why: &str) -> Error {
 /// Whether a panic comes from the `las` or `laz` crates' sources (`.../laz-0.12.2/src/...`).
 fn from_decoder(info: &PanicHookInfo<'_>) -> bool {
     info.location().is_some_and(|l| {
-        l.file()
-            .split(['/', '\\'])
+        let parts: Vec<&str> = l.file().split(['/', '\\']).collect();
+        parts
+            .iter()
             .any(|part| part.starts_with("laz-") || part.starts_with("las-"))
     })
 }

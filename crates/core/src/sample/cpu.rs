@@ -8,10 +8,11 @@
 )]
 
 use super::prefix_sum::hierarchical_scan_f32;
-use super::random::{neg_log, random_u32, stream_key, streams, unit_open};
+use super::random::{es_key, log2_neg_ln, random_u32, stream_key, streams, unit_open, KEY_BIAS};
 use super::{check_weights, too_few_positive, Sample, SampleRequest, SamplerKind};
 use crate::error::{invalid, Result};
 use pcresample_shaders::consts::TILE;
+use rayon::prelude::*;
 
 const TILE_US: usize = TILE as usize;
 
@@ -82,18 +83,19 @@ pub fn draw_systematic(levels: &[Vec<f32>], offset: f32, draws: u32, d: u32) -> 
     e as u32
 }
 
-/// Sort key of point i for the key-based samplers. Mirror of `draw_keys`.
+/// Sort key of point i for the key-based samplers. Mirror of `draw_keys`: integer
+/// arithmetic only ([`es_key`]), so the GPU computes the same bits on every device.
 pub fn draw_key(kind: SamplerKind, key: (u32, u32), w: f32, i: u32) -> u32 {
     if kind == SamplerKind::Top {
         return !w.max(0.0).to_bits();
     }
-    let e = neg_log(unit_open(random_u32(key, i)));
+    let bits = random_u32(key, i);
     if kind == SamplerKind::Uniform {
-        e.to_bits()
+        log2_neg_ln(bits).wrapping_add(KEY_BIAS)
     } else if w > 0.0 {
-        (e / w).to_bits()
+        es_key(bits, w)
     } else {
-        0x7f80_0000
+        u32::MAX
     }
 }
 
@@ -157,7 +159,7 @@ pub fn sample_cpu(weights: &[f32], request: &SampleRequest) -> Result<Sample> {
     };
     let total64: f64 = w.iter().map(|&v| f64::from(v)).sum();
     if m == 0 {
-        return Ok(Sample::finish(Vec::new(), Vec::new(), w, total64, 0));
+        return Ok(Sample::finish(Vec::new(), Vec::new(), w, total64, 0, kind));
     }
     let draws = u32::try_from(m).expect("validated");
     match kind {
@@ -175,7 +177,7 @@ pub fn sample_cpu(weights: &[f32], request: &SampleRequest) -> Result<Sample> {
             };
             drawn.sort_unstable();
             let (idx, mult) = runs(&drawn);
-            Ok(Sample::finish(idx, mult, w, total64, m))
+            Ok(Sample::finish(idx, mult, w, total64, m, kind))
         }
         SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform => {
             // A uniform floor gives every point a positive weight.
@@ -191,7 +193,10 @@ pub fn sample_cpu(weights: &[f32], request: &SampleRequest) -> Result<Sample> {
             let key = stream_key(request.seed, streams::KEYS);
             // (key, index) packed in one u64: its order is the GPU's rank order. Select the
             // M smallest, then sort only those.
+            // The integer keys cost about 3x the former f32 ones: computed in parallel (the
+            // order of the collected vector is the index order, as before).
             let mut order: Vec<u64> = (0..n)
+                .into_par_iter()
                 .map(|i| (u64::from(draw_key(kind, key, w[i], i as u32)) << 32) | i as u64)
                 .collect();
             if m < n {
@@ -200,7 +205,7 @@ pub fn sample_cpu(weights: &[f32], request: &SampleRequest) -> Result<Sample> {
             }
             order.sort_unstable();
             let idx = order.iter().map(|&p| p as u32).collect();
-            Ok(Sample::finish(idx, vec![1; m], w, total64, m))
+            Ok(Sample::finish(idx, vec![1; m], w, total64, m, kind))
         }
     }
 }

@@ -13,7 +13,7 @@
 
 use super::chunks::{record_cdf, ChunkPlan, GpuCdf};
 use super::cpu::{apply_floor, floor_coefficients, runs};
-use super::random::{random_u32, stream_key, streams, unit_open};
+use super::random::{random_u32, stream_key, streams, unit_open, KEY_TABLES};
 use super::select::record_select;
 use super::{too_few_positive, Sample, SampleRequest, SamplerKind};
 use crate::error::{invalid, Error, Result};
@@ -101,7 +101,7 @@ fn sample_weights(
     if n == 0 || m == 0 {
         super::check_weights(weights)?;
         let empty = pooled(ctx, "sample.none", 16);
-        return Ok((Sample::finish(Vec::new(), Vec::new(), weights, 0.0, 0), empty));
+        return Ok((Sample::finish(Vec::new(), Vec::new(), weights, 0.0, 0, kind), empty));
     }
     let n64 = n as u64;
     let plan = ChunkPlan::new(ctx, n64, options.chunk_points);
@@ -210,7 +210,7 @@ fn sample_weights(
                 ctx.queue.write_buffer(&on_gpu.buffer, 0, bytemuck::cast_slice(&idx));
             }
             let on_gpu = Slice::head(&on_gpu.buffer, (idx.len() as u64 * 4).max(4));
-            return Ok((Sample::finish(idx, mult, &w_host, total64, m), on_gpu));
+            return Ok((Sample::finish(idx, mult, &w_host, total64, m, kind), on_gpu));
         }
         SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform => {
             // A uniform floor gives every point a positive weight.
@@ -228,7 +228,7 @@ fn sample_weights(
     };
     drop(in_flight);
     let (idx, on_gpu) = idx;
-    Ok((Sample::finish(idx, vec![1; m], &w_host, total64, m), on_gpu))
+    Ok((Sample::finish(idx, vec![1; m], &w_host, total64, m, kind), on_gpu))
 }
 
 /// iid and systematic: every draw's level-0 tile from the upper levels, then the points
@@ -306,6 +306,10 @@ fn select_keys(
     };
     params.aux = u32::from(full_sort);
     (params.key0, params.key1) = stream_key(seed, streams::KEYS);
+    // The integer logarithms' tables (24 KiB), bound to draw_keys.
+    let tables = pooled(ctx, "sample.log2_tables", std::mem::size_of_val(&KEY_TABLES) as u64);
+    ctx.queue
+        .write_buffer(&tables.buffer, 0, bytemuck::cast_slice(&KEY_TABLES));
     let mut batch = Batch::new(ctx);
     for (c, (w, k)) in weights.iter().zip(&keys).enumerate() {
         let (base, len) = plan.range(c);
@@ -313,7 +317,7 @@ fn select_keys(
         params.n = u32::try_from(len).expect("fits");
         params.groups_x = g.0;
         params.base = u32::try_from(base).expect("fits");
-        let bind = vec![(6, w.clone()), (7, k.clone()), (8, vals.clone())];
+        let bind = vec![(6, w.clone()), (7, k.clone()), (8, vals.clone()), (12, tables.clone())];
         batch.dispatch("draw_keys", &params, bind, g);
     }
     let order = if full_sort {

@@ -1,15 +1,17 @@
 //! Sampling: turn a distribution π (non-negative weights, normalised here) into a resampled
 //! set of M points, on the GPU ([`sample_gpu`]) or the CPU ([`sample_cpu`]), with identical
-//! randoms on both from one `seed`.
+//! randoms on both from one `seed`: for the same f32 weights both paths return the same
+//! points in the same order (the keys are integer arithmetic, see [`random::es_key`]). Each
+//! chosen point carries a design weight ([`design`]).
 //!
 //! * `iid` — the paper's scheme: M independent draws with replacement; output the distinct
-//!   points with their multiplicity and the reweighting 1 / (M π_i).
+//!   points with their multiplicity and the reweighting 1 / (M π_i) per draw.
 //! * `systematic` — one uniform offset, M evenly spaced positions in the CDF: every point is
 //!   taken ⌊Mπ_i⌋ or ⌈Mπ_i⌉ times.
 //! * `distinct` (default) — M distinct points without replacement (Efraimidis–Spirakis keys
 //!   -ln(u)/w, smallest first); the order is progressive: every prefix is itself a valid
 //!   distinct sample of that size.
-//! * `top` — the M highest weights (ties by index).
+//! * `top` — the M highest weights (ties by index): a score rank, with no design weight.
 //! * `uniform` — distinct sampling with equal weights, through the same machinery.
 //!
 //! A uniform floor f mixes π with the uniform distribution: π' = (1 - f) π + f / N.
@@ -21,6 +23,7 @@
 
 pub(crate) mod chunks;
 pub mod cpu;
+pub mod design;
 pub mod gpu;
 mod inspect;
 pub mod prefix_sum;
@@ -29,8 +32,11 @@ pub mod select;
 pub mod select_cpu;
 
 use crate::error::{invalid, Result};
+use design::Classes;
+pub use design::Design;
 use std::fmt;
 use std::str::FromStr;
+use std::sync::Arc;
 
 pub use cpu::sample_cpu;
 pub use gpu::{mark_on_gpu, sample_gpu, sample_gpu_resident, sample_gpu_with, GpuSampleOptions};
@@ -143,15 +149,27 @@ pub struct Sample {
     pub multiplicity: Vec<u32>,
     /// π_i of each chosen point (after the uniform floor).
     pub probability: Vec<f32>,
-    /// The paper's reweighting 1 / (M π_i) of each chosen point.
+    /// The design weight of each chosen point (see [`design`]): 1 / (M π_i) per draw for
+    /// iid and systematic (multiply by the multiplicity), 1 / (inclusion probability) for
+    /// distinct and uniform; empty where there is none (top, [`Sample::every_point`]).
     pub weight: Vec<f32>,
     /// M.
     pub draws: usize,
+    /// How `weight` was computed, and what a prefix needs to recompute it.
+    pub design: Design,
 }
 
 impl Sample {
-    /// Builds the output from the chosen points and π (f64 normalisation of the weights).
-    pub(crate) fn finish(indices: Vec<u32>, multiplicity: Vec<u32>, weights: &[f32], total: f64, draws: usize) -> Self {
+    /// Builds the output from the chosen points and π (f64 normalisation of the weights the
+    /// sampler used), with the design weights of `kind`.
+    pub(crate) fn finish(
+        indices: Vec<u32>,
+        multiplicity: Vec<u32>,
+        weights: &[f32],
+        total: f64,
+        draws: usize,
+        kind: SamplerKind,
+    ) -> Self {
         #[allow(clippy::cast_possible_truncation, reason = "probabilities are reported in f32")]
         let probability: Vec<f32> = indices
             .iter()
@@ -163,23 +181,50 @@ impl Sample {
                 }
             })
             .collect();
-        #[allow(clippy::cast_possible_truncation, reason = "weights are reported in f32")]
-        let weight = probability
-            .iter()
-            .map(|&p| {
-                if p > 0.0 {
-                    (1.0 / (draws as f64 * f64::from(p))) as f32
-                } else {
-                    0.0
-                }
-            })
-            .collect();
+        let design = match kind {
+            SamplerKind::Iid | SamplerKind::Systematic => Design::WithReplacement,
+            SamplerKind::Uniform => Design::Uniform { points: weights.len() },
+            SamplerKind::Top => Design::None,
+            SamplerKind::Distinct if draws == 0 => Design::Successive(Default::default()),
+            SamplerKind::Distinct => Design::Successive(Arc::new(Classes::new(weights, total))),
+        };
+        let weight = design.weights(&probability, draws);
         Self {
             indices,
             multiplicity,
             probability,
             weight,
             draws,
+            design,
+        }
+    }
+
+    /// The first `m` points of a progressive sample (distinct, top, uniform), itself a
+    /// sample of size m with its own design weights (for distinct: its own τ_m).
+    pub fn prefix(&self, m: usize) -> Self {
+        let m = m.min(self.indices.len());
+        let probability = self.probability[..m].to_vec();
+        Self {
+            indices: self.indices[..m].to_vec(),
+            multiplicity: self.multiplicity[..m].to_vec(),
+            weight: self.design.weights(&probability, m),
+            probability,
+            draws: m,
+            design: self.design.clone(),
+        }
+    }
+
+    /// Every point in input order with its probability π_i = s_i / Σ s (uniform when every
+    /// score is zero): a scoring, not a sample, so it has no design weight.
+    pub fn every_point(scores: &[f32]) -> Self {
+        let n = scores.len();
+        Self {
+            indices: (0..u32::try_from(n).unwrap_or(u32::MAX)).collect(),
+            multiplicity: vec![1; n],
+            probability: crate::filter::distribution(scores),
+            weight: Vec::new(),
+            draws: n,
+            design: Design::None,
         }
     }
 }
