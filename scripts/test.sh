@@ -46,9 +46,16 @@ echo "== cargo fmt --check"
 cargo fmt --all -- --check
 echo "== cargo clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
-echo "== cargo test (GPU tests on the first adapter found; lavapipe here)"
+echo "== tests (GPU tests on the first adapter found; lavapipe here)"
 log="$(mktemp)"
-cargo test --workspace --locked 2>&1 | tee "$log"
+if cargo nextest --version >/dev/null 2>&1; then
+  # cargo-nextest runs the test binaries side by side (cargo test runs them one after the
+  # other); it runs no doctests, so cargo test does those.
+  cargo nextest run --workspace --locked --no-fail-fast 2>&1 | tee "$log"
+  cargo test --workspace --locked --doc 2>&1 | tee -a "$log"
+else
+  cargo test --workspace --locked 2>&1 | tee "$log"
+fi
 echo "== viewer under Xvfb (demo city, then a real scan)"
 # Each run loads, recomputes scores and samples on lavapipe, draws N frames, saves the last
 # and prints the average frame time; the check below decodes the PNG and requires a real
@@ -133,5 +140,8 @@ for path in sys.argv[1:]:
 PY
 echo "== demo (the README's run command)"
 cargo run -q --locked -- demo --points 50000
-# One closing line with the totals of every cargo test binary above.
-awk '/^test result:/ { p += $4; f += $6 } END { printf "tests: %d passed, %d failed\n", p, f; exit (f > 0) }' "$log"
+# One closing line with the totals of every test binary above (cargo test's "test result:"
+# lines, nextest's "Summary" line).
+awk '/^test result:/ { p += $4; f += $6 }
+     /^ *Summary \[/ { for (i = 1; i <= NF; i++) { if ($(i) ~ /^passed/) p += $(i - 1); if ($(i) ~ /^failed/) f += $(i - 1) } }
+     END { printf "tests: %d passed, %d failed\n", p, f; exit (f > 0) }' "$log"

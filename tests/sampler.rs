@@ -210,7 +210,56 @@ fn distinct_prefixes_are_nested_and_top_is_sorted() {
     });
 }
 
+/// Draws of the weights' indices `lo..hi` in a sample.
+fn draws_in(s: &Sample, lo: usize, hi: usize) -> u64 {
+    s.indices
+        .iter()
+        .zip(&s.multiplicity)
+        .filter(|(&i, _)| (lo..hi).contains(&(i as usize)))
+        .map(|(_, &k)| u64::from(k))
+        .sum()
+}
+
 #[test]
+fn small_weights_behind_a_huge_one_keep_their_share() {
+    // One weight of 2^26, then 2^22 weights of 1: a single f32 running sum stays near 2^26,
+    // whose spacing is 8, so every unit weight would add nothing and the last ones would
+    // never be drawn. The first and the last 1% of the small weights must each get their
+    // share of 2^20 draws within 4 standard deviations (the CI-sized twin of the 2^25
+    // test below).
+    let Some(ctx) = gpu() else { return };
+    let small = 1usize << 22;
+    let mut w = vec![1.0f32; small + 1];
+    w[0] = (1u32 << 26) as f32;
+    let m = 1usize << 20;
+    let total = (1u64 << 26) as f64 + small as f64;
+    for (path, seed) in [("gpu", 7u64), ("gpu", 8), ("cpu", 7)] {
+        let req = SampleRequest::new(SamplerKind::Iid, m, seed);
+        let s = if path == "gpu" {
+            sample_gpu(&ctx, &w, &req)
+        } else {
+            sample_cpu(&w, &req)
+        }
+        .expect(path);
+        let edge = small / 100;
+        let p = edge as f64 / total;
+        let (e, sd) = (m as f64 * p, (m as f64 * p * (1.0 - p)).sqrt());
+        let first = draws_in(&s, 1, 1 + edge);
+        let last = draws_in(&s, small + 1 - edge, small + 1);
+        eprintln!("{path} seed {seed}: first {first} last {last} expected {e:.0} +- {sd:.0}");
+        assert!(
+            (first as f64 - e).abs() < 4.0 * sd,
+            "{path} first 1%: {first}, expected {e:.0} +- {sd:.0}"
+        );
+        assert!(
+            (last as f64 - e).abs() < 4.0 * sd,
+            "{path} last 1%: {last}, expected {e:.0} +- {sd:.0}"
+        );
+    }
+}
+
+#[test]
+#[ignore = "2^25 weights: a quarter of a minute on lavapipe; the test above is its CI-sized twin"]
 fn two_to_the_25_equal_weights_keep_both_ends() {
     // 2^25 equal weights, 2^20 draws: the first and the last 1% of the indices must get
     // their share within 4 standard deviations; a single f32 running sum could not.
