@@ -1,19 +1,19 @@
-//! Argument parsing (clap) and the subcommands. Thin: every computation is a library call.
+//! The command line (clap): its help, the subcommands' options, and the dispatch to one
+//! module per subcommand under `commands/`. Thin: every computation is a library call.
 
-use crate::files::{denoise_file, info_file, IoArgs};
-use crate::resample::{resample_file, Job};
-use crate::usage::{usage_bail, usage_ensure};
+use crate::args::{
+    parse_count, parse_floor, parse_non_negative, parse_ratio, parse_ratio_arg, scene_names, FilterArgs, GraphArgs,
+    IoArgs, Preset, RatioArg,
+};
+use crate::commands::denoise::denoise_file;
+use crate::commands::info::info_file;
+use crate::commands::resample::{resample_file, Job};
+use crate::commands::{bench, demo, generate};
+use crate::usage::usage_ensure;
 use anyhow::{Context, Result};
-use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
-use pcresample::filter::Filter;
-use pcresample::generate::{generate, Scene};
-use pcresample::pipeline::Band;
+use clap::{CommandFactory, Parser, Subcommand};
 use pcresample::sample::SamplerKind;
-use pcresample::{DeviceChoice, Engine, GraphConfig, GraphKind, PointCloud, Sigma};
-use serde_json::json;
 use std::path::PathBuf;
-use std::str::FromStr;
-use std::time::Instant;
 
 const EXAMPLES: &str = "Examples:
   pcresample demo                                                the main job on a built-in city block
@@ -85,169 +85,6 @@ pub(crate) struct Cli {
     verbose: u8,
     #[command(subcommand)]
     command: Command,
-}
-
-#[derive(clap::Args, Clone)]
-pub(crate) struct GraphArgs {
-    /// Neighbour graph: knn:K or radius:T[,MAX] (default knn:10; demo: knn:48).
-    #[arg(long)]
-    pub(crate) graph: Option<GraphKind>,
-    /// Sigma of the weights: auto (mean edge length) or a positive number.
-    #[arg(long, default_value = "auto", allow_negative_numbers = true)]
-    pub(crate) sigma: Sigma,
-    /// Where to run: auto (a hardware GPU when one opens, else the CPU), gpu (any adapter,
-    /// lavapipe included) or cpu.
-    #[arg(long, default_value = "auto")]
-    pub(crate) device: DeviceChoice,
-    /// Print one JSON object on stdout instead of text.
-    #[arg(long)]
-    pub(crate) json: bool,
-}
-
-/// `--filter`: one filter, or a filter bank `bank:FILTER=SHARE,FILTER=SHARE,...` whose
-/// shares are each in (0, 1] and sum to 1.
-#[derive(Clone, Debug)]
-pub(crate) enum FilterSpec {
-    /// One filter.
-    One(Filter),
-    /// A filter bank.
-    Bank(Vec<Band>),
-}
-
-impl FromStr for FilterSpec {
-    type Err = String;
-
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s.strip_prefix("bank:") {
-            Some(bank) => parse_bank(bank).map(Self::Bank),
-            None => s.parse::<Filter>().map(Self::One).map_err(|e| e.to_string()),
-        }
-    }
-}
-
-/// A filter bank `FILTER=SHARE,FILTER=SHARE,...` (filters may hold commas).
-fn parse_bank(spec: &str) -> std::result::Result<Vec<Band>, String> {
-    const FORM: &str = "expected bank:FILTER=SHARE,FILTER=SHARE,... (e.g. bank:high-pass=0.7,low-pass=0.3)";
-    let mut bands = Vec::new();
-    let mut pending = String::new();
-    for token in spec.split(',') {
-        if !pending.is_empty() {
-            pending.push(',');
-        }
-        pending.push_str(token);
-        if let Some((f, share)) = pending.rsplit_once('=') {
-            let filter: Filter = f.trim().parse().map_err(|e| format!("bank: {e}"))?;
-            let share: f32 = share
-                .trim()
-                .parse()
-                .ok()
-                .filter(|v: &f32| *v > 0.0 && *v <= 1.0)
-                .ok_or_else(|| format!("bank: the share `{share}` of `{f}` must be a number in (0, 1]"))?;
-            bands.push(Band { filter, share });
-            pending.clear();
-        }
-    }
-    if !pending.is_empty() || bands.is_empty() {
-        return Err(format!("bank: {FORM}"));
-    }
-    let total: f64 = bands.iter().map(|b| f64::from(b.share)).sum();
-    if (total - 1.0).abs() > 1e-6 {
-        return Err(format!(
-            "bank: the shares sum to {total} (each band's share of M; they must sum to 1)"
-        ));
-    }
-    Ok(bands)
-}
-
-/// A number in (0, 1]: `--ratio`.
-fn parse_ratio(s: &str) -> std::result::Result<f64, String> {
-    match s.trim().parse::<f64>() {
-        Ok(r) if r > 0.0 && r <= 1.0 => Ok(r),
-        Ok(_) => Err(format!("`{s}` must be in (0, 1] (a share of the points)")),
-        Err(_) => Err(format!("`{s}` is not a number (a share of the points in (0, 1])")),
-    }
-}
-
-/// One of `--ratios`: its value and the text as given (the output's file name uses the text).
-#[derive(Clone, Debug)]
-pub(crate) struct RatioArg {
-    /// As given, e.g. `0.10`.
-    pub(crate) text: String,
-    /// Its value.
-    pub(crate) value: f64,
-}
-
-fn parse_ratio_arg(s: &str) -> std::result::Result<RatioArg, String> {
-    Ok(RatioArg {
-        text: s.trim().to_owned(),
-        value: parse_ratio(s)?,
-    })
-}
-
-/// A count of points, at least 1: `--count`.
-fn parse_count(s: &str) -> std::result::Result<usize, String> {
-    match s.trim().parse::<i128>() {
-        Ok(m) if m >= 1 => usize::try_from(m).map_err(|_| format!("`{s}` is too large")),
-        Ok(_) => Err(format!("`{s}` must be at least 1 (points to keep)")),
-        Err(_) => Err(format!("`{s}` is not a whole number")),
-    }
-}
-
-/// A number in [0, 1]: `--uniform-floor`.
-fn parse_floor(s: &str) -> std::result::Result<f32, String> {
-    match s.trim().parse::<f32>() {
-        Ok(f) if (0.0..=1.0).contains(&f) => Ok(f),
-        Ok(_) => Err(format!("`{s}` must be between 0 and 1 (the uniform share of pi)")),
-        Err(_) => Err(format!("`{s}` is not a number")),
-    }
-}
-
-/// A positive finite number: `--c`.
-fn parse_positive(s: &str) -> std::result::Result<f32, String> {
-    match s.trim().parse::<f32>() {
-        Ok(v) if v > 0.0 && v.is_finite() => Ok(v),
-        Ok(_) => Err(format!("`{s}` must be a positive number")),
-        Err(_) => Err(format!("`{s}` is not a number")),
-    }
-}
-
-/// A non-negative finite number: `--noise`.
-fn parse_non_negative(s: &str) -> std::result::Result<f64, String> {
-    match s.trim().parse::<f64>() {
-        Ok(v) if v >= 0.0 && v.is_finite() => Ok(v),
-        Ok(_) => Err(format!("`{s}` must be a non-negative number")),
-        Err(_) => Err(format!("`{s}` is not a number")),
-    }
-}
-
-/// `--preset`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub(crate) enum Preset {
-    /// The authors' published code: Laplacian, radius graph capped at 100, 20% uniform
-    /// floor, distinct.
-    Reference,
-}
-
-fn scene_names() -> clap::builder::PossibleValuesParser {
-    clap::builder::PossibleValuesParser::new(Scene::ALL.iter().map(|(n, _)| *n))
-}
-
-/// Filter options shared by `resample` and `score`.
-#[derive(clap::Args, Clone)]
-struct FilterArgs {
-    /// high-pass (default; the squared local variation), high-pass:1 (its norm), low-pass,
-    /// all-pass, pairwise, reference, polynomial:h0,h1,..[@W|transition|normalized|laplacian],
-    /// polynomial-rv:h0,h1,..[@op][#PROBES], ideal-low-pass:B[,ORDER[,PROBES[,SEED]]], or
-    /// (resample) a bank: bank:FILTER=SHARE,FILTER=SHARE,... with shares summing to 1.
-    #[arg(long, default_value = "high-pass")]
-    filter: FilterSpec,
-    /// Attribute signals with weights, e.g. rgb:0.5,intensity:2 (rgb: three channels in
-    /// [0, 1]; any other name: that column's values as stored).
-    #[arg(long)]
-    attributes: Option<String>,
-    /// The paper's c: the coordinates' scale against the attributes (default 1; positive).
-    #[arg(long, value_parser = parse_positive, allow_negative_numbers = true)]
-    c: Option<f32>,
 }
 
 #[derive(Subcommand)]
@@ -445,7 +282,7 @@ pub(crate) fn try_main() -> Result<()> {
             ratio,
             out,
             args,
-        } => demo(points, seed, ratio, &out, &args, cli.quiet),
+        } => demo::demo(points, seed, ratio, &out, &args, cli.quiet),
         Command::Bench {
             input,
             stage,
@@ -455,7 +292,7 @@ pub(crate) fn try_main() -> Result<()> {
             paths,
             write_points,
             args,
-        } => crate::bench::bench(
+        } => bench::bench(
             input,
             &stage,
             &points,
@@ -539,7 +376,7 @@ pub(crate) fn try_main() -> Result<()> {
             seed,
             output,
             json,
-        } => generate_file(&scene, points, noise, seed, &output, json, cli.quiet),
+        } => generate::generate_file(&scene, points, noise, seed, &output, json, cli.quiet),
         Command::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "pcresample", &mut std::io::stdout());
             Ok(())
@@ -583,148 +420,4 @@ fn init_logging(quiet: bool, verbose: u8) {
             _ => writeln!(f, "pcresample: [{}] {}", r.target(), r.args()),
         })
         .init();
-}
-
-fn generate_file(
-    scene: &str,
-    points: usize,
-    noise: f64,
-    seed: u64,
-    output: &std::path::Path,
-    json: bool,
-    quiet: bool,
-) -> Result<()> {
-    let Some(s) = Scene::by_name(scene) else {
-        usage_bail!("unknown scene `{scene}`");
-    };
-    crate::files::check_folder(output)?;
-    let bar = crate::progress::Stage::start("generate", Some(points as u64), crate::progress::enabled(quiet));
-    let t = Instant::now();
-    pcresample::io::stream::write_points(
-        output,
-        points,
-        pcresample::generate::stream(s, points, seed, noise),
-        &mut |done| bar.set(done as u64),
-    )?;
-    bar.done();
-    if json {
-        println!(
-            "{}",
-            json!({ "command": "generate", "scene": scene, "points": points, "seed": seed, "noise": noise,
-                    "output": output.display().to_string(), "seconds": t.elapsed().as_secs_f64() })
-        );
-    } else if !quiet {
-        eprintln!(
-            "wrote {points} points of `{scene}` (seed {seed}, noise {noise}) to {} in {:.2} s",
-            output.display(),
-            t.elapsed().as_secs_f64()
-        );
-    }
-    Ok(())
-}
-
-pub(crate) fn open_engine(choice: DeviceChoice, quiet: bool) -> Result<Engine> {
-    let engine = Engine::open(choice)?;
-    if !quiet {
-        let why = match (&engine, choice) {
-            (Engine::Cpu(_), DeviceChoice::Auto) => " (no hardware GPU adapter; --device gpu runs on a software one)",
-            _ => "",
-        };
-        eprintln!("device: {}{why}", engine.describe());
-    }
-    Ok(engine)
-}
-
-fn demo(points: usize, seed: u64, ratio: f64, out: &std::path::Path, args: &GraphArgs, quiet: bool) -> Result<()> {
-    use pcresample::pipeline::{resample, ResampleConfig};
-    use pcresample::sample::SampleRequest;
-    let engine = open_engine(args.device, quiet)?;
-    let t0 = Instant::now();
-    let world = generate(Scene::City, points, seed);
-    let cloud = PointCloud::from_f64(&world)?;
-    // Ground truth: points within 0.25 m of a building edge (the scene is ~100 m across).
-    let tol = 0.25;
-    let on_edge: Vec<bool> = world
-        .iter()
-        .map(|&p| pcresample::generate::city_edge_distance(p) < tol)
-        .collect();
-    let edge_share = on_edge.iter().filter(|&&e| e).count() as f64 / points.max(1) as f64;
-    let t_gen = t0.elapsed().as_secs_f64();
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        reason = "a positive count"
-    )]
-    let m = ((points as f64 * ratio).round() as usize).max(1);
-    std::fs::create_dir_all(out).with_context(|| out.display().to_string())?;
-    // Randomly placed points jitter the local variation of flat parts; 48 neighbours average
-    // that out and let the edges stand out (10 do not), at any density.
-    let graph = GraphConfig {
-        kind: args.graph.unwrap_or(GraphKind::knn(48)),
-        sigma: args.sigma,
-    };
-    let scene = pcresample::io::Table {
-        xyz: world,
-        columns: Vec::new(),
-        format: pcresample::io::Format::Ply,
-        skipped: 0,
-    };
-    let mut runs = Vec::new();
-    for (name, kind, filter) in [
-        ("uniform", SamplerKind::Uniform, Filter::AllPass),
-        ("high-pass", SamplerKind::Distinct, Filter::HighPass { power: 2 }),
-        ("high-pass-top", SamplerKind::Top, Filter::HighPass { power: 2 }),
-    ] {
-        let config = ResampleConfig {
-            graph,
-            filter,
-            request: SampleRequest::new(kind, m, seed),
-        };
-        let r = resample(&engine, &cloud, &config)?;
-        let hits = r.sample.indices.iter().filter(|&&i| on_edge[i as usize]).count();
-        let file = out.join(format!("{name}.ply"));
-        let extra = pcresample::io::ply_write::sample_columns(&r.sample, &r.scores);
-        pcresample::io::ply_write::write(&file, &scene, &r.sample.indices, &extra)?;
-        runs.push(json!({
-            "name": name, "sampler": kind.to_string(), "filter": filter.to_string(), "points_out": m,
-            "on_edges": hits, "on_edges_share": hits as f64 / m as f64, "sigma": r.sigma,
-            "file": file.display().to_string(),
-            "seconds": { "graph": r.seconds.graph, "filter": r.seconds.filter, "sample": r.seconds.sample },
-        }));
-    }
-    let summary = json!({
-        "command": "demo", "scene": "city", "points_in": cloud.len(), "points_out": m, "ratio": ratio,
-        "seed": seed, "graph": graph.kind.to_string(), "sigma_rule": args.sigma.to_string(),
-        "edge_tolerance_m": tol, "edge_share_of_scene": edge_share, "device": engine.describe(),
-        "seconds_generate": t_gen, "runs": runs,
-    });
-    if args.json {
-        println!("{summary}");
-        return Ok(());
-    }
-    println!(
-        "demo: city block, {} points (seed {seed}); {:.1}% of them lie within {tol} m of a building edge",
-        cloud.len(),
-        100.0 * edge_share
-    );
-    for r in &runs {
-        println!(
-            "  {:>9}: {} points kept, {} on edges ({:.1}%), graph {:.2} s, filter {:.2} s, sample {:.2} s -> {}",
-            r["name"].as_str().unwrap_or(""),
-            m,
-            r["on_edges"],
-            100.0 * r["on_edges_share"].as_f64().unwrap_or(0.0),
-            r["seconds"]["graph"].as_f64().unwrap_or(0.0),
-            r["seconds"]["filter"].as_f64().unwrap_or(0.0),
-            r["seconds"]["sample"].as_f64().unwrap_or(0.0),
-            r["file"].as_str().unwrap_or("")
-        );
-    }
-    println!(
-        "summary: {} in, {m} out, graph {}, filters all-pass / high-pass, samplers uniform / distinct / top, seed {seed}, device {}",
-        cloud.len(),
-        graph.kind,
-        engine.describe()
-    );
-    Ok(())
 }

@@ -1,11 +1,11 @@
 //! The `pcresample` command line: `main` -> `try_main` -> exit code (0 ok, 1 failure,
 //! 2 usage error, 130 interrupted).
 
-mod bench;
+mod args;
 mod cli;
+mod commands;
 mod files;
 mod progress;
-mod resample;
 mod usage;
 
 fn main() {

@@ -2,7 +2,7 @@
 //! (graph, scores and sample in one call, what `resample` runs after reading), GPU and CPU
 //! paths side by side, best of `--repeat`, as JSON rows.
 
-use crate::cli::GraphArgs;
+use crate::args::{graph_config, GraphArgs};
 use crate::usage::usage_ensure;
 use anyhow::{Context, Result};
 use pcresample::generate::{generate, Scene};
@@ -44,7 +44,7 @@ pub(crate) fn bench(
             "--stage sample times the scans and samplers on generated weights (1M and 10M); it takes no INPUT or --graph"
         );
     }
-    let config = crate::files::graph_config(args);
+    let config = graph_config(args);
     // INPUT (read with the project's reader), else the generated scenes.
     let clouds = || -> Result<Vec<(String, PointCloud)>> {
         if let Some(path) = &input {

@@ -2,8 +2,8 @@
 //! bank), write the chosen points with their attributes and the added columns, print the
 //! summary. Nested `--ratios` outputs are prefixes of one progressive sample.
 
-use crate::cli::{FilterSpec, Preset, RatioArg};
-use crate::files::{check_output, graph_config, output_format, read_table, write_output, IoArgs};
+use crate::args::{graph_config, FilterSpec, GraphArgs, IoArgs, Preset, RatioArg};
+use crate::files::{check_output, open_engine, output_format, read_table, write_output};
 use crate::progress::Stage;
 use crate::usage::{usage_bail, usage_ensure};
 use anyhow::Result;
@@ -42,7 +42,7 @@ impl Job {
 
     /// Every check of the arguments that needs no input: contradictions are usage errors
     /// before any work. `score_only`: the `score` command.
-    fn check(&self, args: &crate::cli::GraphArgs, score_only: bool) -> Result<()> {
+    fn check(&self, args: &GraphArgs, score_only: bool) -> Result<()> {
         let progressive = matches!(
             self.sampler_kind(),
             SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform
@@ -151,20 +151,14 @@ fn count_of(n: usize, r: f64) -> usize {
 }
 
 /// `resample` (and `score`, which keeps every point in input order).
-pub(crate) fn resample_file(
-    job: &Job,
-    args: &crate::cli::GraphArgs,
-    iox: &IoArgs,
-    quiet: bool,
-    score_only: bool,
-) -> Result<()> {
+pub(crate) fn resample_file(job: &Job, args: &GraphArgs, iox: &IoArgs, quiet: bool, score_only: bool) -> Result<()> {
     job.check(args, score_only)?;
     let files: Vec<PathBuf> = job.ratios.iter().map(|r| ratio_path(&job.output, &r.text)).collect();
     for file in files.iter().chain([&job.output]) {
         check_output(&job.input, file)?;
         crate::files::check_output_format(&job.input, file, iox)?;
     }
-    let engine = crate::cli::open_engine(args.device, quiet)?;
+    let engine = open_engine(args.device, quiet)?;
     let show = crate::progress::enabled(quiet);
     let t = Instant::now();
     let (table, cloud) = read_table(&job.input, iox, show)?;
@@ -357,7 +351,7 @@ fn print_summary(v: &Value, r: &Resampled, json_out: bool, quiet: bool) {
 #[allow(clippy::too_many_arguments, reason = "the resample job's parts")]
 fn bank_file(
     job: &Job,
-    args: &crate::cli::GraphArgs,
+    args: &GraphArgs,
     engine: &Engine,
     (table, cloud): (&Table, &PointCloud),
     bands: Vec<Band>,

@@ -1,0 +1,112 @@
+//! `demo`: the built-in default job on a generated city block.
+
+use crate::args::GraphArgs;
+use crate::files::open_engine;
+use anyhow::{Context, Result};
+use pcresample::filter::Filter;
+use pcresample::generate::{generate, Scene};
+use pcresample::sample::SamplerKind;
+use pcresample::{GraphConfig, GraphKind, PointCloud};
+use serde_json::json;
+use std::time::Instant;
+
+pub(crate) fn demo(
+    points: usize,
+    seed: u64,
+    ratio: f64,
+    out: &std::path::Path,
+    args: &GraphArgs,
+    quiet: bool,
+) -> Result<()> {
+    use pcresample::pipeline::{resample, ResampleConfig};
+    use pcresample::sample::SampleRequest;
+    let engine = open_engine(args.device, quiet)?;
+    let t0 = Instant::now();
+    let world = generate(Scene::City, points, seed);
+    let cloud = PointCloud::from_f64(&world)?;
+    // Ground truth: points within 0.25 m of a building edge (the scene is ~100 m across).
+    let tol = 0.25;
+    let on_edge: Vec<bool> = world
+        .iter()
+        .map(|&p| pcresample::generate::city_edge_distance(p) < tol)
+        .collect();
+    let edge_share = on_edge.iter().filter(|&&e| e).count() as f64 / points.max(1) as f64;
+    let t_gen = t0.elapsed().as_secs_f64();
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "a positive count"
+    )]
+    let m = ((points as f64 * ratio).round() as usize).max(1);
+    std::fs::create_dir_all(out).with_context(|| out.display().to_string())?;
+    // Randomly placed points jitter the local variation of flat parts; 48 neighbours average
+    // that out and let the edges stand out (10 do not), at any density.
+    let graph = GraphConfig {
+        kind: args.graph.unwrap_or(GraphKind::knn(48)),
+        sigma: args.sigma,
+    };
+    let scene = pcresample::io::Table {
+        xyz: world,
+        columns: Vec::new(),
+        format: pcresample::io::Format::Ply,
+        skipped: 0,
+    };
+    let mut runs = Vec::new();
+    for (name, kind, filter) in [
+        ("uniform", SamplerKind::Uniform, Filter::AllPass),
+        ("high-pass", SamplerKind::Distinct, Filter::HighPass { power: 2 }),
+        ("high-pass-top", SamplerKind::Top, Filter::HighPass { power: 2 }),
+    ] {
+        let config = ResampleConfig {
+            graph,
+            filter,
+            request: SampleRequest::new(kind, m, seed),
+        };
+        let r = resample(&engine, &cloud, &config)?;
+        let hits = r.sample.indices.iter().filter(|&&i| on_edge[i as usize]).count();
+        let file = out.join(format!("{name}.ply"));
+        let extra = pcresample::io::ply_write::sample_columns(&r.sample, &r.scores);
+        pcresample::io::ply_write::write(&file, &scene, &r.sample.indices, &extra)?;
+        runs.push(json!({
+            "name": name, "sampler": kind.to_string(), "filter": filter.to_string(), "points_out": m,
+            "on_edges": hits, "on_edges_share": hits as f64 / m as f64, "sigma": r.sigma,
+            "file": file.display().to_string(),
+            "seconds": { "graph": r.seconds.graph, "filter": r.seconds.filter, "sample": r.seconds.sample },
+        }));
+    }
+    let summary = json!({
+        "command": "demo", "scene": "city", "points_in": cloud.len(), "points_out": m, "ratio": ratio,
+        "seed": seed, "graph": graph.kind.to_string(), "sigma_rule": args.sigma.to_string(),
+        "edge_tolerance_m": tol, "edge_share_of_scene": edge_share, "device": engine.describe(),
+        "seconds_generate": t_gen, "runs": runs,
+    });
+    if args.json {
+        println!("{summary}");
+        return Ok(());
+    }
+    println!(
+        "demo: city block, {} points (seed {seed}); {:.1}% of them lie within {tol} m of a building edge",
+        cloud.len(),
+        100.0 * edge_share
+    );
+    for r in &runs {
+        println!(
+            "  {:>9}: {} points kept, {} on edges ({:.1}%), graph {:.2} s, filter {:.2} s, sample {:.2} s -> {}",
+            r["name"].as_str().unwrap_or(""),
+            m,
+            r["on_edges"],
+            100.0 * r["on_edges_share"].as_f64().unwrap_or(0.0),
+            r["seconds"]["graph"].as_f64().unwrap_or(0.0),
+            r["seconds"]["filter"].as_f64().unwrap_or(0.0),
+            r["seconds"]["sample"].as_f64().unwrap_or(0.0),
+            r["file"].as_str().unwrap_or("")
+        );
+    }
+    println!(
+        "summary: {} in, {m} out, graph {}, filters all-pass / high-pass, samplers uniform / distinct / top, seed {seed}, device {}",
+        cloud.len(),
+        graph.kind,
+        engine.describe()
+    );
+    Ok(())
+}
