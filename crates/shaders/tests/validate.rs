@@ -276,3 +276,114 @@ fn log2_key_constants_match_rust() {
     );
     assert_eq!(log2::KEY_TABLES_LEN, 6146, "binding 12 holds 6146 u32");
 }
+
+/// The source of module `path` (`["sample", "random"]`) of crate `root`, if it exists.
+fn module_source(root: &std::path::Path, path: &[&str]) -> Option<String> {
+    let dir = path.iter().fold(root.to_path_buf(), |d, s| d.join(s));
+    let file = if path.is_empty() {
+        root.join("lib.rs")
+    } else {
+        dir.with_extension("rs")
+    };
+    std::fs::read_to_string(file)
+        .or_else(|_| std::fs::read_to_string(dir.join("mod.rs")))
+        .ok()
+}
+
+/// Whether `source` defines an item called `name` (a function, type, constant or module).
+fn defines(source: &str, name: &str) -> bool {
+    [
+        "fn ", "struct ", "enum ", "const ", "static ", "mod ", "type ", "trait ",
+    ]
+    .iter()
+    .any(|kind| {
+        source.match_indices(&format!("{kind}{name}")).any(|(at, m)| {
+            let next = source[at + m.len()..].chars().next().unwrap_or(' ');
+            !(next.is_alphanumeric() || next == '_')
+        })
+    })
+}
+
+#[test]
+fn every_mirror_a_shader_names_exists() {
+    // "Mirror: sample::random::{log2_lin, es_key}" in a WGSL comment must name modules of
+    // pcresample_core (or consts/layout of this crate) and items defined in them: a mirror
+    // renamed or removed leaves no stale pointer behind.
+    let here = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let core = here.join("../core/src");
+    let shaders = here.join("src");
+    let path_re = |s: &str| -> Vec<String> {
+        // Paths: words joined by ::, optionally ending in ::{a, b, ...}.
+        let mut out = Vec::new();
+        let bytes: Vec<char> = s.chars().collect();
+        let mut i = 0;
+        while i < bytes.len() {
+            let start = i;
+            while i < bytes.len() && (bytes[i].is_alphanumeric() || bytes[i] == '_' || bytes[i] == ':') {
+                i += 1;
+            }
+            let mut word: String = bytes[start..i].iter().collect();
+            if i < bytes.len() && bytes[i] == '{' && word.ends_with("::") {
+                let close = bytes[i..].iter().position(|&c| c == '}').map_or(bytes.len(), |p| i + p);
+                word.extend(&bytes[i..=close.min(bytes.len() - 1)]);
+                i = close;
+            }
+            if word.contains("::") {
+                out.push(word.trim_end_matches(':').to_owned());
+            }
+            i += 1;
+        }
+        out
+    };
+    let mut checked = 0;
+    for spec in ALL {
+        for line in spec
+            .source
+            .lines()
+            .filter_map(|l| l.split_once("Mirror:").map(|(_, m)| m))
+        {
+            for path in path_re(line) {
+                let (head, items) = match path.split_once("::{") {
+                    Some((h, list)) => (
+                        h.to_owned(),
+                        list.trim_end_matches('}')
+                            .split(',')
+                            .map(str::trim)
+                            .filter(|s| !s.is_empty() && *s != "...")
+                            .map(str::to_owned)
+                            .collect::<Vec<_>>(),
+                    ),
+                    None => (path.clone(), Vec::new()),
+                };
+                let segs: Vec<&str> = head.split("::").collect();
+                let root = if matches!(segs[0], "consts" | "layout") {
+                    &shaders
+                } else {
+                    &core
+                };
+                // The longest prefix that is a module; the rest are items in it (Type::method).
+                let (depth, source) = (0..=segs.len())
+                    .rev()
+                    .find_map(|d| module_source(root, &segs[..d]).map(|s| (d, s)))
+                    .unwrap_or_else(|| panic!("{}.wgsl: no module for `{path}`", spec.name));
+                let mut names: Vec<String> = segs[depth..].iter().map(|s| (*s).to_owned()).collect();
+                names.extend(items);
+                assert!(
+                    depth > 0 || !names.is_empty(),
+                    "{}.wgsl: `{path}` names nothing",
+                    spec.name
+                );
+                for name in &names {
+                    assert!(
+                        defines(&source, name),
+                        "{}.wgsl names the mirror `{path}`: `{name}` is not defined in {}",
+                        spec.name,
+                        segs[..depth].join("::")
+                    );
+                }
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 30, "only {checked} mirrors named in the shaders");
+}

@@ -53,7 +53,7 @@ const GRAM_TERMS: u32 = 9u;
 var<workgroup> shared_sum: array<f32, WORKGROUP_SIZE>;
 var<workgroup> shared_gram: array<array<f32, 9>, WORKGROUP_SIZE>;
 
-// +1 or -1 for probe r at input point i. Mirror: probes::probe_sign.
+// +1 or -1 for probe r at input point i. Mirror: filter::probes::probe_sign.
 fn probe_sign(r: u32, i: u32) -> f32 {
     let bits = random_u32(params.k0 ^ pcg_hash(r), params.k1, i);
     return select(-1.0, 1.0, (bits >> 31u) == 1u);

@@ -4,7 +4,7 @@
 // the CSR; edge_length_sum adds sqrt(d2) over each TILE of edges (the mean edge length is
 // the default sigma), sum_partials reduces such sums; edge_weights turns d2 into
 // W = exp(-d2 / sigma^2) in place and sums each row into its degree, charging a loop
-// budget like the searches. Mirror: cpu::graph_weights.
+// budget like the searches. Mirror: graph::csr::{Graph, weigh, mean_edge_length}.
 
 // Mirror: layout::EdgeParams.
 struct EdgeParams {

@@ -4,7 +4,8 @@
 // of `counts` gives every (digit, tile) its first output slot); radix_scatter then writes
 // each element to its slot. Invocation t owns ITEMS_PER_THREAD consecutive elements and a
 // scan across invocations ranks equal digits, so the pass is stable: elements of one cell
-// stay in point-index order and the sort is deterministic. Mirror: cpu::radix_sort.
+// stay in point-index order and the sort is deterministic. Mirror: a stable sort by key
+// (cpu::grid_hash::SortedGrid sorts the cells so; tests/kernels.rs checks against std's).
 
 // Mirror: consts::RADIX_BITS.
 const RADIX_BITS: u32 = 4u;
