@@ -272,15 +272,7 @@ fn two_to_the_25_equal_weights_keep_both_ends() {
         let edge = n / 100;
         let p = edge as f64 / n as f64;
         let sd = (m as f64 * p * (1.0 - p)).sqrt();
-        let (mut first, mut last) = (0u64, 0u64);
-        for (&i, &k) in s.indices.iter().zip(&s.multiplicity) {
-            if (i as usize) < edge {
-                first += u64::from(k);
-            }
-            if i as usize >= n - edge {
-                last += u64::from(k);
-            }
-        }
+        let (first, last) = (draws_in(&s, 0, edge), draws_in(&s, n - edge, n));
         let e = m as f64 * p;
         eprintln!("seed {seed}: first {first} last {last} expected {e:.0} +- {sd:.0}");
         assert!(
