@@ -262,19 +262,35 @@ fn state_layouts_match_wgsl() {
     }
 }
 
+/// The components of constant `name`, a `vec4<i32>`, if the module defines one.
+fn const_vec4_i32(module: &naga::Module, name: &str) -> Option<[i32; 4]> {
+    let (_, c) = module.constants.iter().find(|(_, c)| c.name.as_deref() == Some(name))?;
+    let naga::Expression::Compose { components, .. } = &module.global_expressions[c.init] else {
+        return None;
+    };
+    let values: Vec<i32> = components
+        .iter()
+        .filter_map(|&e| match module.global_expressions[e] {
+            naga::Expression::Literal(naga::Literal::I32(v)) => Some(v),
+            naga::Expression::Literal(naga::Literal::AbstractInt(v)) => i32::try_from(v).ok(),
+            _ => None,
+        })
+        .collect();
+    values.try_into().ok()
+}
+
 #[test]
 fn log2_key_constants_match_rust() {
-    // The tables themselves are uploaded from pcresample_shaders::log2 (binding 12).
     let spec = ALL.iter().find(|s| s.name == "sample").expect("sample.wgsl");
     let module = parse(spec.name, spec.source);
     assert_eq!(const_u32(&module, "KEY_BIAS"), Some(160 << 23), "KEY_BIAS");
-    assert_eq!(const_u32(&module, "PHI_OFFSET"), Some(log2::PHI_OFFSET), "PHI_OFFSET");
-    assert_eq!(
-        log2::PHI_OFFSET as usize,
-        log2::LOG2_TABLE.len(),
-        "PHI_TABLE follows LOG2_TABLE"
-    );
-    assert_eq!(log2::KEY_TABLES_LEN, 6146, "binding 12 holds 6146 u32");
+    assert_eq!(log2::PIECES, 4, "one vec4 component per piece");
+    for (prefix, poly) in [("L", &log2::LOG2_POLY), ("P", &log2::PHI_POLY)] {
+        for (k, want) in poly.iter().enumerate() {
+            let name = format!("{prefix}{k}");
+            assert_eq!(const_vec4_i32(&module, &name), Some(*want), "{name} of sample.wgsl");
+        }
+    }
 }
 
 /// The source of module `path` (`["sample", "random"]`) of crate `root`, if it exists.

@@ -42,8 +42,6 @@ struct SampleParams {
 @group(0) @binding(9) var<storage, read_write> tile_of: array<u32>; // M: level-0 tile of each draw
 @group(0) @binding(10) var<storage, read_write> resid: array<f32>;  // M: systematic position in it
 @group(0) @binding(11) var<storage, read_write> marks: array<atomic<u32>>; // n flags (mark_indices)
-// 6146 (draw_keys): LOG2_TABLE then PHI_TABLE of pcresample_shaders::log2 (log2_lin, log2_neg_ln).
-@group(0) @binding(12) var<storage, read> log2_tables: array<u32>;
 
 fn cdf_at(level: u32, i: u32) -> f32 {
     switch level {
@@ -135,34 +133,71 @@ fn draw_points(@builtin(global_invocation_id) gid: vec3<u32>) {
 
 // The Efraimidis-Spirakis keys in integer arithmetic only, so every device computes the same
 // bits as the CPU (sample::random): WGSL's log and f32 division are not correctly rounded,
-// and a driver may fuse a * b + c. Mirror: sample::random::{log2_lin, es_key, ...}.
+// and a driver may fuse a * b + c. Mirror: sample::random::{log2_fix, es_key, ...}.
 
-// The tables are a storage buffer (binding 12, uploaded by the host) rather than private
-// arrays, which lavapipe re-initialises in every invocation (ten times slower).
+// The polynomials of pcresample_shaders::log2 (LOG2_POLY, PHI_POLY): component p of Lk
+// (Pk) multiplies s^k on piece p, in units of 2^-30. Constants, not tables: lavapipe runs
+// each lane's load on its own.
+const L0 = vec4<i32>(2, 345667661, 628098704, 866890748);
+const L1 = vec4<i32>(387270421, 309816382, 258180328, 221297427);
+const L2 = vec4<i32>(-48407518, -30981331, -21514934, -15806925);
+const L3 = vec4<i32>(8060192, 4128997, 2389985, 1505217);
+const L4 = vec4<i32>(-1489159, -614064, -297136, -160688);
+const L5 = vec4<i32>(265325, 90487, 37250, 17506);
+const L6 = vec4<i32>(-31602, -9429, -3450, -1459);
+const P0 = vec4<i32>(1, 102274831, 217483427, 349805010);
+const P1 = vec4<i32>(96817625, 108186932, 122909195, 142818056);
+const P2 = vec4<i32>(5042594, 6411589, 8456982, 11728553);
+const P3 = vec4<i32>(378140, 548652, 842878, 1399831);
+const P4 = vec4<i32>(33110, 55026, 99105, 199782);
+const P5 = vec4<i32>(2907, 5357, 10678, 23213);
+const P6 = vec4<i32>(454, 1041, 2744, 8810);
 
-// Index of PHI_TABLE in log2_tables (pcresample_shaders::log2::PHI_OFFSET).
-const PHI_OFFSET: u32 = 4097u;
-
-// tables[t] + (tables[t + 1] - tables[t]) r / 2^15 (one u32 product: steps below 2^17).
-fn interp(t: u32, r: u32) -> u32 {
-    let a = log2_tables[t];
-    return a + (((log2_tables[t + 1u] - a) * r) >> 15u);
+// floor(y s / 2^32), exactly, from 16-bit halves (WGSL has no 64-bit integers).
+fn mul_high(y: i32, s: u32) -> i32 {
+    let a = bitcast<u32>(y);
+    let a0 = a & 0xffffu;
+    let a1 = a >> 16u;
+    let s0 = s & 0xffffu;
+    let s1 = s >> 16u;
+    let mid = a1 * s0 + ((a0 * s0) >> 16u);
+    let mid2 = a0 * s1 + (mid & 0xffffu);
+    let high = a1 * s1 + (mid >> 16u) + (mid2 >> 16u);
+    // For y < 0, a = y + 2^32, so a s / 2^32 = y s / 2^32 + s.
+    return bitcast<i32>(high - select(0u, s, y < 0));
 }
 
-// log2(x / 2^31) in units of 2^-28 for x >= 2^31: LOG2_TABLE at the 12 bits below the
-// leading one, interpolated over the next 15.
-fn log2_lin(x: u32) -> u32 {
-    return interp((x >> 19u) & 0xfffu, (x >> 4u) & 0x7fffu);
+// Coefficient k on piece p of log2(1 + t) (phi false) or phi (phi true).
+fn coef(l: vec4<i32>, q: vec4<i32>, p: u32, phi: bool) -> i32 {
+    let c = select(l, q, phi);
+    return select(select(c.x, c.y, p == 1u), select(c.z, c.w, p == 3u), p >= 2u);
+}
+
+// The polynomial of piece p at s / 2^32, in units of 2^-30 (Horner, each product floored).
+fn poly(p: u32, s: u32, phi: bool) -> i32 {
+    var y = coef(L6, P6, p, phi);
+    y = coef(L5, P5, p, phi) + mul_high(y, s);
+    y = coef(L4, P4, p, phi) + mul_high(y, s);
+    y = coef(L3, P3, p, phi) + mul_high(y, s);
+    y = coef(L2, P2, p, phi) + mul_high(y, s);
+    y = coef(L1, P1, p, phi) + mul_high(y, s);
+    return coef(L0, P0, p, phi) + mul_high(y, s);
+}
+
+// log2(x / 2^31) in units of 2^-30, in [0, 2^30], for x >= 2^31: piece = the two bits
+// below the leading one, s = the bits below those.
+fn log2_fix(x: u32) -> u32 {
+    return u32(clamp(poly((x >> 29u) & 3u, x << 3u, false), 0, 1 << 30));
 }
 
 // log2(x) in units of 2^-23 (rounded) for x > 0.
 fn log2_int(x: u32) -> u32 {
     let z = countLeadingZeros(x);
-    return ((31u - z) << 23u) + ((log2_lin(x << z) + 16u) >> 5u);
+    return ((31u - z) << 23u) + ((log2_fix(x << z) + 64u) >> 7u);
 }
 
 // log2(-ln(u)) in units of 2^-23 (i32 bits) for u = unit_open(bits) = j 2^-24: below 1/2,
-// log2(24 - log2 j) + log2(ln 2); above, with k = 2^24 - j, log2 k - 24 + PHI_TABLE at k.
+// log2(24 - log2 j) + log2(ln 2); above, with k = 2^24 - j, log2 k - 24 + phi(k 2^-24).
 // The halves are chosen by select (the same operations for every u).
 fn log2_neg_ln(bits: u32) -> u32 {
     let j = ((bits >> 9u) << 1u) | 1u;
@@ -170,13 +205,12 @@ fn log2_neg_ln(bits: u32) -> u32 {
     let hi = j > (1u << 23u);
     let s = select(j, k, hi);
     let zs = countLeadingZeros(s);
-    let y = ((31u - zs) << 26u) + ((log2_lin(s << zs) + 2u) >> 2u); // log2 j or log2 k, 2^-26
+    let y = ((31u - zs) << 26u) + ((log2_fix(s << zs) + 8u) >> 4u); // log2 j or log2 k, 2^-26
     let l = (24u << 26u) - y;
     let zl = countLeadingZeros(l);
     let n = l << zl;
-    let t = select((n >> 19u) & 0xfffu, PHI_OFFSET + (k >> 12u), hi);
-    let r = select((n >> 4u) & 0x7fffu, (k & 0xfffu) << 3u, hi);
-    let q = (interp(t, r) + 16u) >> 5u;
+    let f = poly(select((n >> 29u) & 3u, k >> 21u, hi), select(n << 3u, k << 11u, hi), hi);
+    let q = (u32(max(f, 0)) + 64u) >> 7u;
     let above = ((y + 4u) >> 3u) - (24u << 23u);
     let below = ((31u - zl) << 23u) - (26u << 23u) - 4435614u; // log2(ln 2) 2^23 = -4435614
     return select(below, above, hi) + q;
@@ -190,7 +224,7 @@ fn log2_weight(w: f32) -> u32 {
     if e == 0u {
         return log2_int(m) - (149u << 23u);
     }
-    return (e << 23u) - (127u << 23u) + ((log2_lin(0x80000000u | (m << 8u)) + 16u) >> 5u);
+    return (e << 23u) - (127u << 23u) + ((log2_fix(0x80000000u | (m << 8u)) + 64u) >> 7u);
 }
 
 // log2(-ln(u) / w) 2^23 + KEY_BIAS: in (8, 314) 2^23, ordered as -ln(u) / w.

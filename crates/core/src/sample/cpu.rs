@@ -7,6 +7,7 @@
     reason = "point indices are below 2^32: SampleRequest::validate checks n"
 )]
 
+use super::coarse_key::{Keys, SLACK};
 use super::prefix_sum::hierarchical_scan_f32;
 use super::random::{es_key, log2_neg_ln, random_u32, stream_key, streams, unit_open, KEY_BIAS};
 use super::{check_weights, too_few_positive, Sample, SampleRequest, SamplerKind};
@@ -191,23 +192,90 @@ pub fn sample_cpu(weights: &[f32], request: &SampleRequest) -> Result<Sample> {
                 return Err(too_few_positive(m, positive));
             }
             let key = stream_key(request.seed, streams::KEYS);
-            // (key, index) packed in one u64: its order is the GPU's rank order. Select the
-            // M smallest, then sort only those.
-            // The integer keys cost about 3x the former f32 ones: computed in parallel (the
-            // order of the collected vector is the index order, as before).
-            let mut order: Vec<u64> = (0..n)
-                .into_par_iter()
-                .map(|i| (u64::from(draw_key(kind, key, w[i], i as u32)) << 32) | i as u64)
-                .collect();
-            if m < n {
-                order.select_nth_unstable(m - 1);
-                order.truncate(m);
-            }
-            order.sort_unstable();
+            let order = if kind == SamplerKind::Top {
+                let keys = |i: usize| draw_key(kind, key, w[i], i as u32);
+                smallest(n, m, &keys)
+            } else {
+                let keys = Keys::new(key, kind == SamplerKind::Uniform);
+                smallest_by_coarse_keys(w, m, &keys)
+            };
             let idx = order.iter().map(|&p| p as u32).collect();
             Ok(Sample::finish(idx, vec![1; m], w, total64, m, kind))
         }
     }
+}
+
+/// The M smallest (key, index) pairs of points 0..n, sorted: packed in one u64, their order
+/// is the GPU's rank order. Selects the M smallest, then sorts only those.
+fn smallest(n: usize, m: usize, key: &(dyn Fn(usize) -> u32 + Sync)) -> Vec<u64> {
+    let mut order: Vec<u64> = (0..n)
+        .into_par_iter()
+        .map(|i| (u64::from(key(i)) << 32) | i as u64)
+        .collect();
+    if m < n {
+        order.select_nth_unstable(m - 1);
+        order.truncate(m);
+    }
+    order.sort_unstable();
+    order
+}
+
+/// [`smallest`] of the exact Efraimidis–Spirakis keys, through the coarse ones. One pass
+/// computes every coarse key with a histogram of their top 16 bits; the bin holding the
+/// M-th smallest gives a bound B at or above it, and every point whose coarse key is at most
+/// B + [`SLACK`] is a candidate (the exact top M are among them; a bin is a relative 0.5% of
+/// -ln(u) / w, so about M of them). A second pass, in index order, computes the candidates'
+/// exact keys.
+fn smallest_by_coarse_keys(w: &[f32], m: usize, keys: &Keys) -> Vec<u64> {
+    const CHUNK: usize = 1 << 18;
+    let n = w.len();
+    if m == n {
+        return smallest(n, m, &|i| keys.exact(w[i], i as u32));
+    }
+    let mut coarse = vec![0u32; n];
+    let hist = coarse
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .map(|(c, out)| {
+            let mut hist = vec![0u32; 1 << 16];
+            for (o, i) in out.iter_mut().zip(c * CHUNK..) {
+                *o = keys.coarse(w[i], i as u32);
+                hist[(*o >> 16) as usize] += 1;
+            }
+            hist
+        })
+        .reduce_with(|mut a, b| {
+            a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
+            a
+        })
+        .unwrap_or_default();
+    let mut below = 0usize;
+    let bin = hist
+        .iter()
+        .position(|&h| {
+            below += h as usize;
+            below >= m
+        })
+        .expect("m <= n");
+    let bound = (((bin as u32) << 16) | 0xffff).saturating_add(SLACK);
+    let mut order: Vec<u64> = coarse
+        .par_chunks(CHUNK)
+        .enumerate()
+        .flat_map_iter(|(c, keys_c)| {
+            keys_c
+                .iter()
+                .zip(c * CHUNK..)
+                .filter(move |&(&k, _)| k <= bound)
+                .map(|(_, i)| (u64::from(keys.exact(w[i], i as u32)) << 32) | i as u64)
+        })
+        .collect();
+    drop(coarse);
+    if m < order.len() {
+        order.select_nth_unstable(m - 1);
+        order.truncate(m);
+    }
+    order.sort_unstable();
+    order
 }
 
 /// Sets flag `bit` of every point listed in `indices`. Mirror of `mark_indices`.

@@ -13,7 +13,7 @@
 
 use super::chunks::{record_cdf, ChunkPlan, GpuCdf};
 use super::cpu::{apply_floor, floor_coefficients, runs};
-use super::random::{random_u32, stream_key, streams, unit_open, KEY_TABLES};
+use super::random::{random_u32, stream_key, streams, unit_open};
 use super::select::record_select;
 use super::{too_few_positive, Sample, SampleRequest, SamplerKind};
 use crate::error::{invalid, Error, Result};
@@ -306,10 +306,6 @@ fn select_keys(
     };
     params.aux = u32::from(full_sort);
     (params.key0, params.key1) = stream_key(seed, streams::KEYS);
-    // The integer logarithms' tables (24 KiB), bound to draw_keys.
-    let tables = pooled(ctx, "sample.log2_tables", std::mem::size_of_val(&KEY_TABLES) as u64);
-    ctx.queue
-        .write_buffer(&tables.buffer, 0, bytemuck::cast_slice(&KEY_TABLES));
     let mut batch = Batch::new(ctx);
     for (c, (w, k)) in weights.iter().zip(&keys).enumerate() {
         let (base, len) = plan.range(c);
@@ -317,7 +313,7 @@ fn select_keys(
         params.n = u32::try_from(len).expect("fits");
         params.groups_x = g.0;
         params.base = u32::try_from(base).expect("fits");
-        let bind = vec![(6, w.clone()), (7, k.clone()), (8, vals.clone()), (12, tables.clone())];
+        let bind = vec![(6, w.clone()), (7, k.clone()), (8, vals.clone())];
         batch.dispatch("draw_keys", &params, bind, g);
     }
     let order = if full_sort {

@@ -22,6 +22,7 @@
 //! ([`select`]) rather than a full sort.
 
 pub(crate) mod chunks;
+mod coarse_key;
 pub mod cpu;
 pub mod design;
 pub mod gpu;

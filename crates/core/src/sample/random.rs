@@ -1,25 +1,9 @@
 //! The counter-based generator, mirrored from common.wgsl: PCG hash (Jarzynski and Olano,
 //! JCGT 2020) keyed by the seed and a stream number, so GPU and CPU draw identical randoms;
-//! and the integer logarithms of the Efraimidis–Spirakis keys ([`es_key`]), exact on every
-//! device.
+//! and the integer logarithms of the Efraimidis–Spirakis keys ([`es_key`], polynomials in
+//! integer arithmetic), exact on every device.
 
-use pcresample_shaders::log2::{KEY_TABLES_LEN, LOG2_TABLE, PHI_OFFSET, PHI_TABLE};
-
-/// [`LOG2_TABLE`] then [`PHI_TABLE`], as binding 12 of sample.wgsl holds them.
-pub static KEY_TABLES: [u32; KEY_TABLES_LEN] = {
-    let mut both = [0u32; KEY_TABLES_LEN];
-    let mut i = 0;
-    while i < LOG2_TABLE.len() {
-        both[i] = LOG2_TABLE[i];
-        i += 1;
-    }
-    let mut p = 0;
-    while p < PHI_TABLE.len() {
-        both[i + p] = PHI_TABLE[p];
-        p += 1;
-    }
-    both
-};
+use pcresample_shaders::log2::{LOG2_POLY, PHI_POLY};
 
 /// PCG hash. Mirror of `pcg_hash`.
 pub fn pcg_hash(v: u32) -> u32 {
@@ -49,28 +33,69 @@ pub fn unit_open(bits: u32) -> f32 {
     v * 5.960_464_5e-8
 }
 
-/// `tables[t] + (tables[t + 1] - tables[t]) · r / 2^15`: linear interpolation between two
-/// table entries with a 15-bit fraction r (one u32 product: the steps are below 2^17).
-/// Mirror of `interp`.
-#[inline]
-fn interp(t: usize, r: u32) -> u32 {
-    let a = KEY_TABLES[t];
-    a + (((KEY_TABLES[t + 1] - a) * r) >> 15)
+/// ⌊y s / 2^32⌋, exactly: what sample.wgsl's `mul_high` builds from 16-bit halves.
+#[cfg(test)]
+fn mul_high(y: i32, s: u32) -> i32 {
+    #[allow(clippy::cast_possible_truncation, reason = "|y s / 2^32| < |y|")]
+    let high = ((i64::from(y) * i64::from(s)) >> 32) as i32;
+    high
 }
 
-/// log2(x / 2^31) in units of 2^-28 for x ≥ 2^31 (top bit set): [`LOG2_TABLE`] at the 12
-/// bits below the leading one, interpolated over the next 15 (error below 2^-25; never above
-/// 2^28, non-decreasing in x). Mirror of `log2_lin`.
+/// `poly`'s coefficients by piece, [`LOG2_POLY`]'s four then [`PHI_POLY`]'s (the CPU reads
+/// one piece's seven in a row, chosen by index rather than by a branch).
+static BY_PIECE: [[i64; 7]; 8] = {
+    let mut out = [[0i64; 7]; 8];
+    let mut k = 0;
+    while k < 7 {
+        let mut p = 0;
+        while p < 4 {
+            out[p][k] = LOG2_POLY[k][p] as i64;
+            out[p + 4][k] = PHI_POLY[k][p] as i64;
+            p += 1;
+        }
+        k += 1;
+    }
+    out
+};
+
+/// The polynomial of piece p of log2(1 + t) (`phi` false, [`LOG2_POLY`]) or of φ
+/// ([`PHI_POLY`]) at s / 2^32, in units of 2^-30 (Horner, each product floored). Mirror of
+/// `poly`: the kernel's `mul_high` in i32, here in i64 (every partial sum is below 2^31 in
+/// magnitude, so the two agree bit for bit; `poly_in_i32_is_poly`).
+#[inline]
+fn poly(p: usize, s: u32, phi: bool) -> i32 {
+    let c = &BY_PIECE[(p & 3) | (usize::from(phi) << 2)];
+    let s = i64::from(s);
+    let mut y = c[6];
+    for k in (0..6).rev() {
+        y = c[k] + ((y * s) >> 32);
+    }
+    #[allow(clippy::cast_possible_truncation, reason = "the polynomials stay within i32")]
+    let y = y as i32;
+    y
+}
+
+/// log2(x / 2^31) in units of 2^-30, in [0, 2^30], for x ≥ 2^31 (top bit set): the
+/// polynomial of the piece given by the two bits below the leading one, at the bits below
+/// those (error about 4.5 units). Mirror of `log2_fix`.
+#[inline]
+pub fn log2_fix(x: u32) -> u32 {
+    poly(((x >> 29) & 3) as usize, x << 3, false)
+        .clamp(0, 1 << 30)
+        .unsigned_abs()
+}
+
+/// log2(x / 2^31) in units of 2^-28 (rounded), for x ≥ 2^31.
 #[inline]
 pub fn log2_lin(x: u32) -> u32 {
-    interp(((x >> 19) & 0xfff) as usize, (x >> 4) & 0x7fff)
+    (log2_fix(x) + 2) >> 2
 }
 
 /// log2(x) in units of 2^-23 (rounded), for x > 0. Mirror of `log2_int`.
 #[inline]
 pub fn log2_int(x: u32) -> u32 {
     let z = x.leading_zeros();
-    ((31 - z) << 23) + ((log2_lin(x << z) + 16) >> 5)
+    ((31 - z) << 23) + ((log2_fix(x << z) + 64) >> 7)
 }
 
 /// log2(ln 2) in units of 2^-23, as the two's complement of 4435614.
@@ -81,27 +106,28 @@ const LOG2_LN2: u32 = 0u32.wrapping_sub(4_435_614);
 ///
 /// u = j 2^-24 with j odd. Below 1/2, -ln(u) = ln 2 · L with L = 24 - log2 j in (1, 24] (in
 /// units of 2^-26), and the key is log2 L + log2(ln 2). Above 1/2, with v = 1 - u = k 2^-24,
-/// log2(-ln(u)) = log2 k - 24 + φ(v), φ(v) = log2(-ln(1 - v) / v) interpolated in
-/// [`PHI_TABLE`] (smooth on [0, 1/2]), so the smallest keys keep their relative precision.
-/// Both halves are one table interpolation after a first one of log2 j or log2 k, chosen by
-/// masks rather than branches (u is random: a branch would be mispredicted half the time).
-/// Non-increasing in u, within 2^-23 of the exact value.
+/// log2(-ln(u)) = log2 k - 24 + φ(v), φ(v) = log2(-ln(1 - v) / v) (smooth on [0, 1/2],
+/// [`PHI_POLY`]), so the smallest keys keep their relative precision. Both halves are one
+/// polynomial after a first one of log2 j or log2 k, chosen by masks rather than branches
+/// (u is random: a branch would be mispredicted half the time). Non-increasing in u, within
+/// 2^-23 of the exact value.
 #[inline]
 pub fn log2_neg_ln(bits: u32) -> u32 {
     let j = ((bits >> 9) << 1) | 1;
     let k = (1 << 24) - j;
+    let above_half = j > 1 << 23;
     // All ones above 1/2.
-    let hi = 0u32.wrapping_sub(u32::from(j > 1 << 23));
+    let hi = 0u32.wrapping_sub(u32::from(above_half));
     let s = (k & hi) | (j & !hi);
     let zs = s.leading_zeros();
     // log2 of j (below 1/2) or of k (above), in units of 2^-26.
-    let y = ((31 - zs) << 26) + ((log2_lin(s << zs) + 2) >> 2);
+    let y = ((31 - zs) << 26) + ((log2_fix(s << zs) + 8) >> 4);
     let l = (24 << 26) - y;
     let zl = l.leading_zeros();
     let n = l << zl;
-    let t = ((PHI_OFFSET + (k >> 12)) & hi) | (((n >> 19) & 0xfff) & !hi);
-    let r = (((k & 0xfff) << 3) & hi) | (((n >> 4) & 0x7fff) & !hi);
-    let q = (interp(t as usize, r) + 16) >> 5;
+    let piece = ((k >> 21) & hi) | (((n >> 29) & 3) & !hi);
+    let frac = ((k << 11) & hi) | ((n << 3) & !hi);
+    let q = (poly(piece as usize, frac, above_half).max(0).unsigned_abs() + 64) >> 7;
     let above = ((y + 4) >> 3).wrapping_sub(24 << 23);
     let below = ((31 - zl) << 23).wrapping_sub(26 << 23).wrapping_add(LOG2_LN2);
     ((above & hi) | (below & !hi)).wrapping_add(q)
@@ -119,7 +145,7 @@ pub fn log2_weight(w: f32) -> u32 {
     } else {
         (e << 23)
             .wrapping_sub(127 << 23)
-            .wrapping_add((log2_lin(0x8000_0000 | (m << 8)) + 16) >> 5)
+            .wrapping_add((log2_fix(0x8000_0000 | (m << 8)) + 64) >> 7)
     }
 }
 
@@ -146,23 +172,74 @@ mod tests {
     use super::*;
 
     #[test]
-    fn tables_hold_what_they_say() {
-        let scale = 2f64.powi(28);
-        for (t, &got) in LOG2_TABLE.iter().enumerate() {
-            let want = ((1.0 + t as f64 / 4096.0).log2() * scale).round();
-            assert_eq!(f64::from(got), want, "LOG2_TABLE[{t}]");
+    fn mul_high_is_the_floored_high_word() {
+        // The 16-bit-halves form of sample.wgsl, written out here, against the i64 product.
+        let halves = |y: i32, s: u32| -> i32 {
+            let a = y as u32;
+            let (a0, a1, s0, s1) = (a & 0xffff, a >> 16, s & 0xffff, s >> 16);
+            let mid = a1 * s0 + ((a0 * s0) >> 16);
+            let mid2 = a0 * s1 + (mid & 0xffff);
+            let high = a1 * s1 + (mid >> 16) + (mid2 >> 16);
+            high.wrapping_sub(if y < 0 { s } else { 0 }) as i32
+        };
+        let edges = [0, 1, 0xffff, 0x1_0000, 0x7fff_ffff, 0x8000_0000, u32::MAX];
+        let mut r = 0x1234_5678u32;
+        for i in 0..100_000u32 {
+            r = pcg_hash(r ^ i);
+            let y = if i < 49 {
+                edges[(i / 7) as usize] as i32
+            } else {
+                r as i32
+            };
+            let s = if i < 49 { edges[(i % 7) as usize] } else { pcg_hash(r) };
+            assert_eq!(halves(y, s), mul_high(y, s), "y = {y}, s = {s}");
         }
-        assert_eq!(PHI_TABLE[0], 0, "PHI_TABLE[0]");
-        for (t, &got) in PHI_TABLE.iter().enumerate().skip(1) {
-            let v = t as f64 / 4096.0;
-            let want = ((-(-v).ln_1p() / v).log2() * scale).round();
-            assert_eq!(f64::from(got), want, "PHI_TABLE[{t}]");
+        assert_eq!(mul_high(-1, 1), -1, "floored, not truncated");
+    }
+
+    #[test]
+    fn poly_in_i32_is_poly() {
+        // The kernel's evaluation: i32 partial sums, each product by mul_high.
+        let kernel = |p: usize, s: u32, phi: bool| -> i32 {
+            let c = if phi { &PHI_POLY } else { &LOG2_POLY };
+            let mut y = c[6][p];
+            for k in (0..6).rev() {
+                y = c[k][p].checked_add(mul_high(y, s)).expect("no i32 overflow");
+            }
+            y
+        };
+        for p in 0..4 {
+            for phi in [false, true] {
+                for i in 0..1u32 << 16 {
+                    let s = (i << 16) | (pcg_hash(i) >> 16);
+                    assert_eq!(poly(p, s, phi), kernel(p, s, phi), "piece {p}, phi {phi}, s {s}");
+                }
+                assert_eq!(poly(p, u32::MAX, phi), kernel(p, u32::MAX, phi));
+            }
         }
-        assert_eq!(KEY_TABLES[PHI_OFFSET as usize..], PHI_TABLE[..]);
-        // interp's product stays in a u32.
-        for tab in [&LOG2_TABLE[..], &PHI_TABLE[..]] {
-            assert!(tab.windows(2).all(|p| p[0] <= p[1] && (p[1] - p[0]) < 1 << 17));
+    }
+
+    #[test]
+    fn polynomials_are_accurate_and_continuous() {
+        // φ through log2_neg_ln's second polynomial, at every 2^9-th k of (0, 2^23).
+        let scale = 2f64.powi(30);
+        let mut worst = 0f64;
+        for k in (1..1u32 << 23).step_by(509) {
+            let v = f64::from(k) / 2f64.powi(24);
+            let want = (-(-v).ln_1p() / v).log2() * scale;
+            let got = poly((k >> 21) as usize, k << 11, true);
+            worst = worst.max((f64::from(got) - want).abs());
         }
+        assert!(worst < 8.0, "phi off by {worst} units of 2^-30");
+        // Across the pieces' ends, both functions step by at most a few units.
+        for phi in [false, true] {
+            for p in 0..3 {
+                let (end, start) = (poly(p, u32::MAX, phi), poly(p + 1, 0, phi));
+                assert!((start - end).abs() < 16, "piece {p} (phi {phi}): {end} then {start}");
+            }
+        }
+        assert!(log2_fix(0x8000_0000) < 8, "log2 1");
+        assert!(log2_fix(u32::MAX) <= 1 << 30, "log2 of just below 2");
     }
 
     #[test]
@@ -173,8 +250,8 @@ mod tests {
             let want = (f64::from(x) / 2f64.powi(31)).log2() * 2f64.powi(28);
             worst = worst.max((f64::from(log2_lin(x)) - want).abs());
         }
-        // In units of 2^-28: below 2^-25 absolute (the bits below the 15 are dropped).
-        assert!(worst < 8.0, "log2_lin off by {worst} units of 2^-28");
+        // In units of 2^-28: the polynomial's 4.5 units of 2^-30, then the rounding.
+        assert!(worst < 2.0, "log2_lin off by {worst} units of 2^-28");
     }
 
     #[test]
@@ -206,7 +283,7 @@ mod tests {
             check(j << 9);
             check(u32::MAX - (j << 9));
             check(j.wrapping_mul(2_654_435_761));
-            // Around u = 1/2, where log2_neg_ln changes tables.
+            // Around u = 1/2, where log2_neg_ln changes polynomials.
             check((1 << 31) - (1 << 20) + (j << 9));
         }
         // 2^-23 is the key's resolution: a relative error of the key below 2e-7.
