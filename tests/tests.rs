@@ -8,6 +8,7 @@ mod common;
 mod copc;
 mod facade;
 mod filters;
+mod golden;
 mod gpu_vs_cpu;
 mod io;
 mod kernels;
