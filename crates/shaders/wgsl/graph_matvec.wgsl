@@ -8,7 +8,7 @@
 // F = I + D^-1/2 W D^-1/2 among them: 1 + sum_j W_ij^2 / (d_i d_j)); add_squares
 // accumulates w * v_i^2 into an f32 array; gather puts a signal given in input order into
 // cell order; finish_scores turns accumulated values (cell order) into scores in input
-// order. Mirror: filter::cpu, filter::ops and filter::Finish.
+// order. Mirror: filter::ops::cpu, filter::cpu and filter::Finish.
 
 // Mirror: layout::MatvecParams.
 struct MatvecParams {

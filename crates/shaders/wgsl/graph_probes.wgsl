@@ -12,7 +12,7 @@
 // probe_square: score_i += inv_probes * sum_r acc_(r,i)^2.
 // gram_partials: per-workgroup sums of x, y, z and their products (the 3x3 Gram matrix of
 //   the coordinates, for their spectral norm).
-// Mirror: filter::probes (CPU) and filter::signals::spectral_norm.
+// Mirror: filter::probes::cpu and filter::signals::spectral_norm.
 
 // Mirror: layout::ProbeParams.
 struct ProbeParams {

@@ -1,255 +1,20 @@
-//! Quantities of h(A) itself, estimated from random ±1 probe vectors z: since
-//! E[((F z)_i)²] = Σ_j F_ij² = ‖F_i‖², the mean of ((F z_r)_i)² over R probes estimates the
-//! row norms of any filter F. Used for the rotation-variant distribution of polynomial
-//! filters (exact formula instead for one or two taps) and for the leverage scores of the
-//! ideal low-pass (F the Chebyshev step, see [`super::chebyshev`]).
-//!
-//! GPU: graph_probes.wgsl processes a block of probes at once (probe-major, cell order;
-//! the block is as large as one binding allows, at most 64), so the number of dispatches
-//! does not grow with R. CPU: the same recurrences in f32 in input order (the mirror).
-//! Probe r at input point i is ±1 from the PCG hash of (seed, r, i): both paths use the
-//! identical probes.
+//! The probe recurrences on the GPU (graph_probes.wgsl), a block of probes per dispatch.
+//! Mirror: [`super::cpu`].
 
-use super::chebyshev::{cutoff_for_band, damped_step, IdealLowPass, LeverageInfo};
-use super::ops::{self, Polynomial};
+use super::{probe_key, steps, to_f32};
 use crate::error::Result;
+use crate::filter::chebyshev::{cutoff_for_band, damped_step, IdealLowPass, LeverageInfo};
+use crate::filter::ops::{self, Polynomial};
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid, grid_per_item, Batch};
 use crate::gpu::graph::{GpuGraph, SEARCH_BUDGET};
 use crate::gpu::readback::read_f32;
-use crate::graph::Graph;
-use crate::sample::random::{pcg_hash, random_u32, stream_key};
 use pcresample_shaders::consts::{ITEMS_PER_THREAD, WORKGROUP_SIZE};
 use pcresample_shaders::layout::ProbeParams;
-use rayon::prelude::*;
 use std::sync::Arc;
 
-/// Generator stream of the probes.
-const PROBE_STREAM: u32 = 16;
 /// Most probes per GPU block.
 const MAX_BLOCK: u32 = 64;
-
-/// ±1 of probe `r` at input point `i`. Mirror of `probe_sign`.
-pub fn probe_sign(key: (u32, u32), r: u32, i: u32) -> f32 {
-    if random_u32((key.0 ^ pcg_hash(r), key.1), i) >> 31 == 1 {
-        1.0
-    } else {
-        -1.0
-    }
-}
-
-fn probe_key(seed: u64) -> (u32, u32) {
-    stream_key(seed, PROBE_STREAM)
-}
-
-/// Probes per CPU block (point-major, so each edge reads a run of contiguous values).
-const CPU_BLOCK: u32 = 16;
-
-/// One step for a block of `b` signals stored point-major (entry i * b + r): alpha (A u) +
-/// beta prev, with A from `op` (0 W, 1 D⁻¹W, 2 D^-½WD^-½, 3 D − W). Per signal exactly
-/// the arithmetic of `probe_step`.
-fn step_block_cpu(graph: &Graph, op: u32, b: usize, cur: &[f32], prev: &[f32], s: Step) -> Vec<f32> {
-    const ROWS: usize = 256;
-    let inv_sqrt = |d: f32| if d > 0.0 { 1.0 / d.sqrt() } else { 0.0 };
-    let mut next = vec![0f32; cur.len()];
-    next.par_chunks_mut(b * ROWS).enumerate().for_each(|(c, chunk)| {
-        let mut sum = vec![0f32; b];
-        for (k, o) in chunk.chunks_mut(b).enumerate() {
-            let i = c * ROWS + k;
-            let row = graph.row(i);
-            let ui = &cur[i * b..(i + 1) * b];
-            sum.fill(0.0);
-            let mut wsum = 0f32;
-            for (&j, &w) in row.neighbors.iter().zip(row.weights) {
-                let j = j as usize;
-                let uj = &cur[j * b..(j + 1) * b];
-                match op {
-                    2 => {
-                        let a = w * inv_sqrt(graph.degrees[j]);
-                        sum.iter_mut().zip(uj).for_each(|(t, &v)| *t += a * v);
-                    }
-                    3 => sum
-                        .iter_mut()
-                        .zip(ui.iter().zip(uj))
-                        .for_each(|(t, (&x, &y))| *t += w * (x - y)),
-                    _ => sum.iter_mut().zip(uj).for_each(|(t, &v)| *t += w * v),
-                }
-                wsum += w;
-            }
-            let si = inv_sqrt(graph.degrees[i]);
-            for (r, out) in o.iter_mut().enumerate() {
-                let au = match op {
-                    1 if wsum > 0.0 => sum[r] / wsum,
-                    1 => 0.0,
-                    2 => sum[r] * si,
-                    _ => sum[r],
-                };
-                *out = s.alpha * au + s.beta * prev[i * b + r];
-            }
-        }
-    });
-    next
-}
-
-/// One recurrence step: what `probe_step` does to a block, as (alpha, beta, gamma).
-#[derive(Debug, Clone, Copy)]
-struct Step {
-    alpha: f32,
-    beta: f32,
-    gamma: f32,
-}
-
-/// The steps of a recurrence after u_0 = z, acc = gamma_0 z: a power series (u_l = A u_l-1)
-/// or the Chebyshev recurrence (u_1 = A z, u_k = 2 A u_k-1 − u_k-2).
-fn steps(coefficients: &[f32], chebyshev: bool) -> Vec<Step> {
-    coefficients[1..]
-        .iter()
-        .enumerate()
-        .map(|(k, &gamma)| {
-            if chebyshev && k > 0 {
-                Step {
-                    alpha: 2.0,
-                    beta: -1.0,
-                    gamma,
-                }
-            } else {
-                Step {
-                    alpha: 1.0,
-                    beta: 0.0,
-                    gamma,
-                }
-            }
-        })
-        .collect()
-}
-
-/// The probes first..first+b at every point, point-major.
-fn probe_block(n: usize, key: (u32, u32), first: u32, b: u32) -> Vec<f32> {
-    let mut z = Vec::with_capacity(n * b as usize);
-    for i in 0..n {
-        #[allow(clippy::cast_possible_truncation, reason = "point indices are u32")]
-        z.extend((first..first + b).map(|r| probe_sign(key, r, i as u32)));
-    }
-    z
-}
-
-/// The recurrence from a block z of `b` signals (point-major) on the CPU: acc = Σ_k c_k
-/// p_k(A) z, and the moments z · p_k(A) z summed over the block when asked.
-fn run_cpu(
-    graph: &Graph,
-    op: u32,
-    b: usize,
-    z: Vec<f32>,
-    c: &[f32],
-    chebyshev: bool,
-    moments: bool,
-) -> (Vec<f32>, Vec<f64>) {
-    let dot = |u: &[f32]| z.iter().zip(u).map(|(&a, &b)| f64::from(a * b)).sum::<f64>();
-    let mut m = Vec::new();
-    let mut acc: Vec<f32> = z.iter().map(|&v| c[0] * v).collect();
-    let mut prev = vec![0f32; z.len()];
-    let mut cur = z.clone();
-    if moments {
-        m.push(dot(&cur));
-    }
-    for s in steps(c, chebyshev) {
-        let next = step_block_cpu(graph, op, b, &cur, &prev, s);
-        for (a, &v) in acc.iter_mut().zip(&next) {
-            *a += s.gamma * v;
-        }
-        if moments {
-            m.push(dot(&next));
-        }
-        prev = cur;
-        cur = next;
-    }
-    (acc, m)
-}
-
-/// Mean over the probes of ((F z_r)_i)² on the CPU, F = Σ_k c_k p_k(A) (a power series or
-/// a Chebyshev series), and the mean moments.
-fn probe_norms_cpu(graph: &Graph, op: u32, probes: u32, seed: u64, c: &[f32], chebyshev: bool) -> Vec<f32> {
-    let key = probe_key(seed);
-    let inv = 1.0 / probes as f32;
-    let mut score = vec![0f32; graph.len()];
-    for first in (0..probes).step_by(CPU_BLOCK as usize) {
-        let b = CPU_BLOCK.min(probes - first);
-        let z = probe_block(graph.len(), key, first, b);
-        let (acc, _) = run_cpu(graph, op, b as usize, z, c, chebyshev, false);
-        for (s, a) in score.iter_mut().zip(acc.chunks(b as usize)) {
-            *s += inv * a.iter().map(|v| v * v).sum::<f32>();
-        }
-    }
-    score
-}
-
-fn moments_cpu(graph: &Graph, probes: u32, seed: u64, order: u32) -> Vec<f64> {
-    let key = probe_key(seed);
-    let c = vec![0f32; order as usize + 1];
-    let mut m = vec![0f64; order as usize + 1];
-    for first in (0..probes).step_by(CPU_BLOCK as usize) {
-        let b = CPU_BLOCK.min(probes - first);
-        let z = probe_block(graph.len(), key, first, b);
-        let (_, mr) = run_cpu(graph, 2, b as usize, z, &c, true, true);
-        for (a, b) in m.iter_mut().zip(mr) {
-            *a += b;
-        }
-    }
-    m.iter_mut().for_each(|v| *v /= f64::from(probes));
-    m
-}
-
-fn to_f32(c: &[f64]) -> Vec<f32> {
-    #[allow(clippy::cast_possible_truncation, reason = "coefficients in f32")]
-    c.iter().map(|&v| v as f32).collect()
-}
-
-/// Leverage scores of the ideal low-pass on the CPU (`graph` symmetrised, input order).
-pub fn leverage_scores_cpu(graph: &Graph, f: &IdealLowPass) -> (Vec<f32>, LeverageInfo) {
-    let (scores, _, info) = ideal_low_pass_cpu(graph, f, &[]);
-    (scores, info)
-}
-
-/// The ideal low-pass on the CPU (`graph` symmetrised, input order): the leverage scores,
-/// the band-limited responses F x of the `signals`, and the cutoff.
-pub fn ideal_low_pass_cpu(
-    graph: &Graph,
-    f: &IdealLowPass,
-    signals: &[&[f32]],
-) -> (Vec<f32>, Vec<Vec<f32>>, LeverageInfo) {
-    if f.band as usize >= graph.len() {
-        let all = LeverageInfo {
-            cutoff: -1.0,
-            count: graph.len() as f64,
-        };
-        return (
-            vec![1.0; graph.len()],
-            signals.iter().map(|x| x.to_vec()).collect(),
-            all,
-        );
-    }
-    let m = moments_cpu(graph, f.probes, f.seed, f.order);
-    let theta = cutoff_for_band(&m, f64::from(f.band));
-    let c = to_f32(&damped_step(theta, f.order));
-    let info = LeverageInfo {
-        cutoff: theta.cos(),
-        count: super::chebyshev::count_above(theta, &m),
-    };
-    let responses = signals
-        .iter()
-        .map(|x| run_cpu(graph, 2, 1, x.to_vec(), &c, true, false).0)
-        .collect();
-    (probe_norms_cpu(graph, 2, f.probes, f.seed, &c, true), responses, info)
-}
-
-/// ‖h(A)_i‖² on the CPU: exact for one or two taps, else from `probes` probes.
-pub fn polynomial_row_norms_cpu(graph: &Graph, p: &Polynomial, probes: u32, seed: u64) -> Vec<f32> {
-    let taps = p.coefficients();
-    if taps.len() <= 2 {
-        return ops::linear_row_norms_cpu(graph, p);
-    }
-    probe_norms_cpu(graph, p.operator.code(), probes, seed, taps, false)
-}
 
 /// Probes per GPU block for n points.
 fn block_size(graph: &GpuGraph, probes: u32) -> u32 {
@@ -281,20 +46,27 @@ impl Blocks {
     }
 }
 
+/// The polynomial a block's recurrence applies: coefficients `c` (Chebyshev when
+/// `chebyshev`), to the probes or, with `start`, to that signal.
+#[derive(Clone, Copy)]
+struct Recurrence<'a> {
+    c: &'a [f32],
+    chebyshev: bool,
+    start: Option<&'a Arc<wgpu::Buffer>>,
+}
+
 /// Records the recurrence for probes first..first+block of one block: returns the buffer
 /// that holds the last u after each step (for moments, called with `moment`).
-#[allow(clippy::too_many_arguments, reason = "one recurrence's parameters")]
 fn record_block(
     graph: &GpuGraph,
     batch: &mut Batch<'_>,
     b: &Blocks,
     base: ProbeParams,
-    c: &[f32],
-    chebyshev: bool,
+    r: &Recurrence,
     status: &Slice,
-    start: Option<&Arc<wgpu::Buffer>>,
     mut moment: impl FnMut(&mut Batch<'_>, &Arc<wgpu::Buffer>, u32),
 ) {
+    let Recurrence { c, chebyshev, start } = *r;
     let n = u64::from(graph.n);
     let items = n * u64::from(base.block);
     let bytes = items * 4;
@@ -394,7 +166,12 @@ fn probe_norms_gpu(
         let block = b.block.min(probes - first);
         let base = base_params(graph, op, key, first, block);
         let mut batch = Batch::new(ctx);
-        record_block(graph, &mut batch, &b, base, c, chebyshev, &status, None, |_, _, _| {});
+        let r = Recurrence {
+            c,
+            chebyshev,
+            start: None,
+        };
+        record_block(graph, &mut batch, &b, base, &r, &status, |_, _, _| {});
         let sq = ProbeParams {
             groups_x: grid_per_item(n).0,
             inv_probes: 1.0 / probes as f32,
@@ -449,10 +226,12 @@ fn moments_gpu(graph: &GpuGraph, probes: u32, seed: u64, order: u32) -> Result<V
             &mut batch,
             &b,
             ProbeParams { gamma: 1.0, ..base },
-            &with_first_one(&zeros),
-            true,
+            &Recurrence {
+                c: &with_first_one(&zeros),
+                chebyshev: true,
+                start: None,
+            },
             &status,
-            None,
             |batch, u, slot| {
                 let g = grid(items, per_group);
                 let p = ProbeParams {
@@ -528,7 +307,7 @@ pub fn ideal_low_pass_on_gpu(
     let c = to_f32(&damped_step(theta, f.order));
     let info = LeverageInfo {
         cutoff: theta.cos(),
-        count: super::chebyshev::count_above(theta, &m),
+        count: crate::filter::chebyshev::count_above(theta, &m),
     };
     let mut responses = Vec::new();
     let status = ops::new_status(graph);
@@ -537,7 +316,12 @@ pub fn ideal_low_pass_on_gpu(
         let b = Blocks::new(graph, 1);
         let mut batch = Batch::new(ctx);
         let base = base_params(graph, 2, (0, 0), 0, 1);
-        record_block(graph, &mut batch, &b, base, &c, true, &status, Some(x), |_, _, _| {});
+        let r = Recurrence {
+            c: &c,
+            chebyshev: true,
+            start: Some(x),
+        };
+        record_block(graph, &mut batch, &b, base, &r, &status, |_, _, _| {});
         batch.submit();
         responses.push(b.acc);
     }
