@@ -193,37 +193,7 @@ enum Command {
     /// Time pipeline stages, GPU and CPU paths side by side (chosen with --paths for the
     /// graph stage; filter and sample time both and need a GPU adapter; --device is refused).
     #[command(after_help = BENCH_EXAMPLES)]
-    Bench {
-        /// A point file in any format the readers take (.las, .laz, .ply, .pcd, .xyz, .csv,
-        /// .txt, .f32), read with the project's reader: the file for --stage read, and the
-        /// cloud of the graph and filter stages instead of the generated scenes (--points and
-        /// --scene then unused). --stage sample refuses it (it times generated weights).
-        input: Option<PathBuf>,
-        /// Stage to time: read (INPUT against a plain copy of its bytes), graph, filter (on
-        /// the --graph graph, default knn:10), sample (scans and samplers on generated weights
-        /// of 1M and 10M points), job (graph, high-pass scores and 5% by the distinct sampler
-        /// in one call, what `resample` runs after reading; the viewer's default recompute)
-        /// or all.
-        #[arg(long, default_value = "graph", value_parser = ["read", "graph", "filter", "sample", "job", "all"])]
-        stage: String,
-        /// Sizes of the generated scene, comma separated.
-        #[arg(long, value_delimiter = ',', default_value = "1000000,4000000", value_parser = parse_count)]
-        points: Vec<usize>,
-        /// Generated scene.
-        #[arg(long, default_value = "city", value_parser = scene_names())]
-        scene: String,
-        /// Repetitions (the best is reported; at least 1).
-        #[arg(long, default_value_t = 3, value_parser = parse_count)]
-        repeat: usize,
-        /// Paths to time: both, gpu or cpu.
-        #[arg(long, default_value = "both", value_parser = ["both", "gpu", "cpu"])]
-        paths: String,
-        /// Also write each generated cloud as raw f32 (for the peers script): a folder.
-        #[arg(long)]
-        write_points: Option<PathBuf>,
-        #[command(flatten)]
-        args: GraphArgs,
-    },
+    Bench(bench::BenchArgs),
     /// Write a deterministic test scene, streamed: binary PLY (float x y z) or raw
     /// little-endian f32 xyz triples, by the output's extension.
     #[command(after_help = GENERATE_EXAMPLES)]
@@ -283,26 +253,7 @@ pub(crate) fn try_main() -> Result<()> {
             out,
             args,
         } => demo::demo(points, seed, ratio, &out, &args, cli.quiet),
-        Command::Bench {
-            input,
-            stage,
-            points,
-            scene,
-            repeat,
-            paths,
-            write_points,
-            args,
-        } => bench::bench(
-            input,
-            &stage,
-            &points,
-            &scene,
-            repeat,
-            &paths,
-            write_points,
-            &args,
-            cli.quiet,
-        ),
+        Command::Bench(a) => bench::bench(&a, cli.quiet),
         Command::Resample {
             input,
             output,

@@ -2,7 +2,7 @@
 //! (graph, scores and sample in one call, what `resample` runs after reading), GPU and CPU
 //! paths side by side, best of `--repeat`, as JSON rows.
 
-use crate::args::{graph_config, GraphArgs};
+use crate::args::{graph_config, parse_count, scene_names, GraphArgs};
 use crate::usage::usage_ensure;
 use anyhow::{Context, Result};
 use pcresample::generate::{generate, Scene};
@@ -12,33 +12,72 @@ use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
 
-#[allow(clippy::too_many_arguments, reason = "mirrors the subcommand's flags")]
-pub(crate) fn bench(
-    input: Option<PathBuf>,
-    stage: &str,
-    sizes: &[usize],
-    scene: &str,
-    repeat: usize,
-    paths: &str,
-    write_points: Option<PathBuf>,
-    args: &GraphArgs,
-    quiet: bool,
-) -> Result<()> {
-    usage_ensure!(
-        matches!(stage, "read" | "graph" | "filter" | "sample" | "job" | "all"),
-        "unknown stage `{stage}` (read, graph, filter, sample, job or all)"
-    );
-    if stage == "read" {
+/// The stage `bench` times.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum Stage {
+    Read,
+    Graph,
+    Filter,
+    Sample,
+    Job,
+    All,
+}
+
+/// The paths the graph stage times.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum Paths {
+    Both,
+    Gpu,
+    Cpu,
+}
+
+/// The flags of `pcresample bench`.
+#[derive(clap::Args)]
+pub(crate) struct BenchArgs {
+    /// A point file in any format the readers take (.las, .laz, .ply, .pcd, .xyz, .csv,
+    /// .txt, .f32), read with the project's reader: the file for --stage read, and the
+    /// cloud of the graph and filter stages instead of the generated scenes (--points and
+    /// --scene then unused). --stage sample refuses it (it times generated weights).
+    pub(crate) input: Option<PathBuf>,
+    /// Stage to time: read (INPUT against a plain copy of its bytes), graph, filter (on
+    /// the --graph graph, default knn:10), sample (scans and samplers on generated weights
+    /// of 1M and 10M points), job (graph, high-pass scores and 5% by the distinct sampler
+    /// in one call, what `resample` runs after reading; the viewer's default recompute)
+    /// or all.
+    #[arg(long, value_enum, default_value_t = Stage::Graph)]
+    pub(crate) stage: Stage,
+    /// Sizes of the generated scene, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "1000000,4000000", value_parser = parse_count)]
+    pub(crate) points: Vec<usize>,
+    /// Generated scene.
+    #[arg(long, default_value = "city", value_parser = scene_names())]
+    pub(crate) scene: String,
+    /// Repetitions (the best is reported; at least 1).
+    #[arg(long, default_value_t = 3, value_parser = parse_count)]
+    pub(crate) repeat: usize,
+    /// Paths to time: both, gpu or cpu.
+    #[arg(long, value_enum, default_value_t = Paths::Both)]
+    pub(crate) paths: Paths,
+    /// Also write each generated cloud as raw f32 (for the peers script): a folder.
+    #[arg(long)]
+    pub(crate) write_points: Option<PathBuf>,
+    #[command(flatten)]
+    pub(crate) args: GraphArgs,
+}
+
+pub(crate) fn bench(a: &BenchArgs, quiet: bool) -> Result<()> {
+    let (input, stage, sizes, scene, repeat, args) = (&a.input, a.stage, &a.points, &a.scene, a.repeat, &a.args);
+    if stage == Stage::Read {
         let Some(input) = input else {
             crate::usage::usage_bail!("--stage read needs an INPUT file");
         };
-        return bench_read(&input, repeat, args.json, quiet);
+        return bench_read(input, repeat, args.json, quiet);
     }
     usage_ensure!(
         args.device == pcresample::DeviceChoice::Auto,
         "bench picks its paths with --paths both|gpu|cpu, not --device"
     );
-    if stage == "sample" {
+    if stage == Stage::Sample {
         usage_ensure!(
             input.is_none() && args.graph.is_none(),
             "--stage sample times the scans and samplers on generated weights (1M and 10M); it takes no INPUT or --graph"
@@ -47,7 +86,7 @@ pub(crate) fn bench(
     let config = graph_config(args);
     // INPUT (read with the project's reader), else the generated scenes.
     let clouds = || -> Result<Vec<(String, PointCloud)>> {
-        if let Some(path) = &input {
+        if let Some(path) = input {
             let pts = pcresample::io::read_points(path)?;
             let cloud = PointCloud::from_f64(&pts).with_context(|| path.display().to_string())?;
             return Ok(vec![(path.display().to_string(), cloud)]);
@@ -58,39 +97,34 @@ pub(crate) fn bench(
             .map(|&n| Ok((format!("{scene} {n}"), PointCloud::from_f64(&generate(s, n, 1))?)))
             .collect()
     };
-    if stage == "filter" || stage == "all" {
+    if matches!(stage, Stage::Filter | Stage::All) {
         bench_filter(&clouds()?, &config, repeat, args.json, quiet)?;
-        if stage == "filter" {
+        if stage == Stage::Filter {
             return Ok(());
         }
     }
-    if stage == "sample" || stage == "all" {
+    if matches!(stage, Stage::Sample | Stage::All) {
         bench_sample(repeat, args.json, quiet)?;
-        if stage == "sample" {
+        if stage == Stage::Sample {
             return Ok(());
         }
     }
-    let (run_gpu, run_cpu) = match paths {
-        "both" => (true, true),
-        "gpu" => (true, false),
-        "cpu" => (false, true),
-        _ => crate::usage::usage_bail!("--paths must be both, gpu or cpu"),
-    };
+    let (run_gpu, run_cpu) = (a.paths != Paths::Cpu, a.paths != Paths::Gpu);
     let gpu = if run_gpu {
         Some(pcresample::GpuContext::new_headless()?)
     } else {
         None
     };
     let clouds = clouds()?;
-    if stage == "job" || stage == "all" {
+    if matches!(stage, Stage::Job | Stage::All) {
         bench_job(&clouds, &config, repeat, gpu.as_ref(), run_cpu, args.json, quiet)?;
-        if stage == "job" {
+        if stage == Stage::Job {
             return Ok(());
         }
     }
     let mut rows = Vec::new();
     for (name, cloud) in &clouds {
-        if let Some(dir) = &write_points {
+        if let Some(dir) = &a.write_points {
             std::fs::create_dir_all(dir)?;
             let file = dir.join(format!("{}.f32", name.replace([' ', '/'], "_")));
             pcresample::io::write_f32(&file, cloud.positions())?;

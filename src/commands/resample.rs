@@ -189,17 +189,13 @@ pub(crate) fn resample_file(job: &Job, args: &GraphArgs, iox: &IoArgs, quiet: bo
     let attrs = attributes(job.attributes.as_deref(), &table, &job.input)?;
     let filter = match &job.filter {
         FilterSpec::Bank(bands) => {
-            return bank_file(
-                job,
-                args,
-                &engine,
-                (&table, &cloud),
-                bands.clone(),
-                m,
+            let read = Read {
+                table: &table,
+                cloud: &cloud,
                 format,
-                t_read,
-                quiet,
-            );
+                seconds: t_read,
+            };
+            return bank_file(job, args, &engine, &read, bands.clone(), m, quiet);
         }
         FilterSpec::One(f) => *f,
     };
@@ -348,18 +344,25 @@ fn print_summary(v: &Value, r: &Resampled, json_out: bool, quiet: bool) {
     }
 }
 
-#[allow(clippy::too_many_arguments, reason = "the resample job's parts")]
+/// The input as read: the table of every column, the cloud, the output format and the read
+/// time.
+struct Read<'a> {
+    table: &'a Table,
+    cloud: &'a PointCloud,
+    format: &'a str,
+    seconds: f64,
+}
+
 fn bank_file(
     job: &Job,
     args: &GraphArgs,
     engine: &Engine,
-    (table, cloud): (&Table, &PointCloud),
+    read: &Read,
     bands: Vec<Band>,
     m: usize,
-    format: &str,
-    t_read: f64,
     quiet: bool,
 ) -> Result<()> {
+    let (table, cloud, format, t_read) = (read.table, read.cloud, read.format, read.seconds);
     let graph = graph_config(args);
     let t = Instant::now();
     let stage = Stage::start("filter bank", None, crate::progress::enabled(quiet));

@@ -5,7 +5,9 @@ use glam::Vec3;
 use pcresample_core::generate::{generate, Scene};
 use pcresample_viewer::camera::OrbitCamera;
 use pcresample_viewer::render::offscreen::{composite_into, render_image};
-use pcresample_viewer::render::{CloudBuffers, PointRenderer, Selection, Style, ViewDraw, COLOR_FORMAT, FLAG_GRAPH};
+use pcresample_viewer::render::{
+    CloudBuffers, Frame, PointRenderer, Selection, Style, ViewDraw, COLOR_FORMAT, FLAG_GRAPH,
+};
 use std::time::Instant;
 
 fn main() -> anyhow::Result<()> {
@@ -85,7 +87,13 @@ fn main() -> anyhow::Result<()> {
         for _ in 0..k {
             let mut enc = ctx.device.create_command_encoder(&Default::default());
             if points {
-                renderer.draw_points(&ctx.queue, &mut enc, &target, &cloud, &[view], &style, [0.0, 0.0]);
+                let views = [view];
+                let frame = Frame {
+                    views: &views,
+                    style: &style,
+                    origin: [0.0, 0.0],
+                };
+                renderer.draw_points(&ctx.queue, &mut enc, &target, &cloud, &frame);
             }
             if composite {
                 composite_into(&mut enc, &renderer, &target, &out_view);

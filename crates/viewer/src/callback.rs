@@ -4,7 +4,7 @@
 //! resources; a callback carries only per-frame values.
 
 use crate::colormap::ColorMap;
-use crate::render::{CloudBuffers, PointRenderer, Style, Target, ViewDraw};
+use crate::render::{CloudBuffers, Frame, PointRenderer, Style, Target, ViewDraw};
 use eframe::egui_wgpu::{self, CallbackResources, CallbackTrait, ScreenDescriptor};
 
 /// What the viewer keeps on the GPU.
@@ -31,6 +31,17 @@ pub struct PointsCallback {
     pub origin_px: [f32; 2],
 }
 
+impl PointsCallback {
+    /// This frame's views, style and composite origin.
+    fn frame(&self) -> Frame<'_> {
+        Frame {
+            views: &self.views,
+            style: &self.style,
+            origin: self.origin_px,
+        }
+    }
+}
+
 impl CallbackTrait for PointsCallback {
     fn prepare(
         &self,
@@ -48,9 +59,7 @@ impl CallbackTrait for PointsCallback {
             state.target = Some(state.renderer.target(device, self.size_px));
         }
         if let (Some(target), Some(cloud)) = (&state.target, &state.cloud) {
-            state
-                .renderer
-                .draw_points(queue, encoder, target, cloud, &self.views, &self.style, self.origin_px);
+            state.renderer.draw_points(queue, encoder, target, cloud, &self.frame());
         }
         Vec::new()
     }

@@ -41,6 +41,9 @@ struct Candidates {
     y: Vec<f32>,
     z: Vec<f32>,
     input: Vec<u32>,
+    /// The block's centre cell and level (set by `gather`).
+    cell: [i32; 3],
+    level: u32,
 }
 
 impl SortedGrid {
@@ -105,7 +108,7 @@ impl SortedGrid {
             failed.clear();
             for q_i in i..group_end {
                 let own_at = q_i - range.0 as usize;
-                if !self.scan_candidates(&cand, q_i, Some(own_at), k, cell, level, &mut top) {
+                if !self.scan_candidates(&cand, q_i, Some(own_at), k, &mut top) {
                     failed.push(q_i);
                     continue;
                 }
@@ -120,7 +123,7 @@ impl SortedGrid {
                 self.gather(parent, up, prange, &mut cand);
                 retry.clear();
                 for &q_i in &failed {
-                    if self.scan_candidates(&cand, q_i, Some(q_i - prange.0 as usize), k, parent, up, &mut top) {
+                    if self.scan_candidates(&cand, q_i, Some(q_i - prange.0 as usize), k, &mut top) {
                         let at = (q_i - rows.start) * k;
                         top.write(k, &mut nbr[at..at + k], &mut d2[at..at + k]);
                     } else {
@@ -144,17 +147,7 @@ impl SortedGrid {
     /// Scans the gathered candidates for query `q_i` (at `own_at` among them) into `top`;
     /// true when the list is provably exact (its k-th distance is below the distance to
     /// the block's outside).
-    #[allow(clippy::too_many_arguments, reason = "the group's state, passed explicitly")]
-    fn scan_candidates(
-        &self,
-        cand: &Candidates,
-        q_i: usize,
-        own_at: Option<usize>,
-        k: usize,
-        cell: [i32; 3],
-        level: u32,
-        top: &mut Top,
-    ) -> bool {
+    fn scan_candidates(&self, cand: &Candidates, q_i: usize, own_at: Option<usize>, k: usize, top: &mut Top) -> bool {
         let q = self.point(q_i);
         top.dist.clear();
         top.dist
@@ -192,8 +185,9 @@ impl SortedGrid {
             }
         }
         let kth = f32::from_bits((best[k - 1] >> 32) as u32);
-        let w = (1u32 << level) as f32;
-        best[k - 1] != u64::MAX && (kth == 0.0 || kth < self.block3_coverage2(cell, grid_coord(q, &self.layout), w))
+        let w = (1u32 << cand.level) as f32;
+        best[k - 1] != u64::MAX
+            && (kth == 0.0 || kth < self.block3_coverage2(cand.cell, grid_coord(q, &self.layout), w))
     }
 
     /// Points of the 3x3x3 level-l cells around `cell`, the centre cell (`own`) first.
@@ -202,6 +196,7 @@ impl SortedGrid {
         out.y.clear();
         out.z.clear();
         out.input.clear();
+        (out.cell, out.level) = (cell, l);
         let mut push = |r: (u32, u32)| {
             let r = r.0 as usize..r.1 as usize;
             out.x.extend_from_slice(&self.xs[r.clone()]);

@@ -70,6 +70,18 @@ pub enum Selection {
     Stride(u32),
 }
 
+/// What one frame draws: the views, the style, and where the composite's rectangle starts
+/// in its attachment, in pixels (0, 0 offscreen).
+#[derive(Clone, Copy)]
+pub struct Frame<'a> {
+    /// The views, side by side.
+    pub views: &'a [ViewDraw],
+    /// Colours, point size and lighting.
+    pub style: &'a Style,
+    /// Top-left corner of the composite, in pixels.
+    pub origin: [f32; 2],
+}
+
 /// One view of the frame: where in the target, from where, which points.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ViewDraw {
@@ -401,21 +413,19 @@ impl PointRenderer {
         )
     }
 
-    /// Records the point pass (clears `target`, draws each view of `cloud`) and, with
+    /// Records the point pass (clears `target`, draws each view of `frame` of `cloud`) and, with
     /// eye-dome lighting on, the eye-dome pass; writes the uniforms (the composite's too) to
     /// `queue`. `origin` is where the composite's
     /// rectangle starts in its attachment, in pixels (0, 0 offscreen).
-    #[allow(clippy::too_many_arguments, reason = "one frame's inputs, each distinct")]
     pub fn draw_points(
         &self,
         queue: &wgpu::Queue,
         encoder: &mut wgpu::CommandEncoder,
         target: &Target,
         cloud: &CloudBuffers,
-        views: &[ViewDraw],
-        style: &Style,
-        origin: [f32; 2],
+        frame: &Frame,
     ) {
+        let Frame { views, style, origin } = *frame;
         let (lo, hi) = style.scale.ends();
         for (k, v) in views.iter().take(MAX_VIEWS).enumerate() {
             let (select, stride) = match v.selection {

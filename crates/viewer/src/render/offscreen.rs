@@ -65,7 +65,12 @@ pub fn render_image(
     let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
         label: Some("offscreen"),
     });
-    renderer.draw_points(queue, &mut encoder, target, cloud, views, style, [0.0, 0.0]);
+    let frame = super::Frame {
+        views,
+        style,
+        origin: [0.0, 0.0],
+    };
+    renderer.draw_points(queue, &mut encoder, target, cloud, &frame);
     composite_into(&mut encoder, renderer, target, &out_view);
     encoder.copy_texture_to_buffer(
         out.as_image_copy(),

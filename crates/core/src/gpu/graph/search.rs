@@ -14,6 +14,17 @@ use pcresample_shaders::layout::{EdgeParams, SearchParams, SEARCH_STATE_ROW_BYTE
 use std::sync::Arc;
 
 /// Everything a chunk's search binds.
+/// What every chunk of a capped search shares: the row stride (k or the cap), the squared
+/// radius (f32::MAX for kNN), the level the search starts at, and whether every row is full
+/// (kNN: no compaction).
+#[derive(Clone, Copy)]
+struct CappedQuery {
+    stride: u32,
+    radius2: f32,
+    start: u32,
+    full_rows: bool,
+}
+
 pub(super) struct Search<'a> {
     pub(super) ctx: &'a Arc<GpuContext>,
     pub(super) n: u32,
@@ -97,7 +108,13 @@ impl Search<'_> {
             let chunk = if capped && stride == 0 {
                 self.row_counts_zero(row0, rows)
             } else if capped {
-                self.capped_chunk(stride, radius2, start, row0, rows, full_rows, stats)?
+                let q = CappedQuery {
+                    stride,
+                    radius2,
+                    start,
+                    full_rows,
+                };
+                self.capped_chunk(&q, row0, rows, stats)?
             } else {
                 self.radius_chunk(radius2, start, row0, rows, stats)?
             };
@@ -233,20 +250,14 @@ impl Search<'_> {
         Ok(out_buf(self.ctx, &format!("graph.edges.{row0}"), bytes))
     }
 
-    #[allow(
-        clippy::too_many_arguments,
-        reason = "one call site; the arguments are the chunk's geometry"
-    )]
-    fn capped_chunk(
-        &self,
-        stride: u32,
-        radius2: f32,
-        start: u32,
-        row0: u32,
-        rows: u32,
-        full_rows: bool,
-        stats: &mut BuildStats,
-    ) -> Result<EdgeChunk> {
+    /// The rows row0..row0 + rows of a capped search (kNN, or a radius graph with a cap).
+    fn capped_chunk(&self, q: &CappedQuery, row0: u32, rows: u32, stats: &mut BuildStats) -> Result<EdgeChunk> {
+        let CappedQuery {
+            stride,
+            radius2,
+            start,
+            full_rows,
+        } = *q;
         let list_bytes = u64::from(rows) * u64::from(stride) * 8;
         let list = if full_rows {
             out_buf(self.ctx, &format!("graph.edges.{row0}"), list_bytes)
