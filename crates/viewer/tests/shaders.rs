@@ -110,8 +110,8 @@ fn composite_wgsl_validates_and_composite_matches_its_mirror() {
 
 #[test]
 fn the_pipelines_name_entry_points_that_exist() {
-    // render/mod.rs looks the entry points up by name when it builds its pipelines.
-    let source = include_str!("../src/render/mod.rs");
+    // render/pipelines.rs looks the entry points up by name when it builds its pipelines.
+    let source = include_str!("../src/render/pipelines.rs");
     let names: Vec<String> = [module("points.wgsl", POINTS), module("composite.wgsl", COMPOSITE)]
         .iter()
         .flat_map(|m| entry_points(m).into_iter().map(|(n, _)| n))
@@ -121,9 +121,9 @@ fn the_pipelines_name_entry_points_that_exist() {
         let name = &quoted[..quoted.find('"').expect("closing quote")];
         assert!(
             names.iter().any(|n| n == name),
-            "render/mod.rs names `{name}`, not in {names:?}"
+            "render/pipelines.rs names `{name}`, not in {names:?}"
         );
         named += 1;
     }
-    assert!(named >= 4, "found {named} entry-point names in render/mod.rs");
+    assert!(named >= 4, "found {named} entry-point names in render/pipelines.rs");
 }
