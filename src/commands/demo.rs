@@ -7,7 +7,7 @@ use pcresample::filter::Filter;
 use pcresample::generate::{generate, Scene};
 use pcresample::sample::SamplerKind;
 use pcresample::{GraphConfig, GraphKind, PointCloud};
-use serde_json::json;
+use serde::Serialize;
 use std::time::Instant;
 
 pub(crate) fn demo(
@@ -67,46 +67,111 @@ pub(crate) fn demo(
         let file = out.join(format!("{name}.ply"));
         let extra = pcresample::io::ply_write::sample_columns(&r.sample, &r.scores);
         pcresample::io::ply_write::write(&file, &scene, &r.sample.indices, &extra)?;
-        runs.push(json!({
-            "name": name, "sampler": kind.to_string(), "filter": filter.to_string(), "points_out": m,
-            "on_edges": hits, "on_edges_share": hits as f64 / m as f64, "sigma": r.sigma,
-            "file": file.display().to_string(),
-            "seconds": { "graph": r.seconds.graph, "filter": r.seconds.filter, "sample": r.seconds.sample },
-        }));
+        runs.push(Run {
+            name,
+            sampler: kind.to_string(),
+            filter: filter.to_string(),
+            points_out: m,
+            on_edges: hits,
+            on_edges_share: hits as f64 / m as f64,
+            sigma: r.sigma,
+            file: file.display().to_string(),
+            seconds: Seconds {
+                graph: r.seconds.graph,
+                filter: r.seconds.filter,
+                sample: r.seconds.sample,
+            },
+        });
     }
-    let summary = json!({
-        "command": "demo", "scene": "city", "points_in": cloud.len(), "points_out": m, "ratio": ratio,
-        "seed": seed, "graph": graph.kind.to_string(), "sigma_rule": args.sigma.to_string(),
-        "edge_tolerance_m": tol, "edge_share_of_scene": edge_share, "device": engine.describe(),
-        "seconds_generate": t_gen, "runs": runs,
-    });
+    let summary = Summary {
+        command: "demo",
+        scene: "city",
+        points_in: cloud.len(),
+        points_out: m,
+        ratio,
+        seed,
+        graph: graph.kind.to_string(),
+        sigma_rule: args.sigma.to_string(),
+        edge_tolerance_m: tol,
+        edge_share_of_scene: edge_share,
+        device: engine.describe(),
+        seconds_generate: t_gen,
+        runs,
+    };
     if args.json {
-        println!("{summary}");
-        return Ok(());
+        println!("{}", serde_json::to_string(&summary)?);
+    } else {
+        summary.print();
     }
-    println!(
-        "demo: city block, {} points (seed {seed}); {:.1}% of them lie within {tol} m of a building edge",
-        cloud.len(),
-        100.0 * edge_share
-    );
-    for r in &runs {
+    Ok(())
+}
+
+/// What `demo` reports: printed as one JSON object (`--json`) or as text.
+#[derive(Serialize)]
+struct Summary {
+    command: &'static str,
+    scene: &'static str,
+    points_in: usize,
+    points_out: usize,
+    ratio: f64,
+    seed: u64,
+    graph: String,
+    sigma_rule: String,
+    edge_tolerance_m: f64,
+    edge_share_of_scene: f64,
+    device: String,
+    seconds_generate: f64,
+    runs: Vec<Run>,
+}
+
+/// One sampler's run.
+#[derive(Serialize)]
+struct Run {
+    name: &'static str,
+    sampler: String,
+    filter: String,
+    points_out: usize,
+    on_edges: usize,
+    on_edges_share: f64,
+    sigma: f32,
+    file: String,
+    seconds: Seconds,
+}
+
+/// Wall time per pipeline stage.
+#[derive(Serialize)]
+struct Seconds {
+    graph: f64,
+    filter: f64,
+    sample: f64,
+}
+
+impl Summary {
+    /// The text form.
+    fn print(&self) {
         println!(
-            "  {:>9}: {} points kept, {} on edges ({:.1}%), graph {:.2} s, filter {:.2} s, sample {:.2} s -> {}",
-            r["name"].as_str().unwrap_or(""),
-            m,
-            r["on_edges"],
-            100.0 * r["on_edges_share"].as_f64().unwrap_or(0.0),
-            r["seconds"]["graph"].as_f64().unwrap_or(0.0),
-            r["seconds"]["filter"].as_f64().unwrap_or(0.0),
-            r["seconds"]["sample"].as_f64().unwrap_or(0.0),
-            r["file"].as_str().unwrap_or("")
+            "demo: city block, {} points (seed {}); {:.1}% of them lie within {} m of a building edge",
+            self.points_in,
+            self.seed,
+            100.0 * self.edge_share_of_scene,
+            self.edge_tolerance_m
+        );
+        for r in &self.runs {
+            println!(
+                "  {:>9}: {} points kept, {} on edges ({:.1}%), graph {:.2} s, filter {:.2} s, sample {:.2} s -> {}",
+                r.name,
+                r.points_out,
+                r.on_edges,
+                100.0 * r.on_edges_share,
+                r.seconds.graph,
+                r.seconds.filter,
+                r.seconds.sample,
+                r.file
+            );
+        }
+        println!(
+            "summary: {} in, {} out, graph {}, filters all-pass / high-pass, samplers uniform / distinct / top, seed {}, device {}",
+            self.points_in, self.points_out, self.graph, self.seed, self.device
         );
     }
-    println!(
-        "summary: {} in, {m} out, graph {}, filters all-pass / high-pass, samplers uniform / distinct / top, seed {seed}, device {}",
-        cloud.len(),
-        graph.kind,
-        engine.describe()
-    );
-    Ok(())
 }

@@ -6,7 +6,7 @@ use crate::progress::Stage;
 use anyhow::Result;
 use pcresample::io::{self, Column};
 use pcresample::{cpu, Engine};
-use serde_json::{json, Value};
+use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
 
@@ -63,31 +63,88 @@ pub(crate) fn denoise_file(input: &Path, output: &Path, args: &GraphArgs, iox: &
     }
     // LAS/LAZ: the input's records with X, Y, Z re-quantised (the scale and offset widened,
     // with a warning, only if a moved point leaves their range).
-    let mut quantised = Value::Null;
-    if matches!(format, "las" | "laz") {
+    let quantisation = if matches!(format, "las" | "laz") {
         let q = io::las::write_moved(input, output, &table.xyz, format == "laz", &[index])?;
-        quantised = json!({ "scale": q.scale, "offset": q.offset, "widened": q.widened });
+        Some(Quantisation {
+            scale: q.scale,
+            offset: q.offset,
+            widened: q.widened,
+        })
     } else {
         write_output(input, output, format, &table, &keep, &[index])?;
-    }
+        None
+    };
     stage.done();
-    let t_write = t.elapsed().as_secs_f64();
+    let summary = Summary {
+        command: "denoise",
+        input: input.display().to_string(),
+        output: output.display().to_string(),
+        format,
+        points: n,
+        skipped_non_finite: table.skipped,
+        graph: config.kind.to_string(),
+        sigma_rule: config.sigma.to_string(),
+        sigma,
+        device: engine.describe(),
+        seconds: Seconds {
+            read: t_read,
+            graph: t_graph,
+            filter: t_filter,
+            write: t.elapsed().as_secs_f64(),
+        },
+        quantisation,
+    };
     if args.json {
-        let mut v = json!({ "command": "denoise", "input": input.display().to_string(), "output": output.display().to_string(),
-                    "format": format, "points": n, "skipped_non_finite": table.skipped, "graph": config.kind.to_string(),
-                    "sigma_rule": config.sigma.to_string(), "sigma": sigma, "device": engine.describe(),
-                    "seconds": { "read": t_read, "graph": t_graph, "filter": t_filter, "write": t_write } });
-        if !quantised.is_null() {
-            v["quantisation"] = quantised;
-        }
-        println!("{v}");
+        println!("{}", serde_json::to_string(&summary)?);
     } else if !quiet {
-        println!(
-            "{n} points denoised (low-pass (I + D^-1 W) / 2; graph {} (sigma {sigma}), device {}); read {t_read:.2} s, graph {t_graph:.2} s, filter {t_filter:.2} s, write {t_write:.2} s -> {}",
-            config.kind,
-            engine.describe(),
-            output.display()
-        );
+        println!("{}", summary.line());
     }
     Ok(())
+}
+
+/// What `denoise` reports: printed as one JSON object (`--json`) or as one line.
+#[derive(Serialize)]
+struct Summary<'a> {
+    command: &'static str,
+    input: String,
+    output: String,
+    format: &'a str,
+    points: usize,
+    skipped_non_finite: usize,
+    graph: String,
+    sigma_rule: String,
+    sigma: f32,
+    device: String,
+    seconds: Seconds,
+    /// LAS/LAZ output only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    quantisation: Option<Quantisation>,
+}
+
+/// Wall time per stage.
+#[derive(Serialize)]
+struct Seconds {
+    read: f64,
+    graph: f64,
+    filter: f64,
+    write: f64,
+}
+
+/// The scale and offset of LAS/LAZ output, and whether they had to widen.
+#[derive(Serialize)]
+struct Quantisation {
+    scale: [f64; 3],
+    offset: [f64; 3],
+    widened: bool,
+}
+
+impl Summary<'_> {
+    /// The text form.
+    fn line(&self) -> String {
+        let s = &self.seconds;
+        format!(
+            "{} points denoised (low-pass (I + D^-1 W) / 2; graph {} (sigma {}), device {}); read {:.2} s, graph {:.2} s, filter {:.2} s, write {:.2} s -> {}",
+            self.points, self.graph, self.sigma, self.device, s.read, s.graph, s.filter, s.write, self.output
+        )
+    }
 }

@@ -7,8 +7,9 @@
 //! one thread computes an exact key in about twice the time of a table-interpolated one.
 //! So the CPU sampler ranks all N points by the coarse key (tables of log2(1 + t) and
 //! φ(v) = log2(-ln(1 - v) / v), 4,096 steps each, interpolated linearly), keeps every point
-//! whose coarse key is within [`SLACK`] of the M-th smallest coarse key, and computes the
-//! exact key for those only (about M of them). Both keys are within 2 units of 2^-23 of
+//! whose coarse key is at most [`SLACK`] above a bound at or above the M-th smallest coarse
+//! key (`sample::cpu`), and computes the exact key for those only (about M of them). Both
+//! keys are within 2 units of 2^-23 of
 //! log2(-ln(u) / w), so every point of the exact top M is a candidate, and the result is
 //! bit for bit what ranking all N exact keys gives (and what the GPU gives).
 

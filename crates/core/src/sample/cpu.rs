@@ -1,6 +1,7 @@
 //! CPU mirror of the CDF (the general scan's hierarchical mode), cdf.wgsl and sample.wgsl,
 //! operation for operation, so that for the same seed the CPU path draws what the GPU
-//! draws; also the CPU sampler itself.
+//! draws; also the CPU sampler itself (whose key-based samplers rank by a coarse key first
+//! and compute the exact key only near the top M, with the same result: `coarse_key`).
 
 #![allow(
     clippy::cast_possible_truncation,
