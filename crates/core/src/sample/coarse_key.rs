@@ -149,21 +149,11 @@ impl Keys {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sample::random::pcg_hash;
+    use crate::sample::random::{pcg_hash, TEST_WEIGHTS};
 
     #[test]
     fn coarse_keys_stay_within_the_slack_of_the_exact_ones() {
-        let ws = [
-            1.0f32,
-            3.7e-5,
-            123_456.7,
-            1e-40,
-            f32::MIN_POSITIVE,
-            3e38,
-            0.3,
-            1e-45,
-            1.999_999_9,
-        ];
+        let ws = TEST_WEIGHTS;
         for uniform in [false, true] {
             let keys = Keys::new((0x1234, 0x5678), uniform);
             let mut worst = 0u32;

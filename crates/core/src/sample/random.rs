@@ -167,6 +167,21 @@ pub(crate) mod streams {
     pub(crate) const KEYS: u32 = 3;
 }
 
+/// Weights at the f32 extremes (subnormals, the largest normal) and in between, for the key
+/// tests here and in `coarse_key`.
+#[cfg(test)]
+pub(crate) const TEST_WEIGHTS: [f32; 9] = [
+    1.0,
+    3.7e-5,
+    123_456.7,
+    1e-40,
+    f32::MIN_POSITIVE,
+    3e38,
+    0.3,
+    1e-45,
+    1.999_999_9,
+];
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -257,17 +272,7 @@ mod tests {
     #[test]
     fn es_keys_are_log2_of_the_exponential_keys() {
         // Every j near both ends of (0, 1) and a spread in between, against f64.
-        let ws = [
-            1.0f32,
-            3.7e-5,
-            123_456.7,
-            1e-40,
-            f32::MIN_POSITIVE,
-            3e38,
-            0.3,
-            1e-45,
-            1.999_999_9,
-        ];
+        let ws = TEST_WEIGHTS;
         let mut worst = 0f64;
         let mut check = |bits: u32| {
             let u = f64::from(unit_open(bits));
