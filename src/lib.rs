@@ -3,20 +3,22 @@
 //! GPU resampling of large 3D point clouds through graph signal processing (Chen et al.,
 //! "Fast Resampling of 3D Point Clouds via Graphs", IEEE TSP 2018), in Rust on wgpu.
 //!
-//! This facade re-exports the public API of `pcresample-core` and adds [`Resampler`], the
-//! whole job in one call: read -> graph -> filter -> score -> sample.
+//! This facade re-exports the public API of `pcresample-core`, whose front door is
+//! [`Pipeline`]: open an [`Engine`], bind a [`Config`], run it on a [`PointCloud`].
 //!
 //! ```
-//! use pcresample::{filter::Filter, generate, DeviceChoice, Engine, GraphKind, PointCloud, Resampler, Sampler};
+//! use pcresample::{filter::Filter, generate, Config, DeviceChoice, Engine, GraphKind, Pipeline, PointCloud};
 //!
 //! # fn main() -> pcresample::Result<()> {
 //! let points = generate::generate(generate::Scene::Cube, 4_000, 1); // or your f64 xyz
 //! let cloud = PointCloud::from_f64(&points)?; // recentred on an f64 origin
 //! let engine = Engine::open(DeviceChoice::Cpu)?; // DeviceChoice::Auto: a GPU when one opens
-//! let kept = Resampler::new(&engine)
+//! let config = Config::default()
 //!     .graph(GraphKind::knn(40)) // a few dozen neighbours let contours stand out
 //!     .filter(Filter::HighPass { power: 2 })
-//!     .sample(&cloud, Sampler::distinct(200), 7)?;
+//!     .count(200)
+//!     .seed(7);
+//! let kept = Pipeline::new(&engine, config)?.run(&cloud)?;
 //! assert_eq!(kept.sample.indices.len(), 200);
 //! // Design weights 1/pi_i (inclusion probabilities), and every point's score.
 //! assert!(kept.sample.weight.iter().all(|&w| w > 0.0));
@@ -30,7 +32,8 @@
 //!
 //! // Attributes join as signals (here a made-up one that marks half the points).
 //! let marks: Vec<f32> = (0..cloud.len()).map(|i| (i % 2) as f32).collect();
-//! let coloured = Resampler::new(&engine).attribute(&marks, 0.5).sample(&cloud, Sampler::iid(100), 7)?;
+//! let iid = Pipeline::new(&engine, Config::default().sampler(pcresample::SamplerKind::Iid).count(100))?;
+//! let coloured = iid.run_with(&cloud, &[filter::Attribute { values: &marks, weight: 0.5 }])?;
 //! assert_eq!(coloured.sample.draws, 100);
 //!
 //! // Files: every attribute read as a typed column, written back byte for byte.
@@ -43,9 +46,6 @@
 //! Errors are one typed enum, [`Error`] (thiserror): bad input names the file and what is
 //! wrong (`Error::File`), never a panic.
 
-mod resampler;
-
-pub use pcresample_core::cpu;
 pub use pcresample_core::filter;
 pub use pcresample_core::generate;
 pub use pcresample_core::gpu;
@@ -54,7 +54,6 @@ pub use pcresample_core::io;
 pub use pcresample_core::pipeline;
 pub use pcresample_core::sample;
 pub use pcresample_core::{
-    build_graph, DeviceChoice, Engine, Error, GpuContext, GpuGraph, Graph, GraphConfig, GraphKind, PointCloud, Result,
-    Sigma,
+    Band, Config, DeviceChoice, Engine, Error, Filter, GpuContext, GpuGraph, Graph, GraphConfig, GraphKind, Output,
+    Pipeline, PointCloud, Result, Sample, SamplerKind, Sigma, Size,
 };
-pub use resampler::{Resampler, Sampler};

@@ -9,7 +9,8 @@ mod progress;
 mod usage;
 
 fn main() {
-    quiet_device_select();
+    // Before any other thread exists (see the function).
+    pcresample::gpu::quiet_device_select();
     // SIGINT / SIGTERM / SIGHUP: remove every half-written output before leaving, so an
     // interrupted run leaves no hidden temporary file (the handler runs on its own thread).
     let _ = ctrlc::set_handler(|| {
@@ -30,18 +31,4 @@ fn main() {
         }
     };
     std::process::exit(code);
-}
-
-/// Without a display, Mesa's implicit Vulkan layer `VK_LAYER_MESA_device_select` tries to
-/// reach a Wayland compositor to order the adapters and prints `error: XDG_RUNTIME_DIR is
-/// invalid or not set` (twice) on every run, which reads as a failure. The CLI enumerates
-/// and ranks adapters itself, so it turns that layer off when no display is set (and the
-/// user has not chosen otherwise). Runs first, while the process has a single thread.
-fn quiet_device_select() {
-    let has_display = ["WAYLAND_DISPLAY", "DISPLAY"]
-        .iter()
-        .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()));
-    if !has_display && std::env::var_os("NODEVICE_SELECT").is_none() {
-        std::env::set_var("NODEVICE_SELECT", "1");
-    }
 }

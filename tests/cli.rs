@@ -261,7 +261,7 @@ fn info_and_denoise_real_scans() {
         input.as_os_str(),
     ]);
     let cloud = pcresample::PointCloud::from_f64(&original).expect("cloud");
-    let want = pcresample::cpu::build_graph(&cloud, &Default::default())
+    let want = pcresample::graph::cpu::build_graph(&cloud, &Default::default())
         .expect("graph")
         .sigma;
     let got = v["sigma"].as_f64().expect("sigma");

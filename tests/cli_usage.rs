@@ -373,8 +373,8 @@ fn extreme_coordinates_neither_panic_nor_mislead() {
             kind: pcresample::GraphKind::knn(2),
             ..Default::default()
         };
-        let cpu = pcresample::cpu::build_graph(&cloud, &config).expect("cpu graph");
-        let gpu = pcresample::gpu::build_graph_gpu(&ctx, &cloud, &config)
+        let cpu = pcresample::graph::cpu::build_graph(&cloud, &config).expect("cpu graph");
+        let gpu = pcresample::graph::gpu::build_graph_gpu(&ctx, &cloud, &config)
             .and_then(|g| g.read())
             .expect("gpu graph");
         assert_eq!(cpu.len(), 5);

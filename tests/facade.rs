@@ -1,8 +1,8 @@
-//! The root crate's `Resampler`: attributes change the scores, weight 0 changes nothing, and
+//! The front door, `Pipeline`: attributes change the scores, weight 0 changes nothing, and
 //! the GPU and CPU paths agree.
 
-use pcresample::filter::Filter;
-use pcresample::{generate, Engine, GraphKind, PointCloud, Resampler, Sampler};
+use pcresample::filter::{Attribute, Filter};
+use pcresample::{generate, Config, Engine, GraphKind, Output, Pipeline, PointCloud};
 
 fn scene() -> (Vec<[f64; 3]>, PointCloud) {
     let points = generate::generate(generate::Scene::Plane, 3_000, 3);
@@ -17,19 +17,27 @@ fn attributes_steer_the_scores_on_cpu_and_gpu() {
     let colour: Vec<f32> = points.iter().map(|p| if p[0] < 0.5 { 0.0 } else { 1.0 }).collect();
     let cpu = Engine::open(pcresample::DeviceChoice::Cpu).expect("cpu");
     let run = |engine: &Engine, w: Option<f32>| {
-        let mut r = Resampler::new(engine)
+        let config = Config::default()
             .graph(GraphKind::knn(12))
-            .filter(Filter::HighPass { power: 2 });
-        if let Some(w) = w {
-            r = r.attribute(&colour, w);
-        }
-        r.sample(&cloud, Sampler::distinct(150), 5).expect("sample")
+            .filter(Filter::HighPass { power: 2 })
+            .count(150)
+            .seed(5);
+        let attributes: Vec<Attribute<'_>> = w
+            .map(|weight| Attribute {
+                values: &colour,
+                weight,
+            })
+            .into_iter()
+            .collect();
+        Pipeline::new(engine, config)
+            .and_then(|p| p.run_with(&cloud, &attributes))
+            .expect("sample")
     };
     let plain = run(&cpu, None);
     let zero = run(&cpu, Some(0.0));
     let with = run(&cpu, Some(1.0));
     assert_eq!(plain.sample.indices.len(), 150);
-    let near_edge = |r: &pcresample::pipeline::Resampled| {
+    let near_edge = |r: &Output| {
         r.sample
             .indices
             .iter()
@@ -43,7 +51,7 @@ fn attributes_steer_the_scores_on_cpu_and_gpu() {
         near_edge(&plain)
     );
     // Weight 0: the same distribution up to the attribute normalisation (c / |X|).
-    let top = |r: &pcresample::pipeline::Resampled| {
+    let top = |r: &Output| {
         let mut v: Vec<(f32, usize)> = r.scores.iter().copied().zip(0..).collect();
         v.sort_by(|a, b| b.0.total_cmp(&a.0));
         v.iter()

@@ -3,8 +3,9 @@
 use crate::common::gpu;
 use pcresample::filter::{self, cpu::local_variation_f64, Filter};
 use pcresample::generate::{generate, Scene, SplitMix};
-use pcresample::gpu::build_graph_gpu;
-use pcresample::{cpu, GraphConfig, GraphKind, PointCloud};
+use pcresample::graph::cpu;
+use pcresample::graph::gpu::build_graph_gpu;
+use pcresample::{GraphConfig, GraphKind, PointCloud};
 
 const FILTERS: [Filter; 3] = [
     Filter::HighPass { power: 2 },
@@ -463,10 +464,10 @@ fn hinge_with_texture_top_covers_fold_and_texture_edge() {
 
 #[test]
 fn filter_bank_shares_the_samples_without_duplicates() {
-    use pcresample::pipeline::{resample_bank, Band};
+    use pcresample::{Band, Config, Pipeline};
     let Some(ctx) = gpu() else { return };
     let cloud = PointCloud::from_f64(&generate(Scene::City, 20_000, 13)).expect("finite");
-    let bands = [
+    let bands = vec![
         Band {
             filter: Filter::HighPass { power: 2 },
             share: 0.7,
@@ -476,27 +477,30 @@ fn filter_bank_shares_the_samples_without_duplicates() {
             share: 0.3,
         },
     ];
-    let config = GraphConfig {
-        kind: GraphKind::knn(30),
-        ..Default::default()
-    };
+    let config = Config::default()
+        .graph(GraphKind::knn(30))
+        .bank(bands)
+        .count(1_000)
+        .seed(5);
     for engine in [pcresample::Engine::Gpu(ctx.clone()), pcresample::Engine::Cpu(2)] {
-        let s = resample_bank(&engine, &cloud, &config, &bands, 1_000, 5).expect("bank");
-        assert_eq!(s.indices.len(), 1_000);
-        let mut seen = s.indices.clone();
+        let out = Pipeline::new(&engine, config.clone())
+            .and_then(|p| p.run(&cloud))
+            .expect("bank");
+        let bands = out.bands.expect("a bank's bands");
+        assert_eq!(bands.scores.len(), 2, "one score vector per band");
+        assert_eq!(out.scores, bands.scores[0], "the first band's scores");
+        let s = (out.sample.indices, bands.of_point);
+        assert_eq!(s.0.len(), 1_000);
+        let mut seen = s.0.clone();
         seen.sort_unstable();
         seen.dedup();
         assert_eq!(seen.len(), 1_000, "no point chosen twice");
         assert_eq!(
-            s.band.iter().filter(|&&b| b == 0).count(),
+            s.1.iter().filter(|&&b| b == 0).count(),
             700,
             "the high-pass band's share"
         );
-        assert_eq!(
-            s.band.iter().filter(|&&b| b == 1).count(),
-            300,
-            "the uniform band's share"
-        );
+        assert_eq!(s.1.iter().filter(|&&b| b == 1).count(), 300, "the uniform band's share");
     }
 }
 

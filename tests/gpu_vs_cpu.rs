@@ -2,9 +2,10 @@
 
 use crate::common::{assert_same_graph, gpu, on_grid, shared_data};
 use pcresample::generate::{generate, Scene, SplitMix};
-use pcresample::gpu::{build_graph_gpu, build_graph_gpu_with, GpuGraphOptions};
+use pcresample::graph::cpu;
+use pcresample::graph::gpu::{build_graph_gpu, build_graph_gpu_with, GpuGraphOptions};
 use pcresample::graph::oracle::reference_graph;
-use pcresample::{cpu, GraphConfig, GraphKind, PointCloud, Sigma};
+use pcresample::{GraphConfig, GraphKind, PointCloud, Sigma};
 
 fn configs() -> Vec<GraphConfig> {
     vec![

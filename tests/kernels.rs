@@ -2,11 +2,11 @@
 //! stages do the same operations in the same order).
 
 use crate::common::gpu;
-use pcresample::cpu::{self, grid_hash::SortedGrid};
 use pcresample::generate::{generate, Scene, SplitMix};
-use pcresample::gpu::build_graph_gpu;
 use pcresample::gpu::readback::{read_f32, read_u32};
 use pcresample::gpu::stages::{exclusive_scan_u32, radix_sort_u32};
+use pcresample::graph::cpu::{self, grid_hash::SortedGrid};
+use pcresample::graph::gpu::build_graph_gpu;
 use pcresample::graph::GridLayout;
 use pcresample::sample::{cpu::build_cdf, gpu::cdf_levels_gpu};
 use pcresample::{GraphConfig, PointCloud};
@@ -107,7 +107,7 @@ fn the_gpu_timer_measures_submitted_work() {
     assert_eq!(ctx.stop_gpu_timer().expect("idle"), None, "no timer running");
     let started = ctx.start_gpu_timer();
     let t = std::time::Instant::now();
-    let g = pcresample::gpu::build_graph_gpu(&ctx, &cloud, &config).expect("graph");
+    let g = pcresample::graph::gpu::build_graph_gpu(&ctx, &cloud, &config).expect("graph");
     // Other tests share the context: their batches in this window count too, and all of
     // them run (the queue is serial) before stop_gpu_timer's wait returns.
     let gpu_s = ctx.stop_gpu_timer().expect("timer");

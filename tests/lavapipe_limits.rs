@@ -3,9 +3,10 @@
 
 use crate::common::{assert_same_graph, gpu};
 use pcresample::generate::SplitMix;
-use pcresample::gpu::build_graph_gpu;
+use pcresample::graph::cpu;
+use pcresample::graph::gpu::build_graph_gpu;
 use pcresample::graph::oracle::reference_graph;
-use pcresample::{cpu, GraphConfig, GraphKind, PointCloud};
+use pcresample::{GraphConfig, GraphKind, PointCloud};
 
 #[test]
 fn hundred_thousand_identical_points() {

@@ -3,8 +3,9 @@
 
 use crate::common::gpu;
 use pcresample::generate::{generate, Scene};
-use pcresample::gpu::build_graph_gpu;
-use pcresample::{cpu, Error, GraphConfig, GraphKind, PointCloud};
+use pcresample::graph::cpu;
+use pcresample::graph::gpu::build_graph_gpu;
+use pcresample::{Error, GraphConfig, GraphKind, PointCloud};
 
 #[test]
 fn two_runs_give_bit_identical_graphs() {
@@ -158,7 +159,7 @@ fn underflowed_rows_are_counted_alike_on_both_paths() {
             sigma,
             ..Default::default()
         };
-        let g = pcresample::cpu::build_graph(&cloud, &config).expect("graph");
+        let g = pcresample::graph::cpu::build_graph(&cloud, &config).expect("graph");
         let rows = g.underflowed_rows();
         assert_eq!(
             rows == g.len(),
@@ -170,7 +171,7 @@ fn underflowed_rows_are_counted_alike_on_both_paths() {
             assert_eq!(rows, 0);
         }
         if let Some(ctx) = crate::common::gpu() {
-            let gg = pcresample::gpu::build_graph_gpu(&ctx, &cloud, &config).expect("gpu graph");
+            let gg = pcresample::graph::gpu::build_graph_gpu(&ctx, &cloud, &config).expect("gpu graph");
             assert_eq!(gg.underflowed_rows().expect("read"), rows, "{sigma:?}: GPU count");
         }
     }

@@ -7,10 +7,10 @@ use pcresample::filter::{self, ops, Filter, Signals};
 use pcresample::generate::{generate, Scene, SplitMix};
 use pcresample::gpu::buffers::Slice;
 use pcresample::gpu::readback::{read_f32, read_u32};
-use pcresample::gpu::{build_graph_gpu, GpuContext};
-use pcresample::pipeline::{resample_on_gpu, resample_with, ResampleConfig};
+use pcresample::gpu::GpuContext;
+use pcresample::graph::gpu::build_graph_gpu;
 use pcresample::sample::{cpu, mark_on_gpu, sample_gpu, sample_gpu_resident, SampleRequest, SamplerKind};
-use pcresample::{Engine, GraphConfig, PointCloud};
+use pcresample::{Config, Engine, GraphConfig, Pipeline, PointCloud};
 use std::sync::Arc;
 
 fn city(n: usize) -> PointCloud {
@@ -128,12 +128,12 @@ fn the_gpu_pipeline_leaves_what_it_returns_and_samples_like_the_cpu_on_the_same_
     let cloud = city(30_000);
     let n = cloud.len() as u64;
     for kind in [SamplerKind::Distinct, SamplerKind::Iid, SamplerKind::Uniform] {
-        let config = ResampleConfig {
-            graph: GraphConfig::default(),
-            filter: Filter::default(),
-            request: SampleRequest::new(kind, 1_500, 9),
-        };
-        let (r, on_gpu) = resample_on_gpu(&ctx, &cloud, &config, &Signals::default()).expect("resample");
+        let config = Config::default().sampler(kind).count(1_500).seed(9);
+        let engine = Engine::Gpu(ctx.clone());
+        let r = Pipeline::new(&engine, config.clone().keep_on_gpu(true))
+            .and_then(|p| p.run(&cloud))
+            .expect("resample");
+        let on_gpu = r.gpu.clone().expect("kept on the GPU");
         let scores = read_f32(&ctx, Slice::head(&on_gpu.scores, n * 4)).expect("read");
         assert_eq!(scores, r.scores, "{kind:?}");
         let m = r.sample.indices.len() as u64;
@@ -141,13 +141,17 @@ fn the_gpu_pipeline_leaves_what_it_returns_and_samples_like_the_cpu_on_the_same_
         assert_eq!(idx, r.sample.indices, "{kind:?}");
         // The sampler draws from the scores themselves: the CPU mirror on the same scores
         // takes the same points.
-        let mirror = pcresample::sample::sample_cpu(&r.scores, &config.request).expect("cpu");
+        let request = SampleRequest::new(kind, 1_500, 9);
+        let mirror = pcresample::sample::sample_cpu(&r.scores, &request).expect("cpu");
         assert_eq!(mirror.indices, r.sample.indices, "{kind:?}");
-        let plain = resample_with(&Engine::Gpu(ctx.clone()), &cloud, &config, &Signals::default()).expect("plain");
+        let plain = Pipeline::new(&engine, config)
+            .and_then(|p| p.run(&cloud))
+            .expect("plain");
+        assert!(plain.gpu.is_none(), "nothing kept unless asked");
         assert_eq!(
             (plain.sample, plain.scores),
             (r.sample, r.scores),
-            "{kind:?}: resample_with is the same run"
+            "{kind:?}: keeping the buffers changes nothing else"
         );
     }
 }

@@ -4,8 +4,8 @@ use crate::common::gpu;
 use pcresample::generate::SplitMix;
 use pcresample::sample::cpu::build_cdf;
 use pcresample::sample::gpu::cdf_levels_gpu_chunked;
+use pcresample::sample::select::cpu::{select_smallest, select_threshold};
 use pcresample::sample::select::select_smallest_gpu;
-use pcresample::sample::select_cpu::{select_smallest, select_threshold};
 use pcresample::sample::{
     sample_cpu, sample_gpu, sample_gpu_with, GpuSampleOptions, Sample, SampleRequest, SamplerKind,
 };
@@ -507,9 +507,9 @@ fn past_one_binding() {
 
 #[test]
 fn general_scan_matches_cpu_on_both_paths() {
+    use pcresample::gpu::scan::cpu as prefix_sum;
     use pcresample::gpu::scan::ScanOptions;
     use pcresample::gpu::stages::{scan_f32, scan_u32};
-    use pcresample::sample::prefix_sum;
     let Some(ctx) = gpu() else { return };
     if ctx.info.name.contains("llvmpipe") {
         assert!(
@@ -612,9 +612,9 @@ fn hierarchical_scan_matches_cpu() {
     // The general scan's hierarchical mode (what the CDF uses): u32 exactly as the tile-local
     // scans by definition, f32 bit for bit as the CPU mirror, inclusive and exclusive, chunked
     // or not; 4.2M elements take three levels.
+    use pcresample::gpu::scan::cpu as prefix_sum;
     use pcresample::gpu::scan::ScanOptions;
     use pcresample::gpu::stages::{hierarchical_scan_f32, hierarchical_scan_u32};
-    use pcresample::sample::prefix_sum;
     let Some(ctx) = gpu() else { return };
     let mut r = SplitMix::new(23);
     for (n, levels) in [(1usize, 1usize), (2_048, 1), (2_049, 2), (20_000, 2), (4_200_000, 3)] {
@@ -847,9 +847,8 @@ fn design_weights_estimate_n_and_totals() {
 
 #[test]
 fn top_and_scores_write_no_weight() {
-    use pcresample::io::ply_write::sample_columns;
     let w = random_weights(1_000, 2, false);
-    let names = |s: &Sample| -> Vec<String> { sample_columns(s, &w).into_iter().map(|c| c.name).collect() };
+    let names = |s: &Sample| -> Vec<String> { s.columns(&w).into_iter().map(|c| c.name).collect() };
     let top = sample_cpu(&w, &SampleRequest::new(SamplerKind::Top, 100, 0)).expect("top");
     assert!(top.weight.is_empty(), "top is a score rank: no design weight");
     assert_eq!(names(&top), ["score", "multiplicity", "index"]);

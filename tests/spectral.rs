@@ -6,8 +6,9 @@ use crate::common::{gpu, shared_data};
 use pcresample::filter::chebyshev::IdealLowPass;
 use pcresample::filter::exact::Spectrum;
 use pcresample::filter::{self, ops, probes, Operator, Polynomial};
-use pcresample::gpu::build_graph_gpu;
-use pcresample::{cpu, Graph, GraphConfig, PointCloud};
+use pcresample::graph::cpu;
+use pcresample::graph::gpu::build_graph_gpu;
+use pcresample::{Graph, GraphConfig, PointCloud};
 
 fn bunny() -> PointCloud {
     let pts = pcresample::io::read_points(&shared_data("bun_zipper_res3.ply")).expect("bunny");

@@ -6,8 +6,9 @@ use crate::args::{graph_config, parse_count, scene_names, GraphArgs};
 use crate::usage::usage_ensure;
 use anyhow::{Context, Result};
 use pcresample::generate::{generate, Scene};
-use pcresample::gpu::build_graph_gpu;
-use pcresample::{cpu, GraphConfig, PointCloud};
+use pcresample::graph::cpu;
+use pcresample::graph::gpu::build_graph_gpu;
+use pcresample::{GraphConfig, PointCloud};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -293,7 +294,7 @@ fn best_gpu(
 
 /// The whole job after reading, as `resample` runs it with its defaults (the `--graph`
 /// graph, the high-pass filter, 5% by the distinct sampler, seed 1): wall time of
-/// `pipeline::resample` from the cloud to the chosen indices, and its stages, per path.
+/// `Pipeline::run` from the cloud to the chosen indices, and its stages, per path.
 fn bench_job(
     clouds: &[(String, PointCloud)],
     config: &GraphConfig,
@@ -303,21 +304,17 @@ fn bench_job(
     json_out: bool,
     quiet: bool,
 ) -> Result<()> {
-    use pcresample::pipeline::{resample, ResampleConfig};
-    use pcresample::sample::{SampleRequest, SamplerKind};
     let mut rows = Vec::new();
     for (name, cloud) in clouds {
         let n = cloud.len();
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "5% of a count")]
-        let m = ((n as f64 * 0.05).round() as usize).clamp(1, n.max(1));
-        let job = ResampleConfig {
+        let job = pcresample::Config {
             graph: *config,
-            filter: pcresample::filter::Filter::default(),
-            request: SampleRequest::new(SamplerKind::Distinct, m, 1),
+            ..pcresample::Config::default()
         };
+        let m = job.size.resolve(n);
         let mut row = json!({
             "stage": "job", "input": name, "points": n, "graph": config.kind.to_string(),
-            "filter": job.filter.to_string(), "sampler": "distinct", "count": m,
+            "filter": job.filter.to_string(), "sampler": job.sampler.to_string(), "count": m,
         });
         let mut engines = Vec::new();
         if let Some(ctx) = gpu {
@@ -327,11 +324,12 @@ fn bench_job(
             engines.push(("cpu", pcresample::Engine::Cpu(rayon_threads())));
         }
         for (path, engine) in &engines {
+            let pipeline = pcresample::Pipeline::new(engine, job.clone())?;
             let mut stages = None;
             let mut best_wall = f64::INFINITY;
             for _ in 0..repeat.max(1) {
                 let t = Instant::now();
-                let r = resample(engine, cloud, &job)?;
+                let r = pipeline.run(cloud)?;
                 let wall = t.elapsed().as_secs_f64();
                 if wall < best_wall {
                     best_wall = wall;

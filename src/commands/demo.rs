@@ -5,8 +5,9 @@ use crate::files::open_engine;
 use anyhow::{Context, Result};
 use pcresample::filter::Filter;
 use pcresample::generate::{generate, Scene};
-use pcresample::sample::SamplerKind;
-use pcresample::{GraphConfig, GraphKind, PointCloud};
+use pcresample::pipeline::Timings;
+use pcresample::sample::{SampleRequest, SamplerKind};
+use pcresample::{Config, GraphConfig, GraphKind, Pipeline, PointCloud, Size};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -18,8 +19,6 @@ pub(crate) fn demo(
     args: &GraphArgs,
     quiet: bool,
 ) -> Result<()> {
-    use pcresample::pipeline::{resample, ResampleConfig};
-    use pcresample::sample::SampleRequest;
     let engine = open_engine(args.device, quiet)?;
     let t0 = Instant::now();
     let world = generate(Scene::City, points, seed);
@@ -32,12 +31,7 @@ pub(crate) fn demo(
         .collect();
     let edge_share = on_edge.iter().filter(|&&e| e).count() as f64 / points.max(1) as f64;
     let t_gen = t0.elapsed().as_secs_f64();
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        reason = "a positive count"
-    )]
-    let m = ((points as f64 * ratio).round() as usize).max(1);
+    let m = Size::Ratio(ratio).resolve(points);
     std::fs::create_dir_all(out).with_context(|| out.display().to_string())?;
     // Randomly placed points jitter the local variation of flat parts; 48 neighbours average
     // that out and let the edges stand out (10 do not), at any density.
@@ -51,22 +45,63 @@ pub(crate) fn demo(
         format: pcresample::io::Format::Ply,
         skipped: 0,
     };
-    let mut runs = Vec::new();
-    for (name, kind, filter) in [
-        ("uniform", SamplerKind::Uniform, Filter::AllPass),
-        ("high-pass", SamplerKind::Distinct, Filter::HighPass { power: 2 }),
-        ("high-pass-top", SamplerKind::Top, Filter::HighPass { power: 2 }),
-    ] {
-        let config = ResampleConfig {
+    // The uniform sample needs no graph; the top M reuse the high-pass run's scores (one
+    // graph for both).
+    let uniform = Pipeline::new(
+        &engine,
+        Config::default().sampler(SamplerKind::Uniform).count(m).seed(seed),
+    )?
+    .run(&cloud)?;
+    let high_pass = Pipeline::new(
+        &engine,
+        Config {
             graph,
-            filter,
-            request: SampleRequest::new(kind, m, seed),
-        };
-        let r = resample(&engine, &cloud, &config)?;
-        let hits = r.sample.indices.iter().filter(|&&i| on_edge[i as usize]).count();
+            ..Config::default()
+        }
+        .count(m)
+        .seed(seed),
+    )?
+    .run(&cloud)?;
+    let t = Instant::now();
+    let top = engine.sample(&high_pass.scores, &SampleRequest::new(SamplerKind::Top, m, seed))?;
+    let top_seconds = Timings {
+        sample: t.elapsed().as_secs_f64(),
+        ..Timings::default()
+    };
+    let mut runs = Vec::new();
+    for (name, kind, filter, sample, scores, sigma, seconds) in [
+        (
+            "uniform",
+            SamplerKind::Uniform,
+            Filter::AllPass,
+            &uniform.sample,
+            &uniform.scores,
+            uniform.sigma,
+            uniform.seconds,
+        ),
+        (
+            "high-pass",
+            SamplerKind::Distinct,
+            Filter::default(),
+            &high_pass.sample,
+            &high_pass.scores,
+            high_pass.sigma,
+            high_pass.seconds,
+        ),
+        (
+            "high-pass-top",
+            SamplerKind::Top,
+            Filter::default(),
+            &top,
+            &high_pass.scores,
+            high_pass.sigma,
+            top_seconds,
+        ),
+    ] {
+        let hits = sample.indices.iter().filter(|&&i| on_edge[i as usize]).count();
         let file = out.join(format!("{name}.ply"));
-        let extra = pcresample::io::ply_write::sample_columns(&r.sample, &r.scores);
-        pcresample::io::ply_write::write(&file, &scene, &r.sample.indices, &extra)?;
+        let extra = sample.columns(scores);
+        pcresample::io::ply_write::write(&file, &scene, &sample.indices, &extra)?;
         runs.push(Run {
             name,
             sampler: kind.to_string(),
@@ -74,12 +109,12 @@ pub(crate) fn demo(
             points_out: m,
             on_edges: hits,
             on_edges_share: hits as f64 / m as f64,
-            sigma: r.sigma,
+            sigma,
             file: file.display().to_string(),
             seconds: Seconds {
-                graph: r.seconds.graph,
-                filter: r.seconds.filter,
-                sample: r.seconds.sample,
+                graph: seconds.graph,
+                filter: seconds.filter,
+                sample: seconds.sample,
             },
         });
     }

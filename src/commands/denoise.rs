@@ -5,7 +5,6 @@ use crate::files::{check_output, open_engine, output_format, read_table, write_o
 use crate::progress::Stage;
 use anyhow::Result;
 use pcresample::io::{self, Column};
-use pcresample::{cpu, Engine};
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
@@ -21,33 +20,10 @@ pub(crate) fn denoise_file(input: &Path, output: &Path, args: &GraphArgs, iox: &
     let t_read = t.elapsed().as_secs_f64();
     let format = output_format(output, iox, &table)?;
     let config = graph_config(args);
-    let (t_graph, t_filter, sigma, local) = match &engine {
-        Engine::Gpu(ctx) => {
-            let t = Instant::now();
-            let stage = Stage::start("graph", None, show);
-            let g = pcresample::gpu::build_graph_gpu(ctx, &cloud, &config)?;
-            ctx.wait()?;
-            stage.done();
-            let t_graph = t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            let stage = Stage::start("denoising", None, show);
-            let local = pcresample::filter::gpu::denoise(&g)?;
-            stage.done();
-            (t_graph, t.elapsed().as_secs_f64(), g.sigma, local)
-        }
-        Engine::Cpu(_) => {
-            let t = Instant::now();
-            let stage = Stage::start("graph", None, show);
-            let g = cpu::build_graph(&cloud, &config)?;
-            stage.done();
-            let t_graph = t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            let stage = Stage::start("denoising", None, show);
-            let local = pcresample::filter::cpu::denoise(cloud.positions(), &g);
-            stage.done();
-            (t_graph, t.elapsed().as_secs_f64(), g.sigma, local)
-        }
-    };
+    let stage = Stage::start("graph and denoising", None, show);
+    let d = engine.denoise(&cloud, &config)?;
+    stage.done();
+    let (t_graph, t_filter, sigma, local) = (d.graph_seconds, d.filter_seconds, d.sigma, d.positions);
     let t = Instant::now();
     let stage = Stage::start("writing", None, show);
     let o = cloud.origin();

@@ -3,8 +3,9 @@
 use crate::args::IoArgs;
 use crate::files::{read_options, with_progress};
 use anyhow::{Context, Result};
+use pcresample::graph::cpu;
 use pcresample::io::{self, Format};
-use pcresample::{cpu, GraphConfig, GraphKind, PointCloud, Sigma};
+use pcresample::{GraphConfig, GraphKind, PointCloud, Sigma};
 use serde_json::{json, Value};
 use std::path::Path;
 use std::time::Instant;

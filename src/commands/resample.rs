@@ -1,4 +1,4 @@
-//! `resample` and `score`: read, resample through the library ([`Resampler`], or a filter
+//! `resample` and `score`: read, resample through the library's [`Pipeline`] (one filter or a
 //! bank), write the chosen points with their attributes and the added columns, print the
 //! summary. Nested `--ratios` outputs are prefixes of one progressive sample.
 
@@ -7,12 +7,10 @@ use crate::files::{check_output, open_engine, output_format, read_table, write_o
 use crate::progress::Stage;
 use crate::usage::{usage_bail, usage_ensure};
 use anyhow::Result;
-use pcresample::filter::reference_preset;
+use pcresample::filter::Attribute;
 use pcresample::io::{self, ply_write, Column, Table};
-use pcresample::pipeline::{resample_bank, Band, Resampled};
-use pcresample::sample::{Sample, SamplerKind};
-use pcresample::{Engine, GraphKind, PointCloud, Resampler, Sampler};
-use serde_json::{json, Value};
+use pcresample::{Config, Engine, GraphKind, Output, Pipeline, PointCloud, Sample, SamplerKind, Size};
+use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -141,15 +139,6 @@ pub(crate) fn ratio_path(output: &Path, ratio: &str) -> PathBuf {
     output.with_file_name(name)
 }
 
-#[allow(
-    clippy::cast_possible_truncation,
-    clippy::cast_sign_loss,
-    reason = "a positive count"
-)]
-fn count_of(n: usize, r: f64) -> usize {
-    ((n as f64 * r).round() as usize).max(1)
-}
-
 /// `resample` (and `score`, which keeps every point in input order).
 pub(crate) fn resample_file(job: &Job, args: &GraphArgs, iox: &IoArgs, quiet: bool, score_only: bool) -> Result<()> {
     job.check(args, score_only)?;
@@ -163,184 +152,270 @@ pub(crate) fn resample_file(job: &Job, args: &GraphArgs, iox: &IoArgs, quiet: bo
     let t = Instant::now();
     let (table, cloud) = read_table(&job.input, iox, show)?;
     let format = output_format(&job.output, iox, &table)?;
-    let t_read = t.elapsed().as_secs_f64();
-    let n = cloud.len();
-    let largest = job.ratios.iter().map(|r| r.value).reduce(f64::max);
-    let m = match (job.count, job.ratio, largest) {
-        (Some(m), _, _) => m,
-        (None, Some(r), _) | (None, None, Some(r)) => count_of(n, r),
-        (None, None, None) => count_of(n, 0.05),
+    let read = Read {
+        table: &table,
+        cloud: &cloud,
+        format,
+        seconds: t.elapsed().as_secs_f64(),
     };
-    let counts: Vec<usize> = job.ratios.iter().map(|r| count_of(n, r.value)).collect();
-    let kind = if job.preset.is_some() {
-        SamplerKind::Distinct
-    } else {
-        job.sampler_kind()
-    };
-    if matches!(kind, SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform)
-        || matches!(job.filter, FilterSpec::Bank(_))
-    {
+    let m = job.count_for(cloud.len());
+    let config = job.config(args, m, score_only)?;
+    if matches!(
+        config.sampler,
+        SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform
+    ) {
         usage_ensure!(
-            m <= n,
-            "--count {m}: {} holds {n} points, and a sample of distinct points holds at most that many",
-            job.input.display()
+            m <= cloud.len(),
+            "--count {m}: {} holds {} points, and a sample of distinct points holds at most that many",
+            job.input.display(),
+            cloud.len()
         );
     }
     let attrs = attributes(job.attributes.as_deref(), &table, &job.input)?;
-    let filter = match &job.filter {
-        FilterSpec::Bank(bands) => {
-            let read = Read {
-                table: &table,
-                cloud: &cloud,
-                format,
-                seconds: t_read,
-            };
-            return bank_file(job, args, &engine, &read, bands.clone(), m, quiet);
-        }
-        FilterSpec::One(f) => *f,
-    };
-    let mut config = match job.preset {
-        Some(Preset::Reference) => {
-            let Some(GraphKind::Radius { radius, .. }) = args.graph else {
-                usage_bail!("--preset reference needs --graph radius:T (the radius in the cloud's units)");
-            };
-            // The preset fixes the graph's kind (a radius capped at 100), not its sigma.
-            let mut preset = reference_preset(radius, m, job.seed);
-            preset.graph.sigma = args.sigma;
-            preset
-        }
-        None => pcresample::pipeline::ResampleConfig {
-            graph: graph_config(args),
-            filter,
-            request: pcresample::sample::SampleRequest {
-                uniform_floor: job.uniform_floor,
-                ..pcresample::sample::SampleRequest::new(kind, m, job.seed)
-            },
-        },
-    };
-    if score_only {
-        config.request.kind = SamplerKind::Top;
+    if !config.bands.is_empty() {
+        return bank_file(job, args, &engine, &read, config, quiet);
     }
-    // Distinct, top and uniform samples are in rank order: the output says each point's rank.
-    let progressive = matches!(
-        config.request.kind,
-        SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform
-    );
-    let mut builder = Resampler::new(&engine)
-        .graph(config.graph.kind)
-        .sigma(config.graph.sigma)
-        .filter(config.filter)
-        .uniform_floor(config.request.uniform_floor);
-    for (_, w, channels) in &attrs {
-        for ch in channels {
-            builder = builder.attribute(ch, *w);
-        }
-    }
-    if let Some(c) = job.c {
-        builder = builder.c(c);
-    }
-    let sampler = Sampler {
-        kind: config.request.kind,
-        count: config.request.count,
-    };
+    let signals: Vec<Attribute<'_>> = attrs
+        .iter()
+        .flat_map(|(_, w, channels)| channels.iter().map(|ch| Attribute { values: ch, weight: *w }))
+        .collect();
     let stage = Stage::start("graph, filter and sample", None, show);
-    let r = builder.sample(&cloud, sampler, config.request.seed)?;
+    let r = Pipeline::new(&engine, config.clone())?.run_with(&cloud, &signals)?;
     stage.done();
     let t = Instant::now();
     let stage = Stage::start("writing", None, show);
-    let mut outputs = Vec::new();
-    if score_only {
-        let all = Sample::every_point(&r.scores);
-        let keep = all.indices.clone();
-        write_output(
-            &job.input,
-            &job.output,
-            format,
-            &table,
-            &keep,
-            &ply_write::sample_columns(&all, &r.scores),
-        )?;
-        outputs.push(json!({ "file": job.output.display().to_string(), "points": n }));
-    } else if job.ratios.is_empty() {
-        let mut extra = ply_write::sample_columns(&r.sample, &r.scores);
-        if progressive {
-            extra.push(ply_write::rank_column(r.sample.indices.len()));
-        }
-        write_output(&job.input, &job.output, format, &table, &r.sample.indices, &extra)?;
-        outputs.push(json!({ "file": job.output.display().to_string(), "points": r.sample.indices.len() }));
-    } else {
-        // Each ratio is written to a staged file; only when all succeeded are they renamed
-        // into place (a failure leaves existing files as they were).
-        let written = crate::files::write_all_or_none(&files, |k, staged| {
-            let prefix = r.sample.prefix(counts[k]);
-            let mut extra = ply_write::sample_columns(&prefix, &r.scores);
-            extra.push(ply_write::rank_column(prefix.indices.len()));
-            write_output(&job.input, staged, format, &table, &prefix.indices, &extra)?;
-            Ok(prefix.indices.len())
-        })?;
-        for ((file, ratio), m) in files.iter().zip(&job.ratios).zip(written) {
-            outputs.push(json!({ "file": file.display().to_string(), "ratio": ratio.value, "points": m }));
-        }
-    }
+    let outputs = write_outputs(job, &read, &files, &r, score_only)?;
     stage.done();
-    let t_write = t.elapsed().as_secs_f64();
-    let attr_json: Vec<Value> = attrs
-        .iter()
-        .map(|(name, w, ch)| json!({ "name": name, "weight": w, "channels": ch.len() }))
-        .collect();
-    let points_out: usize = if score_only { n } else { r.sample.indices.len() };
-    let mut summary = json!({
-        "command": if score_only { "score" } else { "resample" },
-        "input": job.input.display().to_string(), "output": job.output.display().to_string(), "format": format,
-        "outputs": outputs, "points_in": n, "points_out": points_out, "draws": r.sample.draws,
-        "skipped_non_finite": table.skipped,
-        "graph": config.graph.kind.to_string(), "sigma_rule": config.graph.sigma.to_string(), "sigma": r.sigma,
-        "filter": config.filter.to_string(),
+    let summary = Summary {
+        command: if score_only { "score" } else { "resample" },
+        input: job.input.display().to_string(),
+        output: job.output.display().to_string(),
+        format,
+        outputs,
+        points_in: cloud.len(),
+        points_out: if score_only {
+            cloud.len()
+        } else {
+            r.sample.indices.len()
+        },
         // `score` draws nothing: no sampler, seed or floor.
-        "sampler": config.request.kind.to_string(),
-        "uniform_floor": config.request.uniform_floor, "seed": config.request.seed, "c": job.c.unwrap_or(1.0),
-        "attributes": attr_json, "device": engine.describe(),
-        "seconds": { "read": t_read, "graph": r.seconds.graph, "filter": r.seconds.filter,
-                     "sample": r.seconds.sample, "write": t_write },
-    });
-    if score_only {
-        // Every point is kept in input order: no sampler, seed or draw took part.
-        if let Some(o) = summary.as_object_mut() {
-            for key in ["sampler", "seed", "uniform_floor", "draws"] {
-                o.remove(key);
-            }
-        }
-    }
-    print_summary(&summary, &r, args.json, quiet);
+        draws: (!score_only).then_some(r.sample.draws),
+        skipped_non_finite: table.skipped,
+        graph: config.graph.kind.to_string(),
+        sigma_rule: config.graph.sigma.to_string(),
+        sigma: r.sigma,
+        filter: config.filter.to_string(),
+        sampler: (!score_only).then(|| config.sampler.to_string()),
+        uniform_floor: (!score_only).then_some(config.uniform_floor),
+        seed: (!score_only).then_some(config.seed),
+        c: job.c.unwrap_or(1.0),
+        attributes: attrs
+            .iter()
+            .map(|(name, weight, ch)| AttributeSummary {
+                name: name.clone(),
+                weight: *weight,
+                channels: ch.len(),
+            })
+            .collect(),
+        device: engine.describe(),
+        seconds: Seconds {
+            read: read.seconds,
+            graph: r.seconds.graph,
+            filter: r.seconds.filter,
+            sample: r.seconds.sample,
+            write: t.elapsed().as_secs_f64(),
+        },
+    };
+    summary.print(args.json, quiet);
     Ok(())
 }
 
-fn print_summary(v: &Value, r: &Resampled, json_out: bool, quiet: bool) {
-    if json_out {
-        println!("{v}");
-    } else if !quiet {
-        let files: Vec<&str> = v["outputs"]
-            .as_array()
-            .map(|a| a.iter().filter_map(|o| o["file"].as_str()).collect())
-            .unwrap_or_default();
-        let sampled = match v["sampler"].as_str() {
-            Some(kind) => format!("{} out, sampler {kind}, seed {}", v["points_out"], v["seed"]),
-            None => format!("{} scored", v["points_out"]),
+impl Job {
+    /// M: `--count`, else `--ratio`, else the largest of `--ratios`, else 5%.
+    fn count_for(&self, n: usize) -> usize {
+        let largest = self.ratios.iter().map(|r| r.value).reduce(f64::max);
+        match (self.count, self.ratio, largest) {
+            (Some(m), _, _) => m,
+            (None, Some(r), _) | (None, None, Some(r)) => Size::Ratio(r).resolve(n),
+            (None, None, None) => Config::default().size.resolve(n),
+        }
+    }
+
+    /// The pipeline's configuration: the `reference` preset, a bank or one filter; `score`
+    /// ranks every point (the top sampler).
+    fn config(&self, args: &GraphArgs, m: usize, score_only: bool) -> Result<Config> {
+        let mut config = match (self.preset, &self.filter) {
+            (Some(Preset::Reference), _) => {
+                let Some(GraphKind::Radius { radius, .. }) = args.graph else {
+                    usage_bail!("--preset reference needs --graph radius:T (the radius in the cloud's units)");
+                };
+                // The preset fixes the graph's kind (a radius capped at 100), not its sigma.
+                Config::reference(radius).sigma(args.sigma)
+            }
+            (None, FilterSpec::Bank(bands)) => Config {
+                graph: graph_config(args),
+                ..Config::default()
+            }
+            .bank(bands.clone()),
+            (None, FilterSpec::One(f)) => Config {
+                graph: graph_config(args),
+                ..Config::default()
+            }
+            .filter(*f)
+            .sampler(self.sampler_kind())
+            .uniform_floor(self.uniform_floor),
         };
-        println!(
-            "{} in, {sampled}, graph {} (sigma {}), filter {}, device {}; read {:.2} s, graph {:.2} s, filter {:.2} s, sample {:.2} s, write {:.2} s -> {}",
-            v["points_in"],
-            v["graph"].as_str().unwrap_or(""),
-            r.sigma,
-            v["filter"].as_str().unwrap_or(""),
-            v["device"].as_str().unwrap_or(""),
-            v["seconds"]["read"].as_f64().unwrap_or(0.0),
-            r.seconds.graph,
-            r.seconds.filter,
-            r.seconds.sample,
-            v["seconds"]["write"].as_f64().unwrap_or(0.0),
-            files.join(", ")
-        );
+        config = config.count(m).seed(self.seed);
+        if let Some(c) = self.c {
+            config = config.c(c);
+        }
+        if score_only {
+            config.sampler = SamplerKind::Top;
+        }
+        Ok(config)
+    }
+}
+
+/// Writes the sample (every ratio's prefix with `--ratios`; every point for `score`), and
+/// says what went where.
+fn write_outputs(job: &Job, read: &Read, files: &[PathBuf], r: &Output, score_only: bool) -> Result<Vec<Written>> {
+    let (table, format) = (read.table, read.format);
+    let file = job.output.display().to_string();
+    if score_only {
+        let all = Sample::every_point(&r.scores);
+        let extra = all.columns(&r.scores);
+        write_output(&job.input, &job.output, format, table, &all.indices, &extra)?;
+        return Ok(vec![Written {
+            file,
+            ratio: None,
+            points: all.indices.len(),
+        }]);
+    }
+    // Distinct, top and uniform samples are in rank order: the output says each point's rank.
+    let progressive = matches!(
+        job.sampler_kind(),
+        SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform
+    );
+    if job.ratios.is_empty() {
+        let mut extra = r.sample.columns(&r.scores);
+        if progressive {
+            extra.push(pcresample::sample::rank_column(r.sample.indices.len()));
+        }
+        write_output(&job.input, &job.output, format, table, &r.sample.indices, &extra)?;
+        return Ok(vec![Written {
+            file,
+            ratio: None,
+            points: r.sample.indices.len(),
+        }]);
+    }
+    // Each ratio is written to a staged file; only when all succeeded are they renamed into
+    // place (a failure leaves existing files as they were).
+    let counts: Vec<usize> = job
+        .ratios
+        .iter()
+        .map(|q| Size::Ratio(q.value).resolve(read.cloud.len()))
+        .collect();
+    let written = crate::files::write_all_or_none(files, |k, staged| {
+        let prefix = r.sample.prefix(counts[k]);
+        let mut extra = prefix.columns(&r.scores);
+        extra.push(pcresample::sample::rank_column(prefix.indices.len()));
+        write_output(&job.input, staged, format, table, &prefix.indices, &extra)?;
+        Ok(prefix.indices.len())
+    })?;
+    Ok(files
+        .iter()
+        .zip(&job.ratios)
+        .zip(written)
+        .map(|((file, ratio), points)| Written {
+            file: file.display().to_string(),
+            ratio: Some(ratio.value),
+            points,
+        })
+        .collect())
+}
+
+/// One file written.
+#[derive(Serialize)]
+struct Written {
+    file: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ratio: Option<f64>,
+    points: usize,
+}
+
+/// One attribute signal as used.
+#[derive(Serialize)]
+struct AttributeSummary {
+    name: String,
+    weight: f32,
+    channels: usize,
+}
+
+/// Seconds per stage.
+#[derive(Serialize)]
+struct Seconds {
+    read: f64,
+    graph: f64,
+    filter: f64,
+    sample: f64,
+    write: f64,
+}
+
+/// What `resample` and `score` did: printed as JSON (`--json`) or as one line.
+#[derive(Serialize)]
+struct Summary {
+    command: &'static str,
+    input: String,
+    output: String,
+    format: &'static str,
+    outputs: Vec<Written>,
+    points_in: usize,
+    points_out: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    draws: Option<usize>,
+    skipped_non_finite: usize,
+    graph: String,
+    sigma_rule: String,
+    sigma: f32,
+    filter: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    sampler: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    uniform_floor: Option<f32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    seed: Option<u64>,
+    c: f32,
+    attributes: Vec<AttributeSummary>,
+    device: String,
+    seconds: Seconds,
+}
+
+impl Summary {
+    fn print(&self, json_out: bool, quiet: bool) {
+        if json_out {
+            println!("{}", serde_json::to_string(self).unwrap_or_default());
+        } else if !quiet {
+            let files: Vec<&str> = self.outputs.iter().map(|o| o.file.as_str()).collect();
+            let sampled = match (&self.sampler, self.seed) {
+                (Some(kind), Some(seed)) => format!("{} out, sampler {kind}, seed {seed}", self.points_out),
+                _ => format!("{} scored", self.points_out),
+            };
+            let s = &self.seconds;
+            println!(
+                "{} in, {sampled}, graph {} (sigma {}), filter {}, device {}; read {:.2} s, graph {:.2} s, filter {:.2} s, sample {:.2} s, write {:.2} s -> {}",
+                self.points_in,
+                self.graph,
+                self.sigma,
+                self.filter,
+                self.device,
+                s.read,
+                s.graph,
+                s.filter,
+                s.sample,
+                s.write,
+                files.join(", ")
+            );
+        }
     }
 }
 
@@ -349,67 +424,112 @@ fn print_summary(v: &Value, r: &Resampled, json_out: bool, quiet: bool) {
 struct Read<'a> {
     table: &'a Table,
     cloud: &'a PointCloud,
-    format: &'a str,
+    format: &'static str,
     seconds: f64,
 }
 
-fn bank_file(
-    job: &Job,
-    args: &GraphArgs,
-    engine: &Engine,
-    read: &Read,
-    bands: Vec<Band>,
-    m: usize,
-    quiet: bool,
-) -> Result<()> {
+/// A filter bank's run, file and summary.
+fn bank_file(job: &Job, args: &GraphArgs, engine: &Engine, read: &Read, config: Config, quiet: bool) -> Result<()> {
     let (table, cloud, format, t_read) = (read.table, read.cloud, read.format, read.seconds);
-    let graph = graph_config(args);
-    let t = Instant::now();
     let stage = Stage::start("filter bank", None, crate::progress::enabled(quiet));
-    let b = resample_bank(engine, cloud, &graph, &bands, m, job.seed)?;
+    let r = Pipeline::new(engine, config.clone())?.run(cloud)?;
     stage.done();
-    let t_run = t.elapsed().as_secs_f64();
+    let band = r.bands.map(|b| b.of_point).unwrap_or_default();
+    let indices = &r.sample.indices;
     let t = Instant::now();
-    let mut index = Column::with_capacity("index", io::ScalarType::U32, b.indices.len());
-    for i in &b.indices {
+    let mut index = Column::with_capacity("index", io::ScalarType::U32, indices.len());
+    for i in indices {
         index.data.extend_from_slice(&i.to_le_bytes());
     }
-    let extra = [ply_write::u8_column("band", &b.band), index];
-    write_output(&job.input, &job.output, format, table, &b.indices, &extra)?;
-    let t_write = t.elapsed().as_secs_f64();
-    let per_band: Vec<Value> = bands
-        .iter()
-        .enumerate()
-        .map(|(k, band)| {
-            json!({ "filter": band.filter.to_string(), "share": band.share,
-                    "points": b.band.iter().filter(|&&x| usize::from(x) == k).count() })
-        })
-        .collect();
-    let v = json!({
-        "command": "resample", "input": job.input.display().to_string(), "output": job.output.display().to_string(),
-        "format": format, "points_in": cloud.len(), "points_out": b.indices.len(), "skipped_non_finite": table.skipped,
-        "graph": graph.kind.to_string(), "sigma_rule": graph.sigma.to_string(), "sigma": b.sigma,
-        "filter": "bank", "bands": per_band, "sampler": "distinct", "seed": job.seed, "device": engine.describe(),
-        "seconds": { "read": t_read, "graph_filter_sample": t_run, "write": t_write },
-    });
+    let extra = [ply_write::u8_column("band", &band), index];
+    write_output(&job.input, &job.output, format, table, indices, &extra)?;
+    let summary = BankSummary {
+        command: "resample",
+        input: job.input.display().to_string(),
+        output: job.output.display().to_string(),
+        format,
+        points_in: cloud.len(),
+        points_out: indices.len(),
+        skipped_non_finite: table.skipped,
+        graph: config.graph.kind.to_string(),
+        sigma_rule: config.graph.sigma.to_string(),
+        sigma: r.sigma,
+        filter: "bank",
+        bands: config
+            .bands
+            .iter()
+            .enumerate()
+            .map(|(k, b)| BandSummary {
+                filter: b.filter.to_string(),
+                share: b.share,
+                points: band.iter().filter(|&&x| usize::from(x) == k).count(),
+            })
+            .collect(),
+        sampler: "distinct",
+        seed: config.seed,
+        device: engine.describe(),
+        seconds: Seconds {
+            read: t_read,
+            graph: r.seconds.graph,
+            filter: r.seconds.filter,
+            sample: r.seconds.sample,
+            write: t.elapsed().as_secs_f64(),
+        },
+    };
     if args.json {
-        println!("{v}");
+        println!("{}", serde_json::to_string(&summary).unwrap_or_default());
     } else if !quiet {
+        let s = &summary.seconds;
         println!(
-            "{} in, {} out, graph {} (sigma {}), filter bank {}, sampler distinct, seed {}, device {}; read {t_read:.2} s, bank {t_run:.2} s, write {t_write:.2} s -> {}",
-            cloud.len(),
-            b.indices.len(),
-            graph.kind,
-            b.sigma,
-            bands
+            "{} in, {} out, graph {} (sigma {}), filter bank {}, sampler distinct, seed {}, device {}; read {:.2} s, graph {:.2} s, filter {:.2} s, sample {:.2} s, write {:.2} s -> {}",
+            summary.points_in,
+            summary.points_out,
+            summary.graph,
+            summary.sigma,
+            config
+                .bands
                 .iter()
                 .map(|b| format!("{}={}", b.filter, b.share))
                 .collect::<Vec<_>>()
                 .join(","),
-            job.seed,
-            engine.describe(),
-            job.output.display()
+            summary.seed,
+            summary.device,
+            s.read,
+            s.graph,
+            s.filter,
+            s.sample,
+            s.write,
+            summary.output
         );
     }
     Ok(())
+}
+
+/// One band as drawn.
+#[derive(Serialize)]
+struct BandSummary {
+    filter: String,
+    share: f32,
+    points: usize,
+}
+
+/// What a filter bank's `resample` did.
+#[derive(Serialize)]
+struct BankSummary {
+    command: &'static str,
+    input: String,
+    output: String,
+    format: &'static str,
+    points_in: usize,
+    points_out: usize,
+    skipped_non_finite: usize,
+    graph: String,
+    sigma_rule: String,
+    sigma: f32,
+    filter: &'static str,
+    bands: Vec<BandSummary>,
+    sampler: &'static str,
+    seed: u64,
+    device: String,
+    seconds: Seconds,
 }

@@ -7,8 +7,9 @@
 
 use criterion::{criterion_main, BenchmarkId, Criterion, Throughput};
 use pcresample_core::generate::{generate, Scene};
-use pcresample_core::gpu::build_graph_gpu;
-use pcresample_core::{cpu, GpuContext, GraphConfig, PointCloud};
+use pcresample_core::graph::cpu;
+use pcresample_core::graph::gpu::build_graph_gpu;
+use pcresample_core::{GpuContext, GraphConfig, PointCloud};
 
 fn sizes() -> Vec<usize> {
     std::env::var("PCRESAMPLE_BENCH_SIZES")

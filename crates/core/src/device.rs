@@ -5,9 +5,11 @@ use crate::error::{invalid, Error, Result};
 use crate::gpu::GpuContext;
 use crate::graph::{Graph, GraphConfig};
 use crate::points::PointCloud;
+use crate::sample::{Sample, SampleRequest};
 use std::fmt;
 use std::str::FromStr;
 use std::sync::Arc;
+use std::time::Instant;
 
 /// Where the user asked the work to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -75,8 +77,17 @@ impl Engine {
         }
     }
 
-    fn cpu() -> Self {
+    /// The CPU path on rayon's threads.
+    pub fn cpu() -> Self {
         Self::Cpu(rayon::current_num_threads())
+    }
+
+    /// The GPU context, when this is the GPU engine.
+    pub fn gpu(&self) -> Option<&Arc<GpuContext>> {
+        match self {
+            Self::Gpu(ctx) => Some(ctx),
+            Self::Cpu(_) => None,
+        }
     }
 
     /// One line naming the engine.
@@ -86,12 +97,59 @@ impl Engine {
             Self::Cpu(t) => format!("CPU: {t} threads"),
         }
     }
+
+    /// Builds the graph and returns it in input order.
+    pub fn build_graph(&self, cloud: &PointCloud, config: &GraphConfig) -> Result<Graph> {
+        match self {
+            Self::Gpu(ctx) => crate::graph::gpu::build_graph_gpu(ctx, cloud, config)?.read(),
+            Self::Cpu(_) => crate::graph::cpu::build_graph(cloud, config),
+        }
+    }
+
+    /// Draws a sample from `weights` (π_i = w_i / Σ w; see [`crate::sample`]).
+    pub fn sample(&self, weights: &[f32], request: &SampleRequest) -> Result<Sample> {
+        match self {
+            Self::Gpu(ctx) => crate::sample::sample_gpu(ctx, weights, request),
+            Self::Cpu(_) => crate::sample::sample_cpu(weights, request),
+        }
+    }
+
+    /// The denoised cloud: every point moved by the Haar low-pass (I + D⁻¹W) X / 2 on the
+    /// graph of `config` (positions relative to the cloud's origin), with sigma and the
+    /// time of the graph and of the filter.
+    pub fn denoise(&self, cloud: &PointCloud, config: &GraphConfig) -> Result<Denoised> {
+        let t = Instant::now();
+        let (positions, sigma, graph) = match self {
+            Self::Gpu(ctx) => {
+                let g = crate::graph::gpu::build_graph_gpu(ctx, cloud, config)?;
+                ctx.wait()?;
+                let graph = t.elapsed().as_secs_f64();
+                (crate::filter::gpu::denoise(&g)?, g.sigma, graph)
+            }
+            Self::Cpu(_) => {
+                let g = crate::graph::cpu::build_graph(cloud, config)?;
+                let graph = t.elapsed().as_secs_f64();
+                (crate::filter::cpu::denoise(cloud.positions(), &g), g.sigma, graph)
+            }
+        };
+        Ok(Denoised {
+            positions,
+            sigma,
+            graph_seconds: graph,
+            filter_seconds: t.elapsed().as_secs_f64() - graph,
+        })
+    }
 }
 
-/// Builds the graph on `engine` and returns it in input order.
-pub fn build_graph(engine: &Engine, cloud: &PointCloud, config: &GraphConfig) -> Result<Graph> {
-    match engine {
-        Engine::Gpu(ctx) => crate::gpu::build_graph_gpu(ctx, cloud, config)?.read(),
-        Engine::Cpu(_) => crate::cpu::build_graph(cloud, config),
-    }
+/// The result of [`Engine::denoise`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Denoised {
+    /// Every point's new position, relative to the cloud's origin (input order).
+    pub positions: Vec<[f32; 3]>,
+    /// Sigma of the graph's weights.
+    pub sigma: f32,
+    /// Seconds spent on the graph.
+    pub graph_seconds: f64,
+    /// Seconds spent on the filter.
+    pub filter_seconds: f64,
 }

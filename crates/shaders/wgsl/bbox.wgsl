@@ -1,7 +1,7 @@
 // bbox.wgsl: bounding box of the cloud by a two-stage min/max reduction.
 // bbox_points: each workgroup reduces one TILE of points into partials[2g] (min) and
 // partials[2g+1] (max); bbox_partials reduces `n` such pairs the same way, until one is left.
-// Mirror: cpu::bbox.
+// Mirror: graph::cpu::bbox.
 
 // Mirror: layout::ReduceParams.
 struct ReduceParams {

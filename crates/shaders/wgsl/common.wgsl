@@ -50,7 +50,7 @@ fn axis_of(c: vec3<u32>, a: u32) -> u32 {
 // Morton (Z-order) code of fine cell c on a grid with bits.xyz bits per axis (sum <= 32).
 // Axes with fewer bits run out first: the low 3*b1 bits interleave all three axes, the next
 // 2*(b2-b1) bits the two larger axes, the rest the largest axis alone. `order` lists the
-// axes by increasing bit count. Mirror: cpu::grid_hash::morton.
+// axes by increasing bit count. Mirror: graph::cpu::grid_hash::morton.
 fn morton(c: vec3<u32>, bits: vec4<u32>, order: vec4<u32>) -> u32 {
     let b1 = axis_of(bits.xyz, order.x);
     let b2 = axis_of(bits.xyz, order.y);
@@ -82,7 +82,7 @@ fn grid_coord(p: vec3<f32>, origin: vec3<f32>, inv_h0: f32) -> vec3<f32> {
     return (p - origin) * inv_h0;
 }
 
-// Fine cell of a grid coordinate, clamped into the grid. Mirror: cpu::grid_hash::fine_cell.
+// Fine cell of a grid coordinate, clamped into the grid. Mirror: graph::cpu::grid_hash::fine_cell.
 fn fine_cell(g: vec3<f32>, bits: vec4<u32>) -> vec3<u32> {
     let top = vec3<f32>(f32((1u << bits.x) - 1u), f32((1u << bits.y) - 1u), f32((1u << bits.z) - 1u));
     let c = clamp(floor(g), vec3<f32>(0.0), top);
@@ -99,7 +99,7 @@ fn inv_sqrt_degree(d: f32) -> f32 {
 }
 
 // PCG hash (Jarzynski and Olano, "Hash Functions for GPU Rendering", JCGT 2020): the
-// counter-based generator of every sampler. Mirror: sample::random.
+// counter-based generator of every sampler. Mirror: gpu::random.
 fn pcg_hash(v: u32) -> u32 {
     let state = v * 747796405u + 2891336453u;
     let word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;

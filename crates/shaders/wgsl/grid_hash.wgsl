@@ -2,7 +2,7 @@
 // cell (and its index as payload, for the radix sort); gather_points reorders the
 // coordinates into cell order; build_directory writes, for every value p of the code's
 // top dir_bits bits, the first sorted point whose code has a prefix >= p, so a cell lookup
-// is two directory reads plus a short binary search. Mirror: cpu::grid_hash.
+// is two directory reads plus a short binary search. Mirror: graph::cpu::grid_hash.
 
 // Mirror: layout::GridParams.
 struct GridParams {

@@ -6,7 +6,7 @@
 // a binary search of the sorted list. A full list at distance 0 (duplicates) ends the
 // search at once. Results go to edges[local * k + t] as
 // (sorted neighbour index, bitcast squared distance); missing slots hold NO_NEIGHBOR.
-// Mirror: cpu::search::knn_row.
+// Mirror: graph::cpu::search::knn_row.
 
 @group(0) @binding(7) var<storage, read> perm: array<u32>;               // n: sorted -> input index
 @group(0) @binding(8) var<storage, read_write> edges: array<vec2<u32>>;  // rows * k

@@ -3,7 +3,7 @@
 // the radius wide, so the nearest-side 2x2x2 block holds the whole ball. Mode 0 counts the
 // neighbours of every row (kept in the resume state); mode 1 writes them, in scan order, to
 // edges[offsets[local] + t] (chunk-local offsets) as (sorted neighbour index, bitcast squared
-// distance). Mirror: cpu::search::radius_row.
+// distance). Mirror: graph::cpu::search::radius_row.
 
 @group(0) @binding(7) var<storage, read> offsets: array<u32>;            // rows + 1, chunk-local (mode 1)
 @group(0) @binding(8) var<storage, read_write> edges: array<vec2<u32>>;  // this chunk's edges

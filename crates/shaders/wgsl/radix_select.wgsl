@@ -10,7 +10,7 @@
 // each key with its global index to its slot when the slot is below M. The output is
 // every key < T in index order, then the first keys == T in index order: a stable sort of
 // it by key gives exactly the first M of a stable sort of all keys. Chunks run one
-// dispatch each, placed by `base` and `tile_base`. Mirror: sample::select_cpu.
+// dispatch each, placed by `base` and `tile_base`. Mirror: sample::select::cpu.
 
 // Mirror: consts::SELECT_BITS.
 const SELECT_BITS: u32 = 8u;

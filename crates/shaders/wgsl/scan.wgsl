@@ -1,7 +1,7 @@
 // scan.wgsl: the portable kernels of the general scan (see scan_common.wgsl). Invocation
 // 0 combines the 256 partial sums sequentially. gscan_local, the hierarchical mode, is
 // gscan_apply without a tile offset plus the tile's total: one read and one write of every
-// element. Mirror: sample::prefix_sum.
+// element. Mirror: gpu::scan::cpu.
 
 var<workgroup> scan_partial: array<u32, WORKGROUP_SIZE>;
 var<workgroup> local_bad: atomic<u32>;

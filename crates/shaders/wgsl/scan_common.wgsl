@@ -9,7 +9,7 @@
 // consecutive elements and adds them sequentially; the partial sums of the invocations
 // are combined with two barriers in all (no tree of barriers: lavapipe pays for each). No
 // workgroup waits on another (WebGPU promises no forward progress between them).
-// Mirror: sample::prefix_sum.
+// Mirror: gpu::scan::cpu.
 
 // Mirror: layout::ScanTileParams.
 struct ScanTileParams {

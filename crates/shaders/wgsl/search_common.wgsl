@@ -5,7 +5,7 @@
 // the next level, whose block contains the previous one. Every loop iteration is charged to
 // a per-invocation budget (lavapipe stops any invocation after 65,535 loop iterations in
 // total, silently); a search that runs out saves its state and the host runs another pass.
-// Mirror: cpu::search.
+// Mirror: graph::cpu::search.
 
 // Mirror: layout::SearchParams.
 struct SearchParams {

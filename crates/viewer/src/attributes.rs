@@ -107,7 +107,7 @@ pub fn export(path: &Path, scene: &LoadedCloud, c: &Computed) -> Result<(), Stri
     if path.as_os_str().is_empty() {
         return Err("export: no file name given".to_owned());
     }
-    let mut extra = ply_write::sample_columns(&c.sample, &c.scores);
+    let mut extra = c.sample.columns(&c.scores);
     if let Some(bands) = &c.bands {
         extra.push(ply_write::u8_column("band", bands));
     }

@@ -13,13 +13,13 @@
 
 use crate::attributes::{AttrSignals, Weights};
 use glam::Vec3;
-use pcresample_core::filter::{self, Filter};
+use pcresample_core::filter::Filter;
 use pcresample_core::generate::{generate, Scene};
 use pcresample_core::gpu::buffers::Slice;
 use pcresample_core::io::{self, Format, ReadOptions, Table};
-use pcresample_core::pipeline::{resample_bank, resample_on_gpu, resample_with, Band, OnGpu, ResampleConfig};
-use pcresample_core::sample::{sample_cpu, sample_gpu_resident, Design, Sample, SampleRequest, SamplerKind};
-use pcresample_core::{Engine, GraphConfig, PointCloud};
+use pcresample_core::pipeline::OnGpu;
+use pcresample_core::sample::{sample_cpu, sample_gpu_resident, Sample, SampleRequest, SamplerKind};
+use pcresample_core::{Band, Config, Engine, GraphConfig, Pipeline, PointCloud};
 use std::path::PathBuf;
 use std::sync::mpsc::Sender;
 use std::time::Instant;
@@ -199,11 +199,9 @@ fn draw(
     weights: &[f32],
     req: &SampleRequest,
 ) -> Result<(Sample, Option<Slice>), String> {
-    match engine {
-        Engine::Gpu(ctx) => {
-            sample_gpu_resident(ctx, device.map(|g| &g.scores), weights, req).map(|(s, i)| (s, Some(i)))
-        }
-        Engine::Cpu(_) => sample_cpu(weights, req).map(|s| (s, None)),
+    match engine.gpu() {
+        Some(ctx) => sample_gpu_resident(ctx, device.map(|g| &g.scores), weights, req).map(|(s, i)| (s, Some(i))),
+        None => sample_cpu(weights, req).map(|s| (s, None)),
     }
     .map_err(|e| e.to_string())
 }
@@ -224,41 +222,28 @@ pub fn compute(
     };
     let mut stages = Vec::new();
     stage("graph, filter and sample");
-    let kind = match p.mode {
-        SampleMode::Single(k) => k,
-        SampleMode::Bank { .. } => SamplerKind::Distinct,
-    };
-    let mut request = SampleRequest::new(kind, m, p.seed);
-    request.uniform_floor = p.floor;
-    let config = ResampleConfig {
+    let base = Config {
         graph: p.graph,
-        filter: p.filter,
-        request,
-    };
-    let signals = match p.mode {
-        SampleMode::Single(_) => attrs.with(p.weights),
-        SampleMode::Bank { .. } => filter::Signals::default(),
-    };
-    let (r, gpu) = match (engine, p.mode) {
-        (Engine::Gpu(ctx), SampleMode::Single(_)) => {
-            let (r, g) = resample_on_gpu(ctx, cloud, &config, &signals).map_err(|e| e.to_string())?;
-            (r, Some(g))
+        ..Config::default()
+    }
+    .count(m)
+    .seed(p.seed);
+    let r = match p.mode {
+        SampleMode::Single(kind) => {
+            let config = base
+                .filter(p.filter)
+                .sampler(kind)
+                .uniform_floor(p.floor)
+                .keep_on_gpu(true);
+            let signals = attrs.with(p.weights);
+            Pipeline::new(engine, config)
+                .and_then(|pipe| pipe.run_with(cloud, &signals.attributes))
+                .map_err(|e| e.to_string())?
         }
-        _ => (
-            resample_with(engine, cloud, &config, &signals).map_err(|e| e.to_string())?,
-            None,
-        ),
-    };
-    stages.push(("graph", r.seconds.graph));
-    stages.push(("filter", r.seconds.filter));
-    stages.push(("sample", r.seconds.sample));
-    let (sample, bands) = match p.mode {
-        SampleMode::Single(_) => (r.sample, None),
         SampleMode::Bank { share } => {
             stage("filter bank");
-            let t = Instant::now();
             let share = share.clamp(0.0, 1.0);
-            let bands = [
+            let bands = vec![
                 Band {
                     filter: p.filter,
                     share,
@@ -268,31 +253,25 @@ pub fn compute(
                     share: 1.0 - share,
                 },
             ];
-            let b = resample_bank(engine, cloud, &p.graph, &bands, m, p.seed).map_err(|e| e.to_string())?;
-            stages.push(("filter bank", t.elapsed().as_secs_f64()));
-            let count = b.indices.len();
-            let sample = Sample {
-                indices: b.indices,
-                multiplicity: vec![1; count],
-                probability: vec![0.0; count],
-                // A filter bank's points carry no design weight.
-                weight: Vec::new(),
-                draws: count,
-                design: Design::None,
-            };
-            (sample, Some(b.band))
+            Pipeline::new(engine, base.bank(bands))
+                .and_then(|pipe| pipe.run(cloud))
+                .map_err(|e| e.to_string())?
         }
     };
+    stages.push(("graph", r.seconds.graph));
+    stages.push(("filter", r.seconds.filter));
+    stages.push(("sample", r.seconds.sample));
+    let bands = r.bands.map(|b| b.of_point);
     Ok(Computed {
         scores: r.scores,
-        sample,
+        sample: r.sample,
         bands,
         uniform: Vec::new(),
         lod: Vec::new(),
         stages,
         sigma: r.sigma,
         shown_after: 0.0,
-        gpu,
+        gpu: r.gpu,
     })
 }
 

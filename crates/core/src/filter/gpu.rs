@@ -6,8 +6,8 @@ use super::{ops, Filter, Finish, Signals};
 use crate::error::Result;
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, run_until_done};
-use crate::gpu::graph::{GpuGraph, SEARCH_BUDGET};
 use crate::gpu::readback::read_f32;
+use crate::graph::gpu::{GpuGraph, SEARCH_BUDGET};
 use pcresample_shaders::layout::{FilterParams, FILTER_STATE_ROW_BYTES, STATE_HEADER_BYTES};
 use std::sync::Arc;
 

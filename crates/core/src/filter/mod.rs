@@ -52,7 +52,7 @@ pub enum Filter {
     /// h(A) = Σ_l h_l A^l applied to the coordinates; score ‖(h(A) X)_i‖².
     Polynomial(Polynomial),
     /// The authors' published code: the combinatorial Laplacian D − W as the filter and
-    /// the norm ‖(L X)_i‖ as the score (see [`reference_preset`]).
+    /// the norm ‖(L X)_i‖ as the score (see [`crate::Config::reference`]).
     Reference,
     /// A polynomial as a rotation-variant filter (the paper's theorem): π_i ∝ c ‖h(A)_i‖,
     /// the row norms exact for one or two taps, else estimated from `probes` random ±1
@@ -283,22 +283,4 @@ pub(crate) fn finish_with_attributes(f: Filter, alpha: f64, values: &mut [f32]) 
 /// The Laplacian polynomial behind [`Filter::Reference`]: L X = (D − W) X.
 pub(crate) fn laplacian() -> Polynomial {
     Polynomial::new(&[0.0, 1.0], Operator::Laplacian).expect("valid taps")
-}
-
-/// The preset that mirrors the authors' published code rather than the paper: Laplacian
-/// filter with the norm as score, a radius graph capped at 100 neighbours, an 80% graph /
-/// 20% uniform mixture, drawn without replacement. The radius is the caller's (the code's
-/// unit-dependent radius rule is not reproduced).
-pub fn reference_preset(radius: f32, count: usize, seed: u64) -> crate::pipeline::ResampleConfig {
-    crate::pipeline::ResampleConfig {
-        graph: crate::graph::GraphConfig {
-            kind: crate::graph::GraphKind::Radius { radius, max: Some(100) },
-            sigma: crate::graph::Sigma::Auto,
-        },
-        filter: Filter::Reference,
-        request: crate::sample::SampleRequest {
-            uniform_floor: 0.2,
-            ..crate::sample::SampleRequest::new(crate::sample::SamplerKind::Distinct, count, seed)
-        },
-    }
 }

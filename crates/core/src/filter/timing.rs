@@ -9,7 +9,7 @@ use super::ops::{self, Operator};
 use crate::error::Result;
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, Batch};
-use crate::gpu::graph::GpuGraph;
+use crate::graph::gpu::GpuGraph;
 use pcresample_shaders::layout::CdfParams;
 use std::time::Instant;
 

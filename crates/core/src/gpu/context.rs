@@ -68,6 +68,7 @@ impl GpuContext {
     }
 
     async fn new_headless_async(allow_software: bool) -> Result<Arc<Self>> {
+        quiet_device_select();
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
         desc.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
         let instance = wgpu::Instance::new(desc);
@@ -218,4 +219,23 @@ impl GpuContext {
             .map(|_| ())
             .map_err(|e| Error::Device(e.to_string()))
     }
+}
+
+/// Without a display, Mesa's implicit Vulkan layer `VK_LAYER_MESA_device_select` tries to
+/// reach a Wayland compositor to order the adapters and prints `error: XDG_RUNTIME_DIR is
+/// invalid or not set` (twice) on every run, which reads as a failure. The headless context
+/// enumerates and ranks adapters itself, so it turns that layer off (`NODEVICE_SELECT=1`)
+/// when no display is set and the user has not chosen otherwise. The headless constructors
+/// call it; a program calls it first thing in `main` (setting the environment is only
+/// sound while no other thread reads it), as the CLI does.
+pub fn quiet_device_select() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let has_display = ["WAYLAND_DISPLAY", "DISPLAY"]
+            .iter()
+            .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()));
+        if !has_display && std::env::var_os("NODEVICE_SELECT").is_none() {
+            std::env::set_var("NODEVICE_SELECT", "1");
+        }
+    });
 }

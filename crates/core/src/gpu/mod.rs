@@ -1,15 +1,16 @@
-//! The GPU side: context, pipelines, buffers, dispatch, readback and the graph build.
+//! The shared GPU base the stages build on: context, pipelines, buffers, dispatch, chunks,
+//! readback, and the primitives with their CPU mirrors (scan, sort, the random generator).
+//! It uses no stage.
 
 pub mod buffers;
+pub(crate) mod chunks;
 pub mod context;
 pub(crate) mod dispatch;
-pub mod graph;
 pub(crate) mod pipelines;
+pub mod random;
 pub mod readback;
 pub mod scan;
 pub(crate) mod sort;
 pub mod stages;
-pub mod symmetric;
 
-pub use context::GpuContext;
-pub use graph::{build_graph_gpu, build_graph_gpu_with, GpuGraph, GpuGraphOptions};
+pub use context::{quiet_device_select, GpuContext};

@@ -48,13 +48,13 @@ pub fn radix_sort_u32(ctx: &GpuContext, keys: &[u32], vals: &[u32], bits: u32) -
 }
 
 /// The general scan of u32 (wrapping) on the GPU, chunked past one binding.
-/// Mirror: `sample::prefix_sum::scan_u32`.
+/// Mirror: `gpu::scan::cpu::scan_u32`.
 pub fn scan_u32(ctx: &GpuContext, data: &[u32], options: &ScanOptions) -> Result<Vec<u32>> {
     scan_bits(ctx, data, ScanElement::U32, options)
 }
 
 /// The general scan of f32 on the GPU, chunked past one binding.
-/// Mirror: `sample::prefix_sum::scan_f32` (bit for bit on the portable path).
+/// Mirror: `gpu::scan::cpu::scan_f32` (bit for bit on the portable path).
 pub fn scan_f32(ctx: &GpuContext, data: &[f32], options: &ScanOptions) -> Result<Vec<f32>> {
     let bits: &[u32] = bytemuck::cast_slice(data);
     Ok(bytemuck::cast_vec(scan_bits(ctx, bits, ScanElement::F32, options)?))
@@ -67,8 +67,8 @@ fn staged(
     data: &[u32],
     options: &ScanOptions,
     label: &str,
-) -> (crate::sample::chunks::ChunkPlan, Vec<Slice>, Vec<Slice>) {
-    let plan = crate::sample::chunks::ChunkPlan::new(ctx, data.len() as u64, options.chunk_elements);
+) -> (crate::gpu::chunks::ChunkPlan, Vec<Slice>, Vec<Slice>) {
+    let plan = crate::gpu::chunks::ChunkPlan::new(ctx, data.len() as u64, options.chunk_elements);
     let input = plan.upload(ctx, &format!("{label}.in"), bytemuck::cast_slice(data));
     let output = plan.buffers(ctx, &format!("{label}.out"), 4);
     (plan, input, output)
@@ -90,13 +90,13 @@ fn scan_bits(ctx: &GpuContext, data: &[u32], element: ScanElement, options: &Sca
 }
 
 /// The general scan's hierarchical mode of u32 (wrapping) on the GPU, level 0 chunked
-/// past one binding: every level read back. Mirror: `sample::prefix_sum::hierarchical_scan_u32`.
+/// past one binding: every level read back. Mirror: `gpu::scan::cpu::hierarchical_scan_u32`.
 pub fn hierarchical_scan_u32(ctx: &GpuContext, data: &[u32], options: &ScanOptions) -> Result<Vec<Vec<u32>>> {
     hierarchical_bits(ctx, data, ScanElement::U32, options)
 }
 
 /// The general scan's hierarchical mode of f32 on the GPU, level 0 chunked past one
-/// binding: every level read back. Mirror: `sample::prefix_sum::hierarchical_scan_f32` (bit
+/// binding: every level read back. Mirror: `gpu::scan::cpu::hierarchical_scan_f32` (bit
 /// for bit).
 pub fn hierarchical_scan_f32(ctx: &GpuContext, data: &[f32], options: &ScanOptions) -> Result<Vec<Vec<f32>>> {
     let bits: &[u32] = bytemuck::cast_slice(data);

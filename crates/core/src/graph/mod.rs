@@ -11,7 +11,9 @@
 //! every edge has length zero (all points identical) sigma is reported as 0 and every
 //! weight is 1. No path produces a NaN.
 
+pub mod cpu;
 pub mod csr;
+pub mod gpu;
 pub mod grid;
 pub mod oracle;
 pub mod symmetric;

@@ -13,7 +13,8 @@
 //! log2(-ln(u) / w), so every point of the exact top M is a candidate, and the result is
 //! bit for bit what ranking all N exact keys gives (and what the GPU gives).
 
-use super::random::{es_key, log2_neg_ln, random_u32, KEY_BIAS};
+use super::random::{es_key, log2_neg_ln, KEY_BIAS};
+use crate::gpu::random::random_u32;
 use std::sync::OnceLock;
 
 /// How far above the M-th smallest coarse key a candidate may lie, in units of 2^-23 (a
@@ -149,7 +150,8 @@ impl Keys {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sample::random::{pcg_hash, TEST_WEIGHTS};
+    use crate::gpu::random::pcg_hash;
+    use crate::sample::random::TEST_WEIGHTS;
 
     #[test]
     fn coarse_keys_stay_within_the_slack_of_the_exact_ones() {

@@ -9,10 +9,11 @@
 )]
 
 use super::coarse_key::{Keys, SLACK};
-use super::prefix_sum::hierarchical_scan_f32;
-use super::random::{es_key, log2_neg_ln, random_u32, stream_key, streams, unit_open, KEY_BIAS};
+use super::random::{es_key, log2_neg_ln, streams, KEY_BIAS};
 use super::{check_weights, too_few_positive, Sample, SampleRequest, SamplerKind};
 use crate::error::{invalid, Result};
+use crate::gpu::random::{random_u32, stream_key, unit_open};
+use crate::gpu::scan::cpu::hierarchical_scan_f32;
 use pcresample_shaders::consts::TILE;
 use rayon::prelude::*;
 

@@ -11,14 +11,16 @@
     reason = "point indices are below 2^32: SampleRequest::validate checks n"
 )]
 
-use super::chunks::{record_cdf, ChunkPlan, GpuCdf};
+use super::cdf::{record_cdf, GpuCdf};
 use super::cpu::{apply_floor, floor_coefficients, runs};
-use super::random::{random_u32, stream_key, streams, unit_open};
+use super::random::streams;
 use super::select::record_select;
 use super::{too_few_positive, Sample, SampleRequest, SamplerKind};
 use crate::error::{invalid, Error, Result};
 use crate::gpu::buffers::{Slice, STORAGE};
+use crate::gpu::chunks::ChunkPlan;
 use crate::gpu::dispatch::{grid_per_item, Batch};
+use crate::gpu::random::{random_u32, stream_key, unit_open};
 use crate::gpu::readback::read_slices;
 use crate::gpu::sort::radix_sort;
 use crate::gpu::GpuContext;

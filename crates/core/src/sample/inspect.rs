@@ -2,9 +2,10 @@
 //! [`super::cpu::build_cdf`]), and the wall times of the CDF and of the general scan
 //! against a copy kernel over the same (chunked) buffers.
 
-use super::chunks::{record_cdf, ChunkPlan};
+use super::cdf::record_cdf;
 use crate::error::Result;
 use crate::gpu::buffers::{Slice, STORAGE};
+use crate::gpu::chunks::ChunkPlan;
 use crate::gpu::dispatch::{grid_per_item, Batch};
 use crate::gpu::readback::read_slices;
 use crate::gpu::scan::{record_scan, ScanElement, ScanOptions};

@@ -21,18 +21,18 @@
 //! ([`chunks`]), and the key-based samplers pick their M keys by a top-M radix select
 //! ([`select`]) rather than a full sort.
 
-pub(crate) mod chunks;
+mod cdf;
 mod coarse_key;
+mod columns;
 pub mod cpu;
 pub mod design;
 pub mod gpu;
 mod inspect;
-pub mod prefix_sum;
 pub mod random;
 pub mod select;
-pub mod select_cpu;
 
 use crate::error::{invalid, Result};
+pub use columns::rank_column;
 use design::Classes;
 pub use design::Design;
 use std::fmt;

@@ -157,8 +157,8 @@ impl ViewerApp {
         let m = u32::try_from(c.sample.indices.len()).unwrap_or(u32::MAX);
         Self::with_gpu(frame, |device, queue, state| {
             let Some(cloud) = state.cloud.as_mut() else { return };
-            match (&c.gpu, &engine) {
-                (Some(g), Some(Engine::Gpu(ctx))) => {
+            match (&c.gpu, engine.as_ref().and_then(Engine::gpu)) {
+                (Some(g), Some(ctx)) => {
                     if let Err(e) = cloud.show_from_gpu(&state.renderer, ctx, g, m) {
                         log::error!("sample flags: {e}");
                     }
@@ -189,8 +189,8 @@ impl ViewerApp {
         let len = |v: &[u32]| u32::try_from(v.len()).unwrap_or(u32::MAX);
         Self::with_gpu(frame, |device, queue, state| {
             let Some(cloud) = state.cloud.as_mut() else { return };
-            match (&e.gpu, &engine, c.gpu.is_some()) {
-                (Some([uniform, lod]), Some(Engine::Gpu(ctx)), true) => {
+            match (&e.gpu, engine.as_ref().and_then(Engine::gpu), c.gpu.is_some()) {
+                (Some([uniform, lod]), Some(ctx), true) => {
                     let shown = cloud.show_extras_from_gpu(
                         &state.renderer,
                         ctx,

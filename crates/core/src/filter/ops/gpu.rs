@@ -6,8 +6,8 @@ use super::{linear_taps, low_pass, Operator, Polynomial};
 use crate::error::{Error, Result};
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, Batch};
-use crate::gpu::graph::{GpuGraph, SEARCH_BUDGET};
 use crate::gpu::readback::{read_slices, read_u32};
+use crate::graph::gpu::{GpuGraph, SEARCH_BUDGET};
 use pcresample_shaders::layout::MatvecParams;
 use std::sync::Arc;
 

@@ -7,8 +7,8 @@ use crate::filter::chebyshev::{cutoff_for_band, damped_step, IdealLowPass, Lever
 use crate::filter::ops::{self, Polynomial};
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid, grid_per_item, Batch};
-use crate::gpu::graph::{GpuGraph, SEARCH_BUDGET};
 use crate::gpu::readback::read_f32;
+use crate::graph::gpu::{GpuGraph, SEARCH_BUDGET};
 use pcresample_shaders::consts::{ITEMS_PER_THREAD, WORKGROUP_SIZE};
 use pcresample_shaders::layout::ProbeParams;
 use std::sync::Arc;

@@ -18,7 +18,7 @@ mod gpu;
 pub use cpu::{ideal_low_pass_cpu, leverage_scores_cpu, polynomial_row_norms_cpu};
 pub use gpu::{ideal_low_pass_on_gpu, leverage_scores_on_gpu, polynomial_row_norms_on_gpu};
 
-use crate::sample::random::{pcg_hash, random_u32, stream_key};
+use crate::gpu::random::{pcg_hash, random_u32, stream_key};
 
 /// Generator stream of the probes.
 const PROBE_STREAM: u32 = 16;

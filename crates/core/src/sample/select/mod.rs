@@ -4,7 +4,9 @@
 //! passes, one count pass and one compaction pass over N, and a sort over M.
 //! Mirror: [`super::select_cpu::select_smallest`].
 
-use super::chunks::ChunkPlan;
+use crate::gpu::chunks::ChunkPlan;
+pub mod cpu;
+
 use crate::error::{Error, Result};
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid, Batch};

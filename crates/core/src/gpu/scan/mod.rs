@@ -10,7 +10,9 @@
 //! the tile totals, which are the next level's input, until one tile is left (at most
 //! [`MAX_LEVELS`]). One read and one write per element, and an f32 value never resolves an
 //! element against more than one tile's total. It can validate f32 input on the way.
-//! CPU mirror: `sample::prefix_sum` (and `cpu::exclusive_scan` for u32).
+//! CPU mirror: `gpu::scan::cpu` (and `cpu::exclusive_scan` for u32).
+
+pub mod cpu;
 
 use super::buffers::{Slice, STORAGE};
 use super::context::GpuContext;

@@ -46,7 +46,7 @@ pub fn bbox(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
 }
 
 /// Exclusive prefix sum. Mirror of the general scan's u32 exclusive mode (`gscan_totals` +
-/// `gscan_apply`; `sample::prefix_sum` mirrors it in kernel shape).
+/// `gscan_apply`; `gpu::scan::cpu` mirrors it in kernel shape).
 pub fn exclusive_scan(data: &[u32]) -> Vec<u32> {
     let mut sum = 0u32;
     data.iter()

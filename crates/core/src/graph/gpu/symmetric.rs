@@ -6,10 +6,10 @@
 //! ([`Graph::symmetrised`], O(E)) and uploaded next to the original, sharing its points,
 //! permutation and grid. Rows are split into edge chunks that each fit one binding.
 
-use super::buffers::owned;
-use super::graph::{BuildStats, EdgeChunk, GpuGraph};
-use super::readback::read_u32;
+use super::{BuildStats, EdgeChunk, GpuGraph};
 use crate::error::{invalid, Error, Result};
+use crate::gpu::buffers::owned;
+use crate::gpu::readback::read_u32;
 use crate::graph::Graph;
 
 impl GpuGraph {
@@ -26,11 +26,11 @@ impl GpuGraph {
             return Ok(0);
         }
         let n = u64::from(self.n);
-        let b = super::readback::read_slices(
+        let b = crate::gpu::readback::read_slices(
             &self.ctx,
             &[
-                super::buffers::Slice::head(&self.offsets, (n + 1) * 4),
-                super::buffers::Slice::head(&self.degrees, n * 4),
+                crate::gpu::buffers::Slice::head(&self.offsets, (n + 1) * 4),
+                crate::gpu::buffers::Slice::head(&self.degrees, n * 4),
             ],
         )?;
         let offsets: Vec<u32> = bytemuck::pod_collect_to_vec(&b[0]);
@@ -48,7 +48,7 @@ impl GpuGraph {
         let perm = if n == 0 {
             Vec::new()
         } else {
-            read_u32(ctx, super::buffers::Slice::head(&self.perm, self.n as u64 * 4))?
+            read_u32(ctx, crate::gpu::buffers::Slice::head(&self.perm, self.n as u64 * 4))?
         };
         let mut cell_of = vec![0u32; n];
         for (s, &o) in perm.iter().enumerate() {

@@ -1,0 +1,347 @@
+//! The front door: one [`Config`] that says what to do, one [`Pipeline`] that does it on an
+//! opened [`Engine`], one [`Output`] with named fields.
+//!
+//! ```
+//! use pcresample_core::{generate, Config, DeviceChoice, Engine, Pipeline, PointCloud};
+//!
+//! # fn main() -> pcresample_core::Result<()> {
+//! let points = generate::generate(generate::Scene::Cube, 4_000, 1); // or your f64 xyz
+//! let cloud = PointCloud::from_f64(&points)?; // recentred on an f64 origin
+//! let engine = Engine::open(DeviceChoice::Cpu)?; // Auto: a hardware GPU when one opens
+//! let pipeline = Pipeline::new(&engine, Config::default().count(200).seed(7))?;
+//! let out = pipeline.run(&cloud)?;
+//! assert_eq!(out.sample.indices.len(), 200);
+//! assert_eq!(out.scores.len(), cloud.len());
+//! # Ok(())
+//! # }
+//! ```
+//!
+//! A run is graph -> filter scores -> distribution (π_i = s_i / Σ s) -> sample, with the
+//! time of each stage. On the GPU the scores stay on the device for the sampler; the host
+//! reads back the scores and the sample once, at the end (where else it waits, and why, is
+//! said on [`Pipeline::run_with`]).
+
+mod bank;
+mod run;
+
+pub use bank::Band;
+
+use crate::device::Engine;
+use crate::error::{invalid, Result};
+use crate::filter::{Attribute, Filter, Signals};
+use crate::gpu::buffers::Slice;
+use crate::graph::{GraphConfig, GraphKind, Sigma};
+use crate::points::PointCloud;
+use crate::sample::{Sample, SampleRequest, SamplerKind};
+use std::sync::Arc;
+
+/// How many points to keep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Size {
+    /// M points (draws for iid and systematic).
+    Count(usize),
+    /// A share of the cloud's points, in (0, 1]: M = round(N × ratio), at least 1.
+    Ratio(f64),
+}
+
+impl Size {
+    /// M for a cloud of `n` points.
+    pub fn resolve(self, n: usize) -> usize {
+        match self {
+            Self::Count(m) => m,
+            #[allow(
+                clippy::cast_possible_truncation,
+                clippy::cast_sign_loss,
+                reason = "a positive count"
+            )]
+            Self::Ratio(r) => ((n as f64 * r).round() as usize).max(1),
+        }
+    }
+}
+
+/// What a [`Pipeline`] does. Build it from [`Config::default`] with the setters below; the
+/// defaults are those of `pcresample resample`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Config {
+    /// The graph (default: kNN with k = 10, sigma the mean edge length).
+    pub graph: GraphConfig,
+    /// The filter that scores the points (default: the Haar high-pass, power 2).
+    pub filter: Filter,
+    /// A filter bank instead of one filter, when not empty: each band draws its share of M
+    /// by the distinct sampler among the points no earlier band took.
+    pub bands: Vec<Band>,
+    /// The sampler (default: distinct, in progressive order).
+    pub sampler: SamplerKind,
+    /// How many points (default: 5% of the cloud).
+    pub size: Size,
+    /// The seed of every random number (default 1).
+    pub seed: u64,
+    /// The share of the uniform distribution mixed into π, 0 to 1 (default 0).
+    pub uniform_floor: f32,
+    /// The paper's normalisation c of the coordinates against attribute signals (default 1).
+    pub c: Option<f32>,
+    /// On the GPU, also hand back the scores and the sample's indices as device buffers
+    /// ([`Output::gpu`]) for a caller that keeps working there, such as the viewer.
+    pub keep_on_gpu: bool,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            graph: GraphConfig::default(),
+            filter: Filter::default(),
+            bands: Vec::new(),
+            sampler: SamplerKind::Distinct,
+            size: Size::Ratio(0.05),
+            seed: 1,
+            uniform_floor: 0.0,
+            c: None,
+            keep_on_gpu: false,
+        }
+    }
+}
+
+impl Config {
+    /// The authors' published code: the Laplacian filter with the norm as score, a radius
+    /// graph of this radius (in the cloud's units) capped at 100 neighbours, a 20% uniform
+    /// floor, the distinct sampler. Their unit-dependent radius rule is not reproduced.
+    pub fn reference(radius: f32) -> Self {
+        Self {
+            graph: GraphConfig {
+                kind: GraphKind::Radius { radius, max: Some(100) },
+                sigma: Sigma::Auto,
+            },
+            filter: Filter::Reference,
+            uniform_floor: 0.2,
+            ..Self::default()
+        }
+    }
+
+    /// The neighbour graph: `GraphKind::knn(k)` or `GraphKind::radius(t)`.
+    #[must_use]
+    pub fn graph(mut self, kind: GraphKind) -> Self {
+        self.graph.kind = kind;
+        self
+    }
+
+    /// Sigma of the graph's weights.
+    #[must_use]
+    pub fn sigma(mut self, sigma: Sigma) -> Self {
+        self.graph.sigma = sigma;
+        self
+    }
+
+    /// The filter that scores the points (and no bank).
+    #[must_use]
+    pub fn filter(mut self, filter: Filter) -> Self {
+        self.filter = filter;
+        self.bands.clear();
+        self
+    }
+
+    /// A filter bank: the bands with their shares of M.
+    #[must_use]
+    pub fn bank(mut self, bands: Vec<Band>) -> Self {
+        self.bands = bands;
+        self
+    }
+
+    /// The sampler.
+    #[must_use]
+    pub fn sampler(mut self, kind: SamplerKind) -> Self {
+        self.sampler = kind;
+        self
+    }
+
+    /// Keep M points (draws for iid and systematic).
+    #[must_use]
+    pub fn count(mut self, m: usize) -> Self {
+        self.size = Size::Count(m);
+        self
+    }
+
+    /// Keep this share of the points, in (0, 1].
+    #[must_use]
+    pub fn ratio(mut self, ratio: f64) -> Self {
+        self.size = Size::Ratio(ratio);
+        self
+    }
+
+    /// The seed.
+    #[must_use]
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// Mix this share (0 to 1) of the uniform distribution into π.
+    #[must_use]
+    pub fn uniform_floor(mut self, floor: f32) -> Self {
+        self.uniform_floor = floor;
+        self
+    }
+
+    /// The paper's c: how much the coordinates count against attribute signals.
+    #[must_use]
+    pub fn c(mut self, c: f32) -> Self {
+        self.c = Some(c);
+        self
+    }
+
+    /// Keep the scores and the sample's indices on the GPU as well ([`Output::gpu`]).
+    #[must_use]
+    pub fn keep_on_gpu(mut self, keep: bool) -> Self {
+        self.keep_on_gpu = keep;
+        self
+    }
+
+    /// Checks every parameter that needs no cloud.
+    pub fn validate(&self) -> Result<()> {
+        self.graph.validate()?;
+        if let Size::Ratio(r) = self.size {
+            if !(r > 0.0 && r <= 1.0) {
+                return Err(invalid("ratio", r, "must be in (0, 1]"));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.uniform_floor) {
+            return Err(invalid("uniform floor", self.uniform_floor, "must be between 0 and 1"));
+        }
+        if !self.bands.is_empty() {
+            bank::validate(&self.bands)?;
+            if self.sampler != SamplerKind::Distinct || self.uniform_floor != 0.0 {
+                return Err(invalid(
+                    "filter bank",
+                    self.sampler,
+                    "a bank draws each band by the distinct sampler, with no uniform floor",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The sampler's request for a cloud of `n` points.
+    fn request(&self, n: usize) -> SampleRequest {
+        SampleRequest {
+            uniform_floor: self.uniform_floor,
+            ..SampleRequest::new(self.sampler, self.size.resolve(n), self.seed)
+        }
+    }
+}
+
+/// Seconds spent per stage.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Timings {
+    /// Graph construction.
+    pub graph: f64,
+    /// Filter scores and the distribution.
+    pub filter: f64,
+    /// Sampling.
+    pub sample: f64,
+}
+
+/// What a filter bank adds to an [`Output`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bands {
+    /// The band that chose each point of [`Output::sample`] (same order).
+    pub of_point: Vec<u8>,
+    /// Every point's score under each band's filter (input order), band after band.
+    pub scores: Vec<Vec<f32>>,
+}
+
+/// What [`Pipeline::run`] leaves on the device when [`Config::keep_on_gpu`] is set (the
+/// viewer draws from these buffers instead of uploading the results again).
+#[derive(Debug, Clone)]
+pub struct OnGpu {
+    /// Every point's score in input order (N f32: the values of [`Output::scores`]).
+    pub scores: Arc<wgpu::Buffer>,
+    /// The sample's point indices (M u32, as [`Sample::indices`]).
+    pub indices: Slice,
+}
+
+/// The result of a run.
+#[derive(Debug, Clone)]
+pub struct Output {
+    /// The chosen points: indices in the sampler's order, multiplicities, π and design
+    /// weights. A bank's points come band after band and carry no design weight.
+    pub sample: Sample,
+    /// Every point's score (input order); for a bank, the first band's.
+    pub scores: Vec<f32>,
+    /// A bank's bands, when [`Config::bands`] is not empty.
+    pub bands: Option<Bands>,
+    /// Sigma of the graph's weights (0 when no graph was needed).
+    pub sigma: f32,
+    /// Time per stage.
+    pub seconds: Timings,
+    /// The device buffers of [`Config::keep_on_gpu`] (single-filter runs on the GPU only).
+    pub gpu: Option<OnGpu>,
+}
+
+/// A configured job on an opened engine. It holds the engine (the GPU context caches its
+/// compiled kernels, so later runs compile nothing) and can run on many clouds.
+#[derive(Debug, Clone)]
+pub struct Pipeline {
+    engine: Engine,
+    config: Config,
+}
+
+impl Pipeline {
+    /// Checks `config` and binds it to `engine`.
+    pub fn new(engine: &Engine, config: Config) -> Result<Self> {
+        config.validate()?;
+        Ok(Self {
+            engine: engine.clone(),
+            config,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    /// The engine it runs on.
+    pub fn engine(&self) -> &Engine {
+        &self.engine
+    }
+
+    /// Resamples `cloud` from its coordinates alone.
+    pub fn run(&self, cloud: &PointCloud) -> Result<Output> {
+        self.run_with(cloud, &[])
+    }
+
+    /// Resamples `cloud` with attribute signals (colour channels, intensity, ... one value
+    /// per point in input order, each with its weight; see [`crate::filter::signals`]).
+    ///
+    /// On the GPU, a single-filter run submits the graph, the scores and the sampler's
+    /// passes back to back; it waits for the device where the sampler checks its weights
+    /// (a count of invalid values read back before drawing), and at the end for the scores
+    /// and the sample. A bank waits once per band.
+    pub fn run_with(&self, cloud: &PointCloud, attributes: &[Attribute<'_>]) -> Result<Output> {
+        let signals = Signals {
+            attributes: attributes.to_vec(),
+            c: self.config.c,
+        };
+        signals.validate(cloud.len())?;
+        let request = self.config.request(cloud.len());
+        if !self.config.bands.is_empty() {
+            if !attributes.is_empty() || self.config.c.is_some() {
+                return Err(invalid(
+                    "filter bank",
+                    "attributes",
+                    "a bank scores geometry alone (no attributes, no c)",
+                ));
+            }
+            return bank::run(&self.engine, cloud, &self.config.graph, &self.config.bands, &request);
+        }
+        let job = run::Job {
+            graph: &self.config.graph,
+            filter: self.config.filter,
+            request: &request,
+            signals: &signals,
+        };
+        match self.engine.gpu() {
+            Some(ctx) => run::on_gpu(ctx, cloud, &job, self.config.keep_on_gpu),
+            None => run::on_cpu(cloud, &job),
+        }
+    }
+}

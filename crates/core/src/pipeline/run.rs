@@ -1,0 +1,127 @@
+//! One filter's run: graph -> scores -> sample, on the GPU (the scores stay on the device
+//! for the sampler) or on the CPU. The sampler normalises the scores itself (π_i = s_i / Σ s),
+//! on both paths alike.
+
+use super::{OnGpu, Output, Timings};
+use crate::error::Result;
+use crate::filter::{self, Filter, Signals};
+use crate::gpu::buffers::{owned, Slice};
+use crate::gpu::readback::read_f32;
+use crate::gpu::GpuContext;
+use crate::graph::{GraphConfig, Sigma};
+use crate::points::PointCloud;
+use crate::sample::{sample_cpu, sample_gpu_resident, SampleRequest, SamplerKind};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// What one run does, resolved for its cloud.
+pub(super) struct Job<'a> {
+    pub(super) graph: &'a GraphConfig,
+    pub(super) filter: Filter,
+    pub(super) request: &'a SampleRequest,
+    pub(super) signals: &'a Signals<'a>,
+}
+
+impl Job<'_> {
+    /// The `uniform` sampler, and the all-pass filter without attributes, need no graph.
+    fn needs_graph(&self) -> bool {
+        let plain_all_pass = self.filter == Filter::AllPass && self.signals.attributes.is_empty();
+        self.request.kind != SamplerKind::Uniform && !plain_all_pass
+    }
+}
+
+/// The weights the sampler draws from: the scores themselves (π_i = s_i / Σ s, the sampler
+/// normalises), or ones when every score is zero.
+fn sampling_weights(scores: &[f32]) -> Option<Vec<f32>> {
+    let total: f64 = scores.iter().map(|&s| f64::from(s)).sum();
+    if total > 0.0 && !total.is_nan() {
+        return None;
+    }
+    // The same fallback (and warning) as filter::distribution.
+    Some(filter::distribution(scores))
+}
+
+/// On the GPU: graph, scores finished in input order, and the sampler drawing from that
+/// buffer; the host reads back the scores and the sample once. `keep`: hand the device
+/// buffers back too.
+pub(super) fn on_gpu(ctx: &Arc<GpuContext>, cloud: &PointCloud, job: &Job<'_>, keep: bool) -> Result<Output> {
+    let mut seconds = Timings::default();
+    let t = Instant::now();
+    let (buffer, scores, sigma) = if job.needs_graph() {
+        let g = crate::graph::gpu::build_graph_gpu(ctx, cloud, job.graph)?;
+        seconds.graph = t.elapsed().as_secs_f64();
+        if matches!(job.graph.sigma, Sigma::Fixed(_)) {
+            crate::graph::csr::warn_underflow(g.underflowed_rows()?, g.sigma);
+        }
+        let buffer = filter::gpu::final_scores_on_gpu(&g, job.filter, job.signals)?;
+        let n = cloud.len() as u64;
+        let scores = if n == 0 {
+            Vec::new()
+        } else {
+            read_f32(ctx, Slice::head(&buffer, n * 4))?
+        };
+        (Some(buffer), scores, g.sigma)
+    } else {
+        (None, vec![1.0; cloud.len()], 0.0)
+    };
+    seconds.filter = t.elapsed().as_secs_f64() - seconds.graph;
+    let t = Instant::now();
+    let fallback = sampling_weights(&scores);
+    let (weights, device) = match &fallback {
+        Some(w) => (w.as_slice(), None),
+        None => (scores.as_slice(), buffer.as_ref()),
+    };
+    let (sample, indices) = sample_gpu_resident(ctx, device, weights, job.request)?;
+    seconds.sample = t.elapsed().as_secs_f64();
+    let gpu = keep.then(|| OnGpu {
+        scores: buffer.unwrap_or_else(|| upload_scores(ctx, &scores)),
+        indices,
+    });
+    Ok(Output {
+        sample,
+        scores,
+        bands: None,
+        sigma,
+        seconds,
+        gpu,
+    })
+}
+
+/// The constant scores of a run without a graph, on the GPU.
+fn upload_scores(ctx: &Arc<GpuContext>, scores: &[f32]) -> Arc<wgpu::Buffer> {
+    let b = owned(&ctx.device, "pipeline.scores", scores.len() as u64 * 4);
+    if !scores.is_empty() {
+        ctx.queue.write_buffer(&b, 0, bytemuck::cast_slice(scores));
+    }
+    b
+}
+
+/// On the CPU, with rayon.
+pub(super) fn on_cpu(cloud: &PointCloud, job: &Job<'_>) -> Result<Output> {
+    let mut seconds = Timings::default();
+    let t = Instant::now();
+    let (scores, sigma) = if job.needs_graph() {
+        let g = crate::graph::cpu::build_graph(cloud, job.graph)?;
+        seconds.graph = t.elapsed().as_secs_f64();
+        if matches!(job.graph.sigma, Sigma::Fixed(_)) {
+            crate::graph::csr::warn_underflow(g.underflowed_rows(), g.sigma);
+        }
+        let s = filter::cpu::scores_with(cloud.positions(), &g, job.filter, job.signals)?;
+        (s, g.sigma)
+    } else {
+        (vec![1.0; cloud.len()], 0.0)
+    };
+    seconds.filter = t.elapsed().as_secs_f64() - seconds.graph;
+    let t = Instant::now();
+    let fallback = sampling_weights(&scores);
+    let sample = sample_cpu(fallback.as_deref().unwrap_or(&scores), job.request)?;
+    seconds.sample = t.elapsed().as_secs_f64();
+    Ok(Output {
+        sample,
+        scores,
+        bands: None,
+        sigma,
+        seconds,
+        gpu: None,
+    })
+}
