@@ -7,7 +7,8 @@
 //! [`Pipeline`]: open an [`Engine`], bind a [`Config`], run it on a [`PointCloud`].
 //!
 //! ```
-//! use pcresample::{filter::Filter, generate, Config, DeviceChoice, Engine, GraphKind, Pipeline, PointCloud};
+//! use pcresample::filter::{Attribute, Filter};
+//! use pcresample::{generate, Config, DeviceChoice, Engine, GraphKind, Pipeline, PointCloud};
 //!
 //! # fn main() -> pcresample::Result<()> {
 //! let points = generate::generate(generate::Scene::Cube, 4_000, 1); // or your f64 xyz
@@ -33,7 +34,7 @@
 //! // Attributes join as signals (here a made-up one that marks half the points).
 //! let marks: Vec<f32> = (0..cloud.len()).map(|i| (i % 2) as f32).collect();
 //! let iid = Pipeline::new(&engine, Config::default().sampler(pcresample::SamplerKind::Iid).count(100))?;
-//! let coloured = iid.run_with(&cloud, &[filter::Attribute { values: &marks, weight: 0.5 }])?;
+//! let coloured = iid.run_with(&cloud, &[Attribute { values: &marks, weight: 0.5 }])?;
 //! assert_eq!(coloured.sample.draws, 100);
 //!
 //! // Files: every attribute read as a typed column, written back byte for byte.
