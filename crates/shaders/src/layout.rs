@@ -126,7 +126,7 @@ pub struct EdgeParams {
     pub budget: u32,
     /// Padding.
     pub _pad0: u32,
-    /// sigma = sums[0] * sigma_scale.
+    /// sigma = `sums[0] * sigma_scale`.
     pub sigma_scale: f32,
     /// Padding.
     pub _pad1: u32,

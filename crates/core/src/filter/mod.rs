@@ -19,6 +19,7 @@
 
 pub mod chebyshev;
 pub mod cpu;
+#[cfg(feature = "testing")]
 pub mod exact;
 pub mod gpu;
 pub mod ops;

@@ -15,6 +15,7 @@ pub mod cpu;
 pub mod csr;
 pub mod gpu;
 pub mod grid;
+#[cfg(feature = "testing")]
 pub mod oracle;
 pub mod symmetric;
 

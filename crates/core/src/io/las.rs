@@ -1,7 +1,7 @@
 //! LAS and LAZ (1.0–1.4). `.las` is read straight from a memory map: the public header
 //! (magic, version, point data offset, format, record length, count, scale, offset), then
 //! every fixed-size record, xyz scaled to f64, with every other field of the point format
-//! as a column ([`fields`]: intensity, returns, classification and its flags, scan angle,
+//! as a column (`fields`: intensity, returns, classification and its flags, scan angle,
 //! user data, point source id, colour, gps time, NIR, waveform packet) and the described
 //! extra bytes; taken column by column from blocks of records on rayon's threads. `.laz`
 //! (and any LAS whose format byte flags compression) goes through `laz.rs` (the `laz`

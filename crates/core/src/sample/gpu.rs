@@ -1,7 +1,7 @@
 //! Host side of cdf.wgsl, sample.wgsl and radix_select.wgsl: the hierarchical CDF (the
-//! general scan's hierarchical mode, [`super::chunks::record_cdf`]) and the draws on the
+//! general scan's hierarchical mode, `sample::cdf`) and the draws on the
 //! GPU, over per-point buffers chunked to fit the device's storage binding (see
-//! [`super::chunks`]). Reads back the weight statistics with the total (validation), then
+//! `gpu::chunks`). Reads back the weight statistics with the total (validation), then
 //! only what the caller asked for: the M draws (iid, systematic: sorted on the GPU, runs
 //! counted here) or the M selected keys' indices in rank order (distinct, top, uniform: a
 //! top-M radix select, then a sort of those M).

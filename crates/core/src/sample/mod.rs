@@ -18,7 +18,7 @@
 //! The CDF is hierarchical (the general scan's hierarchical mode, see `gpu::scan`): tiles
 //! of 2048, their totals, and so on, so no f32 value resolves a weight against more than
 //! one tile's total. On the GPU the per-point buffers are chunked past one storage binding
-//! ([`chunks`]), and the key-based samplers pick their M keys by a top-M radix select
+//! (`crate::gpu::chunks`), and the key-based samplers pick their M keys by a top-M radix select
 //! ([`select`]) rather than a full sort.
 
 mod cdf;

@@ -1,14 +1,14 @@
-//! Host side of the general scan (scan.wgsl / scan_subgroup.wgsl, [`record_scan`]): u32 or
+//! Host side of the general scan (scan.wgsl / scan_subgroup.wgsl, `record_scan`): u32 or
 //! f32, inclusive or exclusive, out of place over chunked buffers or in place over one,
 //! recursing on the tile totals (TILE = 2048 elements per workgroup, so 2^32 elements need
 //! three levels), with a subgroup fast path where the device has subgroups (forced off by
-//! [`ScanOptions::portable`]). [`exclusive_scan`] (in place, u32) serves the radix sort and
+//! [`ScanOptions::portable`]). `exclusive_scan` (in place, u32) serves the radix sort and
 //! the graph.
 //!
-//! The hierarchical mode ([`record_hierarchical_scan`], what the sampler's CDF uses) stops
+//! The hierarchical mode (`record_hierarchical_scan`, what the sampler's CDF uses) stops
 //! short of a global scan: one pass of `gscan_local` scans each tile on its own and writes
 //! the tile totals, which are the next level's input, until one tile is left (at most
-//! [`MAX_LEVELS`]). One read and one write per element, and an f32 value never resolves an
+//! `MAX_LEVELS`). One read and one write per element, and an f32 value never resolves an
 //! element against more than one tile's total. It can validate f32 input on the way.
 //! CPU mirror: `gpu::scan::cpu` (and `cpu::exclusive_scan` for u32).
 

@@ -2,7 +2,7 @@
 //! with their global indices, then a radix sort of only those M pairs. Replaces sorting all
 //! N keys in the key-based samplers (distinct, top, uniform): 32 / SELECT_BITS histogram
 //! passes, one count pass and one compaction pass over N, and a sort over M.
-//! Mirror: [`super::select_cpu::select_smallest`].
+//! Mirror: [`cpu::select_smallest`].
 
 use crate::gpu::chunks::ChunkPlan;
 pub mod cpu;
@@ -92,7 +92,7 @@ pub(crate) fn record_select(
 }
 
 /// The `m` smallest keys' indices in (key, index) order, on the GPU, keys given on the host
-/// in chunks of `chunk` keys (for tests; mirror: [`super::select_cpu::select_smallest`]).
+/// in chunks of `chunk` keys (for tests; mirror: [`cpu::select_smallest`]).
 pub fn select_smallest_gpu(ctx: &GpuContext, keys: &[u32], m: usize, chunk: Option<usize>) -> Result<Vec<u32>> {
     if m == 0 || keys.is_empty() {
         return Ok(Vec::new());
