@@ -56,6 +56,18 @@ if cargo nextest --version >/dev/null 2>&1; then
 else
   cargo test --workspace --locked 2>&1 | tee "$log"
 fi
+echo "== cargo doc (warnings denied: broken or private intra-doc links fail)"
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --locked -q
+echo "== the core example (the three calls of a Rust app)"
+cargo run -q --locked -p pcresample-core --example resample
+if cargo deny --version >/dev/null 2>&1; then
+  echo "== cargo deny (licences, duplicates, sources; deny.toml)"
+  cargo deny --log-level error check bans licenses sources
+else
+  # Not installed by CI: building it costs minutes on two cores, and its advisory database
+  # lives on GitHub, which CI machines cannot reach (deny.toml says so).
+  echo "SKIPPED: cargo-deny is not installed (cargo install cargo-deny --locked)"
+fi
 echo "== viewer under Xvfb (demo city, then a real scan)"
 # Each run loads, recomputes scores and samples on lavapipe, draws N frames, saves the last
 # and prints the average frame time; the check below decodes the PNG and requires a real

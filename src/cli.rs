@@ -245,15 +245,20 @@ pub(crate) fn try_main() -> Result<()> {
     {
         crate::files::check_read_args(input, io)?;
     }
-    match cli.command {
+    dispatch(cli.command, cli.quiet)
+}
+
+/// Runs one subcommand.
+fn dispatch(command: Command, quiet: bool) -> Result<()> {
+    match command {
         Command::Demo {
             points,
             seed,
             ratio,
             out,
             args,
-        } => demo::demo(points, seed, ratio, &out, &args, cli.quiet),
-        Command::Bench(a) => bench::bench(&a, cli.quiet),
+        } => demo::demo(points, seed, ratio, &out, &args, quiet),
+        Command::Bench(a) => bench::bench(&a, quiet),
         Command::Resample {
             input,
             output,
@@ -282,7 +287,7 @@ pub(crate) fn try_main() -> Result<()> {
                 attributes: filter.attributes,
                 c: filter.c,
             };
-            resample_file(&job, &args, &io, cli.quiet, false)
+            resample_file(&job, &args, &io, quiet, false)
         }
         Command::Score {
             input,
@@ -305,20 +310,20 @@ pub(crate) fn try_main() -> Result<()> {
                 attributes: filter.attributes,
                 c: filter.c,
             };
-            resample_file(&job, &args, &io, cli.quiet, true)
+            resample_file(&job, &args, &io, quiet, true)
         }
         Command::Denoise {
             input,
             output,
             args,
             io,
-        } => denoise_file(&input, &output, &args, &io, cli.quiet),
+        } => denoise_file(&input, &output, &args, &io, quiet),
         Command::Info { input, json, io } => {
             usage_ensure!(
                 io.format.is_none(),
                 "info writes no file: --format is for resample, score and denoise"
             );
-            info_file(&input, &io, json, cli.quiet)
+            info_file(&input, &io, json, quiet)
         }
         Command::Generate {
             scene,
@@ -327,27 +332,30 @@ pub(crate) fn try_main() -> Result<()> {
             seed,
             output,
             json,
-        } => generate::generate_file(&scene, points, noise, seed, &output, json, cli.quiet),
+        } => generate::generate_file(&scene, points, noise, seed, &output, json, quiet),
         Command::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "pcresample", &mut std::io::stdout());
             Ok(())
         }
-        Command::Man => {
-            let mut out = std::io::stdout().lock();
-            clap_mangen::Man::new(Cli::command())
-                .render(&mut out)
-                .context("writing the manual page")?;
-            // One section per subcommand after the main page, as `git help` pages list them.
-            for sub in Cli::command().get_subcommands() {
-                let name = format!("pcresample-{}", sub.get_name());
-                let page = sub.clone().name(name);
-                clap_mangen::Man::new(page)
-                    .render(&mut out)
-                    .context("writing the manual page")?;
-            }
-            Ok(())
-        }
+        Command::Man => man_page(),
     }
+}
+
+/// The manual page (roff) on stdout: the main page, then one section per subcommand, as
+/// `git help` pages list them.
+fn man_page() -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    clap_mangen::Man::new(Cli::command())
+        .render(&mut out)
+        .context("writing the manual page")?;
+    for sub in Cli::command().get_subcommands() {
+        let name = format!("pcresample-{}", sub.get_name());
+        let page = sub.clone().name(name);
+        clap_mangen::Man::new(page)
+            .render(&mut out)
+            .context("writing the manual page")?;
+    }
+    Ok(())
 }
 
 /// Messages on stderr as the errors print them: `pcresample: warning: ...`; `-v` adds

@@ -45,79 +45,10 @@ pub(crate) fn demo(
         format: pcresample::io::Format::Ply,
         skipped: 0,
     };
-    // The uniform sample needs no graph; the top M reuse the high-pass run's scores (one
-    // graph for both).
-    let uniform = Pipeline::new(
-        &engine,
-        Config::default().sampler(SamplerKind::Uniform).count(m).seed(seed),
-    )?
-    .run(&cloud)?;
-    let high_pass = Pipeline::new(
-        &engine,
-        Config {
-            graph,
-            ..Config::default()
-        }
-        .count(m)
-        .seed(seed),
-    )?
-    .run(&cloud)?;
-    let t = Instant::now();
-    let top = engine.sample(&high_pass.scores, &SampleRequest::new(SamplerKind::Top, m, seed))?;
-    let top_seconds = Timings {
-        sample: t.elapsed().as_secs_f64(),
-        ..Timings::default()
-    };
-    let mut runs = Vec::new();
-    for (name, kind, filter, sample, scores, sigma, seconds) in [
-        (
-            "uniform",
-            SamplerKind::Uniform,
-            Filter::AllPass,
-            &uniform.sample,
-            &uniform.scores,
-            uniform.sigma,
-            uniform.seconds,
-        ),
-        (
-            "high-pass",
-            SamplerKind::Distinct,
-            Filter::default(),
-            &high_pass.sample,
-            &high_pass.scores,
-            high_pass.sigma,
-            high_pass.seconds,
-        ),
-        (
-            "high-pass-top",
-            SamplerKind::Top,
-            Filter::default(),
-            &top,
-            &high_pass.scores,
-            high_pass.sigma,
-            top_seconds,
-        ),
-    ] {
-        let hits = sample.indices.iter().filter(|&&i| on_edge[i as usize]).count();
-        let file = out.join(format!("{name}.ply"));
-        let extra = sample.columns(scores);
-        pcresample::io::ply_write::write(&file, &scene, &sample.indices, &extra)?;
-        runs.push(Run {
-            name,
-            sampler: kind.to_string(),
-            filter: filter.to_string(),
-            points_out: m,
-            on_edges: hits,
-            on_edges_share: hits as f64 / m as f64,
-            sigma,
-            file: file.display().to_string(),
-            seconds: Seconds {
-                graph: seconds.graph,
-                filter: seconds.filter,
-                sample: seconds.sample,
-            },
-        });
-    }
+    let runs = sample_three(&engine, &cloud, graph, m, seed)?
+        .into_iter()
+        .map(|shown| write_run(out, &scene, &on_edge, &shown))
+        .collect::<Result<Vec<Run>>>()?;
     let summary = Summary {
         command: "demo",
         scene: "city",
@@ -209,4 +140,94 @@ impl Summary {
             self.points_in, self.points_out, self.graph, self.seed, self.device
         );
     }
+}
+
+/// One of the demo's three samples, before it is written.
+struct Shown {
+    name: &'static str,
+    kind: SamplerKind,
+    filter: Filter,
+    sample: pcresample::Sample,
+    scores: std::sync::Arc<Vec<f32>>,
+    sigma: f32,
+    seconds: Timings,
+}
+
+/// Uniform, high-pass (distinct) and high-pass top-M samples of M points. The uniform
+/// sample needs no graph; the top M reuse the high-pass run's scores (one graph for both).
+fn sample_three(
+    engine: &pcresample::Engine,
+    cloud: &PointCloud,
+    graph: GraphConfig,
+    m: usize,
+    seed: u64,
+) -> Result<Vec<Shown>> {
+    let uniform = Config::default().sampler(SamplerKind::Uniform).count(m).seed(seed);
+    let uniform = Pipeline::new(engine, uniform)?.run(cloud)?;
+    let high_pass = Config {
+        graph,
+        ..Config::default()
+    };
+    let high_pass = Pipeline::new(engine, high_pass.count(m).seed(seed))?.run(cloud)?;
+    let t = Instant::now();
+    let top = engine.sample(&high_pass.scores, &SampleRequest::new(SamplerKind::Top, m, seed))?;
+    let top_seconds = Timings {
+        sample: t.elapsed().as_secs_f64(),
+        ..Timings::default()
+    };
+    let scores = std::sync::Arc::new(high_pass.scores);
+    Ok(vec![
+        Shown {
+            name: "uniform",
+            kind: SamplerKind::Uniform,
+            filter: Filter::AllPass,
+            sample: uniform.sample,
+            scores: std::sync::Arc::new(uniform.scores),
+            sigma: uniform.sigma,
+            seconds: uniform.seconds,
+        },
+        Shown {
+            name: "high-pass",
+            kind: SamplerKind::Distinct,
+            filter: Filter::default(),
+            sample: high_pass.sample,
+            scores: scores.clone(),
+            sigma: high_pass.sigma,
+            seconds: high_pass.seconds,
+        },
+        Shown {
+            name: "high-pass-top",
+            kind: SamplerKind::Top,
+            filter: Filter::default(),
+            sample: top,
+            scores,
+            sigma: high_pass.sigma,
+            seconds: top_seconds,
+        },
+    ])
+}
+
+/// Writes `shown` to `out/NAME.ply` and counts its points on the buildings' edges.
+fn write_run(out: &std::path::Path, scene: &pcresample::io::Table, on_edge: &[bool], shown: &Shown) -> Result<Run> {
+    let sample = &shown.sample;
+    let m = sample.indices.len();
+    let hits = sample.indices.iter().filter(|&&i| on_edge[i as usize]).count();
+    let file = out.join(format!("{}.ply", shown.name));
+    let extra = sample.columns(&shown.scores);
+    pcresample::io::ply_write::write(&file, scene, &sample.indices, &extra)?;
+    Ok(Run {
+        name: shown.name,
+        sampler: shown.kind.to_string(),
+        filter: shown.filter.to_string(),
+        points_out: m,
+        on_edges: hits,
+        on_edges_share: hits as f64 / m as f64,
+        sigma: shown.sigma,
+        file: file.display().to_string(),
+        seconds: Seconds {
+            graph: shown.seconds.graph,
+            filter: shown.seconds.filter,
+            sample: shown.seconds.sample,
+        },
+    })
 }

@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use pcresample::graph::cpu;
 use pcresample::io::{self, Format};
 use pcresample::{GraphConfig, GraphKind, PointCloud, Sigma};
-use serde_json::{json, Value};
+use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
 
@@ -39,60 +39,166 @@ pub(crate) fn info_file(input: &Path, iox: &IoArgs, json_out: bool, quiet: bool)
     let summary = summarize_input(input, iox, crate::progress::enabled(quiet))?;
     let cloud = PointCloud::from_f64(&summary.sample).with_context(|| input.display().to_string())?;
     let t_read = t.elapsed().as_secs_f64();
-    let (lo, hi) = (summary.min, summary.max);
-    // Spacing: the median nearest-neighbour distance of every point (kNN k = 1, CPU path),
-    // of the sample's points in a file over INFO_SAMPLE points.
-    let g = cpu::build_graph(
-        &cloud,
-        &GraphConfig {
-            kind: GraphKind::knn(1),
-            sigma: Sigma::Auto,
-        },
-    )?;
-    let mut d: Vec<f32> = g.dist2.iter().map(|v| v.sqrt()).collect();
-    d.sort_by(f32::total_cmp);
-    let median = d.get(d.len() / 2).copied().unwrap_or(0.0);
-    let duplicates = d.iter().filter(|&&v| v == 0.0).count();
-    let attrs: Vec<Value> = summary
-        .columns
-        .iter()
-        .map(|(name, ty)| json!({ "name": name, "type": ty.ply_name() }))
-        .collect();
+    let spacing = Spacing::of(&cloud)?;
     let las = match Format::of(input) {
-        Ok(Format::Las | Format::Laz) => Some(io::las::info(input)?),
+        Ok(Format::Las | Format::Laz) => Some(LasHeader::from(io::las::info(input)?)),
         _ => None,
     };
-    let mut v = json!({
-        "input": input.display().to_string(), "points": summary.points, "skipped_non_finite": summary.skipped,
-        "min": lo, "max": hi, "attributes": attrs, "rgb": summary.rgb,
-        "median_spacing": median, "mean_spacing": g.sigma, "points_with_a_duplicate": duplicates,
-        "spacing_points": summary.sample.len(), "spacing_every": summary.sample_every,
-        "bounds": iox.bounds.map(|b| [b.min, b.max]), "max_depth": iox.max_depth,
-        "seconds_read": t_read,
-    });
-    if let Some(h) = &las {
-        v["las"] = json!({
-            "version": format!("{}.{}", h.version.0, h.version.1), "point_format": h.point_format,
-            "compressed": h.compressed, "record_length": h.record_length, "points": h.points,
-            "scale": h.scale, "offset": h.offset, "crs": h.crs,
-            "vlrs": h.vlrs.iter().map(|r| json!({ "user_id": r.user_id, "record_id": r.record_id,
-                "description": r.description, "length": r.length, "extended": r.extended })).collect::<Vec<_>>(),
-            "fields": h.fields.iter().map(|(n, t)| json!({ "name": n, "type": t.ply_name() })).collect::<Vec<_>>(),
-        });
-    }
+    let info = Info {
+        input: input.display().to_string(),
+        points: summary.points,
+        skipped_non_finite: summary.skipped,
+        min: summary.min,
+        max: summary.max,
+        attributes: summary.columns.iter().map(Field::from).collect(),
+        rgb: summary.rgb,
+        median_spacing: spacing.median,
+        mean_spacing: spacing.mean,
+        points_with_a_duplicate: spacing.duplicates,
+        spacing_points: summary.sample.len(),
+        spacing_every: summary.sample_every,
+        bounds: iox.bounds.map(|b| [b.min, b.max]),
+        max_depth: iox.max_depth,
+        seconds_read: t_read,
+        las,
+    };
     if json_out {
-        println!("{v}");
+        println!("{}", serde_json::to_string(&info)?);
     } else {
-        let names: Vec<String> = summary
-            .columns
+        info.print();
+    }
+    Ok(())
+}
+
+/// Spacing: the median nearest-neighbour distance of every point (kNN k = 1, CPU path), of
+/// the sample's points in a file over [`INFO_SAMPLE`] points.
+struct Spacing {
+    median: f32,
+    mean: f32,
+    duplicates: usize,
+}
+
+impl Spacing {
+    fn of(cloud: &PointCloud) -> Result<Self> {
+        let config = GraphConfig {
+            kind: GraphKind::knn(1),
+            sigma: Sigma::Auto,
+        };
+        let g = cpu::build_graph(cloud, &config)?;
+        let mut d: Vec<f32> = g.dist2.iter().map(|v| v.sqrt()).collect();
+        d.sort_by(f32::total_cmp);
+        Ok(Self {
+            median: d.get(d.len() / 2).copied().unwrap_or(0.0),
+            mean: g.sigma,
+            duplicates: d.iter().filter(|&&v| v == 0.0).count(),
+        })
+    }
+}
+
+/// A column: its name and type.
+#[derive(Serialize)]
+struct Field {
+    name: String,
+    #[serde(rename = "type")]
+    ty: &'static str,
+}
+
+impl From<&(String, io::ScalarType)> for Field {
+    fn from((name, ty): &(String, io::ScalarType)) -> Self {
+        Self {
+            name: name.clone(),
+            ty: ty.ply_name(),
+        }
+    }
+}
+
+/// One (E)VLR of a LAS/LAZ header.
+#[derive(Serialize)]
+struct Record {
+    user_id: String,
+    record_id: u16,
+    description: String,
+    length: u64,
+    extended: bool,
+}
+
+/// The LAS/LAZ header as `info` reports it.
+#[derive(Serialize)]
+struct LasHeader {
+    version: String,
+    point_format: u8,
+    compressed: bool,
+    record_length: u16,
+    points: u64,
+    scale: [f64; 3],
+    offset: [f64; 3],
+    crs: Option<String>,
+    vlrs: Vec<Record>,
+    fields: Vec<Field>,
+}
+
+impl From<io::las::LasInfo> for LasHeader {
+    fn from(h: io::las::LasInfo) -> Self {
+        Self {
+            version: format!("{}.{}", h.version.0, h.version.1),
+            point_format: h.point_format,
+            compressed: h.compressed,
+            record_length: h.record_length,
+            points: h.points,
+            scale: h.scale,
+            offset: h.offset,
+            crs: h.crs,
+            vlrs: h
+                .vlrs
+                .into_iter()
+                .map(|r| Record {
+                    user_id: r.user_id,
+                    record_id: r.record_id,
+                    description: r.description,
+                    length: r.length,
+                    extended: r.extended,
+                })
+                .collect(),
+            fields: h.fields.iter().map(Field::from).collect(),
+        }
+    }
+}
+
+/// What `info` reports: printed as JSON (`--json`) or as text.
+#[derive(Serialize)]
+struct Info {
+    input: String,
+    points: usize,
+    skipped_non_finite: usize,
+    min: [f64; 3],
+    max: [f64; 3],
+    attributes: Vec<Field>,
+    rgb: bool,
+    median_spacing: f32,
+    mean_spacing: f32,
+    points_with_a_duplicate: usize,
+    spacing_points: usize,
+    spacing_every: usize,
+    bounds: Option<[[f64; 3]; 2]>,
+    max_depth: Option<u32>,
+    seconds_read: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    las: Option<LasHeader>,
+}
+
+impl Info {
+    fn print(&self) {
+        let names: Vec<String> = self
+            .attributes
             .iter()
-            .map(|(name, ty)| format!("{name} ({ty})"))
+            .map(|f| format!("{} ({})", f.name, f.ty))
             .collect();
+        let (lo, hi) = (self.min, self.max);
         println!(
             "{}: {} points{}; x {:.3}..{:.3}, y {:.3}..{:.3}, z {:.3}..{:.3}; attributes: {}; nearest-neighbour spacing median {}, mean {}; {} points have an exact duplicate; read in {:.2} s",
-            input.display(),
-            summary.points,
-            if summary.skipped > 0 { format!(" ({} non-finite skipped)", summary.skipped) } else { String::new() },
+            self.input,
+            self.points,
+            if self.skipped_non_finite > 0 { format!(" ({} non-finite skipped)", self.skipped_non_finite) } else { String::new() },
             lo[0],
             hi[0],
             lo[1],
@@ -100,50 +206,52 @@ pub(crate) fn info_file(input: &Path, iox: &IoArgs, json_out: bool, quiet: bool)
             lo[2],
             hi[2],
             if names.is_empty() { "none".to_owned() } else { names.join(", ") },
-            significant(f64::from(median)),
-            significant(f64::from(g.sigma)),
-            duplicates,
-            t_read
+            significant(f64::from(self.median_spacing)),
+            significant(f64::from(self.mean_spacing)),
+            self.points_with_a_duplicate,
+            self.seconds_read
         );
-        if summary.sample_every > 1 {
+        if self.spacing_every > 1 {
             println!(
                 "  (spacing and duplicates of every {}th point: {} of the {} points; memory stays bounded)",
-                summary.sample_every,
-                summary.sample.len(),
-                summary.points
+                self.spacing_every, self.spacing_points, self.points
             );
         }
-        if let Some(h) = &las {
-            let g = |v: [f64; 3]| v.map(|x| x.to_string()).join(" ");
-            let records: Vec<String> = h
-                .vlrs
-                .iter()
-                .map(|r| {
-                    let kind = if r.extended { "EVLR " } else { "" };
-                    format!(
-                        "{kind}{}/{} \"{}\" ({} B)",
-                        r.user_id, r.record_id, r.description, r.length
-                    )
-                })
-                .collect();
-            let fields: Vec<String> = h.fields.iter().map(|(n, t)| format!("{n} ({t})")).collect();
-            println!(
-                "{}LAS {}.{}, point format {} ({}-byte records, {} points declared); scale {}, offset {}; CRS: {}; records: {}; point fields: x, y, z, {}",
-                if h.compressed { "LAZ: " } else { "" },
-                h.version.0,
-                h.version.1,
-                h.point_format,
-                h.record_length,
-                h.points,
-                g(h.scale),
-                g(h.offset),
-                h.crs.as_deref().unwrap_or("none"),
-                if records.is_empty() { "none".to_owned() } else { records.join(", ") },
-                fields.join(", ")
-            );
+        if let Some(h) = &self.las {
+            h.print();
         }
     }
-    Ok(())
+}
+
+impl LasHeader {
+    fn print(&self) {
+        let g = |v: [f64; 3]| v.map(|x| x.to_string()).join(" ");
+        let records: Vec<String> = self
+            .vlrs
+            .iter()
+            .map(|r| {
+                let kind = if r.extended { "EVLR " } else { "" };
+                format!(
+                    "{kind}{}/{} \"{}\" ({} B)",
+                    r.user_id, r.record_id, r.description, r.length
+                )
+            })
+            .collect();
+        let fields: Vec<String> = self.fields.iter().map(|f| format!("{} ({})", f.name, f.ty)).collect();
+        println!(
+            "{}LAS {}, point format {} ({}-byte records, {} points declared); scale {}, offset {}; CRS: {}; records: {}; point fields: x, y, z, {}",
+            if self.compressed { "LAZ: " } else { "" },
+            self.version,
+            self.point_format,
+            self.record_length,
+            self.points,
+            g(self.scale),
+            g(self.offset),
+            self.crs.as_deref().unwrap_or("none"),
+            if records.is_empty() { "none".to_owned() } else { records.join(", ") },
+            fields.join(", ")
+        );
+    }
 }
 
 /// `v` to 4 significant digits: plain from 0.001 to 99999, else in exponent notation

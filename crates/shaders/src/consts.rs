@@ -17,3 +17,34 @@ pub const MAX_LIST: u32 = 128;
 pub const MAX_GROUPS_PER_DIM: u32 = 65_535;
 /// Key bits per pass of the top-M radix select (radix_select.wgsl).
 pub const SELECT_BITS: u32 = 8;
+
+// Graph shift operators: `params.op` of graph_matvec.wgsl's matvec and row_norms_linear and
+// of graph_probes.wgsl's probe_step.
+/// The adjacency W.
+pub const OP_WEIGHTS: u32 = 0;
+/// The transition matrix D⁻¹W.
+pub const OP_TRANSITION: u32 = 1;
+/// The normalised adjacency D^-½WD^-½.
+pub const OP_NORMALIZED: u32 = 2;
+/// The Laplacian D − W, as Σ_j W_ij (y_i − y_j).
+pub const OP_LAPLACIAN: u32 = 3;
+/// The high-pass response of the transition matrix, Σ_j A_ij (y_i − y_j) (matvec only).
+pub const OP_HIGH_PASS: u32 = 4;
+/// `params.op` of graph_matvec.wgsl's finish_scores: the score is the square root.
+pub const FINISH_ROOT: u32 = 1;
+/// Every named constant above with its WGSL name, for the naga check in tests/validate.rs.
+pub const NAMED: &[(&str, u32)] = &[
+    ("WORKGROUP_SIZE", WORKGROUP_SIZE),
+    ("ITEMS_PER_THREAD", ITEMS_PER_THREAD),
+    ("TILE", TILE),
+    ("NO_NEIGHBOR", NO_NEIGHBOR),
+    ("RADIX_BITS", RADIX_BITS),
+    ("MAX_LIST", MAX_LIST),
+    ("SELECT_BITS", SELECT_BITS),
+    ("OP_WEIGHTS", OP_WEIGHTS),
+    ("OP_TRANSITION", OP_TRANSITION),
+    ("OP_NORMALIZED", OP_NORMALIZED),
+    ("OP_LAPLACIAN", OP_LAPLACIAN),
+    ("OP_HIGH_PASS", OP_HIGH_PASS),
+    ("FINISH_ROOT", FINISH_ROOT),
+];

@@ -84,24 +84,32 @@ fn subgroup_modules_need_the_capability() {
 
 #[test]
 fn constants_match_rust() {
-    let expected = [
-        ("WORKGROUP_SIZE", consts::WORKGROUP_SIZE),
-        ("ITEMS_PER_THREAD", consts::ITEMS_PER_THREAD),
-        ("TILE", consts::TILE),
-        ("NO_NEIGHBOR", consts::NO_NEIGHBOR),
-        ("RADIX_BITS", consts::RADIX_BITS),
-        ("MAX_LIST", consts::MAX_LIST),
-        ("SELECT_BITS", consts::SELECT_BITS),
-    ];
+    // Every named constant (modes included) has its value in each module that defines it,
+    // and each is defined somewhere; a mode constant in WGSL must be one of them.
     let mut seen = 0;
+    let mut found = std::collections::BTreeSet::new();
     for spec in ALL {
         let module = parse(spec.name, spec.source);
-        for (name, value) in expected {
+        for &(name, value) in consts::NAMED {
             if let Some(v) = const_u32(&module, name) {
                 assert_eq!(v, value, "{}.wgsl: {name}", spec.name);
                 seen += 1;
+                found.insert(name);
             }
         }
+        for (_, c) in module.constants.iter() {
+            let Some(name) = c.name.as_deref() else { continue };
+            if name.starts_with("OP_") || name.starts_with("FINISH_") {
+                assert!(
+                    consts::NAMED.iter().any(|&(n, _)| n == name),
+                    "{}.wgsl: mode constant {name} has no Rust twin in consts::NAMED",
+                    spec.name
+                );
+            }
+        }
+    }
+    for &(name, _) in consts::NAMED {
+        assert!(found.contains(name), "consts::{name} is defined in no WGSL module");
     }
     assert!(seen >= ALL.len() * 4, "constants were found ({seen})");
 }
@@ -402,4 +410,78 @@ fn every_mirror_a_shader_names_exists() {
         }
     }
     assert!(checked >= 30, "only {checked} mirrors named in the shaders");
+}
+
+/// The source of the module a mirror path names and the items it must define: the longest
+/// prefix of `path` that is a module of core, then the rest (`Type::method`: both names).
+fn mirror_items(path: &str) -> Option<(String, Vec<String>)> {
+    let core = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../core/src");
+    let segs: Vec<&str> = path.split("::").collect();
+    let (depth, source) = (1..=segs.len())
+        .rev()
+        .find_map(|d| module_source(&core, &segs[..d]).map(|s| (d, s)))?;
+    Some((source, segs[depth..].iter().map(|s| (*s).to_owned()).collect()))
+}
+
+/// Whether `FILE::TEST_FN` names a `#[test]` function of that file (workspace-relative).
+fn test_exists(spec: &str) -> bool {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let Some((file, name)) = spec.rsplit_once("::") else {
+        return false;
+    };
+    let Ok(source) = std::fs::read_to_string(root.join(file)) else {
+        return false;
+    };
+    let lines: Vec<&str> = source.lines().collect();
+    lines.iter().enumerate().any(|(k, l)| {
+        l.trim_start().starts_with(&format!("fn {name}("))
+            && lines[k.saturating_sub(3)..k].iter().any(|a| a.trim() == "#[test]")
+    })
+}
+
+#[test]
+fn every_entry_point_names_its_mirror_and_its_comparison_test() {
+    let mut checked = 0;
+    for spec in ALL.iter().chain(pcresample_shaders::SUBGROUP_MODULES) {
+        for entry in spec.entry_points {
+            let listed: Vec<_> = spec.mirrors.iter().filter(|m| m.entry == *entry).collect();
+            assert_eq!(
+                listed.len(),
+                1,
+                "{}.wgsl: `{entry}` needs one Mirror in its ShaderSpec",
+                spec.name
+            );
+            let m = listed[0];
+            if m.cpu == "-" {
+                assert!(m.test.len() > 20, "{}: `{entry}` has no mirror: say why", spec.name);
+                continue;
+            }
+            let (source, items) =
+                mirror_items(m.cpu).unwrap_or_else(|| panic!("{}: no module for `{}`", spec.name, m.cpu));
+            for item in &items {
+                assert!(
+                    defines(&source, item),
+                    "{}: mirror `{}`: `{item}` is not defined",
+                    spec.name,
+                    m.cpu
+                );
+            }
+            assert!(
+                test_exists(m.test),
+                "{}: `{entry}`'s comparison test `{}` does not exist",
+                spec.name,
+                m.test
+            );
+            checked += 1;
+        }
+        for m in spec.mirrors {
+            assert!(
+                spec.entry_points.contains(&m.entry),
+                "{}: Mirror for unknown entry `{}`",
+                spec.name,
+                m.entry
+            );
+        }
+    }
+    assert!(checked >= 39, "only {checked} mirrors checked");
 }

@@ -11,6 +11,16 @@ const TILE: u32 = 2048u;
 // Mirror: consts::NO_NEIGHBOR. Marks an empty neighbour slot.
 const NO_NEIGHBOR: u32 = 0xffffffffu;
 
+// Graph shift operators (params.op of matvec, row_norms_linear and probe_step).
+// Mirror: consts::{OP_WEIGHTS, OP_TRANSITION, OP_NORMALIZED, OP_LAPLACIAN, OP_HIGH_PASS}.
+const OP_WEIGHTS: u32 = 0u;
+const OP_TRANSITION: u32 = 1u;
+const OP_NORMALIZED: u32 = 2u;
+const OP_LAPLACIAN: u32 = 3u;
+const OP_HIGH_PASS: u32 = 4u;
+// finish_scores' params.op: the score is the square root. Mirror: consts::FINISH_ROOT.
+const FINISH_ROOT: u32 = 1u;
+
 // Linear invocation index of a 1D problem dispatched as a 2D grid of workgroups
 // (dispatch.rs splits past 65,535 groups per dimension).
 fn linear_index(gid: vec3<u32>, groups_x: u32) -> u32 {

@@ -54,10 +54,10 @@ fn matvec(@builtin(global_invocation_id) gid: vec3<u32>) {
         let j = edge.x;
         var w = bitcast<f32>(edge.y);
         switch params.op {
-            case 2u: {
+            case OP_NORMALIZED: {
                 acc = acc + w * inv_sqrt_degree(degrees[j]) * y[j];
             }
-            case 3u, 4u: {
+            case OP_LAPLACIAN, OP_HIGH_PASS: {
                 acc = acc + w * (yi - y[j]);
             }
             default: {
@@ -67,9 +67,9 @@ fn matvec(@builtin(global_invocation_id) gid: vec3<u32>) {
         wsum = wsum + w;
     }
     var r = acc;
-    if params.op == 1u || params.op == 4u {
+    if params.op == OP_TRANSITION || params.op == OP_HIGH_PASS {
         r = select(0.0, acc / wsum, wsum > 0.0);
-    } else if params.op == 2u {
+    } else if params.op == OP_NORMALIZED {
         r = acc * inv_sqrt_degree(di);
     }
     out[i] = r + params.h * x[i];
@@ -95,7 +95,7 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
 }
 
 // Scores from the accumulated values, in input order: out[perm[i]] = t, or sqrt(t) when
-// params.op = 1, with t = x_i * params.weight. Mirror: filter::Finish::value.
+// params.op = FINISH_ROOT, with t = x_i * params.weight. Mirror: filter::Finish::value.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn finish_scores(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = linear_index(gid, params.groups_x);
@@ -103,7 +103,7 @@ fn finish_scores(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let t = x[i] * params.weight;
-    out[perm[i]] = select(t, sqrt(t), params.op == 1u);
+    out[perm[i]] = select(t, sqrt(t), params.op == FINISH_ROOT);
 }
 
 // |(h0 I + h1 A)_i|^2 = (h0 + h1 a_ii)^2 + h1^2 sum_j a_ij^2 (params.h = h0, params.weight =
@@ -136,11 +136,11 @@ fn row_norms_linear(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     var off = wsq;
     var diag = 0.0;
-    if params.op == 1u {
+    if params.op == OP_TRANSITION {
         off = select(0.0, wsq / (wsum * wsum), wsum > 0.0);
-    } else if params.op == 2u {
+    } else if params.op == OP_NORMALIZED {
         off = norm2;
-    } else if params.op == 3u {
+    } else if params.op == OP_LAPLACIAN {
         diag = wsum;
     }
     let d = params.h + params.weight * diag;

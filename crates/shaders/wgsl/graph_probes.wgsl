@@ -102,10 +102,10 @@ fn probe_step(@builtin(global_invocation_id) gid: vec3<u32>) {
         let j = edge.x;
         let w = bitcast<f32>(edge.y);
         switch params.op {
-            case 2u: {
+            case OP_NORMALIZED: {
                 sum = sum + w * inv_sqrt_degree(degrees[j]) * u[base + j];
             }
-            case 3u: {
+            case OP_LAPLACIAN: {
                 sum = sum + w * (ui - u[base + j]);
             }
             default: {
@@ -115,9 +115,9 @@ fn probe_step(@builtin(global_invocation_id) gid: vec3<u32>) {
         wsum = wsum + w;
     }
     var au = sum;
-    if params.op == 1u {
+    if params.op == OP_TRANSITION {
         au = select(0.0, sum / wsum, wsum > 0.0);
-    } else if params.op == 2u {
+    } else if params.op == OP_NORMALIZED {
         au = sum * inv_sqrt_degree(degrees[i]);
     }
     let v = params.alpha * au + params.beta * out[base + i];

@@ -3,6 +3,7 @@
 
 use super::{apply_power, ops, Filter, Signals};
 use crate::graph::Graph;
+use pcresample_shaders::consts::{OP_HIGH_PASS, OP_WEIGHTS};
 use rayon::prelude::*;
 
 /// Scores of every point (input order). Mirror of `local_variation`.
@@ -131,8 +132,8 @@ pub fn local_variation_f64(points: &[[f64; 3]], graph: &Graph) -> Vec<f64> {
 pub fn denoise(points: &[[f32; 3]], graph: &Graph) -> Vec<[f32; 3]> {
     let zero = vec![[0f32; 3]; points.len()];
     // Horner with the transition high-pass response (op 4): y = -x/2, then Op(y) + x.
-    let y = ops::matvec3_cpu(graph, 0, Some((points, -0.5)), &zero);
-    ops::matvec3_cpu(graph, 4, Some((points, 1.0)), &y)
+    let y = ops::matvec3_cpu(graph, OP_WEIGHTS, Some((points, -0.5)), &zero);
+    ops::matvec3_cpu(graph, OP_HIGH_PASS, Some((points, 1.0)), &y)
 }
 
 /// Scores with attribute signals on the CPU. Mirror of [`super::gpu::scores_with`].
@@ -166,7 +167,7 @@ pub fn scores_with(
         Filter::Polynomial(p) | Filter::PolynomialVariant { poly: p, .. } => {
             (p.operator.code(), p.coefficients().to_vec())
         }
-        f => super::response_of(f).unwrap_or((0, vec![1.0])),
+        f => super::response_of(f).unwrap_or((OP_WEIGHTS, vec![1.0])),
     };
     let alpha = super::coordinate_factor(filter, signals, points);
     // The kernels' pre-transform values: squared norms, |F_i|^2 or ones.

@@ -8,6 +8,7 @@ use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, run_until_done};
 use crate::gpu::readback::read_f32;
 use crate::graph::gpu::{GpuGraph, SEARCH_BUDGET};
+use pcresample_shaders::consts::{OP_HIGH_PASS, OP_WEIGHTS};
 use pcresample_shaders::layout::{FilterParams, FILTER_STATE_ROW_BYTES, STATE_HEADER_BYTES};
 use std::sync::Arc;
 
@@ -102,7 +103,7 @@ fn read_scores(graph: &GpuGraph, buf: &Arc<wgpu::Buffer>) -> Result<Vec<f32>> {
 /// average: constants stay, isolated points stay, and nothing cancels in f32.
 pub fn denoise(graph: &GpuGraph) -> Result<Vec<[f32; 3]>> {
     let status = ops::new_status(graph);
-    let r = [0, 1, 2].map(|a| ops::polynomial_of(graph, 4, &[1.0, -0.5], &graph.sorted[a], &status));
+    let r = [0, 1, 2].map(|a| ops::polynomial_of(graph, OP_HIGH_PASS, &[1.0, -0.5], &graph.sorted[a], &status));
     ops::status_ok(graph, &status)?;
     let [x, y, z] = [&r[0], &r[1], &r[2]].map(|b| ops::to_input_order(graph, b));
     let (x, y, z) = (x?, y?, z?);
@@ -130,7 +131,7 @@ pub fn final_scores_on_gpu(graph: &GpuGraph, filter: Filter, signals: &Signals<'
         Filter::Polynomial(p) | Filter::PolynomialVariant { poly: p, .. } => {
             (p.operator.code(), p.coefficients().to_vec())
         }
-        f => super::response_of(f).unwrap_or((0, vec![1.0])),
+        f => super::response_of(f).unwrap_or((OP_WEIGHTS, vec![1.0])),
     };
     let mut norm_error = None;
     let alpha = super::coordinate_factor_with(filter, signals, || {

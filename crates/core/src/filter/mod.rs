@@ -32,6 +32,7 @@ pub use ops::{Operator, Polynomial};
 pub use signals::{Attribute, Signals};
 
 use crate::error::{invalid, Result};
+use pcresample_shaders::consts::{OP_HIGH_PASS, OP_LAPLACIAN, OP_NORMALIZED};
 use std::fmt;
 use std::str::FromStr;
 
@@ -241,13 +242,13 @@ pub(crate) fn response_of(f: Filter) -> Option<(u32, Vec<f32>)> {
     match f {
         // The high-pass response of the transition matrix, in difference form.
         // (As Horner taps: y = x, then y = Op(y) + h_0 x.)
-        Filter::HighPass { .. } => Some((4, vec![0.0, 1.0])),
+        Filter::HighPass { .. } => Some((OP_HIGH_PASS, vec![0.0, 1.0])),
         // F a = a + D^-1/2 W D^-1/2 a.
-        Filter::LowPass => Some((2, vec![1.0, 1.0])),
+        Filter::LowPass => Some((OP_NORMALIZED, vec![1.0, 1.0])),
         Filter::Polynomial(p) | Filter::PolynomialVariant { poly: p, .. } => {
-            Some((u32::MAX, p.coefficients().to_vec()))
+            Some((p.operator.code(), p.coefficients().to_vec()))
         }
-        Filter::Reference => Some((3, vec![0.0, 1.0])),
+        Filter::Reference => Some((OP_LAPLACIAN, vec![0.0, 1.0])),
         Filter::AllPass | Filter::Pairwise | Filter::IdealLowPass(_) => None,
     }
 }

@@ -141,29 +141,8 @@ impl<'a> Batch<'a> {
                     groups,
                 } => {
                     let pipeline = ctx.pipelines.get(entry);
-                    let layout = pipeline.get_bind_group_layout(0);
                     let uniform = uniforms.as_ref().expect("params recorded");
-                    let mut entries = vec![wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                            buffer: uniform,
-                            offset: params as u64,
-                            size: wgpu::BufferSize::new(PARAM_SLOT as u64),
-                        }),
-                    }];
-                    entries.extend(bindings.iter().map(|(b, s)| wgpu::BindGroupEntry {
-                        binding: *b,
-                        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                            buffer: &s.buffer,
-                            offset: s.offset,
-                            size: wgpu::BufferSize::new(s.size),
-                        }),
-                    }));
-                    let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                        label: Some(entry),
-                        layout: &layout,
-                        entries: &entries,
-                    });
+                    let group = bind_group(device, pipeline, entry, (uniform, params), &bindings);
                     seen += 1;
                     let writes = timing.as_ref().and_then(|qs| {
                         let begin = (seen == 1).then_some(0);
@@ -238,4 +217,37 @@ pub(crate) fn run_until_done<P: Pod>(
             return Ok(passes);
         }
     }
+}
+
+/// The bind group of one dispatch of `pipeline`: binding 0 is its params slot in the
+/// batch's uniform buffer (`uniform`: the buffer and the slot's offset), then `bindings`.
+fn bind_group(
+    device: &wgpu::Device,
+    pipeline: &wgpu::ComputePipeline,
+    entry: &str,
+    uniform: (&wgpu::Buffer, usize),
+    bindings: &[(u32, Slice)],
+) -> wgpu::BindGroup {
+    let layout = pipeline.get_bind_group_layout(0);
+    let mut entries = vec![wgpu::BindGroupEntry {
+        binding: 0,
+        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+            buffer: uniform.0,
+            offset: uniform.1 as u64,
+            size: wgpu::BufferSize::new(PARAM_SLOT as u64),
+        }),
+    }];
+    entries.extend(bindings.iter().map(|(b, s)| wgpu::BindGroupEntry {
+        binding: *b,
+        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+            buffer: &s.buffer,
+            offset: s.offset,
+            size: wgpu::BufferSize::new(s.size),
+        }),
+    }));
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(entry),
+        layout: &layout,
+        entries: &entries,
+    })
 }

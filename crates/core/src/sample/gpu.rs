@@ -120,43 +120,15 @@ fn sample_weights(
     } else {
         Cow::Borrowed(weights)
     };
-    let wbufs = match device {
-        // Chunks start at whole tiles: 8 KiB apart, aligned for a storage binding.
-        Some(buf) if kind != SamplerKind::Uniform => (0..plan.count())
-            .map(|c| {
-                let (start, len) = plan.range(c);
-                Slice::range(buf, start * 4, len * 4)
-            })
-            .collect(),
-        _ => plan.upload(ctx, "sample.weights", &input),
-    };
-    let stats = pooled(ctx, "sample.stats", 16);
-    let none = WeightStats {
-        first_bad: u32::MAX,
-        ..Default::default()
-    };
-    ctx.queue.write_buffer(&stats.buffer, 0, bytemuck::bytes_of(&none));
+    let wbufs = weight_slices(ctx, &plan, device.filter(|_| kind != SamplerKind::Uniform), &input);
+    let stats = new_stats(ctx);
 
     // The CDF of the weights, validation and the total in one round trip.
     let mut batch = Batch::new(ctx);
     let mut cdf = record_cdf(ctx, &mut batch, &plan, &wbufs, &stats, "sample")?;
     // Buffers of submitted work are held until a readback has waited for the device.
     let mut in_flight = batch.submit_held();
-    let back = read_slices(ctx, &[stats.clone(), cdf.total_slice()])?;
-    let st: WeightStats = bytemuck::pod_read_unaligned(&back[0]);
-    let total = f32::from_le_bytes([back[1][0], back[1][1], back[1][2], back[1][3]]);
-    if st.bad > 0 {
-        let i = st.first_bad as usize;
-        return Err(invalid(
-            "weights",
-            format!("{} at index {i}", weights[i]),
-            format!("{} weight(s) are NaN, infinite or negative", st.bad),
-        ));
-    }
-    if !total.is_finite() {
-        return Err(super::overflow());
-    }
-    let positive = st.positive as usize;
+    let (total, positive) = checked_total(ctx, &stats, &cdf, weights)?;
 
     // The uniform floor: w' = w (1 - f) / S + f / N, then the CDF again.
     let mut w_host = input;
@@ -169,24 +141,9 @@ fn sample_weights(
                 "a uniform floor needs some positive weight",
             ));
         }
-        let (scale, offset) = floor_coefficients(request.uniform_floor, total, n);
-        let floored = plan.buffers(ctx, "sample.floored", 4);
-        let mut batch = Batch::new(ctx);
-        for (c, (w, f)) in wslices.iter().zip(&floored).enumerate() {
-            let len = plan.range(c).1;
-            let p = CdfParams {
-                n: u32::try_from(len).expect("a chunk fits"),
-                groups_x: grid_per_item(len).0,
-                scale,
-                offset,
-            };
-            let bind = vec![(1, w.clone()), (2, f.clone())];
-            batch.dispatch("apply_floor", &p, bind, grid_per_item(len));
-        }
-        cdf = record_cdf(ctx, &mut batch, &plan, &floored, &stats, "sample.floor")?;
-        in_flight = batch.submit_held();
+        let floored = floor_on_gpu(ctx, &plan, &wslices, &stats, request.uniform_floor, total)?;
+        (cdf, in_flight, wslices) = (floored.cdf, floored.in_flight, floored.weights);
         w_host = Cow::Owned(apply_floor(&w_host, request.uniform_floor, total));
-        wslices = floored;
     }
     let total64: f64 = w_host.iter().map(|&v| f64::from(v)).sum();
     let draws = u32::try_from(m).expect("validated");
@@ -207,11 +164,7 @@ fn sample_weights(
             let sorted = draw_and_sort(ctx, &plan, &cdf, params, kind, request.seed)?;
             let (idx, mult) = runs(&sorted);
             // The distinct indices are counted here; the GPU copy is uploaded (M u32).
-            let on_gpu = pooled(ctx, "sample.indices", (idx.len() as u64 * 4).max(4));
-            if !idx.is_empty() {
-                ctx.queue.write_buffer(&on_gpu.buffer, 0, bytemuck::cast_slice(&idx));
-            }
-            let on_gpu = Slice::head(&on_gpu.buffer, (idx.len() as u64 * 4).max(4));
+            let on_gpu = upload_indices(ctx, &idx);
             return Ok((Sample::finish(idx, mult, &w_host, total64, m, kind), on_gpu));
         }
         SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform => {
@@ -231,6 +184,103 @@ fn sample_weights(
     drop(in_flight);
     let (idx, on_gpu) = idx;
     Ok((Sample::finish(idx, vec![1; m], &w_host, total64, m, kind), on_gpu))
+}
+
+/// The weights chunk by chunk: slices of `device` when the weights are there already
+/// (chunks start at whole tiles, 8 KiB apart, aligned for a storage binding), else `host`
+/// uploaded.
+fn weight_slices(ctx: &GpuContext, plan: &ChunkPlan, device: Option<&Arc<wgpu::Buffer>>, host: &[f32]) -> Vec<Slice> {
+    match device {
+        Some(buf) => (0..plan.count())
+            .map(|c| {
+                let (start, len) = plan.range(c);
+                Slice::range(buf, start * 4, len * 4)
+            })
+            .collect(),
+        None => plan.upload(ctx, "sample.weights", host),
+    }
+}
+
+/// The distinct indices of iid and systematic draws (counted on the host) on the GPU.
+fn upload_indices(ctx: &GpuContext, idx: &[u32]) -> Slice {
+    let bytes = (idx.len() as u64 * 4).max(4);
+    let on_gpu = pooled(ctx, "sample.indices", bytes);
+    if !idx.is_empty() {
+        ctx.queue.write_buffer(&on_gpu.buffer, 0, bytemuck::cast_slice(idx));
+    }
+    Slice::head(&on_gpu.buffer, bytes)
+}
+
+/// The weight statistics, cleared: no bad weight yet.
+fn new_stats(ctx: &GpuContext) -> Slice {
+    let stats = pooled(ctx, "sample.stats", 16);
+    let none = WeightStats {
+        first_bad: u32::MAX,
+        ..Default::default()
+    };
+    ctx.queue.write_buffer(&stats.buffer, 0, bytemuck::bytes_of(&none));
+    stats
+}
+
+/// The one wait before the draws: the weights' statistics and total (the floor and the
+/// errors need them). Fails on a NaN, infinite or negative weight (naming the first) and on
+/// a total past f32's range; returns the total and the count of positive weights.
+fn checked_total(ctx: &GpuContext, stats: &Slice, cdf: &GpuCdf, weights: &[f32]) -> Result<(f32, usize)> {
+    let back = read_slices(ctx, &[stats.clone(), cdf.total_slice()])?;
+    let st: WeightStats = bytemuck::pod_read_unaligned(&back[0]);
+    let total = f32::from_le_bytes([back[1][0], back[1][1], back[1][2], back[1][3]]);
+    if st.bad > 0 {
+        let i = st.first_bad as usize;
+        return Err(invalid(
+            "weights",
+            format!("{} at index {i}", weights[i]),
+            format!("{} weight(s) are NaN, infinite or negative", st.bad),
+        ));
+    }
+    if !total.is_finite() {
+        return Err(super::overflow());
+    }
+    Ok((total, st.positive as usize))
+}
+
+/// The floored weights on the GPU, their CDF, and the buffers of the submitted work.
+struct Floored {
+    weights: Vec<Slice>,
+    cdf: GpuCdf,
+    in_flight: Vec<Arc<wgpu::Buffer>>,
+}
+
+/// The uniform floor on the GPU: w' = w (1 - f) / S + f / N chunk by chunk, then the CDF
+/// of w', submitted without a wait.
+fn floor_on_gpu(
+    ctx: &GpuContext,
+    plan: &ChunkPlan,
+    weights: &[Slice],
+    stats: &Slice,
+    floor: f32,
+    total: f32,
+) -> Result<Floored> {
+    let n = usize::try_from(plan.n).expect("fits usize");
+    let (scale, offset) = floor_coefficients(floor, total, n);
+    let floored = plan.buffers(ctx, "sample.floored", 4);
+    let mut batch = Batch::new(ctx);
+    for (c, (w, f)) in weights.iter().zip(&floored).enumerate() {
+        let len = plan.range(c).1;
+        let p = CdfParams {
+            n: u32::try_from(len).expect("a chunk fits"),
+            groups_x: grid_per_item(len).0,
+            scale,
+            offset,
+        };
+        let bind = vec![(1, w.clone()), (2, f.clone())];
+        batch.dispatch("apply_floor", &p, bind, grid_per_item(len));
+    }
+    let cdf = record_cdf(ctx, &mut batch, plan, &floored, stats, "sample.floor")?;
+    Ok(Floored {
+        weights: floored,
+        cdf,
+        in_flight: batch.submit_held(),
+    })
 }
 
 /// iid and systematic: every draw's level-0 tile from the upper levels, then the points

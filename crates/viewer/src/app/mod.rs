@@ -120,37 +120,7 @@ impl ViewerApp {
     ) -> Self {
         let (tx, rx) = channel();
         let mut errors = Vec::new();
-        let (engine, adapter) = match cc.wgpu_render_state.as_ref() {
-            Some(rs) => {
-                crate::callback::install(rs);
-                let info = rs.adapter.get_info();
-                let cpu = Engine::Cpu(std::thread::available_parallelism().map_or(1, |n| n.get()));
-                if opts.cpu {
-                    (
-                        Some(cpu),
-                        format!("{} ({:?}); compute on the CPU path", info.name, info.backend),
-                    )
-                } else {
-                    match pcresample_core::GpuContext::from_device(rs.device.clone(), rs.queue.clone(), info.clone()) {
-                        Ok(ctx) => (
-                            Some(Engine::Gpu(ctx)),
-                            format!("{} ({:?}); compute on the same device", info.name, info.backend),
-                        ),
-                        Err(e) => {
-                            errors.push(format!("GPU compute unavailable ({e}); using the CPU path"));
-                            (
-                                Some(cpu),
-                                format!("{} ({:?}); compute on the CPU path", info.name, info.backend),
-                            )
-                        }
-                    }
-                }
-            }
-            None => {
-                errors.push("no wgpu render state: the point view needs eframe's wgpu renderer".to_owned());
-                (None, "none".to_owned())
-            }
-        };
+        let (engine, adapter) = open_engine(cc, opts.cpu, &mut errors);
         let demo_points = match opts.source {
             Source::Demo(n) => n,
             Source::File(_) => 200_000,
@@ -326,5 +296,41 @@ impl eframe::App for ViewerApp {
             ctx.request_repaint_after(Duration::from_millis(500));
         }
         self.script_step(&ctx);
+    }
+}
+
+/// The compute engine on eframe's own wgpu device (or the CPU path when `cpu_only` or when
+/// the device cannot run compute), with a line naming the adapter; failures go to `errors`.
+fn open_engine(cc: &eframe::CreationContext<'_>, cpu_only: bool, errors: &mut Vec<String>) -> (Option<Engine>, String) {
+    match cc.wgpu_render_state.as_ref() {
+        Some(rs) => {
+            crate::callback::install(rs);
+            let info = rs.adapter.get_info();
+            let cpu = Engine::Cpu(std::thread::available_parallelism().map_or(1, |n| n.get()));
+            if cpu_only {
+                (
+                    Some(cpu),
+                    format!("{} ({:?}); compute on the CPU path", info.name, info.backend),
+                )
+            } else {
+                match pcresample_core::GpuContext::from_device(rs.device.clone(), rs.queue.clone(), info.clone()) {
+                    Ok(ctx) => (
+                        Some(Engine::Gpu(ctx)),
+                        format!("{} ({:?}); compute on the same device", info.name, info.backend),
+                    ),
+                    Err(e) => {
+                        errors.push(format!("GPU compute unavailable ({e}); using the CPU path"));
+                        (
+                            Some(cpu),
+                            format!("{} ({:?}); compute on the CPU path", info.name, info.backend),
+                        )
+                    }
+                }
+            }
+        }
+        None => {
+            errors.push("no wgpu render state: the point view needs eframe's wgpu renderer".to_owned());
+            (None, "none".to_owned())
+        }
     }
 }

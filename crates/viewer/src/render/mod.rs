@@ -176,18 +176,8 @@ impl PointRenderer {
         )
     }
 
-    /// Records the point pass (clears `target`, draws each view of `frame` of `cloud`) and, with
-    /// eye-dome lighting on, the eye-dome pass; writes the uniforms (the composite's too) to
-    /// `queue`. `origin` is where the composite's
-    /// rectangle starts in its attachment, in pixels (0, 0 offscreen).
-    pub fn draw_points(
-        &self,
-        queue: &wgpu::Queue,
-        encoder: &mut wgpu::CommandEncoder,
-        target: &Target,
-        cloud: &CloudBuffers,
-        frame: &Frame,
-    ) {
+    /// Writes each view's uniform and the composite's for `frame`.
+    fn write_uniforms(&self, queue: &wgpu::Queue, target: &Target, frame: &Frame) {
         let Frame { views, style, origin } = *frame;
         let (lo, hi) = style.scale.ends();
         for (k, v) in views.iter().take(MAX_VIEWS).enumerate() {
@@ -223,6 +213,22 @@ impl PointRenderer {
             origin,
         };
         queue.write_buffer(&self.composite_buffer, 0, bytemuck::bytes_of(&c));
+    }
+
+    /// Records the point pass (clears `target`, draws each view of `frame` of `cloud`) and, with
+    /// eye-dome lighting on, the eye-dome pass; writes the uniforms (the composite's too) to
+    /// `queue`. `origin` is where the composite's
+    /// rectangle starts in its attachment, in pixels (0, 0 offscreen).
+    pub fn draw_points(
+        &self,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &Target,
+        cloud: &CloudBuffers,
+        frame: &Frame,
+    ) {
+        self.write_uniforms(queue, target, frame);
+        let Frame { views, style, .. } = *frame;
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("points"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {

@@ -3,6 +3,7 @@
 
 use super::{linear_taps, low_pass, Polynomial};
 use crate::graph::Graph;
+use pcresample_shaders::consts::{OP_HIGH_PASS, OP_LAPLACIAN, OP_NORMALIZED, OP_TRANSITION, OP_WEIGHTS};
 use rayon::prelude::*;
 
 /// (A y)_i + h x_i for every row, on the CPU. Mirror of `matvec`.
@@ -18,21 +19,21 @@ pub fn matvec_cpu(graph: &Graph, op: u32, x: &[f32], y: &[f32], h: f32) -> Vec<f
             for (&j, &w) in row.neighbors.iter().zip(row.weights) {
                 let j = j as usize;
                 acc += match op {
-                    2 => w * inv_sqrt(graph.degrees[j]) * y[j],
-                    3 | 4 => w * (yi - y[j]),
+                    OP_NORMALIZED => w * inv_sqrt(graph.degrees[j]) * y[j],
+                    OP_LAPLACIAN | OP_HIGH_PASS => w * (yi - y[j]),
                     _ => w * y[j],
                 };
                 wsum += w;
             }
             let r = match op {
-                1 | 4 => {
+                OP_TRANSITION | OP_HIGH_PASS => {
                     if wsum > 0.0 {
                         acc / wsum
                     } else {
                         0.0
                     }
                 }
-                2 => acc * inv_sqrt(graph.degrees[i]),
+                OP_NORMALIZED => acc * inv_sqrt(graph.degrees[i]),
                 _ => acc,
             };
             r + h * x[i]
@@ -56,13 +57,13 @@ pub fn matvec3_cpu(graph: &Graph, op: u32, x: Option<(&[[f32; 3]], f32)>, y: &[[
                 let j = j as usize;
                 let yj = y[j];
                 match op {
-                    2 => {
+                    OP_NORMALIZED => {
                         let a = w * inv_sqrt(graph.degrees[j]);
                         for d in 0..3 {
                             acc[d] += a * yj[d];
                         }
                     }
-                    3 | 4 => {
+                    OP_LAPLACIAN | OP_HIGH_PASS => {
                         for d in 0..3 {
                             acc[d] += w * (yi[d] - yj[d]);
                         }
@@ -76,9 +77,9 @@ pub fn matvec3_cpu(graph: &Graph, op: u32, x: Option<(&[[f32; 3]], f32)>, y: &[[
                 wsum += w;
             }
             let r = match op {
-                1 | 4 if wsum > 0.0 => acc.map(|a| a / wsum),
-                1 | 4 => [0.0; 3],
-                2 => acc.map(|a| a * inv_sqrt(graph.degrees[i])),
+                OP_TRANSITION | OP_HIGH_PASS if wsum > 0.0 => acc.map(|a| a / wsum),
+                OP_TRANSITION | OP_HIGH_PASS => [0.0; 3],
+                OP_NORMALIZED => acc.map(|a| a * inv_sqrt(graph.degrees[i])),
                 _ => acc,
             };
             *o = match x {
@@ -96,7 +97,7 @@ pub fn polynomial_cpu(points: &[[f32; 3]], graph: &Graph, p: &Polynomial) -> [Ve
     let taps = p.coefficients();
     let op = p.operator.code();
     let zero = vec![[0f32; 3]; points.len()];
-    let mut y = matvec3_cpu(graph, 0, Some((points, taps[taps.len() - 1])), &zero);
+    let mut y = matvec3_cpu(graph, OP_WEIGHTS, Some((points, taps[taps.len() - 1])), &zero);
     for &h in taps[..taps.len() - 1].iter().rev() {
         y = matvec3_cpu(graph, op, Some((points, h)), &y);
     }
@@ -107,7 +108,7 @@ pub fn polynomial_cpu(points: &[[f32; 3]], graph: &Graph, p: &Polynomial) -> [Ve
 pub fn polynomial_of_cpu(graph: &Graph, op: u32, taps: &[f32], x: &[f32]) -> Vec<f32> {
     // y = h_L x as (W 0) + h_L x, exactly what the kernel computes.
     let zero = vec![0f32; x.len()];
-    let mut y = matvec_cpu(graph, 0, x, &zero, taps[taps.len() - 1]);
+    let mut y = matvec_cpu(graph, OP_WEIGHTS, x, &zero, taps[taps.len() - 1]);
     for &h in taps[..taps.len() - 1].iter().rev() {
         y = matvec_cpu(graph, op, x, &y, h);
     }
@@ -137,10 +138,10 @@ pub fn linear_row_norms_cpu(graph: &Graph, p: &Polynomial) -> Vec<f32> {
                 wsum += w;
             }
             let (off, diag) = match op {
-                1 if wsum > 0.0 => (wsq / (wsum * wsum), 0.0),
-                1 => (0.0, 0.0),
-                2 => (norm2, 0.0),
-                3 => (wsq, wsum),
+                OP_TRANSITION if wsum > 0.0 => (wsq / (wsum * wsum), 0.0),
+                OP_TRANSITION => (0.0, 0.0),
+                OP_NORMALIZED => (norm2, 0.0),
+                OP_LAPLACIAN => (wsq, wsum),
                 _ => (wsq, 0.0),
             };
             let d = h0 + h1 * diag;

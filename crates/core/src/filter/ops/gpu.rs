@@ -8,6 +8,7 @@ use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, Batch};
 use crate::gpu::readback::{read_slices, read_u32};
 use crate::graph::gpu::{GpuGraph, SEARCH_BUDGET};
+use pcresample_shaders::consts::{FINISH_ROOT, OP_WEIGHTS};
 use pcresample_shaders::layout::MatvecParams;
 use std::sync::Arc;
 
@@ -177,7 +178,7 @@ fn record_scale(
     let zero = signal(graph, "filter.zero");
     batch.clear(Slice::head(&zero, u64::from(graph.n) * 4));
     let m = Matvec {
-        op: 0,
+        op: OP_WEIGHTS,
         x,
         y: &zero,
         h: s,
@@ -213,7 +214,7 @@ pub(crate) fn finish_on_gpu(
     let p = MatvecParams {
         rows: graph.n,
         groups_x: grid_per_item(n).0,
-        op: u32::from(finish.root),
+        op: if finish.root { FINISH_ROOT } else { 0 },
         weight: finish.alpha,
         ..Default::default()
     };

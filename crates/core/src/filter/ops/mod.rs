@@ -17,6 +17,7 @@ pub use gpu::{
 };
 
 use crate::error::{invalid, Error, Result};
+use pcresample_shaders::consts::{OP_LAPLACIAN, OP_NORMALIZED, OP_TRANSITION, OP_WEIGHTS};
 use std::fmt;
 use std::str::FromStr;
 
@@ -38,10 +39,10 @@ impl Operator {
     /// The operator's code in graph_matvec.wgsl and graph_probes.wgsl.
     pub fn code(self) -> u32 {
         match self {
-            Self::Weights => 0,
-            Self::Transition => 1,
-            Self::Normalized => 2,
-            Self::Laplacian => 3,
+            Self::Weights => OP_WEIGHTS,
+            Self::Transition => OP_TRANSITION,
+            Self::Normalized => OP_NORMALIZED,
+            Self::Laplacian => OP_LAPLACIAN,
         }
     }
 }

@@ -4,6 +4,7 @@ use super::{probe_key, probe_sign, steps, to_f32, Step};
 use crate::filter::chebyshev::{cutoff_for_band, damped_step, IdealLowPass, LeverageInfo};
 use crate::filter::ops::{self, Polynomial};
 use crate::graph::Graph;
+use pcresample_shaders::consts::{OP_LAPLACIAN, OP_NORMALIZED, OP_TRANSITION};
 use rayon::prelude::*;
 
 /// Probes per CPU block (point-major, so each edge reads a run of contiguous values).
@@ -28,11 +29,11 @@ fn step_block_cpu(graph: &Graph, op: u32, b: usize, cur: &[f32], prev: &[f32], s
                 let j = j as usize;
                 let uj = &cur[j * b..(j + 1) * b];
                 match op {
-                    2 => {
+                    OP_NORMALIZED => {
                         let a = w * inv_sqrt(graph.degrees[j]);
                         sum.iter_mut().zip(uj).for_each(|(t, &v)| *t += a * v);
                     }
-                    3 => sum
+                    OP_LAPLACIAN => sum
                         .iter_mut()
                         .zip(ui.iter().zip(uj))
                         .for_each(|(t, (&x, &y))| *t += w * (x - y)),
@@ -43,9 +44,9 @@ fn step_block_cpu(graph: &Graph, op: u32, b: usize, cur: &[f32], prev: &[f32], s
             let si = inv_sqrt(graph.degrees[i]);
             for (r, out) in o.iter_mut().enumerate() {
                 let au = match op {
-                    1 if wsum > 0.0 => sum[r] / wsum,
-                    1 => 0.0,
-                    2 => sum[r] * si,
+                    OP_TRANSITION if wsum > 0.0 => sum[r] / wsum,
+                    OP_TRANSITION => 0.0,
+                    OP_NORMALIZED => sum[r] * si,
                     _ => sum[r],
                 };
                 *out = s.alpha * au + s.beta * prev[i * b + r];
