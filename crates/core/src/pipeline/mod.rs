@@ -17,9 +17,8 @@
 //! ```
 //!
 //! A run is graph -> filter scores -> distribution (π_i = s_i / Σ s) -> sample, with the
-//! time of each stage. On the GPU the scores stay on the device for the sampler; the host
-//! reads back the scores and the sample once, at the end (where else it waits, and why, is
-//! said on [`Pipeline::run_with`]).
+//! time of each stage. On the GPU the sampler draws from the scores on the device; where the
+//! host waits for the device, and why, is said on [`Pipeline::run_with`].
 
 mod bank;
 mod run;
@@ -312,10 +311,13 @@ impl Pipeline {
     /// Resamples `cloud` with attribute signals (colour channels, intensity, ... one value
     /// per point in input order, each with its weight; see [`crate::filter::signals`]).
     ///
-    /// On the GPU, a single-filter run submits the graph, the scores and the sampler's
-    /// passes back to back; it waits for the device where the sampler checks its weights
-    /// (a count of invalid values read back before drawing), and at the end for the scores
-    /// and the sample. A bank waits once per band.
+    /// Where a GPU run waits for the device, and why: the graph build reads back the
+    /// bounding box (to size the grid), the searches' progress under the loop budget and
+    /// their edge counts (to size the CSR), and the sigma sum; the scores are read back once (the output carries them,
+    /// and an all-zero set falls back to uniform weights); the sampler reads back its
+    /// weights' statistics and total (a NaN names its index, the uniform floor needs the
+    /// total) before it draws from the scores still on the device; then the sample. A bank
+    /// also waits once per band.
     pub fn run_with(&self, cloud: &PointCloud, attributes: &[Attribute<'_>]) -> Result<Output> {
         let signals = Signals {
             attributes: attributes.to_vec(),
