@@ -165,6 +165,9 @@ fn circle_and_sphere_have_no_contour() {
         .collect();
     let s = scores_of(&circle, 10, Filter::default());
     let (lo, hi) = s.iter().fold((f32::MAX, 0f32), |(a, b), &v| (a.min(v), b.max(v)));
+    // Constant and not zero: a circle's curvature is everywhere the same (all zeros would
+    // pass the ratio and mean the filter saw nothing).
+    assert!(lo > 0.0, "circle: scores are zero");
     assert!(hi <= lo * 1.01, "circle: constant scores ({lo:e}..{hi:e})");
     // A Fibonacci sphere: evenly spread. A kNN cut would split its rings of neighbours
     // unevenly; the paper's radius graph keeps neighbourhoods symmetric.
@@ -194,6 +197,14 @@ fn circle_and_sphere_have_no_contour() {
 fn high_pass_distribution_is_invariant() {
     let base = generate(Scene::City, 20_000, 6);
     let pi0 = filter::distribution(&scores_of(&base, 10, Filter::default()));
+    // The reference is far from uniform (the city's contours), so a distance of zero below
+    // cannot come from both falling back to the uniform distribution.
+    let uniform = 1.0 / pi0.len() as f64;
+    let from_uniform: f64 = pi0.iter().map(|&p| (f64::from(p) - uniform).abs()).sum();
+    assert!(
+        from_uniform > 0.2,
+        "the city's distribution is near uniform ({from_uniform:.3})"
+    );
     let (s, c) = 0.8f64.sin_cos();
     for (scale, rot, shift) in [
         (1.0, false, [5e5, 4e6, 100.0]),

@@ -34,27 +34,40 @@ fn radius_configs(radius: f32) -> Vec<GraphConfig> {
     ]
 }
 
-/// GPU (default and with tiny budgets and chunks), CPU and oracle agree.
+/// GPU (default and with tiny budgets and chunks), CPU and oracle agree; rows that differ
+/// from the oracle only by a tie within float rounding stay under 1% of the rows.
 fn check(name: &str, points: &[[f64; 3]], configs: &[GraphConfig]) {
     let Some(ctx) = gpu() else { return };
     let cloud = PointCloud::from_f64(points).expect("finite");
     for config in configs {
         let what = format!("{name} {}", config.kind);
         let want = reference_graph(&cloud, config).expect("oracle");
+        let few = |ties: usize, on: &str| {
+            assert!(
+                ties * 100 <= cloud.len().max(100),
+                "{what} {on}: {ties} of {} rows differ from the oracle by ties",
+                cloud.len()
+            );
+        };
         let cpu_graph = cpu::build_graph(&cloud, config).expect("cpu");
-        assert_same_graph(&cpu_graph, &want, 1e-5, &format!("{what} cpu"));
+        few(
+            assert_same_graph(&cpu_graph, &want, 1e-5, &format!("{what} cpu")),
+            "cpu",
+        );
         let g = build_graph_gpu(&ctx, &cloud, config).expect("gpu");
-        assert_same_graph(&g.read().expect("read"), &want, 1e-5, &format!("{what} gpu"));
+        few(
+            assert_same_graph(&g.read().expect("read"), &want, 1e-5, &format!("{what} gpu")),
+            "gpu",
+        );
         let small = GpuGraphOptions {
             budget: 400,
             max_chunk_rows: 128,
         };
         let g2 = build_graph_gpu_with(&ctx, &cloud, config, small).expect("gpu small budget");
-        assert_same_graph(
-            &g2.read().expect("read"),
-            &want,
-            1e-5,
-            &format!("{what} gpu, budget 400, 128-row chunks"),
+        let small = format!("{what} gpu, budget 400, 128-row chunks");
+        few(
+            assert_same_graph(&g2.read().expect("read"), &want, 1e-5, &small),
+            "gpu small",
         );
     }
 }

@@ -32,6 +32,28 @@ pub const OP_LAPLACIAN: u32 = 3;
 pub const OP_HIGH_PASS: u32 = 4;
 /// `params.op` of graph_matvec.wgsl's finish_scores: the score is the square root.
 pub const FINISH_ROOT: u32 = 1;
+/// graph_filter.wgsl's `params.mode`: the local variation (high-pass).
+pub const FILTER_HIGH_PASS: u32 = 0;
+/// graph_filter.wgsl's `params.mode`: the pairwise local variation.
+pub const FILTER_PAIRWISE: u32 = 1;
+/// The radius search's `params.mode`: count each row's neighbours.
+pub const RADIUS_COUNT: u32 = 0;
+/// The radius search's `params.mode`: write them (second pass).
+pub const RADIUS_FILL: u32 = 1;
+/// The searches' `params.list_mode`: invocation i serves row i.
+pub const ROWS_ALL: u32 = 0;
+/// The searches' `params.list_mode`: invocations serve the listed (deferred) rows.
+pub const ROWS_LISTED: u32 = 1;
+/// sample.wgsl draw_keys' `params.mode`: Efraimidis–Spirakis keys (distinct).
+pub const KEYS_DISTINCT: u32 = 0;
+/// draw_keys' `params.mode`: the weights themselves (top).
+pub const KEYS_TOP: u32 = 1;
+/// draw_keys' `params.mode`: keys of unit weights (uniform).
+pub const KEYS_UNIFORM: u32 = 2;
+/// draw_keys' `params.aux`: also write each key's point index (the full sort).
+pub const KEYS_WITH_INDICES: u32 = 1;
+/// draw_tiles' and draw_points' `params.aux`: systematic draws (else iid).
+pub const DRAW_SYSTEMATIC: u32 = 1;
 /// Every named constant above with its WGSL name, for the naga check in tests/validate.rs.
 pub const NAMED: &[(&str, u32)] = &[
     ("WORKGROUP_SIZE", WORKGROUP_SIZE),
@@ -47,4 +69,15 @@ pub const NAMED: &[(&str, u32)] = &[
     ("OP_LAPLACIAN", OP_LAPLACIAN),
     ("OP_HIGH_PASS", OP_HIGH_PASS),
     ("FINISH_ROOT", FINISH_ROOT),
+    ("FILTER_HIGH_PASS", FILTER_HIGH_PASS),
+    ("FILTER_PAIRWISE", FILTER_PAIRWISE),
+    ("RADIUS_COUNT", RADIUS_COUNT),
+    ("RADIUS_FILL", RADIUS_FILL),
+    ("ROWS_ALL", ROWS_ALL),
+    ("ROWS_LISTED", ROWS_LISTED),
+    ("KEYS_DISTINCT", KEYS_DISTINCT),
+    ("KEYS_TOP", KEYS_TOP),
+    ("KEYS_UNIFORM", KEYS_UNIFORM),
+    ("KEYS_WITH_INDICES", KEYS_WITH_INDICES),
+    ("DRAW_SYSTEMATIC", DRAW_SYSTEMATIC),
 ];

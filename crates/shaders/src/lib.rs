@@ -135,7 +135,7 @@ pub const RADIUS_SEARCH: ShaderSpec = ShaderSpec {
 /// Row counts, CSR compaction, sigma and the Gaussian weights with degrees.
 pub const GRAPH_WEIGHTS: ShaderSpec = ShaderSpec {
     name: "graph_weights",
-    source: wgsl!("common", "graph_weights"),
+    source: wgsl!("common", "graph_rows", "graph_weights"),
     entry_points: &[
         "row_counts",
         "compact_rows",
@@ -175,7 +175,7 @@ pub const GRAPH_WEIGHTS: ShaderSpec = ShaderSpec {
 /// Per-point features of graph filters (local variation, pairwise).
 pub const GRAPH_FILTER: ShaderSpec = ShaderSpec {
     name: "graph_filter",
-    source: wgsl!("common", "graph_filter"),
+    source: wgsl!("common", "graph_rows", "graph_filter"),
     entry_points: &["local_variation"],
     mirrors: &[m(
         "local_variation",
@@ -187,7 +187,7 @@ pub const GRAPH_FILTER: ShaderSpec = ShaderSpec {
 /// Sparse matrix-vector products with the graph shift operators (polynomial filters).
 pub const GRAPH_MATVEC: ShaderSpec = ShaderSpec {
     name: "graph_matvec",
-    source: wgsl!("common", "graph_matvec"),
+    source: wgsl!("common", "graph_rows", "graph_matvec"),
     entry_points: &["matvec", "row_norms_linear", "add_squares", "gather", "finish_scores"],
     mirrors: &[
         m(
@@ -222,7 +222,7 @@ pub const GRAPH_MATVEC: ShaderSpec = ShaderSpec {
 /// scores of the ideal low-pass) and the coordinates' Gram matrix.
 pub const GRAPH_PROBES: ShaderSpec = ShaderSpec {
     name: "graph_probes",
-    source: wgsl!("common", "graph_probes"),
+    source: wgsl!("common", "graph_rows", "graph_probes"),
     entry_points: &[
         "probe_init",
         "probe_step",

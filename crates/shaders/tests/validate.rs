@@ -99,7 +99,8 @@ fn constants_match_rust() {
         }
         for (_, c) in module.constants.iter() {
             let Some(name) = c.name.as_deref() else { continue };
-            if name.starts_with("OP_") || name.starts_with("FINISH_") {
+            let modes = ["OP_", "FINISH_", "FILTER_", "RADIUS_", "ROWS_", "KEYS_", "DRAW_"];
+            if modes.iter().any(|p| name.starts_with(p)) {
                 assert!(
                     consts::NAMED.iter().any(|&(n, _)| n == name),
                     "{}.wgsl: mode constant {name} has no Rust twin in consts::NAMED",

@@ -49,8 +49,11 @@ const PHASE_MIN: u32 = 1u;
 const PHASE_SUM: u32 = 2u;
 const PHASE_DONE: u32 = 3u;
 
-// mode 0: |sum_j A_ij (x_i - x_j)|^2 with A = D^-1 W (local variation, high-pass);
-// mode 1: sum_j W_ij |x_i - x_j|^2 (pairwise).
+// params.mode. Mirror: consts::{FILTER_HIGH_PASS, FILTER_PAIRWISE}.
+// FILTER_HIGH_PASS: |sum_j A_ij (x_i - x_j)|^2 with A = D^-1 W (the local variation);
+// FILTER_PAIRWISE: sum_j W_ij |x_i - x_j|^2.
+const FILTER_HIGH_PASS: u32 = 0u;
+const FILTER_PAIRWISE: u32 = 1u;
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn local_variation(@builtin(global_invocation_id) gid: vec3<u32>) {
     let local = linear_index(gid, params.groups_x);
@@ -58,8 +61,9 @@ fn local_variation(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let i = params.row0 + local;
-    let first = offsets[i] - offsets[params.row0];
-    let last = offsets[i + 1u] - offsets[params.row0];
+    let row = row_range(i, params.row0);
+    let first = row.first;
+    let last = row.last;
     let head = state.rows[2u * local];
     var phase = head.x;
     if phase == PHASE_DONE {
@@ -73,7 +77,7 @@ fn local_variation(@builtin(global_invocation_id) gid: vec3<u32>) {
     let q = point(i);
     // Stored weights serve unless all of the row's underflowed (degree 0): then weights are
     // recomputed shifted by the row's smallest squared distance, exp(-(d^2 - d_min^2) / s^2).
-    let shifted = params.mode == 0u && !(degrees[i] > 0.0);
+    let shifted = params.mode == FILTER_HIGH_PASS && !(degrees[i] > 0.0);
     if phase == 0u {
         e = first;
         sum_w = 0.0;
@@ -114,7 +118,7 @@ fn local_variation(@builtin(global_invocation_id) gid: vec3<u32>) {
         if shifted {
             w = exp(-(d2 - dmin) * k2);
         }
-        if params.mode == 0u {
+        if params.mode == FILTER_HIGH_PASS {
             sum_w = sum_w + w;
             acc = acc + w * diff;
         } else {
@@ -122,7 +126,7 @@ fn local_variation(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
     }
     var out = 0.0;
-    if params.mode == 1u {
+    if params.mode == FILTER_PAIRWISE {
         out = sum_w;
     } else if sum_w > 0.0 {
         let r = acc / sum_w;

@@ -39,40 +39,24 @@ fn matvec(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let i = params.row0 + local;
-    let first = offsets[i] - offsets[params.row0];
-    let last = offsets[i + 1u] - offsets[params.row0];
+    let row = row_range(i, params.row0);
+    let first = row.first;
+    let last = row.last;
     if last - first > params.budget {
         atomicAdd(&status[0], 1u);
         return;
     }
     let yi = y[i];
-    let di = degrees[i];
     var acc = 0.0;
     var wsum = 0.0;
     for (var e = first; e < last; e = e + 1u) {
         let edge = edges[e];
         let j = edge.x;
-        var w = bitcast<f32>(edge.y);
-        switch params.op {
-            case OP_NORMALIZED: {
-                acc = acc + w * inv_sqrt_degree(degrees[j]) * y[j];
-            }
-            case OP_LAPLACIAN, OP_HIGH_PASS: {
-                acc = acc + w * (yi - y[j]);
-            }
-            default: {
-                acc = acc + w * y[j];
-            }
-        }
+        let w = bitcast<f32>(edge.y);
+        acc = acc + op_term(params.op, w, yi, y[j], j);
         wsum = wsum + w;
     }
-    var r = acc;
-    if params.op == OP_TRANSITION || params.op == OP_HIGH_PASS {
-        r = select(0.0, acc / wsum, wsum > 0.0);
-    } else if params.op == OP_NORMALIZED {
-        r = acc * inv_sqrt_degree(di);
-    }
-    out[i] = r + params.h * x[i];
+    out[i] = op_finish(params.op, acc, wsum, i) + params.h * x[i];
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -116,8 +100,9 @@ fn row_norms_linear(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let i = params.row0 + local;
-    let first = offsets[i] - offsets[params.row0];
-    let last = offsets[i + 1u] - offsets[params.row0];
+    let row = row_range(i, params.row0);
+    let first = row.first;
+    let last = row.last;
     if last - first > params.budget {
         atomicAdd(&status[0], 1u);
         return;

@@ -85,8 +85,9 @@ fn probe_step(@builtin(global_invocation_id) gid: vec3<u32>) {
     let local = t % params.rows;
     let r = t / params.rows;
     let i = params.row0 + local;
-    let first = offsets[i] - offsets[params.row0];
-    let last = offsets[i + 1u] - offsets[params.row0];
+    let row = row_range(i, params.row0);
+    let first = row.first;
+    let last = row.last;
     if last - first > params.budget {
         if r == 0u {
             atomicAdd(&status[0], 1u);
@@ -101,25 +102,10 @@ fn probe_step(@builtin(global_invocation_id) gid: vec3<u32>) {
         let edge = edges[e];
         let j = edge.x;
         let w = bitcast<f32>(edge.y);
-        switch params.op {
-            case OP_NORMALIZED: {
-                sum = sum + w * inv_sqrt_degree(degrees[j]) * u[base + j];
-            }
-            case OP_LAPLACIAN: {
-                sum = sum + w * (ui - u[base + j]);
-            }
-            default: {
-                sum = sum + w * u[base + j];
-            }
-        }
+        sum = sum + op_term(params.op, w, ui, u[base + j], j);
         wsum = wsum + w;
     }
-    var au = sum;
-    if params.op == OP_TRANSITION {
-        au = select(0.0, sum / wsum, wsum > 0.0);
-    } else if params.op == OP_NORMALIZED {
-        au = sum * inv_sqrt_degree(degrees[i]);
-    }
+    let au = op_finish(params.op, sum, wsum, i);
     let v = params.alpha * au + params.beta * out[base + i];
     out[base + i] = v;
     acc[base + i] = acc[base + i] + params.gamma * v;

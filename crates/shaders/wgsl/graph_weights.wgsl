@@ -130,8 +130,9 @@ fn edge_weights(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let i = params.row0 + local;
-    let first = offsets[i] - offsets[params.row0];
-    let last = offsets[i + 1u] - offsets[params.row0];
+    let row = row_range(i, params.row0);
+    let first = row.first;
+    let last = row.last;
     let saved = wstate.rows[local];
     var e = max(first, saved.x);
     var degree = bitcast<f32>(saved.y);

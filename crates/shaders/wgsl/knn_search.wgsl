@@ -46,9 +46,7 @@ fn knn_search(@builtin(global_invocation_id) gid: vec3<u32>) {
     let q = point(i);
     let g = grid_coord(q, params.origin.xyz, params.origin.w);
     var level: u32;
-    var cell: u32;
-    var pos: u32;
-    var end: u32;
+    var cur: Cursor;
     var count: u32;
     var b: vec3<i32>;
     if (flags & FLAG_STARTED) == 0u {
@@ -68,17 +66,13 @@ fn knn_search(@builtin(global_invocation_id) gid: vec3<u32>) {
         if level > 0u {
             level = level - 1u;
         }
-        cell = 0u;
-        pos = NO_RANGE;
-        end = 0u;
+        cur = Cursor(0u, NO_RANGE, 0u);
         count = 0u;
         b = first_block(g, level);
     } else {
         let tail = state.rows[2u * local + 1u];
         level = head.x & 0xffffu;
-        cell = head.y;
-        pos = head.z;
-        end = head.w;
+        cur = Cursor(head.y, head.z, head.w);
         count = tail.x;
         b = vec3<i32>(bitcast<i32>(tail.y), bitcast<i32>(tail.z), bitcast<i32>(tail.w));
         for (var t = 0u; t < count; t = t + 1u) {
@@ -90,29 +84,17 @@ fn knn_search(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let reserve = 2u * k + 80u;
     loop {
-        if cell < 8u {
+        if cur.cell < 8u {
             if budget_left < reserve {
-                save_state(local, level, FLAG_STARTED, cell, pos, end, count, b);
+                save_state(local, level, FLAG_STARTED, cur.cell, cur.pos, cur.end, count, b);
                 for (var t = 0u; t < count; t = t + 1u) {
                     edges[local * k + t] = vec2<u32>(best_j[t], bitcast<u32>(best_d[t]));
                 }
                 defer_row(local);
                 return;
             }
-            budget_left = budget_left - 1u;
-            if pos == NO_RANGE {
-                let r = cell_range(block_cell(b, cell), level);
-                pos = r.x;
-                end = r.y;
-            }
-            if pos >= end {
-                cell = cell + 1u;
-                pos = NO_RANGE;
-                continue;
-            }
-            let j = pos;
-            pos = pos + 1u;
-            if j == i {
+            let j = step(&cur, b, level);
+            if j == NO_RANGE || j == i {
                 continue;
             }
             let d = dist2(q, point(j));
@@ -170,8 +152,8 @@ fn knn_search(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         b = next_block(b, g, level);
         level = level + 1u;
-        cell = 0u;
-        pos = NO_RANGE;
+        cur.cell = 0u;
+        cur.pos = NO_RANGE;
     }
     for (var t = 0u; t < k; t = t + 1u) {
         if t < count {

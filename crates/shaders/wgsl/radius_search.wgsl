@@ -24,46 +24,30 @@ fn radius_search(@builtin(global_invocation_id) gid: vec3<u32>) {
     let q = point(i);
     let g = grid_coord(q, params.origin.xyz, params.origin.w);
     let level = params.start_level;
-    var cell = 0u;
-    var pos = NO_RANGE;
-    var end = 0u;
+    var cur = Cursor(0u, NO_RANGE, 0u);
     var count = 0u;
     var b = first_block(g, level);
     if (flags & FLAG_STARTED) != 0u {
-        cell = head.y;
-        pos = head.z;
-        end = head.w;
+        cur = Cursor(head.y, head.z, head.w);
         count = state.rows[2u * local + 1u].x;
     }
     var base = 0u;
-    if params.mode == 1u {
+    if params.mode == RADIUS_FILL {
         base = offsets[local];
     }
-    while cell < 8u {
+    while cur.cell < 8u {
         if budget_left < 80u {
-            save_state(local, level, FLAG_STARTED, cell, pos, end, count, b);
+            save_state(local, level, FLAG_STARTED, cur.cell, cur.pos, cur.end, count, b);
             defer_row(local);
             return;
         }
-        budget_left = budget_left - 1u;
-        if pos == NO_RANGE {
-            let r = cell_range(block_cell(b, cell), level);
-            pos = r.x;
-            end = r.y;
-        }
-        if pos >= end {
-            cell = cell + 1u;
-            pos = NO_RANGE;
-            continue;
-        }
-        let j = pos;
-        pos = pos + 1u;
-        if j == i {
+        let j = step(&cur, b, level);
+        if j == NO_RANGE || j == i {
             continue;
         }
         let d = dist2(q, point(j));
         if d <= params.extra.z {
-            if params.mode == 1u {
+            if params.mode == RADIUS_FILL {
                 edges[base + count] = vec2<u32>(j, bitcast<u32>(d));
             }
             count = count + 1u;

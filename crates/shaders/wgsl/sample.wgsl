@@ -13,6 +13,14 @@
 // sets a flag bit for the points of a list of indices (a
 // renderer's sample flags). Mirror: sample::cpu.
 
+// params.mode of draw_keys, params.aux of draw_keys and of draw_tiles / draw_points.
+// Mirror: consts::{KEYS_DISTINCT, KEYS_TOP, KEYS_UNIFORM, KEYS_WITH_INDICES, DRAW_SYSTEMATIC}.
+const KEYS_DISTINCT: u32 = 0u;
+const KEYS_TOP: u32 = 1u;
+const KEYS_UNIFORM: u32 = 2u;
+const KEYS_WITH_INDICES: u32 = 1u;
+const DRAW_SYSTEMATIC: u32 = 1u;
+
 // Mirror: layout::SampleParams.
 struct SampleParams {
     n: u32,            // points (draw_keys: of this chunk)
@@ -22,8 +30,8 @@ struct SampleParams {
     len: vec4<u32>,    // elements of levels 0..3 (level 0: all chunks)
     key0: u32,         // generator key of this dispatch's stream
     key1: u32,
-    mode: u32,         // draw_keys: 0 = distinct, 1 = top, 2 = uniform
-    aux: u32,          // draw_tiles / draw_points: 1 = systematic; draw_keys: 1 = write vals
+    mode: u32,         // draw_keys: KEYS_DISTINCT, KEYS_TOP or KEYS_UNIFORM
+    aux: u32,          // draw_tiles / draw_points: DRAW_SYSTEMATIC; draw_keys: KEYS_WITH_INDICES; mark_indices: the bit
     offset: f32,       // systematic: the uniform offset in (0, 1)
     base: u32,         // global index of this chunk's element 0
     tile_base: u32,    // global level-0 tile of this chunk's first tile
@@ -84,14 +92,14 @@ fn draw_tiles(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let top = params.levels - 1u;
     var t = 0.0;
-    if params.aux == 1u {
+    if params.aux == DRAW_SYSTEMATIC {
         t = (f32(d) + params.offset) / f32(params.draws) * cdf_at(top, params.len[top] - 1u);
     }
     var e = 0u;
     for (var level = top; level > 0u; level = level - 1u) {
         let lo = e * TILE;
         let hi = tile_end(level, e);
-        if params.aux == 1u {
+        if params.aux == DRAW_SYSTEMATIC {
             t = clamp(t, 0.0, below(cdf_at(level, hi - 1u)));
         } else {
             let total = cdf_at(level, hi - 1u);
@@ -100,7 +108,7 @@ fn draw_tiles(@builtin(global_invocation_id) gid: vec3<u32>) {
             t = min(u * total, below(total));
         }
         e = search(level, lo, hi, t);
-        if params.aux == 1u && e > lo {
+        if params.aux == DRAW_SYSTEMATIC && e > lo {
             t = t - cdf_at(level, e - 1u);
         }
     }
@@ -122,7 +130,7 @@ fn draw_points(@builtin(global_invocation_id) gid: vec3<u32>) {
     let hi = min(lo + TILE, params.chunk_len);
     let total = cdf0[hi - 1u];
     var t = 0.0;
-    if params.aux == 1u {
+    if params.aux == DRAW_SYSTEMATIC {
         t = clamp(resid[d], 0.0, below(total));
     } else {
         let u = unit_open(random_u32(params.key0, params.key1, d * 4u));
@@ -239,18 +247,18 @@ fn draw_keys(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = params.base + local;
     let w = weights[local];
     var key = 0xffffffffu;
-    if params.mode == 1u {
+    if params.mode == KEYS_TOP {
         key = ~bitcast<u32>(max(w, 0.0));
     } else {
         let e = log2_neg_ln(random_u32(params.key0, params.key1, i));
-        if params.mode == 2u {
+        if params.mode == KEYS_UNIFORM {
             key = e + KEY_BIAS;
         } else if w > 0.0 {
             key = e - log2_weight(w) + KEY_BIAS;
         }
     }
     keys[local] = key;
-    if params.aux == 1u {
+    if params.aux == KEYS_WITH_INDICES {
         vals[local] = i;
     }
 }

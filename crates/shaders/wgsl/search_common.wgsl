@@ -7,6 +7,13 @@
 // total, silently); a search that runs out saves its state and the host runs another pass.
 // Mirror: graph::cpu::search.
 
+// params.mode of the radius search, params.list_mode of both searches.
+// Mirror: consts::{RADIUS_COUNT, RADIUS_FILL, ROWS_ALL, ROWS_LISTED}.
+const RADIUS_COUNT: u32 = 0u;
+const RADIUS_FILL: u32 = 1u;
+const ROWS_ALL: u32 = 0u;
+const ROWS_LISTED: u32 = 1u;
+
 // Mirror: layout::SearchParams.
 struct SearchParams {
     origin: vec4<f32>,   // xyz: grid origin; w: 1 / h0
@@ -23,8 +30,8 @@ struct SearchParams {
     dir_shift: u32,
     max_level: u32,      // the level whose single cell holds the whole grid
     start_level: u32,    // radius: the level the block is taken at
-    mode: u32,           // radius: 0 = count, 1 = fill
-    list_mode: u32,      // 0: invocation i serves row i; 1: row list_get(list_in, i)
+    mode: u32,           // radius: RADIUS_COUNT or RADIUS_FILL
+    list_mode: u32,      // ROWS_ALL: invocation i serves row i; ROWS_LISTED: row list_get(list_in, i)
     list_in: u32,        // vec4 offset in state.rows of the rows to serve (list_mode 1)
     list_out: u32,       // vec4 offset in state.rows where unfinished rows are appended
     _pad0: u32,
@@ -175,6 +182,33 @@ fn block_cell(b: vec3<i32>, cell: u32) -> vec3<i32> {
     return b + vec3<i32>(i32(cell & 1u), i32((cell >> 1u) & 1u), i32((cell >> 2u) & 1u));
 }
 
+// The block walk both searches share: the cursor (cell 0..8 of the 2x2x2 block, the
+// position in that cell's range of the sorted points, and its end) steps to the next point
+// of block `b` at `level`, charging one iteration to the budget. Returns the point, or
+// NO_RANGE when this step moved on to the next cell (the caller checks `cell < 8u`).
+struct Cursor {
+    cell: u32,
+    pos: u32,
+    end: u32,
+}
+
+fn step(c: ptr<function, Cursor>, b: vec3<i32>, level: u32) -> u32 {
+    budget_left = budget_left - 1u;
+    if (*c).pos == NO_RANGE {
+        let r = cell_range(block_cell(b, (*c).cell), level);
+        (*c).pos = r.x;
+        (*c).end = r.y;
+    }
+    if (*c).pos >= (*c).end {
+        (*c).cell = (*c).cell + 1u;
+        (*c).pos = NO_RANGE;
+        return NO_RANGE;
+    }
+    let j = (*c).pos;
+    (*c).pos = j + 1u;
+    return j;
+}
+
 fn save_state(local: u32, level: u32, flags: u32, cell: u32, pos: u32, end: u32, count: u32, b: vec3<i32>) {
     state.rows[2u * local] = vec4<u32>(level | (flags << 16u), cell, pos, end);
     state.rows[2u * local + 1u] = vec4<u32>(count, bitcast<u32>(b.x), bitcast<u32>(b.y), bitcast<u32>(b.z));
@@ -185,7 +219,7 @@ fn served_row(invocation: u32) -> u32 {
     if invocation >= params.rows {
         return NO_RANGE;
     }
-    if params.list_mode == 0u {
+    if params.list_mode == ROWS_ALL {
         return invocation;
     }
     let at = params.list_in + invocation / 4u;

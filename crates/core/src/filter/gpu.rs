@@ -8,7 +8,7 @@ use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, run_until_done};
 use crate::gpu::readback::read_f32;
 use crate::graph::gpu::{GpuGraph, SEARCH_BUDGET};
-use pcresample_shaders::consts::{OP_HIGH_PASS, OP_WEIGHTS};
+use pcresample_shaders::consts::{FILTER_HIGH_PASS, FILTER_PAIRWISE, OP_HIGH_PASS, OP_WEIGHTS};
 use pcresample_shaders::layout::{FilterParams, FILTER_STATE_ROW_BYTES, STATE_HEADER_BYTES};
 use std::sync::Arc;
 
@@ -47,7 +47,11 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<Arc<wgpu::Buffe
         ctx.queue.write_buffer(&score, 0, bytemuck::cast_slice(&ones));
         return Ok(score);
     }
-    let mode = u32::from(filter == Filter::Pairwise);
+    let mode = if filter == Filter::Pairwise {
+        FILTER_PAIRWISE
+    } else {
+        FILTER_HIGH_PASS
+    };
     for c in &graph.chunks {
         let size = STATE_HEADER_BYTES + u64::from(c.rows) * FILTER_STATE_ROW_BYTES;
         let state = Slice::head(

@@ -24,6 +24,7 @@ use crate::gpu::random::{random_u32, stream_key, unit_open};
 use crate::gpu::readback::read_slices;
 use crate::gpu::sort::radix_sort;
 use crate::gpu::GpuContext;
+use pcresample_shaders::consts::{DRAW_SYSTEMATIC, KEYS_DISTINCT, KEYS_TOP, KEYS_UNIFORM, KEYS_WITH_INDICES};
 use pcresample_shaders::layout::{CdfParams, SampleParams, WeightStats};
 use std::borrow::Cow;
 use std::sync::Arc;
@@ -308,7 +309,7 @@ fn draw_and_sort(
     if kind == SamplerKind::Iid {
         (params.key0, params.key1) = stream_key(seed, streams::IID);
     } else {
-        params.aux = 1;
+        params.aux = DRAW_SYSTEMATIC;
         params.offset = unit_open(random_u32(stream_key(seed, streams::SYSTEMATIC), 0));
     }
     let mut batch = Batch::new(ctx);
@@ -352,11 +353,11 @@ fn select_keys(
         pooled(ctx, "sample.vals_unused", 16)
     };
     params.mode = match kind {
-        SamplerKind::Top => 1,
-        SamplerKind::Uniform => 2,
-        _ => 0,
+        SamplerKind::Top => KEYS_TOP,
+        SamplerKind::Uniform => KEYS_UNIFORM,
+        _ => KEYS_DISTINCT,
     };
-    params.aux = u32::from(full_sort);
+    params.aux = if full_sort { KEYS_WITH_INDICES } else { 0 };
     (params.key0, params.key1) = stream_key(seed, streams::KEYS);
     let mut batch = Batch::new(ctx);
     for (c, (w, k)) in weights.iter().zip(&keys).enumerate() {

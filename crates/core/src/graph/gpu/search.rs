@@ -10,6 +10,7 @@ use crate::gpu::dispatch::{grid_per_item, Batch};
 use crate::gpu::readback::read_u32;
 use crate::gpu::scan::exclusive_scan;
 use crate::graph::{GraphKind, GridLayout};
+use pcresample_shaders::consts::{RADIUS_COUNT, RADIUS_FILL, ROWS_ALL, ROWS_LISTED};
 use pcresample_shaders::layout::{EdgeParams, SearchParams, SEARCH_STATE_ROW_BYTES, STATE_HEADER_BYTES};
 use std::sync::Arc;
 
@@ -162,7 +163,7 @@ impl Search<'_> {
         ]
         .map(|v| u32::try_from(v).expect("state fits a binding"));
         let mut p = *params;
-        p.list_mode = 0;
+        p.list_mode = ROWS_ALL;
         p.list_out = lists[0];
         let mut first = true;
         loop {
@@ -185,7 +186,7 @@ impl Search<'_> {
                 "{entry}: {unfinished} rows of chunk at {} continue in another pass",
                 params.row0
             );
-            p.list_mode = 1;
+            p.list_mode = ROWS_LISTED;
             p.rows = unfinished;
             p.list_in = p.list_out;
             p.list_out = if p.list_in == lists[0] { lists[1] } else { lists[0] };
@@ -271,7 +272,7 @@ impl Search<'_> {
             )
         };
         let state = self.state(rows);
-        let params = self.params(stride, radius2, row0, rows, start, 0);
+        let params = self.params(stride, radius2, row0, rows, start, RADIUS_COUNT);
         let mut bindings = self.common_bindings(&state);
         bindings.push((7, self.perm.clone()));
         bindings.push((8, head(&list, list_bytes)));
@@ -324,7 +325,7 @@ impl Search<'_> {
     ) -> Result<EdgeChunk> {
         let state = self.state(rows);
         let dummy = owned(&self.ctx.device, "graph.edges", 8);
-        let count = self.params(0, radius2, row0, rows, level, 0);
+        let count = self.params(0, radius2, row0, rows, level, RADIUS_COUNT);
         let mut bindings = self.common_bindings(&state);
         bindings.push((7, self.counts.clone()));
         bindings.push((8, head(&dummy, 8)));
@@ -332,7 +333,7 @@ impl Search<'_> {
         self.copy_counts(&state, row0, rows);
         let (loff, edges) = self.local_offsets(row0, rows)?;
         let buffer = self.edge_buffer(row0, edges)?;
-        let fill = self.params(0, radius2, row0, rows, level, 1);
+        let fill = self.params(0, radius2, row0, rows, level, RADIUS_FILL);
         let mut bindings = self.common_bindings(&state);
         bindings.push((7, loff));
         bindings.push((8, head(&buffer, (edges * 8).max(8))));
