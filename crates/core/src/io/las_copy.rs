@@ -5,7 +5,7 @@
 
 use super::las::{layout, read_raw_columns, u16_at, u32_at};
 use super::las_write::{is_copc, Moved};
-use super::{bad, las_extra, Column};
+use super::{bad, las_extra, Column, Table};
 use crate::error::Result;
 use std::path::Path;
 
@@ -37,7 +37,40 @@ pub(super) fn copy_records(
         }
     }
     let (mut head, added) = header_with_extra(output, d, extra)?;
-    // Moved points: their record integers (every point, in file order).
+    let ints = moved_integers(output, &mut head, moved, n)?;
+    let kept = tally(input, &table, keep, &ints, moved)?;
+    let m = keep.len() as u64;
+    patch_counts(output, &mut head, d, wide, m, &kept)?;
+    let mut evlrs: Vec<u8> = Vec::new();
+    if wide {
+        let end_of_points = (offset + n * record) as u64;
+        evlrs = patch_wide(&mut head, d, m, &kept.by_return, end_of_points, record + added);
+    }
+    super::atomic_write(output, |w| {
+        let io = |e: std::io::Error| bad(output, e);
+        w.write_all(&head).map_err(io)?;
+        let mut buf = Vec::with_capacity(record + added);
+        for (k, &i) in keep.iter().enumerate() {
+            let at = offset + i as usize * record;
+            buf.clear();
+            buf.extend_from_slice(&d[at..at + record]);
+            if let Some(q) = ints.get(i as usize) {
+                for (a, v) in q.iter().enumerate() {
+                    buf[4 * a..4 * a + 4].copy_from_slice(&v.to_le_bytes());
+                }
+            }
+            for c in extra {
+                buf.extend_from_slice(c.bytes(k));
+            }
+            w.write_all(&buf).map_err(io)?;
+        }
+        w.write_all(&evlrs).map_err(io)
+    })
+}
+
+/// The record integers of the moved points (every point, in file order; empty when none
+/// moved), with their scale and offset patched into `head`.
+fn moved_integers(output: &Path, head: &mut [u8], moved: Moved<'_>, n: usize) -> Result<Vec<[i32; 3]>> {
     let mut ints: Vec<[i32; 3]> = Vec::new();
     if let Some((xyz, q)) = moved {
         if xyz.len() != n {
@@ -50,7 +83,19 @@ pub(super) fn copy_records(
             head[155 + 8 * a..163 + 8 * a].copy_from_slice(&q.offset[a].to_le_bytes());
         }
     }
-    let m = keep.len() as u64;
+    Ok(ints)
+}
+
+/// What the header says of the kept points: how many of each return number, their bounds.
+struct Kept {
+    by_return: [u64; 15],
+    lo: [f64; 3],
+    hi: [f64; 3],
+}
+
+/// Counts the returns and bounds of the points `keep` (each checked to be in the file).
+fn tally(input: &Path, table: &Table, keep: &[u32], ints: &[[i32; 3]], moved: Moved<'_>) -> Result<Kept> {
+    let n = table.len();
     let mut by_return = [0u64; 15];
     let returns = table.column("return_number").map(|c| &c.data);
     let mut lo = [f64::INFINITY; 3];
@@ -75,60 +120,57 @@ pub(super) fn copy_records(
             hi[a] = hi[a].max(p[a]);
         }
     }
+    Ok(Kept { by_return, lo, hi })
+}
+
+/// Patches the legacy point counts (when used) and the bounds of the `m` kept points.
+fn patch_counts(output: &Path, head: &mut [u8], d: &[u8], wide: bool, m: u64, kept: &Kept) -> Result<()> {
     if u32_at(d, 107) != 0 || !wide {
         let legacy = u32::try_from(m).map_err(|_| bad(output, "more than 2^32 points for a LAS before 1.4"))?;
         head[107..111].copy_from_slice(&legacy.to_le_bytes());
-        for (k, c) in by_return[..5].iter().enumerate() {
+        for (k, c) in kept.by_return[..5].iter().enumerate() {
             let c = u32::try_from(*c).unwrap_or(u32::MAX);
             head[111 + 4 * k..115 + 4 * k].copy_from_slice(&c.to_le_bytes());
         }
     }
-    if m == 0 {
-        lo = [0.0; 3];
-        hi = [0.0; 3];
-    }
+    let (lo, hi) = if m == 0 {
+        ([0.0; 3], [0.0; 3])
+    } else {
+        (kept.lo, kept.hi)
+    };
     for a in 0..3 {
         head[179 + 16 * a..187 + 16 * a].copy_from_slice(&hi[a].to_le_bytes());
         head[187 + 16 * a..195 + 16 * a].copy_from_slice(&lo[a].to_le_bytes());
     }
+    Ok(())
+}
+
+/// LAS 1.4: patches the 64-bit counts, and the EVLRs' offset and count when they follow the
+/// points (`end_of_points` in the input); returns the EVLRs kept.
+fn patch_wide(
+    head: &mut [u8],
+    d: &[u8],
+    m: u64,
+    by_return: &[u64; 15],
+    end_of_points: u64,
+    new_record: usize,
+) -> Vec<u8> {
     let mut evlrs: Vec<u8> = Vec::new();
-    if wide {
-        head[247..255].copy_from_slice(&m.to_le_bytes());
-        for (k, c) in by_return.iter().enumerate() {
-            head[255 + 8 * k..263 + 8 * k].copy_from_slice(&c.to_le_bytes());
-        }
-        let start = u64::from_le_bytes(d[235..243].try_into().unwrap_or_default());
-        let count = u32_at(d, 243);
-        let end_of_points = (offset + n * record) as u64;
-        if count > 0 && start >= end_of_points && start <= d.len() as u64 {
-            let tail = &d[usize::try_from(start).unwrap_or(d.len())..];
-            let (kept, left) = kept_evlrs(tail, count);
-            evlrs = kept;
-            let new_start = head.len() as u64 + m * (record + added) as u64;
-            head[235..243].copy_from_slice(&new_start.to_le_bytes());
-            head[243..247].copy_from_slice(&left.to_le_bytes());
-        }
+    head[247..255].copy_from_slice(&m.to_le_bytes());
+    for (k, c) in by_return.iter().enumerate() {
+        head[255 + 8 * k..263 + 8 * k].copy_from_slice(&c.to_le_bytes());
     }
-    super::atomic_write(output, |w| {
-        let io = |e: std::io::Error| bad(output, e);
-        w.write_all(&head).map_err(io)?;
-        let mut buf = Vec::with_capacity(record + added);
-        for (k, &i) in keep.iter().enumerate() {
-            let at = offset + i as usize * record;
-            buf.clear();
-            buf.extend_from_slice(&d[at..at + record]);
-            if let Some(q) = ints.get(i as usize) {
-                for (a, v) in q.iter().enumerate() {
-                    buf[4 * a..4 * a + 4].copy_from_slice(&v.to_le_bytes());
-                }
-            }
-            for c in extra {
-                buf.extend_from_slice(c.bytes(k));
-            }
-            w.write_all(&buf).map_err(io)?;
-        }
-        w.write_all(&evlrs).map_err(io)
-    })
+    let start = u64::from_le_bytes(d[235..243].try_into().unwrap_or_default());
+    let count = u32_at(d, 243);
+    if count > 0 && start >= end_of_points && start <= d.len() as u64 {
+        let tail = &d[usize::try_from(start).unwrap_or(d.len())..];
+        let (kept, left) = kept_evlrs(tail, count);
+        evlrs = kept;
+        let new_start = head.len() as u64 + m * new_record as u64;
+        head[235..243].copy_from_slice(&new_start.to_le_bytes());
+        head[243..247].copy_from_slice(&left.to_le_bytes());
+    }
+    evlrs
 }
 
 /// The EVLRs of `tail` (the bytes from the first EVLR on, `count` of them) but COPC's

@@ -13,6 +13,7 @@ use super::las::f64_at;
 use super::las_copy::copy_records;
 use super::{bad, las_extra, map, staging, unwind, Column, Format};
 use crate::error::Result;
+use std::collections::HashMap;
 use std::path::Path;
 
 /// Writes the points `keep` of the LAS/LAZ file `input` (in that order) to `output`, LAZ
@@ -131,6 +132,8 @@ pub(super) fn is_copc(user: &str, id: u16) -> bool {
     user == "copc" && (id == 1 || id == 1000)
 }
 
+/// Writes the points `keep` of `input` to `output`: by copying records when neither side is
+/// LAZ ([`copy_records`]), else through the `las` crate.
 fn write_records(
     input: &Path,
     output: &Path,
@@ -153,7 +156,31 @@ fn write_records(
             return Err(bad(output, format!("{} coordinates for {n} points", xyz.len())));
         }
     }
-    let mut builder = las::Builder::from(reader.header().clone());
+    let header = output_header(output, reader.header(), compress, extra, moved)?;
+    let records = chosen_points(input, &mut reader, keep, extra, moved)?;
+    // LAS before 1.4 counts returns 1 to 5 only; a file holding later returns is written as
+    // 1.4 (the records are unchanged), or the writer's check refuses it.
+    let mut header = header;
+    if records.chosen.iter().flatten().any(|p| p.return_number > 5) && header.version() < las::Version::new(1, 4) {
+        let mut b = las::Builder::from(header);
+        b.version = las::Version::new(1, 4);
+        header = b.into_header().map_err(|e| bad(output, e))?;
+    }
+    let staged = staging::Staged::new(output);
+    write_staged(input, output, staged.path(), header, &records)?;
+    staged.commit(output).map_err(|e| bad(output, e))
+}
+
+/// The header written through the `las` crate: the input's, LAZ when `compress`, its
+/// LASzip and COPC records dropped, the moved points' scale and offset, `extra` described.
+fn output_header(
+    output: &Path,
+    input: &las::Header,
+    compress: bool,
+    extra: &[Column],
+    moved: Moved<'_>,
+) -> Result<las::Header> {
+    let mut builder = las::Builder::from(input.clone());
     builder.point_format.is_compressed = compress;
     // The LASzip VLR describes the input's compression; the writer adds its own. A subset in
     // another order is no COPC octree: its info VLR and hierarchy EVLR go.
@@ -178,31 +205,48 @@ fn write_records(
         };
     }
     if !extra.is_empty() {
-        let had = usize::from(builder.point_format.extra_bytes);
-        let added: usize = extra.iter().map(|c| c.ty.size()).sum();
-        builder.point_format.extra_bytes =
-            u16::try_from(had + added).map_err(|_| bad(output, format!("records cannot take {added} more bytes")))?;
-        match builder
-            .vlrs
-            .iter_mut()
-            .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
-        {
-            Some(v) => {
-                let gap = had.saturating_sub(las_extra::described_len(&v.data));
-                las_extra::rename_clashes(&mut v.data, extra);
-                v.data.extend_from_slice(&las_extra::entries(extra, gap));
-            }
-            None => builder.vlrs.push(las::Vlr {
-                user_id: "LASF_Spec".into(),
-                record_id: 4,
-                description: "extra bytes".into(),
-                data: las_extra::entries(extra, had),
-            }),
-        }
+        describe_extra(output, &mut builder, extra)?;
     }
-    let header = builder.into_header().map_err(|e| bad(output, e))?;
-    // Gather the chosen records in one pass over the input, then write them in `keep` order.
-    let mut slot = std::collections::HashMap::with_capacity(keep.len());
+    builder.into_header().map_err(|e| bad(output, e))
+}
+
+/// Widens the records by the `extra` columns and describes them in the extra-bytes VLR
+/// (extended, or added).
+fn describe_extra(output: &Path, builder: &mut las::Builder, extra: &[Column]) -> Result<()> {
+    let had = usize::from(builder.point_format.extra_bytes);
+    let added: usize = extra.iter().map(|c| c.ty.size()).sum();
+    builder.point_format.extra_bytes =
+        u16::try_from(had + added).map_err(|_| bad(output, format!("records cannot take {added} more bytes")))?;
+    match builder
+        .vlrs
+        .iter_mut()
+        .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
+    {
+        Some(v) => {
+            let gap = had.saturating_sub(las_extra::described_len(&v.data));
+            las_extra::rename_clashes(&mut v.data, extra);
+            v.data.extend_from_slice(&las_extra::entries(extra, gap));
+        }
+        None => builder.vlrs.push(las::Vlr {
+            user_id: "LASF_Spec".into(),
+            record_id: 4,
+            description: "extra bytes".into(),
+            data: las_extra::entries(extra, had),
+        }),
+    }
+    Ok(())
+}
+
+/// The chosen points, gathered in one pass over the input, and where each of `keep` is
+/// among them (the first place of a point kept twice).
+fn chosen_points<'a>(
+    input: &Path,
+    reader: &mut las::Reader,
+    keep: &'a [u32],
+    extra: &'a [Column],
+    moved: Moved<'a>,
+) -> Result<Chosen<'a>> {
+    let mut slot = HashMap::with_capacity(keep.len());
     for (k, &i) in keep.iter().enumerate() {
         slot.entry(i).or_insert(k);
     }
@@ -218,14 +262,28 @@ fn write_records(
         }
         Ok(())
     })?;
-    // LAS before 1.4 counts returns 1 to 5 only; a file holding later returns is written as
-    // 1.4 (the records are unchanged), or the writer's check refuses it.
-    let mut header = header;
-    if chosen.iter().flatten().any(|p| p.return_number > 5) && header.version() < las::Version::new(1, 4) {
-        let mut b = las::Builder::from(header);
-        b.version = las::Version::new(1, 4);
-        header = b.into_header().map_err(|e| bad(output, e))?;
-    }
+    Ok(Chosen {
+        keep,
+        slot,
+        chosen,
+        extra,
+        moved,
+    })
+}
+
+/// The points to write through the `las` crate, and what goes into each.
+struct Chosen<'a> {
+    keep: &'a [u32],
+    /// Where each kept point is in `chosen`.
+    slot: HashMap<u32, usize>,
+    chosen: Vec<Option<las::Point>>,
+    extra: &'a [Column],
+    moved: Moved<'a>,
+}
+
+/// Writes the chosen points in `keep` order to the staged file `tmp` with `header`, then
+/// patches its bounds to the written record integers' extremes.
+fn write_staged(input: &Path, output: &Path, tmp: &Path, header: las::Header, r: &Chosen<'_>) -> Result<()> {
     let extended = header.point_format().is_extended;
     let t = header.transforms();
     let q = Quantisation {
@@ -237,55 +295,49 @@ fn write_records(
     // outwards, a scale step past the points).
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
-    let staged = staging::Staged::new(output);
-    let tmp = staged.path();
-    let result = (|| {
-        let file = std::fs::File::create(tmp).map_err(|e| bad(tmp, e))?;
-        let mut w = las::Writer::new(std::io::BufWriter::new(file), header).map_err(|e| bad(output, e))?;
-        let mut written = Ok(());
-        for (k, &i) in keep.iter().enumerate() {
-            let p = chosen[slot[&i]].clone();
-            written = match p {
-                Some(mut p) => {
-                    if let Some((xyz, _)) = moved {
-                        [p.x, p.y, p.z] = xyz[i as usize];
-                    }
-                    if extended {
-                        p.scan_angle = exact_scan_angle(p.scan_angle);
-                    }
-                    for (a, v) in [p.x, p.y, p.z].into_iter().enumerate() {
-                        let r = q.integer(v, a);
-                        lo[a] = lo[a].min(r);
-                        hi[a] = hi[a].max(r);
-                    }
-                    for c in extra {
-                        p.extra_bytes.extend_from_slice(c.bytes(k));
-                    }
-                    w.write_point(p).map_err(|e| bad(output, e))
+    let file = std::fs::File::create(tmp).map_err(|e| bad(tmp, e))?;
+    let mut w = las::Writer::new(std::io::BufWriter::new(file), header).map_err(|e| bad(output, e))?;
+    let mut written = Ok(());
+    for (k, &i) in r.keep.iter().enumerate() {
+        let p = r.chosen[r.slot[&i]].clone();
+        written = match p {
+            Some(mut p) => {
+                if let Some((xyz, _)) = r.moved {
+                    [p.x, p.y, p.z] = xyz[i as usize];
                 }
-                None => Err(bad(input, format!("point {i} is past the end of the file"))),
-            };
-            if written.is_err() {
-                break;
+                if extended {
+                    p.scan_angle = exact_scan_angle(p.scan_angle);
+                }
+                for (a, v) in [p.x, p.y, p.z].into_iter().enumerate() {
+                    let step = q.integer(v, a);
+                    lo[a] = lo[a].min(step);
+                    hi[a] = hi[a].max(step);
+                }
+                for c in r.extra {
+                    p.extra_bytes.extend_from_slice(c.bytes(k));
+                }
+                w.write_point(p).map_err(|e| bad(output, e))
             }
-        }
-        if written.is_ok() {
-            written = w.close().map_err(|e| bad(output, e));
-        }
+            None => Err(bad(input, format!("point {i} is past the end of the file"))),
+        };
         if written.is_err() {
-            // The writer's Drop would try to finish the file again (and the laz encoder
-            // can panic on a half-written stream): drop it without finishing.
-            std::mem::forget(w);
-            return written;
+            break;
         }
-        drop(w);
-        if !keep.is_empty() {
-            patch_bounds(tmp, &q, lo, hi).map_err(|e| bad(tmp, e))?;
-        }
-        Ok(())
-    })();
-    result?;
-    staged.commit(output).map_err(|e| bad(output, e))
+    }
+    if written.is_ok() {
+        written = w.close().map_err(|e| bad(output, e));
+    }
+    if written.is_err() {
+        // The writer's Drop would try to finish the file again (and the laz encoder
+        // can panic on a half-written stream): drop it without finishing.
+        std::mem::forget(w);
+        return written;
+    }
+    drop(w);
+    if !r.keep.is_empty() {
+        patch_bounds(tmp, &q, lo, hi).map_err(|e| bad(tmp, e))?;
+    }
+    Ok(())
 }
 
 /// The crate stores a format 6–10 scan angle (its f32 degrees) as `(degrees / 0.006) as

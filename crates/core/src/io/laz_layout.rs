@@ -6,7 +6,7 @@
 use super::las::{u16_at, u32_at};
 use super::{bad, las_extra, unwind};
 use crate::error::Result;
-use ::laz::laszip::ChunkTable;
+use ::laz::laszip::{ChunkTable, ChunkTableEntry};
 use ::laz::{LazItemType, LazVlr};
 use std::io::Cursor;
 use std::path::Path;
@@ -175,32 +175,52 @@ pub(super) fn plan(path: &Path, d: &[u8], h: &Head, vlr: &LazVlr, compressor: u1
             .filter(|&t| t > at as i64 && t.saturating_add(16) <= end as i64)
             .map(|t| (end - 8, t))
     };
-    let data = at + 8;
-    let Some((from, table)) = found else {
-        if vlr.uses_variable_size_chunks() {
-            return Err(bad(
-                path,
-                format!(
-                    "LAZ chunk table missing: variable-size chunks need it, and neither the offset stored at byte {at} \
-                     ({stored}) nor the file's last 8 bytes ({}) point past the point data",
-                    from_end.unwrap_or(-1)
-                ),
-            ));
-        }
-        if compressor == 3 {
-            return walk_layered(path, d, data, vlr, h).map(Plan::Chunks);
-        }
-        // A streaming writer's file without a table: fixed-size chunks, one after the other.
-        return Ok(Plan::Stream {
-            chunk: Chunk {
-                at: data,
-                bytes: end - data,
-                points: h.count,
-                first: 0,
-            },
-            chunk_size: vlr.chunk_size(),
-        });
-    };
+    match found {
+        Some((from, table)) => from_table(path, d, h, vlr, from, table),
+        None => without_table(path, d, h, vlr, compressor, (stored, from_end)),
+    }
+}
+
+/// The plan of a file whose chunk table is not found: `stored` is the offset at the point
+/// data, `from_end` the file's last 8 bytes.
+fn without_table(
+    path: &Path,
+    d: &[u8],
+    h: &Head,
+    vlr: &LazVlr,
+    compressor: u16,
+    (stored, from_end): (i64, Option<i64>),
+) -> Result<Plan> {
+    let (at, data, end) = (h.offset, h.offset + 8, d.len());
+    if vlr.uses_variable_size_chunks() {
+        return Err(bad(
+            path,
+            format!(
+                "LAZ chunk table missing: variable-size chunks need it, and neither the offset stored at byte {at} \
+                 ({stored}) nor the file's last 8 bytes ({}) point past the point data",
+                from_end.unwrap_or(-1)
+            ),
+        ));
+    }
+    if compressor == 3 {
+        return walk_layered(path, d, data, vlr, h).map(Plan::Chunks);
+    }
+    // A streaming writer's file without a table: fixed-size chunks, one after the other.
+    Ok(Plan::Stream {
+        chunk: Chunk {
+            at: data,
+            bytes: end - data,
+            points: h.count,
+            first: 0,
+        },
+        chunk_size: vlr.chunk_size(),
+    })
+}
+
+/// The chunks of the table at offset `table` (the offset read at byte `from`), checked
+/// against the point data and the header's count.
+fn from_table(path: &Path, d: &[u8], h: &Head, vlr: &LazVlr, from: usize, table: i64) -> Result<Plan> {
+    let (data, end) = (h.offset + 8, d.len());
     let t = usize::try_from(table).unwrap_or(usize::MAX);
     if t.checked_add(8).is_none_or(|e| e > end) {
         return Err(bad(
@@ -243,10 +263,25 @@ pub(super) fn plan(path: &Path, d: &[u8], h: &Head, vlr: &LazVlr, compressor: u1
         c.set_position(t as u64);
         ChunkTable::read(&mut c, variable).map_err(|e| bad(path, format!("LAZ chunk table at offset {t}: {e}")))
     })?;
+    table_chunks(path, h, vlr, entries.as_ref(), t, n).map(Plan::Chunks)
+}
+
+/// The chunks that the `n` table `entries` (the table at offset `t`) describe, each checked
+/// to fit the point data, and all of them to hold the header's count.
+fn table_chunks(
+    path: &Path,
+    h: &Head,
+    vlr: &LazVlr,
+    entries: &[ChunkTableEntry],
+    t: usize,
+    n: usize,
+) -> Result<Vec<Chunk>> {
+    let data = h.offset + 8;
+    let variable = vlr.uses_variable_size_chunks();
     let size = u64::from(vlr.chunk_size());
     let mut chunks = Vec::with_capacity(n);
     let (mut pos, mut first) = (data as u64, 0u64);
-    for (k, e) in entries.as_ref().iter().enumerate() {
+    for (k, e) in entries.iter().enumerate() {
         let points = if variable {
             e.point_count
         } else if k + 1 < n {
@@ -285,7 +320,7 @@ pub(super) fn plan(path: &Path, d: &[u8], h: &Head, vlr: &LazVlr, compressor: u1
             ),
         ));
     }
-    Ok(Plan::Chunks(chunks))
+    Ok(chunks)
 }
 
 /// Layered chunks (formats 6–10) start with their first point raw, then their point count

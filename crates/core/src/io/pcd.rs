@@ -18,17 +18,71 @@ struct Field {
     count: usize,
 }
 
+/// The header's keyword values as written (the last line of each kind wins), unchecked.
+#[derive(Default)]
+struct Keywords {
+    fields: Vec<Field>,
+    sizes: Vec<usize>,
+    types: Vec<u8>,
+    counts: Vec<usize>,
+    points: Option<usize>,
+    width_height: (Option<usize>, Option<usize>),
+    encoding: Option<String>,
+}
+
+/// A checked header: typed fields, the point count, the DATA encoding and where it starts.
+struct Header {
+    fields: Vec<Field>,
+    /// Points declared.
+    n: usize,
+    encoding: Option<String>,
+    /// Byte offset of the data.
+    body: usize,
+    /// Lines in the header (for ascii line numbers).
+    lines: usize,
+}
+
+/// Where each field of a point goes: x, y, z by field index, every other field's elements
+/// to an output column (`slots[field][element]`).
+struct Layout {
+    axes: [usize; 3],
+    /// Bytes per binary record.
+    stride: usize,
+    types: Vec<ScalarType>,
+    slots: Vec<Vec<Option<usize>>>,
+}
+
 /// Reads every point of a PCD file (NaN points included; [`super::read`] drops them).
 pub fn read(path: &Path, progress: &Progress) -> Result<Table> {
     let data = super::map(path)?;
+    let h = parse_header(path, &data)?;
+    let n = h.n;
+    let (axes, stride) = axes_and_stride(path, &h.fields, n)?;
+    // Room for what the file can hold (the count is checked against the data below).
+    let room = n.min(data.len());
+    let (l, mut columns) = layout(&h.fields, axes, stride, room);
+    let mut out = Vec::with_capacity(room);
+    let dest = (&mut out, &mut columns[..]);
+    match h.encoding.as_deref() {
+        Some("ascii") => read_ascii(path, &data, &h, &l, dest, progress)?,
+        Some("binary") => read_binary(path, &data, &h, &l, dest, progress)?,
+        Some("binary_compressed") => read_compressed(path, &data, &h, &l, dest, progress)?,
+        other => return Err(bad(path, format!("unknown DATA encoding {other:?}"))),
+    }
+    Ok(Table {
+        xyz: out,
+        columns,
+        format: Format::Pcd,
+        skipped: 0,
+    })
+}
+
+/// Reads the header lines up to DATA: the keywords, the data's offset and the lines read.
+fn keywords(path: &Path, data: &[u8]) -> Result<(Keywords, usize, usize)> {
+    let mut kw = Keywords::default();
     let mut at = 0usize;
-    let mut fields: Vec<Field> = Vec::new();
-    let (mut sizes, mut types, mut counts) = (Vec::new(), Vec::new(), Vec::new());
-    let mut points = None;
-    let mut width_height = (None, None);
-    let mut encoding = None;
     let mut line_no = 0;
-    while encoding.is_none() {
+    while kw.encoding.is_none() {
         let end = data[at..]
             .iter()
             .position(|&b| b == b'\n')
@@ -53,7 +107,7 @@ pub fn read(path: &Path, progress: &Progress) -> Result<Table> {
         };
         match key {
             "FIELDS" | "COLUMNS" => {
-                fields = rest
+                kw.fields = rest
                     .iter()
                     .map(|n| Field {
                         name: (*n).to_owned(),
@@ -63,13 +117,13 @@ pub fn read(path: &Path, progress: &Progress) -> Result<Table> {
                     })
                     .collect()
             }
-            "SIZE" => sizes = parse_all("SIZE")?,
-            "TYPE" => types = rest.iter().map(|t| t.bytes().next().unwrap_or(b'?')).collect(),
-            "COUNT" => counts = parse_all("COUNT")?,
-            "WIDTH" => width_height.0 = parse_all("WIDTH")?.first().copied(),
-            "HEIGHT" => width_height.1 = parse_all("HEIGHT")?.first().copied(),
-            "POINTS" => points = parse_all("POINTS")?.first().copied(),
-            "DATA" => encoding = Some(rest.first().copied().unwrap_or("").to_owned()),
+            "SIZE" => kw.sizes = parse_all("SIZE")?,
+            "TYPE" => kw.types = rest.iter().map(|t| t.bytes().next().unwrap_or(b'?')).collect(),
+            "COUNT" => kw.counts = parse_all("COUNT")?,
+            "WIDTH" => kw.width_height.0 = parse_all("WIDTH")?.first().copied(),
+            "HEIGHT" => kw.width_height.1 = parse_all("HEIGHT")?.first().copied(),
+            "POINTS" => kw.points = parse_all("POINTS")?.first().copied(),
+            "DATA" => kw.encoding = Some(rest.first().copied().unwrap_or("").to_owned()),
             "VERSION" | "VIEWPOINT" => {}
             other => {
                 return Err(bad(
@@ -82,13 +136,20 @@ pub fn read(path: &Path, progress: &Progress) -> Result<Table> {
             }
         }
     }
+    Ok((kw, at, line_no))
+}
+
+/// Reads and checks the header: every field of a known type and count, a point count.
+fn parse_header(path: &Path, data: &[u8]) -> Result<Header> {
+    let (kw, body, lines) = keywords(path, data)?;
+    let mut fields = kw.fields;
     if fields.is_empty() {
         return Err(bad(path, "no FIELDS line"));
     }
     for (k, f) in fields.iter_mut().enumerate() {
-        f.size = sizes.get(k).copied().unwrap_or(4);
-        f.kind = types.get(k).copied().unwrap_or(b'F');
-        f.count = counts.get(k).copied().unwrap_or(1);
+        f.size = kw.sizes.get(k).copied().unwrap_or(4);
+        f.kind = kw.types.get(k).copied().unwrap_or(b'F');
+        f.count = kw.counts.get(k).copied().unwrap_or(1);
         if f.count == 0 || f.count > 1 << 16 {
             return Err(bad(
                 path,
@@ -105,12 +166,25 @@ pub fn read(path: &Path, progress: &Progress) -> Result<Table> {
             ));
         }
     }
-    let n = points
-        .or(match width_height {
+    let n = kw
+        .points
+        .or(match kw.width_height {
             (Some(w), Some(h)) => w.checked_mul(h),
             _ => None,
         })
         .ok_or_else(|| bad(path, "no POINTS (or WIDTH and HEIGHT) line"))?;
+    Ok(Header {
+        fields,
+        n,
+        encoding: kw.encoding,
+        body,
+        lines,
+    })
+}
+
+/// The fields holding x, y and z, and the bytes per record (checked to fit in memory for
+/// `n` points).
+fn axes_and_stride(path: &Path, fields: &[Field], n: usize) -> Result<([usize; 3], usize)> {
     let index = |name: &str| {
         fields
             .iter()
@@ -125,8 +199,11 @@ pub fn read(path: &Path, progress: &Progress) -> Result<Table> {
             format!("POINTS {n} of {stride} bytes cannot be held in memory"),
         ));
     }
-    // Room for what the file can hold (the count is checked against the data below).
-    let room = n.min(data.len());
+    Ok((axes, stride))
+}
+
+/// The output columns (room for `room` values each) and where each field's elements go.
+fn layout(fields: &[Field], axes: [usize; 3], stride: usize, room: usize) -> (Layout, Vec<Column>) {
     let n_cols = |f: &Field| if f.name == "_" { 0 } else { f.count };
     // Output column of each (field, element); x, y and z are not columns.
     let mut columns: Vec<Column> = Vec::new();
@@ -154,125 +231,155 @@ pub fn read(path: &Path, progress: &Progress) -> Result<Table> {
         .iter()
         .map(|f| ScalarType::from_pcd(f.kind, f.size).unwrap_or(ScalarType::F32))
         .collect();
-    let mut out = Vec::with_capacity(room);
-    match encoding.as_deref() {
-        Some("ascii") => {
-            let text = String::from_utf8_lossy(&data[at..]);
-            let mut rows = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-            let column: Vec<usize> = starts(&fields, |f| f.count);
-            for i in 0..n {
-                progress.tick(i, n);
-                let (no, line) = rows
-                    .next()
-                    .ok_or_else(|| bad(path, format!("DATA ends after {i} of {n} points")))?;
-                let line_no = line_no + 1 + no;
-                let w: Vec<&str> = line.split_whitespace().collect();
-                let total: usize = fields.iter().map(|f| f.count).sum();
-                if w.len() < total {
-                    return Err(bad(
+    let l = Layout {
+        axes,
+        stride,
+        types,
+        slots,
+    };
+    (l, columns)
+}
+
+/// `DATA ascii`: one point per non-empty line, the values of each field in turn.
+fn read_ascii(
+    path: &Path,
+    data: &[u8],
+    h: &Header,
+    l: &Layout,
+    (out, columns): (&mut Vec<[f64; 3]>, &mut [Column]),
+    progress: &Progress,
+) -> Result<()> {
+    let (n, fields) = (h.n, &h.fields);
+    let text = String::from_utf8_lossy(&data[h.body..]);
+    let mut rows = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let column: Vec<usize> = starts(fields, |f| f.count);
+    let total: usize = fields.iter().map(|f| f.count).sum();
+    for i in 0..n {
+        progress.tick(i, n);
+        let (no, line) = rows
+            .next()
+            .ok_or_else(|| bad(path, format!("DATA ends after {i} of {n} points")))?;
+        let line_no = h.lines + 1 + no;
+        let w: Vec<&str> = line.split_whitespace().collect();
+        if w.len() < total {
+            return Err(bad(
+                path,
+                format!("line {line_no} (point {i}): {} values, expected {total}", w.len()),
+            ));
+        }
+        let mut p = [0.0; 3];
+        for (k, f) in fields.iter().enumerate() {
+            for e in 0..f.count {
+                let word = w[column[k] + e];
+                let fail = || {
+                    bad(
                         path,
-                        format!("line {line_no} (point {i}): {} values, expected {total}", w.len()),
-                    ));
-                }
-                let mut p = [0.0; 3];
-                for (k, f) in fields.iter().enumerate() {
-                    for e in 0..f.count {
-                        let word = w[column[k] + e];
-                        let fail = || {
-                            bad(
-                                path,
-                                format!("line {line_no} (point {i}): cannot read {} `{word}`", f.name),
-                            )
-                        };
-                        if let Some(a) = axes.iter().position(|&x| x == k) {
-                            p[a] = match word {
-                                "nan" | "NaN" | "-nan" => f64::NAN,
-                                s => super::ply::as_declared(s.parse().map_err(|_| fail())?, types[k]),
-                            };
-                        } else if let Some(c) = slots[k][e] {
-                            super::ply::encode_text(word, types[k], &mut columns[c].data).ok_or_else(fail)?;
-                        }
-                    }
-                }
-                out.push(p);
-            }
-        }
-        Some("binary") => {
-            let body = &data[at..];
-            if body.len() < n * stride {
-                return Err(bad(
-                    path,
-                    format!(
-                        "binary data truncated: {n} points of {stride} bytes need {} bytes from offset {at}, the file has {}",
-                        n * stride,
-                        body.len()
-                    ),
-                ));
-            }
-            let offs: Vec<usize> = starts(&fields, |f| f.size * f.count);
-            for rec in body[..n * stride].chunks_exact(stride.max(1)) {
-                out.push(axes.map(|k| types[k].decode(&rec[offs[k]..])));
-                progress.tick(out.len(), n);
-                for (k, f) in fields.iter().enumerate() {
-                    for (e, slot) in slots[k].iter().enumerate() {
-                        if let Some(c) = *slot {
-                            let o = offs[k] + e * f.size;
-                            columns[c].data.extend_from_slice(&rec[o..o + f.size]);
-                        }
-                    }
+                        format!("line {line_no} (point {i}): cannot read {} `{word}`", f.name),
+                    )
+                };
+                if let Some(a) = l.axes.iter().position(|&x| x == k) {
+                    p[a] = match word {
+                        "nan" | "NaN" | "-nan" => f64::NAN,
+                        s => super::ply::as_declared(s.parse().map_err(|_| fail())?, l.types[k]),
+                    };
+                } else if let Some(c) = l.slots[k][e] {
+                    super::ply::encode_text(word, l.types[k], &mut columns[c].data).ok_or_else(fail)?;
                 }
             }
         }
-        Some("binary_compressed") => {
-            let word = |o: usize| -> Result<usize> {
-                data.get(o..o + 4)
-                    .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
-                    .ok_or_else(|| bad(path, format!("truncated at offset {o}: no compressed block sizes")))
-            };
-            let (packed, unpacked) = (word(at)?, word(at + 4)?);
-            let block = data.get(at + 8..at + 8 + packed).ok_or_else(|| {
-                bad(
-                    path,
-                    format!("compressed block of {packed} bytes at offset {} is truncated", at + 8),
-                )
-            })?;
-            if unpacked != n * stride {
-                return Err(bad(
-                    path,
-                    format!("header says {n} points of {stride} bytes, the block unpacks to {unpacked}"),
-                ));
-            }
-            let raw = lzf_decompress(block, unpacked)
-                .map_err(|e| bad(path, format!("LZF block at offset {}: {e}", at + 8)))?;
-            // Field by field: all of field 0, then all of field 1, ...
-            let field_at: Vec<usize> = starts(&fields, |f| n * f.size * f.count);
-            for i in 0..n {
-                progress.tick(i, n);
-                out.push(axes.map(|k| {
-                    let f = &fields[k];
-                    types[k].decode(&raw[field_at[k] + i * f.size * f.count..])
-                }));
-            }
-            for (k, f) in fields.iter().enumerate() {
-                for (e, slot) in slots[k].iter().enumerate() {
-                    if let Some(c) = *slot {
-                        let col = &mut columns[c].data;
-                        for i in 0..n {
-                            let o = field_at[k] + (i * f.count + e) * f.size;
-                            col.extend_from_slice(&raw[o..o + f.size]);
-                        }
-                    }
-                }
-            }
-        }
-        other => return Err(bad(path, format!("unknown DATA encoding {other:?}"))),
+        out.push(p);
     }
-    Ok(Table {
-        xyz: out,
-        columns,
-        format: Format::Pcd,
-        skipped: 0,
-    })
+    Ok(())
+}
+
+/// `DATA binary`: `n` records of `stride` bytes, the fields one after the other.
+fn read_binary(
+    path: &Path,
+    data: &[u8],
+    h: &Header,
+    l: &Layout,
+    (out, columns): (&mut Vec<[f64; 3]>, &mut [Column]),
+    progress: &Progress,
+) -> Result<()> {
+    let (n, stride, at) = (h.n, l.stride, h.body);
+    let body = &data[at..];
+    if body.len() < n * stride {
+        return Err(bad(
+            path,
+            format!(
+                "binary data truncated: {n} points of {stride} bytes need {} bytes from offset {at}, the file has {}",
+                n * stride,
+                body.len()
+            ),
+        ));
+    }
+    let offs: Vec<usize> = starts(&h.fields, |f| f.size * f.count);
+    for rec in body[..n * stride].chunks_exact(stride.max(1)) {
+        out.push(l.axes.map(|k| l.types[k].decode(&rec[offs[k]..])));
+        progress.tick(out.len(), n);
+        for (k, f) in h.fields.iter().enumerate() {
+            for (e, slot) in l.slots[k].iter().enumerate() {
+                if let Some(c) = *slot {
+                    let o = offs[k] + e * f.size;
+                    columns[c].data.extend_from_slice(&rec[o..o + f.size]);
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `DATA binary_compressed`: the two block sizes, then one LZF block holding the data field
+/// by field.
+fn read_compressed(
+    path: &Path,
+    data: &[u8],
+    h: &Header,
+    l: &Layout,
+    (out, columns): (&mut Vec<[f64; 3]>, &mut [Column]),
+    progress: &Progress,
+) -> Result<()> {
+    let (n, stride, at, fields) = (h.n, l.stride, h.body, &h.fields);
+    let word = |o: usize| -> Result<usize> {
+        data.get(o..o + 4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
+            .ok_or_else(|| bad(path, format!("truncated at offset {o}: no compressed block sizes")))
+    };
+    let (packed, unpacked) = (word(at)?, word(at + 4)?);
+    let block = data.get(at + 8..at + 8 + packed).ok_or_else(|| {
+        bad(
+            path,
+            format!("compressed block of {packed} bytes at offset {} is truncated", at + 8),
+        )
+    })?;
+    if unpacked != n * stride {
+        return Err(bad(
+            path,
+            format!("header says {n} points of {stride} bytes, the block unpacks to {unpacked}"),
+        ));
+    }
+    let raw = lzf_decompress(block, unpacked).map_err(|e| bad(path, format!("LZF block at offset {}: {e}", at + 8)))?;
+    // Field by field: all of field 0, then all of field 1, ...
+    let field_at: Vec<usize> = starts(fields, |f| n * f.size * f.count);
+    for i in 0..n {
+        progress.tick(i, n);
+        out.push(l.axes.map(|k| {
+            let f = &fields[k];
+            l.types[k].decode(&raw[field_at[k] + i * f.size * f.count..])
+        }));
+    }
+    for (k, f) in fields.iter().enumerate() {
+        for (e, slot) in l.slots[k].iter().enumerate() {
+            if let Some(c) = *slot {
+                let col = &mut columns[c].data;
+                for i in 0..n {
+                    let o = field_at[k] + (i * f.count + e) * f.size;
+                    col.extend_from_slice(&raw[o..o + f.size]);
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Decompresses an LZF block (the format of liblzf, which PCL uses) of known size.

@@ -140,11 +140,31 @@ pub fn read(path: &Path, progress: &Progress) -> Result<Table> {
             .ok_or_else(|| bad(path, format!("no vertex property `{name}`")))
     };
     let axes = [find("x")?, find("y")?, find("z")?];
-    let n = h.count;
     // Room for what the file can hold: a header may claim any count (each vertex takes at
     // least one byte), and the count is checked against the data below.
-    let room = n.min(data.len());
-    // Column k of the output for property p (None for x, y, z).
+    let room = h.count.min(data.len());
+    let (slot, mut columns) = output_columns(&h, &axes, room);
+    let mut xyz = Vec::with_capacity(room);
+    let body = &data[h.body..];
+    let dest = (&mut xyz, &mut columns[..]);
+    if h.encoding == Encoding::Ascii {
+        read_ascii(path, body, &h, (&axes, &slot), dest, progress)?;
+    } else if !h.layout.is_empty() {
+        read_binary_lists(path, body, &h, (&axes, &slot), dest, progress)?;
+    } else {
+        read_binary(path, body, &h, (&axes, &slot), dest, progress)?;
+    }
+    Ok(Table {
+        xyz,
+        columns,
+        format: Format::Ply,
+        skipped: 0,
+    })
+}
+
+/// The output column of each property (None for x, y, z), and the columns, with room for
+/// `room` values each.
+fn output_columns(h: &Header, axes: &[usize; 3], room: usize) -> (Vec<Option<usize>>, Vec<Column>) {
     let mut columns: Vec<Column> = Vec::new();
     let slot: Vec<Option<usize>> = h
         .props
@@ -159,89 +179,76 @@ pub fn read(path: &Path, progress: &Progress) -> Result<Table> {
             }
         })
         .collect();
-    let mut xyz = Vec::with_capacity(room);
-    if h.encoding == Encoding::Ascii {
-        read_ascii(
+    (slot, columns)
+}
+
+/// Binary vertices of scalar properties only (fixed-size records), either byte order.
+fn read_binary(
+    path: &Path,
+    body: &[u8],
+    h: &Header,
+    (axes, slot): (&[usize; 3], &[Option<usize>]),
+    (xyz, columns): (&mut Vec<[f64; 3]>, &mut [Column]),
+    progress: &Progress,
+) -> Result<()> {
+    let n = h.count;
+    let sizes: Vec<usize> = h.props.iter().map(|(t, _)| t.size()).collect();
+    let stride: usize = sizes.iter().sum();
+    let whole = body.len() / stride.max(1);
+    if whole < n || n.checked_mul(stride).is_none() {
+        return Err(bad(
             path,
-            &data[h.body..],
-            &h,
-            (&axes, &slot),
-            (&mut xyz, &mut columns),
-            progress,
-        )?;
-    } else if !h.layout.is_empty() {
-        read_binary_lists(
-            path,
-            &data[h.body..],
-            &h,
-            (&axes, &slot),
-            (&mut xyz, &mut columns),
-            progress,
-        )?;
-    } else {
-        let sizes: Vec<usize> = h.props.iter().map(|(t, _)| t.size()).collect();
-        let stride: usize = sizes.iter().sum();
-        let body = &data[h.body..];
-        let whole = body.len() / stride.max(1);
-        if whole < n || n.checked_mul(stride).is_none() {
-            return Err(bad(
-                path,
-                format!(
-                    "binary vertex data truncated: the header declares {n} vertices of {stride} bytes \
-                     from offset {}, the file holds {whole} (it ends at offset {})",
-                    h.body,
-                    data.len()
-                ),
-            ));
+            format!(
+                "binary vertex data truncated: the header declares {n} vertices of {stride} bytes \
+                 from offset {}, the file holds {whole} (it ends at offset {})",
+                h.body,
+                h.body + body.len()
+            ),
+        ));
+    }
+    let big = h.encoding == Encoding::Big;
+    let mut offs = Vec::with_capacity(sizes.len());
+    let mut o = 0;
+    for s in &sizes {
+        offs.push(o);
+        o += s;
+    }
+    let ax: [(usize, ScalarType); 3] = axes.map(|k| (offs[k], h.props[k].0));
+    let cols: Vec<(usize, usize, usize)> = slot
+        .iter()
+        .enumerate()
+        .filter_map(|(p, s)| s.map(|c| (offs[p], sizes[p], c)))
+        .collect();
+    let mut tmp = [0u8; 8];
+    for rec in body[..n * stride].chunks_exact(stride) {
+        let mut p = [0.0; 3];
+        for (a, &(off, ty)) in ax.iter().enumerate() {
+            p[a] = if big {
+                let s = ty.size();
+                tmp[..s].copy_from_slice(&rec[off..off + s]);
+                tmp[..s].reverse();
+                ty.decode(&tmp)
+            } else {
+                ty.decode(&rec[off..])
+            };
         }
-        let big = h.encoding == Encoding::Big;
-        let mut offs = Vec::with_capacity(sizes.len());
-        let mut o = 0;
-        for s in &sizes {
-            offs.push(o);
-            o += s;
-        }
-        let ax: [(usize, ScalarType); 3] = axes.map(|k| (offs[k], h.props[k].0));
-        let cols: Vec<(usize, usize, usize)> = slot
-            .iter()
-            .enumerate()
-            .filter_map(|(p, s)| s.map(|c| (offs[p], sizes[p], c)))
-            .collect();
-        let mut tmp = [0u8; 8];
-        for rec in body[..n * stride].chunks_exact(stride) {
-            let mut p = [0.0; 3];
-            for (a, &(off, ty)) in ax.iter().enumerate() {
-                p[a] = if big {
-                    let s = ty.size();
-                    tmp[..s].copy_from_slice(&rec[off..off + s]);
-                    tmp[..s].reverse();
-                    ty.decode(&tmp)
-                } else {
-                    ty.decode(&rec[off..])
-                };
-            }
-            xyz.push(p);
-            progress.tick(xyz.len(), n);
-            for &(off, size, c) in &cols {
-                let v = &rec[off..off + size];
-                if big {
-                    tmp[..size].copy_from_slice(v);
-                    tmp[..size].reverse();
-                    columns[c].data.extend_from_slice(&tmp[..size]);
-                } else {
-                    columns[c].data.extend_from_slice(v);
-                }
+        xyz.push(p);
+        progress.tick(xyz.len(), n);
+        for &(off, size, c) in &cols {
+            let v = &rec[off..off + size];
+            if big {
+                tmp[..size].copy_from_slice(v);
+                tmp[..size].reverse();
+                columns[c].data.extend_from_slice(&tmp[..size]);
+            } else {
+                columns[c].data.extend_from_slice(v);
             }
         }
     }
-    Ok(Table {
-        xyz,
-        columns,
-        format: Format::Ply,
-        skipped: 0,
-    })
+    Ok(())
 }
 
+/// Ascii vertices: one per non-empty line, list properties left out ([`scalar_words`]).
 fn read_ascii(
     path: &Path,
     body: &[u8],

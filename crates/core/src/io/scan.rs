@@ -161,93 +161,116 @@ fn las_batches(path: &Path, options: &ReadOptions, sink: &mut Sink<'_>) -> Resul
     }
 }
 
-/// Binary PLY in batches; `Ok(false)` when the file is not of the streamable kind.
-fn ply_batches(path: &Path, options: &ReadOptions, sink: &mut Sink<'_>) -> Result<bool> {
-    let d = map(path)?;
-    let Some(end) = d.windows(11).position(|w| w == b"end_header\n") else {
-        return Ok(false);
-    };
-    let body = end + 11;
-    let header = String::from_utf8_lossy(&d[..end]);
-    let mut lines = header.lines();
-    if lines.next() != Some("ply") {
-        return Ok(false);
-    }
-    let (mut big, mut count, mut props, mut in_vertex, mut elements) = (None, None, Vec::new(), false, 0);
-    for line in lines {
-        let w: Vec<&str> = line.split_whitespace().collect();
-        match w.as_slice() {
-            ["format", "binary_little_endian", _] => big = Some(false),
-            ["format", "binary_big_endian", _] => big = Some(true),
-            ["format", ..] => return Ok(false),
-            ["element", name, n] => {
-                elements += 1;
-                in_vertex = *name == "vertex" && elements == 1;
-                if in_vertex {
-                    count = n.parse::<usize>().ok();
-                }
-            }
-            ["property", ty, name] if in_vertex => match ScalarType::from_ply(ty) {
-                Some(t) => props.push((t, (*name).to_owned())),
-                None => return Ok(false),
-            },
-            ["property", ..] if in_vertex => return Ok(false),
-            _ => {}
+/// The layout of a streamable binary PLY: a first vertex element of scalar properties.
+struct PlyStream {
+    /// Big endian (else little).
+    big: bool,
+    /// Vertices declared.
+    n: usize,
+    props: Vec<(ScalarType, String)>,
+    /// Byte offset of each property in a record.
+    offs: Vec<usize>,
+    /// Bytes per vertex record.
+    stride: usize,
+    /// Byte offset of the body.
+    body: usize,
+    /// The properties holding x, y and z.
+    axes: [usize; 3],
+}
+
+impl PlyStream {
+    /// Parses the header of `d`; None when the file is not of the streamable kind.
+    fn parse(d: &[u8]) -> Option<Self> {
+        let end = d.windows(11).position(|w| w == b"end_header\n")?;
+        let body = end + 11;
+        let header = String::from_utf8_lossy(&d[..end]);
+        let mut lines = header.lines();
+        if lines.next() != Some("ply") {
+            return None;
         }
+        let (mut big, mut count, mut props, mut in_vertex, mut elements) = (None, None, Vec::new(), false, 0);
+        for line in lines {
+            let w: Vec<&str> = line.split_whitespace().collect();
+            match w.as_slice() {
+                ["format", "binary_little_endian", _] => big = Some(false),
+                ["format", "binary_big_endian", _] => big = Some(true),
+                ["format", ..] => return None,
+                ["element", name, n] => {
+                    elements += 1;
+                    in_vertex = *name == "vertex" && elements == 1;
+                    if in_vertex {
+                        count = n.parse::<usize>().ok();
+                    }
+                }
+                ["property", ty, name] if in_vertex => match ScalarType::from_ply(ty) {
+                    Some(t) => props.push((t, (*name).to_owned())),
+                    None => return None,
+                },
+                ["property", ..] if in_vertex => return None,
+                _ => {}
+            }
+        }
+        let (Some(big), Some(n)) = (big, count) else {
+            return None;
+        };
+        let find = |name: &str| props.iter().position(|(_, p)| p == name);
+        let (Some(x), Some(y), Some(z)) = (find("x"), find("y"), find("z")) else {
+            return None;
+        };
+        let mut offs = Vec::with_capacity(props.len());
+        let mut stride = 0;
+        for (t, _) in &props {
+            offs.push(stride);
+            stride += t.size();
+        }
+        Some(Self {
+            big,
+            n,
+            props,
+            offs,
+            stride,
+            body,
+            axes: [x, y, z],
+        })
     }
-    let (Some(big), Some(n)) = (big, count) else {
-        return Ok(false);
-    };
-    let find = |name: &str| props.iter().position(|(_, p)| p == name);
-    let (Some(x), Some(y), Some(z)) = (find("x"), find("y"), find("z")) else {
-        return Ok(false);
-    };
-    let mut offs = Vec::with_capacity(props.len());
-    let mut stride = 0;
-    for (t, _) in &props {
-        offs.push(stride);
-        stride += t.size();
-    }
-    let whole = (d.len() - body) / stride.max(1);
-    if whole < n {
-        // The whole reader names the problem.
-        return Ok(false);
-    }
-    let bounds = options.bounds.as_ref();
-    let value = |rec: &[u8], p: usize, tmp: &mut [u8; 8]| -> f64 {
-        let (t, o) = (props[p].0, offs[p]);
-        if big {
+
+    /// Property `p` of the record `rec`, as f64.
+    fn value(&self, rec: &[u8], p: usize, tmp: &mut [u8; 8]) -> f64 {
+        let (t, o) = (self.props[p].0, self.offs[p]);
+        if self.big {
             tmp[..t.size()].copy_from_slice(&rec[o..o + t.size()]);
             tmp[..t.size()].reverse();
             t.decode(&tmp[..])
         } else {
             t.decode(&rec[o..])
         }
-    };
-    let mut i = 0;
-    let mut tmp = [0u8; 8];
-    loop {
-        let k = (n - i).min(BATCH);
+    }
+
+    /// The points of `k` whole records (`records`), every property but x, y, z a column.
+    fn batch(&self, records: &[u8], k: usize) -> Table {
+        let [x, y, z] = self.axes;
+        let mut tmp = [0u8; 8];
         let mut xyz = Vec::with_capacity(k);
-        let mut columns: Vec<Column> = props
+        let mut columns: Vec<Column> = self
+            .props
             .iter()
             .enumerate()
             .filter(|(p, _)| ![x, y, z].contains(p))
             .map(|(_, (t, name))| Column::with_capacity(name, *t, k))
             .collect();
-        for rec in d[body + i * stride..body + (i + k) * stride].chunks_exact(stride) {
+        for rec in records.chunks_exact(self.stride) {
             xyz.push([
-                value(rec, x, &mut tmp),
-                value(rec, y, &mut tmp),
-                value(rec, z, &mut tmp),
+                self.value(rec, x, &mut tmp),
+                self.value(rec, y, &mut tmp),
+                self.value(rec, z, &mut tmp),
             ]);
             let mut c = 0;
-            for (p, (t, _)) in props.iter().enumerate() {
+            for (p, (t, _)) in self.props.iter().enumerate() {
                 if [x, y, z].contains(&p) {
                     continue;
                 }
-                let v = &rec[offs[p]..offs[p] + t.size()];
-                if big {
+                let v = &rec[self.offs[p]..self.offs[p] + t.size()];
+                if self.big {
                     columns[c].data.extend(v.iter().rev());
                 } else {
                     columns[c].data.extend_from_slice(v);
@@ -255,13 +278,34 @@ fn ply_batches(path: &Path, options: &ReadOptions, sink: &mut Sink<'_>) -> Resul
                 c += 1;
             }
         }
-        let t = Table {
+        Table {
             xyz,
             columns,
             format: Format::Ply,
             skipped: 0,
         }
-        .finish(path, options.strict)?;
+    }
+}
+
+/// Binary PLY in batches; `Ok(false)` when the file is not of the streamable kind.
+fn ply_batches(path: &Path, options: &ReadOptions, sink: &mut Sink<'_>) -> Result<bool> {
+    let d = map(path)?;
+    let Some(s) = PlyStream::parse(&d) else {
+        return Ok(false);
+    };
+    let (n, stride, body) = (s.n, s.stride, s.body);
+    let whole = (d.len() - body) / stride.max(1);
+    if whole < n {
+        // The whole reader names the problem.
+        return Ok(false);
+    }
+    let bounds = options.bounds.as_ref();
+    let mut i = 0;
+    loop {
+        let k = (n - i).min(BATCH);
+        let t = s
+            .batch(&d[body + i * stride..body + (i + k) * stride], k)
+            .finish(path, options.strict)?;
         sink(select::retain(t, bounds))?;
         d.release(body + i * stride, body + (i + k) * stride);
         i += k;

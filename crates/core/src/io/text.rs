@@ -29,18 +29,36 @@ fn detect(line: &str) -> Option<char> {
     [',', ';', '\t'].into_iter().find(|&c| line.contains(c))
 }
 
+/// What the first data line fixes: the separator, the column names, where x, y and z are
+/// and which columns hold text (skipped).
+struct Layout {
+    sep: Option<char>,
+    names: Vec<String>,
+    axes: [usize; 3],
+    text_cols: Vec<usize>,
+}
+
+impl Layout {
+    /// The output columns: every one but x, y, z and the text ones, as f64.
+    fn columns(&self) -> Vec<Column> {
+        self.names
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| !self.axes.contains(k) && !self.text_cols.contains(k))
+            .map(|(_, name)| Column::with_capacity(name, ScalarType::F64, 0))
+            .collect()
+    }
+}
+
 /// Reads a text point file; `names` overrides (or supplies) the column names.
 pub fn read(path: &Path, names: Option<&[String]>, progress: &Progress) -> Result<Table> {
     let data = map(path)?;
     let text =
         std::str::from_utf8(&data).map_err(|e| bad(path, format!("not UTF-8 text at offset {}", e.valid_up_to())))?;
     let mut header: Option<Vec<String>> = names.map(<[String]>::to_vec);
-    let mut sep = None;
+    let mut layout: Option<Layout> = None;
     let mut cols: Vec<Column> = Vec::new();
     let mut xyz = Vec::new();
-    let mut axes = [0usize; 3];
-    let mut text_cols: Vec<usize> = Vec::new();
-    let mut started = false;
     for (no, raw) in text.lines().enumerate() {
         if no.is_multiple_of(4096) {
             // Bytes done of the file (a line's start within the text).
@@ -52,98 +70,18 @@ pub fn read(path: &Path, names: Option<&[String]>, progress: &Progress) -> Resul
             continue;
         }
         let comment = line.starts_with('#') || line.starts_with("//");
-        if !started {
-            let body = line.trim_start_matches(['#', '/']).trim();
-            let s = detect(body);
-            let words = split(body, s);
-            let numeric = words.iter().all(|w| number(w).is_some());
-            let n = words.len();
-            let names = header.clone().unwrap_or_else(|| {
-                let mut v: Vec<String> = ["x", "y", "z"].iter().map(|s| (*s).to_owned()).collect();
-                v.extend((3..n).map(|k| format!("c{k}")));
-                v
-            });
-            let at = |axis: &str| names.iter().position(|c| c.eq_ignore_ascii_case(axis));
-            // A data line: all numbers, or numbers at least in x, y and z (text columns
-            // are skipped below).
-            let xyz_numeric = n == names.len()
-                && ["x", "y", "z"]
-                    .iter()
-                    .all(|a| at(a).is_some_and(|k| number(words[k]).is_some()));
-            if comment || !(numeric || xyz_numeric) {
-                if header.is_none() && words.len() >= 3 && words.iter().all(|w| number(w).is_none()) {
-                    header = Some(words.iter().map(|w| w.to_string()).collect());
-                }
+        if layout.is_none() {
+            let Some(l) = start(path, line, comment, line_no, &mut header)? else {
                 continue;
-            }
-            sep = s;
-            if names.len() != n {
-                return Err(bad(
-                    path,
-                    format!(
-                        "line {line_no}: {n} values, but {} column names ({})",
-                        names.len(),
-                        names.join(",")
-                    ),
-                ));
-            }
-            for (a, axis) in ["x", "y", "z"].iter().enumerate() {
-                axes[a] = at(axis).ok_or_else(|| bad(path, format!("no `{axis}` column among {}", names.join(","))))?;
-            }
-            // A column whose first value is not a number holds text (a label, a name): skipped.
-            text_cols = (0..n)
-                .filter(|&k| !axes.contains(&k) && number(words[k]).is_none())
-                .collect();
-            if !text_cols.is_empty() {
-                let which: Vec<String> = text_cols
-                    .iter()
-                    .map(|&k| format!("{} (`{}`)", names[k], words[k]))
-                    .collect();
-                log::warn!(
-                    "{}: skipped non-numeric column(s) {} (first values on line {line_no})",
-                    path.display(),
-                    which.join(", ")
-                );
-            }
-            cols = names
-                .iter()
-                .enumerate()
-                .filter(|(k, _)| !axes.contains(k) && !text_cols.contains(k))
-                .map(|(_, name)| Column::with_capacity(name, ScalarType::F64, 0))
-                .collect();
-            header = Some(names);
-            started = true;
+            };
+            cols = l.columns();
+            layout = Some(l);
         } else if comment {
             continue;
         }
-        let words = split(line, sep);
-        let names = header.as_deref().unwrap_or_default();
-        if words.len() != names.len() {
-            return Err(bad(
-                path,
-                format!("line {line_no}: {} values, expected {}", words.len(), names.len()),
-            ));
+        if let Some(l) = &layout {
+            xyz.push(read_row(path, line, line_no, l, &mut cols)?);
         }
-        let mut p = [0.0; 3];
-        let mut c = 0;
-        for (k, w) in words.iter().enumerate() {
-            if text_cols.contains(&k) {
-                continue;
-            }
-            let v: f64 = number(w).ok_or_else(|| {
-                bad(
-                    path,
-                    format!("line {line_no}: cannot read {} `{w}` as a number", names[k]),
-                )
-            })?;
-            if let Some(a) = axes.iter().position(|&x| x == k) {
-                p[a] = v;
-            } else {
-                cols[c].data.extend_from_slice(&v.to_le_bytes());
-                c += 1;
-            }
-        }
-        xyz.push(p);
     }
     Ok(Table {
         xyz,
@@ -151,6 +89,107 @@ pub fn read(path: &Path, names: Option<&[String]>, progress: &Progress) -> Resul
         format: Format::Text,
         skipped: 0,
     })
+}
+
+/// The layout fixed by `line` when it is the first data line; None when it is a comment or
+/// a header (whose names, when none are known yet, go into `header`).
+fn start(
+    path: &Path,
+    line: &str,
+    comment: bool,
+    line_no: usize,
+    header: &mut Option<Vec<String>>,
+) -> Result<Option<Layout>> {
+    let body = line.trim_start_matches(['#', '/']).trim();
+    let s = detect(body);
+    let words = split(body, s);
+    let numeric = words.iter().all(|w| number(w).is_some());
+    let n = words.len();
+    let names = header.clone().unwrap_or_else(|| {
+        let mut v: Vec<String> = ["x", "y", "z"].iter().map(|s| (*s).to_owned()).collect();
+        v.extend((3..n).map(|k| format!("c{k}")));
+        v
+    });
+    let at = |axis: &str| names.iter().position(|c| c.eq_ignore_ascii_case(axis));
+    // A data line: all numbers, or numbers at least in x, y and z (text columns
+    // are skipped below).
+    let xyz_numeric = n == names.len()
+        && ["x", "y", "z"]
+            .iter()
+            .all(|a| at(a).is_some_and(|k| number(words[k]).is_some()));
+    if comment || !(numeric || xyz_numeric) {
+        if header.is_none() && words.len() >= 3 && words.iter().all(|w| number(w).is_none()) {
+            *header = Some(words.iter().map(|w| w.to_string()).collect());
+        }
+        return Ok(None);
+    }
+    if names.len() != n {
+        return Err(bad(
+            path,
+            format!(
+                "line {line_no}: {n} values, but {} column names ({})",
+                names.len(),
+                names.join(",")
+            ),
+        ));
+    }
+    let mut axes = [0usize; 3];
+    for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+        axes[a] = at(axis).ok_or_else(|| bad(path, format!("no `{axis}` column among {}", names.join(","))))?;
+    }
+    // A column whose first value is not a number holds text (a label, a name): skipped.
+    let text_cols: Vec<usize> = (0..n)
+        .filter(|&k| !axes.contains(&k) && number(words[k]).is_none())
+        .collect();
+    if !text_cols.is_empty() {
+        let which: Vec<String> = text_cols
+            .iter()
+            .map(|&k| format!("{} (`{}`)", names[k], words[k]))
+            .collect();
+        log::warn!(
+            "{}: skipped non-numeric column(s) {} (first values on line {line_no})",
+            path.display(),
+            which.join(", ")
+        );
+    }
+    Ok(Some(Layout {
+        sep: s,
+        names,
+        axes,
+        text_cols,
+    }))
+}
+
+/// One data line: its x, y, z, with every other numeric value appended to its column.
+fn read_row(path: &Path, line: &str, line_no: usize, l: &Layout, cols: &mut [Column]) -> Result<[f64; 3]> {
+    let words = split(line, l.sep);
+    let names = &l.names;
+    if words.len() != names.len() {
+        return Err(bad(
+            path,
+            format!("line {line_no}: {} values, expected {}", words.len(), names.len()),
+        ));
+    }
+    let mut p = [0.0; 3];
+    let mut c = 0;
+    for (k, w) in words.iter().enumerate() {
+        if l.text_cols.contains(&k) {
+            continue;
+        }
+        let v: f64 = number(w).ok_or_else(|| {
+            bad(
+                path,
+                format!("line {line_no}: cannot read {} `{w}` as a number", names[k]),
+            )
+        })?;
+        if let Some(a) = l.axes.iter().position(|&x| x == k) {
+            p[a] = v;
+        } else {
+            cols[c].data.extend_from_slice(&v.to_le_bytes());
+            c += 1;
+        }
+    }
+    Ok(p)
 }
 
 /// Writes the points `keep` of `table` with its columns and the `extra` ones as text: a
