@@ -7,9 +7,13 @@
 //! checks every `#[repr(C)]` struct in [`layout`] against naga's view of its WGSL twin.
 //! This crate has no wgpu dependency: `pcresample-core` builds the pipelines.
 
+pub mod bind;
 pub mod consts;
+pub mod kernel;
 pub mod layout;
 pub mod log2;
+
+pub use kernel::Kernel;
 
 /// One WGSL module: its name (the file stem), full source and compute entry points.
 #[derive(Debug, Clone, Copy)]

@@ -3,7 +3,7 @@
 //! `layout` struct has the size and field offsets of its WGSL twin.
 
 use naga::valid::{Capabilities, ValidationFlags, Validator};
-use pcresample_shaders::{consts, layout, log2, ALL, SUBGROUP_MODULES};
+use pcresample_shaders::{bind, consts, layout, log2, Kernel, ALL, SUBGROUP_MODULES};
 use std::mem::{offset_of, size_of};
 
 fn parse(name: &str, source: &str) -> naga::Module {
@@ -485,4 +485,68 @@ fn every_entry_point_names_its_mirror_and_its_comparison_test() {
         }
     }
     assert!(checked >= 39, "only {checked} mirrors checked");
+}
+
+#[test]
+fn every_entry_point_is_a_kernel_and_every_kernel_an_entry_point() {
+    let mut listed = 0;
+    for spec in ALL.iter().chain(SUBGROUP_MODULES) {
+        for entry in spec.entry_points {
+            listed += 1;
+            let kernel = Kernel::ALL
+                .iter()
+                .find(|k| k.name() == *entry)
+                .unwrap_or_else(|| panic!("{}::{entry} has no Kernel variant", spec.name));
+            assert_eq!(kernel.spec().name, spec.name, "{entry}: Kernel names another module");
+        }
+    }
+    assert_eq!(Kernel::ALL.len(), listed, "a Kernel names no listed entry point");
+    for (i, k) in Kernel::ALL.iter().enumerate() {
+        assert_eq!(k.index(), i, "{k:?} is not at its index in Kernel::ALL");
+        let subgroup = SUBGROUP_MODULES.iter().any(|s| s.name == k.spec().name);
+        assert_eq!(k.needs_subgroups(), subgroup, "{k:?}");
+    }
+}
+
+/// The module's bindings in group 0 other than the uniform params at 0: (name in capitals,
+/// slot), sorted by slot; panics unless binding 0 is the uniform `params`.
+fn reflected_bindings(name: &str, source: &str) -> Vec<(String, u32)> {
+    let module = parse(name, source);
+    let mut out = Vec::new();
+    for (_, g) in module.global_variables.iter() {
+        let Some(b) = &g.binding else { continue };
+        assert_eq!(b.group, 0, "{name}.wgsl: {:?} outside group 0", g.name);
+        let var = g.name.clone().unwrap_or_default();
+        if b.binding == 0 {
+            assert_eq!(var, "params", "{name}.wgsl: binding 0 is not `params`");
+            assert_eq!(g.space, naga::AddressSpace::Uniform, "{name}.wgsl: params not uniform");
+            continue;
+        }
+        out.push((var.to_uppercase(), b.binding));
+    }
+    out.sort_by_key(|&(_, s)| s);
+    out
+}
+
+#[test]
+fn bindings_are_declared_by_name_and_match_naga() {
+    let modules: Vec<_> = ALL.iter().chain(SUBGROUP_MODULES).collect();
+    for spec in &modules {
+        let declared = bind::BY_MODULE
+            .iter()
+            .find(|(m, _)| *m == spec.name)
+            .unwrap_or_else(|| panic!("bind:: has no list for {}.wgsl", spec.name))
+            .1;
+        let mut declared: Vec<(String, u32)> = declared.iter().map(|&(n, s)| (n.to_owned(), s)).collect();
+        declared.sort_by_key(|&(_, s)| s);
+        assert_eq!(
+            declared,
+            reflected_bindings(spec.name, spec.source),
+            "bind::{} differs from the bindings naga reflects",
+            spec.name
+        );
+    }
+    for (m, _) in bind::BY_MODULE {
+        assert!(modules.iter().any(|s| s.name == *m), "bind::{m} names no module");
+    }
 }

@@ -8,8 +8,10 @@ use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, run_until_done};
 use crate::gpu::readback::read_f32;
 use crate::graph::gpu::{GpuGraph, SEARCH_BUDGET};
+use pcresample_shaders::bind::{graph_filter, graph_probes};
 use pcresample_shaders::consts::{FILTER_HIGH_PASS, FILTER_PAIRWISE, OP_HIGH_PASS, OP_WEIGHTS};
 use pcresample_shaders::layout::{FilterParams, FILTER_STATE_ROW_BYTES, STATE_HEADER_BYTES};
+use pcresample_shaders::Kernel;
 use std::sync::Arc;
 
 /// Scores of every point on the GPU, in cell order, left in a GPU buffer (n f32), before
@@ -69,16 +71,16 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<Arc<wgpu::Buffe
             ..Default::default()
         };
         let bindings = vec![
-            (1, Slice::head(&graph.sorted[0], n * 4)),
-            (2, Slice::head(&graph.sorted[1], n * 4)),
-            (3, Slice::head(&graph.sorted[2], n * 4)),
-            (4, Slice::head(&graph.offsets, (n + 1) * 4)),
-            (5, Slice::head(&c.buffer, (c.edges * 8).max(8))),
-            (6, Slice::head(&graph.degrees, n * 4)),
-            (7, Slice::head(&score, n * 4)),
-            (8, state.clone()),
+            (graph_filter::XS, Slice::head(&graph.sorted[0], n * 4)),
+            (graph_filter::YS, Slice::head(&graph.sorted[1], n * 4)),
+            (graph_filter::ZS, Slice::head(&graph.sorted[2], n * 4)),
+            (graph_filter::OFFSETS, Slice::head(&graph.offsets, (n + 1) * 4)),
+            (graph_filter::EDGES, Slice::head(&c.buffer, (c.edges * 8).max(8))),
+            (graph_filter::DEGREES, Slice::head(&graph.degrees, n * 4)),
+            (graph_filter::SCORE, Slice::head(&score, n * 4)),
+            (graph_filter::STATE, state.clone()),
         ];
-        run_until_done(ctx, "local_variation", &p, &bindings, &state, c.rows)?;
+        run_until_done(ctx, Kernel::LocalVariation, &p, &bindings, &state, c.rows)?;
     }
     Ok(score)
 }
@@ -192,13 +194,13 @@ pub fn spectral_norm_on_gpu(graph: &GpuGraph) -> Result<f64> {
     };
     let mut batch = Batch::new(ctx);
     batch.dispatch(
-        "gram_partials",
+        Kernel::GramPartials,
         &p,
         vec![
-            (11, Slice::head(&graph.sorted[0], n * 4)),
-            (12, Slice::head(&graph.sorted[1], n * 4)),
-            (13, Slice::head(&graph.sorted[2], n * 4)),
-            (9, Slice::head(&partials, size)),
+            (graph_probes::XS, Slice::head(&graph.sorted[0], n * 4)),
+            (graph_probes::YS, Slice::head(&graph.sorted[1], n * 4)),
+            (graph_probes::ZS, Slice::head(&graph.sorted[2], n * 4)),
+            (graph_probes::PARTIALS, Slice::head(&partials, size)),
         ],
         g,
     );

@@ -10,7 +10,9 @@ use crate::error::Result;
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, Batch};
 use crate::graph::gpu::GpuGraph;
+use pcresample_shaders::bind::cdf;
 use pcresample_shaders::layout::CdfParams;
+use pcresample_shaders::Kernel;
 use std::time::Instant;
 
 /// Mat-vecs (and copies) per timed submit, so submit overhead does not dominate.
@@ -65,9 +67,12 @@ pub fn time_matvec_and_copy(graph: &GpuGraph, repeat: usize) -> Result<MatvecTim
         let mut batch = Batch::new(ctx);
         for _ in 0..PER_SUBMIT {
             batch.dispatch(
-                "copy_f32",
+                Kernel::CopyF32,
                 &p,
-                vec![(1, Slice::head(&src, elems * 4)), (2, Slice::head(&dst, elems * 4))],
+                vec![
+                    (cdf::WEIGHTS, Slice::head(&src, elems * 4)),
+                    (cdf::OUT, Slice::head(&dst, elems * 4)),
+                ],
                 grid_per_item(elems),
             );
         }

@@ -8,6 +8,7 @@ use super::buffers::Slice;
 use super::context::GpuContext;
 use bytemuck::Pod;
 use pcresample_shaders::consts::{MAX_GROUPS_PER_DIM, WORKGROUP_SIZE};
+use pcresample_shaders::Kernel;
 
 const PARAM_SLOT: usize = 256;
 
@@ -29,7 +30,7 @@ pub(crate) fn grid_per_item(items: u64) -> (u32, u32) {
 
 enum Op {
     Dispatch {
-        entry: &'static str,
+        entry: Kernel,
         params: usize,
         bindings: Vec<(u32, Slice)>,
         groups: (u32, u32),
@@ -61,11 +62,17 @@ impl<'a> Batch<'a> {
     /// the storage `bindings`.
     pub(crate) fn dispatch<P: Pod>(
         &mut self,
-        entry: &'static str,
+        entry: Kernel,
         params: &P,
         bindings: Vec<(u32, Slice)>,
         groups: (u32, u32),
     ) {
+        debug_assert!(
+            bindings
+                .iter()
+                .all(|(b, _)| entry.bindings().iter().any(|&(_, s)| s == *b)),
+            "{entry}: a binding slot its module does not declare"
+        );
         let at = self.params.len();
         self.params.extend_from_slice(bytemuck::bytes_of(params));
         self.params.resize(at + PARAM_SLOT, 0);
@@ -154,7 +161,7 @@ impl<'a> Batch<'a> {
                         })
                     });
                     let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                        label: Some(entry),
+                        label: Some(entry.name()),
                         timestamp_writes: writes,
                     });
                     pass.set_pipeline(pipeline);
@@ -196,7 +203,7 @@ impl<'a> Batch<'a> {
 /// Returns the number of passes.
 pub(crate) fn run_until_done<P: Pod>(
     ctx: &GpuContext,
-    entry: &'static str,
+    entry: Kernel,
     params: &P,
     bindings: &[(u32, Slice)],
     state: &Slice,
@@ -224,7 +231,7 @@ pub(crate) fn run_until_done<P: Pod>(
 fn bind_group(
     device: &wgpu::Device,
     pipeline: &wgpu::ComputePipeline,
-    entry: &str,
+    entry: Kernel,
     uniform: (&wgpu::Buffer, usize),
     bindings: &[(u32, Slice)],
 ) -> wgpu::BindGroup {
@@ -246,7 +253,7 @@ fn bind_group(
         }),
     }));
     device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some(entry),
+        label: Some(entry.name()),
         layout: &layout,
         entries: &entries,
     })

@@ -6,52 +6,65 @@
 //! ones, which keeps Rust and WGSL from disagreeing about them.
 
 use crate::error::{Error, Result};
-use pcresample_shaders::{ALL, SUBGROUP_MODULES};
-use std::collections::HashMap;
+use pcresample_shaders::Kernel;
 
-/// The compute pipelines, by entry-point name.
+/// The compute pipelines, one per [`Kernel`] (indexed by [`Kernel::index`]); a subgroup
+/// kernel's slot is empty on a device without subgroups.
 pub(crate) struct Pipelines {
-    by_name: HashMap<&'static str, wgpu::ComputePipeline>,
+    by_kernel: Vec<Option<wgpu::ComputePipeline>>,
     subgroups: bool,
 }
 
 impl Pipelines {
     pub(crate) fn new(device: &wgpu::Device) -> Result<Self> {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let mut by_name = HashMap::new();
         // The subgroup fast paths only where the device has subgroups.
         let subgroups = device.features().contains(wgpu::Features::SUBGROUP);
-        let optional = SUBGROUP_MODULES.iter().filter(|_| subgroups);
-        for spec in ALL.iter().chain(optional) {
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(spec.name),
-                source: wgpu::ShaderSource::Wgsl(spec.source.into()),
-            });
-            for &entry in spec.entry_points {
-                let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(entry),
-                    layout: None,
-                    module: &module,
-                    entry_point: Some(entry),
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
-                    cache: None,
-                });
-                by_name.insert(entry, pipeline);
+        let mut by_kernel = Vec::with_capacity(Kernel::ALL.len());
+        // Kernel::ALL lists each module's kernels together: one shader module per run.
+        let mut module: Option<(&str, wgpu::ShaderModule)> = None;
+        for &kernel in Kernel::ALL {
+            if kernel.needs_subgroups() && !subgroups {
+                by_kernel.push(None);
+                continue;
             }
+            let spec = kernel.spec();
+            if module.as_ref().map(|(name, _)| *name) != Some(spec.name) {
+                let built = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(spec.name),
+                    source: wgpu::ShaderSource::Wgsl(spec.source.into()),
+                });
+                module = Some((spec.name, built));
+            }
+            let Some((_, built)) = module.as_ref() else {
+                unreachable!("the module was just built")
+            };
+            by_kernel.push(Some(device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(kernel.name()),
+                layout: None,
+                module: built,
+                entry_point: Some(kernel.name()),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                cache: None,
+            })));
         }
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Validation(e.to_string()));
         }
-        Ok(Self { by_name, subgroups })
+        Ok(Self { by_kernel, subgroups })
     }
 
     pub(crate) fn has_subgroups(&self) -> bool {
         self.subgroups
     }
 
-    pub(crate) fn get(&self, entry: &str) -> &wgpu::ComputePipeline {
-        self.by_name
-            .get(entry)
-            .unwrap_or_else(|| panic!("no pipeline for entry point {entry}"))
+    /// The pipeline of `kernel`. Every kernel has one except the subgroup kernels on a
+    /// device without subgroups; their only caller (the scan) picks them after checking
+    /// [`Self::has_subgroups`], so a miss is a bug in this crate, reported as such.
+    pub(crate) fn get(&self, kernel: Kernel) -> &wgpu::ComputePipeline {
+        match &self.by_kernel[kernel.index()] {
+            Some(p) => p,
+            None => panic!("bug: {kernel:?} dispatched on a device without subgroups"),
+        }
     }
 }

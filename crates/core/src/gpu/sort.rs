@@ -5,8 +5,10 @@ use super::buffers::{Slice, STORAGE};
 use super::context::GpuContext;
 use super::dispatch::{grid, Batch};
 use super::scan::exclusive_scan;
+use pcresample_shaders::bind::radix_sort;
 use pcresample_shaders::consts::{RADIX_BITS, TILE};
 use pcresample_shaders::layout::SortParams;
+use pcresample_shaders::Kernel;
 
 /// Records a sort of the first `n` pairs by the low `bits` bits of the keys. Returns where
 /// the sorted keys and values are (the inputs or the pooled ping-pong buffers).
@@ -39,21 +41,24 @@ pub(crate) fn radix_sort(
             tiles: u32::try_from(tiles).expect("tiles fit u32"),
         };
         batch.dispatch(
-            "radix_count",
+            Kernel::RadixCount,
             &params,
-            vec![(1, src.0.clone()), (3, counts.clone())],
+            vec![
+                (radix_sort::KEYS_IN, src.0.clone()),
+                (radix_sort::COUNTS, counts.clone()),
+            ],
             groups,
         );
         exclusive_scan(ctx, batch, &counts, radix * tiles);
         batch.dispatch(
-            "radix_scatter",
+            Kernel::RadixScatter,
             &params,
             vec![
-                (1, src.0.clone()),
-                (2, src.1.clone()),
-                (3, counts.clone()),
-                (4, dst.0.clone()),
-                (5, dst.1.clone()),
+                (radix_sort::KEYS_IN, src.0.clone()),
+                (radix_sort::VALS_IN, src.1.clone()),
+                (radix_sort::COUNTS, counts.clone()),
+                (radix_sort::KEYS_OUT, dst.0.clone()),
+                (radix_sort::VALS_OUT, dst.1.clone()),
             ],
             groups,
         );

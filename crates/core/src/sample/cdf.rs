@@ -8,6 +8,7 @@ use crate::gpu::chunks::ChunkPlan;
 use crate::gpu::dispatch::Batch;
 use crate::gpu::scan::{record_hierarchical_scan, ScanElement, ScanLevels, ScanOptions, MAX_LEVELS};
 use crate::gpu::GpuContext;
+use pcresample_shaders::bind::sample;
 
 /// A hierarchical CDF on the GPU: level 0 in chunks, the levels above in one buffer each.
 pub(crate) struct GpuCdf {
@@ -34,17 +35,21 @@ impl GpuCdf {
         }
     }
 
-    /// Bindings 1..4 of sample.wgsl: level 0 = `chunk`, then the upper levels (unused
-    /// slots repeat level 0).
+    /// The level bindings of sample.wgsl (`cdf0` to `cdf3`): level 0 = `chunk`, then the
+    /// upper levels (unused slots repeat level 0).
     pub(crate) fn bindings(&self, chunk: usize) -> Vec<(u32, Slice)> {
-        (0..MAX_LEVELS)
-            .map(|l| {
+        let slots = [sample::CDF0, sample::CDF1, sample::CDF2, sample::CDF3];
+        debug_assert_eq!(slots.len(), MAX_LEVELS);
+        slots
+            .iter()
+            .enumerate()
+            .map(|(l, &slot)| {
                 let s = if l == 0 {
                     &self.chunks[chunk]
                 } else {
                     self.upper.get(l - 1).unwrap_or(&self.chunks[chunk])
                 };
-                (u32::try_from(l).expect("at most 4") + 1, s.clone())
+                (slot, s.clone())
             })
             .collect()
     }

@@ -24,8 +24,10 @@ use crate::gpu::random::{random_u32, stream_key, unit_open};
 use crate::gpu::readback::read_slices;
 use crate::gpu::sort::radix_sort;
 use crate::gpu::GpuContext;
+use pcresample_shaders::bind::{cdf, sample};
 use pcresample_shaders::consts::{DRAW_SYSTEMATIC, KEYS_DISTINCT, KEYS_TOP, KEYS_UNIFORM, KEYS_WITH_INDICES};
 use pcresample_shaders::layout::{CdfParams, SampleParams, WeightStats};
+use pcresample_shaders::Kernel;
 use std::borrow::Cow;
 use std::sync::Arc;
 
@@ -273,8 +275,8 @@ fn floor_on_gpu(
             scale,
             offset,
         };
-        let bind = vec![(1, w.clone()), (2, f.clone())];
-        batch.dispatch("apply_floor", &p, bind, grid_per_item(len));
+        let bind = vec![(cdf::WEIGHTS, w.clone()), (cdf::OUT, f.clone())];
+        batch.dispatch(Kernel::ApplyFloor, &p, bind, grid_per_item(len));
     }
     let cdf = record_cdf(ctx, &mut batch, plan, &floored, stats, "sample.floor")?;
     Ok(Floored {
@@ -314,16 +316,20 @@ fn draw_and_sort(
     }
     let mut batch = Batch::new(ctx);
     let mut bind = cdf.bindings(0);
-    bind.extend([(9, tile_of.clone()), (10, resid.clone())]);
-    batch.dispatch("draw_tiles", &params, bind, g);
+    bind.extend([(sample::TILE_OF, tile_of.clone()), (sample::RESID, resid.clone())]);
+    batch.dispatch(Kernel::DrawTiles, &params, bind, g);
     for c in 0..plan.count() {
         let (base, len) = plan.range(c);
         params.base = u32::try_from(base).expect("fits");
         params.tile_base = plan.tile_base(c);
         params.chunk_len = u32::try_from(len).expect("fits");
         let mut bind = cdf.bindings(c);
-        bind.extend([(5, drawn.clone()), (9, tile_of.clone()), (10, resid.clone())]);
-        batch.dispatch("draw_points", &params, bind, g);
+        bind.extend([
+            (sample::DRAWN, drawn.clone()),
+            (sample::TILE_OF, tile_of.clone()),
+            (sample::RESID, resid.clone()),
+        ]);
+        batch.dispatch(Kernel::DrawPoints, &params, bind, g);
     }
     let bits = u32::BITS - params.n.leading_zeros();
     // The payload is unused; it needs its own buffer (a pass writes keys and values).
@@ -366,8 +372,12 @@ fn select_keys(
         params.n = u32::try_from(len).expect("fits");
         params.groups_x = g.0;
         params.base = u32::try_from(base).expect("fits");
-        let bind = vec![(6, w.clone()), (7, k.clone()), (8, vals.clone())];
-        batch.dispatch("draw_keys", &params, bind, g);
+        let bind = vec![
+            (sample::WEIGHTS, w.clone()),
+            (sample::KEYS, k.clone()),
+            (sample::VALS, vals.clone()),
+        ];
+        batch.dispatch(Kernel::DrawKeys, &params, bind, g);
     }
     let order = if full_sort {
         let (_, order) = radix_sort(ctx, &mut batch, keys[0].clone(), vals, plan.n, 32);
@@ -404,9 +414,9 @@ pub fn mark_on_gpu(ctx: &Arc<GpuContext>, flags: &Slice, indices: &Slice, count:
     };
     let mut batch = Batch::new(ctx);
     batch.dispatch(
-        "mark_indices",
+        Kernel::MarkIndices,
         &params,
-        vec![(5, indices.clone()), (11, flags.clone())],
+        vec![(sample::DRAWN, indices.clone()), (sample::MARKS, flags.clone())],
         g,
     );
     batch.submit();

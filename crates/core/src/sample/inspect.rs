@@ -10,7 +10,9 @@ use crate::gpu::dispatch::{grid_per_item, Batch};
 use crate::gpu::readback::read_slices;
 use crate::gpu::scan::{record_scan, ScanElement, ScanOptions};
 use crate::gpu::GpuContext;
+use pcresample_shaders::bind::cdf;
 use pcresample_shaders::layout::CdfParams;
+use pcresample_shaders::Kernel;
 use std::sync::Arc;
 
 fn stats(ctx: &GpuContext, label: &str) -> Slice {
@@ -120,7 +122,12 @@ pub fn time_scans(ctx: &Arc<GpuContext>, n: usize, repeat: usize) -> Result<Scan
                 groups_x: grid_per_item(len).0,
                 ..Default::default()
             };
-            batch.dispatch("copy_f32", &p, vec![(1, w.clone()), (2, o.clone())], grid_per_item(len));
+            batch.dispatch(
+                Kernel::CopyF32,
+                &p,
+                vec![(cdf::WEIGHTS, w.clone()), (cdf::OUT, o.clone())],
+                grid_per_item(len),
+            );
         }
         Ok(())
     })?;

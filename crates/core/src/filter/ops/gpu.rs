@@ -8,8 +8,10 @@ use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, Batch};
 use crate::gpu::readback::{read_slices, read_u32};
 use crate::graph::gpu::{GpuGraph, SEARCH_BUDGET};
+use pcresample_shaders::bind::graph_matvec;
 use pcresample_shaders::consts::{FINISH_ROOT, OP_WEIGHTS};
 use pcresample_shaders::layout::MatvecParams;
+use pcresample_shaders::Kernel;
 use std::sync::Arc;
 
 /// One signal on the GPU (n f32, cell order), pooled: reused once nobody holds it.
@@ -46,15 +48,15 @@ fn record_matvec(graph: &GpuGraph, batch: &mut Batch<'_>, m: &Matvec, out: &Arc<
             ..Default::default()
         };
         let bindings = vec![
-            (1, Slice::head(&graph.offsets, (n + 1) * 4)),
-            (2, Slice::head(&c.buffer, (c.edges * 8).max(8))),
-            (3, Slice::head(&graph.degrees, n * 4)),
-            (4, Slice::head(m.x, n * 4)),
-            (5, Slice::head(m.y, n * 4)),
-            (6, Slice::head(out, n * 4)),
-            (7, status.clone()),
+            (graph_matvec::OFFSETS, Slice::head(&graph.offsets, (n + 1) * 4)),
+            (graph_matvec::EDGES, Slice::head(&c.buffer, (c.edges * 8).max(8))),
+            (graph_matvec::DEGREES, Slice::head(&graph.degrees, n * 4)),
+            (graph_matvec::X, Slice::head(m.x, n * 4)),
+            (graph_matvec::Y, Slice::head(m.y, n * 4)),
+            (graph_matvec::OUT, Slice::head(out, n * 4)),
+            (graph_matvec::STATUS, status.clone()),
         ];
-        batch.dispatch("matvec", &p, bindings, grid_per_item(u64::from(c.rows)));
+        batch.dispatch(Kernel::Matvec, &p, bindings, grid_per_item(u64::from(c.rows)));
     }
 }
 
@@ -124,12 +126,12 @@ pub(crate) fn upload_signal(graph: &GpuGraph, values: &[f32]) -> Arc<wgpu::Buffe
         ..Default::default()
     };
     batch.dispatch(
-        "gather",
+        Kernel::Gather,
         &p,
         vec![
-            (4, Slice::head(&input, n * 4)),
-            (6, Slice::head(&out, n * 4)),
-            (8, Slice::head(&graph.perm, n * 4)),
+            (graph_matvec::X, Slice::head(&input, n * 4)),
+            (graph_matvec::OUT, Slice::head(&out, n * 4)),
+            (graph_matvec::PERM, Slice::head(&graph.perm, n * 4)),
         ],
         grid_per_item(n),
     );
@@ -149,9 +151,12 @@ pub(crate) fn add_squares_into(graph: &GpuGraph, acc: &Arc<wgpu::Buffer>, signal
             ..Default::default()
         };
         batch.dispatch(
-            "add_squares",
+            Kernel::AddSquares,
             &p,
-            vec![(4, Slice::head(v, n * 4)), (6, Slice::head(acc, n * 4))],
+            vec![
+                (graph_matvec::X, Slice::head(v, n * 4)),
+                (graph_matvec::OUT, Slice::head(acc, n * 4)),
+            ],
             grid_per_item(n),
         );
     }
@@ -220,12 +225,12 @@ pub(crate) fn finish_on_gpu(
     };
     let mut batch = Batch::new(ctx);
     batch.dispatch(
-        "finish_scores",
+        Kernel::FinishScores,
         &p,
         vec![
-            (4, Slice::head(values, n * 4)),
-            (6, Slice::head(&out, n * 4)),
-            (8, Slice::head(&graph.perm, n * 4)),
+            (graph_matvec::X, Slice::head(values, n * 4)),
+            (graph_matvec::OUT, Slice::head(&out, n * 4)),
+            (graph_matvec::PERM, Slice::head(&graph.perm, n * 4)),
         ],
         grid_per_item(n),
     );
@@ -276,13 +281,18 @@ pub fn linear_row_norms_on_gpu(graph: &GpuGraph, p: &Polynomial) -> Result<Arc<w
             ..Default::default()
         };
         let bindings = vec![
-            (1, Slice::head(&graph.offsets, (n + 1) * 4)),
-            (2, Slice::head(&c.buffer, (c.edges * 8).max(8))),
-            (3, Slice::head(&graph.degrees, n * 4)),
-            (6, Slice::head(&out, n * 4)),
-            (7, status.clone()),
+            (graph_matvec::OFFSETS, Slice::head(&graph.offsets, (n + 1) * 4)),
+            (graph_matvec::EDGES, Slice::head(&c.buffer, (c.edges * 8).max(8))),
+            (graph_matvec::DEGREES, Slice::head(&graph.degrees, n * 4)),
+            (graph_matvec::OUT, Slice::head(&out, n * 4)),
+            (graph_matvec::STATUS, status.clone()),
         ];
-        batch.dispatch("row_norms_linear", &params, bindings, grid_per_item(u64::from(c.rows)));
+        batch.dispatch(
+            Kernel::RowNormsLinear,
+            &params,
+            bindings,
+            grid_per_item(u64::from(c.rows)),
+        );
     }
     batch.submit();
     check_status(graph, &status)?;

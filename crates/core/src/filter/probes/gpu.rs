@@ -9,8 +9,10 @@ use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid, grid_per_item, Batch};
 use crate::gpu::readback::read_f32;
 use crate::graph::gpu::{GpuGraph, SEARCH_BUDGET};
+use pcresample_shaders::bind::graph_probes;
 use pcresample_shaders::consts::{ITEMS_PER_THREAD, WORKGROUP_SIZE};
 use pcresample_shaders::layout::ProbeParams;
+use pcresample_shaders::Kernel;
 use std::sync::Arc;
 
 /// Most probes per GPU block.
@@ -82,13 +84,13 @@ fn record_block(
         None => Slice::head(&graph.perm, n * 4),
     };
     batch.dispatch(
-        "probe_init",
+        Kernel::ProbeInit,
         &init,
         vec![
-            (4, signal),
-            (5, Slice::head(&b.p, bytes)),
-            (6, Slice::head(&b.acc, bytes)),
-            (8, Slice::head(&graph.perm, n * 4)),
+            (graph_probes::U, signal),
+            (graph_probes::OUT, Slice::head(&b.p, bytes)),
+            (graph_probes::ACC, Slice::head(&b.acc, bytes)),
+            (graph_probes::PERM, Slice::head(&graph.perm, n * 4)),
         ],
         grid_per_item(items),
     );
@@ -108,16 +110,16 @@ fn record_block(
                 ..base
             };
             batch.dispatch(
-                "probe_step",
+                Kernel::ProbeStep,
                 &p,
                 vec![
-                    (1, Slice::head(&graph.offsets, (n + 1) * 4)),
-                    (2, Slice::head(&ch.buffer, (ch.edges * 8).max(8))),
-                    (3, Slice::head(&graph.degrees, n * 4)),
-                    (4, Slice::head(cur, bytes)),
-                    (5, Slice::head(other, bytes)),
-                    (6, Slice::head(&b.acc, bytes)),
-                    (7, status.clone()),
+                    (graph_probes::OFFSETS, Slice::head(&graph.offsets, (n + 1) * 4)),
+                    (graph_probes::EDGES, Slice::head(&ch.buffer, (ch.edges * 8).max(8))),
+                    (graph_probes::DEGREES, Slice::head(&graph.degrees, n * 4)),
+                    (graph_probes::U, Slice::head(cur, bytes)),
+                    (graph_probes::OUT, Slice::head(other, bytes)),
+                    (graph_probes::ACC, Slice::head(&b.acc, bytes)),
+                    (graph_probes::STATUS, status.clone()),
                 ],
                 grid_per_item(rows_items),
             );
@@ -178,11 +180,11 @@ fn probe_norms_gpu(
             ..base
         };
         batch.dispatch(
-            "probe_square",
+            Kernel::ProbeSquare,
             &sq,
             vec![
-                (6, Slice::head(&b.acc, n * u64::from(block) * 4)),
-                (10, Slice::head(&score, n * 4)),
+                (graph_probes::ACC, Slice::head(&b.acc, n * u64::from(block) * 4)),
+                (graph_probes::SCORE, Slice::head(&score, n * 4)),
             ],
             grid_per_item(n),
         );
@@ -240,12 +242,12 @@ fn moments_gpu(graph: &GpuGraph, probes: u32, seed: u64, order: u32) -> Result<V
                     ..base
                 };
                 batch.dispatch(
-                    "probe_moment",
+                    Kernel::ProbeMoment,
                     &p,
                     vec![
-                        (4, Slice::head(u, items * 4)),
-                        (6, Slice::head(&acc, items * 4)),
-                        (9, Slice::head(&part, size)),
+                        (graph_probes::U, Slice::head(u, items * 4)),
+                        (graph_probes::ACC, Slice::head(&acc, items * 4)),
+                        (graph_probes::PARTIALS, Slice::head(&part, size)),
                     ],
                     g,
                 );

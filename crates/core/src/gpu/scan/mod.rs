@@ -18,8 +18,10 @@ use super::buffers::{Slice, STORAGE};
 use super::context::GpuContext;
 use super::dispatch::{grid, Batch};
 use crate::error::{Error, Result};
+use pcresample_shaders::bind::scan;
 use pcresample_shaders::consts::TILE;
 use pcresample_shaders::layout::ScanTileParams;
+use pcresample_shaders::Kernel;
 
 /// Most levels of the hierarchical mode (2048^4 elements).
 pub(crate) const MAX_LEVELS: usize = 4;
@@ -105,9 +107,9 @@ fn record_scan_level(
     let tile = u64::from(TILE);
     let tiles = n.div_ceil(tile);
     let (totals, apply) = if !options.portable && ctx.has_subgroups() {
-        ("gscan_totals_sg", "gscan_apply_sg")
+        (Kernel::GscanTotalsSg, Kernel::GscanApplySg)
     } else {
-        ("gscan_totals", "gscan_apply")
+        (Kernel::GscanTotals, Kernel::GscanApply)
     };
     let pooled = |label: String, bytes: u64| {
         Slice::head(
@@ -137,7 +139,12 @@ fn record_scan_level(
         let sums = pooled(format!("gscan.sums.{depth}"), tiles * 4);
         for (c, inp) in input.iter().enumerate() {
             let (p, g) = params(c);
-            batch.dispatch(totals, &p, vec![(1, inp.clone()), (3, sums.clone())], g);
+            batch.dispatch(
+                totals,
+                &p,
+                vec![(scan::SCAN_IN, inp.clone()), (scan::SCAN_SUMS, sums.clone())],
+                g,
+            );
         }
         let exclusive = ScanOptions {
             inclusive: false,
@@ -158,7 +165,11 @@ fn record_scan_level(
     for (c, (inp, out)) in input.iter().zip(output).enumerate() {
         let (p, g) = params(c);
         let read = stand_in.as_ref().unwrap_or(inp).clone();
-        let bind = vec![(1, read), (2, out.clone()), (3, offsets.clone())];
+        let bind = vec![
+            (scan::SCAN_IN, read),
+            (scan::SCAN_OUT, out.clone()),
+            (scan::SCAN_SUMS, offsets.clone()),
+        ];
         batch.dispatch(apply, &p, bind, g);
     }
 }
@@ -244,19 +255,24 @@ pub(crate) fn record_hierarchical_scan(
         let base = validate_stats.map(|_| start);
         let (p, g) = params(chunk.min(n - start), start / tile, base);
         let bind = vec![
-            (1, inp.clone()),
-            (2, out.clone()),
-            (3, sums.clone()),
-            (4, stats.clone()),
+            (scan::SCAN_IN, inp.clone()),
+            (scan::SCAN_OUT, out.clone()),
+            (scan::SCAN_SUMS, sums.clone()),
+            (scan::SCAN_STATS, stats.clone()),
         ];
-        batch.dispatch("gscan_local", &p, bind, g);
+        batch.dispatch(Kernel::GscanLocal, &p, bind, g);
     }
     for (level, &len) in lens.iter().enumerate().skip(1) {
         let out = pooled(format!("{label}.level{level}"), len);
         let next = pooled(format!("{label}.sums{level}"), len.div_ceil(tile));
         let (p, g) = params(len, 0, None);
-        let bind = vec![(1, sums), (2, out.clone()), (3, next.clone()), (4, stats.clone())];
-        batch.dispatch("gscan_local", &p, bind, g);
+        let bind = vec![
+            (scan::SCAN_IN, sums),
+            (scan::SCAN_OUT, out.clone()),
+            (scan::SCAN_SUMS, next.clone()),
+            (scan::SCAN_STATS, stats.clone()),
+        ];
+        batch.dispatch(Kernel::GscanLocal, &p, bind, g);
         upper.push(out);
         sums = next;
     }

@@ -6,8 +6,10 @@ use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::context::GpuContext;
 use crate::gpu::dispatch::{grid, Batch};
 use crate::gpu::readback::read_f32;
+use pcresample_shaders::bind::bbox;
 use pcresample_shaders::consts::TILE;
 use pcresample_shaders::layout::ReduceParams;
+use pcresample_shaders::Kernel;
 
 /// Reduces the box on the GPU and reads back (min, max).
 pub(super) fn gpu_bbox(ctx: &GpuContext, inputs: &[Slice], n: u64) -> Result<([f32; 3], [f32; 3])> {
@@ -19,17 +21,17 @@ pub(super) fn gpu_bbox(ctx: &GpuContext, inputs: &[Slice], n: u64) -> Result<([f
     let b = head(&ctx.pool.get(&ctx.device, "bbox.partials.b", size, STORAGE, cap), size);
     let mut batch = Batch::new(ctx);
     batch.dispatch(
-        "bbox_points",
+        Kernel::BboxPoints,
         &ReduceParams {
             n: u32::try_from(n).expect("fits"),
             groups_x: g0.0,
             ..Default::default()
         },
         vec![
-            (1, inputs[0].clone()),
-            (2, inputs[1].clone()),
-            (3, inputs[2].clone()),
-            (5, a.clone()),
+            (bbox::XS, inputs[0].clone()),
+            (bbox::YS, inputs[1].clone()),
+            (bbox::ZS, inputs[2].clone()),
+            (bbox::PARTIALS_OUT, a.clone()),
         ],
         g0,
     );
@@ -38,13 +40,13 @@ pub(super) fn gpu_bbox(ctx: &GpuContext, inputs: &[Slice], n: u64) -> Result<([f
     while m > 1 {
         let g = grid(m, u64::from(TILE));
         batch.dispatch(
-            "bbox_partials",
+            Kernel::BboxPartials,
             &ReduceParams {
                 n: u32::try_from(m).expect("fits"),
                 groups_x: g.0,
                 ..Default::default()
             },
-            vec![(4, src.clone()), (5, dst.clone())],
+            vec![(bbox::PARTIALS_IN, src.clone()), (bbox::PARTIALS_OUT, dst.clone())],
             g,
         );
         std::mem::swap(&mut src, &mut dst);

@@ -7,7 +7,9 @@ use crate::gpu::context::GpuContext;
 use crate::gpu::dispatch::{grid_per_item, Batch};
 use crate::gpu::sort::radix_sort;
 use crate::graph::GridLayout;
+use pcresample_shaders::bind::grid_hash;
 use pcresample_shaders::layout::GridParams;
+use pcresample_shaders::Kernel;
 use std::sync::Arc;
 
 /// The points in cell order, with what the search needs to walk the cells.
@@ -51,14 +53,14 @@ pub(super) fn cell_order(ctx: &GpuContext, inputs: &[Slice], layout: &GridLayout
         bytes_u32(n64),
     );
     batch.dispatch(
-        "cell_keys",
+        Kernel::CellKeys,
         &grid_params,
         vec![
-            (1, inputs[0].clone()),
-            (2, inputs[1].clone()),
-            (3, inputs[2].clone()),
-            (4, keys.clone()),
-            (5, vals.clone()),
+            (grid_hash::XS, inputs[0].clone()),
+            (grid_hash::YS, inputs[1].clone()),
+            (grid_hash::ZS, inputs[2].clone()),
+            (grid_hash::KEYS, keys.clone()),
+            (grid_hash::VALS, vals.clone()),
         ],
         grid_per_item(n64),
     );
@@ -69,25 +71,28 @@ pub(super) fn cell_order(ctx: &GpuContext, inputs: &[Slice], layout: &GridLayout
     batch.copy(svals, head(&perm, bytes_u32(n64)));
     let sorted = ["graph.sorted.x", "graph.sorted.y", "graph.sorted.z"].map(|l| out_buf(ctx, l, bytes_u32(n64)));
     batch.dispatch(
-        "gather_points",
+        Kernel::GatherPoints,
         &grid_params,
         vec![
-            (1, inputs[0].clone()),
-            (2, inputs[1].clone()),
-            (3, inputs[2].clone()),
-            (5, head(&perm, bytes_u32(n64))),
-            (6, head(&sorted[0], bytes_u32(n64))),
-            (7, head(&sorted[1], bytes_u32(n64))),
-            (8, head(&sorted[2], bytes_u32(n64))),
+            (grid_hash::XS, inputs[0].clone()),
+            (grid_hash::YS, inputs[1].clone()),
+            (grid_hash::ZS, inputs[2].clone()),
+            (grid_hash::VALS, head(&perm, bytes_u32(n64))),
+            (grid_hash::SORTED_X, head(&sorted[0], bytes_u32(n64))),
+            (grid_hash::SORTED_Y, head(&sorted[1], bytes_u32(n64))),
+            (grid_hash::SORTED_Z, head(&sorted[2], bytes_u32(n64))),
         ],
         grid_per_item(n64),
     );
     let dir_len = (1u64 << layout.dir_bits) + 1;
     let dir = pool.get(device, "graph.dir", bytes_u32(dir_len), STORAGE, cap);
     batch.dispatch(
-        "build_directory",
+        Kernel::BuildDirectory,
         &grid_params,
-        vec![(4, head(&codes, bytes_u32(n64))), (9, head(&dir, bytes_u32(dir_len)))],
+        vec![
+            (grid_hash::KEYS, head(&codes, bytes_u32(n64))),
+            (grid_hash::DIR, head(&dir, bytes_u32(dir_len))),
+        ],
         grid_per_item(dir_len),
     );
     let counts = pool.get(device, "graph.counts", bytes_u32(n64 + 1), STORAGE, cap);

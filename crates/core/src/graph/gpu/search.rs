@@ -10,8 +10,10 @@ use crate::gpu::dispatch::{grid_per_item, Batch};
 use crate::gpu::readback::read_u32;
 use crate::gpu::scan::exclusive_scan;
 use crate::graph::{GraphKind, GridLayout};
+use pcresample_shaders::bind::{graph_weights, knn_search, radius_search};
 use pcresample_shaders::consts::{RADIUS_COUNT, RADIUS_FILL, ROWS_ALL, ROWS_LISTED};
 use pcresample_shaders::layout::{EdgeParams, SearchParams, SEARCH_STATE_ROW_BYTES, STATE_HEADER_BYTES};
+use pcresample_shaders::Kernel;
 use std::sync::Arc;
 
 /// Everything a chunk's search binds.
@@ -61,14 +63,16 @@ impl Search<'_> {
         }
     }
 
+    /// The bindings search_common.wgsl declares for both searches (the same slots in
+    /// `bind::knn_search` and `bind::radius_search`).
     fn common_bindings(&self, state: &Slice) -> Vec<(u32, Slice)> {
         vec![
-            (1, self.points[0].clone()),
-            (2, self.points[1].clone()),
-            (3, self.points[2].clone()),
-            (4, self.codes.clone()),
-            (5, self.dir.clone()),
-            (6, state.clone()),
+            (knn_search::XS, self.points[0].clone()),
+            (knn_search::YS, self.points[1].clone()),
+            (knn_search::ZS, self.points[2].clone()),
+            (knn_search::CODES, self.codes.clone()),
+            (knn_search::DIR, self.dir.clone()),
+            (knn_search::STATE, state.clone()),
         ]
     }
 
@@ -150,7 +154,7 @@ impl Search<'_> {
     /// a pass serves only the rows the previous one left unfinished (a work list).
     fn run_passes(
         &self,
-        entry: &'static str,
+        entry: Kernel,
         params: &SearchParams,
         bindings: Vec<(u32, Slice)>,
         state: &Slice,
@@ -202,9 +206,12 @@ impl Search<'_> {
             ..Default::default()
         };
         batch.dispatch(
-            "row_counts",
+            Kernel::RowCounts,
             &p,
-            vec![(1, state.clone()), (2, self.counts.clone())],
+            vec![
+                (graph_weights::SEARCH_STATE, state.clone()),
+                (graph_weights::COUNTS, self.counts.clone()),
+            ],
             grid_per_item(u64::from(rows)),
         );
         batch.submit();
@@ -274,9 +281,9 @@ impl Search<'_> {
         let state = self.state(rows);
         let params = self.params(stride, radius2, row0, rows, start, RADIUS_COUNT);
         let mut bindings = self.common_bindings(&state);
-        bindings.push((7, self.perm.clone()));
-        bindings.push((8, head(&list, list_bytes)));
-        self.run_passes("knn_search", &params, bindings, &state, stats)?;
+        bindings.push((knn_search::PERM, self.perm.clone()));
+        bindings.push((knn_search::EDGES, head(&list, list_bytes)));
+        self.run_passes(Kernel::KnnSearch, &params, bindings, &state, stats)?;
         self.copy_counts(&state, row0, rows);
         if full_rows {
             return Ok(EdgeChunk {
@@ -297,12 +304,12 @@ impl Search<'_> {
             ..Default::default()
         };
         batch.dispatch(
-            "compact_rows",
+            Kernel::CompactRows,
             &p,
             vec![
-                (3, loff),
-                (4, head(&list, list_bytes)),
-                (5, head(&buffer, (edges * 8).max(8))),
+                (graph_weights::OFFSETS, loff),
+                (graph_weights::LIST, head(&list, list_bytes)),
+                (graph_weights::EDGES, head(&buffer, (edges * 8).max(8))),
             ],
             grid_per_item(u64::from(rows)),
         );
@@ -327,17 +334,17 @@ impl Search<'_> {
         let dummy = owned(&self.ctx.device, "graph.edges", 8);
         let count = self.params(0, radius2, row0, rows, level, RADIUS_COUNT);
         let mut bindings = self.common_bindings(&state);
-        bindings.push((7, self.counts.clone()));
-        bindings.push((8, head(&dummy, 8)));
-        self.run_passes("radius_search", &count, bindings, &state, stats)?;
+        bindings.push((radius_search::OFFSETS, self.counts.clone()));
+        bindings.push((radius_search::EDGES, head(&dummy, 8)));
+        self.run_passes(Kernel::RadiusSearch, &count, bindings, &state, stats)?;
         self.copy_counts(&state, row0, rows);
         let (loff, edges) = self.local_offsets(row0, rows)?;
         let buffer = self.edge_buffer(row0, edges)?;
         let fill = self.params(0, radius2, row0, rows, level, RADIUS_FILL);
         let mut bindings = self.common_bindings(&state);
-        bindings.push((7, loff));
-        bindings.push((8, head(&buffer, (edges * 8).max(8))));
-        self.run_passes("radius_search", &fill, bindings, &state, stats)?;
+        bindings.push((radius_search::OFFSETS, loff));
+        bindings.push((radius_search::EDGES, head(&buffer, (edges * 8).max(8))));
+        self.run_passes(Kernel::RadiusSearch, &fill, bindings, &state, stats)?;
         Ok(EdgeChunk {
             row0,
             rows,

@@ -7,8 +7,10 @@ use crate::gpu::buffers::STORAGE;
 use crate::gpu::context::GpuContext;
 use crate::gpu::dispatch::{grid, grid_per_item, run_until_done, Batch};
 use crate::graph::Sigma;
+use pcresample_shaders::bind::graph_weights;
 use pcresample_shaders::consts::TILE;
 use pcresample_shaders::layout::{EdgeParams, STATE_HEADER_BYTES, WEIGHT_STATE_ROW_BYTES};
+use pcresample_shaders::Kernel;
 use std::sync::Arc;
 
 /// Records and runs the sigma reduction into `out[0]`; returns the scale (sigma =
@@ -59,9 +61,12 @@ pub(super) fn sigma_sum(
             ..Default::default()
         };
         batch.dispatch(
-            "edge_length_sum",
+            Kernel::EdgeLengthSum,
             &p,
-            vec![(5, head(&c.buffer, c.edges * 8)), (7, a.clone())],
+            vec![
+                (graph_weights::EDGES, head(&c.buffer, c.edges * 8)),
+                (graph_weights::SUMS_OUT, a.clone()),
+            ],
             g,
         );
         base += u64::from(g.0) * u64::from(g.1);
@@ -75,7 +80,15 @@ pub(super) fn sigma_sum(
             groups_x: g.0,
             ..Default::default()
         };
-        batch.dispatch("sum_partials", &p, vec![(6, src.clone()), (7, dst.clone())], g);
+        batch.dispatch(
+            Kernel::SumPartials,
+            &p,
+            vec![
+                (graph_weights::SUMS_IN, src.clone()),
+                (graph_weights::SUMS_OUT, dst.clone()),
+            ],
+            g,
+        );
         std::mem::swap(&mut src, &mut dst);
         m = u64::from(g.0) * u64::from(g.1);
     }
@@ -122,11 +135,11 @@ pub(super) fn weigh_chunk(ctx: &GpuContext, c: &EdgeChunk, w: &WeightInputs) -> 
         ..Default::default()
     };
     let bindings = vec![
-        (3, head(w.offsets, bytes_u32(w.n + 1))),
-        (5, head(&c.buffer, (c.edges * 8).max(8))),
-        (6, head(w.sigma, 4)),
-        (8, head(w.degrees, bytes_u32(w.n))),
-        (9, state.clone()),
+        (graph_weights::OFFSETS, head(w.offsets, bytes_u32(w.n + 1))),
+        (graph_weights::EDGES, head(&c.buffer, (c.edges * 8).max(8))),
+        (graph_weights::SUMS_IN, head(w.sigma, 4)),
+        (graph_weights::DEGREES, head(w.degrees, bytes_u32(w.n))),
+        (graph_weights::WSTATE, state.clone()),
     ];
-    run_until_done(ctx, "edge_weights", &p, &bindings, &state, c.rows)
+    run_until_done(ctx, Kernel::EdgeWeights, &p, &bindings, &state, c.rows)
 }

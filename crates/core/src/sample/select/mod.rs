@@ -5,6 +5,8 @@
 //! Mirror: [`cpu::select_smallest`].
 
 use crate::gpu::chunks::ChunkPlan;
+use pcresample_shaders::bind::radix_select;
+use pcresample_shaders::Kernel;
 pub mod cpu;
 
 use crate::error::{Error, Result};
@@ -66,26 +68,34 @@ pub(crate) fn record_select(
     let chunk_groups = |c: usize| grid(plan.range(c).1, u64::from(TILE));
     for round in 0..ROUNDS {
         for (c, k) in keys.iter().enumerate() {
-            let bind = vec![(1, k.clone()), (2, hist.clone()), (3, state.clone())];
-            batch.dispatch("select_histogram", &params(c, round), bind, chunk_groups(c));
+            let bind = vec![
+                (radix_select::KEYS, k.clone()),
+                (radix_select::HIST, hist.clone()),
+                (radix_select::STATE, state.clone()),
+            ];
+            batch.dispatch(Kernel::SelectHistogram, &params(c, round), bind, chunk_groups(c));
         }
-        let bind = vec![(2, hist.clone()), (3, state.clone())];
-        batch.dispatch("select_pick", &params(0, round), bind, (1, 1));
+        let bind = vec![(radix_select::HIST, hist.clone()), (radix_select::STATE, state.clone())];
+        batch.dispatch(Kernel::SelectPick, &params(0, round), bind, (1, 1));
     }
     for (c, k) in keys.iter().enumerate() {
-        let bind = vec![(1, k.clone()), (3, state.clone()), (4, counts.clone())];
-        batch.dispatch("select_count", &params(c, 0), bind, chunk_groups(c));
+        let bind = vec![
+            (radix_select::KEYS, k.clone()),
+            (radix_select::STATE, state.clone()),
+            (radix_select::COUNTS, counts.clone()),
+        ];
+        batch.dispatch(Kernel::SelectCount, &params(c, 0), bind, chunk_groups(c));
     }
     exclusive_scan(ctx, batch, &counts, 2 * tiles + 1);
     for (c, k) in keys.iter().enumerate() {
         let bind = vec![
-            (1, k.clone()),
-            (3, state.clone()),
-            (4, counts.clone()),
-            (5, out_keys.clone()),
-            (6, out_vals.clone()),
+            (radix_select::KEYS, k.clone()),
+            (radix_select::STATE, state.clone()),
+            (radix_select::COUNTS, counts.clone()),
+            (radix_select::OUT_KEYS, out_keys.clone()),
+            (radix_select::OUT_VALS, out_vals.clone()),
         ];
-        batch.dispatch("select_scatter", &params(c, 0), bind, chunk_groups(c));
+        batch.dispatch(Kernel::SelectScatter, &params(c, 0), bind, chunk_groups(c));
     }
     let (_, order) = radix_sort(ctx, batch, out_keys, out_vals, m, 32);
     Ok(Slice::head(&order.buffer, m * 4))

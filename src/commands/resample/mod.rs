@@ -8,11 +8,14 @@ use crate::progress::Stage;
 use crate::usage::{usage_bail, usage_ensure};
 use anyhow::Result;
 use pcresample::filter::Attribute;
-use pcresample::io::{self, ply_write, Column, Table};
-use pcresample::{Config, Engine, GraphKind, Output, Pipeline, PointCloud, Sample, SamplerKind, Size};
-use serde::Serialize;
+use pcresample::io::Table;
+use pcresample::{Config, GraphKind, Output, Pipeline, PointCloud, Sample, SamplerKind, Size};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use summary::{AttributeSummary, Seconds, Summary, Written};
+
+mod bank;
+mod summary;
 
 /// What `resample` and `score` were asked to do.
 pub(crate) struct Job {
@@ -173,7 +176,7 @@ pub(crate) fn resample_file(job: &Job, args: &GraphArgs, iox: &IoArgs, quiet: bo
     }
     let attrs = attributes(job.attributes.as_deref(), &table, &job.input)?;
     if !config.bands.is_empty() {
-        return bank_file(job, args, &engine, &read, config, quiet);
+        return bank::bank_file(job, args, &engine, &read, config, quiet);
     }
     let signals: Vec<Attribute<'_>> = attrs
         .iter()
@@ -334,202 +337,11 @@ fn write_outputs(job: &Job, read: &Read, files: &[PathBuf], r: &Output, score_on
         .collect())
 }
 
-/// One file written.
-#[derive(Serialize)]
-struct Written {
-    file: String,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    ratio: Option<f64>,
-    points: usize,
-}
-
-/// One attribute signal as used.
-#[derive(Serialize)]
-struct AttributeSummary {
-    name: String,
-    weight: f32,
-    channels: usize,
-}
-
-/// Seconds per stage.
-#[derive(Serialize)]
-struct Seconds {
-    read: f64,
-    graph: f64,
-    filter: f64,
-    sample: f64,
-    write: f64,
-}
-
-/// What `resample` and `score` did: printed as JSON (`--json`) or as one line.
-#[derive(Serialize)]
-struct Summary {
-    command: &'static str,
-    input: String,
-    output: String,
-    format: &'static str,
-    outputs: Vec<Written>,
-    points_in: usize,
-    points_out: usize,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    draws: Option<usize>,
-    skipped_non_finite: usize,
-    graph: String,
-    sigma_rule: String,
-    sigma: f32,
-    filter: String,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    sampler: Option<String>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    uniform_floor: Option<f32>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    seed: Option<u64>,
-    c: f32,
-    attributes: Vec<AttributeSummary>,
-    device: String,
-    seconds: Seconds,
-}
-
-impl Summary {
-    fn print(&self, json_out: bool, quiet: bool) {
-        if json_out {
-            println!("{}", serde_json::to_string(self).unwrap_or_default());
-        } else if !quiet {
-            let files: Vec<&str> = self.outputs.iter().map(|o| o.file.as_str()).collect();
-            let sampled = match (&self.sampler, self.seed) {
-                (Some(kind), Some(seed)) => format!("{} out, sampler {kind}, seed {seed}", self.points_out),
-                _ => format!("{} scored", self.points_out),
-            };
-            let s = &self.seconds;
-            println!(
-                "{} in, {sampled}, graph {} (sigma {}), filter {}, device {}; read {:.2} s, graph {:.2} s, filter {:.2} s, sample {:.2} s, write {:.2} s -> {}",
-                self.points_in,
-                self.graph,
-                self.sigma,
-                self.filter,
-                self.device,
-                s.read,
-                s.graph,
-                s.filter,
-                s.sample,
-                s.write,
-                files.join(", ")
-            );
-        }
-    }
-}
-
 /// The input as read: the table of every column, the cloud, the output format and the read
 /// time.
-struct Read<'a> {
-    table: &'a Table,
-    cloud: &'a PointCloud,
-    format: &'static str,
-    seconds: f64,
-}
-
-/// A filter bank's run, file and summary.
-fn bank_file(job: &Job, args: &GraphArgs, engine: &Engine, read: &Read, config: Config, quiet: bool) -> Result<()> {
-    let (table, cloud, format, t_read) = (read.table, read.cloud, read.format, read.seconds);
-    let stage = Stage::start("filter bank", None, crate::progress::enabled(quiet));
-    let r = Pipeline::new(engine, config.clone())?.run(cloud)?;
-    stage.done();
-    let band = r.bands.map(|b| b.of_point).unwrap_or_default();
-    let indices = &r.sample.indices;
-    let t = Instant::now();
-    let mut index = Column::with_capacity("index", io::ScalarType::U32, indices.len());
-    for i in indices {
-        index.data.extend_from_slice(&i.to_le_bytes());
-    }
-    let extra = [ply_write::u8_column("band", &band), index];
-    write_output(&job.input, &job.output, format, table, indices, &extra)?;
-    let summary = BankSummary {
-        command: "resample",
-        input: job.input.display().to_string(),
-        output: job.output.display().to_string(),
-        format,
-        points_in: cloud.len(),
-        points_out: indices.len(),
-        skipped_non_finite: table.skipped,
-        graph: config.graph.kind.to_string(),
-        sigma_rule: config.graph.sigma.to_string(),
-        sigma: r.sigma,
-        filter: "bank",
-        bands: config
-            .bands
-            .iter()
-            .enumerate()
-            .map(|(k, b)| BandSummary {
-                filter: b.filter.to_string(),
-                share: b.share,
-                points: band.iter().filter(|&&x| usize::from(x) == k).count(),
-            })
-            .collect(),
-        sampler: "distinct",
-        seed: config.seed,
-        device: engine.describe(),
-        seconds: Seconds {
-            read: t_read,
-            graph: r.seconds.graph,
-            filter: r.seconds.filter,
-            sample: r.seconds.sample,
-            write: t.elapsed().as_secs_f64(),
-        },
-    };
-    if args.json {
-        println!("{}", serde_json::to_string(&summary).unwrap_or_default());
-    } else if !quiet {
-        let s = &summary.seconds;
-        println!(
-            "{} in, {} out, graph {} (sigma {}), filter bank {}, sampler distinct, seed {}, device {}; read {:.2} s, graph {:.2} s, filter {:.2} s, sample {:.2} s, write {:.2} s -> {}",
-            summary.points_in,
-            summary.points_out,
-            summary.graph,
-            summary.sigma,
-            config
-                .bands
-                .iter()
-                .map(|b| format!("{}={}", b.filter, b.share))
-                .collect::<Vec<_>>()
-                .join(","),
-            summary.seed,
-            summary.device,
-            s.read,
-            s.graph,
-            s.filter,
-            s.sample,
-            s.write,
-            summary.output
-        );
-    }
-    Ok(())
-}
-
-/// One band as drawn.
-#[derive(Serialize)]
-struct BandSummary {
-    filter: String,
-    share: f32,
-    points: usize,
-}
-
-/// What a filter bank's `resample` did.
-#[derive(Serialize)]
-struct BankSummary {
-    command: &'static str,
-    input: String,
-    output: String,
-    format: &'static str,
-    points_in: usize,
-    points_out: usize,
-    skipped_non_finite: usize,
-    graph: String,
-    sigma_rule: String,
-    sigma: f32,
-    filter: &'static str,
-    bands: Vec<BandSummary>,
-    sampler: &'static str,
-    seed: u64,
-    device: String,
-    seconds: Seconds,
+pub(super) struct Read<'a> {
+    pub(super) table: &'a Table,
+    pub(super) cloud: &'a PointCloud,
+    pub(super) format: &'static str,
+    pub(super) seconds: f64,
 }
