@@ -60,13 +60,17 @@ echo "== cargo doc (warnings denied: broken or private intra-doc links fail)"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --locked -q
 echo "== the core example (the three calls of a Rust app)"
 cargo run -q --locked -p pcresample-core --example resample
+echo "== deny.toml: licences, sources, wildcards (scripts/deny-check.py, from cargo metadata)"
+python3 scripts/deny-check.py
 if cargo deny --version >/dev/null 2>&1; then
-  echo "== cargo deny (licences, duplicates, sources; deny.toml)"
+  echo "== cargo deny (the same rules, by cargo-deny itself)"
   cargo deny --log-level error check bans licenses sources
 else
-  # Not installed by CI: building it costs minutes on two cores, and its advisory database
-  # lives on GitHub, which CI machines cannot reach (deny.toml says so).
-  echo "SKIPPED: cargo-deny is not installed (cargo install cargo-deny --locked)"
+  # CI does not install cargo-deny: building it costs more minutes on two cores than CI's
+  # budget leaves, and its advisory database lives on GitHub, which CI machines cannot
+  # reach (deny.toml says so). deny-check.py above enforces the licence, source and
+  # wildcard rules.
+  echo "note: cargo-deny is not installed (cargo install cargo-deny --locked); deny-check.py ran instead"
 fi
 echo "== viewer under Xvfb (demo city, then a real scan)"
 # Each run loads, recomputes scores and samples on lavapipe, draws N frames, saves the last

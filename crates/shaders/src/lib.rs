@@ -4,7 +4,8 @@
 //! and pure helpers) is prepended at compile time, and the two search kernels also share
 //! `wgsl/search_common.wgsl` (their bindings and block traversal). [`ALL`] lists every
 //! module with its entry points; `tests/validate.rs` parses and validates each with naga and
-//! checks every `#[repr(C)]` struct in [`layout`] against naga's view of its WGSL twin.
+//! checks every `#[repr(C)]` struct in [`layout`] against naga's view of its WGSL twin, every
+//! [`Kernel`] against the entry points, and every slot in [`bind`] against naga's reflection.
 //! This crate has no wgpu dependency: `pcresample-core` builds the pipelines.
 
 pub mod bind;

@@ -55,8 +55,8 @@ fn const_u32(module: &naga::Module, name: &str) -> Option<u32> {
 
 #[test]
 fn entry_points_are_unique() {
-    // Pipelines are looked up by entry-point name: a repeated name would silently replace
-    // another module's pipeline.
+    // A `Kernel` is named after its entry point: a name in two modules could not say which
+    // module it means.
     let mut seen = std::collections::HashMap::new();
     for spec in ALL.iter().chain(SUBGROUP_MODULES) {
         for entry in spec.entry_points {
