@@ -50,10 +50,14 @@ pub const KEYS_DISTINCT: u32 = 0;
 pub const KEYS_TOP: u32 = 1;
 /// draw_keys' `params.mode`: keys of unit weights (uniform).
 pub const KEYS_UNIFORM: u32 = 2;
-/// draw_keys' `params.aux`: also write each key's point index (the full sort).
+/// draw_keys' `params.keys_out`: also write each key's point index (the full sort).
 pub const KEYS_WITH_INDICES: u32 = 1;
-/// draw_tiles' and draw_points' `params.aux`: systematic draws (else iid).
+/// draw_tiles' and draw_points' `params.draw`: systematic draws (else iid).
 pub const DRAW_SYSTEMATIC: u32 = 1;
+/// probe_init's `params.source`: random +-1 probes.
+pub const PROBE_RANDOM: u32 = 0;
+/// probe_init's `params.source`: the given signal in `u`.
+pub const PROBE_SIGNAL: u32 = 1;
 /// Every named constant above with its WGSL name, for the naga check in tests/validate.rs.
 pub const NAMED: &[(&str, u32)] = &[
     ("WORKGROUP_SIZE", WORKGROUP_SIZE),
@@ -80,4 +84,6 @@ pub const NAMED: &[(&str, u32)] = &[
     ("KEYS_UNIFORM", KEYS_UNIFORM),
     ("KEYS_WITH_INDICES", KEYS_WITH_INDICES),
     ("DRAW_SYSTEMATIC", DRAW_SYSTEMATIC),
+    ("PROBE_RANDOM", PROBE_RANDOM),
+    ("PROBE_SIGNAL", PROBE_SIGNAL),
 ];

@@ -5,7 +5,7 @@
 use crate::ShaderSpec;
 
 macro_rules! kernels {
-    ($($variant:ident = $spec:ident $entry:literal,)+) => {
+    ($($variant:ident = $spec:ident $entry:literal $params:ident,)+) => {
         /// One compute entry point of one WGSL module.
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
         pub enum Kernel {
@@ -26,6 +26,14 @@ macro_rules! kernels {
                 }
             }
 
+            /// The WGSL name of its uniform params struct (the [`crate::layout`] mirror of the
+            /// same name implements [`crate::layout::Params`]).
+            pub const fn params(self) -> &'static str {
+                match self {
+                    $(Kernel::$variant => <crate::layout::$params as crate::layout::Params>::WGSL,)+
+                }
+            }
+
             /// The module that defines it.
             pub const fn spec(self) -> &'static ShaderSpec {
                 match self {
@@ -37,46 +45,46 @@ macro_rules! kernels {
 }
 
 kernels! {
-    BboxPoints = BBOX "bbox_points",
-    BboxPartials = BBOX "bbox_partials",
-    RadixCount = RADIX_SORT "radix_count",
-    RadixScatter = RADIX_SORT "radix_scatter",
-    CellKeys = GRID_HASH "cell_keys",
-    GatherPoints = GRID_HASH "gather_points",
-    BuildDirectory = GRID_HASH "build_directory",
-    KnnSearch = KNN_SEARCH "knn_search",
-    RadiusSearch = RADIUS_SEARCH "radius_search",
-    RowCounts = GRAPH_WEIGHTS "row_counts",
-    CompactRows = GRAPH_WEIGHTS "compact_rows",
-    EdgeLengthSum = GRAPH_WEIGHTS "edge_length_sum",
-    SumPartials = GRAPH_WEIGHTS "sum_partials",
-    EdgeWeights = GRAPH_WEIGHTS "edge_weights",
-    LocalVariation = GRAPH_FILTER "local_variation",
-    Matvec = GRAPH_MATVEC "matvec",
-    RowNormsLinear = GRAPH_MATVEC "row_norms_linear",
-    AddSquares = GRAPH_MATVEC "add_squares",
-    Gather = GRAPH_MATVEC "gather",
-    FinishScores = GRAPH_MATVEC "finish_scores",
-    ProbeInit = GRAPH_PROBES "probe_init",
-    ProbeStep = GRAPH_PROBES "probe_step",
-    ProbeMoment = GRAPH_PROBES "probe_moment",
-    ProbeSquare = GRAPH_PROBES "probe_square",
-    GramPartials = GRAPH_PROBES "gram_partials",
-    ApplyFloor = CDF "apply_floor",
-    CopyF32 = CDF "copy_f32",
-    DrawTiles = SAMPLE "draw_tiles",
-    DrawPoints = SAMPLE "draw_points",
-    DrawKeys = SAMPLE "draw_keys",
-    MarkIndices = SAMPLE "mark_indices",
-    SelectHistogram = RADIX_SELECT "select_histogram",
-    SelectPick = RADIX_SELECT "select_pick",
-    SelectCount = RADIX_SELECT "select_count",
-    SelectScatter = RADIX_SELECT "select_scatter",
-    GscanTotals = SCAN "gscan_totals",
-    GscanApply = SCAN "gscan_apply",
-    GscanLocal = SCAN "gscan_local",
-    GscanTotalsSg = SCAN_SUBGROUP "gscan_totals_sg",
-    GscanApplySg = SCAN_SUBGROUP "gscan_apply_sg",
+    BboxPoints = BBOX "bbox_points" ReduceParams,
+    BboxPartials = BBOX "bbox_partials" ReduceParams,
+    RadixCount = RADIX_SORT "radix_count" SortParams,
+    RadixScatter = RADIX_SORT "radix_scatter" SortParams,
+    CellKeys = GRID_HASH "cell_keys" GridParams,
+    GatherPoints = GRID_HASH "gather_points" GridParams,
+    BuildDirectory = GRID_HASH "build_directory" GridParams,
+    KnnSearch = KNN_SEARCH "knn_search" SearchParams,
+    RadiusSearch = RADIUS_SEARCH "radius_search" SearchParams,
+    RowCounts = GRAPH_WEIGHTS "row_counts" EdgeParams,
+    CompactRows = GRAPH_WEIGHTS "compact_rows" EdgeParams,
+    EdgeLengthSum = GRAPH_WEIGHTS "edge_length_sum" EdgeParams,
+    SumPartials = GRAPH_WEIGHTS "sum_partials" EdgeParams,
+    EdgeWeights = GRAPH_WEIGHTS "edge_weights" EdgeParams,
+    LocalVariation = GRAPH_FILTER "local_variation" FilterParams,
+    Matvec = GRAPH_MATVEC "matvec" MatvecParams,
+    RowNormsLinear = GRAPH_MATVEC "row_norms_linear" MatvecParams,
+    AddSquares = GRAPH_MATVEC "add_squares" MatvecParams,
+    Gather = GRAPH_MATVEC "gather" MatvecParams,
+    FinishScores = GRAPH_MATVEC "finish_scores" MatvecParams,
+    ProbeInit = GRAPH_PROBES "probe_init" ProbeParams,
+    ProbeStep = GRAPH_PROBES "probe_step" ProbeParams,
+    ProbeMoment = GRAPH_PROBES "probe_moment" ProbeParams,
+    ProbeSquare = GRAPH_PROBES "probe_square" ProbeParams,
+    GramPartials = GRAPH_PROBES "gram_partials" ProbeParams,
+    ApplyFloor = CDF "apply_floor" CdfParams,
+    CopyF32 = CDF "copy_f32" CdfParams,
+    DrawTiles = SAMPLE "draw_tiles" SampleParams,
+    DrawPoints = SAMPLE "draw_points" SampleParams,
+    DrawKeys = SAMPLE "draw_keys" SampleParams,
+    MarkIndices = SAMPLE "mark_indices" SampleParams,
+    SelectHistogram = RADIX_SELECT "select_histogram" SelectParams,
+    SelectPick = RADIX_SELECT "select_pick" SelectParams,
+    SelectCount = RADIX_SELECT "select_count" SelectParams,
+    SelectScatter = RADIX_SELECT "select_scatter" SelectParams,
+    GscanTotals = SCAN "gscan_totals" ScanTileParams,
+    GscanApply = SCAN "gscan_apply" ScanTileParams,
+    GscanLocal = SCAN "gscan_local" ScanTileParams,
+    GscanTotalsSg = SCAN_SUBGROUP "gscan_totals_sg" ScanTileParams,
+    GscanApplySg = SCAN_SUBGROUP "gscan_apply_sg" ScanTileParams,
 }
 
 impl Kernel {

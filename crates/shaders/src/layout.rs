@@ -82,9 +82,9 @@ pub struct SearchParams {
     pub dir_shift: u32,
     /// Level whose one cell holds the whole grid.
     pub max_level: u32,
-    /// knn: highest start level; radius: the block level.
+    /// knn: the highest level a row's search starts at.
     pub start_level: u32,
-    /// radius: 0 = count, 1 = fill.
+    /// radius: `RADIUS_COUNT` or `RADIUS_FILL`.
     pub mode: u32,
     /// 0: invocation i serves row i; 1: rows come from the work list at `list_in`.
     pub list_mode: u32,
@@ -92,8 +92,8 @@ pub struct SearchParams {
     pub list_in: u32,
     /// vec4 offset in the state rows where unfinished rows are appended.
     pub list_out: u32,
-    /// Padding.
-    pub _pad0: u32,
+    /// radius: the level the block is taken at.
+    pub block_level: u32,
     /// Padding.
     pub _pad1: u32,
     /// Padding.
@@ -114,7 +114,7 @@ pub struct EdgeParams {
     pub row0: u32,
     /// Rows in the chunk.
     pub rows: u32,
-    /// Edges in the chunk, or partial sums to reduce.
+    /// Edges in the chunk.
     pub edges: u32,
     /// Workgroups along x.
     pub groups_x: u32,
@@ -124,8 +124,8 @@ pub struct EdgeParams {
     pub out_base: u32,
     /// edge_weights: loop iterations per invocation and pass.
     pub budget: u32,
-    /// Padding.
-    pub _pad0: u32,
+    /// sum_partials: partial sums to reduce.
+    pub sums: u32,
     /// sigma = `sums[0] * sigma_scale`.
     pub sigma_scale: f32,
     /// Padding.
@@ -164,7 +164,7 @@ pub struct FilterParams {
 pub struct MatvecParams {
     /// First row of the chunk.
     pub row0: u32,
-    /// Rows in the chunk (add_squares: points).
+    /// Rows (points) from `row0`: one edge chunk, or every point (`row0` = 0).
     pub rows: u32,
     /// Workgroups along x.
     pub groups_x: u32,
@@ -204,7 +204,7 @@ pub struct ProbeParams {
     pub k0: u32,
     /// Generator key, second word.
     pub k1: u32,
-    /// probe_moment: the moment slot; probe_init: 1 to start from the signal in `u`.
+    /// probe_moment: the moment slot.
     pub slot: u32,
     /// probe_moment, gram_partials: workgroups of one reduction.
     pub groups: u32,
@@ -216,6 +216,14 @@ pub struct ProbeParams {
     pub gamma: f32,
     /// probe_square: 1 / number of probes.
     pub inv_probes: f32,
+    /// probe_init: `PROBE_RANDOM`, or `PROBE_SIGNAL` to start from the signal in `u`.
+    pub source: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
 }
 
 /// Bytes of one row of `FilterState`.
@@ -270,8 +278,8 @@ pub struct SampleParams {
     pub key1: u32,
     /// draw_keys: 0 = distinct, 1 = top, 2 = uniform.
     pub mode: u32,
-    /// draw_tiles / draw_points: 1 = systematic; draw_keys: 1 = write the index payload.
-    pub aux: u32,
+    /// draw_tiles / draw_points: `DRAW_SYSTEMATIC`, else i.i.d.
+    pub draw: u32,
     /// Systematic: the uniform offset in (0, 1).
     pub offset: f32,
     /// Global index of the chunk's element 0.
@@ -280,6 +288,14 @@ pub struct SampleParams {
     pub tile_base: u32,
     /// Elements of the chunk.
     pub chunk_len: u32,
+    /// draw_keys: `KEYS_WITH_INDICES` to write each key's point index, else the keys alone.
+    pub keys_out: u32,
+    /// mark_indices: the bit set in `marks`.
+    pub mark_bit: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
 }
 
 /// Mirror of `SelectParams` (radix_select.wgsl).
@@ -347,3 +363,35 @@ pub const STATE_HEADER_BYTES: u64 = 16;
 pub const SEARCH_STATE_ROW_BYTES: u64 = 32;
 /// Bytes of one row of `WeightState`.
 pub const WEIGHT_STATE_ROW_BYTES: u64 = 8;
+
+/// A uniform params struct and the WGSL struct it mirrors. Each [`crate::Kernel`] names its
+/// struct ([`crate::Kernel::params`]); `Batch::dispatch` in core refuses (in debug builds)
+/// params of another type, and `tests/validate.rs` checks each module's `params` uniform
+/// against the kernels' structs.
+pub trait Params: Pod {
+    /// The WGSL struct's name.
+    const WGSL: &'static str;
+}
+
+macro_rules! params {
+    ($($t:ident),+ $(,)?) => {
+        $(impl Params for $t {
+            const WGSL: &'static str = stringify!($t);
+        })+
+    };
+}
+
+params!(
+    ReduceParams,
+    SortParams,
+    GridParams,
+    SearchParams,
+    EdgeParams,
+    FilterParams,
+    MatvecParams,
+    ProbeParams,
+    CdfParams,
+    SampleParams,
+    SelectParams,
+    ScanTileParams,
+);

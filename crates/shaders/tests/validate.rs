@@ -174,7 +174,11 @@ fn layouts_match_wgsl() {
             alpha,
             beta,
             gamma,
-            inv_probes
+            inv_probes,
+            source,
+            _pad0,
+            _pad1,
+            _pad2
         ]
     );
     check_layout!(
@@ -187,7 +191,10 @@ fn layouts_match_wgsl() {
     check_layout!(
         "sample",
         SampleParams,
-        [n, draws, levels, groups_x, len, key0, key1, mode, aux, offset, base, tile_base, chunk_len]
+        [
+            n, draws, levels, groups_x, len, key0, key1, mode, draw, offset, base, tile_base, chunk_len, keys_out,
+            mark_bit, _pad0, _pad1
+        ]
     );
     check_layout!(
         "radix_select",
@@ -229,7 +236,7 @@ fn layouts_match_wgsl() {
             list_mode,
             list_in,
             list_out,
-            _pad0,
+            block_level,
             _pad1,
             _pad2,
             _pad3,
@@ -248,7 +255,7 @@ fn layouts_match_wgsl() {
             stride,
             out_base,
             budget,
-            _pad0,
+            sums,
             sigma_scale,
             _pad1,
             _pad2,
@@ -548,5 +555,21 @@ fn bindings_are_declared_by_name_and_match_naga() {
     }
     for (m, _) in bind::BY_MODULE {
         assert!(modules.iter().any(|s| s.name == *m), "bind::{m} names no module");
+    }
+}
+
+#[test]
+fn every_kernel_names_the_params_struct_of_its_module() {
+    for &kernel in Kernel::ALL {
+        let spec = kernel.spec();
+        let module = parse(spec.name, spec.source);
+        let params = module
+            .global_variables
+            .iter()
+            .find(|(_, g)| g.name.as_deref() == Some("params"))
+            .unwrap_or_else(|| panic!("{}.wgsl has no params uniform", spec.name))
+            .1;
+        let ty = module.types[params.ty].name.clone().unwrap_or_default();
+        assert_eq!(ty, kernel.params(), "{kernel}: params struct");
     }
 }

@@ -13,7 +13,7 @@
 // Mirror: layout::MatvecParams.
 struct MatvecParams {
     row0: u32,       // first row of the chunk
-    rows: u32,       // rows in the chunk (add_squares: points)
+    rows: u32,       // rows (points) from row0: one edge chunk, or every point (row0 = 0)
     groups_x: u32,   // workgroups along x
     budget: u32,     // longest row computed
     op: u32,         // the operator, see above

@@ -3,7 +3,7 @@
 // that need h(A) itself rather than h(A) X: the row norms |h(A)_i|^2 of a polynomial and
 // the leverage scores of the ideal low-pass (Chebyshev recurrence).
 // probe_init: out = z (random +-1 from the point's input index and the probe number, or
-//   with params.slot = 1 a given signal read from u), acc = gamma z.
+//   with params.source = PROBE_SIGNAL a given signal read from u), acc = gamma z.
 // probe_step: out = alpha (A u) + beta out; acc = acc + gamma out (A from params.op:
 //   0 W, 1 D^-1 W, 2 D^-1/2 W D^-1/2, 3 D - W as sum_j W_ij (u_i - u_j)). One edge chunk
 //   of rows per dispatch; a row longer than the loop budget is counted in `status`.
@@ -14,10 +14,14 @@
 //   the coordinates, for their spectral norm).
 // Mirror: filter::probes::cpu and filter::signals::spectral_norm.
 
+// params.source of probe_init. Mirror: consts::{PROBE_RANDOM, PROBE_SIGNAL}.
+const PROBE_RANDOM: u32 = 0u;
+const PROBE_SIGNAL: u32 = 1u;
+
 // Mirror: layout::ProbeParams.
 struct ProbeParams {
     row0: u32,        // first row of the chunk (probe_step)
-    rows: u32,        // rows in the chunk (probe_step), points (others)
+    rows: u32,        // probe_step: rows in the chunk (the others cover n points)
     groups_x: u32,    // workgroups along x
     budget: u32,      // longest row computed
     n: u32,           // points
@@ -32,6 +36,10 @@ struct ProbeParams {
     beta: f32,
     gamma: f32,
     inv_probes: f32,  // probe_square: 1 / number of probes
+    source: u32,      // probe_init: PROBE_RANDOM or PROBE_SIGNAL (read from u)
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: ProbeParams;
@@ -68,7 +76,7 @@ fn probe_init(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = t % params.n;
     let r = t / params.n;
     var z = probe_sign(params.first_probe + r, perm[i]);
-    if params.slot == 1u {
+    if params.source == PROBE_SIGNAL {
         // A given signal (cell order, in u) instead of a random probe.
         z = u[t];
     }

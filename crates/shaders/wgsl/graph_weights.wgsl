@@ -10,12 +10,12 @@
 struct EdgeParams {
     row0: u32,       // first row of the chunk
     rows: u32,       // rows in the chunk
-    edges: u32,      // edges in the chunk (edge_length_sum) / sums to reduce (sum_partials)
+    edges: u32,      // edges in the chunk
     groups_x: u32,   // workgroups along x
     stride: u32,     // compact_rows: list capacity per row
     out_base: u32,   // edge_length_sum / sum_partials: first output slot
     budget: u32,     // edge_weights: loop iterations per invocation and pass
-    _pad0: u32,
+    sums: u32,       // sum_partials: partial sums to reduce
     sigma_scale: f32, // sigma = sums[0] * sigma_scale
     _pad1: u32,
     _pad2: u32,
@@ -102,7 +102,7 @@ fn sum_partials(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id
     var s = 0.0;
     for (var j = 0u; j < ITEMS_PER_THREAD; j = j + 1u) {
         let e = base + j * WORKGROUP_SIZE;
-        if e < params.edges {
+        if e < params.sums {
             s = s + sums_in[e];
         }
     }

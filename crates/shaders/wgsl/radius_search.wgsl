@@ -1,5 +1,5 @@
 // radius_search.wgsl: all other points within the radius (the paper's graph, uncapped).
-// The block is taken at params.start_level, the finest level whose cells are at least twice
+// The block is taken at params.block_level, the finest level whose cells are at least twice
 // the radius wide, so the nearest-side 2x2x2 block holds the whole ball. Mode 0 counts the
 // neighbours of every row (kept in the resume state); mode 1 writes them, in scan order, to
 // edges[offsets[local] + t] (chunk-local offsets) as (sorted neighbour index, bitcast squared
@@ -23,7 +23,7 @@ fn radius_search(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = params.row0 + local;
     let q = point(i);
     let g = grid_coord(q, params.origin.xyz, params.origin.w);
-    let level = params.start_level;
+    let level = params.block_level;
     var cur = Cursor(0u, NO_RANGE, 0u);
     var count = 0u;
     var b = first_block(g, level);

@@ -13,7 +13,7 @@
 // sets a flag bit for the points of a list of indices (a
 // renderer's sample flags). Mirror: sample::cpu.
 
-// params.mode of draw_keys, params.aux of draw_keys and of draw_tiles / draw_points.
+// params.mode of draw_keys, params.mark_bit of draw_keys and of draw_tiles / draw_points.
 // Mirror: consts::{KEYS_DISTINCT, KEYS_TOP, KEYS_UNIFORM, KEYS_WITH_INDICES, DRAW_SYSTEMATIC}.
 const KEYS_DISTINCT: u32 = 0u;
 const KEYS_TOP: u32 = 1u;
@@ -31,11 +31,15 @@ struct SampleParams {
     key0: u32,         // generator key of this dispatch's stream
     key1: u32,
     mode: u32,         // draw_keys: KEYS_DISTINCT, KEYS_TOP or KEYS_UNIFORM
-    aux: u32,          // draw_tiles / draw_points: DRAW_SYSTEMATIC; draw_keys: KEYS_WITH_INDICES; mark_indices: the bit
+    draw: u32,         // draw_tiles / draw_points: DRAW_SYSTEMATIC, else i.i.d.
     offset: f32,       // systematic: the uniform offset in (0, 1)
     base: u32,         // global index of this chunk's element 0
     tile_base: u32,    // global level-0 tile of this chunk's first tile
     chunk_len: u32,    // elements of this chunk
+    keys_out: u32,     // draw_keys: KEYS_WITH_INDICES, else the keys alone
+    mark_bit: u32,     // mark_indices: the bit set in marks
+    _pad0: u32,
+    _pad1: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: SampleParams;
@@ -92,14 +96,14 @@ fn draw_tiles(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let top = params.levels - 1u;
     var t = 0.0;
-    if params.aux == DRAW_SYSTEMATIC {
+    if params.draw == DRAW_SYSTEMATIC {
         t = (f32(d) + params.offset) / f32(params.draws) * cdf_at(top, params.len[top] - 1u);
     }
     var e = 0u;
     for (var level = top; level > 0u; level = level - 1u) {
         let lo = e * TILE;
         let hi = tile_end(level, e);
-        if params.aux == DRAW_SYSTEMATIC {
+        if params.draw == DRAW_SYSTEMATIC {
             t = clamp(t, 0.0, below(cdf_at(level, hi - 1u)));
         } else {
             let total = cdf_at(level, hi - 1u);
@@ -108,7 +112,7 @@ fn draw_tiles(@builtin(global_invocation_id) gid: vec3<u32>) {
             t = min(u * total, below(total));
         }
         e = search(level, lo, hi, t);
-        if params.aux == DRAW_SYSTEMATIC && e > lo {
+        if params.draw == DRAW_SYSTEMATIC && e > lo {
             t = t - cdf_at(level, e - 1u);
         }
     }
@@ -130,7 +134,7 @@ fn draw_points(@builtin(global_invocation_id) gid: vec3<u32>) {
     let hi = min(lo + TILE, params.chunk_len);
     let total = cdf0[hi - 1u];
     var t = 0.0;
-    if params.aux == DRAW_SYSTEMATIC {
+    if params.draw == DRAW_SYSTEMATIC {
         t = clamp(resid[d], 0.0, below(total));
     } else {
         let u = unit_open(random_u32(params.key0, params.key1, d * 4u));
@@ -258,17 +262,17 @@ fn draw_keys(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
     }
     keys[local] = key;
-    if params.aux == KEYS_WITH_INDICES {
+    if params.keys_out == KEYS_WITH_INDICES {
         vals[local] = i;
     }
 }
 
-// flags[drawn[k]] |= params.aux for k < params.draws (atomic: a list may repeat a point).
+// flags[drawn[k]] |= params.mark_bit for k < params.draws (atomic: a list may repeat a point).
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn mark_indices(@builtin(global_invocation_id) gid: vec3<u32>) {
     let k = linear_index(gid, params.groups_x);
     if k >= params.draws {
         return;
     }
-    atomicOr(&marks[drawn[k]], params.aux);
+    atomicOr(&marks[drawn[k]], params.mark_bit);
 }

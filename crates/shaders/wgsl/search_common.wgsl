@@ -29,12 +29,12 @@ struct SearchParams {
     dir_bits: u32,
     dir_shift: u32,
     max_level: u32,      // the level whose single cell holds the whole grid
-    start_level: u32,    // radius: the level the block is taken at
+    start_level: u32,    // knn: the highest level a row's search starts at
     mode: u32,           // radius: RADIUS_COUNT or RADIUS_FILL
     list_mode: u32,      // ROWS_ALL: invocation i serves row i; ROWS_LISTED: row list_get(list_in, i)
     list_in: u32,        // vec4 offset in state.rows of the rows to serve (list_mode 1)
     list_out: u32,       // vec4 offset in state.rows where unfinished rows are appended
-    _pad0: u32,
+    block_level: u32,    // radius: the level the block is taken at
     _pad1: u32,
     _pad2: u32,
     _pad3: u32,

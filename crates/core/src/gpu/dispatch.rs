@@ -6,8 +6,8 @@
 
 use super::buffers::Slice;
 use super::context::GpuContext;
-use bytemuck::Pod;
 use pcresample_shaders::consts::{MAX_GROUPS_PER_DIM, WORKGROUP_SIZE};
+use pcresample_shaders::layout::Params;
 use pcresample_shaders::Kernel;
 
 const PARAM_SLOT: usize = 256;
@@ -60,7 +60,7 @@ impl<'a> Batch<'a> {
 
     /// Records a dispatch of `entry` over `groups` with uniform `params` at binding 0 and
     /// the storage `bindings`.
-    pub(crate) fn dispatch<P: Pod>(
+    pub(crate) fn dispatch<P: Params>(
         &mut self,
         entry: Kernel,
         params: &P,
@@ -201,7 +201,7 @@ impl<'a> Batch<'a> {
 /// the kernels that charge a loop budget count their unfinished rows in the first u32 of
 /// `state` (cleared whole before the first pass, only that counter before the others).
 /// Returns the number of passes.
-pub(crate) fn run_until_done<P: Pod>(
+pub(crate) fn run_until_done<P: Params>(
     ctx: &GpuContext,
     entry: Kernel,
     params: &P,

@@ -311,7 +311,7 @@ fn draw_and_sort(
     if kind == SamplerKind::Iid {
         (params.key0, params.key1) = stream_key(seed, streams::IID);
     } else {
-        params.aux = DRAW_SYSTEMATIC;
+        params.draw = DRAW_SYSTEMATIC;
         params.offset = unit_open(random_u32(stream_key(seed, streams::SYSTEMATIC), 0));
     }
     let mut batch = Batch::new(ctx);
@@ -363,7 +363,7 @@ fn select_keys(
         SamplerKind::Uniform => KEYS_UNIFORM,
         _ => KEYS_DISTINCT,
     };
-    params.aux = if full_sort { KEYS_WITH_INDICES } else { 0 };
+    params.keys_out = if full_sort { KEYS_WITH_INDICES } else { 0 };
     (params.key0, params.key1) = stream_key(seed, streams::KEYS);
     let mut batch = Batch::new(ctx);
     for (c, (w, k)) in weights.iter().zip(&keys).enumerate() {
@@ -409,7 +409,7 @@ pub fn mark_on_gpu(ctx: &Arc<GpuContext>, flags: &Slice, indices: &Slice, count:
     let params = SampleParams {
         draws: count,
         groups_x: g.0,
-        aux: bit,
+        mark_bit: bit,
         ..Default::default()
     };
     let mut batch = Batch::new(ctx);

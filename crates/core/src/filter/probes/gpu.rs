@@ -11,6 +11,7 @@ use crate::gpu::readback::read_f32;
 use crate::graph::gpu::{GpuGraph, SEARCH_BUDGET};
 use pcresample_shaders::bind::graph_probes;
 use pcresample_shaders::consts::{ITEMS_PER_THREAD, WORKGROUP_SIZE};
+use pcresample_shaders::consts::{PROBE_RANDOM, PROBE_SIGNAL};
 use pcresample_shaders::layout::ProbeParams;
 use pcresample_shaders::Kernel;
 use std::sync::Arc;
@@ -75,7 +76,7 @@ fn record_block(
     let init = ProbeParams {
         groups_x: grid_per_item(items).0,
         gamma: c[0],
-        slot: u32::from(start.is_some()),
+        source: if start.is_some() { PROBE_SIGNAL } else { PROBE_RANDOM },
         ..base
     };
     // The random mode reads no signal: the permutation stands in for the unused binding.

@@ -41,7 +41,9 @@ pub(super) struct Search<'a> {
 }
 
 impl Search<'_> {
-    fn params(&self, k: u32, radius2: f32, row0: u32, rows: u32, start_level: u32, mode: u32) -> SearchParams {
+    /// The fields both searches read; each search sets its own on top (knn: `k`,
+    /// `start_level`; radius: `block_level`, `mode`).
+    fn params(&self, radius2: f32, row0: u32, rows: u32) -> SearchParams {
         let l = &self.layout;
         SearchParams {
             origin: [l.origin[0], l.origin[1], l.origin[2], l.inv_h0],
@@ -49,7 +51,6 @@ impl Search<'_> {
             bits: [l.bits[0], l.bits[1], l.bits[2], l.total_bits()],
             order: [l.order[0], l.order[1], l.order[2], 0],
             n: self.n,
-            k,
             row0,
             rows,
             groups_x: grid_per_item(u64::from(rows)).0,
@@ -57,8 +58,6 @@ impl Search<'_> {
             dir_bits: l.dir_bits,
             dir_shift: l.dir_shift(),
             max_level: l.max_level(),
-            start_level,
-            mode,
             ..Default::default()
         }
     }
@@ -279,7 +278,11 @@ impl Search<'_> {
             )
         };
         let state = self.state(rows);
-        let params = self.params(stride, radius2, row0, rows, start, RADIUS_COUNT);
+        let params = SearchParams {
+            k: stride,
+            start_level: start,
+            ..self.params(radius2, row0, rows)
+        };
         let mut bindings = self.common_bindings(&state);
         bindings.push((knn_search::PERM, self.perm.clone()));
         bindings.push((knn_search::EDGES, head(&list, list_bytes)));
@@ -332,7 +335,11 @@ impl Search<'_> {
     ) -> Result<EdgeChunk> {
         let state = self.state(rows);
         let dummy = owned(&self.ctx.device, "graph.edges", 8);
-        let count = self.params(0, radius2, row0, rows, level, RADIUS_COUNT);
+        let count = SearchParams {
+            block_level: level,
+            mode: RADIUS_COUNT,
+            ..self.params(radius2, row0, rows)
+        };
         let mut bindings = self.common_bindings(&state);
         bindings.push((radius_search::OFFSETS, self.counts.clone()));
         bindings.push((radius_search::EDGES, head(&dummy, 8)));
@@ -340,7 +347,10 @@ impl Search<'_> {
         self.copy_counts(&state, row0, rows);
         let (loff, edges) = self.local_offsets(row0, rows)?;
         let buffer = self.edge_buffer(row0, edges)?;
-        let fill = self.params(0, radius2, row0, rows, level, RADIUS_FILL);
+        let fill = SearchParams {
+            mode: RADIUS_FILL,
+            ..count
+        };
         let mut bindings = self.common_bindings(&state);
         bindings.push((radius_search::OFFSETS, loff));
         bindings.push((radius_search::EDGES, head(&buffer, (edges * 8).max(8))));

@@ -76,7 +76,7 @@ pub(super) fn sigma_sum(
     while m > 1 {
         let g = grid(m, u64::from(TILE));
         let p = EdgeParams {
-            edges: u32::try_from(m).expect("fits"),
+            sums: u32::try_from(m).expect("fits"),
             groups_x: g.0,
             ..Default::default()
         };
