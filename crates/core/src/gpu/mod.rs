@@ -11,6 +11,8 @@ pub mod random;
 pub mod readback;
 pub mod scan;
 pub(crate) mod sort;
+/// One primitive per call, for the tests that compare it with its mirror.
+#[cfg(feature = "testing")]
 pub mod stages;
 
 pub use context::{quiet_device_select, GpuContext};
