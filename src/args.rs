@@ -8,6 +8,7 @@ use pcresample::generate::Scene;
 use pcresample::io;
 use pcresample::pipeline::Band;
 use pcresample::{DeviceChoice, GraphConfig, GraphKind, Sigma};
+use std::path::Path;
 use std::str::FromStr;
 
 #[derive(clap::Args, Clone)]
@@ -151,8 +152,49 @@ pub(crate) enum Preset {
     Reference,
 }
 
-pub(crate) fn scene_names() -> clap::builder::PossibleValuesParser {
+/// A generated scene by name (the possible values are listed in `--help`).
+pub(crate) fn scene_parser() -> impl clap::builder::TypedValueParser<Value = Scene> {
+    use clap::builder::TypedValueParser;
     clap::builder::PossibleValuesParser::new(Scene::ALL.iter().map(|(n, _)| *n))
+        .map(|name| Scene::by_name(&name).expect("a listed scene"))
+}
+
+/// The name of a generated scene.
+pub(crate) fn scene_name(scene: Scene) -> &'static str {
+    Scene::ALL.iter().find(|&&(_, s)| s == scene).map_or("?", |&(n, _)| n)
+}
+
+/// An output file format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum OutputFormat {
+    /// Binary PLY.
+    Ply,
+    /// LAS (from a LAS/LAZ input: its header and records are kept).
+    Las,
+    /// LAZ (from a LAS/LAZ input).
+    Laz,
+    /// Text, one point per line, values separated by spaces.
+    #[value(alias = "txt")]
+    #[serde(rename = "xyz")]
+    Xyz,
+    /// Text with commas.
+    Csv,
+}
+
+impl OutputFormat {
+    /// The format `--format` names, else the one of `output`'s extension.
+    pub(crate) fn of(output: &Path, chosen: Option<Self>) -> Option<Self> {
+        chosen.or_else(|| {
+            let ext = output.extension()?.to_str()?.to_ascii_lowercase();
+            <Self as clap::ValueEnum>::from_str(&ext, true).ok()
+        })
+    }
+
+    /// LAS or LAZ: written from the input's own records.
+    pub(crate) fn is_las(self) -> bool {
+        matches!(self, Self::Las | Self::Laz)
+    }
 }
 
 /// Filter options shared by `resample` and `score`.
@@ -184,8 +226,8 @@ pub(crate) struct IoArgs {
     pub(crate) columns: Option<Vec<String>>,
     /// Output format: ply, las, laz (input LAS/LAZ only), xyz (or txt) or csv (default: by
     /// the output's extension).
-    #[arg(long, value_parser = ["ply", "las", "laz", "xyz", "txt", "csv"])]
-    pub(crate) format: Option<String>,
+    #[arg(long, value_enum)]
+    pub(crate) format: Option<OutputFormat>,
     /// Read only the points inside the box minx,miny,minz,maxx,maxy,maxz (any format; a COPC
     /// file decodes only the octree nodes that meet it).
     #[arg(long, value_parser = parse_bounds, allow_hyphen_values = true)]

@@ -2,7 +2,7 @@
 //! module per subcommand under `commands/`. Thin: every computation is a library call.
 
 use crate::args::{
-    parse_count, parse_floor, parse_non_negative, parse_ratio, parse_ratio_arg, scene_names, FilterArgs, GraphArgs,
+    parse_count, parse_floor, parse_non_negative, parse_ratio, parse_ratio_arg, scene_parser, FilterArgs, GraphArgs,
     IoArgs, Preset, RatioArg,
 };
 use crate::commands::denoise::denoise_file;
@@ -12,6 +12,7 @@ use crate::commands::{bench, demo, generate};
 use crate::usage::usage_ensure;
 use anyhow::{Context, Result};
 use clap::{CommandFactory, Parser, Subcommand};
+use pcresample::generate::Scene;
 use pcresample::sample::SamplerKind;
 use std::path::PathBuf;
 
@@ -199,8 +200,8 @@ enum Command {
     #[command(after_help = GENERATE_EXAMPLES)]
     Generate {
         /// Scene.
-        #[arg(value_parser = scene_names())]
-        scene: String,
+        #[arg(value_parser = scene_parser())]
+        scene: Scene,
         /// Number of points (streamed: 10^8 take constant memory; at least 1).
         #[arg(long, default_value_t = 100_000, value_parser = parse_count, allow_negative_numbers = true)]
         points: usize,
@@ -332,7 +333,7 @@ fn dispatch(command: Command, quiet: bool) -> Result<()> {
             seed,
             output,
             json,
-        } => generate::generate_file(&scene, points, noise, seed, &output, json, quiet),
+        } => generate::generate_file(scene, points, noise, seed, &output, json, quiet),
         Command::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "pcresample", &mut std::io::stdout());
             Ok(())

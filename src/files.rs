@@ -2,7 +2,7 @@
 //! writing the output format (PLY by default, LAS/LAZ when the input was LAS/LAZ, XYZ/CSV
 //! text), the checks made before any work, all-or-none writes, and opening the engine.
 
-use crate::args::IoArgs;
+use crate::args::{IoArgs, OutputFormat};
 use crate::progress::Stage;
 use anyhow::{Context, Result};
 use pcresample::io::{self, ply_write, Column, Format, ReadOptions, Table};
@@ -65,24 +65,14 @@ pub(crate) fn read_table(input: &Path, io: &IoArgs, show: bool) -> Result<(Table
 }
 
 /// The output format, from `--format` or the extension.
-pub(crate) fn output_format(output: &Path, io: &IoArgs, table: &Table) -> Result<&'static str> {
-    let by_ext = output
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
-    let f = match io.format.as_deref().unwrap_or(by_ext.as_str()) {
-        "ply" => "ply",
-        "las" => "las",
-        "laz" => "laz",
-        "xyz" | "txt" => "xyz",
-        "csv" => "csv",
-        other => anyhow::bail!(
-            "{}: unknown output format `{other}` (ply, las, laz, xyz or csv; by --format or the extension)",
+pub(crate) fn output_format(output: &Path, io: &IoArgs, table: &Table) -> Result<OutputFormat> {
+    let Some(f) = OutputFormat::of(output, io.format) else {
+        anyhow::bail!(
+            "{}: unknown output format (ply, las, laz, xyz or csv; by --format or the extension)",
             output.display()
-        ),
+        )
     };
-    if matches!(f, "las" | "laz") {
+    if f.is_las() {
         anyhow::ensure!(
             matches!(table.format, Format::Las | Format::Laz),
             "{}: LAS/LAZ output needs a LAS/LAZ input (its header and records are kept)",
@@ -116,18 +106,13 @@ pub(crate) fn check_read_args(input: &Path, io: &IoArgs) -> Result<()> {
 /// The output format's checks that need no reading, as usage errors before any work: a
 /// known format (by `--format` or the extension), and LAS/LAZ output only from LAS/LAZ input.
 pub(crate) fn check_output_format(input: &Path, output: &Path, io: &IoArgs) -> Result<()> {
-    let by_ext = output
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
-    let f = io.format.as_deref().unwrap_or(by_ext.as_str());
+    let f = OutputFormat::of(output, io.format);
     crate::usage::usage_ensure!(
-        matches!(f, "ply" | "las" | "laz" | "xyz" | "txt" | "csv"),
-        "{}: unknown output format `{f}` (ply, las, laz, xyz or csv; by --format or the extension)",
+        f.is_some(),
+        "{}: unknown output format (ply, las, laz, xyz or csv; by --format or the extension)",
         output.display()
     );
-    if matches!(f, "las" | "laz") {
+    if f.is_some_and(OutputFormat::is_las) {
         crate::usage::usage_ensure!(
             matches!(Format::of(input), Ok(Format::Las | Format::Laz)),
             "{}: LAS/LAZ output needs a LAS/LAZ input (its header and records are kept)",
@@ -141,17 +126,17 @@ pub(crate) fn check_output_format(input: &Path, output: &Path, io: &IoArgs) -> R
 pub(crate) fn write_output(
     input: &Path,
     output: &Path,
-    format: &str,
+    format: OutputFormat,
     table: &Table,
     keep: &[u32],
     extra: &[Column],
 ) -> Result<()> {
     match format {
-        "ply" => ply_write::write(output, table, keep, extra)?,
-        "las" => io::las::write_selected(input, output, keep, false, extra)?,
-        "laz" => io::las::write_selected(input, output, keep, true, extra)?,
-        "csv" => io::text::write(output, table, keep, extra, ',')?,
-        _ => io::text::write(output, table, keep, extra, ' ')?,
+        OutputFormat::Ply => ply_write::write(output, table, keep, extra)?,
+        OutputFormat::Las => io::las::write_selected(input, output, keep, false, extra)?,
+        OutputFormat::Laz => io::las::write_selected(input, output, keep, true, extra)?,
+        OutputFormat::Csv => io::text::write(output, table, keep, extra, ',')?,
+        OutputFormat::Xyz => io::text::write(output, table, keep, extra, ' ')?,
     }
     Ok(())
 }

@@ -2,7 +2,7 @@
 //! (graph, scores and sample in one call, what `resample` runs after reading), GPU and CPU
 //! paths side by side, best of `--repeat`, as JSON rows.
 
-use crate::args::{graph_config, parse_count, scene_names, GraphArgs};
+use crate::args::{graph_config, parse_count, scene_name, scene_parser, GraphArgs};
 use crate::usage::usage_ensure;
 use anyhow::{Context, Result};
 use pcresample::generate::{generate, Scene};
@@ -51,8 +51,8 @@ pub(crate) struct BenchArgs {
     #[arg(long, value_delimiter = ',', default_value = "1000000,4000000", value_parser = parse_count)]
     pub(crate) points: Vec<usize>,
     /// Generated scene.
-    #[arg(long, default_value = "city", value_parser = scene_names())]
-    pub(crate) scene: String,
+    #[arg(long, default_value = "city", value_parser = scene_parser())]
+    pub(crate) scene: Scene,
     /// Repetitions (the best is reported; at least 1).
     #[arg(long, default_value_t = 3, value_parser = parse_count)]
     pub(crate) repeat: usize,
@@ -92,10 +92,10 @@ pub(crate) fn bench(a: &BenchArgs, quiet: bool) -> Result<()> {
             let cloud = PointCloud::from_f64(&pts).with_context(|| path.display().to_string())?;
             return Ok(vec![(path.display().to_string(), cloud)]);
         }
-        let s = Scene::by_name(scene).with_context(|| format!("unknown scene `{scene}`"))?;
+        let (s, name) = (*scene, scene_name(*scene));
         sizes
             .iter()
-            .map(|&n| Ok((format!("{scene} {n}"), PointCloud::from_f64(&generate(s, n, 1))?)))
+            .map(|&n| Ok((format!("{name} {n}"), PointCloud::from_f64(&generate(s, n, 1))?)))
             .collect()
     };
     if matches!(stage, Stage::Filter | Stage::All) {

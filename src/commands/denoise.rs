@@ -1,6 +1,6 @@
 //! `denoise`: the low-pass filtered cloud, every attribute kept.
 
-use crate::args::{graph_config, GraphArgs, IoArgs};
+use crate::args::{graph_config, GraphArgs, IoArgs, OutputFormat};
 use crate::files::{check_output, open_engine, output_format, read_table, write_output};
 use crate::progress::Stage;
 use anyhow::Result;
@@ -39,8 +39,8 @@ pub(crate) fn denoise_file(input: &Path, output: &Path, args: &GraphArgs, iox: &
     }
     // LAS/LAZ: the input's records with X, Y, Z re-quantised (the scale and offset widened,
     // with a warning, only if a moved point leaves their range).
-    let quantisation = if matches!(format, "las" | "laz") {
-        let q = io::las::write_moved(input, output, &table.xyz, format == "laz", &[index])?;
+    let quantisation = if format.is_las() {
+        let q = io::las::write_moved(input, output, &table.xyz, format == OutputFormat::Laz, &[index])?;
         Some(Quantisation {
             scale: q.scale,
             offset: q.offset,
@@ -80,11 +80,11 @@ pub(crate) fn denoise_file(input: &Path, output: &Path, args: &GraphArgs, iox: &
 
 /// What `denoise` reports: printed as one JSON object (`--json`) or as one line.
 #[derive(Serialize)]
-struct Summary<'a> {
+struct Summary {
     command: &'static str,
     input: String,
     output: String,
-    format: &'a str,
+    format: OutputFormat,
     points: usize,
     skipped_non_finite: usize,
     graph: String,
@@ -114,7 +114,7 @@ struct Quantisation {
     widened: bool,
 }
 
-impl Summary<'_> {
+impl Summary {
     /// The text form.
     fn line(&self) -> String {
         let s = &self.seconds;

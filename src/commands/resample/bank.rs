@@ -3,7 +3,7 @@
 
 use super::summary::Seconds;
 use super::{Job, Read};
-use crate::args::GraphArgs;
+use crate::args::{GraphArgs, OutputFormat};
 use crate::files::write_output;
 use crate::progress::Stage;
 use anyhow::Result;
@@ -110,7 +110,7 @@ struct BankSummary {
     command: &'static str,
     input: String,
     output: String,
-    format: &'static str,
+    format: OutputFormat,
     points_in: usize,
     points_out: usize,
     skipped_non_finite: usize,

@@ -2,7 +2,7 @@
 //! bank), write the chosen points with their attributes and the added columns, print the
 //! summary. Nested `--ratios` outputs are prefixes of one progressive sample.
 
-use crate::args::{graph_config, FilterSpec, GraphArgs, IoArgs, Preset, RatioArg};
+use crate::args::{graph_config, FilterSpec, GraphArgs, IoArgs, OutputFormat, Preset, RatioArg};
 use crate::files::{check_output, open_engine, output_format, read_table, write_output};
 use crate::progress::Stage;
 use crate::usage::{usage_bail, usage_ensure};
@@ -342,6 +342,6 @@ fn write_outputs(job: &Job, read: &Read, files: &[PathBuf], r: &Output, score_on
 pub(super) struct Read<'a> {
     pub(super) table: &'a Table,
     pub(super) cloud: &'a PointCloud,
-    pub(super) format: &'static str,
+    pub(super) format: OutputFormat,
     pub(super) seconds: f64,
 }

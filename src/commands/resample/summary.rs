@@ -1,5 +1,6 @@
 //! What `resample` and `score` print: one value, written as JSON (`--json`) or as one line.
 
+use crate::args::OutputFormat;
 use serde::Serialize;
 
 /// One file written.
@@ -35,7 +36,7 @@ pub(super) struct Summary {
     pub(super) command: &'static str,
     pub(super) input: String,
     pub(super) output: String,
-    pub(super) format: &'static str,
+    pub(super) format: OutputFormat,
     pub(super) outputs: Vec<Written>,
     pub(super) points_in: usize,
     pub(super) points_out: usize,
