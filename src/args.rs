@@ -208,11 +208,37 @@ pub(crate) struct FilterArgs {
     pub(crate) filter: FilterSpec,
     /// Attribute signals with weights, e.g. rgb:0.5,intensity:2 (rgb: three channels in
     /// [0, 1]; any other name: that column's values as stored).
-    #[arg(long)]
-    pub(crate) attributes: Option<String>,
+    #[arg(long, value_parser = parse_attribute, value_delimiter = ',')]
+    pub(crate) attributes: Option<Vec<AttributeArg>>,
     /// The paper's c: the coordinates' scale against the attributes (default 1; positive).
     #[arg(long, value_parser = parse_positive, allow_negative_numbers = true)]
     pub(crate) c: Option<f32>,
+}
+
+/// One `--attributes` item, NAME[:WEIGHT] (weight 1 when omitted).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct AttributeArg {
+    /// The column (or `rgb`).
+    pub(crate) name: String,
+    /// Its weight against the coordinates.
+    pub(crate) weight: f32,
+}
+
+/// Parses NAME[:WEIGHT] with a finite weight.
+pub(crate) fn parse_attribute(item: &str) -> std::result::Result<AttributeArg, String> {
+    let (name, w) = item.split_once(':').unwrap_or((item, "1"));
+    if name.is_empty() {
+        return Err(format!("`{item}`: no attribute name (NAME:WEIGHT)"));
+    }
+    let weight = w
+        .parse()
+        .ok()
+        .filter(|w: &f32| w.is_finite())
+        .ok_or_else(|| format!("bad weight `{w}` for `{name}` (NAME:WEIGHT)"))?;
+    Ok(AttributeArg {
+        name: name.to_owned(),
+        weight,
+    })
 }
 
 /// Input and output options shared by the file commands.

@@ -87,6 +87,8 @@ fn every_bad_argument_is_a_usage_error_before_any_work() {
         (&["--preset", "reference"], "radius"),
         (&["--preset", "bogus"], "bogus"),
         (&["--attributes", "rgb:1"], "no attribute `rgb`"),
+        (&["--attributes", "rgb:x"], "bad weight `x` for `rgb`"),
+        (&["--attributes", ":2"], "no attribute name"),
         (&["--format", "foo"], "foo"),
         (&["--c", "2"], "give --attributes too"),
         (&["--uniform-floor", "0.2", "--sampler", "top"], "neither uses it"),

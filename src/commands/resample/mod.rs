@@ -2,7 +2,7 @@
 //! bank), write the chosen points with their attributes and the added columns, print the
 //! summary. Nested `--ratios` outputs are prefixes of one progressive sample.
 
-use crate::args::{graph_config, FilterSpec, GraphArgs, IoArgs, OutputFormat, Preset, RatioArg};
+use crate::args::{graph_config, AttributeArg, FilterSpec, GraphArgs, IoArgs, OutputFormat, Preset, RatioArg};
 use crate::files::{check_output, open_engine, output_format, read_table, write_output};
 use crate::progress::Stage;
 use crate::usage::{usage_bail, usage_ensure};
@@ -31,7 +31,7 @@ pub(crate) struct Job {
     pub(crate) uniform_floor: f32,
     pub(crate) seed: u64,
     pub(crate) preset: Option<Preset>,
-    pub(crate) attributes: Option<String>,
+    pub(crate) attributes: Option<Vec<AttributeArg>>,
     pub(crate) c: Option<f32>,
 }
 
@@ -101,16 +101,10 @@ impl Job {
 /// An attribute signal: its name, weight and channels (rgb: three).
 type Signal = (String, f32, Vec<Vec<f32>>);
 
-/// `--attributes rgb:0.5,intensity:2`: (name, weight) pairs, checked against the table.
-fn attributes(spec: Option<&str>, table: &Table, input: &Path) -> Result<Vec<Signal>> {
-    let Some(spec) = spec else { return Ok(Vec::new()) };
+/// The `--attributes` signals, each checked against the table.
+fn attributes(args: Option<&[AttributeArg]>, table: &Table, input: &Path) -> Result<Vec<Signal>> {
     let mut out = Vec::new();
-    for item in spec.split(',').filter(|s| !s.is_empty()) {
-        let (name, w) = item.split_once(':').unwrap_or((item, "1"));
-        let weight: f32 =
-            w.parse().ok().filter(|w: &f32| w.is_finite()).ok_or_else(|| {
-                crate::usage::Usage(format!("--attributes: bad weight `{w}` for `{name}` (NAME:WEIGHT)"))
-            })?;
+    for AttributeArg { name, weight } in args.unwrap_or_default() {
         let channels = table.signal(name).ok_or_else(|| {
             let have: Vec<&str> = table.columns.iter().map(|c| c.name.as_str()).collect();
             crate::usage::Usage(format!(
@@ -124,7 +118,7 @@ fn attributes(spec: Option<&str>, table: &Table, input: &Path) -> Result<Vec<Sig
                 if table.rgb().is_some() { ", rgb" } else { "" }
             ))
         })?;
-        out.push((name.to_owned(), weight, channels));
+        out.push((name.clone(), *weight, channels));
     }
     Ok(out)
 }
