@@ -25,6 +25,7 @@ pub mod gpu;
 pub mod ops;
 pub mod probes;
 pub mod signals;
+#[cfg(feature = "bench")]
 pub mod timing;
 
 pub use chebyshev::IdealLowPass;

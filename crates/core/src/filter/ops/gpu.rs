@@ -2,7 +2,7 @@
 //! cell order, squared norms, the filters' finishing step and the exact row norms of one-
 //! and two-tap filters. Mirror: [`super::cpu`].
 
-use super::{linear_taps, low_pass, Operator, Polynomial};
+use super::{linear_taps, low_pass, Polynomial};
 use crate::error::{Error, Result};
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, Batch};
@@ -301,7 +301,8 @@ pub fn linear_row_norms_on_gpu(graph: &GpuGraph, p: &Polynomial) -> Result<Arc<w
 
 /// Records and submits `count` mat-vecs A x of the first coordinate in one batch (for
 /// benchmarks; the caller waits).
-pub(crate) fn submit_matvecs(graph: &GpuGraph, op: Operator, count: usize) {
+#[cfg(feature = "bench")]
+pub(crate) fn submit_matvecs(graph: &GpuGraph, op: super::Operator, count: usize) {
     let status = status_buffer(graph);
     let out = signal(graph, "bench.matvec.out");
     let zero = signal(graph, "filter.zero");

@@ -9,9 +9,9 @@ mod gpu;
 pub use cpu::{
     linear_row_norms_cpu, low_pass_row_norms_cpu, matvec3_cpu, matvec_cpu, polynomial_cpu, polynomial_of_cpu,
 };
-pub(crate) use gpu::{
-    add_squares_into, finish_on_gpu, new_status, polynomial_of, status_ok, submit_matvecs, upload_signal,
-};
+#[cfg(feature = "bench")]
+pub(crate) use gpu::submit_matvecs;
+pub(crate) use gpu::{add_squares_into, finish_on_gpu, new_status, polynomial_of, status_ok, upload_signal};
 pub use gpu::{
     linear_row_norms_on_gpu, low_pass_row_norms_on_gpu, polynomial_on_gpu, squared_norms_on_gpu, to_input_order,
 };
