@@ -92,14 +92,21 @@ grep -q "complete -F" "$root/pcresample.bash" || { echo "no bash completions"; e
 grep -q '^\.TH pcresample' "$root/pcresample.1" || { echo "no manual page"; exit 1; }
 "$root/bin/pcresample-viewer" --help >/dev/null
 echo "installed pcresample and pcresample-viewer into a temporary root: ok"
-xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" --screenshot "$shots/demo.png" --frames 3 --points 100000
+xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" --screenshot "$shots/demo.png" --frames 3 --points 100000 \
+  | tee "$shots/demo.out"
+# lavapipe is a software adapter: by default the viewer renders on it and computes on the CPU
+# path (several times faster there); --device gpu computes on it (the zero-copy path).
+grep -q "adapter: .*compute on the CPU path (a software adapter" "$shots/demo.out" \
+  || { echo "viewer on lavapipe did not choose the CPU path for compute"; exit 1; }
 if [ "$shared" = yes ]; then
 xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" ../shared/data/bun_zipper.ply \
   --screenshot "$shots/bunny.png" --frames 3 --view all --color score --point-size 3
 fi
 # Side by side (uniform vs graph-based at the same M) on a small demo: it must run too.
 xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" --screenshot "$shots/side.png" --frames 2 \
-  --points 50000 --view side-by-side --color sampled --point-size 4
+  --points 50000 --view side-by-side --color sampled --point-size 4 --device gpu | tee "$shots/side.out"
+grep -q "adapter: .*compute on the same device" "$shots/side.out" \
+  || { echo "viewer --device gpu did not compute on its device"; exit 1; }
 # A coloured scan in its own colours (the rgb mode reads the file's attributes).
 if [ "$shared" = yes ]; then
 xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" ../shared/data/milk_color.pcd \

@@ -1,5 +1,5 @@
 //! The command line: `pcresample-viewer [FILE] [--screenshot OUT.png [--frames N]]
-//! [--size WxH] [--view V] [--color C] [--points N] [--orbit] [--no-lod] [--cpu] [--edl S]
+//! [--size WxH] [--view V] [--color C] [--points N] [--orbit] [--no-lod] [--device D] [--edl S]
 //! [--point-size P] [--up y|z] [--rgb-weight W] [--intensity-weight W]`.
 
 use crate::app::Options;
@@ -40,7 +40,12 @@ pub struct Args {
     /// Draw every point even while the camera moves.
     #[arg(long)]
     pub no_lod: bool,
-    /// Compute on the CPU path instead of the viewer's GPU device.
+    /// Where scores and samples are computed: auto (the viewer's GPU, unless it is a
+    /// software adapter such as lavapipe, where the multithreaded CPU path is several times
+    /// faster), gpu (the viewer's device, whatever it is) or cpu.
+    #[arg(long, default_value = "auto")]
+    pub device: pcresample_core::DeviceChoice,
+    /// Same as --device cpu.
     #[arg(long)]
     pub cpu: bool,
     /// Eye-dome lighting strength (0: off).
@@ -100,7 +105,11 @@ impl Args {
             color: self.color,
             orbit: self.orbit,
             lod: !self.no_lod,
-            cpu: self.cpu,
+            device: if self.cpu {
+                pcresample_core::DeviceChoice::Cpu
+            } else {
+                self.device
+            },
             edl: self.edl.max(0.0),
             point_size: self.point_size.clamp(1.0, 16.0),
             y_up: self.up == "y",
@@ -157,5 +166,11 @@ mod tests {
         let c = Args::try_parse_from(["v", "--color", "rgb"]).expect("parses");
         assert_eq!(c.options().color, ColorMode::Rgb);
         assert!(Args::try_parse_from(["v", "--color", "intensity"]).is_err());
+        use pcresample_core::DeviceChoice;
+        let device = |args: &[&str]| Args::try_parse_from(args).expect("parses").options().device;
+        assert_eq!(device(&["v"]), DeviceChoice::Auto);
+        assert_eq!(device(&["v", "--device", "gpu"]), DeviceChoice::Gpu);
+        assert_eq!(device(&["v", "--cpu"]), DeviceChoice::Cpu);
+        assert!(Args::try_parse_from(["v", "--device", "tpu"]).is_err());
     }
 }

@@ -1,5 +1,6 @@
 //! Scripted runs (`--screenshot`): wait for the load and the recompute, time N frames,
-//! print the average frame time and the recompute's stages, save the last frame, exit.
+//! print the average frame time, the recompute's stages and the adapter line (where the
+//! compute ran), save the last frame, exit.
 
 use crate::app::ViewerApp;
 use std::sync::atomic::Ordering;
@@ -16,6 +17,7 @@ impl ViewerApp {
             let v: Vec<String> = c.stages.iter().map(|(n, s)| format!("{n} {s:.3} s")).collect();
             format!("scores and sample shown after {:.3} s; {}", c.shown_after, v.join(", "))
         });
+        let adapter = self.adapter.clone();
         let Some(s) = self.script.as_mut() else { return };
         if s.done.load(Ordering::SeqCst) {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
@@ -59,6 +61,7 @@ impl ViewerApp {
             if let Some(stages) = stages {
                 println!("recompute: {stages}");
             }
+            println!("adapter: {adapter}");
             let (path, done) = (s.path.clone(), s.done.clone());
             let code = s.exit_code.clone();
             ctx.request_screenshot(move |image| {

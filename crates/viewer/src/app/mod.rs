@@ -12,7 +12,7 @@ use crate::lod::Lod;
 use crate::render::{ColorMode, Style};
 use crate::settings::{PipelineUi, ViewMode};
 use crate::stats;
-use pcresample_core::Engine;
+use pcresample_core::{DeviceChoice, Engine};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicI32};
 use std::sync::mpsc::{channel, Receiver, Sender};
@@ -36,8 +36,9 @@ pub struct Options {
     pub orbit: bool,
     /// Level of detail on.
     pub lod: bool,
-    /// Compute on the CPU path instead of the viewer's GPU device.
-    pub cpu: bool,
+    /// Where scores and samples are computed (auto: the viewer's device unless it is a
+    /// software adapter, see [`computes_on_cpu`]).
+    pub device: DeviceChoice,
     /// Eye-dome lighting strength (0: off).
     pub edl: f32,
     /// Sprite diameter in pixels.
@@ -120,7 +121,7 @@ impl ViewerApp {
     ) -> Self {
         let (tx, rx) = channel();
         let mut errors = Vec::new();
-        let (engine, adapter) = open_engine(cc, opts.cpu, &mut errors);
+        let (engine, adapter) = open_engine(cc, opts.device, &mut errors);
         let demo_points = match opts.source {
             Source::Demo(n) => n,
             Source::File(_) => 200_000,
@@ -299,19 +300,38 @@ impl eframe::App for ViewerApp {
     }
 }
 
-/// The compute engine on eframe's own wgpu device (or the CPU path when `cpu_only` or when
-/// the device cannot run compute), with a line naming the adapter; failures go to `errors`.
-fn open_engine(cc: &eframe::CreationContext<'_>, cpu_only: bool, errors: &mut Vec<String>) -> (Option<Engine>, String) {
+/// Whether the viewer computes on the CPU path: when asked to, and under `auto` when the
+/// adapter is a software rasteriser (lavapipe, llvmpipe, WARP), where the multithreaded CPU
+/// path is several times faster; it still renders on that adapter.
+pub fn computes_on_cpu(choice: DeviceChoice, adapter: wgpu::DeviceType) -> bool {
+    match choice {
+        DeviceChoice::Cpu => true,
+        DeviceChoice::Gpu => false,
+        DeviceChoice::Auto => adapter == wgpu::DeviceType::Cpu,
+    }
+}
+
+/// The compute engine on eframe's own wgpu device, or the CPU path (see [`computes_on_cpu`],
+/// and when the device cannot run compute), with a line naming the adapter; failures go to
+/// `errors`.
+fn open_engine(
+    cc: &eframe::CreationContext<'_>,
+    choice: DeviceChoice,
+    errors: &mut Vec<String>,
+) -> (Option<Engine>, String) {
     match cc.wgpu_render_state.as_ref() {
         Some(rs) => {
             crate::callback::install(rs);
             let info = rs.adapter.get_info();
             let cpu = Engine::Cpu(std::thread::available_parallelism().map_or(1, |n| n.get()));
-            if cpu_only {
-                (
-                    Some(cpu),
-                    format!("{} ({:?}); compute on the CPU path", info.name, info.backend),
-                )
+            let on_cpu = |why: &str| format!("{} ({:?}); compute on the CPU path{why}", info.name, info.backend);
+            if computes_on_cpu(choice, info.device_type) {
+                let why = if choice == DeviceChoice::Auto {
+                    " (a software adapter; --device gpu computes on it)"
+                } else {
+                    ""
+                };
+                (Some(cpu), on_cpu(why))
             } else {
                 match pcresample_core::GpuContext::from_device(rs.device.clone(), rs.queue.clone(), info.clone()) {
                     Ok(ctx) => (
@@ -320,10 +340,7 @@ fn open_engine(cc: &eframe::CreationContext<'_>, cpu_only: bool, errors: &mut Ve
                     ),
                     Err(e) => {
                         errors.push(format!("GPU compute unavailable ({e}); using the CPU path"));
-                        (
-                            Some(cpu),
-                            format!("{} ({:?}); compute on the CPU path", info.name, info.backend),
-                        )
+                        (Some(cpu), on_cpu(""))
                     }
                 }
             }
@@ -332,5 +349,26 @@ fn open_engine(cc: &eframe::CreationContext<'_>, cpu_only: bool, errors: &mut Ve
             errors.push("no wgpu render state: the point view needs eframe's wgpu renderer".to_owned());
             (None, "none".to_owned())
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::computes_on_cpu;
+    use pcresample_core::DeviceChoice;
+    use wgpu::DeviceType;
+
+    #[test]
+    fn auto_computes_on_the_cpu_only_beside_a_software_adapter() {
+        assert!(computes_on_cpu(DeviceChoice::Auto, DeviceType::Cpu));
+        for hardware in [
+            DeviceType::DiscreteGpu,
+            DeviceType::IntegratedGpu,
+            DeviceType::VirtualGpu,
+        ] {
+            assert!(!computes_on_cpu(DeviceChoice::Auto, hardware), "{hardware:?}");
+            assert!(computes_on_cpu(DeviceChoice::Cpu, hardware), "{hardware:?}");
+        }
+        assert!(!computes_on_cpu(DeviceChoice::Gpu, DeviceType::Cpu));
     }
 }
