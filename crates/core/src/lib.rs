@@ -20,10 +20,13 @@
 //!
 //! Data flows one way: [`PointCloud`] ([`io`] reads it) -> [`graph`] -> [`filter`] scores
 //! -> [`sample`] -> written by [`io`] or drawn by the viewer. Every WGSL kernel (crate
-//! `pcresample-shaders`) has a CPU mirror here, and tests compare the two.
+//! `pcresample-shaders`) has a CPU mirror here, and tests compare the two. After the
+//! stages, [`eval`] measures a sample against its cloud (Chamfer, Hausdorff-95, features
+//! kept, normals, ICP registration) for our filters and the classical samplers, on the CPU.
 
 pub mod device;
 pub mod error;
+pub mod eval;
 pub mod filter;
 pub mod generate;
 pub mod gpu;

@@ -16,6 +16,7 @@ const RANKS: &[(&str, u32)] = &[
     ("sample", 5),
     ("device", 6),
     ("pipeline", 7),
+    ("eval", 8),
 ];
 
 fn rank(module: &str) -> Option<u32> {
