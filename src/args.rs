@@ -151,6 +151,25 @@ pub(crate) enum Preset {
     Reference,
 }
 
+/// `eval --methods`: the samplers `pcresample::eval::Method` names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum EvalMethod {
+    /// M of N uniformly without replacement.
+    Uniform,
+    /// The point nearest each voxel's centroid, the voxel size bisected for M.
+    Voxel,
+    /// Farthest point sampling from a seeded start (O(N M)).
+    Fps,
+    /// Dart throwing (Poisson disk), the radius bisected for M.
+    Poisson,
+    /// The resample defaults: high-pass on knn:10, distinct sampler.
+    Default,
+    /// High-pass on knn:48 (as the demo).
+    HighPass,
+    /// Pairwise local variation on knn:10.
+    Pairwise,
+}
+
 pub(crate) fn scene_names() -> clap::builder::PossibleValuesParser {
     clap::builder::PossibleValuesParser::new(Scene::ALL.iter().map(|(n, _)| *n))
 }

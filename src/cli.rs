@@ -2,10 +2,11 @@
 //! module per subcommand under `commands/`. Thin: every computation is a library call.
 
 use crate::args::{
-    parse_count, parse_floor, parse_non_negative, parse_ratio, parse_ratio_arg, scene_names, FilterArgs, GraphArgs,
-    IoArgs, Preset, RatioArg,
+    parse_count, parse_floor, parse_non_negative, parse_ratio, parse_ratio_arg, scene_names, EvalMethod, FilterArgs,
+    GraphArgs, IoArgs, Preset, RatioArg,
 };
 use crate::commands::denoise::denoise_file;
+use crate::commands::eval::{eval_file, EvalJob};
 use crate::commands::info::info_file;
 use crate::commands::resample::{resample_file, Job};
 use crate::commands::{bench, demo, generate};
@@ -23,6 +24,7 @@ const EXAMPLES: &str = "Examples:
   pcresample resample scan.ply -o b.ply --count 10000 --filter bank:high-pass=0.7,low-pass=0.3
   pcresample score scan.pcd -o scored.ply                        every point with its score
   pcresample info scan.csv --columns x,y,z,intensity             count, box, attributes, spacing
+  pcresample eval scan.ply --ratio 0.05                          our filters against uniform, voxel, FPS, Poisson
   pcresample bench --stage graph                                 GPU vs CPU graph timings, 1M and 4M points
   pcresample bench --stage read big.ply                          reader throughput
   pcresample generate city --points 100000000 -o city.ply        streamed, in constant memory
@@ -55,6 +57,10 @@ const DENOISE_EXAMPLES: &str = "Examples:
 const INFO_EXAMPLES: &str = "Examples:
   pcresample info scan.laz                          count, box, LAS header, attributes, spacing
   pcresample info scan.csv --columns x,y,z,intensity --json";
+
+const EVAL_EXAMPLES: &str = "Examples:
+  pcresample eval scan.ply                              5%, every method, 5 ICP trials, a text table
+  pcresample eval scan.ply --methods uniform,fps,high-pass --ratio 0.02 --trials 9 --json";
 
 const BENCH_EXAMPLES: &str = "Examples:
   pcresample bench --stage graph                    GPU vs CPU graph timings, 1M and 4M points
@@ -190,6 +196,32 @@ enum Command {
         #[command(flatten)]
         io: IoArgs,
     },
+    /// Measure samples against the whole cloud, on the CPU: each method keeps the same
+    /// share, then Chamfer and Hausdorff-95 distances (in units of the median spacing h),
+    /// the share of kept points among the top 10% by surface variation, normal deviation,
+    /// ICP registration errors, and seconds.
+    #[command(after_help = EVAL_EXAMPLES)]
+    Eval {
+        /// Input (.las, .laz, .ply, .pcd, .xyz, .csv, .txt, .f32).
+        input: PathBuf,
+        /// Share of the points each method keeps, in (0, 1].
+        #[arg(long, default_value_t = 0.05, value_parser = parse_ratio, allow_negative_numbers = true)]
+        ratio: f64,
+        /// Methods, comma-separated (default: all).
+        #[arg(long, value_enum, value_delimiter = ',', default_values_t = [EvalMethod::Uniform, EvalMethod::Voxel, EvalMethod::Fps, EvalMethod::Poisson, EvalMethod::Default, EvalMethod::HighPass, EvalMethod::Pairwise])]
+        methods: Vec<EvalMethod>,
+        /// Seed of the random samplers and of the ICP motions.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// ICP trials (different motions), at least 1.
+        #[arg(long, default_value_t = 5, value_parser = parse_count, allow_negative_numbers = true)]
+        trials: usize,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        io: IoArgs,
+    },
     /// Time pipeline stages, GPU and CPU paths side by side (chosen with --paths for the
     /// graph stage; filter and sample time both and need a GPU adapter; --device is refused).
     #[command(after_help = BENCH_EXAMPLES)]
@@ -241,7 +273,8 @@ pub(crate) fn try_main() -> Result<()> {
     if let Command::Resample { input, io, .. }
     | Command::Score { input, io, .. }
     | Command::Denoise { input, io, .. }
-    | Command::Info { input, io, .. } = &cli.command
+    | Command::Info { input, io, .. }
+    | Command::Eval { input, io, .. } = &cli.command
     {
         crate::files::check_read_args(input, io)?;
     }
@@ -324,6 +357,29 @@ fn dispatch(command: Command, quiet: bool) -> Result<()> {
                 "info writes no file: --format is for resample, score and denoise"
             );
             info_file(&input, &io, json, quiet)
+        }
+        Command::Eval {
+            input,
+            ratio,
+            methods,
+            seed,
+            trials,
+            json,
+            io,
+        } => {
+            usage_ensure!(
+                io.format.is_none(),
+                "eval writes no file: --format is for resample, score and denoise"
+            );
+            let job = EvalJob {
+                input: &input,
+                ratio,
+                methods: &methods,
+                seed,
+                trials,
+                json,
+            };
+            eval_file(&job, &io, quiet)
         }
         Command::Generate {
             scene,

@@ -47,6 +47,7 @@
 //! Errors are one typed enum, [`Error`] (thiserror): bad input names the file and what is
 //! wrong (`Error::File`), never a panic.
 
+pub use pcresample_core::eval;
 pub use pcresample_core::filter;
 pub use pcresample_core::generate;
 pub use pcresample_core::gpu;

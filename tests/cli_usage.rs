@@ -308,6 +308,7 @@ fn help_completions_and_manual() {
         "score",
         "denoise",
         "info",
+        "eval",
         "bench",
         "generate",
         "completions",

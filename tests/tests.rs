@@ -3,6 +3,7 @@
 #![allow(clippy::cast_possible_truncation, reason = "test arithmetic on small, known values")]
 
 mod cli;
+mod cli_eval;
 mod cli_usage;
 mod common;
 mod copc;
