@@ -310,6 +310,7 @@ fn help_completions_and_manual() {
         "score",
         "denoise",
         "info",
+        "eval",
         "bench",
         "generate",
         "completions",

@@ -2,7 +2,9 @@
 //! bank), write the chosen points with their attributes and the added columns, print the
 //! summary. Nested `--ratios` outputs are prefixes of one progressive sample.
 
-use crate::args::{graph_config, AttributeArg, FilterSpec, GraphArgs, IoArgs, OutputFormat, Preset, RatioArg};
+use crate::args::{
+    graph_config, AttributeArg, FilterArgs, FilterSpec, GraphArgs, IoArgs, OutputFormat, Preset, RatioArg,
+};
 use crate::files::{check_output, open_engine, output_format, read_table, write_output};
 use crate::progress::Stage;
 use crate::usage::{usage_bail, usage_ensure};
@@ -36,6 +38,24 @@ pub(crate) struct Job {
 }
 
 impl Job {
+    /// `score`: every point scored, nothing drawn.
+    pub(crate) fn score(input: PathBuf, output: PathBuf, filter: FilterArgs) -> Self {
+        Self {
+            input,
+            output,
+            filter: filter.filter,
+            ratio: Some(1.0),
+            ratios: Vec::new(),
+            count: None,
+            sampler: None,
+            uniform_floor: 0.0,
+            seed: 0,
+            preset: None,
+            attributes: filter.attributes,
+            c: filter.c,
+        }
+    }
+
     /// The sampler asked for (distinct by default).
     fn sampler_kind(&self) -> SamplerKind {
         self.sampler.unwrap_or_default()
