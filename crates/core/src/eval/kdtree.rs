@@ -4,7 +4,7 @@
 //!
 //! The tree is implicit: a permutation of the indices where the median of every range
 //! `lo..hi` sits at `lo + (hi - lo) / 2`, with its split axis (the widest of the range's
-//! bounding box) stored beside it; ranges of at most [`LEAF`] points are scanned. Building
+//! bounding box) stored beside it; ranges of at most `LEAF` points are scanned. Building
 //! is O(N log N) (one `select_nth_unstable` per level); a query visits O(log N) ranges on
 //! a surface. Ties in distance are broken by the smaller index, so results never depend on
 //! the thread that asks.

@@ -67,6 +67,7 @@ impl<'a> Batch<'a> {
         bindings: Vec<(u32, Slice)>,
         groups: (u32, u32),
     ) {
+        debug_assert_eq!(P::WGSL, entry.params(), "{entry}: the params of another kernel");
         debug_assert!(
             bindings
                 .iter()
