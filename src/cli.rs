@@ -2,14 +2,13 @@
 //! module per subcommand under `commands/`. Thin: every computation is a library call.
 
 use crate::args::{
-    parse_count, parse_floor, parse_non_negative, parse_ratio, parse_ratio_arg, scene_parser, EvalMethod, FilterArgs,
-    GraphArgs, IoArgs, Preset, RatioArg,
+    parse_count, parse_floor, parse_non_negative, parse_ratio, parse_ratio_arg, scene_parser, FilterArgs, GraphArgs,
+    IoArgs, Preset, RatioArg,
 };
 use crate::commands::denoise::denoise_file;
-use crate::commands::eval::{eval_file, EvalJob};
 use crate::commands::info::info_file;
 use crate::commands::resample::{resample_file, Job};
-use crate::commands::{bench, demo, generate};
+use crate::commands::{bench, demo, eval, generate};
 use crate::usage::usage_ensure;
 use anyhow::{Context, Result};
 use clap::{CommandFactory, Parser, Subcommand};
@@ -202,27 +201,7 @@ enum Command {
     /// the share of kept points among the top 10% by surface variation, normal deviation,
     /// ICP registration errors, and seconds.
     #[command(after_help = EVAL_EXAMPLES)]
-    Eval {
-        /// Input (.las, .laz, .ply, .pcd, .xyz, .csv, .txt, .f32).
-        input: PathBuf,
-        /// Share of the points each method keeps, in (0, 1].
-        #[arg(long, default_value_t = 0.05, value_parser = parse_ratio, allow_negative_numbers = true)]
-        ratio: f64,
-        /// Methods, comma-separated (default: all).
-        #[arg(long, value_enum, value_delimiter = ',', default_values_t = [EvalMethod::Uniform, EvalMethod::Voxel, EvalMethod::Fps, EvalMethod::Poisson, EvalMethod::Default, EvalMethod::HighPass, EvalMethod::Pairwise])]
-        methods: Vec<EvalMethod>,
-        /// Seed of the random samplers and of the ICP motions.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// ICP trials (different motions), at least 1.
-        #[arg(long, default_value_t = 5, value_parser = parse_count, allow_negative_numbers = true)]
-        trials: usize,
-        /// Print one JSON object.
-        #[arg(long)]
-        json: bool,
-        #[command(flatten)]
-        io: IoArgs,
-    },
+    Eval(eval::EvalArgs),
     /// Time pipeline stages, GPU and CPU paths side by side (chosen with --paths for the
     /// graph stage; filter and sample time both and need a GPU adapter; --device is refused).
     #[command(after_help = BENCH_EXAMPLES)]
@@ -274,10 +253,12 @@ pub(crate) fn try_main() -> Result<()> {
     if let Command::Resample { input, io, .. }
     | Command::Score { input, io, .. }
     | Command::Denoise { input, io, .. }
-    | Command::Info { input, io, .. }
-    | Command::Eval { input, io, .. } = &cli.command
+    | Command::Info { input, io, .. } = &cli.command
     {
         crate::files::check_read_args(input, io)?;
+    }
+    if let Command::Eval(a) = &cli.command {
+        crate::files::check_read_args(&a.input, &a.io)?;
     }
     dispatch(cli.command, cli.quiet)
 }
@@ -343,29 +324,7 @@ fn dispatch(command: Command, quiet: bool) -> Result<()> {
             );
             info_file(&input, &io, json, quiet)
         }
-        Command::Eval {
-            input,
-            ratio,
-            methods,
-            seed,
-            trials,
-            json,
-            io,
-        } => {
-            usage_ensure!(
-                io.format.is_none(),
-                "eval writes no file: --format is for resample, score and denoise"
-            );
-            let job = EvalJob {
-                input: &input,
-                ratio,
-                methods: &methods,
-                seed,
-                trials,
-                json,
-            };
-            eval_file(&job, &io, quiet)
-        }
+        Command::Eval(a) => eval::eval(&a, quiet),
         Command::Generate {
             scene,
             points,

@@ -88,6 +88,38 @@ fn eval_measures_every_method_on_a_generated_cube() {
         .filter_map(|l| l.split_whitespace().next())
         .collect();
     assert_eq!(firsts, ["fps", "uniform"], "{text}");
+    // --plot: an SVG with one labelled marker per method and the goal's guides.
+    let svg = dir.join("tradeoff.svg");
+    let o = run(&[
+        "-q".as_ref(),
+        "eval".as_ref(),
+        file.as_os_str(),
+        "--methods=uniform,fps,high-pass".as_ref(),
+        "--trials=1".as_ref(),
+        "--plot".as_ref(),
+        svg.as_os_str(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let drawn = std::fs::read_to_string(&svg).expect("the plot was written");
+    assert!(
+        drawn.starts_with("<svg") && drawn.trim_end().ends_with("</svg>"),
+        "{drawn}"
+    );
+    for label in ["uniform", "fps", "high-pass", "goal: left of uniform", "Hausdorff-95"] {
+        assert!(drawn.contains(label), "the plot shows {label}");
+    }
+    // A wrong extension is a usage error (2); a missing folder fails like any output's (1).
+    for (bad, code, says) in [
+        ("tradeoff.png", 2, "writes SVG"),
+        ("no/such/dir/t.svg", 1, "does not exist"),
+    ] {
+        let out = dir.join(bad);
+        let o = run(&["eval".as_ref(), file.as_os_str(), "--plot".as_ref(), out.as_os_str()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(code), "{bad}: {err}");
+        assert!(err.contains(says), "{bad}: {err}");
+        assert!(!out.exists(), "{bad}: nothing written");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 

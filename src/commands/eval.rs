@@ -4,29 +4,65 @@
 //! cloud's top 10% by surface variation, the mean normal deviation, and ICP registration
 //! errors over seeded trials. CPU only, so timings compare like with like.
 
-use crate::args::{EvalMethod, IoArgs};
+use crate::args::{parse_count, parse_ratio, EvalMethod, IoArgs};
 use crate::files::read_table;
+use crate::usage::usage_ensure;
 use anyhow::{Context, Result};
+use clap::ValueEnum;
 use pcresample::eval::{self, icp, metrics, Evaluation, Method, Reference, Spread};
 use pcresample::{Engine, Size};
 use serde::Serialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// What `eval` is asked to do.
-pub(crate) struct EvalJob<'a> {
-    pub(crate) input: &'a Path,
-    pub(crate) ratio: f64,
-    pub(crate) methods: &'a [EvalMethod],
-    pub(crate) seed: u64,
-    pub(crate) trials: usize,
-    pub(crate) json: bool,
+/// `eval`'s arguments.
+#[derive(clap::Args)]
+pub(crate) struct EvalArgs {
+    /// Input (.las, .laz, .ply, .pcd, .xyz, .csv, .txt, .f32).
+    pub(crate) input: PathBuf,
+    /// Share of the points each method keeps, in (0, 1].
+    #[arg(long, default_value_t = 0.05, value_parser = parse_ratio, allow_negative_numbers = true)]
+    ratio: f64,
+    /// Methods, comma-separated (default: all).
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = EvalMethod::value_variants().to_vec())]
+    methods: Vec<EvalMethod>,
+    /// Seed of the random samplers and of the ICP motions.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// ICP trials (different motions), at least 1.
+    #[arg(long, default_value_t = 5, value_parser = parse_count, allow_negative_numbers = true)]
+    trials: usize,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Also draw each method's feature share against its Hausdorff-95 into OUT.svg.
+    #[arg(long, value_name = "OUT.svg")]
+    plot: Option<PathBuf>,
+    #[command(flatten)]
+    pub(crate) io: IoArgs,
+}
+
+/// `eval`: checks the arguments that need no reading, then runs [`eval_file`].
+pub(crate) fn eval(args: &EvalArgs, quiet: bool) -> Result<()> {
+    usage_ensure!(
+        args.io.format.is_none(),
+        "eval writes no file: --format is for resample, score and denoise"
+    );
+    if let Some(out) = &args.plot {
+        usage_ensure!(
+            out.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg")),
+            "{}: --plot writes SVG (name the file .svg)",
+            out.display()
+        );
+        crate::files::check_folder(out)?;
+    }
+    eval_file(args, quiet)
 }
 
 /// `eval`: reads the file, builds the reference geometry once, runs and measures each method.
-pub(crate) fn eval_file(job: &EvalJob<'_>, io: &IoArgs, quiet: bool) -> Result<()> {
+fn eval_file(job: &EvalArgs, quiet: bool) -> Result<()> {
     let show = crate::progress::enabled(quiet);
-    let (_, cloud) = read_table(job.input, io, show)?;
+    let (_, cloud) = read_table(&job.input, &job.io, show)?;
     let name = job.input.display().to_string();
     let t = Instant::now();
     let reference = Reference::new(cloud.positions()).with_context(|| name.clone())?;
@@ -61,11 +97,87 @@ pub(crate) fn eval_file(job: &EvalJob<'_>, io: &IoArgs, quiet: bool) -> Result<(
         seconds_reference,
         methods: rows,
     };
+    if let Some(out) = &job.plot {
+        plot(&summary, out)?;
+    }
     if job.json {
         println!("{}", serde_json::to_string(&summary)?);
     } else {
         summary.print();
     }
+    Ok(())
+}
+
+/// `--plot`: the trade-off that matters, each method's feature ratio against its
+/// Hausdorff-95 (one labelled marker per method; up and to the left is better), as SVG
+/// written through a temporary file and a rename.
+fn plot(summary: &Summary, out: &Path) -> Result<()> {
+    use plotters::prelude::*;
+    let (xs, ys): (Vec<f64>, Vec<f64>) = summary
+        .methods
+        .iter()
+        .map(|r| (r.hausdorff95_h, r.feature_ratio))
+        .unzip();
+    let span = |v: &[f64], floor: f64| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min).min(floor);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max).max(lo + 1e-9);
+        let pad = 0.12 * (hi - lo);
+        (lo - pad).max(0.0)..hi + pad
+    };
+    let (x, y) = (span(&xs, f64::INFINITY), span(&ys, 2.2));
+    let uniform = summary.methods.iter().find(|r| r.method == Method::Uniform.name());
+    let name = Path::new(&summary.input)
+        .file_name()
+        .map_or(summary.input.clone(), |n| n.to_string_lossy().into_owned());
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (840, 560)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let caption = format!(
+            "{name}: {} of {} points ({}%), seed {}",
+            summary.target,
+            summary.points,
+            100.0 * summary.ratio,
+            summary.seed
+        );
+        let mut chart = ChartBuilder::on(&root)
+            .caption(caption, ("sans-serif", 20))
+            .margin(20)
+            .x_label_area_size(48)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x, y)?;
+        chart
+            .configure_mesh()
+            .x_desc("Hausdorff-95 in units of the median spacing h (lower covers better)")
+            .y_desc("feature share / 0.10 (uniform: about 1)")
+            .draw()?;
+        // The goal of a default sampler: left of uniform's Hausdorff-95, above twice its
+        // feature share.
+        let grey = RGBColor(150, 150, 150);
+        if let Some(u) = uniform {
+            let (x0, x1) = (chart.x_range().start, chart.x_range().end);
+            let (y0, y1) = (chart.y_range().start, chart.y_range().end);
+            chart.draw_series(LineSeries::new([(u.hausdorff95_h, y0), (u.hausdorff95_h, y1)], grey))?;
+            chart.draw_series(LineSeries::new([(x0, 2.0), (x1, 2.0)], grey))?;
+            chart.draw_series(std::iter::once(Text::new(
+                "goal: left of uniform, above 2",
+                (x0, 2.0),
+                ("sans-serif", 13).into_font().color(&grey),
+            )))?;
+        }
+        chart.draw_series(summary.methods.iter().map(|r| {
+            EmptyElement::at((r.hausdorff95_h, r.feature_ratio))
+                + Circle::new((0, 0), 5, BLUE.filled())
+                + Text::new(r.method.to_owned(), (8, -14), ("sans-serif", 15))
+        }))?;
+        root.present()?;
+    }
+    pcresample::io::atomic_write(out, |w| {
+        w.write_all(svg.as_bytes()).map_err(|e| pcresample::Error::File {
+            path: out.to_path_buf(),
+            what: e.to_string(),
+        })
+    })?;
     Ok(())
 }
 
