@@ -59,7 +59,10 @@ fi
 echo "== cargo doc (warnings denied: broken or private intra-doc links fail)"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --locked -q
 echo "== the core example (the three calls of a Rust app)"
-cargo run -q --locked -p pcresample-core --example resample
+# Built with the whole workspace's features (as the tests were), so nothing is recompiled;
+# `cargo run -p pcresample-core` would rebuild wgpu and core with other features (minutes).
+cargo build -q --locked --workspace --examples
+target/debug/examples/resample
 echo "== deny.toml: licences, sources, wildcards (scripts/deny-check.py, from cargo metadata)"
 python3 scripts/deny-check.py
 if cargo deny --version >/dev/null 2>&1; then
@@ -77,7 +80,9 @@ echo "== viewer under Xvfb (demo city, then a real scan)"
 # and prints the average frame time; the check below decodes the PNG and requires a real
 # picture: the expected size, many colours, and the point view not a single colour.
 shots="$(mktemp -d)"
-cargo build -q --locked -p pcresample-viewer
+# Built with the workspace's features (the tests' build): `-p pcresample-viewer` would
+# recompile egui and wgpu with the viewer's own feature set.
+cargo build -q --locked --workspace --bins
 viewer=target/debug/pcresample-viewer
 echo "== cargo install (the README's install commands, into a temporary root)"
 # --debug and the workspace's target folder reuse the build above; the README's commands
