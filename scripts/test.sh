@@ -85,8 +85,9 @@ shots="$(mktemp -d)"
 cargo build -q --locked --workspace --bins
 viewer=target/debug/pcresample-viewer
 echo "== cargo install (the README's install commands, into a temporary root)"
-# --debug and the workspace's target folder reuse the build above; the README's commands
-# build the release profile, otherwise the same.
+# --debug and the workspace's target folder reuse what they can (each package's own feature
+# set compiles some crates again); the README's commands build the release profile,
+# otherwise the same.
 root="$(mktemp -d)"
 cargo install -q --locked --debug --path . --root "$root" --target-dir target
 cargo install -q --locked --debug --path crates/viewer --root "$root" --target-dir target
