@@ -152,25 +152,18 @@ pub(crate) enum Preset {
     Reference,
 }
 
-/// `eval --methods`: the samplers `pcresample::eval::Method` names.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub(crate) enum EvalMethod {
-    /// M of N uniformly without replacement.
-    Uniform,
-    /// The point nearest each voxel's centroid, the voxel size bisected for M.
-    Voxel,
-    /// Farthest point sampling from a seeded start (O(N M)).
-    Fps,
-    /// Dart throwing (Poisson disk), the radius bisected for M.
-    Poisson,
-    /// The resample defaults: high-pass on knn:10, distinct sampler.
-    Default,
-    /// High-pass on knn:48 (as the demo).
-    HighPass,
-    /// Pairwise local variation on knn:10.
-    Pairwise,
+/// `eval --methods`: one of `pcresample::eval::Method`, by its name (the list in `--help`
+/// is `Method::ALL`, so the two cannot drift apart).
+pub(crate) fn method_parser() -> impl clap::builder::TypedValueParser<Value = pcresample::eval::Method> {
+    use clap::builder::TypedValueParser;
+    use pcresample::eval::Method;
+    clap::builder::PossibleValuesParser::new(Method::ALL.map(Method::name)).map(|name| {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == name)
+            .expect("a listed method")
+    })
 }
-
 /// A generated scene by name (the possible values are listed in `--help`).
 pub(crate) fn scene_parser() -> impl clap::builder::TypedValueParser<Value = Scene> {
     use clap::builder::TypedValueParser;

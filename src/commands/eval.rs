@@ -4,11 +4,10 @@
 //! cloud's top 10% by surface variation, the mean normal deviation, and ICP registration
 //! errors over seeded trials. CPU only, so timings compare like with like.
 
-use crate::args::{parse_count, parse_ratio, EvalMethod, IoArgs};
+use crate::args::{method_parser, parse_count, parse_ratio, IoArgs};
 use crate::files::read_table;
 use crate::usage::usage_ensure;
 use anyhow::{Context, Result};
-use clap::ValueEnum;
 use pcresample::eval::{self, icp, metrics, Evaluation, Method, Reference, Spread};
 use pcresample::{Engine, Size};
 use serde::Serialize;
@@ -24,8 +23,8 @@ pub(crate) struct EvalArgs {
     #[arg(long, default_value_t = 0.05, value_parser = parse_ratio, allow_negative_numbers = true)]
     ratio: f64,
     /// Methods, comma-separated (default: all).
-    #[arg(long, value_enum, value_delimiter = ',', default_values_t = EvalMethod::value_variants().to_vec())]
-    methods: Vec<EvalMethod>,
+    #[arg(long, value_parser = method_parser(), value_delimiter = ',', default_values = Method::ALL.map(Method::name))]
+    methods: Vec<Method>,
     /// Seed of the random samplers and of the ICP motions.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -72,7 +71,6 @@ fn eval_file(job: &EvalArgs, quiet: bool) -> Result<()> {
     let bar = crate::progress::Stage::start("eval", Some(job.methods.len() as u64), show);
     let mut rows = Vec::with_capacity(job.methods.len());
     for (done, &method) in job.methods.iter().enumerate() {
-        let method = Method::from(method);
         log::info!("{name}: {} for {m} points", method.name());
         let e = eval::evaluate(&cloud, &reference, method, m, job.seed, job.trials, &engine)
             .with_context(|| format!("{name}: {}", method.name()))?;
@@ -179,20 +177,6 @@ fn plot(summary: &Summary, out: &Path) -> Result<()> {
         })
     })?;
     Ok(())
-}
-
-impl From<EvalMethod> for Method {
-    fn from(m: EvalMethod) -> Self {
-        match m {
-            EvalMethod::Uniform => Self::Uniform,
-            EvalMethod::Voxel => Self::Voxel,
-            EvalMethod::Fps => Self::Fps,
-            EvalMethod::Poisson => Self::Poisson,
-            EvalMethod::Default => Self::Default,
-            EvalMethod::HighPass => Self::HighPass,
-            EvalMethod::Pairwise => Self::Pairwise,
-        }
-    }
 }
 
 /// What `eval` reports: printed as JSON (`--json`) or as a text table.
