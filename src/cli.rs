@@ -138,12 +138,14 @@ enum Command {
         /// Number of points (draws for iid and systematic) to keep, at least 1.
         #[arg(long, value_parser = parse_count, allow_negative_numbers = true)]
         count: Option<usize>,
-        /// distinct (default), iid, systematic, top or uniform.
+        /// stratified (default; distinct with --ratios), distinct, iid, systematic, top or
+        /// uniform.
         #[arg(long)]
         sampler: Option<SamplerKind>,
-        /// Mix this share of the uniform distribution into pi (0 to 1).
-        #[arg(long, default_value_t = 0.0, value_parser = parse_floor, allow_negative_numbers = true)]
-        uniform_floor: f32,
+        /// Mix this share of the uniform distribution into pi (0 to 1; default 0.5 for
+        /// stratified, 0 for the others).
+        #[arg(long, value_parser = parse_floor, allow_negative_numbers = true)]
+        uniform_floor: Option<f32>,
         /// Seed of the sampler.
         #[arg(long, default_value_t = 1)]
         seed: u64,

@@ -1,6 +1,6 @@
-//! Golden outputs: `pcresample resample` on every real scan, with the default options on
-//! the CPU path and a fixed seed, writes files whose digests are pinned in
-//! `tests/golden/resample.txt`. A refactor must leave every byte of them as it was; a change
+//! Golden outputs: `pcresample resample` on every real scan, with the default options (the
+//! stratified sampler) and with `--sampler distinct` (the default before it) on the CPU path
+//! and a fixed seed, writes files whose digests are pinned in `tests/golden/resample.txt`. A refactor must leave every byte of them as it was; a change
 //! of behaviour that is meant (a new default, a fixed bug) renews the digests with
 //! `PCRESAMPLE_BLESS=1` and says so in its commit.
 
@@ -40,7 +40,10 @@ fn golden_path() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/resample.txt")
 }
 
-/// `scan digest` lines.
+/// The runs pinned: (key prefix, extra arguments).
+const VARIANTS: &[(&str, &[&str])] = &[("", &[]), ("distinct:", &["--sampler", "distinct"])];
+
+/// `scan digest` lines (`distinct:scan digest` for the distinct runs).
 fn read_golden() -> BTreeMap<String, String> {
     let text = std::fs::read_to_string(golden_path()).unwrap_or_default();
     text.lines()
@@ -59,27 +62,32 @@ fn resample_outputs_are_byte_for_byte_the_pinned_ones() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("temp dir");
     let mut got = BTreeMap::new();
-    for scan in SCANS {
-        let out = dir.join(format!("{scan}.ply"));
-        let run = Command::new(env!("CARGO_BIN_EXE_pcresample"))
-            .args(["-q", "resample", "--device", "cpu", "--seed", "7", "-o"])
-            .arg(&out)
-            .arg(shared_data(scan))
-            .output()
-            .expect("run pcresample");
-        assert!(
-            run.status.success(),
-            "resample {scan}: {}",
-            String::from_utf8_lossy(&run.stderr)
-        );
-        let bytes = std::fs::read(&out).expect("output");
-        got.insert(scan.to_string(), format!("{:016x}", digest(&bytes)));
+    for (prefix, extra) in VARIANTS {
+        for scan in SCANS {
+            let out = dir.join(format!("{scan}.ply"));
+            let run = Command::new(env!("CARGO_BIN_EXE_pcresample"))
+                .args(["-q", "resample", "--device", "cpu", "--seed", "7"])
+                .args(*extra)
+                .arg("-o")
+                .arg(&out)
+                .arg(shared_data(scan))
+                .output()
+                .expect("run pcresample");
+            assert!(
+                run.status.success(),
+                "resample {scan} {extra:?}: {}",
+                String::from_utf8_lossy(&run.stderr)
+            );
+            let bytes = std::fs::read(&out).expect("output");
+            got.insert(format!("{prefix}{scan}"), format!("{:016x}", digest(&bytes)));
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
     if std::env::var("PCRESAMPLE_BLESS").as_deref() == Ok("1") {
         let mut text = String::from(
             "# FNV-1a 64 of `pcresample -q resample --device cpu --seed 7 -o OUT.ply SCAN`\n\
-             # (tests/golden.rs; renew with PCRESAMPLE_BLESS=1 only for a meant change)\n",
+             # (distinct:SCAN: with --sampler distinct; tests/golden.rs; renew with\n\
+             # PCRESAMPLE_BLESS=1 only for a meant change)\n",
         );
         for (scan, d) in &got {
             text += &format!("{scan} {d}\n");

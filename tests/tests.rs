@@ -19,4 +19,5 @@ mod properties;
 mod resident;
 mod sampler;
 mod spectral;
+mod stratified;
 mod writers;

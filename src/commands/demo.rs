@@ -153,7 +153,7 @@ struct Shown {
     seconds: Timings,
 }
 
-/// Uniform, high-pass (distinct) and high-pass top-M samples of M points. The uniform
+/// Uniform, high-pass (the default sampler) and high-pass top-M samples of M points. The uniform
 /// sample needs no graph; the top M reuse the high-pass run's scores (one graph for both).
 fn sample_three(
     engine: &pcresample::Engine,
@@ -188,7 +188,7 @@ fn sample_three(
         },
         Shown {
             name: "high-pass",
-            kind: SamplerKind::Distinct,
+            kind: SamplerKind::default(),
             filter: Filter::default(),
             sample: high_pass.sample,
             scores: scores.clone(),

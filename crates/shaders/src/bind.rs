@@ -33,8 +33,8 @@ slots! {
     graph_filter { XS = 1, YS = 2, ZS = 3, OFFSETS = 4, EDGES = 5, DEGREES = 6, SCORE = 7, STATE = 8 }
     graph_matvec { OFFSETS = 1, EDGES = 2, DEGREES = 3, X = 4, Y = 5, OUT = 6, STATUS = 7, PERM = 8 }
     graph_probes { OFFSETS = 1, EDGES = 2, DEGREES = 3, U = 4, OUT = 5, ACC = 6, STATUS = 7, PERM = 8, PARTIALS = 9, SCORE = 10, XS = 11, YS = 12, ZS = 13 }
-    cdf { WEIGHTS = 1, OUT = 2 }
-    sample { CDF0 = 1, CDF1 = 2, CDF2 = 3, CDF3 = 4, DRAWN = 5, WEIGHTS = 6, KEYS = 7, VALS = 8, TILE_OF = 9, RESID = 10, MARKS = 11 }
+    cdf { WEIGHTS = 1, OUT = 2, ORDER = 3 }
+    sample { CDF0 = 1, CDF1 = 2, CDF2 = 3, CDF3 = 4, DRAWN = 5, WEIGHTS = 6, KEYS = 7, VALS = 8, TILE_OF = 9, RESID = 10, MARKS = 11, ORDER = 12 }
     radix_select { KEYS = 1, HIST = 2, STATE = 3, COUNTS = 4, OUT_KEYS = 5, OUT_VALS = 6 }
     scan { SCAN_IN = 1, SCAN_OUT = 2, SCAN_SUMS = 3, SCAN_STATS = 4 }
     scan_subgroup { SCAN_IN = 1, SCAN_OUT = 2, SCAN_SUMS = 3, SCAN_STATS = 4 }

@@ -241,6 +241,14 @@ pub struct CdfParams {
     pub scale: f32,
     /// apply_floor offset.
     pub offset: f32,
+    /// cap_in_order: p = min(1, (w + lift) * gain), the sum rounded before the product.
+    pub lift: f32,
+    /// cap_in_order gain.
+    pub gain: f32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
 }
 
 /// Mirror of `WeightStats` (scan_common.wgsl): what `gscan_local` counts when it validates

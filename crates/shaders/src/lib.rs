@@ -269,12 +269,17 @@ pub const GRAPH_PROBES: ShaderSpec = ShaderSpec {
 pub const CDF: ShaderSpec = ShaderSpec {
     name: "cdf",
     source: wgsl!("common", "cdf"),
-    entry_points: &["apply_floor", "copy_f32"],
+    entry_points: &["apply_floor", "cap_in_order", "copy_f32"],
     mirrors: &[
         m(
             "apply_floor",
             "sample::cpu::apply_floor",
             "tests/sampler.rs::gpu_draws_what_the_cpu_draws",
+        ),
+        m(
+            "cap_in_order",
+            "sample::stratified::cap_in_order",
+            "tests/stratified.rs::gpu_keeps_what_the_cpu_keeps",
         ),
         m(
             "copy_f32",
@@ -288,7 +293,7 @@ pub const CDF: ShaderSpec = ShaderSpec {
 pub const SAMPLE: ShaderSpec = ShaderSpec {
     name: "sample",
     source: wgsl!("common", "sample"),
-    entry_points: &["draw_tiles", "draw_points", "draw_keys", "mark_indices"],
+    entry_points: &["draw_tiles", "draw_points", "draw_keys", "mark_indices", "map_draws"],
     mirrors: &[
         m(
             "draw_tiles",
@@ -309,6 +314,11 @@ pub const SAMPLE: ShaderSpec = ShaderSpec {
             "mark_indices",
             "sample::cpu::mark",
             "tests/resident.rs::marks_set_on_the_gpu_match_the_cpu_mirror",
+        ),
+        m(
+            "map_draws",
+            "sample::stratified::sample_in_order",
+            "tests/stratified.rs::gpu_keeps_what_the_cpu_keeps",
         ),
     ],
 };

@@ -186,7 +186,7 @@ fn layouts_match_wgsl() {
         FilterParams,
         [row0, rows, groups_x, budget, mode, sigma, _pad0, _pad1]
     );
-    check_layout!("cdf", CdfParams, [n, groups_x, scale, offset]);
+    check_layout!("cdf", CdfParams, [n, groups_x, scale, offset, lift, gain, _pad0, _pad1]);
     check_layout!("scan", WeightStats, [bad, first_bad, positive, _pad]);
     check_layout!(
         "sample",

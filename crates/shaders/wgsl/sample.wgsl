@@ -11,7 +11,8 @@
 // Efraimidis-Spirakis keys, ordered as -ln(u) / w (distinct, uniform: its log2 in fixed
 // point, integer arithmetic only), or the inverted bits of the score (top). mark_indices
 // sets a flag bit for the points of a list of indices (a
-// renderer's sample flags). Mirror: sample::cpu.
+// renderer's sample flags). map_draws turns draws of the stratified sampler, positions in
+// the spatial order, into point indices. Mirror: sample::cpu.
 
 // params.mode of draw_keys, params.mark_bit of draw_keys and of draw_tiles / draw_points.
 // Mirror: consts::{KEYS_DISTINCT, KEYS_TOP, KEYS_UNIFORM, KEYS_WITH_INDICES, DRAW_SYSTEMATIC}.
@@ -54,6 +55,7 @@ struct SampleParams {
 @group(0) @binding(9) var<storage, read_write> tile_of: array<u32>; // M: level-0 tile of each draw
 @group(0) @binding(10) var<storage, read_write> resid: array<f32>;  // M: systematic position in it
 @group(0) @binding(11) var<storage, read_write> marks: array<atomic<u32>>; // n flags (mark_indices)
+@group(0) @binding(12) var<storage, read> order: array<u32>;        // n: position -> point (map_draws)
 
 fn cdf_at(level: u32, i: u32) -> f32 {
     switch level {
@@ -275,4 +277,14 @@ fn mark_indices(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     atomicOr(&marks[drawn[k]], params.mark_bit);
+}
+
+// drawn[d] = order[drawn[d]] for the M draws.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn map_draws(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let d = linear_index(gid, params.groups_x);
+    if d >= params.draws {
+        return;
+    }
+    drawn[d] = order[drawn[d]];
 }

@@ -28,9 +28,10 @@ pub(crate) struct Job {
     /// `--ratios`, as given (empty when not given).
     pub(crate) ratios: Vec<RatioArg>,
     pub(crate) count: Option<usize>,
-    /// `--sampler` when given (default distinct).
+    /// `--sampler` when given (default stratified; distinct with `--ratios`).
     pub(crate) sampler: Option<SamplerKind>,
-    pub(crate) uniform_floor: f32,
+    /// `--uniform-floor` when given (default: the sampler's).
+    pub(crate) uniform_floor: Option<f32>,
     pub(crate) seed: u64,
     pub(crate) preset: Option<Preset>,
     pub(crate) attributes: Option<Vec<AttributeArg>>,
@@ -48,7 +49,7 @@ impl Job {
             ratios: Vec::new(),
             count: None,
             sampler: None,
-            uniform_floor: 0.0,
+            uniform_floor: None,
             seed: 0,
             preset: None,
             attributes: filter.attributes,
@@ -56,18 +57,26 @@ impl Job {
         }
     }
 
-    /// The sampler asked for (distinct by default).
+    /// The sampler asked for: stratified by default, distinct (the progressive sampler
+    /// whose prefixes are samples) with `--ratios`.
     fn sampler_kind(&self) -> SamplerKind {
-        self.sampler.unwrap_or_default()
+        let default = if self.ratios.is_empty() {
+            SamplerKind::default()
+        } else {
+            SamplerKind::Distinct
+        };
+        self.sampler.unwrap_or(default)
+    }
+
+    /// The floor asked for, else the sampler's default.
+    fn floor(&self) -> f32 {
+        self.uniform_floor.unwrap_or(self.sampler_kind().default_floor())
     }
 
     /// Every check of the arguments that needs no input: contradictions are usage errors
     /// before any work. `score_only`: the `score` command.
     fn check(&self, args: &GraphArgs, score_only: bool) -> Result<()> {
-        let progressive = matches!(
-            self.sampler_kind(),
-            SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform
-        );
+        let progressive = self.sampler_kind().is_progressive();
         for (k, r) in self.ratios.iter().enumerate() {
             if let Some(same) = self.ratios[..k].iter().find(|q| q.value == r.value) {
                 usage_bail!(
@@ -91,7 +100,7 @@ impl Job {
                 self.ratios.is_empty(),
                 "a filter bank takes one --ratio or --count, not --ratios"
             );
-            usage_ensure!(self.uniform_floor == 0.0, "a filter bank takes no --uniform-floor");
+            usage_ensure!(self.uniform_floor.is_none(), "a filter bank takes no --uniform-floor");
             usage_ensure!(self.attributes.is_none(), "a filter bank takes no --attributes yet");
             usage_ensure!(
                 self.c.is_none(),
@@ -104,7 +113,8 @@ impl Job {
         );
         if !score_only {
             usage_ensure!(
-                self.uniform_floor == 0.0 || !matches!(self.sampler, Some(SamplerKind::Top | SamplerKind::Uniform)),
+                self.uniform_floor.unwrap_or(0.0) == 0.0
+                    || !matches!(self.sampler, Some(SamplerKind::Top | SamplerKind::Uniform)),
                 "--uniform-floor mixes the uniform distribution into pi: `top` ranks the scores and `uniform` ignores them, so neither uses it"
             );
         }
@@ -177,10 +187,7 @@ pub(crate) fn resample_file(job: &Job, args: &GraphArgs, iox: &IoArgs, quiet: bo
     };
     let m = job.count_for(cloud.len());
     let config = job.config(args, m, score_only)?;
-    if matches!(
-        config.sampler,
-        SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform
-    ) {
+    if config.sampler.is_distinct() {
         usage_ensure!(
             m <= cloud.len(),
             "--count {m}: {} holds {} points, and a sample of distinct points holds at most that many",
@@ -280,7 +287,7 @@ impl Job {
             }
             .filter(*f)
             .sampler(self.sampler_kind())
-            .uniform_floor(self.uniform_floor),
+            .uniform_floor(self.floor()),
         };
         config = config.count(m).seed(self.seed);
         if let Some(c) = self.c {
@@ -309,10 +316,7 @@ fn write_outputs(job: &Job, read: &Read, files: &[PathBuf], r: &Output, score_on
         }]);
     }
     // Distinct, top and uniform samples are in rank order: the output says each point's rank.
-    let progressive = matches!(
-        job.sampler_kind(),
-        SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform
-    );
+    let progressive = job.sampler_kind().is_progressive();
     if job.ratios.is_empty() {
         let mut extra = r.sample.columns(&r.scores);
         if progressive {

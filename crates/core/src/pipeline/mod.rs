@@ -69,13 +69,14 @@ pub struct Config {
     /// A filter bank instead of one filter, when not empty: each band draws its share of M
     /// by the distinct sampler among the points no earlier band took.
     pub bands: Vec<Band>,
-    /// The sampler (default: distinct, in progressive order).
+    /// The sampler (default: stratified along the grid's order).
     pub sampler: SamplerKind,
     /// How many points (default: 5% of the cloud).
     pub size: Size,
     /// The seed of every random number (default 1).
     pub seed: u64,
-    /// The share of the uniform distribution mixed into π, 0 to 1 (default 0).
+    /// The share of the uniform distribution mixed into π, 0 to 1 (default: the
+    /// sampler's, [`SamplerKind::default_floor`]: 0.5 for stratified, 0 for the others).
     pub uniform_floor: f32,
     /// The paper's normalisation c of the coordinates against attribute signals (default 1).
     pub c: Option<f32>,
@@ -90,10 +91,10 @@ impl Default for Config {
             graph: GraphConfig::default(),
             filter: Filter::default(),
             bands: Vec::new(),
-            sampler: SamplerKind::Distinct,
+            sampler: SamplerKind::default(),
             size: Size::Ratio(0.05),
             seed: 1,
-            uniform_floor: 0.0,
+            uniform_floor: SamplerKind::default().default_floor(),
             c: None,
             keep_on_gpu: false,
         }
@@ -111,6 +112,7 @@ impl Config {
                 sigma: Sigma::Auto,
             },
             filter: Filter::Reference,
+            sampler: SamplerKind::Distinct,
             uniform_floor: 0.2,
             ..Self::default()
         }
@@ -138,17 +140,22 @@ impl Config {
         self
     }
 
-    /// A filter bank: the bands with their shares of M.
+    /// A filter bank: the bands with their shares of M, each drawn by the distinct
+    /// sampler with no floor (which this sets).
     #[must_use]
     pub fn bank(mut self, bands: Vec<Band>) -> Self {
         self.bands = bands;
+        self.sampler = SamplerKind::Distinct;
+        self.uniform_floor = 0.0;
         self
     }
 
-    /// The sampler.
+    /// The sampler, with its default floor ([`SamplerKind::default_floor`]; set
+    /// [`Config::uniform_floor`] after this to change it).
     #[must_use]
     pub fn sampler(mut self, kind: SamplerKind) -> Self {
         self.sampler = kind;
+        self.uniform_floor = kind.default_floor();
         self
     }
 

@@ -10,7 +10,8 @@ use crate::gpu::readback::read_f32;
 use crate::gpu::GpuContext;
 use crate::graph::{GraphConfig, Sigma};
 use crate::points::PointCloud;
-use crate::sample::{sample_cpu, sample_gpu_resident, SampleRequest, SamplerKind};
+use crate::sample::stratified::sample_in_order;
+use crate::sample::{sample_cpu, sample_gpu_in_order, SampleRequest, SamplerKind};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -23,10 +24,12 @@ pub(super) struct Job<'a> {
 }
 
 impl Job<'_> {
-    /// The `uniform` sampler, and the all-pass filter without attributes, need no graph.
+    /// The `uniform` sampler, and the all-pass filter without attributes, need no graph;
+    /// `stratified` always does (its order is the graph's grid order).
     fn needs_graph(&self) -> bool {
         let plain_all_pass = self.filter == Filter::AllPass && self.signals.attributes.is_empty();
-        self.request.kind != SamplerKind::Uniform && !plain_all_pass
+        let stratified = self.request.kind == SamplerKind::Stratified;
+        stratified || (self.request.kind != SamplerKind::Uniform && !plain_all_pass)
     }
 }
 
@@ -47,7 +50,7 @@ fn sampling_weights(scores: &[f32]) -> Option<Vec<f32>> {
 pub(super) fn on_gpu(ctx: &Arc<GpuContext>, cloud: &PointCloud, job: &Job<'_>, keep: bool) -> Result<Output> {
     let mut seconds = Timings::default();
     let t = Instant::now();
-    let (buffer, scores, sigma) = if job.needs_graph() {
+    let (buffer, scores, sigma, order) = if job.needs_graph() {
         let g = crate::graph::gpu::build_graph_gpu(ctx, cloud, job.graph)?;
         seconds.graph = t.elapsed().as_secs_f64();
         if matches!(job.graph.sigma, Sigma::Fixed(_)) {
@@ -60,9 +63,10 @@ pub(super) fn on_gpu(ctx: &Arc<GpuContext>, cloud: &PointCloud, job: &Job<'_>, k
         } else {
             read_f32(ctx, Slice::head(&buffer, n * 4))?
         };
-        (Some(buffer), scores, g.sigma)
+        let order = Slice::head(&g.perm, (n * 4).max(4));
+        (Some(buffer), scores, g.sigma, Some(order))
     } else {
-        (None, vec![1.0; cloud.len()], 0.0)
+        (None, vec![1.0; cloud.len()], 0.0, None)
     };
     seconds.filter = t.elapsed().as_secs_f64() - seconds.graph;
     let t = Instant::now();
@@ -71,7 +75,10 @@ pub(super) fn on_gpu(ctx: &Arc<GpuContext>, cloud: &PointCloud, job: &Job<'_>, k
         Some(w) => (w.as_slice(), None),
         None => (scores.as_slice(), buffer.as_ref()),
     };
-    let (sample, indices) = sample_gpu_resident(ctx, device, weights, job.request)?;
+    let (sample, indices) = match &order {
+        Some(order) => sample_gpu_in_order(ctx, device, weights, order, job.request)?,
+        None => crate::sample::sample_gpu_resident(ctx, device, weights, job.request)?,
+    };
     seconds.sample = t.elapsed().as_secs_f64();
     let gpu = keep.then(|| OnGpu {
         scores: buffer.unwrap_or_else(|| upload_scores(ctx, &scores)),
@@ -100,21 +107,26 @@ fn upload_scores(ctx: &Arc<GpuContext>, scores: &[f32]) -> Arc<wgpu::Buffer> {
 pub(super) fn on_cpu(cloud: &PointCloud, job: &Job<'_>) -> Result<Output> {
     let mut seconds = Timings::default();
     let t = Instant::now();
-    let (scores, sigma) = if job.needs_graph() {
-        let g = crate::graph::cpu::build_graph(cloud, job.graph)?;
+    let (scores, sigma, order) = if job.needs_graph() {
+        let (g, order) = crate::graph::cpu::build_graph_ordered(cloud, job.graph)?;
         seconds.graph = t.elapsed().as_secs_f64();
         if matches!(job.graph.sigma, Sigma::Fixed(_)) {
             crate::graph::csr::warn_underflow(g.underflowed_rows(), g.sigma);
         }
         let s = filter::cpu::scores_with(cloud.positions(), &g, job.filter, job.signals)?;
-        (s, g.sigma)
+        (s, g.sigma, order)
     } else {
-        (vec![1.0; cloud.len()], 0.0)
+        (vec![1.0; cloud.len()], 0.0, Vec::new())
     };
     seconds.filter = t.elapsed().as_secs_f64() - seconds.graph;
     let t = Instant::now();
     let fallback = sampling_weights(&scores);
-    let sample = sample_cpu(fallback.as_deref().unwrap_or(&scores), job.request)?;
+    let weights = fallback.as_deref().unwrap_or(&scores);
+    let sample = if job.request.kind == SamplerKind::Stratified {
+        sample_in_order(weights, &order, job.request)?
+    } else {
+        sample_cpu(weights, job.request)?
+    };
     seconds.sample = t.elapsed().as_secs_f64();
     Ok(Output {
         sample,

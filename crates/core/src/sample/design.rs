@@ -13,6 +13,8 @@
 //!   also Rosén, "Asymptotic theory for order sampling", same journal, 1997). Each prefix of
 //!   the progressive order (size m) is itself such a sample and gets its own τ_m
 //!   ([`super::Sample::prefix`]).
+//! * `stratified` (systematic πps along a spatial order, [`super::stratified`]): 1 / p_i,
+//!   p_i = min(1, g Σv π_i) its exact inclusion probability (Madow's design).
 //! * `top` and a scoring of every point: no design weight (the points are not drawn at
 //!   random); `weight` is empty and no weight column is written.
 //!
@@ -43,6 +45,12 @@ pub enum Design {
     },
     /// Successive sampling (`distinct`): 1 / π_i with Rosén's π_i ≈ 1 - exp(-p_i τ).
     Successive(Arc<Classes>),
+    /// Systematic πps (`stratified`): 1 / min(1, `scale` π_i), the exact inclusion
+    /// probability.
+    Capped {
+        /// g Σ v: the factor from π to the inclusion probability before the cap.
+        scale: f64,
+    },
 }
 
 /// The sampler's probabilities binned for the τ solve: (mean probability, count) per
@@ -163,6 +171,17 @@ impl Design {
                 })
                 .collect(),
             Self::Uniform { points } => vec![(*points as f64 / m as f64) as f32; p.len()],
+            Self::Capped { scale } => p
+                .iter()
+                .map(|&q| {
+                    let pi = (scale * f64::from(q)).min(1.0);
+                    if pi > 0.0 {
+                        (1.0 / pi) as f32
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
             Self::Successive(classes) => {
                 let tau = classes.tau(m);
                 p.iter()

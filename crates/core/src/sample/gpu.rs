@@ -49,7 +49,7 @@ pub fn sample_gpu(ctx: &Arc<GpuContext>, weights: &[f32], request: &SampleReques
     sample_gpu_with(ctx, weights, request, &GpuSampleOptions::default())
 }
 
-fn pooled(ctx: &GpuContext, label: &str, bytes: u64) -> Slice {
+pub(super) fn pooled(ctx: &GpuContext, label: &str, bytes: u64) -> Slice {
     Slice::head(
         &ctx.pool.get(&ctx.device, label, bytes, STORAGE, ctx.max_binding()),
         bytes,
@@ -91,6 +91,30 @@ pub fn sample_gpu_resident(
     sample_weights(ctx, Some(buffer), host, request, &GpuSampleOptions::default())
 }
 
+/// [`sample_gpu_resident`] with the spatial order of the stratified sampler: `order` holds
+/// `host.len()` u32, position -> point (the graph's [`crate::graph::gpu::GpuGraph::perm`]).
+/// The other samplers ignore it. The same points as
+/// [`super::stratified::sample_in_order`] on the CPU.
+pub fn sample_gpu_in_order(
+    ctx: &Arc<GpuContext>,
+    buffer: Option<&Arc<wgpu::Buffer>>,
+    host: &[f32],
+    order: &Slice,
+    request: &SampleRequest,
+) -> Result<(Sample, Slice)> {
+    if request.kind != SamplerKind::Stratified {
+        return sample_gpu_resident(ctx, buffer, host, request);
+    }
+    if order.size < host.len() as u64 * 4 {
+        return Err(invalid(
+            "order buffer",
+            format!("{} bytes", order.size),
+            format!("at least {} bytes for {} points", host.len() * 4, host.len()),
+        ));
+    }
+    super::stratified::gpu::sample(ctx, buffer, host, Some(order), request)
+}
+
 /// The sampler: `device` holds the weights when given (else `weights` is uploaded).
 fn sample_weights(
     ctx: &Arc<GpuContext>,
@@ -102,6 +126,10 @@ fn sample_weights(
     let n = weights.len();
     request.validate(n)?;
     let kind = request.kind;
+    if kind == SamplerKind::Stratified {
+        // Without an order: the input order.
+        return super::stratified::gpu::sample(ctx, device, weights, None, request);
+    }
     let m = request.count;
     if n == 0 || m == 0 {
         super::check_weights(weights)?;
@@ -159,16 +187,26 @@ fn sample_weights(
     for (l, &len) in cdf.lens.iter().enumerate() {
         params.len[l] = u32::try_from(len).expect("fits");
     }
+    if kind == SamplerKind::Systematic {
+        params.draw = DRAW_SYSTEMATIC;
+    }
     let idx = match kind {
         SamplerKind::Iid | SamplerKind::Systematic => {
             if total <= 0.0 {
                 return Err(invalid("weights", "all zero", "nothing can be drawn"));
             }
-            let sorted = draw_and_sort(ctx, &plan, &cdf, params, kind, request.seed)?;
+            let sorted = draw_and_sort(ctx, &plan, &cdf, params, request.seed, None)?;
             let (idx, mult) = runs(&sorted);
             // The distinct indices are counted here; the GPU copy is uploaded (M u32).
             let on_gpu = upload_indices(ctx, &idx);
             return Ok((Sample::finish(idx, mult, &w_host, total64, m, kind), on_gpu));
+        }
+        SamplerKind::Stratified => {
+            return Err(invalid(
+                "sampler",
+                kind,
+                "is drawn by sample::stratified::gpu (a bug if seen)",
+            ));
         }
         SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform => {
             // A uniform floor gives every point a positive weight.
@@ -192,7 +230,12 @@ fn sample_weights(
 /// The weights chunk by chunk: slices of `device` when the weights are there already
 /// (chunks start at whole tiles, 8 KiB apart, aligned for a storage binding), else `host`
 /// uploaded.
-fn weight_slices(ctx: &GpuContext, plan: &ChunkPlan, device: Option<&Arc<wgpu::Buffer>>, host: &[f32]) -> Vec<Slice> {
+pub(super) fn weight_slices(
+    ctx: &GpuContext,
+    plan: &ChunkPlan,
+    device: Option<&Arc<wgpu::Buffer>>,
+    host: &[f32],
+) -> Vec<Slice> {
     match device {
         Some(buf) => (0..plan.count())
             .map(|c| {
@@ -205,7 +248,7 @@ fn weight_slices(ctx: &GpuContext, plan: &ChunkPlan, device: Option<&Arc<wgpu::B
 }
 
 /// The distinct indices of iid and systematic draws (counted on the host) on the GPU.
-fn upload_indices(ctx: &GpuContext, idx: &[u32]) -> Slice {
+pub(super) fn upload_indices(ctx: &GpuContext, idx: &[u32]) -> Slice {
     let bytes = (idx.len() as u64 * 4).max(4);
     let on_gpu = pooled(ctx, "sample.indices", bytes);
     if !idx.is_empty() {
@@ -215,7 +258,7 @@ fn upload_indices(ctx: &GpuContext, idx: &[u32]) -> Slice {
 }
 
 /// The weight statistics, cleared: no bad weight yet.
-fn new_stats(ctx: &GpuContext) -> Slice {
+pub(super) fn new_stats(ctx: &GpuContext) -> Slice {
     let stats = pooled(ctx, "sample.stats", 16);
     let none = WeightStats {
         first_bad: u32::MAX,
@@ -228,7 +271,7 @@ fn new_stats(ctx: &GpuContext) -> Slice {
 /// The one wait before the draws: the weights' statistics and total (the floor and the
 /// errors need them). Fails on a NaN, infinite or negative weight (naming the first) and on
 /// a total past f32's range; returns the total and the count of positive weights.
-fn checked_total(ctx: &GpuContext, stats: &Slice, cdf: &GpuCdf, weights: &[f32]) -> Result<(f32, usize)> {
+pub(super) fn checked_total(ctx: &GpuContext, stats: &Slice, cdf: &GpuCdf, weights: &[f32]) -> Result<(f32, usize)> {
     let back = read_slices(ctx, &[stats.clone(), cdf.total_slice()])?;
     let st: WeightStats = bytemuck::pod_read_unaligned(&back[0]);
     let total = f32::from_le_bytes([back[1][0], back[1][1], back[1][2], back[1][3]]);
@@ -274,6 +317,7 @@ fn floor_on_gpu(
             groups_x: grid_per_item(len).0,
             scale,
             offset,
+            ..Default::default()
         };
         let bind = vec![(cdf::WEIGHTS, w.clone()), (cdf::OUT, f.clone())];
         batch.dispatch(Kernel::ApplyFloor, &p, bind, grid_per_item(len));
@@ -286,15 +330,16 @@ fn floor_on_gpu(
     })
 }
 
-/// iid and systematic: every draw's level-0 tile from the upper levels, then the points
-/// chunk by chunk, then a sort of the M draws.
-fn draw_and_sort(
+/// iid and systematic (`params.draw`: DRAW_SYSTEMATIC): every draw's level-0 tile from the
+/// upper levels, then the points chunk by chunk, then a sort of the M draws. With `order`
+/// (stratified: the CDF is in that order) each draw is mapped to its point before the sort.
+pub(super) fn draw_and_sort(
     ctx: &GpuContext,
     plan: &ChunkPlan,
     cdf: &GpuCdf,
     mut params: SampleParams,
-    kind: SamplerKind,
     seed: u64,
+    order: Option<&Slice>,
 ) -> Result<Vec<u32>> {
     let draws = u64::from(params.draws);
     if draws * 4 > ctx.max_binding() {
@@ -308,11 +353,10 @@ fn draw_and_sort(
     let resid = pooled(ctx, "sample.resid", draws * 4);
     let g = grid_per_item(draws);
     params.groups_x = g.0;
-    if kind == SamplerKind::Iid {
-        (params.key0, params.key1) = stream_key(seed, streams::IID);
-    } else {
-        params.draw = DRAW_SYSTEMATIC;
+    if params.draw == DRAW_SYSTEMATIC {
         params.offset = unit_open(random_u32(stream_key(seed, streams::SYSTEMATIC), 0));
+    } else {
+        (params.key0, params.key1) = stream_key(seed, streams::IID);
     }
     let mut batch = Batch::new(ctx);
     let mut bind = cdf.bindings(0);
@@ -330,6 +374,10 @@ fn draw_and_sort(
             (sample::RESID, resid.clone()),
         ]);
         batch.dispatch(Kernel::DrawPoints, &params, bind, g);
+    }
+    if let Some(order) = order {
+        let bind = vec![(sample::DRAWN, drawn.clone()), (sample::ORDER, order.clone())];
+        batch.dispatch(Kernel::MapDraws, &params, bind, g);
     }
     let bits = u32::BITS - params.n.leading_zeros();
     // The payload is unused; it needs its own buffer (a pass writes keys and values).

@@ -8,11 +8,16 @@
 //!   points with their multiplicity and the reweighting 1 / (M π_i) per draw.
 //! * `systematic` — one uniform offset, M evenly spaced positions in the CDF: every point is
 //!   taken ⌊Mπ_i⌋ or ⌈Mπ_i⌉ times.
-//! * `distinct` (default) — M distinct points without replacement (Efraimidis–Spirakis keys
+//! * `distinct` — M distinct points without replacement (Efraimidis–Spirakis keys
 //!   -ln(u)/w, smallest first); the order is progressive: every prefix is itself a valid
 //!   distinct sample of that size.
 //! * `top` — the M highest weights (ties by index): a score rank, with no design weight.
 //! * `uniform` — distinct sampling with equal weights, through the same machinery.
+//! * `stratified` (the default) — M distinct points, point i kept with probability
+//!   p_i = min(1, g v_i) (v the weights after the uniform floor, 50% by default), drawn
+//!   systematically along the grid's Morton order so that the sample spreads over the
+//!   surface ([`stratified`]; [`cpu::sample_cpu`] and [`sample_gpu`] use the input order,
+//!   the pipeline passes the graph's).
 //!
 //! A uniform floor f mixes π with the uniform distribution: π' = (1 - f) π + f / N.
 //! The CDF is hierarchical (the general scan's hierarchical mode, see `gpu::scan`): tiles
@@ -30,6 +35,7 @@ pub mod gpu;
 mod inspect;
 pub mod random;
 pub mod select;
+pub mod stratified;
 
 use crate::error::{invalid, Result};
 pub use columns::rank_column;
@@ -40,17 +46,20 @@ use std::str::FromStr;
 use std::sync::Arc;
 
 pub use cpu::sample_cpu;
-pub use gpu::{mark_on_gpu, sample_gpu, sample_gpu_resident, sample_gpu_with, GpuSampleOptions};
+pub use gpu::{mark_on_gpu, sample_gpu, sample_gpu_in_order, sample_gpu_resident, sample_gpu_with, GpuSampleOptions};
 
 /// How the M points are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SamplerKind {
+    /// Without replacement, kept with probabilities proportional to the floored weights
+    /// (capped at 1), systematically along a spatial order.
+    #[default]
+    Stratified,
     /// Independent draws with replacement.
     Iid,
     /// Evenly spaced positions in the CDF.
     Systematic,
     /// Without replacement, progressive order.
-    #[default]
     Distinct,
     /// The M highest weights.
     Top,
@@ -68,11 +77,12 @@ impl FromStr for SamplerKind {
             "distinct" => Self::Distinct,
             "top" => Self::Top,
             "uniform" => Self::Uniform,
+            "stratified" => Self::Stratified,
             _ => {
                 return Err(invalid(
                     "sampler",
                     s,
-                    "expected distinct, iid, systematic, top or uniform",
+                    "expected stratified, distinct, iid, systematic, top or uniform",
                 ))
             }
         })
@@ -87,7 +97,30 @@ impl fmt::Display for SamplerKind {
             Self::Distinct => "distinct",
             Self::Top => "top",
             Self::Uniform => "uniform",
+            Self::Stratified => "stratified",
         })
+    }
+}
+
+impl SamplerKind {
+    /// The uniform floor this sampler uses unless told otherwise:
+    /// [`stratified::DEFAULT_FLOOR`] for `stratified`, none for the others.
+    pub fn default_floor(self) -> f32 {
+        if self == Self::Stratified {
+            stratified::DEFAULT_FLOOR
+        } else {
+            0.0
+        }
+    }
+
+    /// Whether every prefix of its sample is itself a sample (distinct, top, uniform).
+    pub fn is_progressive(self) -> bool {
+        matches!(self, Self::Distinct | Self::Top | Self::Uniform)
+    }
+
+    /// Whether it returns M distinct points.
+    pub fn is_distinct(self) -> bool {
+        self.is_progressive() || self == Self::Stratified
     }
 }
 
@@ -96,7 +129,7 @@ impl fmt::Display for SamplerKind {
 pub struct SampleRequest {
     /// The sampler.
     pub kind: SamplerKind,
-    /// M: draws (iid, systematic) or points (distinct, top, uniform).
+    /// M: draws (iid, systematic) or points (stratified, distinct, top, uniform).
     pub count: usize,
     /// Seed of every random number.
     pub seed: u64,
@@ -122,11 +155,7 @@ impl SampleRequest {
         if !(0.0..=1.0).contains(&self.uniform_floor) {
             return Err(invalid("uniform floor", self.uniform_floor, "must be between 0 and 1"));
         }
-        let distinct = matches!(
-            self.kind,
-            SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform
-        );
-        if distinct && self.count > n {
+        if self.kind.is_distinct() && self.count > n {
             return Err(invalid(
                 "count",
                 self.count,
@@ -143,16 +172,18 @@ impl SampleRequest {
 /// A resampled set.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Sample {
-    /// The distinct chosen points: ascending for iid and systematic, in rank order (the
-    /// progressive order) for distinct, top and uniform.
+    /// The distinct chosen points: ascending for iid, systematic and stratified, in rank
+    /// order (the progressive order) for distinct, top and uniform.
     pub indices: Vec<u32>,
-    /// How often each was drawn (1 for the distinct samplers).
+    /// How often each was drawn (1 for the distinct samplers; for stratified 1 but where
+    /// f32 rounding puts two of the M positions in one point capped at p = 1: it then
+    /// holds fewer than M points).
     pub multiplicity: Vec<u32>,
     /// π_i of each chosen point (after the uniform floor).
     pub probability: Vec<f32>,
     /// The design weight of each chosen point (see [`design`]): 1 / (M π_i) per draw for
     /// iid and systematic (multiply by the multiplicity), 1 / (inclusion probability) for
-    /// distinct and uniform; empty where there is none (top, [`Sample::every_point`]).
+    /// distinct and uniform, 1 / p_i (exact) for stratified; empty where there is none (top, [`Sample::every_point`]).
     pub weight: Vec<f32>,
     /// M.
     pub draws: usize,
@@ -184,6 +215,8 @@ impl Sample {
             .collect();
         let design = match kind {
             SamplerKind::Iid | SamplerKind::Systematic => Design::WithReplacement,
+            // Replaced by the caller, who knows the gain (stratified::finish).
+            SamplerKind::Stratified => Design::None,
             SamplerKind::Uniform => Design::Uniform { points: weights.len() },
             SamplerKind::Top => Design::None,
             SamplerKind::Distinct if draws == 0 => Design::Successive(Default::default()),
@@ -201,7 +234,8 @@ impl Sample {
     }
 
     /// The first `m` points of a progressive sample (distinct, top, uniform), itself a
-    /// sample of size m with its own design weights (for distinct: its own τ_m).
+    /// sample of size m with its own design weights (for distinct: its own τ_m). Of
+    /// another sampler's sample (points in index order) it is only a subset.
     pub fn prefix(&self, m: usize) -> Self {
         let m = m.min(self.indices.len());
         let probability = self.probability[..m].to_vec();

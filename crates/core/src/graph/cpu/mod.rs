@@ -60,16 +60,24 @@ pub fn exclusive_scan(data: &[u32]) -> Vec<u32> {
 
 /// Builds the graph on the CPU with all cores: the same grid and search as the GPU.
 pub fn build_graph(cloud: &PointCloud, config: &GraphConfig) -> Result<Graph> {
+    Ok(build_graph_ordered(cloud, config)?.0)
+}
+
+/// [`build_graph`] and the grid's order (position -> input index: the points sorted by
+/// Morton code of their fine cell, ties by index), the same as the GPU graph's `perm`: the
+/// spatial order of the stratified sampler.
+pub fn build_graph_ordered(cloud: &PointCloud, config: &GraphConfig) -> Result<(Graph, Vec<u32>)> {
     config.validate()?;
     let n = cloud.len();
     if u32::try_from(n).is_err() {
         return Err(Error::TooLarge(format!("{n} points: at most 2^32 - 1 per graph")));
     }
     if n == 0 {
-        return Ok(Graph {
+        let empty = Graph {
             offsets: vec![0],
             ..Graph::default()
-        });
+        };
+        return Ok((empty, Vec::new()));
     }
     let points = cloud.positions();
     let t = std::time::Instant::now();
@@ -79,13 +87,14 @@ pub fn build_graph(cloud: &PointCloud, config: &GraphConfig) -> Result<Graph> {
     let rows = sorted_rows(&grid, config.kind);
     let t_search = t.elapsed();
     let g = to_input_order(&grid, rows, config);
+    let order = grid.perm;
     log::debug!(
         "cpu graph: grid {:.3} s, search {:.3} s, reorder + weights {:.3} s",
         t_grid.as_secs_f64(),
         (t_search - t_grid).as_secs_f64(),
         (t.elapsed() - t_search).as_secs_f64()
     );
-    Ok(g)
+    Ok((g, order))
 }
 
 /// Neighbour rows in sorted order: (offsets, neighbours, d2). Neighbours are input indices
