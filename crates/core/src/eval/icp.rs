@@ -80,18 +80,14 @@ pub(crate) struct Split {
     pub(crate) overlap: f64,
 }
 
-/// Splits the kept points `kept` of `points` into A and B by x (see the module notes).
-pub(crate) fn split(points: &[[f64; 3]], kept: &[u32]) -> Result<Split> {
+/// Splits `kept` (coordinates) into A and B by the x range of the whole cloud `points`
+/// (see the module notes).
+pub(crate) fn split(points: &[[f64; 3]], kept: &[[f64; 3]]) -> Result<Split> {
     let (lo, hi) = points
         .iter()
         .fold((f64::MAX, f64::MIN), |(lo, hi), p| (lo.min(p[0]), hi.max(p[0])));
     let (a_max, b_min) = (lo + 0.6 * (hi - lo), lo + 0.4 * (hi - lo));
-    let pick = |keep: &dyn Fn(f64) -> bool| -> Vec<[f64; 3]> {
-        kept.iter()
-            .map(|&i| points[i as usize])
-            .filter(|p| keep(p[0]))
-            .collect()
-    };
+    let pick = |keep: &dyn Fn(f64) -> bool| -> Vec<[f64; 3]> { kept.iter().copied().filter(|p| keep(p[0])).collect() };
     let target = pick(&|x| x <= a_max);
     let source = pick(&|x| x >= b_min);
     if target.len() < 3 || source.len() < 3 {
@@ -110,9 +106,22 @@ pub(crate) fn split(points: &[[f64; 3]], kept: &[u32]) -> Result<Split> {
     })
 }
 
-/// Runs `trials` registrations of the kept points of `points` (unit `h`), with motions
-/// drawn from `seed` (the same motions for every sample of the same seed).
+/// Runs `trials` registrations of the kept points of `points` (indices; unit `h`), with
+/// motions drawn from `seed` (the same motions for every sample of the same seed).
 pub fn register(points: &[[f64; 3]], kept: &[u32], h: f64, trials: usize, seed: u64) -> Result<Registration> {
+    let kept: Vec<[f64; 3]> = kept.iter().map(|&i| points[i as usize]).collect();
+    register_points(points, &kept, h, trials, seed)
+}
+
+/// [`register`] for kept points given as coordinates (not necessarily points of the cloud
+/// `points`, whose x range still sets the split): the same split, motions and ICP.
+pub fn register_points(
+    points: &[[f64; 3]],
+    kept: &[[f64; 3]],
+    h: f64,
+    trials: usize,
+    seed: u64,
+) -> Result<Registration> {
     let parts = split(points, kept)?;
     let tree = KdTree::new(parts.target.clone());
     let n = parts.source.len() as f64;

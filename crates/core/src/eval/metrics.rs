@@ -43,7 +43,8 @@ pub struct Metrics {
     pub kept: usize,
     /// (mean over cloud points of the distance to the nearest kept point + mean over kept
     /// points of the distance to the nearest cloud point) / 2, in h. The second term is 0
-    /// for a subset of the cloud (each kept point is a cloud point); it is computed anyway.
+    /// for a subset of the cloud (each kept point is a cloud point); it is computed anyway,
+    /// and it is not 0 for kept points given as coordinates ([`super::external`]).
     pub chamfer_h: f64,
     /// The 95th percentile (nearest rank) over cloud points of the distance to the nearest
     /// kept point, in h.
@@ -105,7 +106,29 @@ impl Reference {
     /// The metrics of the subset `kept` (indices into the cloud; repeats count once).
     pub fn metrics(&self, kept: &[u32]) -> Result<Metrics> {
         let kept = self.distinct(kept)?;
-        let kept_tree = KdTree::new(kept.iter().map(|&i| self.points[i as usize]).collect());
+        let set = KeptSet {
+            points: kept.iter().map(|&i| self.points[i as usize]).collect(),
+            normals: kept.iter().map(|&i| self.normals[i as usize]).collect(),
+            on_features: kept.iter().filter(|&&i| self.features[i as usize]).count(),
+        };
+        let to_cloud = self.nearest_in_cloud(&set.points);
+        Ok(self.measure(&set, &to_cloud))
+    }
+
+    /// The nearest cloud point of each of `points` (a cloud point finds itself, or an exact
+    /// duplicate, at distance 0).
+    pub(super) fn nearest_in_cloud(&self, points: &[[f64; 3]]) -> Vec<Near> {
+        points
+            .par_iter()
+            .map(|&p| self.tree.nearest(p, None).expect("a reference holds at least 2 points"))
+            .collect()
+    }
+
+    /// The metrics of a kept set (at least one point) whose points have the nearest cloud
+    /// points `to_cloud`: shared by index subsets ([`Reference::metrics`]) and by kept sets
+    /// given as coordinates ([`super::external`]).
+    pub(super) fn measure(&self, kept: &KeptSet, to_cloud: &[Near]) -> Metrics {
+        let kept_tree = KdTree::new(kept.points.clone());
         let nearest: Vec<Near> = self
             .points
             .par_iter()
@@ -113,15 +136,7 @@ impl Reference {
             .collect();
         let mut dist: Vec<f64> = nearest.iter().map(|n| n.dist2.sqrt()).collect();
         let cloud_to_kept = dist.iter().sum::<f64>() / dist.len() as f64;
-        let kept_to_cloud = kept
-            .par_iter()
-            .map(|&i| {
-                self.tree
-                    .nearest(self.points[i as usize], None)
-                    .map_or(0.0, |n| n.dist2.sqrt())
-            })
-            .sum::<f64>()
-            / kept.len() as f64;
+        let kept_to_cloud = to_cloud.iter().map(|n| n.dist2.sqrt()).sum::<f64>() / to_cloud.len() as f64;
         dist.sort_by(f64::total_cmp);
         #[allow(
             clippy::cast_possible_truncation,
@@ -130,35 +145,48 @@ impl Reference {
         )]
         let rank = (0.95 * dist.len() as f64).ceil() as usize;
         let hausdorff95 = dist[rank.clamp(1, dist.len()) - 1];
-        let on_features = kept.iter().filter(|&&i| self.features[i as usize]).count();
-        let feature_share = on_features as f64 / kept.len() as f64;
+        let count = kept.points.len();
+        let feature_share = kept.on_features as f64 / count as f64;
         let normal_deviation = nearest
             .par_iter()
             .zip(self.normals.par_iter())
-            .map(|(n, a)| {
-                let b = self.normals[kept[n.index as usize] as usize];
-                // atan2(|a × b|, |a · b|): exact 0 for equal normals, where acos of a
-                // rounded cosine is not.
-                let cos = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).abs();
-                let cross = [
-                    a[1] * b[2] - a[2] * b[1],
-                    a[2] * b[0] - a[0] * b[2],
-                    a[0] * b[1] - a[1] * b[0],
-                ];
-                let sin = cross.iter().map(|v| v * v).sum::<f64>().sqrt();
-                sin.atan2(cos).to_degrees()
-            })
+            .map(|(n, &a)| angle_deg(a, kept.normals[n.index as usize]))
             .sum::<f64>()
             / self.points.len() as f64;
-        Ok(Metrics {
-            kept: kept.len(),
+        Metrics {
+            kept: count,
             chamfer_h: (cloud_to_kept + kept_to_cloud) / 2.0 / self.spacing,
             hausdorff95_h: hausdorff95 / self.spacing,
             feature_share,
             feature_ratio: feature_share / FEATURE_SHARE,
             normal_deviation_deg: normal_deviation,
-        })
+        }
     }
+}
+
+/// A kept set as [`Reference::measure`] sees it: its points, the normal each carries into
+/// the normal deviation, and how many count as features.
+pub(super) struct KeptSet {
+    /// The kept points (at least one, distinct).
+    pub(super) points: Vec<[f64; 3]>,
+    /// One unit normal per kept point (sign-free).
+    pub(super) normals: Vec<[f64; 3]>,
+    /// How many kept points count as features.
+    pub(super) on_features: usize,
+}
+
+/// The sign-free angle in degrees between unit vectors `a` and `b`.
+fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
+    // atan2(|a × b|, |a · b|): exact 0 for equal normals, where acos of a rounded cosine
+    // is not.
+    let cos = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).abs();
+    let cross = [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ];
+    let sin = cross.iter().map(|v| v * v).sum::<f64>().sqrt();
+    sin.atan2(cos).to_degrees()
 }
 
 /// The median over `points` of the distance to the nearest other point.
