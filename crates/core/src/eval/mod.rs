@@ -15,6 +15,7 @@
 //! and moved parts. Eigenvalues come from a cyclic Jacobi solver ([`linalg`]).
 
 pub mod baselines;
+pub mod external;
 pub mod icp;
 pub mod kdtree;
 pub mod linalg;
