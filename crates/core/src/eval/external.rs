@@ -17,7 +17,10 @@
 //! - registration needs no indices: the split by x takes coordinates, so the kept points
 //!   go through [`icp::register_points`] with the same split, motions and ICP.
 //!
-//! Repeated coordinates count once, as repeated indices do. [`External::on_cloud`] counts
+//! Kept points are f32 in the frame of the positions the [`Reference`] was built from: a
+//! [`PointCloud`](crate::PointCloud) recentres its file's coordinates on an f64 origin, so
+//! a peer's file goes through [`in_frame`] with that origin (which maps a point of the file
+//! to exactly the cloud's f32 point). Repeated coordinates count once, as repeated indices do. [`External::on_cloud`] counts
 //! the kept points within [`ON_CLOUD_H`] h of a cloud point, so a report can say whether a
 //! sample is made of original points.
 
@@ -25,9 +28,10 @@ use super::icp::{self, Registration};
 use super::metrics::{KeptSet, Metrics, Reference};
 use crate::error::{invalid, Result};
 
-/// A kept point this close to a cloud point, in h, counts as that point (text formats round
-/// coordinates; f32 binary files round-trip exactly).
-pub const ON_CLOUD_H: f64 = 1e-6;
+/// A kept point this close to a cloud point, in h, counts as that point. Not 0: a peer may
+/// parse the same file otherwise (Open3D reads a PLY `float` written as a decimal into an
+/// f64, the readers here into an f32, some 1e-5 h apart on the bunny) or write decimals.
+pub const ON_CLOUD_H: f64 = 1e-3;
 
 /// The evaluation of a kept set given as coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,6 +43,17 @@ pub struct External {
     /// Kept points within [`ON_CLOUD_H`] h of a cloud point: `metrics.kept` for a subset of
     /// the cloud, about 0 for centroids.
     pub on_cloud: usize,
+}
+
+/// `points` (a peer's file coordinates) in the frame of a cloud recentred on `origin`
+/// ([`PointCloud::origin`](crate::PointCloud::origin)), rounded to f32 as the cloud's own
+/// points are; a point too far for f32 becomes infinite (an error of [`evaluate`]).
+pub fn in_frame(points: &[[f64; 3]], origin: [f64; 3]) -> Vec<[f32; 3]> {
+    #[allow(clippy::cast_possible_truncation, reason = "the cloud's own f64 -> f32 rounding")]
+    points
+        .iter()
+        .map(|p| [0, 1, 2].map(|a| (p[a] - origin[a]) as f32))
+        .collect()
 }
 
 /// The distinct points of `kept` as f64 (repeats dropped, first occurrence kept); an error
@@ -167,6 +182,22 @@ mod tests {
         assert!((e.metrics.hausdorff95_h - half).abs() < 1e-12, "{e:?}");
         assert_eq!(e.metrics.normal_deviation_deg, 0.0);
         assert!(e.registration.rotation_deg.median.is_finite(), "{e:?}");
+    }
+
+    #[test]
+    fn file_coordinates_in_the_cloud_frame_are_its_points() {
+        // Far from 0, as LAS coordinates are: only recentring keeps them apart in f32.
+        let file: Vec<[f64; 3]> = generate(Scene::Hinge, 2_000, 5)
+            .iter()
+            .map(|p| [636_000.0 + 50.0 * p[0], 848_900.0 + 50.0 * p[1], 400.0 + 50.0 * p[2]])
+            .collect();
+        let cloud = crate::PointCloud::from_f64(&file).expect("cloud");
+        let reference = Reference::new(cloud.positions()).expect("reference");
+        let peer: Vec<[f64; 3]> = file.iter().step_by(7).copied().collect();
+        let (m, on_cloud) = metrics(&reference, &in_frame(&peer, cloud.origin())).expect("metrics");
+        assert_eq!((m.kept, on_cloud), (peer.len(), peer.len()));
+        let far = in_frame(&[[1e300, 0.0, 0.0]], cloud.origin());
+        assert!(far[0][0].is_infinite() && metrics(&reference, &far).is_err());
     }
 
     #[test]
