@@ -60,7 +60,8 @@ const INFO_EXAMPLES: &str = "Examples:
 
 const EVAL_EXAMPLES: &str = "Examples:
   pcresample eval scan.ply                              5%, every method, 5 ICP trials, a text table
-  pcresample eval scan.ply --methods uniform,fps,high-pass --ratio 0.02 --trials 9 --json";
+  pcresample eval scan.ply --methods uniform,fps,high-pass --ratio 0.02 --trials 9 --json
+  pcresample eval scan.ply --extra open3d-voxel=voxel.ply@0.31    another tool's sample (and its seconds) as a row";
 
 const BENCH_EXAMPLES: &str = "Examples:
   pcresample bench --stage graph                    GPU vs CPU graph timings, 1M and 4M points

@@ -164,3 +164,158 @@ fn eval_a_real_scan() {
     assert!(f("fps", "chamfer_h") < f("uniform", "chamfer_h"), "{v}");
     assert!(f("default", "feature_ratio") > f("uniform", "feature_ratio"), "{v}");
 }
+
+/// Writes `points` as a header-less `.xyz` text file (f64 `{:?}` round-trips exactly).
+fn write_xyz(path: &std::path::Path, points: &[[f64; 3]]) {
+    let text: String = points
+        .iter()
+        .map(|p| format!("{:?} {:?} {:?}\n", p[0], p[1], p[2]))
+        .collect();
+    std::fs::write(path, text).expect("write xyz");
+}
+
+#[test]
+fn eval_extra_rows_measure_a_peers_file() {
+    let dir = std::env::temp_dir().join(format!("pcresample-test-{}-eval-extra", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    // A 40 x 40 grid of spacing 0.01 (h) in z = 2, off the origin as scans are.
+    let grid: Vec<[f64; 3]> = (0..40)
+        .flat_map(|i| (0..40).map(move |j| [10.0 + 0.01 * f64::from(i), 20.0 + 0.01 * f64::from(j), 2.0]))
+        .collect();
+    let (input, subset, shifted) = (dir.join("grid.xyz"), dir.join("subset.xyz"), dir.join("shifted.xyz"));
+    write_xyz(&input, &grid);
+    // Every other row: the cloud's own points, as a peer's FPS would be.
+    let rows: Vec<[f64; 3]> = grid
+        .iter()
+        .copied()
+        .step_by(80)
+        .flat_map(|p| (0..40).map(move |j| [p[0], p[1] + 0.01 * f64::from(j), p[2]]))
+        .collect();
+    write_xyz(&subset, &rows);
+    // The whole grid 0.25 h above itself: every distance either way is 0.25 h.
+    write_xyz(
+        &shifted,
+        &grid.iter().map(|p| [p[0], p[1], p[2] + 0.0025]).collect::<Vec<_>>(),
+    );
+    let extra = |name: &str, file: &std::path::Path, at: &str| format!("--extra={name}={}{at}", file.display());
+    let v = json(&run(&[
+        "-q".as_ref(),
+        "eval".as_ref(),
+        input.as_os_str(),
+        "--methods=uniform".as_ref(),
+        "--trials=1".as_ref(),
+        "--json".as_ref(),
+        extra("peer-rows", &subset, "@1.5").as_ref(),
+        extra("peer-up", &shifted, "").as_ref(),
+    ]));
+    let names: Vec<&str> = v["methods"]
+        .as_array()
+        .expect("rows")
+        .iter()
+        .map(|r| r["method"].as_str().expect("name"))
+        .collect();
+    assert_eq!(
+        names,
+        ["uniform", "peer-rows", "peer-up"],
+        "extras after the methods, in order"
+    );
+    let (rows_row, up) = (row(&v, "peer-rows"), row(&v, "peer-up"));
+    assert_eq!(
+        (rows_row["kept"].as_u64(), rows_row["on_cloud"].as_u64()),
+        (Some(800), Some(800)),
+        "{rows_row}"
+    );
+    assert_eq!(rows_row["seconds"].as_f64(), Some(1.5), "the peer's seconds as given");
+    assert_eq!(rows_row["file"].as_str(), Some(subset.to_str().expect("utf-8")));
+    assert_eq!(row(&v, "uniform")["on_cloud"], row(&v, "uniform")["kept"]);
+    assert!(row(&v, "uniform").get("file").is_none(), "built-in rows name no file");
+    assert_eq!(
+        (up["kept"].as_u64(), up["on_cloud"].as_u64()),
+        (Some(1600), Some(0)),
+        "{up}"
+    );
+    assert!(up["seconds"].is_null(), "no seconds given: {up}");
+    for key in ["chamfer_h", "hausdorff95_h"] {
+        let x = up[key].as_f64().expect(key);
+        assert!((x - 0.25).abs() < 1e-3, "{key} of a copy 0.25 h off: {x}");
+    }
+    assert!(up["normal_deviation_deg"].as_f64().expect("normal") < 1e-6, "{up}");
+    // The table marks the rows that are not the cloud's points and says where each came from.
+    let o = run(&[
+        "eval".as_ref(),
+        input.as_os_str(),
+        "--methods=uniform".as_ref(),
+        "--trials=1".as_ref(),
+        extra("peer-rows", &subset, "@1.5").as_ref(),
+        extra("peer-up", &shifted, "").as_ref(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let firsts: Vec<&str> = text
+        .lines()
+        .skip(2)
+        .take(3)
+        .filter_map(|l| l.split_whitespace().next())
+        .collect();
+    assert_eq!(firsts, ["uniform", "peer-rows", "peer-up*"], "{text}");
+    assert!(
+        text.contains("peer-up: --extra") && text.contains("0 of 1600 kept points are the cloud's own"),
+        "{text}"
+    );
+    let up_line = text.lines().find(|l| l.starts_with("peer-up*")).expect("peer-up row");
+    assert_eq!(up_line.split_whitespace().nth(2), Some("-"), "no seconds: {up_line}");
+    // The plot draws them too.
+    let svg = dir.join("extra.svg");
+    let o = run(&[
+        "-q".as_ref(),
+        "eval".as_ref(),
+        input.as_os_str(),
+        "--methods=uniform".as_ref(),
+        "--trials=1".as_ref(),
+        extra("peer-up", &shifted, "").as_ref(),
+        "--plot".as_ref(),
+        svg.as_os_str(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let drawn = std::fs::read_to_string(&svg).expect("the plot was written");
+    for label in ["uniform", "peer-up*", "not points of the input cloud"] {
+        assert!(drawn.contains(label), "the plot shows {label}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn eval_extra_errors_name_the_value_or_the_file() {
+    let dir = std::env::temp_dir().join(format!("pcresample-test-{}-eval-extra-errors", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let input = dir.join("line.xyz");
+    write_xyz(
+        &input,
+        &(0..50)
+            .map(|i| [f64::from(i), 0.5 * f64::from(i % 7), 0.0])
+            .collect::<Vec<_>>(),
+    );
+    let empty = dir.join("empty.xyz");
+    std::fs::write(&empty, "").expect("write");
+    let eval = |extras: &[String]| {
+        let mut args: Vec<&std::ffi::OsStr> = vec!["eval".as_ref(), input.as_os_str(), "--methods=uniform".as_ref()];
+        args.extend(extras.iter().map(std::ffi::OsStr::new));
+        let o = run(&args);
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let at = |name: &str, file: &std::path::Path| format!("--extra={name}={}", file.display());
+    let missing = dir.join("no-such-peer.ply");
+    for (extras, code, says) in [
+        (vec!["--extra=peer.ply".to_owned()], 2, "expected NAME=FILE"),
+        (vec!["--extra=fps=peer.ply".to_owned()], 2, "built-in"),
+        (vec!["--extra=p=x.ply@-2".to_owned()], 2, "≥ 0"),
+        (vec![at("p", &input), at("p", &input)], 2, "`p` is given twice"),
+        (vec![at("p", &missing)], 1, "no-such-peer.ply"),
+        (vec![at("p", &empty)], 1, "holds no point"),
+    ] {
+        let (got, err) = eval(&extras);
+        assert_eq!(got, Some(code), "{extras:?}: {err}");
+        assert!(err.contains(says), "{extras:?}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -2,13 +2,16 @@
 //! measures every sample against the whole cloud (`pcresample::eval`): Chamfer and
 //! Hausdorff-95 in units of the median spacing h, the share of kept points among the
 //! cloud's top 10% by surface variation, the mean normal deviation, and ICP registration
-//! errors over seeded trials. CPU only, so timings compare like with like.
+//! errors over seeded trials. CPU only, so timings compare like with like. `--extra
+//! NAME=FILE[@SECONDS]` adds another tool's sample of the same scan as a row
+//! ([`super::eval_extra`]).
 
+use super::eval_extra::{self, Extra};
 use crate::args::{method_parser, parse_count, parse_ratio, IoArgs};
 use crate::files::read_table;
 use crate::usage::usage_ensure;
 use anyhow::{Context, Result};
-use pcresample::eval::{self, icp, metrics, Evaluation, Method, Reference, Spread};
+use pcresample::eval::{self, external, icp, metrics, Evaluation, Method, Reference, Spread};
 use pcresample::{Engine, Size};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -37,6 +40,11 @@ pub(crate) struct EvalArgs {
     /// Also draw each method's feature share against its Hausdorff-95 into OUT.svg.
     #[arg(long, value_name = "OUT.svg")]
     plot: Option<PathBuf>,
+    /// Another tool's sample of INPUT as one more row (repeatable): its kept points in FILE
+    /// (any format read here; need not be INPUT's own points: each takes the normal and
+    /// feature flag of its nearest INPUT point), SECONDS the peer's own time for it.
+    #[arg(long, value_name = "NAME=FILE[@SECONDS]")]
+    extra: Vec<Extra>,
     #[command(flatten)]
     pub(crate) io: IoArgs,
 }
@@ -55,6 +63,7 @@ pub(crate) fn eval(args: &EvalArgs, quiet: bool) -> Result<()> {
         );
         crate::files::check_folder(out)?;
     }
+    eval_extra::check(&args.extra)?;
     eval_file(args, quiet)
 }
 
@@ -62,20 +71,39 @@ pub(crate) fn eval(args: &EvalArgs, quiet: bool) -> Result<()> {
 fn eval_file(job: &EvalArgs, quiet: bool) -> Result<()> {
     let show = crate::progress::enabled(quiet);
     let (_, cloud) = read_table(&job.input, &job.io, show)?;
+    // The extras before the long work, so a bad file fails at once.
+    let extras = job
+        .extra
+        .iter()
+        .map(|e| eval_extra::read(e, &job.io, cloud.origin(), show).map(|kept| (e, kept)))
+        .collect::<Result<Vec<_>>>()?;
     let name = job.input.display().to_string();
     let t = Instant::now();
     let reference = Reference::new(cloud.positions()).with_context(|| name.clone())?;
     let seconds_reference = t.elapsed().as_secs_f64();
     let m = Size::Ratio(job.ratio).resolve(cloud.len());
     let engine = Engine::cpu();
-    let bar = crate::progress::Stage::start("eval", Some(job.methods.len() as u64), show);
-    let mut rows = Vec::with_capacity(job.methods.len());
+    let total = job.methods.len() + extras.len();
+    let bar = crate::progress::Stage::start("eval", Some(total as u64), show);
+    let mut rows = Vec::with_capacity(total);
     for (done, &method) in job.methods.iter().enumerate() {
         log::info!("{name}: {} for {m} points", method.name());
         let e = eval::evaluate(&cloud, &reference, method, m, job.seed, job.trials, &engine)
             .with_context(|| format!("{name}: {}", method.name()))?;
         rows.push(Row::from(&e));
         bar.set(done as u64 + 1);
+    }
+    for (extra, kept) in &extras {
+        log::info!(
+            "{name}: {} ({} points of {})",
+            extra.name,
+            kept.len(),
+            extra.file.display()
+        );
+        let e = external::evaluate(&reference, kept, job.trials, job.seed)
+            .with_context(|| format!("{name}: --extra {} ({})", extra.name, extra.file.display()))?;
+        rows.push(Row::external(extra, &e));
+        bar.set(rows.len() as u64);
     }
     bar.done();
     let summary = Summary {
@@ -124,6 +152,7 @@ fn plot(summary: &Summary, out: &Path) -> Result<()> {
     };
     let (x, y) = (span(&xs, f64::INFINITY), span(&ys, 2.2));
     let uniform = summary.methods.iter().find(|r| r.method == Method::Uniform.name());
+    let any_off_cloud = summary.methods.iter().any(|r| r.on_cloud < r.kept);
     let name = Path::new(&summary.input)
         .file_name()
         .map_or(summary.input.clone(), |n| n.to_string_lossy().into_owned());
@@ -163,11 +192,26 @@ fn plot(summary: &Summary, out: &Path) -> Result<()> {
                 ("sans-serif", 13).into_font().color(&grey),
             )))?;
         }
-        chart.draw_series(summary.methods.iter().map(|r| {
+        // Built-in methods as blue circles, `--extra` rows as red triangles; `*` marks a
+        // sample that is not the cloud's own points.
+        chart.draw_series(summary.methods.iter().filter(|r| r.file.is_none()).map(|r| {
             EmptyElement::at((r.hausdorff95_h, r.feature_ratio))
                 + Circle::new((0, 0), 5, BLUE.filled())
-                + Text::new(r.method.to_owned(), (8, -14), ("sans-serif", 15))
+                + Text::new(r.label(), (8, -14), ("sans-serif", 15))
         }))?;
+        chart.draw_series(summary.methods.iter().filter(|r| r.file.is_some()).map(|r| {
+            EmptyElement::at((r.hausdorff95_h, r.feature_ratio))
+                + TriangleMarker::new((0, 0), 6, RED.filled())
+                + Text::new(r.label(), (8, -14), ("sans-serif", 15))
+        }))?;
+        if any_off_cloud {
+            let (x0, y1) = (chart.x_range().start, chart.y_range().end);
+            chart.draw_series(std::iter::once(Text::new(
+                "* not points of the input cloud",
+                (x0, y1),
+                ("sans-serif", 13).into_font().color(&grey),
+            )))?;
+        }
         root.present()?;
     }
     pcresample::io::atomic_write(out, |w| {
@@ -222,9 +266,16 @@ impl From<Spread> for Range {
 /// One method's row.
 #[derive(Serialize)]
 struct Row {
-    method: &'static str,
+    method: String,
+    /// The file of an `--extra` row (absent for a built-in method).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    file: Option<String>,
     kept: usize,
-    seconds: f64,
+    /// Kept points that are points of the cloud (within `external::ON_CLOUD_H` h): `kept`
+    /// for a built-in method.
+    on_cloud: usize,
+    /// Seconds to choose the points; an `--extra` row's as given (null when not).
+    seconds: Option<f64>,
     chamfer_h: f64,
     hausdorff95_h: f64,
     feature_share: f64,
@@ -239,9 +290,11 @@ impl From<&Evaluation> for Row {
     fn from(e: &Evaluation) -> Self {
         let (m, r) = (&e.metrics, &e.registration);
         Self {
-            method: e.method.name(),
+            method: e.method.name().to_owned(),
+            file: None,
             kept: m.kept,
-            seconds: e.seconds,
+            on_cloud: m.kept,
+            seconds: Some(e.seconds),
             chamfer_h: m.chamfer_h,
             hausdorff95_h: m.hausdorff95_h,
             feature_share: m.feature_share,
@@ -250,6 +303,38 @@ impl From<&Evaluation> for Row {
             icp_translation_h: r.translation_h.into(),
             icp_rotation_deg: r.rotation_deg.into(),
             icp_iterations: r.iterations.into(),
+        }
+    }
+}
+
+impl Row {
+    /// The row of an `--extra` sample.
+    fn external(extra: &Extra, e: &external::External) -> Self {
+        let (m, r) = (&e.metrics, &e.registration);
+        Self {
+            method: extra.name.clone(),
+            file: Some(extra.file.display().to_string()),
+            kept: m.kept,
+            on_cloud: e.on_cloud,
+            seconds: extra.seconds,
+            chamfer_h: m.chamfer_h,
+            hausdorff95_h: m.hausdorff95_h,
+            feature_share: m.feature_share,
+            feature_ratio: m.feature_ratio,
+            normal_deviation_deg: m.normal_deviation_deg,
+            icp_translation_h: r.translation_h.into(),
+            icp_rotation_deg: r.rotation_deg.into(),
+            icp_iterations: r.iterations.into(),
+        }
+    }
+
+    /// The name as printed and plotted: `*` marks a sample that is not all the cloud's own
+    /// points.
+    fn label(&self) -> String {
+        if self.on_cloud < self.kept {
+            format!("{}*", self.method)
+        } else {
+            self.method.clone()
         }
     }
 }
@@ -273,8 +358,9 @@ impl Summary {
             self.device,
             self.seconds_reference
         );
+        let w = self.methods.iter().map(|r| r.label().len()).max().unwrap_or(0).max(10);
         println!(
-            "{:<10} {:>7} {:>8} {:>8} {:>8} {:>9} {:>7} {:>8}  {:<27} icp rot°: med [min,max]",
+            "{:<w$} {:>7} {:>8} {:>8} {:>8} {:>9} {:>7} {:>8}  {:<27} icp rot°: med [min,max]",
             "method",
             "kept",
             "seconds",
@@ -287,11 +373,12 @@ impl Summary {
         );
         for r in &self.methods {
             let range = |s: &Range| format!("{:.3} [{:.3},{:.3}]", s.median, s.min, s.max);
+            let seconds = r.seconds.map_or("-".to_owned(), |s| format!("{s:.3}"));
             println!(
-                "{:<10} {:>7} {:>8.3} {:>8.3} {:>8.3} {:>9.3} {:>7.2} {:>8.2}  {:<27} {}",
-                r.method,
+                "{:<w$} {:>7} {:>8} {:>8.3} {:>8.3} {:>9.3} {:>7.2} {:>8.2}  {:<27} {}",
+                r.label(),
                 r.kept,
-                r.seconds,
+                seconds,
                 r.chamfer_h,
                 r.hausdorff95_h,
                 r.feature_share,
@@ -299,6 +386,21 @@ impl Summary {
                 r.normal_deviation_deg,
                 range(&r.icp_translation_h),
                 range(&r.icp_rotation_deg)
+            );
+        }
+        for r in self.methods.iter().filter(|r| r.file.is_some()) {
+            let time = if r.seconds.is_some() {
+                "seconds as given"
+            } else {
+                "no seconds given"
+            };
+            println!(
+                "{}: --extra {} ({time}); {} of {} kept points are the cloud's own{}",
+                r.method,
+                r.file.as_deref().unwrap_or_default(),
+                r.on_cloud,
+                r.kept,
+                if r.on_cloud < r.kept { " (*)" } else { "" }
             );
         }
     }

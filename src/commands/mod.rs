@@ -4,6 +4,7 @@ pub(crate) mod bench;
 pub(crate) mod demo;
 pub(crate) mod denoise;
 pub(crate) mod eval;
+pub(crate) mod eval_extra;
 pub(crate) mod generate;
 pub(crate) mod info;
 pub(crate) mod resample;
