@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
 # kNN graph (k = 10) of the same 1M-point cloud by pcresample's CPU path and by the peers
 # (pykdtree, scipy cKDTree, Open3D), in one run on one machine; prints the ratio table.
-# Usage: scripts/bench-peers.sh [POINTS] [SCENE]   (defaults 1000000 city)
+# Then the sparse mat-vec against scipy, and `pcresample eval` of a real scan with Open3D's
+# voxel centroids and farthest points as rows (scripts/peers_eval.py).
+# Usage: scripts/bench-peers.sh [POINTS] [SCENE] [EVAL_SCAN]
+#   (defaults 1000000 city ../shared/data/bun_zipper.ply)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 n="${1:-1000000}"
 scene="${2:-city}"
+eval_scan="${3:-../shared/data/bun_zipper.ply}"
 bash scripts/install-peers.sh >/dev/null
 cargo build -q --release --locked
 dir="$(mktemp -d)"
@@ -46,3 +50,7 @@ print(f"| pcresample CPU (matvec3_cpu, f32) | {t:.4f} | 1.00 |")
 print(f"| scipy {sc['scipy']} csr @ dense (f32) | {sc['matvec_s']:.4f} | {sc['matvec_s'] / t:.2f} |")
 print(f"GPU ({mv['adapter']}): mat-vec {mv['gpu_matvec_seconds']:.4f} s, effective bandwidth {mv['gpu_bandwidth_ratio_to_copy']:.2f} of a copy kernel")
 PY
+
+# Open3D's samplers beside eval's methods on a real scan, at 5% (the same M for all).
+echo
+python3 scripts/peers_eval.py "$eval_scan" --ratio 0.05 --pcresample ./target/release/pcresample

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Install the peer k-NN libraries timed by scripts/peers_knn.py.
+# Install the peer libraries timed by scripts/peers_knn.py and peers_matvec.py, and Open3D
+# for scripts/peers_eval.py.
 # Idempotent; meant for a fresh Debian 12 machine, run as root.
 #   bash scripts/install-peers.sh
 # Env: PYTHON (default python3).
