@@ -192,8 +192,9 @@ fn plot(summary: &Summary, out: &Path) -> Result<()> {
                 ("sans-serif", 13).into_font().color(&grey),
             )))?;
         }
-        // Built-in methods as blue circles, `--extra` rows as red triangles; `*` marks a
-        // sample that is not the cloud's own points.
+        // Built-in methods as blue circles labelled above, `--extra` rows as red triangles
+        // labelled below (peers land beside their built-in twins); `*` marks a sample that
+        // is not the cloud's own points.
         chart.draw_series(summary.methods.iter().filter(|r| r.file.is_none()).map(|r| {
             EmptyElement::at((r.hausdorff95_h, r.feature_ratio))
                 + Circle::new((0, 0), 5, BLUE.filled())
@@ -202,7 +203,7 @@ fn plot(summary: &Summary, out: &Path) -> Result<()> {
         chart.draw_series(summary.methods.iter().filter(|r| r.file.is_some()).map(|r| {
             EmptyElement::at((r.hausdorff95_h, r.feature_ratio))
                 + TriangleMarker::new((0, 0), 6, RED.filled())
-                + Text::new(r.label(), (8, -14), ("sans-serif", 15))
+                + Text::new(r.label(), (8, 2), ("sans-serif", 15).into_font().color(&RED))
         }))?;
         if any_off_cloud {
             let (x0, y1) = (chart.x_range().start, chart.y_range().end);
