@@ -106,13 +106,17 @@ grep -q "adapter: .*compute on the CPU path (a software adapter" "$shots/demo.ou
   || { echo "viewer on lavapipe did not choose the CPU path for compute"; exit 1; }
 if [ "$shared" = yes ]; then
 xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" ../shared/data/bun_zipper.ply \
-  --screenshot "$shots/bunny.png" --frames 3 --view all --color score --point-size 3
+  --screenshot "$shots/bunny.png" --frames 3 --view side-by-side --color sampled --point-size 3 | tee "$shots/bunny.out"
+grep -q "^eval figures: uniform: Chamfer" "$shots/bunny.out" \
+  || { echo "the side-by-side view of a real scan printed no eval figures"; exit 1; }
 fi
 # Side by side (uniform vs graph-based at the same M) on a small demo: it must run too.
 xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" --screenshot "$shots/side.png" --frames 2 \
   --points 50000 --view side-by-side --color sampled --point-size 4 --device gpu | tee "$shots/side.out"
 grep -q "adapter: .*compute on the same device" "$shots/side.out" \
   || { echo "viewer --device gpu did not compute on its device"; exit 1; }
+grep -q "^eval figures: uniform: Chamfer .*; stratified (default): Chamfer .*features" "$shots/side.out" \
+  || { echo "the side-by-side view printed no eval figures for both sides"; exit 1; }
 # A coloured scan in its own colours (the rgb mode reads the file's attributes).
 if [ "$shared" = yes ]; then
 xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" ../shared/data/milk_color.pcd \

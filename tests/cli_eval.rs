@@ -48,7 +48,16 @@ fn eval_measures_every_method_on_a_generated_cube() {
         (v["command"].as_str(), v["points"].as_u64(), v["target"].as_u64()),
         (Some("eval"), Some(4000), Some(200))
     );
-    let methods = ["uniform", "voxel", "fps", "poisson", "default", "high-pass", "pairwise"];
+    let methods = [
+        "uniform",
+        "voxel",
+        "fps",
+        "poisson",
+        "default",
+        "distinct",
+        "high-pass",
+        "pairwise",
+    ];
     assert_eq!(
         v["methods"].as_array().expect("rows").len(),
         methods.len(),

@@ -12,6 +12,7 @@
 //! CPU path (and for a filter bank) the app uploads them once per recompute.
 
 use crate::attributes::{AttrSignals, Weights};
+use crate::figures::{Figures, ReferenceCell};
 use glam::Vec3;
 use pcresample_core::filter::Filter;
 use pcresample_core::generate::{generate, Scene};
@@ -57,6 +58,8 @@ pub struct LoadedCloud {
     pub bounds: (Vec3, Vec3),
     /// Seconds spent reading.
     pub seconds: f64,
+    /// The reference geometry of the eval figures, computed on first use.
+    pub reference: ReferenceCell,
 }
 
 /// How the sample is drawn.
@@ -110,6 +113,9 @@ pub struct Computed {
     pub shown_after: f64,
     /// The scores and the sample's indices on the compute device (GPU engine, one filter).
     pub gpu: Option<OnGpu>,
+    /// Eval figures of the sample and of the uniform one (with the extras; none for a
+    /// cloud past [`crate::figures::MAX_POINTS`]), or why they could not be measured.
+    pub figures: Option<Result<Figures, String>>,
 }
 
 /// A message from a worker.
@@ -181,6 +187,7 @@ pub fn load_with(source: &Source, progress: &io::Progress) -> Result<LoadedCloud
         cloud: std::sync::Arc::new(cloud),
         bounds: (lo, hi),
         seconds: t.elapsed().as_secs_f64(),
+        reference: ReferenceCell::default(),
     })
 }
 
@@ -272,6 +279,7 @@ pub fn compute(
         sigma: r.sigma,
         shown_after: 0.0,
         gpu: r.gpu,
+        figures: None,
     })
 }
 
@@ -286,19 +294,28 @@ pub struct Extras {
     pub stages: Vec<(&'static str, f64)>,
     /// The uniform sample's and the LOD order's indices on the GPU (GPU engine).
     pub gpu: Option<[Slice; 2]>,
+    /// Eval figures of both samples (see [`Computed::figures`]).
+    pub figures: Option<Result<Figures, String>>,
 }
 
-/// Computes the extras for `scores` (every point's; on the GPU engine also `on_gpu`, the
-/// same scores there) with M = `m`.
-pub fn extras(
-    engine: &Engine,
-    scores: &[f32],
-    on_gpu: Option<&OnGpu>,
-    m: usize,
-    seed: u64,
-    job: u64,
-    tx: &Sender<Message>,
-) -> Result<Extras, String> {
+/// What the extras are computed from: the main result's scores (every point's; on the GPU
+/// engine also `on_gpu`, the same scores there) and sample, on `cloud`.
+pub struct Main<'a> {
+    /// The cloud.
+    pub cloud: &'a PointCloud,
+    /// Its reference geometry for the figures.
+    pub reference: &'a ReferenceCell,
+    /// Every point's score.
+    pub scores: &'a [f32],
+    /// The scores on the GPU (GPU engine, one filter).
+    pub on_gpu: Option<&'a OnGpu>,
+    /// The main sample's indices (M of them).
+    pub sample: &'a [u32],
+}
+
+/// Computes the extras for the main result `main`.
+pub fn extras(engine: &Engine, main: &Main<'_>, seed: u64, job: u64, tx: &Sender<Message>) -> Result<Extras, String> {
+    let (scores, on_gpu, m) = (main.scores, main.on_gpu, main.sample.len());
     let n = scores.len();
     let mut stages = Vec::new();
     let _ = tx.send(Message::Stage(job, "uniform sample"));
@@ -330,6 +347,10 @@ pub fn extras(
         (s.indices, g)
     };
     stages.push(("LOD order", t.elapsed().as_secs_f64()));
+    let _ = tx.send(Message::Stage(job, "eval figures"));
+    let t = Instant::now();
+    let figures = crate::figures::measure(main.cloud, main.reference, main.sample, &uniform.indices).transpose();
+    stages.push(("eval figures", t.elapsed().as_secs_f64()));
     let gpu = match (uniform_gpu, lod_gpu) {
         (Some(u), Some(l)) => Some([u, l]),
         _ => None,
@@ -339,6 +360,7 @@ pub fn extras(
         lod,
         stages,
         gpu,
+        figures,
     })
 }
 
@@ -354,9 +376,11 @@ pub fn spawn_load(source: Source, progress: io::Progress, job: u64, tx: Sender<M
 
 /// Spawns a recompute on its own thread; `ui` is woken as soon as the result and the
 /// extras are ready (while busy the UI otherwise redraws only twice a second).
+#[allow(clippy::too_many_arguments, reason = "one worker's inputs, passed once")]
 pub fn spawn_compute(
     engine: Engine,
     cloud: std::sync::Arc<PointCloud>,
+    reference: ReferenceCell,
     attrs: std::sync::Arc<AttrSignals>,
     params: Params,
     job: u64,
@@ -373,12 +397,19 @@ pub fn spawn_compute(
         let next = r
             .as_ref()
             .ok()
-            .map(|c| (c.scores.clone(), c.gpu.clone(), c.sample.indices.len()));
+            .map(|c| (c.scores.clone(), c.gpu.clone(), c.sample.indices.clone()));
         let _ = tx.send(Message::Computed(job, r));
         ui.request_repaint();
-        if let Some((scores, on_gpu, m)) = next {
+        if let Some((scores, on_gpu, sample)) = next {
+            let main = Main {
+                cloud: &cloud,
+                reference: &reference,
+                scores: &scores,
+                on_gpu: on_gpu.as_ref(),
+                sample: &sample,
+            };
             let e = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                extras(&engine, &scores, on_gpu.as_ref(), m, params.seed, job, &tx)
+                extras(&engine, &main, params.seed, job, &tx)
             }))
             .unwrap_or_else(|_| Err(failed()));
             let _ = tx.send(Message::Extras(job, e));

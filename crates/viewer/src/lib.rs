@@ -1,5 +1,5 @@
 //! pcresample-viewer's library: the point renderer (egui paint callback and offscreen), the
-//! orbit camera, colour maps, the file's attributes (colour, export), level of detail, background recomputes and the app itself;
+//! orbit camera, colour maps, the file's attributes (colour, export), level of detail, background recomputes, the side-by-side view's eval figures and the app itself;
 //! `main.rs` only parses the command line and starts eframe.
 
 pub mod app;
@@ -9,6 +9,7 @@ pub mod camera;
 pub mod cli;
 pub mod colormap;
 pub mod compute;
+pub mod figures;
 pub mod lod;
 pub mod render;
 pub mod script;

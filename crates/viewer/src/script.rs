@@ -1,6 +1,7 @@
 //! Scripted runs (`--screenshot`): wait for the load and the recompute, time N frames,
-//! print the average frame time, the recompute's stages and the adapter line (where the
-//! compute ran), save the last frame, exit.
+//! print the average frame time, the recompute's stages, the eval figures of the sample and
+//! of the uniform one, and the adapter line (where the compute ran), save the last frame,
+//! exit.
 
 use crate::app::ViewerApp;
 use std::sync::atomic::Ordering;
@@ -18,6 +19,15 @@ impl ViewerApp {
             format!("scores and sample shown after {:.3} s; {}", c.shown_after, v.join(", "))
         });
         let adapter = self.adapter.clone();
+        let figures = self.computed.as_ref().and_then(|c| c.figures.clone()).map(|f| match f {
+            Ok(f) => format!(
+                "eval figures: uniform: {}; {}: {}",
+                crate::figures::line(&f.uniform),
+                crate::settings::SAMPLERS[self.pipeline.sampler.min(crate::settings::SAMPLERS.len() - 1)].0,
+                crate::figures::line(&f.sample)
+            ),
+            Err(e) => e,
+        });
         let Some(s) = self.script.as_mut() else { return };
         if s.done.load(Ordering::SeqCst) {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
@@ -60,6 +70,9 @@ impl ViewerApp {
             }
             if let Some(stages) = stages {
                 println!("recompute: {stages}");
+            }
+            if let Some(figures) = figures {
+                println!("{figures}");
             }
             println!("adapter: {adapter}");
             let (path, done) = (s.path.clone(), s.done.clone());

@@ -41,7 +41,8 @@ pub const FILTERS: [(&str, Filter); 5] = [
 ];
 
 /// Samplers offered in the panel (`None`: the high/low-pass filter bank).
-pub const SAMPLERS: [(&str, Option<SamplerKind>); 6] = [
+pub const SAMPLERS: [(&str, Option<SamplerKind>); 7] = [
+    ("stratified (default)", Some(SamplerKind::Stratified)),
     ("distinct", Some(SamplerKind::Distinct)),
     ("iid", Some(SamplerKind::Iid)),
     ("systematic", Some(SamplerKind::Systematic)),
@@ -94,7 +95,7 @@ impl Default for PipelineUi {
             sampler: 0,
             ratio: 0.05,
             seed: 1,
-            floor: 0.0,
+            floor: SamplerKind::Stratified.default_floor(),
             bank_share: 0.7,
             weights: Weights::default(),
         }

@@ -8,6 +8,7 @@ use crate::compute::{sample_size, Source};
 use crate::render::ColorMode;
 use crate::settings::{ViewMode, FILTERS, SAMPLERS};
 use anyhow::Context as _;
+use pcresample_core::sample::SamplerKind;
 use std::path::Path;
 
 /// The keyboard and mouse shortcuts, as the help window lists them.
@@ -151,6 +152,7 @@ fn pipeline_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
                 ui.selectable_value(&mut p.filter, k, *name);
             }
         });
+    let before = p.sampler;
     egui::ComboBox::from_label("sampler")
         .selected_text(SAMPLERS[p.sampler].0)
         .show_ui(ui, |ui| {
@@ -158,6 +160,10 @@ fn pipeline_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
                 ui.selectable_value(&mut p.sampler, k, *name);
             }
         });
+    if p.sampler != before {
+        // Each sampler starts from its own floor (stratified: half uniform).
+        p.floor = SAMPLERS[p.sampler].1.map_or(0.0, SamplerKind::default_floor);
+    }
     if SAMPLERS[p.sampler].1.is_none() {
         ui.add(egui::Slider::new(&mut p.bank_share, 0.0..=1.0).text("share of filter (rest: low-pass)"));
     }

@@ -92,15 +92,47 @@ impl ViewerApp {
                 font.clone(),
                 c,
             );
+            let sampler = crate::settings::SAMPLERS[self.pipeline.sampler.min(crate::settings::SAMPLERS.len() - 1)].0;
             ui.painter().text(
                 rect.center_top() + egui::vec2(8.0, 8.0),
                 egui::Align2::LEFT_TOP,
-                format!("graph-based, M = {m}"),
+                format!("graph-based · {sampler}, M = {m}"),
                 font,
                 c,
             );
+            self.figure_lines(ui, rect);
         }
         crate::ui::legend(self, ui, rect);
+    }
+
+    /// The eval figures under each half's title in the side-by-side view (or why there are
+    /// none).
+    fn figure_lines(&self, ui: &egui::Ui, rect: egui::Rect) {
+        let Some(c) = &self.computed else { return };
+        let (left, right) = match &c.figures {
+            Some(Ok(f)) => (
+                crate::figures::lines(&f.uniform).join("\n"),
+                crate::figures::lines(&f.sample).join("\n"),
+            ),
+            Some(Err(e)) => (e.clone(), String::new()),
+            None if c.uniform.is_empty() => return,
+            None => (
+                format!("no eval figures above {} points", crate::figures::MAX_POINTS),
+                String::new(),
+            ),
+        };
+        let font = egui::FontId::proportional(13.0);
+        let painter = ui.painter();
+        for (text, x) in [(left, rect.left()), (right, rect.center().x)] {
+            if text.is_empty() {
+                continue;
+            }
+            let at = egui::pos2(x + 8.0, rect.top() + 34.0);
+            let galley = painter.layout_no_wrap(text, font.clone(), egui::Color32::WHITE);
+            let r = egui::Align2::LEFT_TOP.anchor_size(at, galley.size()).expand(3.0);
+            painter.rect_filled(r, 3.0, egui::Color32::from_black_alpha(160));
+            painter.galley(r.min + egui::vec2(3.0, 3.0), galley, egui::Color32::WHITE);
+        }
     }
 
     pub(crate) fn count(&self, s: Selection) -> u32 {

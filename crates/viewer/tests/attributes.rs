@@ -201,8 +201,17 @@ fn the_export_keeps_the_input_attributes_of_the_chosen_points() {
     let (tx, _rx) = std::sync::mpsc::channel();
     let c = compute(&engine, &scene.cloud, &scene.signals, &params, 1, &tx).expect("recompute");
     // The scan has exact duplicates (zero scores): the LOD order still comes, without them.
-    let e = extras(&engine, &c.scores, c.gpu.as_ref(), c.sample.indices.len(), 5, 1, &tx)
-        .expect("extras on a scan with duplicates");
+    let main = pcresample_viewer::compute::Main {
+        cloud: &scene.cloud,
+        reference: &scene.reference,
+        scores: &c.scores,
+        on_gpu: c.gpu.as_ref(),
+        sample: &c.sample.indices,
+    };
+    let e = extras(&engine, &main, 5, 1, &tx).expect("extras on a scan with duplicates");
+    // The eval figures of both sides come with the extras.
+    let f = e.figures.expect("a small scan is measured").expect("figures");
+    assert!(f.sample.kept > 0 && f.uniform.kept > 0);
     let zero = c.scores.iter().filter(|&&s| s <= 0.0).count();
     assert!(zero > 0, "milk_color.pcd has duplicate points");
     assert_eq!(e.lod.len(), scene.cloud.len() - zero);

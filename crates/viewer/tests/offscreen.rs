@@ -312,7 +312,14 @@ fn a_recompute_on_the_same_device_feeds_the_sample_views() {
     let (tx, _rx) = std::sync::mpsc::channel();
     let c = compute(&engine, &scene.cloud, &scene.signals, &params, 1, &tx).expect("recompute");
     assert_eq!(c.sample.indices.len(), 1000);
-    let e = extras(&engine, &c.scores, c.gpu.as_ref(), 1000, 3, 1, &tx).expect("extras");
+    let main = pcresample_viewer::compute::Main {
+        cloud: &scene.cloud,
+        reference: &scene.reference,
+        scores: &c.scores,
+        on_gpu: c.gpu.as_ref(),
+        sample: &c.sample.indices,
+    };
+    let e = extras(&engine, &main, 3, 1, &tx).expect("extras");
     assert_eq!(e.uniform.len(), 1000);
     assert_eq!(e.lod.len(), 20_000, "the LOD order covers every point of a small cloud");
     let mut sorted = e.lod.clone();

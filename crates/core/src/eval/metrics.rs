@@ -2,7 +2,8 @@
 //! variation) and the metrics of one kept subset against it.
 //!
 //! Every distance is in units of h, the median over the cloud's points of the distance to
-//! the nearest other point. The local geometry of a point comes from the covariance of its
+//! the nearest other point (when over half the points have an exact duplicate, to the
+//! nearest point at another position). The local geometry of a point comes from the covariance of its
 //! [`NEIGHBOURS`] nearest points (itself included): the eigenvector of the smallest
 //! eigenvalue is its normal (sign-free), λ0 / (λ0 + λ1 + λ2) its surface variation (Pauly,
 //! Gross, Kobbelt, "Efficient simplification of point-sampled surfaces", 2002): 0 on a
@@ -24,7 +25,7 @@ pub const FEATURE_SHARE: f64 = 0.10;
 pub struct Reference {
     /// The cloud's coordinates (f64).
     pub points: Vec<[f64; 3]>,
-    /// The unit h: the median nearest-neighbour distance.
+    /// The unit h: the median nearest-neighbour distance (see the module).
     pub spacing: f64,
     /// Each point's surface variation λ0 / (λ0 + λ1 + λ2), 0 to 1/3.
     pub variation: Vec<f64>,
@@ -71,7 +72,7 @@ impl Reference {
             return Err(invalid(
                 "cloud",
                 "median spacing 0",
-                "over half the points have an exact duplicate: no unit h",
+                "every point's nearest neighbours are at its own position: no unit h",
             ));
         }
         let (variation, normals): (Vec<f64>, Vec<[f64; 3]>) = points
@@ -189,14 +190,39 @@ fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
     sin.atan2(cos).to_degrees()
 }
 
-/// The median over `points` of the distance to the nearest other point.
+/// The median over `points` of the distance to the nearest other point, or, when that is
+/// 0, to the nearest point at another position.
 fn spacing(tree: &KdTree, points: &[[f64; 3]]) -> f64 {
     #[allow(clippy::cast_possible_truncation, reason = "clouds hold fewer than 2^32 points")]
-    let mut d: Vec<f64> = points
+    let d: Vec<f64> = points
         .par_iter()
         .enumerate()
         .map(|(i, &p)| tree.nearest(p, Some(i as u32)).map_or(0.0, |n| n.dist2.sqrt()))
         .collect();
+    let h = median(d);
+    if h > 0.0 {
+        return h;
+    }
+    // Over half the points have an exact duplicate (a scan merged with itself): the unit is
+    // then the median distance to the nearest point at another position, over the points
+    // with one among their NEIGHBOURS nearest.
+    let apart: Vec<f64> = points
+        .par_iter()
+        .filter_map(|&p| {
+            tree.knn(p, NEIGHBOURS)
+                .iter()
+                .find(|n| n.dist2 > 0.0)
+                .map(|n| n.dist2.sqrt())
+        })
+        .collect();
+    if apart.is_empty() {
+        0.0
+    } else {
+        median(apart)
+    }
+}
+
+fn median(mut d: Vec<f64>) -> f64 {
     let mid = d.len() / 2;
     *d.select_nth_unstable_by(mid, f64::total_cmp).1
 }

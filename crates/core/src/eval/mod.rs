@@ -32,6 +32,7 @@ use crate::filter::Filter;
 use crate::graph::GraphKind;
 use crate::pipeline::{Config, Pipeline};
 use crate::points::PointCloud;
+use crate::sample::SamplerKind;
 use std::time::Instant;
 
 /// A sampler to evaluate.
@@ -46,10 +47,13 @@ pub enum Method {
     /// Dart throwing (Poisson disk), the radius bisected for M.
     Poisson,
     /// The library's defaults ([`Config::default`]: the high-pass filter, power 2, on a
-    /// kNN graph with k = 10, the distinct sampler).
+    /// kNN graph with k = 10, the stratified sampler with a 50% uniform floor).
     Default,
-    /// The high-pass filter (power 2) on a kNN graph with k = 48, as the demo runs it (a
-    /// few dozen neighbours keep flat parts from jittering).
+    /// The default filter and graph drawn by the distinct sampler with no floor (the paper's
+    /// sampling without replacement; the default before the stratified sampler).
+    Distinct,
+    /// The high-pass filter (power 2) on a kNN graph with k = 48, distinct sampler (a few
+    /// dozen neighbours keep flat parts from jittering).
     HighPass,
     /// The pairwise local variation on the default kNN graph (k = 10).
     Pairwise,
@@ -57,12 +61,13 @@ pub enum Method {
 
 impl Method {
     /// Every method, baselines first.
-    pub const ALL: [Self; 7] = [
+    pub const ALL: [Self; 8] = [
         Self::Uniform,
         Self::Voxel,
         Self::Fps,
         Self::Poisson,
         Self::Default,
+        Self::Distinct,
         Self::HighPass,
         Self::Pairwise,
     ];
@@ -75,6 +80,7 @@ impl Method {
             Self::Fps => "fps",
             Self::Poisson => "poisson",
             Self::Default => "default",
+            Self::Distinct => "distinct",
             Self::HighPass => "high-pass",
             Self::Pairwise => "pairwise",
         }
@@ -87,8 +93,9 @@ impl Method {
         match self {
             Self::Uniform | Self::Voxel | Self::Fps | Self::Poisson => None,
             Self::Default => Some(base),
-            Self::HighPass => Some(base.graph(GraphKind::knn(48))),
-            Self::Pairwise => Some(base.filter(Filter::Pairwise)),
+            Self::Distinct => Some(base.sampler(SamplerKind::Distinct)),
+            Self::HighPass => Some(base.graph(GraphKind::knn(48)).sampler(SamplerKind::Distinct)),
+            Self::Pairwise => Some(base.filter(Filter::Pairwise).sampler(SamplerKind::Distinct)),
         }
     }
 

@@ -279,3 +279,20 @@ fn methods_run_end_to_end_and_order_as_designed() {
         "uniform keeps ~10% features"
     );
 }
+
+#[test]
+fn a_cloud_merged_with_itself_keeps_its_spacing() {
+    // A 30 x 30 grid of spacing 0.01, every point twice (as room_scan1.pcd holds it).
+    let grid: Vec<[f32; 3]> = (0..900)
+        .map(|i| [(i % 30) as f32 * 0.01, (i / 30) as f32 * 0.01, 1.0])
+        .collect();
+    let twice: Vec<[f32; 3]> = grid.iter().chain(&grid).copied().collect();
+    let r = Reference::new(&twice).expect("a unit from the points apart");
+    assert!((r.spacing - 0.01).abs() < 1e-6, "h = {}", r.spacing);
+    // Keeping one copy of every point covers the cloud exactly.
+    let one: Vec<u32> = (0..900).collect();
+    assert!(r.metrics(&one).expect("metrics").hausdorff95_h < 1e-9);
+    let same = vec![[1.0f32, 2.0, 3.0]; 50];
+    let err = Reference::new(&same).expect_err("no two positions");
+    assert!(err.to_string().contains("no unit h"), "{err}");
+}

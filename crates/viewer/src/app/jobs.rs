@@ -34,6 +34,7 @@ impl ViewerApp {
             return;
         };
         let (cloud, attrs) = (scene.cloud.clone(), scene.signals.clone());
+        let reference = scene.reference.clone();
         let params = self.pipeline.params();
         if let Err(e) = params.graph.validate() {
             self.submitted = Some(params);
@@ -48,7 +49,16 @@ impl ViewerApp {
             progress: None,
         });
         self.submitted = Some(params);
-        compute::spawn_compute(engine, cloud, attrs, params, id, self.tx.clone(), self.ui.clone());
+        compute::spawn_compute(
+            engine,
+            cloud,
+            reference,
+            attrs,
+            params,
+            id,
+            self.tx.clone(),
+            self.ui.clone(),
+        );
     }
 
     fn with_gpu<R>(
@@ -184,6 +194,7 @@ impl ViewerApp {
         let Some(c) = self.computed.as_mut() else { return };
         c.uniform = e.uniform;
         c.lod = e.lod;
+        c.figures = e.figures;
         c.stages.extend(e.stages);
         let engine = self.engine.clone();
         let len = |v: &[u32]| u32::try_from(v.len()).unwrap_or(u32::MAX);
