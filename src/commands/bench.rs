@@ -42,8 +42,9 @@ pub(crate) struct BenchArgs {
     pub(crate) input: Option<PathBuf>,
     /// Stage to time: read (INPUT against a plain copy of its bytes), graph, filter (on
     /// the --graph graph, default knn:10), sample (scans and samplers on generated weights
-    /// of 1M and 10M points), job (graph, high-pass scores and 5% by the distinct sampler
-    /// in one call, what `resample` runs after reading; the viewer's default recompute)
+    /// of 1M and 10M points), job (graph, high-pass scores and 5% by the default sampler,
+    /// stratified, in one call, what `resample` runs after reading; the viewer's default
+    /// recompute)
     /// or all.
     #[arg(long, value_enum, default_value_t = Stage::Graph)]
     pub(crate) stage: Stage,
@@ -206,6 +207,7 @@ fn bench_sample(repeat: usize, json_out: bool, quiet: bool) -> Result<()> {
         #[allow(clippy::cast_possible_truncation, reason = "random weights in f32")]
         let w: Vec<f32> = (0..n).map(|_| r.unit() as f32).collect();
         for kind in [
+            SamplerKind::Stratified,
             SamplerKind::Distinct,
             SamplerKind::Iid,
             SamplerKind::Systematic,
@@ -293,7 +295,7 @@ fn best_gpu(
 }
 
 /// The whole job after reading, as `resample` runs it with its defaults (the `--graph`
-/// graph, the high-pass filter, 5% by the distinct sampler, seed 1): wall time of
+/// graph, the high-pass filter, 5% by the stratified sampler, seed 1): wall time of
 /// `Pipeline::run` from the cloud to the chosen indices, and its stages, per path.
 fn bench_job(
     clouds: &[(String, PointCloud)],

@@ -148,12 +148,14 @@ impl Reference {
         let hausdorff95 = dist[rank.clamp(1, dist.len()) - 1];
         let count = kept.points.len();
         let feature_share = kept.on_features as f64 / count as f64;
-        let normal_deviation = nearest
+        // Summed in order: a parallel sum's grouping (and so its last bits) depends on the
+        // scheduling, and the same subset must always measure the same.
+        let angles: Vec<f64> = nearest
             .par_iter()
             .zip(self.normals.par_iter())
             .map(|(n, &a)| angle_deg(a, kept.normals[n.index as usize]))
-            .sum::<f64>()
-            / self.points.len() as f64;
+            .collect();
+        let normal_deviation = angles.iter().sum::<f64>() / self.points.len() as f64;
         Metrics {
             kept: count,
             chamfer_h: (cloud_to_kept + kept_to_cloud) / 2.0 / self.spacing,
