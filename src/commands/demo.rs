@@ -136,8 +136,13 @@ impl Summary {
             );
         }
         println!(
-            "summary: {} in, {} out, graph {}, filters all-pass / high-pass, samplers uniform / distinct / top, seed {}, device {}",
-            self.points_in, self.points_out, self.graph, self.seed, self.device
+            "summary: {} in, {} out, graph {}, filters all-pass / high-pass, samplers uniform / {} / top, seed {}, device {}",
+            self.points_in,
+            self.points_out,
+            self.graph,
+            pcresample::SamplerKind::default(),
+            self.seed,
+            self.device
         );
     }
 }
