@@ -212,7 +212,8 @@ impl OutputFormat {
 /// Filter options shared by `resample` and `score`.
 #[derive(clap::Args, Clone)]
 pub(crate) struct FilterArgs {
-    /// high-pass (default; the squared local variation), high-pass:1 (its norm), low-pass,
+    /// high-pass (default; the squared local variation), high-pass:1 (its norm), covariance
+    /// (the local covariance's squared surface variation; covariance:1 unsquared), low-pass,
     /// all-pass, pairwise, reference, polynomial:h0,h1,..[@W|transition|normalized|laplacian],
     /// polynomial-rv:h0,h1,..[@op][#PROBES], ideal-low-pass:B[,ORDER[,PROBES[,SEED]]], or
     /// (resample) a bank: bank:FILTER=SHARE,FILTER=SHARE,... with shares summing to 1.

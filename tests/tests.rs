@@ -7,6 +7,7 @@ mod cli_eval;
 mod cli_usage;
 mod common;
 mod copc;
+mod covariance;
 mod facade;
 mod filters;
 mod golden;

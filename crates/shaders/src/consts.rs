@@ -36,6 +36,12 @@ pub const FINISH_ROOT: u32 = 1;
 pub const FILTER_HIGH_PASS: u32 = 0;
 /// graph_filter.wgsl's `params.mode`: the pairwise local variation.
 pub const FILTER_PAIRWISE: u32 = 1;
+/// State vec4s per row of graph_filter.wgsl's `local_covariance` (`local_variation` has 2).
+pub const COVARIANCE_STATE_VEC4S: u32 = 4;
+/// `local_covariance`: the sum of 2×2 principal minors of C / tr C below which a
+/// neighbourhood counts as a line (λ1 / tr C under about 3e-5) and covr is 0, not
+/// rounding noise over rounding noise. An f32, checked by `tests/validate.rs` on its own.
+pub const COVARIANCE_MIN_MINORS: f32 = 1e-5;
 /// The radius search's `params.mode`: count each row's neighbours.
 pub const RADIUS_COUNT: u32 = 0;
 /// The radius search's `params.mode`: write them (second pass).
@@ -75,6 +81,7 @@ pub const NAMED: &[(&str, u32)] = &[
     ("FINISH_ROOT", FINISH_ROOT),
     ("FILTER_HIGH_PASS", FILTER_HIGH_PASS),
     ("FILTER_PAIRWISE", FILTER_PAIRWISE),
+    ("COVARIANCE_STATE_VEC4S", COVARIANCE_STATE_VEC4S),
     ("RADIUS_COUNT", RADIUS_COUNT),
     ("RADIUS_FILL", RADIUS_FILL),
     ("ROWS_ALL", ROWS_ALL),

@@ -60,6 +60,7 @@ kernels! {
     SumPartials = GRAPH_WEIGHTS "sum_partials" EdgeParams,
     EdgeWeights = GRAPH_WEIGHTS "edge_weights" EdgeParams,
     LocalVariation = GRAPH_FILTER "local_variation" FilterParams,
+    LocalCovariance = GRAPH_FILTER "local_covariance" FilterParams,
     Matvec = GRAPH_MATVEC "matvec" MatvecParams,
     RowNormsLinear = GRAPH_MATVEC "row_norms_linear" MatvecParams,
     AddSquares = GRAPH_MATVEC "add_squares" MatvecParams,

@@ -152,8 +152,9 @@ pub struct FilterParams {
     pub mode: u32,
     /// Sigma of the graph's weights.
     pub sigma: f32,
-    /// Padding.
-    pub _pad0: u32,
+    /// `local_covariance`: rows of the chunk before this dispatch's first (its state holds
+    /// only the dispatch's rows; `local_variation` ignores it).
+    pub skip: u32,
     /// Padding.
     pub _pad1: u32,
 }
@@ -226,8 +227,10 @@ pub struct ProbeParams {
     pub _pad2: u32,
 }
 
-/// Bytes of one row of `FilterState`.
+/// Bytes of one row of `FilterState` (`local_variation`).
 pub const FILTER_STATE_ROW_BYTES: u64 = 32;
+/// Bytes of one row of `FilterState` in `local_covariance`.
+pub const COVARIANCE_STATE_ROW_BYTES: u64 = 16 * crate::consts::COVARIANCE_STATE_VEC4S as u64;
 
 /// Mirror of `CdfParams` (cdf.wgsl).
 #[repr(C)]

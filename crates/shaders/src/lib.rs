@@ -177,16 +177,23 @@ pub const GRAPH_WEIGHTS: ShaderSpec = ShaderSpec {
     ],
 };
 
-/// Per-point features of graph filters (local variation, pairwise).
+/// Per-point features of graph filters (local variation, pairwise, local covariance).
 pub const GRAPH_FILTER: ShaderSpec = ShaderSpec {
     name: "graph_filter",
     source: wgsl!("common", "graph_rows", "graph_filter"),
-    entry_points: &["local_variation"],
-    mirrors: &[m(
-        "local_variation",
-        "filter::cpu::scores",
-        "tests/filters.rs::gpu_scores_match_cpu_and_f64",
-    )],
+    entry_points: &["local_variation", "local_covariance"],
+    mirrors: &[
+        m(
+            "local_variation",
+            "filter::cpu::scores",
+            "tests/filters.rs::gpu_scores_match_cpu_and_f64",
+        ),
+        m(
+            "local_covariance",
+            "filter::cpu::local_covariance",
+            "tests/covariance.rs::gpu_matches_cpu",
+        ),
+    ],
 };
 
 /// Sparse matrix-vector products with the graph shift operators (polynomial filters).

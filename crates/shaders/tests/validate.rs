@@ -184,7 +184,7 @@ fn layouts_match_wgsl() {
     check_layout!(
         "graph_filter",
         FilterParams,
-        [row0, rows, groups_x, budget, mode, sigma, _pad0, _pad1]
+        [row0, rows, groups_x, budget, mode, sigma, skip, _pad1]
     );
     check_layout!("cdf", CdfParams, [n, groups_x, scale, offset, lift, gain, _pad0, _pad1]);
     check_layout!("scan", WeightStats, [bad, first_bad, positive, _pad]);
@@ -269,13 +269,41 @@ fn state_layouts_match_wgsl() {
     for (module, name, row) in [
         ("knn_search", "SearchState", layout::SEARCH_STATE_ROW_BYTES),
         ("graph_weights", "WeightState", layout::WEIGHT_STATE_ROW_BYTES),
+        ("graph_filter", "FilterState", layout::FILTER_STATE_ROW_BYTES),
     ] {
         let (fields, _) = wgsl_layout(module, name);
         let rows = fields.iter().find(|(n, _)| n == "rows").expect("rows member");
         assert_eq!(u64::from(rows.1), layout::STATE_HEADER_BYTES, "{name} header");
-        let stride = if name == "SearchState" { 32 } else { 8 };
+        let stride = if name == "WeightState" { 8 } else { 32 };
         assert_eq!(row, stride, "{name} row bytes");
     }
+    // local_covariance indexes FilterState's vec4 rows COVARIANCE_STATE_VEC4S at a time
+    // (that constant is checked against the WGSL by constants_match_rust).
+    assert_eq!(
+        layout::COVARIANCE_STATE_ROW_BYTES,
+        16 * u64::from(consts::COVARIANCE_STATE_VEC4S)
+    );
+}
+
+#[test]
+fn covariance_line_floor_matches_rust() {
+    let spec = ALL
+        .iter()
+        .find(|s| s.name == "graph_filter")
+        .expect("graph_filter.wgsl");
+    let module = parse(spec.name, spec.source);
+    let (_, c) = module
+        .constants
+        .iter()
+        .find(|(_, c)| c.name.as_deref() == Some("COVARIANCE_MIN_MINORS"))
+        .expect("COVARIANCE_MIN_MINORS");
+    let value = match module.global_expressions[c.init] {
+        naga::Expression::Literal(naga::Literal::F32(v)) => v,
+        #[allow(clippy::cast_possible_truncation, reason = "the literal is an f32 constant")]
+        naga::Expression::Literal(naga::Literal::AbstractFloat(v)) => v as f32,
+        ref other => panic!("COVARIANCE_MIN_MINORS is {other:?}"),
+    };
+    assert_eq!(value.to_bits(), consts::COVARIANCE_MIN_MINORS.to_bits());
 }
 
 /// The components of constant `name`, a `vec4<i32>`, if the module defines one.

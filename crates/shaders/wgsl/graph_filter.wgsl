@@ -7,6 +7,11 @@
 // squared response norm over x, y, z to `score`; mode 1 writes the pairwise baseline
 // sum_j W_ij |x_i - x_j|^2 instead. Loops are charged to a budget and resume in further
 // passes, as the searches do. Mirror: filter::cpu.
+// local_covariance: the graph-weighted local covariance C_i = sum_j A_ij d_j d_j^T - e_i e_i^T
+// (d_j = x_j - x_i, e_i = sum_j A_ij d_j), a second-order graph filter of the coordinates, and
+// from it an eigen-solve-free surface variation covr = lambda0 / tr C with lambda0 ~ det C / q
+// (q the sum of C's 2x2 principal minors); it writes covr^2. Same row walk, weights and
+// underflow handling as local_variation, but 13 words of state per row (4 vec4).
 
 // Mirror: layout::FilterParams.
 struct FilterParams {
@@ -16,13 +21,15 @@ struct FilterParams {
     budget: u32,     // loop iterations per invocation and pass
     mode: u32,       // 0: local variation (high-pass), 1: pairwise
     sigma: f32,      // sigma of the graph's weights
-    _pad0: u32,
+    skip: u32,       // local_covariance: rows of the chunk before this dispatch's first
     _pad1: u32,
 }
 
 // Resume state of a row: [0] = (phase, next edge, sum of weights bits, d_min bits),
 // [1] = (accumulated vector bits, unused). Phases: 0 start, 1 finding d_min (rows whose
-// stored weights all underflowed), 2 accumulating, 3 done.
+// stored weights all underflowed), 2 accumulating, 3 done. local_covariance keeps
+// COVARIANCE_STATE_VEC4S vec4 per row: [0] as above, [1] = (sum w d, sum w d_x d_x),
+// [2] = (sum w d_y d_y, sum w d_z d_z, sum w d_x d_y, sum w d_x d_z), [3] = (sum w d_y d_z, 0..).
 struct FilterState {
     unfinished: atomic<u32>,
     _pad0: u32,
@@ -39,7 +46,7 @@ struct FilterState {
 @group(0) @binding(5) var<storage, read> edges: array<vec2<u32>>;      // chunk: (j, bits of W)
 @group(0) @binding(6) var<storage, read> degrees: array<f32>;          // n, cell order
 @group(0) @binding(7) var<storage, read_write> score: array<f32>;      // n, cell order
-@group(0) @binding(8) var<storage, read_write> state: FilterState;     // 2 vec4 per row
+@group(0) @binding(8) var<storage, read_write> state: FilterState;     // 2 (4) vec4 per row
 
 fn point(i: u32) -> vec3<f32> {
     return vec3<f32>(xs[i], ys[i], zs[i]);
@@ -134,4 +141,123 @@ fn local_variation(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     score[i] = out;
     state.rows[2u * local] = vec4<u32>(PHASE_DONE, 0u, 0u, 0u);
+}
+
+// Mirror: consts::COVARIANCE_STATE_VEC4S. State vec4s per row of local_covariance.
+const COVARIANCE_STATE_VEC4S: u32 = 4u;
+// Mirror: consts::COVARIANCE_MIN_MINORS. Below this sum of 2x2 principal minors of
+// C / tr C the neighbourhood is a line (lambda1 / tr C under ~3e-5), where det C / q is
+// rounding noise over rounding noise: covr is 0 there.
+const COVARIANCE_MIN_MINORS: f32 = 1e-5;
+
+// covr of a row from its sums (w: sum of weights, s1: sum w d, sd: sum w d_a d_a, so: sum w
+// (d_x d_y, d_x d_z, d_y d_z)), squared. C is divided by its trace first (covr is
+// scale-invariant, and C / tr C keeps det and q far from f32's range ends), so
+// covr = det(C') / q(C') with q(C') the sum of its 2x2 principal minors (= (1 - tr C'^2) / 2,
+// the minors' form cancels less); 0 for an empty row, a point (tr C <= 0) or a line; at most
+// 1/9 (det / q <= lambda0 <= tr / 3, equality for isotropic C), clamped there against
+// rounding. Mirror: filter::cpu::covariance_score.
+fn covariance_score(w: f32, s1: vec3<f32>, sd: vec3<f32>, so: vec3<f32>) -> f32 {
+    if !(w > 0.0) {
+        return 0.0;
+    }
+    let m = s1 / w;
+    let dg = sd / w - m * m;
+    let od = so / w - m.xxy * m.yzz;
+    let t = dg.x + dg.y + dg.z;
+    if !(t > 0.0) {
+        return 0.0;
+    }
+    let a = dg / t;
+    let b = od / t;
+    let q = a.x * a.y - b.x * b.x + a.x * a.z - b.y * b.y + a.y * a.z - b.z * b.z;
+    if !(q > COVARIANCE_MIN_MINORS) {
+        return 0.0;
+    }
+    let det = a.x * (a.y * a.z - b.z * b.z) - b.x * (b.x * a.z - b.z * b.y) + b.y * (b.x * b.z - a.y * b.y);
+    let c = min(max(det, 0.0) / q, 1.0 / 9.0);
+    return c * c;
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn local_covariance(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let local = linear_index(gid, params.groups_x);
+    if local >= params.rows {
+        return;
+    }
+    let i = params.row0 + params.skip + local;
+    let row = row_range(i, params.row0);
+    let first = row.first;
+    let last = row.last;
+    let at = COVARIANCE_STATE_VEC4S * local;
+    let head = state.rows[at];
+    var phase = head.x;
+    if phase == PHASE_DONE {
+        return;
+    }
+    let r1 = state.rows[at + 1u];
+    let r2 = state.rows[at + 2u];
+    let r3 = state.rows[at + 3u];
+    var e = head.y;
+    var sum_w = bitcast<f32>(head.z);
+    var dmin = bitcast<f32>(head.w);
+    var s1 = vec3<f32>(bitcast<f32>(r1.x), bitcast<f32>(r1.y), bitcast<f32>(r1.z));
+    var sd = vec3<f32>(bitcast<f32>(r1.w), bitcast<f32>(r2.x), bitcast<f32>(r2.y));
+    var so = vec3<f32>(bitcast<f32>(r2.z), bitcast<f32>(r2.w), bitcast<f32>(r3.x));
+    let q = point(i);
+    // As local_variation: shifted weights exp(-(d^2 - d_min^2) / s^2) where every stored
+    // weight underflowed. A = D^-1 W is the same for any row-constant factor of W.
+    let shifted = !(degrees[i] > 0.0);
+    if phase == 0u {
+        e = first;
+        sum_w = 0.0;
+        s1 = vec3<f32>(0.0);
+        sd = vec3<f32>(0.0);
+        so = vec3<f32>(0.0);
+        dmin = 3.0e38;
+        phase = select(PHASE_SUM, PHASE_MIN, shifted);
+    }
+    let s = params.sigma;
+    var k2 = 1.0;
+    if s > 0.0 && s * s > 0.0 && s * s < 3.0e38 {
+        k2 = 1.0 / (s * s);
+    }
+    var left = params.budget;
+    loop {
+        if phase == PHASE_MIN && e >= last {
+            phase = PHASE_SUM;
+            e = first;
+        }
+        if phase == PHASE_SUM && e >= last {
+            break;
+        }
+        if left == 0u {
+            state.rows[at] = vec4<u32>(phase, e, bitcast<u32>(sum_w), bitcast<u32>(dmin));
+            state.rows[at + 1u] = vec4<u32>(bitcast<u32>(s1.x), bitcast<u32>(s1.y), bitcast<u32>(s1.z), bitcast<u32>(sd.x));
+            state.rows[at + 2u] = vec4<u32>(bitcast<u32>(sd.y), bitcast<u32>(sd.z), bitcast<u32>(so.x), bitcast<u32>(so.y));
+            state.rows[at + 3u] = vec4<u32>(bitcast<u32>(so.z), 0u, 0u, 0u);
+            atomicAdd(&state.unfinished, 1u);
+            return;
+        }
+        left = left - 1u;
+        let edge = edges[e];
+        let d = point(edge.x) - q;
+        let d2 = dot(d, d);
+        e = e + 1u;
+        if phase == PHASE_MIN {
+            dmin = min(dmin, d2);
+            continue;
+        }
+        var w = bitcast<f32>(edge.y);
+        if shifted {
+            w = exp(-(d2 - dmin) * k2);
+        }
+        let wd = w * d;
+        sum_w = sum_w + w;
+        s1 = s1 + wd;
+        sd = sd + wd * d;
+        so = so + wd.xxy * d.yzz;
+    }
+    score[i] = covariance_score(sum_w, s1, sd, so);
+    state.rows[at] = vec4<u32>(PHASE_DONE, 0u, 0u, 0u);
 }

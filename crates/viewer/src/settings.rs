@@ -32,12 +32,14 @@ impl ViewMode {
 }
 
 /// Filters offered in the panel.
-pub const FILTERS: [(&str, Filter); 5] = [
+pub const FILTERS: [(&str, Filter); 6] = [
     ("high-pass (|.|²)", Filter::HighPass { power: 2 }),
     ("high-pass (|.|)", Filter::HighPass { power: 1 }),
     ("pairwise", Filter::Pairwise),
     ("low-pass", Filter::LowPass),
     ("reference (Laplacian)", Filter::Reference),
+    // Last, so a saved index of the filters above keeps its meaning.
+    ("covariance (surface variation²)", Filter::Covariance { power: 2 }),
 ];
 
 /// Samplers offered in the panel (`None`: the high/low-pass filter bank).

@@ -3,7 +3,7 @@
 
 use super::{apply_power, ops, Filter, Signals};
 use crate::graph::Graph;
-use pcresample_shaders::consts::{OP_HIGH_PASS, OP_WEIGHTS};
+use pcresample_shaders::consts::{COVARIANCE_MIN_MINORS, OP_HIGH_PASS, OP_WEIGHTS};
 use rayon::prelude::*;
 
 /// Scores of every point (input order). Mirror of `local_variation`.
@@ -28,6 +28,11 @@ pub fn scores(points: &[[f32; 3]], graph: &Graph, filter: Filter) -> Vec<f32> {
                 .into_iter()
                 .map(f32::sqrt)
                 .collect();
+        }
+        Filter::Covariance { .. } => {
+            let mut s = local_covariance(points, graph);
+            apply_power(filter, &mut s);
+            return s;
         }
         Filter::Polynomial(p) => {
             let r = ops::polynomial_cpu(points, graph, &p);
@@ -91,6 +96,88 @@ pub fn scores(points: &[[f32; 3]], graph: &Graph, filter: Filter) -> Vec<f32> {
     out
 }
 
+/// Every point's squared local-covariance surface variation covr² (input order): the
+/// weighted sums Σ w, Σ w d, Σ w d dᵀ over the row (d_j = x_j − x_i; weights shifted by the
+/// row's smallest d² where every stored one underflowed, as in [`scores`]), then
+/// [`covariance_score`]. Mirror of `local_covariance` (graph_filter.wgsl), same order of
+/// operations in f32.
+pub fn local_covariance(points: &[[f32; 3]], graph: &Graph) -> Vec<f32> {
+    let inv_s2 = crate::graph::csr::inv_sigma2(graph.sigma);
+    (0..graph.len())
+        .into_par_iter()
+        .map(|i| {
+            let row = graph.row(i);
+            let q = points[i];
+            let shifted = graph.degrees[i] <= 0.0;
+            let diff = |j: u32| {
+                let p = points[j as usize];
+                [p[0] - q[0], p[1] - q[1], p[2] - q[2]]
+            };
+            let dot = |d: [f32; 3]| d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            let dmin = if shifted {
+                row.neighbors.iter().map(|&j| dot(diff(j))).fold(3.0e38f32, f32::min)
+            } else {
+                0.0
+            };
+            let (mut w_sum, mut s1, mut sd, mut so) = (0f32, [0f32; 3], [0f32; 3], [0f32; 3]);
+            for (t, &j) in row.neighbors.iter().enumerate() {
+                let d = diff(j);
+                let w = if shifted {
+                    (-(dot(d) - dmin) * inv_s2).exp()
+                } else {
+                    row.weights[t]
+                };
+                let wd = d.map(|v| w * v);
+                w_sum += w;
+                for a in 0..3 {
+                    s1[a] += wd[a];
+                    sd[a] += wd[a] * d[a];
+                }
+                so[0] += wd[0] * d[1];
+                so[1] += wd[0] * d[2];
+                so[2] += wd[1] * d[2];
+            }
+            covariance_score(w_sum, s1, sd, so)
+        })
+        .collect()
+}
+
+/// covr² of one row from its sums: `w` = Σ w, `s1` = Σ w d, `sd` = Σ w (d_x², d_y², d_z²),
+/// `so` = Σ w (d_x d_y, d_x d_z, d_y d_z). C = sd/w − m mᵀ (m = s1/w) is divided by its trace
+/// first (covr is scale-invariant, and C / tr C keeps det and q away from f32's range ends);
+/// then covr = det / q with q the sum of the 2×2 principal minors (the same value as
+/// (t² − tr C²)/2, with less cancellation). 0 for an empty row, a point (tr C ≤ 0) or a line
+/// (q below [`COVARIANCE_MIN_MINORS`], where det / q would be rounding noise over rounding
+/// noise); clamped to 1/9, its largest value (det / q ≤ λ₀ ≤ tr / 3, an isotropic C), against
+/// rounding. Mirror of `covariance_score` (graph_filter.wgsl).
+pub fn covariance_score(w: f32, s1: [f32; 3], sd: [f32; 3], so: [f32; 3]) -> f32 {
+    // `!(x > 0)` also catches NaN, as the shader does.
+    if !(w > 0.0) {
+        return 0.0;
+    }
+    let m = s1.map(|v| v / w);
+    let dg = [0, 1, 2].map(|a| sd[a] / w - m[a] * m[a]);
+    let od = [
+        so[0] / w - m[0] * m[1],
+        so[1] / w - m[0] * m[2],
+        so[2] / w - m[1] * m[2],
+    ];
+    let t = dg[0] + dg[1] + dg[2];
+    if !(t > 0.0) {
+        return 0.0;
+    }
+    let a = dg.map(|v| v / t);
+    let b = od.map(|v| v / t);
+    let q = a[0] * a[1] - b[0] * b[0] + a[0] * a[2] - b[1] * b[1] + a[1] * a[2] - b[2] * b[2];
+    if !(q > COVARIANCE_MIN_MINORS) {
+        return 0.0;
+    }
+    let det =
+        a[0] * (a[1] * a[2] - b[2] * b[2]) - b[0] * (b[0] * a[2] - b[2] * b[1]) + b[1] * (b[0] * b[2] - a[1] * b[1]);
+    let c = (det.max(0.0) / q).min(1.0 / 9.0);
+    c * c
+}
+
 /// The local variation ‖Σ_j A_ij (x_i − x_j)‖² in f64 from the coordinates and the
 /// graph's neighbour lists, with A = D⁻¹W recomputed in f64 (the precision reference).
 pub fn local_variation_f64(points: &[[f64; 3]], graph: &Graph) -> Vec<f64> {
@@ -149,6 +236,13 @@ pub fn scores_with(
     }
     let (op, taps) = match filter {
         Filter::Pairwise => return Err(crate::error::invalid("filter", filter, "pairwise takes no attributes")),
+        Filter::Covariance { .. } => {
+            return Err(crate::error::invalid(
+                "filter",
+                filter,
+                "covariance takes no attributes",
+            ))
+        }
         Filter::IdealLowPass(f) => {
             let sym = graph.symmetrised();
             let values: Vec<&[f32]> = signals.attributes.iter().map(|a| a.values).collect();

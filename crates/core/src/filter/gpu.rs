@@ -10,13 +10,15 @@ use crate::gpu::readback::read_f32;
 use crate::graph::gpu::{GpuGraph, SEARCH_BUDGET};
 use pcresample_shaders::bind::{graph_filter, graph_probes};
 use pcresample_shaders::consts::{FILTER_HIGH_PASS, FILTER_PAIRWISE, OP_HIGH_PASS, OP_WEIGHTS};
-use pcresample_shaders::layout::{FilterParams, FILTER_STATE_ROW_BYTES, STATE_HEADER_BYTES};
+use pcresample_shaders::layout::{
+    FilterParams, COVARIANCE_STATE_ROW_BYTES, FILTER_STATE_ROW_BYTES, STATE_HEADER_BYTES,
+};
 use pcresample_shaders::Kernel;
 use std::sync::Arc;
 
 /// Scores of every point on the GPU, in cell order, left in a GPU buffer (n f32), before
 /// the final transform that [`scores`] applies: squared norms for high-pass, pairwise and
-/// polynomial, |F_i|^2 for low-pass, ones for all-pass.
+/// polynomial, covr² for covariance, |F_i|^2 for low-pass, ones for all-pass.
 pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<Arc<wgpu::Buffer>> {
     let ctx = graph.context();
     let n = u64::from(graph.n);
@@ -32,6 +34,7 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<Arc<wgpu::Buffe
         }
         Filter::IdealLowPass(f) => return Ok(super::probes::leverage_scores_on_gpu(&graph.symmetrised()?, &f)?.0),
         Filter::Reference => return scores_on_gpu(graph, Filter::Polynomial(super::laplacian())),
+        Filter::Covariance { .. } => return Ok(local_covariance_on_gpu(graph, CovarianceLimits::default())?.0),
         Filter::Polynomial(p) => {
             let r = ops::polynomial_on_gpu(graph, &p)?;
             return Ok(ops::squared_norms_on_gpu(
@@ -85,6 +88,81 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<Arc<wgpu::Buffe
     Ok(score)
 }
 
+/// Loop budget and state size of a `local_covariance` run. The defaults suit every device;
+/// tests shrink both to reach the resumed passes and the split dispatches on small clouds.
+#[derive(Debug, Clone, Copy)]
+pub struct CovarianceLimits {
+    /// Loop iterations per invocation and pass.
+    pub budget: u32,
+    /// Most rows one dispatch keeps state for (64 bytes each; also capped by the device's
+    /// largest storage binding, rounded down to a multiple of 64).
+    pub max_state_rows: u32,
+}
+
+impl Default for CovarianceLimits {
+    fn default() -> Self {
+        Self {
+            budget: SEARCH_BUDGET,
+            max_state_rows: u32::MAX,
+        }
+    }
+}
+
+/// Every point's covr² ([`Filter::Covariance`] before its power) in cell order, left on the
+/// GPU (n f32), and the number of passes it took. `local_covariance` keeps 4 vec4 of state
+/// per row, twice the high-pass's, so a chunk of a sparse graph (few edges per row) may hold
+/// more rows than one binding of state: its rows then run as several dispatches (`skip`),
+/// each resumed until done.
+pub fn local_covariance_on_gpu(graph: &GpuGraph, limits: CovarianceLimits) -> Result<(Arc<wgpu::Buffer>, u32)> {
+    if limits.budget == 0 {
+        return Err(crate::error::invalid("covariance budget", 0, "at least 1"));
+    }
+    let ctx = graph.context();
+    let n = u64::from(graph.n);
+    let score = ctx
+        .pool
+        .get(&ctx.device, "filter.score", (n * 4).max(16), STORAGE, ctx.max_binding());
+    let by_binding = (ctx.max_binding() - STATE_HEADER_BYTES) / COVARIANCE_STATE_ROW_BYTES;
+    let step = u32::try_from(by_binding.min(u64::from(limits.max_state_rows)) / 64 * 64)
+        .unwrap_or(u32::MAX)
+        .max(64);
+    let mut passes = 0;
+    for c in &graph.chunks {
+        let mut skip = 0;
+        while skip < c.rows {
+            let rows = step.min(c.rows - skip);
+            let size = STATE_HEADER_BYTES + u64::from(rows) * COVARIANCE_STATE_ROW_BYTES;
+            let state = Slice::head(
+                &ctx.pool
+                    .get(&ctx.device, "filter.state", size, STORAGE, ctx.max_binding()),
+                size,
+            );
+            let p = FilterParams {
+                row0: c.row0,
+                rows,
+                groups_x: grid_per_item(u64::from(rows)).0,
+                budget: limits.budget,
+                sigma: graph.sigma,
+                skip,
+                ..Default::default()
+            };
+            let bindings = vec![
+                (graph_filter::XS, Slice::head(&graph.sorted[0], n * 4)),
+                (graph_filter::YS, Slice::head(&graph.sorted[1], n * 4)),
+                (graph_filter::ZS, Slice::head(&graph.sorted[2], n * 4)),
+                (graph_filter::OFFSETS, Slice::head(&graph.offsets, (n + 1) * 4)),
+                (graph_filter::EDGES, Slice::head(&c.buffer, (c.edges * 8).max(8))),
+                (graph_filter::DEGREES, Slice::head(&graph.degrees, n * 4)),
+                (graph_filter::SCORE, Slice::head(&score, n * 4)),
+                (graph_filter::STATE, state.clone()),
+            ];
+            passes += run_until_done(ctx, Kernel::LocalCovariance, &p, &bindings, &state, rows)?;
+            skip += rows;
+        }
+    }
+    Ok((score, passes))
+}
+
 /// Scores of every point, computed on the GPU and read back in input order.
 pub fn scores(graph: &GpuGraph, filter: Filter) -> Result<Vec<f32>> {
     scores_with(graph, filter, &Signals::default())
@@ -133,6 +211,13 @@ pub fn final_scores_on_gpu(graph: &GpuGraph, filter: Filter, signals: &Signals<'
     }
     let (op, taps) = match filter {
         Filter::Pairwise => return Err(crate::error::invalid("filter", filter, "pairwise takes no attributes")),
+        Filter::Covariance { .. } => {
+            return Err(crate::error::invalid(
+                "filter",
+                filter,
+                "covariance takes no attributes",
+            ))
+        }
         Filter::IdealLowPass(f) => return ideal_low_pass_with(graph, &f, signals),
         Filter::Polynomial(p) | Filter::PolynomialVariant { poly: p, .. } => {
             (p.operator.code(), p.coefficients().to_vec())

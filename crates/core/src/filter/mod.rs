@@ -5,6 +5,13 @@
 //!   variation s_i = ‖Σ_j A_ij (x_i − x_j)‖² (power 2, the paper's) or its norm (power 1).
 //!   Shift and rotation invariant; with auto sigma also scale invariant. Highlights contours.
 //! * `pairwise` — the baseline s_i = Σ_j W_ij ‖x_i − x_j‖².
+//! * `covariance` — the graph-weighted local covariance C_i = Σ_j A_ij d_j d_jᵀ − e_i e_iᵀ
+//!   (d_j = x_j − x_i, e_i = Σ_j A_ij d_j: the high-pass response, a second-order graph
+//!   filter of the coordinates) scored by its surface variation without an eigen-solve:
+//!   covr = λ₀ / tr C with λ₀ ≈ det C / q (q the sum of C's 2×2 principal minors), and
+//!   s_i = covr² (power 2) or covr (power 1). Shift and rotation invariant; with auto sigma
+//!   also scale invariant. ~0 on planes and lines, highest at a surface's corners and
+//!   creases. See [`cpu::local_covariance`].
 //! * `all-pass` — h(A) = I: with coordinates only, the uniform distribution.
 //! * `low-pass` — Haar low-pass I + D^-½WD^-½: π_i ∝ ‖F_i‖ (rotation-variant features); the
 //!   denoised cloud is its similar transition form (I + D⁻¹W) X / 2, which keeps constants
@@ -49,6 +56,12 @@ pub enum Filter {
     },
     /// The pairwise local variation baseline.
     Pairwise,
+    /// The local covariance's surface variation covr = λ₀ / tr C ∈ [0, 1/9] (λ₀ ≈ det C / q,
+    /// see the module notes); `power` 2 (covr², like the high-pass) or 1 (covr).
+    Covariance {
+        /// 1 or 2.
+        power: u32,
+    },
     /// Haar low-pass I + D^-½WD^-½ (rotation-variant): π_i ∝ c ‖F_i‖ with c = 1 and
     /// coordinates only (Theorem of the paper); the denoised cloud is (I + D⁻¹W) X / 2.
     LowPass,
@@ -121,12 +134,14 @@ impl FromStr for Filter {
             "high-pass:1" => Self::HighPass { power: 1 },
             "high-pass:2" => Self::HighPass { power: 2 },
             "pairwise" => Self::Pairwise,
+            "covariance" | "covariance:2" => Self::Covariance { power: 2 },
+            "covariance:1" => Self::Covariance { power: 1 },
             "all-pass" => Self::AllPass,
             _ => {
                 return Err(invalid(
                     "filter",
                     s,
-                    "expected high-pass[:1|:2], pairwise, low-pass, all-pass, polynomial:h0,h1,..[@operator], \
+                    "expected high-pass[:1|:2], covariance[:1|:2], pairwise, low-pass, all-pass, polynomial:h0,h1,..[@operator], \
                      polynomial-rv:h0,h1,..[@operator][#probes], ideal-low-pass:B[,order[,probes[,seed]]] or reference",
                 ))
             }
@@ -142,6 +157,8 @@ impl fmt::Display for Filter {
             Self::HighPass { power: 2 } => f.write_str("high-pass"),
             Self::HighPass { power } => write!(f, "high-pass:{power}"),
             Self::Pairwise => f.write_str("pairwise"),
+            Self::Covariance { power: 2 } => f.write_str("covariance"),
+            Self::Covariance { power } => write!(f, "covariance:{power}"),
             Self::LowPass => f.write_str("low-pass"),
             Self::Polynomial(p) => {
                 let taps: Vec<String> = p.coefficients().iter().map(ToString::to_string).collect();
@@ -189,9 +206,9 @@ pub fn expected_error(pi: &[f32], feature_norm2: &[f32], m: usize) -> f64 {
     e / m.max(1) as f64
 }
 
-/// Applies the power of the high-pass score (the kernels produce squared norms).
+/// Applies the power of the high-pass and covariance scores (the kernels produce squares).
 pub(crate) fn apply_power(filter: Filter, scores: &mut [f32]) {
-    if let Filter::HighPass { power: 1 } = filter {
+    if let Filter::HighPass { power: 1 } | Filter::Covariance { power: 1 } = filter {
         let root = Finish { alpha: 1.0, root: true };
         scores.iter_mut().for_each(|s| *s = root.value(*s));
     }
@@ -220,6 +237,7 @@ impl Finish {
                 | Filter::AllPass
                 | Filter::Reference
                 | Filter::HighPass { power: 1 }
+                | Filter::Covariance { power: 1 }
                 | Filter::PolynomialVariant { .. }
                 | Filter::IdealLowPass(_)
         );
@@ -250,7 +268,7 @@ pub(crate) fn response_of(f: Filter) -> Option<(u32, Vec<f32>)> {
             Some((p.operator.code(), p.coefficients().to_vec()))
         }
         Filter::Reference => Some((OP_LAPLACIAN, vec![0.0, 1.0])),
-        Filter::AllPass | Filter::Pairwise | Filter::IdealLowPass(_) => None,
+        Filter::AllPass | Filter::Pairwise | Filter::Covariance { .. } | Filter::IdealLowPass(_) => None,
     }
 }
 
