@@ -151,8 +151,8 @@ pub fn local_covariance(points: &[[f32; 3]], graph: &Graph) -> Vec<f32> {
 /// noise); clamped to 1/9, its largest value (det / q ≤ λ₀ ≤ tr / 3, an isotropic C), against
 /// rounding. Mirror of `covariance_score` (graph_filter.wgsl).
 pub fn covariance_score(w: f32, s1: [f32; 3], sd: [f32; 3], so: [f32; 3]) -> f32 {
-    // `!(x > 0)` also catches NaN, as the shader does.
-    if !(w > 0.0) {
+    // NaN counts as not positive, as the shader's `!(x > 0.0)` has it.
+    if w.is_nan() || w <= 0.0 {
         return 0.0;
     }
     let m = s1.map(|v| v / w);
@@ -163,13 +163,13 @@ pub fn covariance_score(w: f32, s1: [f32; 3], sd: [f32; 3], so: [f32; 3]) -> f32
         so[2] / w - m[1] * m[2],
     ];
     let t = dg[0] + dg[1] + dg[2];
-    if !(t > 0.0) {
+    if t.is_nan() || t <= 0.0 {
         return 0.0;
     }
     let a = dg.map(|v| v / t);
     let b = od.map(|v| v / t);
     let q = a[0] * a[1] - b[0] * b[0] + a[0] * a[2] - b[1] * b[1] + a[1] * a[2] - b[2] * b[2];
-    if !(q > COVARIANCE_MIN_MINORS) {
+    if q.is_nan() || q <= COVARIANCE_MIN_MINORS {
         return 0.0;
     }
     let det =
