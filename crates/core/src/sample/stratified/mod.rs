@@ -41,7 +41,7 @@ const MAX_ROUNDS: usize = 64;
 
 /// β of the floor f for weights summing to `total` (f32, as the kernels hold it) over `n`
 /// points: v = w + β. A floor of 1 never reaches here: both paths sample ones with no floor
-/// instead ([`uniform_instead`]).
+/// instead (`uniform_instead`).
 pub fn lift(floor: f32, total: f32, n: usize) -> f32 {
     if floor <= 0.0 || n == 0 || total <= 0.0 {
         return 0.0;
@@ -117,7 +117,7 @@ fn solve_gain_sorted(v: &[f32], m: usize) -> f64 {
     f64::INFINITY
 }
 
-/// The inclusion probabilities in the spatial order: q_j = min(1, (w[order[j]] + β) g).
+/// The inclusion probabilities in the spatial order: `q[j] = min(1, (w[order[j]] + β) g)`.
 /// Mirror of `cap_in_order`.
 pub fn cap_in_order(weights: &[f32], order: &[u32], beta: f32, gain: f32) -> Vec<f32> {
     order
