@@ -23,9 +23,33 @@ import time
 POINT_FILES = (".las", ".laz", ".ply", ".pcd", ".xyz", ".csv", ".txt", ".f32")
 
 
+SLOW = ("fps", "poisson")
+
+
+def methods_for(args, points):
+    """Every method, less FPS and Poisson-disk above --slow-above points (O(N M) each)."""
+    r = subprocess.run([args.bin, "eval", "--help"], capture_output=True, text=True)
+    line = next((l for l in r.stdout.splitlines() if "[default: uniform" in l), "")
+    every = line.split("[default:", 1)[1].rstrip("]").split() if line else []
+    if points <= args.slow_above or not every:
+        return None
+    return [m for m in every if m not in SLOW]
+
+
+def points_of(args, scan):
+    r = subprocess.run([args.bin, "-q", "info", scan, "--json"], capture_output=True, text=True)
+    try:
+        return int(json.loads(r.stdout)["points"])
+    except (ValueError, KeyError, TypeError):
+        return 0
+
+
 def run_eval(args, scan, out):
     cmd = [args.bin, "-q", "eval", scan, "--json", "--seed", str(args.seed),
            "--trials", str(args.trials), "--ratio", str(args.ratio)]
+    methods = methods_for(args, points_of(args, scan))
+    if methods:
+        cmd += ["--methods", ",".join(methods)]
     t = time.time()
     r = subprocess.run(cmd, capture_output=True, text=True)
     seconds = time.time() - t
@@ -121,6 +145,8 @@ def main():
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--trials", type=int, default=5)
     p.add_argument("--ratio", type=float, default=0.05)
+    p.add_argument("--slow-above", type=int, default=300_000,
+                   help="skip FPS and Poisson-disk (O(N M)) on scans of more points")
     p.add_argument("--reuse", action="store_true", help="render from the JSON already in --json-dir")
     p.add_argument("--intro", default=None, help="a Markdown file whose text goes after the header")
     args = p.parse_args()
@@ -172,6 +198,8 @@ def main():
         summary_table(results),
         "",
         "## Every method, per scan",
+        "",
+        f"FPS and Poisson-disk sampling (O(N M)) are left out on scans of more than {args.slow_above:,} points.",
         "",
     ]
     for name, d in results:

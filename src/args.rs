@@ -13,7 +13,8 @@ use std::str::FromStr;
 
 #[derive(clap::Args, Clone)]
 pub(crate) struct GraphArgs {
-    /// Neighbour graph: knn:K or radius:T[,MAX] (default knn:10; demo: knn:48).
+    /// Neighbour graph: knn:K or radius:T[,MAX] (default: knn:30 for the covariance filter,
+    /// knn:10 for the others; demo: knn:48).
     #[arg(long)]
     pub(crate) graph: Option<GraphKind>,
     /// Sigma of the weights: auto (mean edge length) or a positive number.
@@ -212,13 +213,14 @@ impl OutputFormat {
 /// Filter options shared by `resample` and `score`.
 #[derive(clap::Args, Clone)]
 pub(crate) struct FilterArgs {
-    /// high-pass (default; the squared local variation), high-pass:1 (its norm), covariance
-    /// (the local covariance's squared surface variation; covariance:1 unsquared), low-pass,
+    /// covariance (the default: the graph-weighted local covariance's squared surface
+    /// variation, geometry alone; covariance:1 unsquared), high-pass (the default with
+    /// --attributes: the squared local variation), high-pass:1 (its norm), low-pass,
     /// all-pass, pairwise, reference, polynomial:h0,h1,..[@W|transition|normalized|laplacian],
     /// polynomial-rv:h0,h1,..[@op][#PROBES], ideal-low-pass:B[,ORDER[,PROBES[,SEED]]], or
     /// (resample) a bank: bank:FILTER=SHARE,FILTER=SHARE,... with shares summing to 1.
-    #[arg(long, default_value = "high-pass")]
-    pub(crate) filter: FilterSpec,
+    #[arg(long)]
+    pub(crate) filter: Option<FilterSpec>,
     /// Attribute signals with weights, e.g. rgb:0.5,intensity:2 (rgb: three channels in
     /// [0, 1]; any other name: that column's values as stored).
     #[arg(long, value_parser = parse_attribute, value_delimiter = ',')]
@@ -226,6 +228,20 @@ pub(crate) struct FilterArgs {
     /// The paper's c: the coordinates' scale against the attributes (default 1; positive).
     #[arg(long, value_parser = parse_positive, allow_negative_numbers = true)]
     pub(crate) c: Option<f32>,
+}
+
+impl FilterArgs {
+    /// `--filter`, else the default: the covariance filter, or the high-pass when
+    /// `--attributes` asks for signals (the covariance scores geometry alone).
+    pub(crate) fn spec(&self) -> FilterSpec {
+        self.filter
+            .clone()
+            .unwrap_or(FilterSpec::One(if self.attributes.is_some() {
+                Filter::HighPass { power: 2 }
+            } else {
+                Filter::Covariance { power: 2 }
+            }))
+    }
 }
 
 /// One `--attributes` item, NAME[:WEIGHT] (weight 1 when omitted).
@@ -284,6 +300,15 @@ fn parse_bounds(s: &str) -> std::result::Result<io::Bounds, String> {
 pub(crate) fn graph_config(args: &GraphArgs) -> GraphConfig {
     GraphConfig {
         kind: args.graph.unwrap_or_default(),
+        sigma: args.sigma,
+    }
+}
+
+/// The graph `filter` is scored on: `--graph`, else the filter's default
+/// ([`pcresample::Filter::default_graph`]).
+pub(crate) fn graph_for(args: &GraphArgs, filter: pcresample::Filter) -> GraphConfig {
+    GraphConfig {
+        kind: args.graph.unwrap_or(filter.default_graph()),
         sigma: args.sigma,
     }
 }

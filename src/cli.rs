@@ -143,7 +143,7 @@ enum Command {
         /// uniform.
         #[arg(long)]
         sampler: Option<SamplerKind>,
-        /// Mix this share of the uniform distribution into pi (0 to 1; default 0.5 for
+        /// Mix this share of the uniform distribution into pi (0 to 1; default 0.6 for
         /// stratified, 0 for the others).
         #[arg(long, value_parser = parse_floor, allow_negative_numbers = true)]
         uniform_floor: Option<f32>,
@@ -294,7 +294,7 @@ fn dispatch(command: Command, quiet: bool) -> Result<()> {
             let job = Job {
                 input,
                 output,
-                filter: filter.filter,
+                filter: filter.spec(),
                 ratio,
                 ratios: ratios.unwrap_or_default(),
                 count,

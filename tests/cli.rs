@@ -34,8 +34,8 @@ fn demo_runs_and_high_pass_finds_more_edges() {
             .expect("share")
     };
     assert!(
-        share("high-pass") > 1.5 * share("uniform"),
-        "high-pass keeps more edge points: {v}"
+        share("default") > 1.5 * share("uniform"),
+        "the default keeps more edge points: {v}"
     );
     for r in runs {
         let file = r["file"].as_str().expect("file");

@@ -283,8 +283,8 @@ fn messages_read_as_the_errors_do() {
         "a successful run printed an error line: {quiet_err}"
     );
     // The default filter is summarised with the name the help offers.
-    assert!(stdout.contains("filter high-pass,"), "{stdout}");
-    assert!(!stdout.contains("high-pass:2"), "{stdout}");
+    assert!(stdout.contains("filter covariance,"), "{stdout}");
+    assert!(!stdout.contains("covariance:2"), "{stdout}");
     // `score` keeps every point: no sampler or seed in its summary.
     let o = pcresample()
         .args(["score", "--device", "cpu"])

@@ -136,13 +136,14 @@ impl Summary {
             );
         }
         println!(
-            "summary: {} in, {} out, graph {}, filters all-pass / high-pass, samplers uniform / {} / top, seed {}, device {}",
+            "summary: {} in, {} out, graph {}, filters all-pass / {f} / {f}, samplers uniform / {} / top, seed {}, device {}",
             self.points_in,
             self.points_out,
             self.graph,
             pcresample::SamplerKind::default(),
             self.seed,
-            self.device
+            self.device,
+            f = Config::default().filter
         );
     }
 }
@@ -158,8 +159,8 @@ struct Shown {
     seconds: Timings,
 }
 
-/// Uniform, high-pass (the default sampler) and high-pass top-M samples of M points. The uniform
-/// sample needs no graph; the top M reuse the high-pass run's scores (one graph for both).
+/// Uniform, default (covariance filter, stratified sampler) and top-M-by-that-score samples of M points. The uniform
+/// sample needs no graph; the top M reuse the default run's scores (one graph for both).
 fn sample_three(
     engine: &pcresample::Engine,
     cloud: &PointCloud,
@@ -169,18 +170,18 @@ fn sample_three(
 ) -> Result<Vec<Shown>> {
     let uniform = Config::default().sampler(SamplerKind::Uniform).count(m).seed(seed);
     let uniform = Pipeline::new(engine, uniform)?.run(cloud)?;
-    let high_pass = Config {
+    let default_run = Config {
         graph,
         ..Config::default()
     };
-    let high_pass = Pipeline::new(engine, high_pass.count(m).seed(seed))?.run(cloud)?;
+    let default_run = Pipeline::new(engine, default_run.count(m).seed(seed))?.run(cloud)?;
     let t = Instant::now();
-    let top = engine.sample(&high_pass.scores, &SampleRequest::new(SamplerKind::Top, m, seed))?;
+    let top = engine.sample(&default_run.scores, &SampleRequest::new(SamplerKind::Top, m, seed))?;
     let top_seconds = Timings {
         sample: t.elapsed().as_secs_f64(),
         ..Timings::default()
     };
-    let scores = std::sync::Arc::new(high_pass.scores);
+    let scores = std::sync::Arc::new(default_run.scores);
     Ok(vec![
         Shown {
             name: "uniform",
@@ -192,21 +193,21 @@ fn sample_three(
             seconds: uniform.seconds,
         },
         Shown {
-            name: "high-pass",
+            name: "default",
             kind: SamplerKind::default(),
-            filter: Filter::default(),
-            sample: high_pass.sample,
+            filter: Config::default().filter,
+            sample: default_run.sample,
             scores: scores.clone(),
-            sigma: high_pass.sigma,
-            seconds: high_pass.seconds,
+            sigma: default_run.sigma,
+            seconds: default_run.seconds,
         },
         Shown {
-            name: "high-pass-top",
+            name: "top",
             kind: SamplerKind::Top,
-            filter: Filter::default(),
+            filter: Config::default().filter,
             sample: top,
             scores,
-            sigma: high_pass.sigma,
+            sigma: default_run.sigma,
             seconds: top_seconds,
         },
     ])

@@ -33,13 +33,12 @@ impl ViewMode {
 
 /// Filters offered in the panel.
 pub const FILTERS: [(&str, Filter); 6] = [
+    ("covariance (default)", Filter::Covariance { power: 2 }),
     ("high-pass (|.|²)", Filter::HighPass { power: 2 }),
     ("high-pass (|.|)", Filter::HighPass { power: 1 }),
     ("pairwise", Filter::Pairwise),
     ("low-pass", Filter::LowPass),
     ("reference (Laplacian)", Filter::Reference),
-    // Last, so a saved index of the filters above keeps its meaning.
-    ("covariance (surface variation²)", Filter::Covariance { power: 2 }),
 ];
 
 /// Samplers offered in the panel (`None`: the high/low-pass filter bank).
@@ -86,9 +85,10 @@ pub struct PipelineUi {
 
 impl Default for PipelineUi {
     fn default() -> Self {
+        // The library's defaults (covariance on kNN k = 30, stratified with its floor).
         Self {
             knn: true,
-            k: 10,
+            k: 30,
             radius: 1.0,
             radius_cap: 32,
             sigma_auto: true,

@@ -3,7 +3,7 @@
 //! summary. Nested `--ratios` outputs are prefixes of one progressive sample.
 
 use crate::args::{
-    graph_config, AttributeArg, FilterArgs, FilterSpec, GraphArgs, IoArgs, OutputFormat, Preset, RatioArg,
+    graph_config, graph_for, AttributeArg, FilterArgs, FilterSpec, GraphArgs, IoArgs, OutputFormat, Preset, RatioArg,
 };
 use crate::files::{check_output, open_engine, output_format, read_table, write_output};
 use crate::progress::Stage;
@@ -44,7 +44,7 @@ impl Job {
         Self {
             input,
             output,
-            filter: filter.filter,
+            filter: filter.spec(),
             ratio: Some(1.0),
             ratios: Vec::new(),
             count: None,
@@ -282,7 +282,7 @@ impl Job {
             }
             .bank(bands.clone()),
             (None, FilterSpec::One(f)) => Config {
-                graph: graph_config(args),
+                graph: graph_for(args, *f),
                 ..Config::default()
             }
             .filter(*f)

@@ -46,11 +46,14 @@ pub enum Method {
     Fps,
     /// Dart throwing (Poisson disk), the radius bisected for M.
     Poisson,
-    /// The library's defaults ([`Config::default`]: the high-pass filter, power 2, on a
-    /// kNN graph with k = 10, the stratified sampler with a 50% uniform floor).
+    /// The library's defaults ([`Config::default`]: the covariance filter, power 2, on a
+    /// kNN graph with k = 30, the stratified sampler with a uniform floor of 0.6).
     Default,
-    /// The default filter and graph drawn by the distinct sampler with no floor (the paper's
-    /// sampling without replacement; the default before the stratified sampler).
+    /// The high-pass filter (power 2) on a kNN graph with k = 10, stratified sampler with
+    /// its default floor.
+    HighPassStratified,
+    /// The high-pass filter on k = 10 drawn by the distinct sampler with no floor (the
+    /// paper's sampling without replacement; the library's default before `stratified`).
     Distinct,
     /// The high-pass filter (power 2) on a kNN graph with k = 48, distinct sampler (a few
     /// dozen neighbours keep flat parts from jittering).
@@ -61,12 +64,13 @@ pub enum Method {
 
 impl Method {
     /// Every method, baselines first.
-    pub const ALL: [Self; 8] = [
+    pub const ALL: [Self; 9] = [
         Self::Uniform,
         Self::Voxel,
         Self::Fps,
         Self::Poisson,
         Self::Default,
+        Self::HighPassStratified,
         Self::Distinct,
         Self::HighPass,
         Self::Pairwise,
@@ -80,6 +84,7 @@ impl Method {
             Self::Fps => "fps",
             Self::Poisson => "poisson",
             Self::Default => "default",
+            Self::HighPassStratified => "high-pass-stratified",
             Self::Distinct => "distinct",
             Self::HighPass => "high-pass",
             Self::Pairwise => "pairwise",
@@ -93,9 +98,22 @@ impl Method {
         match self {
             Self::Uniform | Self::Voxel | Self::Fps | Self::Poisson => None,
             Self::Default => Some(base),
-            Self::Distinct => Some(base.sampler(SamplerKind::Distinct)),
-            Self::HighPass => Some(base.graph(GraphKind::knn(48)).sampler(SamplerKind::Distinct)),
-            Self::Pairwise => Some(base.filter(Filter::Pairwise).sampler(SamplerKind::Distinct)),
+            Self::HighPassStratified => Some(base.filter(Filter::default()).graph(GraphKind::knn(10))),
+            Self::Distinct => Some(
+                base.filter(Filter::default())
+                    .graph(GraphKind::knn(10))
+                    .sampler(SamplerKind::Distinct),
+            ),
+            Self::HighPass => Some(
+                base.filter(Filter::default())
+                    .graph(GraphKind::knn(48))
+                    .sampler(SamplerKind::Distinct),
+            ),
+            Self::Pairwise => Some(
+                base.filter(Filter::Pairwise)
+                    .graph(GraphKind::knn(10))
+                    .sampler(SamplerKind::Distinct),
+            ),
         }
     }
 

@@ -91,6 +91,19 @@ impl Default for Filter {
     }
 }
 
+impl Filter {
+    /// The neighbour graph this filter is scored on unless told otherwise: kNN with
+    /// k = 30 for the covariance (a 3×3 covariance from 10 neighbours is mostly noise; 30
+    /// keeps its effective neighbour count 1/Σ A_ij² near 25, and measured best of 10, 20
+    /// and 30 on the real scans), the default kNN k = 10 for the others.
+    pub fn default_graph(self) -> crate::graph::GraphKind {
+        match self {
+            Self::Covariance { .. } => crate::graph::GraphKind::knn(30),
+            _ => crate::graph::GraphKind::default(),
+        }
+    }
+}
+
 impl FromStr for Filter {
     type Err = crate::Error;
 

@@ -62,9 +62,11 @@ impl Size {
 /// defaults are those of `pcresample resample`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Config {
-    /// The graph (default: kNN with k = 10, sigma the mean edge length).
+    /// The graph (default: the filter's, [`Filter::default_graph`]: kNN with k = 30 for
+    /// the default covariance filter; sigma the mean edge length).
     pub graph: GraphConfig,
-    /// The filter that scores the points (default: the Haar high-pass, power 2).
+    /// The filter that scores the points (default: the local covariance's squared surface
+    /// variation, [`Filter::Covariance`]).
     pub filter: Filter,
     /// A filter bank instead of one filter, when not empty: each band draws its share of M
     /// by the distinct sampler among the points no earlier band took.
@@ -76,7 +78,7 @@ pub struct Config {
     /// The seed of every random number (default 1).
     pub seed: u64,
     /// The share of the uniform distribution mixed into π, 0 to 1 (default: the
-    /// sampler's, [`SamplerKind::default_floor`]: 0.5 for stratified, 0 for the others).
+    /// sampler's, [`SamplerKind::default_floor`]: 0.6 for stratified, 0 for the others).
     pub uniform_floor: f32,
     /// The paper's normalisation c of the coordinates against attribute signals (default 1).
     pub c: Option<f32>,
@@ -87,9 +89,13 @@ pub struct Config {
 
 impl Default for Config {
     fn default() -> Self {
+        let filter = Filter::Covariance { power: 2 };
         Self {
-            graph: GraphConfig::default(),
-            filter: Filter::default(),
+            graph: GraphConfig {
+                kind: filter.default_graph(),
+                ..GraphConfig::default()
+            },
+            filter,
             bands: Vec::new(),
             sampler: SamplerKind::default(),
             size: Size::Ratio(0.05),
@@ -132,7 +138,8 @@ impl Config {
         self
     }
 
-    /// The filter that scores the points (and no bank).
+    /// The filter that scores the points (and no bank). The graph stays as it is (the
+    /// default's kNN k = 30; [`Filter::default_graph`] says what suits a filter).
     #[must_use]
     pub fn filter(mut self, filter: Filter) -> Self {
         self.filter = filter;

@@ -14,7 +14,7 @@
 //! * `top` — the M highest weights (ties by index): a score rank, with no design weight.
 //! * `uniform` — distinct sampling with equal weights, through the same machinery.
 //! * `stratified` (the default) — M distinct points, point i kept with probability
-//!   p_i = min(1, g v_i) (v the weights after the uniform floor, 50% by default), drawn
+//!   p_i = min(1, g v_i) (v the weights after the uniform floor, 0.6 by default), drawn
 //!   systematically along the grid's Morton order so that the sample spreads over the
 //!   surface ([`stratified`]; [`cpu::sample_cpu`] and [`sample_gpu`] use the input order,
 //!   the pipeline passes the graph's).

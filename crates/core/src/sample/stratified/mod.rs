@@ -32,9 +32,10 @@ use crate::error::{invalid, Result};
 use crate::gpu::random::{random_u32, stream_key, unit_open};
 use rayon::prelude::*;
 
-/// The uniform floor that `stratified` uses unless told otherwise: half the points spread
-/// by the scores, half evenly.
-pub const DEFAULT_FLOOR: f32 = 0.5;
+/// The uniform floor that `stratified` uses unless told otherwise: 40% of the inclusion
+/// probability follows the scores, 60% is even (measured on the real scans with the
+/// covariance filter: 0.55 loses coverage on several, see EVALUATION.md).
+pub const DEFAULT_FLOOR: f32 = 0.6;
 
 /// Capping iterations before the exact sort-based solve takes over.
 const MAX_ROUNDS: usize = 64;
