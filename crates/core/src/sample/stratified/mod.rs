@@ -73,21 +73,10 @@ pub fn lifted(weights: &[f32], beta: f32) -> Vec<f32> {
 pub fn solve_gain(v: &[f32], m: usize) -> f64 {
     #[allow(clippy::cast_precision_loss, reason = "M in f64")]
     let mf = m as f64;
-    let total: f64 = v.par_iter().map(|&x| f64::from(x)).sum();
-    let mut gain = mf / total;
+    let mut gain = mf / sum64(v);
     let mut capped = 0usize;
     for _ in 0..MAX_ROUNDS {
-        let (count, rest) = v
-            .par_iter()
-            .map(|&x| {
-                let x = f64::from(x);
-                if gain * x >= 1.0 {
-                    (1usize, 0.0)
-                } else {
-                    (0, x)
-                }
-            })
-            .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        let (count, rest) = below_gain(v, gain);
         if count == capped || rest <= 0.0 {
             return gain;
         }
@@ -97,6 +86,38 @@ pub fn solve_gain(v: &[f32], m: usize) -> f64 {
         gain = next;
     }
     solve_gain_sorted(v, m)
+}
+
+/// Points per chunk of the host's parallel sums: fixed, and the chunks' sums added in order,
+/// so a sum never depends on how the threads were scheduled (a plain parallel sum groups
+/// its terms by the work stealing, which moves the last bits from run to run).
+const SUM_CHUNK: usize = 1 << 16;
+
+/// Σ v in f64, deterministically.
+pub(crate) fn sum64(v: &[f32]) -> f64 {
+    let parts: Vec<f64> = v
+        .par_chunks(SUM_CHUNK)
+        .map(|c| c.iter().map(|&x| f64::from(x)).sum::<f64>())
+        .collect();
+    parts.iter().sum()
+}
+
+/// (how many points have g v ≥ 1, Σ v of the others), deterministically.
+fn below_gain(v: &[f32], gain: f64) -> (usize, f64) {
+    let parts: Vec<(usize, f64)> = v
+        .par_chunks(SUM_CHUNK)
+        .map(|c| {
+            c.iter().fold((0, 0.0), |(n, s), &x| {
+                let x = f64::from(x);
+                if gain * x >= 1.0 {
+                    (n + 1, s)
+                } else {
+                    (n, s + x)
+                }
+            })
+        })
+        .collect();
+    parts.iter().fold((0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1))
 }
 
 /// [`solve_gain`] by sorting: the smallest k with (M - k) v_(k) ≤ Σ_{j ≥ k} v_(j), the
@@ -158,8 +179,8 @@ pub(crate) struct Plan {
 }
 
 /// Validates the request for the stratified sampler on `weights` (whose f32 total as the
-/// CDF sums it is `total`) and solves the plan; `None` when nothing is drawn (M = 0).
-/// Returns also the lifted weights (the sampler's π numerators).
+/// CDF sums it is `total`) and solves the plan (a gain of 0 when M = 0); returns it with
+/// the lifted weights (the sampler's π numerators).
 pub(crate) fn plan(weights: &[f32], total: f32, positive: usize, request: &SampleRequest) -> Result<(Plan, Vec<f32>)> {
     let n = weights.len();
     let floor = request.uniform_floor;
@@ -177,7 +198,7 @@ pub(crate) fn plan(weights: &[f32], total: f32, positive: usize, request: &Sampl
     } else {
         solve_gain(&v, request.count)
     };
-    let sum: f64 = v.par_iter().map(|&x| f64::from(x)).sum();
+    let sum = sum64(&v);
     Ok((
         Plan {
             beta,
@@ -200,7 +221,7 @@ pub(crate) fn finish(mapped: &mut [u32], v: &[f32], plan: &Plan, m: usize) -> Sa
     if missing > 0 {
         top_up(&mut idx, v, plan.gain, missing);
     }
-    let total: f64 = v.par_iter().map(|&x| f64::from(x)).sum();
+    let total = sum64(v);
     let count = idx.len();
     let mut s = Sample::finish(idx, vec![1; count], v, total, m, SamplerKind::Stratified);
     s.design = super::Design::Capped { scale: plan.scale };
