@@ -91,6 +91,8 @@ fn every_bad_argument_is_a_usage_error_before_any_work() {
         (&["--attributes", ":2"], "no attribute name"),
         (&["--format", "foo"], "foo"),
         (&["--c", "2"], "give --attributes too"),
+        (&["--filter", "covariance", "--attributes", "rgb:1"], "geometry alone"),
+        (&["--filter", "pairwise", "--attributes", "rgb:1"], "geometry alone"),
         (&["--uniform-floor", "0.2", "--sampler", "top"], "neither uses it"),
         (&["--columns", "x,y,z"], "--columns names the columns of a text input"),
         (&["--format", "las"], "LAS/LAZ input"),

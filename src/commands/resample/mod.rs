@@ -9,7 +9,7 @@ use crate::files::{check_output, open_engine, output_format, read_table, write_o
 use crate::progress::Stage;
 use crate::usage::{usage_bail, usage_ensure};
 use anyhow::Result;
-use pcresample::filter::Attribute;
+use pcresample::filter::{Attribute, Filter};
 use pcresample::io::Table;
 use pcresample::{Config, GraphKind, Output, Pipeline, PointCloud, Sample, SamplerKind, Size};
 use std::path::{Path, PathBuf};
@@ -105,6 +105,12 @@ impl Job {
             usage_ensure!(
                 self.c.is_none(),
                 "a filter bank takes no --c (it scores geometry alone)"
+            );
+        }
+        if let FilterSpec::One(f @ (Filter::Covariance { .. } | Filter::Pairwise)) = self.filter {
+            usage_ensure!(
+                self.attributes.is_none(),
+                "--filter {f} scores geometry alone and takes no --attributes (high-pass, low-pass or a polynomial take them)"
             );
         }
         usage_ensure!(
