@@ -8,24 +8,21 @@
 //!
 //! ```
 //! use pcresample::filter::{Attribute, Filter};
-//! use pcresample::{generate, Config, DeviceChoice, Engine, GraphKind, Pipeline, PointCloud};
+//! use pcresample::{generate, Config, DeviceChoice, Engine, Pipeline, PointCloud};
 //!
 //! # fn main() -> pcresample::Result<()> {
 //! let points = generate::generate(generate::Scene::Cube, 4_000, 1); // or your f64 xyz
 //! let cloud = PointCloud::from_f64(&points)?; // recentred on an f64 origin
 //! let engine = Engine::open(DeviceChoice::Cpu)?; // DeviceChoice::Auto: a GPU when one opens
-//! let config = Config::default()
-//!     .graph(GraphKind::knn(40)) // a few dozen neighbours let contours stand out
-//!     .filter(Filter::HighPass { power: 2 })
-//!     .count(200)
-//!     .seed(7);
+//! // The defaults: the covariance filter on kNN k = 30, the stratified sampler.
+//! let config = Config::default().count(200).seed(7);
 //! let kept = Pipeline::new(&engine, config)?.run(&cloud)?;
 //! assert_eq!(kept.sample.indices.len(), 200);
 //! // Design weights 1/pi_i (inclusion probabilities), and every point's score.
 //! assert!(kept.sample.weight.iter().all(|&w| w > 0.0));
 //! assert_eq!(kept.scores.len(), cloud.len());
-//! // The high-pass filter prefers the cube's edges: 19% of the points lie within 0.05 of
-//! // one (38 of 200 if uniform).
+//! // The default prefers the cube's edges and still spreads: 19% of the points lie within
+//! // 0.05 of one (38 of 200 if uniform).
 //! let near = |c: f64| c < 0.05 || c > 0.95;
 //! let on_edge = |i: u32| points[i as usize].iter().filter(|&&c| near(c)).count() >= 2;
 //! let hits = kept.sample.indices.iter().filter(|&&i| on_edge(i)).count();
@@ -33,7 +30,9 @@
 //!
 //! // Attributes join as signals (here a made-up one that marks half the points).
 //! let marks: Vec<f32> = (0..cloud.len()).map(|i| (i % 2) as f32).collect();
-//! let iid = Pipeline::new(&engine, Config::default().sampler(pcresample::SamplerKind::Iid).count(100))?;
+//! // (The covariance scores geometry alone; the high-pass takes signals.)
+//! let linear = Config::default().filter(Filter::HighPass { power: 2 });
+//! let iid = Pipeline::new(&engine, linear.sampler(pcresample::SamplerKind::Iid).count(100))?;
 //! let coloured = iid.run_with(&cloud, &[Attribute { values: &marks, weight: 0.5 }])?;
 //! assert_eq!(coloured.sample.draws, 100);
 //!
