@@ -61,6 +61,14 @@ const PHASE_DONE: u32 = 3u;
 // FILTER_PAIRWISE: sum_j W_ij |x_i - x_j|^2.
 const FILTER_HIGH_PASS: u32 = 0u;
 const FILTER_PAIRWISE: u32 = 1u;
+// 1 / sigma^2 of the shifted weights, 1 where sigma^2 is 0 or past f32's range.
+fn shift_scale(s: f32) -> f32 {
+    if s > 0.0 && s * s > 0.0 && s * s < 3.0e38 {
+        return 1.0 / (s * s);
+    }
+    return 1.0;
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn local_variation(@builtin(global_invocation_id) gid: vec3<u32>) {
     let local = linear_index(gid, params.groups_x);
@@ -92,11 +100,7 @@ fn local_variation(@builtin(global_invocation_id) gid: vec3<u32>) {
         dmin = 3.0e38;
         phase = select(PHASE_SUM, PHASE_MIN, shifted);
     }
-    let s = params.sigma;
-    var k2 = 1.0;
-    if s > 0.0 && s * s > 0.0 && s * s < 3.0e38 {
-        k2 = 1.0 / (s * s);
-    }
+    let k2 = shift_scale(params.sigma);
     var left = params.budget;
     loop {
         if phase == PHASE_MIN && e >= last {
@@ -217,11 +221,7 @@ fn local_covariance(@builtin(global_invocation_id) gid: vec3<u32>) {
         dmin = 3.0e38;
         phase = select(PHASE_SUM, PHASE_MIN, shifted);
     }
-    let s = params.sigma;
-    var k2 = 1.0;
-    if s > 0.0 && s * s > 0.0 && s * s < 3.0e38 {
-        k2 = 1.0 / (s * s);
-    }
+    let k2 = shift_scale(params.sigma);
     var left = params.budget;
     loop {
         if phase == PHASE_MIN && e >= last {

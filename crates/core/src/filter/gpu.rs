@@ -7,7 +7,7 @@ use crate::error::Result;
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, run_until_done};
 use crate::gpu::readback::read_f32;
-use crate::graph::gpu::{GpuGraph, SEARCH_BUDGET};
+use crate::graph::gpu::{EdgeChunk, GpuGraph, SEARCH_BUDGET};
 use pcresample_shaders::bind::{graph_filter, graph_probes};
 use pcresample_shaders::consts::{FILTER_HIGH_PASS, FILTER_PAIRWISE, OP_HIGH_PASS, OP_WEIGHTS};
 use pcresample_shaders::layout::{
@@ -15,6 +15,22 @@ use pcresample_shaders::layout::{
 };
 use pcresample_shaders::Kernel;
 use std::sync::Arc;
+
+/// The storage bindings of graph_filter.wgsl's row kernels (`local_variation`,
+/// `local_covariance`) over edge chunk `c`.
+fn row_bindings(graph: &GpuGraph, c: &EdgeChunk, score: &Arc<wgpu::Buffer>, state: &Slice) -> Vec<(u32, Slice)> {
+    let n = u64::from(graph.n);
+    vec![
+        (graph_filter::XS, Slice::head(&graph.sorted[0], n * 4)),
+        (graph_filter::YS, Slice::head(&graph.sorted[1], n * 4)),
+        (graph_filter::ZS, Slice::head(&graph.sorted[2], n * 4)),
+        (graph_filter::OFFSETS, Slice::head(&graph.offsets, (n + 1) * 4)),
+        (graph_filter::EDGES, Slice::head(&c.buffer, (c.edges * 8).max(8))),
+        (graph_filter::DEGREES, Slice::head(&graph.degrees, n * 4)),
+        (graph_filter::SCORE, Slice::head(score, n * 4)),
+        (graph_filter::STATE, state.clone()),
+    ]
+}
 
 /// Scores of every point on the GPU, in cell order, left in a GPU buffer (n f32), before
 /// the final transform that [`scores`] applies: squared norms for high-pass, pairwise and
@@ -73,16 +89,7 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<Arc<wgpu::Buffe
             sigma: graph.sigma,
             ..Default::default()
         };
-        let bindings = vec![
-            (graph_filter::XS, Slice::head(&graph.sorted[0], n * 4)),
-            (graph_filter::YS, Slice::head(&graph.sorted[1], n * 4)),
-            (graph_filter::ZS, Slice::head(&graph.sorted[2], n * 4)),
-            (graph_filter::OFFSETS, Slice::head(&graph.offsets, (n + 1) * 4)),
-            (graph_filter::EDGES, Slice::head(&c.buffer, (c.edges * 8).max(8))),
-            (graph_filter::DEGREES, Slice::head(&graph.degrees, n * 4)),
-            (graph_filter::SCORE, Slice::head(&score, n * 4)),
-            (graph_filter::STATE, state.clone()),
-        ];
+        let bindings = row_bindings(graph, c, &score, &state);
         run_until_done(ctx, Kernel::LocalVariation, &p, &bindings, &state, c.rows)?;
     }
     Ok(score)
@@ -146,16 +153,7 @@ pub fn local_covariance_on_gpu(graph: &GpuGraph, limits: CovarianceLimits) -> Re
                 skip,
                 ..Default::default()
             };
-            let bindings = vec![
-                (graph_filter::XS, Slice::head(&graph.sorted[0], n * 4)),
-                (graph_filter::YS, Slice::head(&graph.sorted[1], n * 4)),
-                (graph_filter::ZS, Slice::head(&graph.sorted[2], n * 4)),
-                (graph_filter::OFFSETS, Slice::head(&graph.offsets, (n + 1) * 4)),
-                (graph_filter::EDGES, Slice::head(&c.buffer, (c.edges * 8).max(8))),
-                (graph_filter::DEGREES, Slice::head(&graph.degrees, n * 4)),
-                (graph_filter::SCORE, Slice::head(&score, n * 4)),
-                (graph_filter::STATE, state.clone()),
-            ];
+            let bindings = row_bindings(graph, c, &score, &state);
             passes += run_until_done(ctx, Kernel::LocalCovariance, &p, &bindings, &state, rows)?;
             skip += rows;
         }
