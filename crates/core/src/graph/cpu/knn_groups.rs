@@ -10,18 +10,12 @@
 use super::grid_hash::{fine_cell, grid_coord, SortedGrid};
 
 /// The k best of one query, as (distance bits, input index) keys.
+#[derive(Default)]
 struct Top {
-    keys: [u64; 64],
+    keys: Vec<u64>,
     dist: Vec<f32>,
-}
-
-impl Default for Top {
-    fn default() -> Self {
-        Self {
-            keys: [0; 64],
-            dist: Vec::new(),
-        }
-    }
+    /// The last query's point and k-th squared distance (a bound for the next one).
+    prev: Option<([f32; 3], f32)>,
 }
 
 impl Top {
@@ -159,32 +153,42 @@ impl SortedGrid {
             top.dist[t] = f32::INFINITY;
         }
         // Keys (squared distance bits << 32 | input index) order like (distance, index):
-        // distances are >= 0, so their bits compare as the floats do.
+        // distances are >= 0, so their bits compare as the floats do. The k smallest keys
+        // are selected in linear time, then sorted (an insertion list costs k moves for
+        // every candidate that enters it). Only candidates within a bound enter the
+        // selection: the previous query p had k points within r_p, so q has k points other
+        // than itself within r_p + |q − p|. When fewer than k candidates pass (those
+        // points were not gathered here), all of them enter; either way the k smallest
+        // keys are the same.
+        let key = |t: usize| (u64::from(top.dist[t].to_bits()) << 32) | u64::from(cand.input[t]);
         let best = &mut top.keys;
-        best[..k].fill(u64::MAX);
-        for (t, &d) in top.dist.iter().enumerate() {
-            let key = (u64::from(d.to_bits()) << 32) | u64::from(cand.input[t]);
-            if key >= best[k - 1] {
-                continue;
+        best.clear();
+        if let Some((p, kth)) = top.prev {
+            let dq = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
+            let r = kth.sqrt() + dq;
+            let bound = r * r * (1.0 + 1e-4);
+            // Branch-free compaction: every key is written, the kept ones advance.
+            best.resize(top.dist.len(), 0);
+            let mut kept = 0;
+            for t in 0..top.dist.len() {
+                best[kept] = key(t);
+                kept += usize::from(top.dist[t] <= bound);
             }
-            // Branch-free insertion into the sorted list.
-            for p in (1..k).rev() {
-                let prev = best[p - 1];
-                let cur = best[p];
-                best[p] = if prev > key {
-                    prev
-                } else if cur > key {
-                    key
-                } else {
-                    cur
-                };
-            }
-            best[0] = best[0].min(key);
-            if best[k - 1] >> 32 == 0 {
-                break;
-            }
+            best.truncate(if kept < k { 0 } else { kept });
         }
+        if best.is_empty() {
+            best.extend((0..top.dist.len()).map(key));
+        }
+        if best.len() < k {
+            return false;
+        }
+        if best.len() > k {
+            best.select_nth_unstable(k - 1);
+            best.truncate(k);
+        }
+        best.sort_unstable();
         let kth = f32::from_bits((best[k - 1] >> 32) as u32);
+        top.prev = kth.is_finite().then_some((q, kth));
         let w = (1u32 << cand.level) as f32;
         best[k - 1] != u64::MAX
             && (kth == 0.0 || kth < self.block3_coverage2(cand.cell, grid_coord(q, &self.layout), w))
