@@ -2,7 +2,8 @@
 # kNN graph (k = 10) of the same 1M-point cloud by pcresample's CPU path and by the peers
 # (pykdtree, scipy cKDTree, Open3D), in one run on one machine; prints the ratio table.
 # Then the sparse mat-vec against scipy, and `pcresample eval` of a real scan with Open3D's
-# voxel centroids and farthest points as rows (scripts/peers_eval.py).
+# voxel centroids and farthest points as rows (scripts/peers_eval.py). Last, the whole
+# default `resample` process against Open3D's voxel downsampling (scripts/peers_job.py).
 # Usage: scripts/bench-peers.sh [POINTS] [SCENE] [EVAL_SCAN]
 #   (defaults 1000000 city ../shared/data/bun_zipper.ply)
 set -euo pipefail
@@ -54,3 +55,27 @@ PY
 # Open3D's samplers beside eval's methods on a real scan, at 5% (the same M for all).
 echo
 python3 scripts/peers_eval.py "$eval_scan" --ratio 0.05 --pcresample ./target/release/pcresample
+
+# The whole default `resample` process against Open3D's read + voxel_down_sample + write at
+# the same share, on generated cities (sizes from JOB_POINTS), wall time and peak RSS.
+job_points="${JOB_POINTS:-1000000 4000000 16000000}"
+files=()
+for p in $job_points; do
+  ./target/release/pcresample -q generate city --points "$p" -o "$dir/city_job_$p.ply"
+  files+=("$dir/city_job_$p.ply")
+done
+echo
+python3 scripts/peers_job.py "${files[@]}" --ratio 0.05 --repeat 3 --pcresample ./target/release/pcresample > "$dir/job.json"
+python3 - "$dir/job.json" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+if "skipped" in j:
+    print(f"whole job against Open3D: skipped ({j['skipped']})")
+    sys.exit(0)
+print(f"Whole `resample --ratio 0.05` process (defaults) against Open3D {j['open3d']} read + voxel_down_sample + write, best of {j['repeat']}, alternated:")
+print("| points | pcresample s | peak RSS | bytes/point | Open3D voxel s | ratio |")
+print("|---|---|---|---|---|---|")
+for r in j["results"]:
+    print(f"| {r['points']:,} | {r['pcresample_seconds']:.2f} | {r['pcresample_rss_bytes'] / 2**20:,.0f} MiB | "
+          f"{r['pcresample_bytes_per_point']:.0f} | {r['open3d_voxel_seconds']:.2f} | {r['ratio']:.2f} |")
+PY

@@ -16,6 +16,7 @@ mod io;
 mod kernels;
 mod las_variants;
 mod lavapipe_limits;
+mod local_scores;
 mod properties;
 mod resident;
 mod sampler;

@@ -42,10 +42,9 @@ pub(crate) struct BenchArgs {
     pub(crate) input: Option<PathBuf>,
     /// Stage to time: read (INPUT against a plain copy of its bytes), graph, filter (on
     /// the --graph graph, default knn:10), sample (scans and samplers on generated weights
-    /// of 1M and 10M points), job (graph, high-pass scores and 5% by the default sampler,
-    /// stratified, in one call, what `resample` runs after reading; the viewer's default
-    /// recompute)
-    /// or all.
+    /// of 1M and 10M points), job (what `resample` runs after reading, with its defaults:
+    /// the covariance filter on its graph, knn:30 unless --graph, and 5% by the stratified
+    /// sampler, in one call; the viewer's default recompute) or all.
     #[arg(long, value_enum, default_value_t = Stage::Graph)]
     pub(crate) stage: Stage,
     /// Sizes of the generated scene, comma separated.
@@ -119,7 +118,9 @@ pub(crate) fn bench(a: &BenchArgs, quiet: bool) -> Result<()> {
     };
     let clouds = clouds()?;
     if matches!(stage, Stage::Job | Stage::All) {
-        bench_job(&clouds, &config, repeat, gpu.as_ref(), run_cpu, args.json, quiet)?;
+        // The job's graph is resample's: --graph, else the default filter's graph.
+        let job_graph = crate::args::graph_for(args, pcresample::Filter::default());
+        bench_job(&clouds, &job_graph, repeat, gpu.as_ref(), run_cpu, args.json, quiet)?;
         if stage == Stage::Job {
             return Ok(());
         }
@@ -294,8 +295,8 @@ fn best_gpu(
     Ok(best)
 }
 
-/// The whole job after reading, as `resample` runs it with its defaults (the `--graph`
-/// graph, the high-pass filter, 5% by the stratified sampler, seed 1): wall time of
+/// The whole job after reading, as `resample` runs it with its defaults (the default
+/// filter on `config`, 5% by the default sampler, seed 1): wall time of
 /// `Pipeline::run` from the cloud to the chosen indices, and its stages, per path.
 fn bench_job(
     clouds: &[(String, PointCloud)],

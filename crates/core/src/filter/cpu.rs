@@ -51,45 +51,15 @@ pub fn scores(points: &[[f32; 3]], graph: &Graph, filter: Filter) -> Vec<f32> {
         .into_par_iter()
         .map(|i| {
             let row = graph.row(i);
-            let q = points[i];
-            let shifted = !pairwise && graph.degrees[i] <= 0.0;
-            let diff = |j: u32| {
-                let p = points[j as usize];
-                [q[0] - p[0], q[1] - p[1], q[2] - p[2]]
-            };
-            let dot = |d: [f32; 3]| d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            let dmin = if shifted {
-                row.neighbors.iter().map(|&j| dot(diff(j))).fold(3.0e38f32, f32::min)
-            } else {
-                0.0
-            };
-            let mut sum = 0f32;
-            let mut acc = [0f32; 3];
-            for (t, &j) in row.neighbors.iter().enumerate() {
-                let d = diff(j);
-                let d2 = dot(d);
-                let w = if shifted {
-                    (-(d2 - dmin) * inv_s2).exp()
-                } else {
-                    row.weights[t]
-                };
-                if pairwise {
-                    sum += w * d2;
-                } else {
-                    sum += w;
-                    for a in 0..3 {
-                        acc[a] += w * d[a];
-                    }
-                }
-            }
-            if pairwise {
-                sum
-            } else if sum > 0.0 {
-                let r = acc.map(|v| v / sum);
-                dot(r)
-            } else {
-                0.0
-            }
+            variation_row(
+                points[i],
+                row.neighbors,
+                row.weights,
+                graph.degrees[i],
+                pairwise,
+                inv_s2,
+                |j| points[j as usize],
+            )
         })
         .collect();
     apply_power(filter, &mut out);
@@ -107,39 +77,108 @@ pub fn local_covariance(points: &[[f32; 3]], graph: &Graph) -> Vec<f32> {
         .into_par_iter()
         .map(|i| {
             let row = graph.row(i);
-            let q = points[i];
-            let shifted = graph.degrees[i] <= 0.0;
-            let diff = |j: u32| {
-                let p = points[j as usize];
-                [p[0] - q[0], p[1] - q[1], p[2] - q[2]]
-            };
-            let dot = |d: [f32; 3]| d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            let dmin = if shifted {
-                row.neighbors.iter().map(|&j| dot(diff(j))).fold(3.0e38f32, f32::min)
-            } else {
-                0.0
-            };
-            let (mut w_sum, mut s1, mut sd, mut so) = (0f32, [0f32; 3], [0f32; 3], [0f32; 3]);
-            for (t, &j) in row.neighbors.iter().enumerate() {
-                let d = diff(j);
-                let w = if shifted {
-                    (-(dot(d) - dmin) * inv_s2).exp()
-                } else {
-                    row.weights[t]
-                };
-                let wd = d.map(|v| w * v);
-                w_sum += w;
-                for a in 0..3 {
-                    s1[a] += wd[a];
-                    sd[a] += wd[a] * d[a];
-                }
-                so[0] += wd[0] * d[1];
-                so[1] += wd[0] * d[2];
-                so[2] += wd[1] * d[2];
-            }
-            covariance_score(w_sum, s1, sd, so)
+            covariance_row(points[i], row.neighbors, row.weights, graph.degrees[i], inv_s2, |j| {
+                points[j as usize]
+            })
         })
         .collect()
+}
+
+/// The high-pass's ‖x_i − Σ_j A_ij x_j‖² (or, `pairwise`, Σ_j W_ij ‖x_i − x_j‖²) of one row:
+/// point `q`, its neighbours `nbr` (positions by `at`), their stored weights and the row's
+/// degree. Where every stored weight underflowed (degree ≤ 0), the weights are recomputed
+/// shifted by the row's smallest d². Shared by [`scores`] and the graph-free
+/// [`super::local`] path, so both give the same bits.
+pub(crate) fn variation_row(
+    q: [f32; 3],
+    nbr: &[u32],
+    weights: &[f32],
+    degree: f32,
+    pairwise: bool,
+    inv_s2: f32,
+    at: impl Fn(u32) -> [f32; 3],
+) -> f32 {
+    let shifted = !pairwise && degree <= 0.0;
+    let diff = |j: u32| {
+        let p = at(j);
+        [q[0] - p[0], q[1] - p[1], q[2] - p[2]]
+    };
+    let dmin = if shifted {
+        nbr.iter().map(|&j| dot(diff(j))).fold(3.0e38f32, f32::min)
+    } else {
+        0.0
+    };
+    let mut sum = 0f32;
+    let mut acc = [0f32; 3];
+    for (t, &j) in nbr.iter().enumerate() {
+        let d = diff(j);
+        let d2 = dot(d);
+        let w = if shifted {
+            (-(d2 - dmin) * inv_s2).exp()
+        } else {
+            weights[t]
+        };
+        if pairwise {
+            sum += w * d2;
+        } else {
+            sum += w;
+            for a in 0..3 {
+                acc[a] += w * d[a];
+            }
+        }
+    }
+    if pairwise {
+        sum
+    } else if sum > 0.0 {
+        dot(acc.map(|v| v / sum))
+    } else {
+        0.0
+    }
+}
+
+/// covr² of one row (see [`local_covariance`]; arguments as in [`variation_row`]).
+pub(crate) fn covariance_row(
+    q: [f32; 3],
+    nbr: &[u32],
+    weights: &[f32],
+    degree: f32,
+    inv_s2: f32,
+    at: impl Fn(u32) -> [f32; 3],
+) -> f32 {
+    let shifted = degree <= 0.0;
+    let diff = |j: u32| {
+        let p = at(j);
+        [p[0] - q[0], p[1] - q[1], p[2] - q[2]]
+    };
+    let dmin = if shifted {
+        nbr.iter().map(|&j| dot(diff(j))).fold(3.0e38f32, f32::min)
+    } else {
+        0.0
+    };
+    let (mut w_sum, mut s1, mut sd, mut so) = (0f32, [0f32; 3], [0f32; 3], [0f32; 3]);
+    for (t, &j) in nbr.iter().enumerate() {
+        let d = diff(j);
+        let w = if shifted {
+            (-(dot(d) - dmin) * inv_s2).exp()
+        } else {
+            weights[t]
+        };
+        let wd = d.map(|v| w * v);
+        w_sum += w;
+        for a in 0..3 {
+            s1[a] += wd[a];
+            sd[a] += wd[a] * d[a];
+        }
+        so[0] += wd[0] * d[1];
+        so[1] += wd[0] * d[2];
+        so[2] += wd[1] * d[2];
+    }
+    covariance_score(w_sum, s1, sd, so)
+}
+
+#[inline]
+fn dot(d: [f32; 3]) -> f32 {
+    d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
 }
 
 /// covr² of one row from its sums: `w` = Σ w, `s1` = Σ w d, `sd` = Σ w (d_x², d_y², d_z²),

@@ -29,6 +29,7 @@ pub mod cpu;
 #[cfg(feature = "testing")]
 pub mod exact;
 pub mod gpu;
+pub mod local;
 pub mod ops;
 pub mod probes;
 pub mod signals;

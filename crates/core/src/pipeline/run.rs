@@ -107,7 +107,15 @@ fn upload_scores(ctx: &Arc<GpuContext>, scores: &[f32]) -> Arc<wgpu::Buffer> {
 pub(super) fn on_cpu(cloud: &PointCloud, job: &Job<'_>) -> Result<Output> {
     let mut seconds = Timings::default();
     let t = Instant::now();
-    let (scores, sigma, order) = if job.needs_graph() {
+    let local = if job.needs_graph() && job.signals.attributes.is_empty() {
+        filter::local::scores(cloud, job.graph, job.filter)?
+    } else {
+        None
+    };
+    let (scores, sigma, order) = if let Some(l) = local {
+        seconds.graph = l.graph_seconds;
+        (l.scores, l.sigma, l.order)
+    } else if job.needs_graph() {
         let (g, order) = crate::graph::cpu::build_graph_ordered(cloud, job.graph)?;
         seconds.graph = t.elapsed().as_secs_f64();
         if matches!(job.graph.sigma, Sigma::Fixed(_)) {
