@@ -11,6 +11,7 @@ mod usage;
 fn main() {
     // Before any other thread exists (see the function).
     pcresample::gpu::quiet_device_select();
+    pcresample::graph::cpu::memory::release_large_blocks();
     // SIGINT / SIGTERM / SIGHUP: remove every half-written output before leaving, so an
     // interrupted run leaves no hidden temporary file (the handler runs on its own thread).
     let _ = ctrlc::set_handler(|| {

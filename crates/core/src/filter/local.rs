@@ -70,13 +70,22 @@ pub fn scores(cloud: &PointCloud, config: &GraphConfig, filter: Filter) -> Resul
     let points = cloud.positions();
     let (lo, hi) = bbox(points);
     let grid = SortedGrid::build(points, GridLayout::new(lo, hi, n));
-    let sigma = match config.sigma {
-        Sigma::Fixed(v) => v,
-        Sigma::Auto => mean_edge_length(&grid, k),
+    // Each row's k-th squared distance from the sigma pass, then its score, in grid order.
+    let mut sorted = vec![0f32; n];
+    let (sigma, kth_known) = match config.sigma {
+        Sigma::Fixed(v) => (v, false),
+        Sigma::Auto => (mean_edge_length(&grid, k, &mut sorted), true),
     };
     let graph_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let (mut scores, underflowed) = score_rows(&grid, points, k, sigma, filter);
+    let underflowed = score_rows(&grid, points, (k, kth_known), sigma, filter, &mut sorted);
+    // Only the order is kept; the rest of the grid goes before the input-order copy.
+    let order = grid.into_order();
+    let mut scores = vec![0f32; n];
+    for (&o, &s) in order.iter().zip(&sorted) {
+        scores[o as usize] = s;
+    }
+    drop(sorted);
     if matches!(config.sigma, Sigma::Fixed(_)) {
         warn_underflow(underflowed, sigma);
     }
@@ -84,7 +93,7 @@ pub fn scores(cloud: &PointCloud, config: &GraphConfig, filter: Filter) -> Resul
     Ok(Some(LocalScores {
         scores,
         sigma,
-        order: grid.perm,
+        order,
         graph_seconds,
         filter_seconds: t.elapsed().as_secs_f64(),
     }))
@@ -93,20 +102,36 @@ pub fn scores(cloud: &PointCloud, config: &GraphConfig, filter: Filter) -> Resul
 /// Mean kNN edge length: the sorted-order rows' sqrt(d²) in f64, in chunks of
 /// [`SIGMA_CHUNK`] edges summed in order, as the graph's flat `dist2` gives it. A task
 /// takes one chunk and searches the rows it touches (a row across a chunk border is
-/// searched by both of its tasks).
-fn mean_edge_length(grid: &SortedGrid, k: usize) -> f32 {
+/// searched by both of its tasks). Each row's k-th squared distance goes to `kth` (written
+/// by the task where the row starts), for the scoring pass.
+fn mean_edge_length(grid: &SortedGrid, k: usize, kth: &mut [f32]) -> f32 {
     let n = grid.len();
     let edges = n * k;
-    let partial: Vec<f64> = (0..edges.div_ceil(SIGMA_CHUNK))
+    let chunks = edges.div_ceil(SIGMA_CHUNK);
+    // The rows starting in chunk c: ceil(c C / k) .. ceil((c + 1) C / k).
+    let first_row = |c: usize| (c * SIGMA_CHUNK).div_ceil(k).min(n);
+    let mut owned = Vec::with_capacity(chunks);
+    let mut rest = kth;
+    for c in 0..chunks {
+        let (head, tail) = rest.split_at_mut(first_row(c + 1) - first_row(c));
+        owned.push(head);
+        rest = tail;
+    }
+    let partial: Vec<f64> = owned
         .into_par_iter()
+        .enumerate()
         .map_init(
             || (Vec::new(), Vec::new()),
-            |(nbr, d2): &mut (Vec<u32>, Vec<f32>), c| {
+            |(nbr, d2): &mut (Vec<u32>, Vec<f32>), (c, own)| {
                 let (e0, e1) = (c * SIGMA_CHUNK, ((c + 1) * SIGMA_CHUNK).min(edges));
                 let rows = e0 / k..e1.div_ceil(k);
                 nbr.resize(rows.len() * k, 0);
                 d2.resize(rows.len() * k, 0.0);
-                grid.knn_rows_grouped(rows.clone(), k, nbr, d2);
+                grid.knn_rows_grouped(rows.clone(), k, None, nbr, d2);
+                let at = first_row(c) - rows.start;
+                for (r, v) in own.iter_mut().enumerate() {
+                    *v = d2[(at + r) * k + k - 1];
+                }
                 let skip = e0 - rows.start * k;
                 d2[skip..skip + (e1 - e0)].iter().map(|&d| f64::from(d.sqrt())).sum()
             },
@@ -118,25 +143,34 @@ fn mean_edge_length(grid: &SortedGrid, k: usize) -> f32 {
     mean
 }
 
-/// Every point's score before the power, input order, and the number of rows whose
-/// weights all underflowed.
-fn score_rows(grid: &SortedGrid, points: &[[f32; 3]], k: usize, sigma: f32, filter: Filter) -> (Vec<f32>, usize) {
-    let n = grid.len();
+/// Every point's score before the power into `sorted` (grid order; on entry each row's
+/// k-th squared distance when `kth_known`), and the number of rows whose weights all
+/// underflowed.
+fn score_rows(
+    grid: &SortedGrid,
+    points: &[[f32; 3]],
+    (k, kth_known): (usize, bool),
+    sigma: f32,
+    filter: Filter,
+    sorted: &mut [f32],
+) -> usize {
     let inv_s2 = inv_sigma2(sigma);
     let pairwise = filter == Filter::Pairwise;
     let covariance = matches!(filter, Filter::Covariance { .. });
-    let mut sorted = vec![0f32; n];
-    let underflowed: usize = sorted
+    sorted
         .par_chunks_mut(ROWS_PER_TASK)
         .enumerate()
         .map_init(
-            || (Vec::new(), Vec::new(), Vec::new()),
-            |(nbr, d2, w): &mut (Vec<u32>, Vec<f32>, Vec<f32>), (task, out)| {
+            || (Vec::new(), Vec::new(), Vec::new(), Vec::new()),
+            |(nbr, d2, w, kth): &mut (Vec<u32>, Vec<f32>, Vec<f32>, Vec<f32>), (task, out)| {
                 let start = task * ROWS_PER_TASK;
                 nbr.resize(out.len() * k, 0);
                 d2.resize(out.len() * k, 0.0);
                 w.resize(k, 0.0);
-                grid.knn_rows_grouped(start..start + out.len(), k, nbr, d2);
+                kth.clear();
+                kth.extend_from_slice(out);
+                let known = kth_known.then_some(&kth[..]);
+                grid.knn_rows_grouped(start..start + out.len(), k, known, nbr, d2);
                 let mut underflowed = 0;
                 for (r, score) in out.iter_mut().enumerate() {
                     let row = r * k..(r + 1) * k;
@@ -157,10 +191,5 @@ fn score_rows(grid: &SortedGrid, points: &[[f32; 3]], k: usize, sigma: f32, filt
                 underflowed
             },
         )
-        .sum();
-    let mut scores = vec![0f32; n];
-    for (&o, &s) in grid.perm.iter().zip(&sorted) {
-        scores[o as usize] = s;
-    }
-    (scores, underflowed)
+        .sum()
 }

@@ -58,7 +58,12 @@ impl GridLayout {
         order.sort_by_key(|&a| (bits[a as usize], a));
         let total: u32 = bits.iter().sum();
         let n_bits = usize::BITS - n.max(1).leading_zeros();
-        let dir_bits = (n_bits + 1).min(total).min(MAX_DIR_BITS).max(total.min(8));
+        // About one entry per two points (2 bytes a point): each prefix's run is a few
+        // points, found by a short binary search.
+        let dir_bits = (n_bits.saturating_sub(1))
+            .min(total)
+            .min(MAX_DIR_BITS)
+            .max(total.min(8));
         Self {
             origin: lo,
             h0,

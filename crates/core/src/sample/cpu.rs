@@ -24,10 +24,12 @@ const TILE_US: usize = TILE as usize;
 /// with NaN, infinite and negative weights as 0 (level 0's validation). Level 0 scans each
 /// tile of the weights, each next level the tile totals of the one below, up to one tile.
 pub fn build_cdf(weights: &[f32]) -> Vec<Vec<f32>> {
-    let valid: Vec<f32> = weights
-        .iter()
-        .map(|&w| if (0.0..=f32::MAX).contains(&w) { w } else { 0.0 })
-        .collect();
+    let ok = |w: f32| (0.0..=f32::MAX).contains(&w);
+    if weights.par_iter().all(|&w| ok(w)) {
+        // Nothing to zero: scan the weights in place of a copy.
+        return hierarchical_scan_f32(weights, true);
+    }
+    let valid: Vec<f32> = weights.iter().map(|&w| if ok(w) { w } else { 0.0 }).collect();
     hierarchical_scan_f32(&valid, true)
 }
 

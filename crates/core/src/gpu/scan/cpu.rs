@@ -37,10 +37,12 @@ pub fn hierarchical_scan_f32(data: &[f32], inclusive: bool) -> Vec<Vec<f32>> {
 
 fn hierarchical<T: Copy>(data: &[T], inclusive: bool, zero: T, add: fn(T, T) -> T) -> Vec<Vec<T>> {
     let mut levels = Vec::new();
-    let mut input = data.to_vec();
+    // Level 0 reads `data` itself (no copy); the levels above, the totals below them.
+    let mut totals = Vec::new();
     loop {
+        let input = if levels.is_empty() { data } else { &totals[..] };
         let mut out = Vec::with_capacity(input.len());
-        let totals: Vec<T> = input
+        let next: Vec<T> = input
             .chunks(TILE_US)
             .map(|tile| scan_tile(tile, inclusive, None, zero, add, &mut out))
             .collect();
@@ -49,7 +51,7 @@ fn hierarchical<T: Copy>(data: &[T], inclusive: bool, zero: T, add: fn(T, T) -> 
         if single {
             return levels;
         }
-        input = totals;
+        totals = next;
     }
 }
 

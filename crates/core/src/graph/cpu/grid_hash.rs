@@ -116,14 +116,24 @@ pub struct SortedGrid {
 impl SortedGrid {
     /// Sorts `points` by cell code, ties by index (what the stable GPU radix sort gives).
     pub fn build(points: &[[f32; 3]], layout: GridLayout) -> Self {
-        let keys = cell_keys(points, &layout);
-        let mut pairs: Vec<(u32, u32)> = keys
-            .iter()
+        // (code, index) pairs straight from the points (the codes of `cell_keys`), so the
+        // peak is the pairs and their two halves, not a codes array besides.
+        let mut pairs: Vec<(u32, u32)> = points
+            .par_iter()
             .enumerate()
-            .map(|(i, &k)| (k, u32::try_from(i).expect("point count fits u32")))
+            .map(|(i, &p)| {
+                let code = morton(
+                    fine_cell(grid_coord(p, &layout), layout.bits),
+                    layout.bits,
+                    layout.order,
+                );
+                (code, u32::try_from(i).expect("point count fits u32"))
+            })
             .collect();
         pairs.par_sort_unstable();
-        let (codes, perm): (Vec<u32>, Vec<u32>) = pairs.into_iter().unzip();
+        let codes: Vec<u32> = pairs.par_iter().map(|p| p.0).collect();
+        let perm: Vec<u32> = pairs.par_iter().map(|p| p.1).collect();
+        drop(pairs);
         let pick = |a: usize| perm.par_iter().map(|&i| points[i as usize][a]).collect::<Vec<f32>>();
         let (xs, ys, zs) = (pick(0), pick(1), pick(2));
         let dir = build_directory(&codes, &layout);
@@ -136,6 +146,11 @@ impl SortedGrid {
             perm,
             dir,
         }
+    }
+
+    /// The order alone (sorted position -> input index), the rest freed.
+    pub fn into_order(self) -> Vec<u32> {
+        self.perm
     }
 
     /// Number of points.

@@ -42,8 +42,45 @@ struct Candidates {
 
 impl SortedGrid {
     /// kNN rows of the sorted points `rows` (1 <= k <= 64), written to `nbr` (input indices)
-    /// and `d2` with stride k.
-    pub fn knn_rows_grouped(&self, rows: std::ops::Range<usize>, k: usize, nbr: &mut [u32], d2: &mut [f32]) {
+    /// and `d2` with stride k. `kth`, when given, holds each row's k-th squared distance
+    /// from an earlier search of the same rows (it only narrows the selection; the rows
+    /// are the same without it).
+    pub fn knn_rows_grouped(
+        &self,
+        rows: std::ops::Range<usize>,
+        k: usize,
+        kth: Option<&[f32]>,
+        nbr: &mut [u32],
+        d2: &mut [f32],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            unsafe { self.knn_rows_avx2(rows, k, kth, nbr, d2) };
+            return;
+        }
+        self.knn_rows(rows, k, kth, nbr, d2);
+    }
+
+    /// [`Self::knn_rows_grouped`] compiled for AVX2: the candidates' distances and masks
+    /// take 8 lanes instead of SSE2's 2 to 4. The same operations in the same order, so the
+    /// same bits (no fused multiply-adds: Rust never contracts `a * b + c`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn knn_rows_avx2(
+        &self,
+        rows: std::ops::Range<usize>,
+        k: usize,
+        kth: Option<&[f32]>,
+        nbr: &mut [u32],
+        d2: &mut [f32],
+    ) {
+        self.knn_rows(rows, k, kth, nbr, d2);
+    }
+
+    #[inline(always)]
+    fn knn_rows(&self, rows: std::ops::Range<usize>, k: usize, kth: Option<&[f32]>, nbr: &mut [u32], d2: &mut [f32]) {
+        let known = |q_i: usize| kth.map(|b| b[q_i - rows.start]);
         let layout = &self.layout;
         let max_level = layout.max_level();
         let target = (k / 2).max(1) as u32;
@@ -102,7 +139,7 @@ impl SortedGrid {
             failed.clear();
             for q_i in i..group_end {
                 let own_at = q_i - range.0 as usize;
-                if !self.scan_candidates(&cand, q_i, Some(own_at), k, &mut top) {
+                if !self.scan_candidates(&cand, q_i, Some(own_at), (k, known(q_i)), &mut top) {
                     failed.push(q_i);
                     continue;
                 }
@@ -117,7 +154,7 @@ impl SortedGrid {
                 self.gather(parent, up, prange, &mut cand);
                 retry.clear();
                 for &q_i in &failed {
-                    if self.scan_candidates(&cand, q_i, Some(q_i - prange.0 as usize), k, &mut top) {
+                    if self.scan_candidates(&cand, q_i, Some(q_i - prange.0 as usize), (k, known(q_i)), &mut top) {
                         let at = (q_i - rows.start) * k;
                         top.write(k, &mut nbr[at..at + k], &mut d2[at..at + k]);
                     } else {
@@ -138,10 +175,18 @@ impl SortedGrid {
         }
     }
 
+    #[inline(always)]
     /// Scans the gathered candidates for query `q_i` (at `own_at` among them) into `top`;
     /// true when the list is provably exact (its k-th distance is below the distance to
     /// the block's outside).
-    fn scan_candidates(&self, cand: &Candidates, q_i: usize, own_at: Option<usize>, k: usize, top: &mut Top) -> bool {
+    fn scan_candidates(
+        &self,
+        cand: &Candidates,
+        q_i: usize,
+        own_at: Option<usize>,
+        (k, known): (usize, Option<f32>),
+        top: &mut Top,
+    ) -> bool {
         let q = self.point(q_i);
         top.dist.clear();
         top.dist
@@ -157,24 +202,24 @@ impl SortedGrid {
         // are selected in linear time, then sorted (an insertion list costs k moves for
         // every candidate that enters it). Only candidates within a bound enter the
         // selection: the previous query p had k points within r_p, so q has k points other
-        // than itself within r_p + |q − p|. When fewer than k candidates pass (those
-        // points were not gathered here), all of them enter; either way the k smallest
-        // keys are the same.
+        // than itself within r_p + |q − p| (or `known`, the query's k-th squared distance
+        // from an earlier search). When fewer than k candidates pass (those points were not
+        // gathered here), all of them enter; either way the k smallest keys are the same.
         let key = |t: usize| (u64::from(top.dist[t].to_bits()) << 32) | u64::from(cand.input[t]);
         let best = &mut top.keys;
         best.clear();
-        if let Some((p, kth)) = top.prev {
-            let dq = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
-            let r = kth.sqrt() + dq;
-            let bound = r * r * (1.0 + 1e-4);
-            // Branch-free compaction: every key is written, the kept ones advance.
-            best.resize(top.dist.len(), 0);
-            let mut kept = 0;
-            for t in 0..top.dist.len() {
-                best[kept] = key(t);
-                kept += usize::from(top.dist[t] <= bound);
+        let bound = known.or_else(|| {
+            top.prev.map(|(p, kth)| {
+                let dq = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
+                let r = kth.sqrt() + dq;
+                r * r * (1.0 + 1e-4)
+            })
+        });
+        if let Some(bound) = bound {
+            keys_within(&top.dist, bound, key, best);
+            if best.len() < k {
+                best.clear();
             }
-            best.truncate(if kept < k { 0 } else { kept });
         }
         if best.is_empty() {
             best.extend((0..top.dist.len()).map(key));
@@ -195,6 +240,7 @@ impl SortedGrid {
     }
 
     /// Points of the 3x3x3 level-l cells around `cell`, the centre cell (`own`) first.
+    #[inline(always)]
     fn gather(&self, cell: [i32; 3], l: u32, own: (u32, u32), out: &mut Candidates) {
         out.x.clear();
         out.y.clear();
@@ -236,6 +282,32 @@ impl SortedGrid {
         }
         let c = (cov - self.layout.coverage_eps).max(0.0);
         c * c
+    }
+}
+
+/// Appends to `out` the keys of the candidates within `bound`, in candidate order: a mask
+/// of 64 comparisons at a time (vectorisable), then its set bits.
+#[inline(always)]
+fn keys_within(dist: &[f32], bound: f32, key: impl Fn(usize) -> u64, out: &mut Vec<u64>) {
+    let mask_of = |block: &[f32]| {
+        let mut mask = 0u64;
+        for (b, &d) in block.iter().enumerate() {
+            mask |= u64::from(d <= bound) << b;
+        }
+        mask
+    };
+    let full = dist.len() / 64;
+    for c in 0..=full {
+        let mut mask = if c < full {
+            let block: &[f32; 64] = dist[c * 64..c * 64 + 64].try_into().expect("64 entries");
+            mask_of(block)
+        } else {
+            mask_of(&dist[c * 64..])
+        };
+        while mask != 0 {
+            out.push(key(c * 64 + mask.trailing_zeros() as usize));
+            mask &= mask - 1;
+        }
     }
 }
 

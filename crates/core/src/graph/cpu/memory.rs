@@ -30,3 +30,17 @@ fn advise_huge(ptr: *mut u8, bytes: usize) {
 
 #[cfg(not(target_os = "linux"))]
 fn advise_huge(_ptr: *mut u8, _bytes: usize) {}
+
+/// Makes large blocks go back to the system when freed. glibc's allocator raises its
+/// mmap threshold after the first large free (up to 32 MiB), so later arrays below it come
+/// from the heap and stay resident after they are freed: a job's grid, freed before its
+/// scores are copied, would still count in the peak. A fixed threshold of 1 MiB keeps every
+/// large array in its own mapping. Call once at start (the command line does); a no-op
+/// off glibc.
+pub fn release_large_blocks() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets an allocator parameter; called before the work starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
+    }
+}
