@@ -62,7 +62,8 @@ fn generate_then_bench_a_file() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     assert_eq!(v["results"][0]["points"], 3000);
-    // The whole job on both paths: 5% by the distinct sampler, with its stages.
+    // The whole job on both paths, as resample runs it by default (the covariance filter on
+    // knn:30, 5% by the stratified sampler), with its stages.
     let o = pcresample()
         .args(["bench", "--stage", "job", "--repeat", "1", "--json"])
         .arg(&file)
@@ -72,6 +73,12 @@ fn generate_then_bench_a_file() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     let row = &v["results"][0];
     assert_eq!((v["stage"].as_str(), row["count"].as_u64()), (Some("job"), Some(150)));
+    let what = [&row["filter"], &row["graph"], &row["sampler"]].map(|v| v.as_str().unwrap_or_default().to_string());
+    assert_eq!(
+        what,
+        ["covariance", "knn:30", "stratified"],
+        "the job is resample's default"
+    );
     for path in ["gpu", "cpu"] {
         let wall = row[format!("{path}_seconds")].as_f64().expect("wall time");
         let s = &row[format!("{path}_stage_seconds")];

@@ -119,7 +119,7 @@ pub(crate) fn bench(a: &BenchArgs, quiet: bool) -> Result<()> {
     let clouds = clouds()?;
     if matches!(stage, Stage::Job | Stage::All) {
         // The job's graph is resample's: --graph, else the default filter's graph.
-        let job_graph = crate::args::graph_for(args, pcresample::Filter::default());
+        let job_graph = crate::args::graph_for(args, pcresample::Config::default().filter);
         bench_job(&clouds, &job_graph, repeat, gpu.as_ref(), run_cpu, args.json, quiet)?;
         if stage == Stage::Job {
             return Ok(());
