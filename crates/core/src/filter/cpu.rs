@@ -103,11 +103,7 @@ pub(crate) fn variation_row(
         let p = at(j);
         [q[0] - p[0], q[1] - p[1], q[2] - p[2]]
     };
-    let dmin = if shifted {
-        nbr.iter().map(|&j| dot(diff(j))).fold(3.0e38f32, f32::min)
-    } else {
-        0.0
-    };
+    let dmin = if shifted { min_d2(q, nbr, &at) } else { 0.0 };
     let mut sum = 0f32;
     let mut acc = [0f32; 3];
     for (t, &j) in nbr.iter().enumerate() {
@@ -150,11 +146,7 @@ pub(crate) fn covariance_row(
         let p = at(j);
         [p[0] - q[0], p[1] - q[1], p[2] - q[2]]
     };
-    let dmin = if shifted {
-        nbr.iter().map(|&j| dot(diff(j))).fold(3.0e38f32, f32::min)
-    } else {
-        0.0
-    };
+    let dmin = if shifted { min_d2(q, nbr, &at) } else { 0.0 };
     let (mut w_sum, mut s1, mut sd, mut so) = (0f32, [0f32; 3], [0f32; 3], [0f32; 3]);
     for (t, &j) in nbr.iter().enumerate() {
         let d = diff(j);
@@ -174,6 +166,17 @@ pub(crate) fn covariance_row(
         so[2] += wd[1] * d[2];
     }
     covariance_score(w_sum, s1, sd, so)
+}
+
+/// The row's smallest squared distance (the shift of rows whose weights all underflowed;
+/// ‖x_j − x_i‖² and ‖x_i − x_j‖² are the same bits).
+fn min_d2(q: [f32; 3], nbr: &[u32], at: &impl Fn(u32) -> [f32; 3]) -> f32 {
+    nbr.iter()
+        .map(|&j| {
+            let p = at(j);
+            dot([q[0] - p[0], q[1] - p[1], q[2] - p[2]])
+        })
+        .fold(3.0e38f32, f32::min)
 }
 
 #[inline]

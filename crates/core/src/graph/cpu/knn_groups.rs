@@ -8,6 +8,7 @@
 //! the same (distance, index) order; only the work is shared.
 
 use super::grid_hash::{fine_cell, grid_coord, SortedGrid};
+use std::ops::Range;
 
 /// The k best of one query, as (distance bits, input index) keys.
 #[derive(Default)]
@@ -67,19 +68,12 @@ impl SortedGrid {
     /// same bits (no fused multiply-adds: Rust never contracts `a * b + c`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn knn_rows_avx2(
-        &self,
-        rows: std::ops::Range<usize>,
-        k: usize,
-        kth: Option<&[f32]>,
-        nbr: &mut [u32],
-        d2: &mut [f32],
-    ) {
+    fn knn_rows_avx2(&self, rows: Range<usize>, k: usize, kth: Option<&[f32]>, nbr: &mut [u32], d2: &mut [f32]) {
         self.knn_rows(rows, k, kth, nbr, d2);
     }
 
     #[inline(always)]
-    fn knn_rows(&self, rows: std::ops::Range<usize>, k: usize, kth: Option<&[f32]>, nbr: &mut [u32], d2: &mut [f32]) {
+    fn knn_rows(&self, rows: Range<usize>, k: usize, kth: Option<&[f32]>, nbr: &mut [u32], d2: &mut [f32]) {
         let known = |q_i: usize| kth.map(|b| b[q_i - rows.start]);
         let layout = &self.layout;
         let max_level = layout.max_level();
@@ -330,3 +324,38 @@ const NEIGHBOURS_BY_DISTANCE: [[i32; 3]; 26] = {
     }
     out
 };
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::graph::cpu::bbox;
+    use crate::graph::GridLayout;
+
+    /// The run-time choice (AVX2 where the CPU has it) and the portable build give the same
+    /// rows, with and without the known k-th distances.
+    #[test]
+    fn the_avx2_and_portable_builds_agree() {
+        let pts: Vec<[f32; 3]> = crate::generate::generate(crate::generate::Scene::City, 20_000, 5)
+            .iter()
+            .map(|p| p.map(|v| v as f32))
+            .collect();
+        let (lo, hi) = bbox(&pts);
+        let grid = SortedGrid::build(&pts, GridLayout::new(lo, hi, pts.len()));
+        let (n, k) = (grid.len(), 30);
+        let run = |portable: bool, kth: Option<&[f32]>| {
+            let (mut nbr, mut d2) = (vec![0u32; n * k], vec![0f32; n * k]);
+            if portable {
+                grid.knn_rows(0..n, k, kth, &mut nbr, &mut d2);
+            } else {
+                grid.knn_rows_grouped(0..n, k, kth, &mut nbr, &mut d2);
+            }
+            (nbr, d2)
+        };
+        let (nbr, d2) = run(true, None);
+        let kth: Vec<f32> = d2.chunks(k).map(|r| r[k - 1]).collect();
+        for (portable, known) in [(false, None), (false, Some(&kth[..])), (true, Some(&kth[..]))] {
+            let (b, e) = run(portable, known);
+            assert!(b == nbr && e.iter().zip(&d2).all(|(x, y)| x.to_bits() == y.to_bits()));
+        }
+    }
+}
