@@ -188,3 +188,38 @@ fn pcresample_core_test_ply(path: &std::path::Path) -> Vec<[f64; 3]> {
         })
         .collect()
 }
+
+#[test]
+fn the_loop_budget_is_chosen_per_adapter() {
+    use pcresample::gpu::context::{loop_budget_for, HARDWARE_BUDGET};
+    use pcresample::graph::gpu::SEARCH_BUDGET;
+    let llvmpipe = "llvmpipe (LLVM 15.0.6, 256 bits)";
+    assert_eq!(loop_budget_for(wgpu::DeviceType::Cpu, llvmpipe), SEARCH_BUDGET);
+    assert_eq!(loop_budget_for(wgpu::DeviceType::Other, llvmpipe), SEARCH_BUDGET);
+    assert_eq!(
+        loop_budget_for(wgpu::DeviceType::DiscreteGpu, "NVIDIA H100"),
+        HARDWARE_BUDGET
+    );
+    let Some(ctx) = gpu() else { return };
+    assert!(ctx.is_software(), "this test runs on lavapipe");
+    assert_eq!(ctx.loop_budget(), SEARCH_BUDGET, "{}", ctx.info.name);
+    // The hardware budget's single pass gives the graph of lavapipe's budgeted passes, on a
+    // cloud small enough that no invocation nears lavapipe's 65,535-iteration stop.
+    let cloud = PointCloud::from_f64(&generate(Scene::City, 3_000, 2)).expect("finite");
+    let config = GraphConfig::default();
+    let budgeted = build_graph_gpu(&ctx, &cloud, &config).expect("gpu");
+    let one = GpuGraphOptions {
+        budget: HARDWARE_BUDGET,
+        ..GpuGraphOptions::default()
+    };
+    let single = build_graph_gpu_with(&ctx, &cloud, &config, one).expect("gpu, hardware budget");
+    assert_eq!(
+        single.stats.search_passes, single.stats.chunks,
+        "one search pass per chunk"
+    );
+    let want = budgeted.read().expect("read");
+    assert_eq!(
+        assert_same_graph(&single.read().expect("read"), &want, 0.0, "hardware budget"),
+        0
+    );
+}

@@ -7,6 +7,7 @@ use crate::error::Result;
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, run_until_done};
 use crate::gpu::readback::read_f32;
+use crate::gpu::GpuContext;
 use crate::graph::gpu::{EdgeChunk, GpuGraph, SEARCH_BUDGET};
 use pcresample_shaders::bind::{graph_filter, graph_probes};
 use pcresample_shaders::consts::{FILTER_HIGH_PASS, FILTER_PAIRWISE, OP_HIGH_PASS, OP_WEIGHTS};
@@ -50,7 +51,9 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<Arc<wgpu::Buffe
         }
         Filter::IdealLowPass(f) => return Ok(super::probes::leverage_scores_on_gpu(&graph.symmetrised()?, &f)?.0),
         Filter::Reference => return scores_on_gpu(graph, Filter::Polynomial(super::laplacian())),
-        Filter::Covariance { .. } => return Ok(local_covariance_on_gpu(graph, CovarianceLimits::default())?.0),
+        Filter::Covariance { .. } => {
+            return Ok(local_covariance_on_gpu(graph, CovarianceLimits::for_adapter(graph.context()))?.0);
+        }
         Filter::Polynomial(p) => {
             let r = ops::polynomial_on_gpu(graph, &p)?;
             return Ok(ops::squared_norms_on_gpu(
@@ -84,7 +87,7 @@ pub fn scores_on_gpu(graph: &GpuGraph, filter: Filter) -> Result<Arc<wgpu::Buffe
             row0: c.row0,
             rows: c.rows,
             groups_x: grid_per_item(u64::from(c.rows)).0,
-            budget: SEARCH_BUDGET,
+            budget: ctx.loop_budget(),
             mode,
             sigma: graph.sigma,
             ..Default::default()
@@ -111,6 +114,16 @@ impl Default for CovarianceLimits {
         Self {
             budget: SEARCH_BUDGET,
             max_state_rows: u32::MAX,
+        }
+    }
+}
+
+impl CovarianceLimits {
+    /// The defaults with the adapter's loop budget ([`GpuContext::loop_budget`]).
+    pub fn for_adapter(ctx: &GpuContext) -> Self {
+        Self {
+            budget: ctx.loop_budget(),
+            ..Self::default()
         }
     }
 }

@@ -39,6 +39,28 @@ impl std::fmt::Debug for GpuContext {
     }
 }
 
+/// The loop budget per invocation and pass for an adapter: software adapters (lavapipe,
+/// llvmpipe, which silently end an invocation after 65,535 loop iterations) get
+/// [`SOFTWARE_BUDGET`]; hardware has no such limit, so its budget is large
+/// enough that a pass almost never runs out ([`HARDWARE_BUDGET`]) and no row pays for extra
+/// passes. The kernels resume a row that runs out on any adapter, so results do not depend
+/// on the budget.
+pub fn loop_budget_for(device_type: wgpu::DeviceType, name: &str) -> u32 {
+    if device_type == wgpu::DeviceType::Cpu || name.to_lowercase().contains("llvmpipe") {
+        SOFTWARE_BUDGET
+    } else {
+        HARDWARE_BUDGET
+    }
+}
+
+/// Loop iterations one invocation may spend per pass on a software adapter. Lavapipe stops a
+/// SIMD group of 8 invocations after 65,535 loop iterations in total; 8 x (4,096 + the few
+/// hundred uncharged iterations of setup and write-out) stays below that.
+pub const SOFTWARE_BUDGET: u32 = 4096;
+
+/// The loop budget of hardware adapters: 2^20 iterations per invocation and pass.
+pub const HARDWARE_BUDGET: u32 = 1 << 20;
+
 fn rank(info: &wgpu::AdapterInfo) -> (u32, u32) {
     let kind = match info.device_type {
         wgpu::DeviceType::DiscreteGpu => 0,
@@ -159,6 +181,12 @@ impl GpuContext {
     /// True for a CPU (software) adapter such as lavapipe.
     pub fn is_software(&self) -> bool {
         self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
+    /// Loop iterations one invocation may spend per pass on this adapter
+    /// ([`loop_budget_for`]).
+    pub fn loop_budget(&self) -> u32 {
+        loop_budget_for(self.info.device_type, &self.info.name)
     }
 
     /// True when the subgroup fast paths were built (the device has `Features::SUBGROUP`).

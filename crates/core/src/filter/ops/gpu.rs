@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid_per_item, Batch};
 use crate::gpu::readback::{read_slices, read_u32};
-use crate::graph::gpu::{GpuGraph, SEARCH_BUDGET};
+use crate::graph::gpu::GpuGraph;
 use pcresample_shaders::bind::graph_matvec;
 use pcresample_shaders::consts::{FINISH_ROOT, OP_WEIGHTS};
 use pcresample_shaders::layout::MatvecParams;
@@ -42,7 +42,7 @@ fn record_matvec(graph: &GpuGraph, batch: &mut Batch<'_>, m: &Matvec, out: &Arc<
             row0: c.row0,
             rows: c.rows,
             groups_x: grid_per_item(u64::from(c.rows)).0,
-            budget: SEARCH_BUDGET,
+            budget: graph.context().loop_budget(),
             op: m.op,
             h: m.h,
             ..Default::default()
@@ -73,8 +73,9 @@ fn check_status(graph: &GpuGraph, status: &Slice) -> Result<()> {
     let long = read_u32(graph.context(), Slice::head(&status.buffer, 4))?[0];
     if long > 0 {
         return Err(Error::TooLarge(format!(
-            "{long} graph rows have more than {SEARCH_BUDGET} neighbours, more than one filter pass handles; \
-             cap the radius graph (radius:T,MAX)"
+            "{long} graph rows have more than {} neighbours, more than one filter pass handles on this adapter; \
+             cap the radius graph (radius:T,MAX)",
+            graph.context().loop_budget()
         )));
     }
     Ok(())
@@ -274,7 +275,7 @@ pub fn linear_row_norms_on_gpu(graph: &GpuGraph, p: &Polynomial) -> Result<Arc<w
             row0: c.row0,
             rows: c.rows,
             groups_x: grid_per_item(u64::from(c.rows)).0,
-            budget: SEARCH_BUDGET,
+            budget: graph.context().loop_budget(),
             op: p.operator.code(),
             h: h0,
             weight: h1,

@@ -8,7 +8,7 @@ use crate::filter::ops::{self, Polynomial};
 use crate::gpu::buffers::{Slice, STORAGE};
 use crate::gpu::dispatch::{grid, grid_per_item, Batch};
 use crate::gpu::readback::read_f32;
-use crate::graph::gpu::{GpuGraph, SEARCH_BUDGET};
+use crate::graph::gpu::GpuGraph;
 use pcresample_shaders::bind::graph_probes;
 use pcresample_shaders::consts::{ITEMS_PER_THREAD, WORKGROUP_SIZE};
 use pcresample_shaders::consts::{PROBE_RANDOM, PROBE_SIGNAL};
@@ -139,7 +139,7 @@ fn base_params(graph: &GpuGraph, op: u32, key: (u32, u32), first: u32, block: u3
         first_probe: first,
         k0: key.0,
         k1: key.1,
-        budget: SEARCH_BUDGET,
+        budget: graph.context().loop_budget(),
         ..Default::default()
     }
 }

@@ -30,13 +30,13 @@ use crate::graph::{GraphConfig, GridLayout};
 use crate::points::PointCloud;
 use std::sync::Arc;
 
-/// Loop iterations one invocation may spend per pass. Lavapipe stops a SIMD group of 8
-/// invocations after 65,535 loop iterations in total; 8 x (4,096 + the few hundred
-/// uncharged iterations of setup and write-out) stays below that.
-pub const SEARCH_BUDGET: u32 = 4096;
+/// The default loop budget of the options: a software adapter's
+/// ([`crate::gpu::context::SOFTWARE_BUDGET`]), which suits every device.
+pub const SEARCH_BUDGET: u32 = crate::gpu::context::SOFTWARE_BUDGET;
 
-/// Tuning knobs of the GPU graph build (defaults suit every device; tests shrink them to
-/// force multi-pass searches and many chunks on small clouds).
+/// Tuning knobs of the GPU graph build (the default suits every device, [`Self::for_adapter`]
+/// the one at hand; tests shrink them to force multi-pass searches and many chunks on small
+/// clouds).
 #[derive(Debug, Clone, Copy)]
 pub struct GpuGraphOptions {
     /// Loop budget per invocation and pass.
@@ -50,6 +50,16 @@ impl Default for GpuGraphOptions {
         Self {
             budget: SEARCH_BUDGET,
             max_chunk_rows: u32::MAX,
+        }
+    }
+}
+
+impl GpuGraphOptions {
+    /// The defaults with the adapter's loop budget ([`GpuContext::loop_budget`]).
+    pub fn for_adapter(ctx: &GpuContext) -> Self {
+        Self {
+            budget: ctx.loop_budget(),
+            ..Self::default()
         }
     }
 }
@@ -132,7 +142,7 @@ fn head(buffer: &Arc<wgpu::Buffer>, size: u64) -> Slice {
 
 /// Builds the graph of `cloud` on the GPU.
 pub fn build_graph_gpu(ctx: &Arc<GpuContext>, cloud: &PointCloud, config: &GraphConfig) -> Result<GpuGraph> {
-    build_graph_gpu_with(ctx, cloud, config, GpuGraphOptions::default())
+    build_graph_gpu_with(ctx, cloud, config, GpuGraphOptions::for_adapter(ctx))
 }
 
 /// [`build_graph_gpu`] with explicit options.
