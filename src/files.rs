@@ -27,17 +27,26 @@ pub(crate) fn with_progress<T>(options: &ReadOptions, show: bool, read: impl FnO
 where
     T: Send,
 {
-    let stage = Stage::start_percent("reading", show);
-    let reading = std::sync::atomic::AtomicBool::new(true);
+    watched("reading", &options.progress, show, read)
+}
+
+/// Runs `work` with a percentage bar called `what` on stderr fed from `progress`, shown when
+/// `show` and the work lasts over a second.
+pub(crate) fn watched<T>(what: &str, progress: &io::Progress, show: bool, work: impl FnOnce() -> T + Send) -> T
+where
+    T: Send,
+{
+    let stage = Stage::start_percent(what, show);
+    let running = std::sync::atomic::AtomicBool::new(true);
     let out = std::thread::scope(|s| {
         let poller = s.spawn(|| {
-            while reading.load(std::sync::atomic::Ordering::Relaxed) {
-                stage.set_fraction(options.progress.fraction());
+            while running.load(std::sync::atomic::Ordering::Relaxed) {
+                stage.set_fraction(progress.fraction());
                 std::thread::park_timeout(std::time::Duration::from_millis(100));
             }
         });
-        let out = read();
-        reading.store(false, std::sync::atomic::Ordering::Relaxed);
+        let out = work();
+        running.store(false, std::sync::atomic::Ordering::Relaxed);
         poller.thread().unpark();
         out
     });

@@ -6,6 +6,7 @@
 use pcresample::filter::{self, local, Filter};
 use pcresample::generate::{generate, Scene, SplitMix};
 use pcresample::graph::cpu;
+use pcresample::io::progress::Progress;
 use pcresample::{Config, Engine, GraphConfig, GraphKind, Pipeline, PointCloud, SamplerKind, Sigma};
 
 const FILTERS: [Filter; 5] = [
@@ -22,9 +23,11 @@ fn same_as_graph(points: &[[f64; 3]], config: &GraphConfig, what: &str) {
     let (graph, order) = cpu::build_graph_ordered(&cloud, config).expect("graph");
     for f in FILTERS {
         let want = filter::cpu::scores(cloud.positions(), &graph, f);
-        let got = local::scores(&cloud, config, f)
+        let progress = Progress::watched();
+        let got = local::scores(&cloud, config, f, &progress)
             .expect("scores")
             .unwrap_or_else(|| panic!("{what}: {f} on {} takes the local path", config.kind));
+        assert!((progress.fraction() - 0.95).abs() < 1e-5, "{what}: every row reported");
         assert_eq!(got.sigma.to_bits(), graph.sigma.to_bits(), "{what}: sigma of {f}");
         assert_eq!(got.order, order, "{what}: grid order of {f}");
         let differ = want
@@ -75,27 +78,30 @@ fn same_bits_with_duplicates_underflow_and_tiny_clouds() {
 
 #[test]
 fn applies_only_to_single_hop_filters_on_knn() {
+    let none = Progress::default();
     let cloud = PointCloud::from_f64(&generate(Scene::Cube, 500, 1)).expect("finite");
     let radius = GraphConfig {
         kind: GraphKind::radius(0.1),
         ..Default::default()
     };
-    assert!(local::scores(&cloud, &radius, Filter::HighPass { power: 2 })
+    assert!(local::scores(&cloud, &radius, Filter::HighPass { power: 2 }, &none)
         .expect("ok")
         .is_none());
     for f in [Filter::LowPass, Filter::AllPass, Filter::Reference] {
         assert!(
-            local::scores(&cloud, &knn(10, Sigma::Auto), f).expect("ok").is_none(),
+            local::scores(&cloud, &knn(10, Sigma::Auto), f, &none)
+                .expect("ok")
+                .is_none(),
             "{f}"
         );
     }
     let one = PointCloud::from_f64(&[[0.0; 3]]).expect("finite");
-    assert!(local::scores(&one, &knn(10, Sigma::Auto), Filter::Pairwise)
+    assert!(local::scores(&one, &knn(10, Sigma::Auto), Filter::Pairwise, &none)
         .expect("ok")
         .is_none());
     let bad = knn(0, Sigma::Auto);
     assert!(
-        local::scores(&cloud, &bad, Filter::Pairwise).is_err(),
+        local::scores(&cloud, &bad, Filter::Pairwise, &none).is_err(),
         "k = 0 is refused"
     );
 }
@@ -108,10 +114,13 @@ fn the_pipelines_cpu_run_keeps_what_the_graph_path_keeps() {
     let cloud = PointCloud::from_f64(&pts).expect("finite");
     for sampler in [SamplerKind::Stratified, SamplerKind::Distinct] {
         let config = Config::default().sampler(sampler).ratio(0.05).seed(3);
+        let progress = Progress::watched();
         let out = Pipeline::new(&Engine::Cpu(2), config.clone())
             .expect("pipeline")
+            .with_progress(progress.clone())
             .run(&cloud)
             .expect("run");
+        assert_eq!(progress.fraction(), 1.0, "{sampler}: the run reports its end");
         let (graph, order) = cpu::build_graph_ordered(&cloud, &config.graph).expect("graph");
         let scores = filter::cpu::scores(cloud.positions(), &graph, config.filter);
         assert_eq!(out.scores, scores, "{sampler}: scores");

@@ -209,9 +209,9 @@ pub(crate) fn resample_file(job: &Job, args: &GraphArgs, iox: &IoArgs, quiet: bo
         .iter()
         .flat_map(|(_, w, channels)| channels.iter().map(|ch| Attribute { values: ch, weight: *w }))
         .collect();
-    let stage = Stage::start("graph, filter and sample", None, show);
-    let r = Pipeline::new(&engine, config.clone())?.run_with(&cloud, &signals)?;
-    stage.done();
+    let progress = pcresample::io::Progress::watched();
+    let pipeline = Pipeline::new(&engine, config.clone())?.with_progress(progress.clone());
+    let r = crate::files::watched("computing", &progress, show, || pipeline.run_with(&cloud, &signals))?;
     let t = Instant::now();
     let stage = Stage::start("writing", None, show);
     let outputs = write_outputs(job, &read, &files, &r, score_only)?;

@@ -15,6 +15,7 @@ use crate::error::Result;
 use crate::graph::cpu::{bbox, grid_hash::SortedGrid};
 use crate::graph::csr::{inv_sigma2, warn_underflow};
 use crate::graph::{GraphConfig, GraphKind, GridLayout, Sigma};
+use crate::io::progress::Progress;
 use crate::points::PointCloud;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -51,7 +52,13 @@ pub fn applies(filter: Filter, graph: &GraphConfig) -> bool {
 /// The scores of `filter` on the kNN graph of `config`, without building the graph; `None`
 /// where [`applies`] is false or the cloud has fewer than two points (the graph path
 /// handles those).
-pub fn scores(cloud: &PointCloud, config: &GraphConfig, filter: Filter) -> Result<Option<LocalScores>> {
+/// `progress` goes from 0 to 0.95 over the rows of both passes (the sampler takes the rest).
+pub fn scores(
+    cloud: &PointCloud,
+    config: &GraphConfig,
+    filter: Filter,
+    progress: &Progress,
+) -> Result<Option<LocalScores>> {
     config.validate()?;
     let n = cloud.len();
     let GraphKind::Knn { k } = config.kind else {
@@ -72,13 +79,15 @@ pub fn scores(cloud: &PointCloud, config: &GraphConfig, filter: Filter) -> Resul
     let grid = SortedGrid::build(points, GridLayout::new(lo, hi, n));
     // Each row's k-th squared distance from the sigma pass, then its score, in grid order.
     let mut sorted = vec![0f32; n];
+    let passes = if matches!(config.sigma, Sigma::Auto) { 2 } else { 1 };
+    let rows = Rows::new(progress, passes * n);
     let (sigma, kth_known) = match config.sigma {
         Sigma::Fixed(v) => (v, false),
-        Sigma::Auto => (mean_edge_length(&grid, k, &mut sorted), true),
+        Sigma::Auto => (mean_edge_length(&grid, k, &mut sorted, &rows), true),
     };
     let graph_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let underflowed = score_rows(&grid, points, (k, kth_known), sigma, filter, &mut sorted);
+    let underflowed = score_rows(&grid, points, (k, kth_known), sigma, filter, (&mut sorted, &rows));
     // Only the order is kept; the rest of the grid goes before the input-order copy.
     let order = grid.into_order();
     let mut scores = vec![0f32; n];
@@ -104,7 +113,7 @@ pub fn scores(cloud: &PointCloud, config: &GraphConfig, filter: Filter) -> Resul
 /// takes one chunk and searches the rows it touches (a row across a chunk border is
 /// searched by both of its tasks). Each row's k-th squared distance goes to `kth` (written
 /// by the task where the row starts), for the scoring pass.
-fn mean_edge_length(grid: &SortedGrid, k: usize, kth: &mut [f32]) -> f32 {
+fn mean_edge_length(grid: &SortedGrid, k: usize, kth: &mut [f32], done: &Rows<'_>) -> f32 {
     let n = grid.len();
     let edges = n * k;
     let chunks = edges.div_ceil(SIGMA_CHUNK);
@@ -132,6 +141,7 @@ fn mean_edge_length(grid: &SortedGrid, k: usize, kth: &mut [f32]) -> f32 {
                 for (r, v) in own.iter_mut().enumerate() {
                     *v = d2[(at + r) * k + k - 1];
                 }
+                done.add(own.len());
                 let skip = e0 - rows.start * k;
                 d2[skip..skip + (e1 - e0)].iter().map(|&d| f64::from(d.sqrt())).sum()
             },
@@ -152,7 +162,7 @@ fn score_rows(
     (k, kth_known): (usize, bool),
     sigma: f32,
     filter: Filter,
-    sorted: &mut [f32],
+    (sorted, done): (&mut [f32], &Rows<'_>),
 ) -> usize {
     let inv_s2 = inv_sigma2(sigma);
     let pairwise = filter == Filter::Pairwise;
@@ -188,8 +198,31 @@ fn score_rows(
                         variation_row(q, &nbr[row], w, degree, pairwise, inv_s2, at)
                     };
                 }
+                done.add(out.len());
                 underflowed
             },
         )
         .sum()
+}
+
+/// Rows done of all passes, reported to a [`Progress`] as a share of 0.95.
+struct Rows<'a> {
+    progress: &'a Progress,
+    done: std::sync::atomic::AtomicUsize,
+    total: usize,
+}
+
+impl<'a> Rows<'a> {
+    fn new(progress: &'a Progress, total: usize) -> Self {
+        Self {
+            progress,
+            done: std::sync::atomic::AtomicUsize::new(0),
+            total,
+        }
+    }
+
+    fn add(&self, rows: usize) {
+        let done = self.done.fetch_add(rows, std::sync::atomic::Ordering::Relaxed) + rows;
+        self.progress.at(done * 19, self.total * 20);
+    }
 }

@@ -30,6 +30,7 @@ use crate::error::{invalid, Result};
 use crate::filter::{Attribute, Filter, Signals};
 use crate::gpu::buffers::Slice;
 use crate::graph::{GraphConfig, GraphKind, Sigma};
+use crate::io::progress::Progress;
 use crate::points::PointCloud;
 use crate::sample::{Sample, SampleRequest, SamplerKind};
 use std::sync::Arc;
@@ -295,6 +296,7 @@ pub struct Output {
 pub struct Pipeline {
     engine: Engine,
     config: Config,
+    progress: Progress,
 }
 
 impl Pipeline {
@@ -304,7 +306,16 @@ impl Pipeline {
         Ok(Self {
             engine: engine.clone(),
             config,
+            progress: Progress::default(),
         })
+    }
+
+    /// Reports how far each run has come to `progress` (another thread reads
+    /// [`Progress::fraction`]): row by row where the CPU path scores without a graph, else
+    /// at the ends of the graph, the filter and the sample. Each run starts from 0.
+    pub fn with_progress(mut self, progress: Progress) -> Self {
+        self.progress = progress;
+        self
     }
 
     /// The configuration.
@@ -347,17 +358,23 @@ impl Pipeline {
                     "a bank scores geometry alone (no attributes, no c)",
                 ));
             }
-            return bank::run(&self.engine, cloud, &self.config.graph, &self.config.bands, &request);
+            let out = bank::run(&self.engine, cloud, &self.config.graph, &self.config.bands, &request);
+            self.progress.at(1, 1);
+            return out;
         }
         let job = run::Job {
             graph: &self.config.graph,
             filter: self.config.filter,
             request: &request,
             signals: &signals,
+            progress: &self.progress,
         };
-        match self.engine.gpu() {
+        self.progress.at(0, 1);
+        let out = match self.engine.gpu() {
             Some(ctx) => run::on_gpu(ctx, cloud, &job, self.config.keep_on_gpu),
             None => run::on_cpu(cloud, &job),
-        }
+        };
+        self.progress.at(1, 1);
+        out
     }
 }

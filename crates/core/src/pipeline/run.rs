@@ -9,6 +9,7 @@ use crate::gpu::buffers::{owned, Slice};
 use crate::gpu::readback::read_f32;
 use crate::gpu::GpuContext;
 use crate::graph::{GraphConfig, Sigma};
+use crate::io::progress::Progress;
 use crate::points::PointCloud;
 use crate::sample::stratified::sample_in_order;
 use crate::sample::{sample_cpu, sample_gpu_in_order, SampleRequest, SamplerKind};
@@ -21,6 +22,8 @@ pub(super) struct Job<'a> {
     pub(super) filter: Filter,
     pub(super) request: &'a SampleRequest,
     pub(super) signals: &'a Signals<'a>,
+    /// Where the run reports how far it has come.
+    pub(super) progress: &'a Progress,
 }
 
 impl Job<'_> {
@@ -53,6 +56,7 @@ pub(super) fn on_gpu(ctx: &Arc<GpuContext>, cloud: &PointCloud, job: &Job<'_>, k
     let (buffer, scores, sigma, order) = if job.needs_graph() {
         let g = crate::graph::gpu::build_graph_gpu(ctx, cloud, job.graph)?;
         seconds.graph = t.elapsed().as_secs_f64();
+        job.progress.at(1, 3);
         if matches!(job.graph.sigma, Sigma::Fixed(_)) {
             crate::graph::csr::warn_underflow(g.underflowed_rows()?, g.sigma);
         }
@@ -69,6 +73,7 @@ pub(super) fn on_gpu(ctx: &Arc<GpuContext>, cloud: &PointCloud, job: &Job<'_>, k
         (None, vec![1.0; cloud.len()], 0.0, None)
     };
     seconds.filter = t.elapsed().as_secs_f64() - seconds.graph;
+    job.progress.at(2, 3);
     let t = Instant::now();
     let fallback = sampling_weights(&scores);
     let (weights, device) = match &fallback {
@@ -108,7 +113,7 @@ pub(super) fn on_cpu(cloud: &PointCloud, job: &Job<'_>) -> Result<Output> {
     let mut seconds = Timings::default();
     let t = Instant::now();
     let local = if job.needs_graph() && job.signals.attributes.is_empty() {
-        filter::local::scores(cloud, job.graph, job.filter)?
+        filter::local::scores(cloud, job.graph, job.filter, job.progress)?
     } else {
         None
     };
@@ -118,6 +123,7 @@ pub(super) fn on_cpu(cloud: &PointCloud, job: &Job<'_>) -> Result<Output> {
     } else if job.needs_graph() {
         let (g, order) = crate::graph::cpu::build_graph_ordered(cloud, job.graph)?;
         seconds.graph = t.elapsed().as_secs_f64();
+        job.progress.at(1, 3);
         if matches!(job.graph.sigma, Sigma::Fixed(_)) {
             crate::graph::csr::warn_underflow(g.underflowed_rows(), g.sigma);
         }
@@ -127,6 +133,7 @@ pub(super) fn on_cpu(cloud: &PointCloud, job: &Job<'_>) -> Result<Output> {
         (vec![1.0; cloud.len()], 0.0, Vec::new())
     };
     seconds.filter = t.elapsed().as_secs_f64() - seconds.graph;
+    job.progress.at(19, 20);
     let t = Instant::now();
     let fallback = sampling_weights(&scores);
     let weights = fallback.as_deref().unwrap_or(&scores);
