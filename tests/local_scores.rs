@@ -137,3 +137,39 @@ fn the_pipelines_cpu_run_keeps_what_the_graph_path_keeps() {
         assert_eq!(out.sample.indices, want.indices, "{sampler}: indices");
     }
 }
+
+#[test]
+fn denoising_without_a_graph_gives_the_graphs_bits() {
+    let mut rng = SplitMix::new(4);
+    let mut noisy: Vec<[f64; 3]> = generate(Scene::Sphere, 6_000, 3)
+        .into_iter()
+        .map(|p| p.map(|v| v + 0.01 * rng.normal()))
+        .collect();
+    noisy.extend_from_within(..50);
+    for (pts, config, what) in [
+        (&noisy, knn(10, Sigma::Auto), "noisy sphere with duplicates"),
+        (&noisy, knn(20, Sigma::Fixed(0.02)), "fixed sigma"),
+        (
+            &generate(Scene::City, 30_000, 2),
+            knn(10, Sigma::Auto),
+            "city, 5 sigma chunks",
+        ),
+    ] {
+        let cloud = PointCloud::from_f64(pts).expect("finite");
+        let graph = cpu::build_graph(&cloud, &config).expect("graph");
+        let want = filter::cpu::denoise(cloud.positions(), &graph);
+        let got = local::denoise(&cloud, &config, &Progress::default())
+            .expect("denoise")
+            .expect("kNN takes the local path");
+        assert_eq!(got.sigma.to_bits(), graph.sigma.to_bits(), "{what}: sigma");
+        let differ = want
+            .iter()
+            .zip(&got.positions)
+            .filter(|(a, b)| a.map(f32::to_bits) != b.map(f32::to_bits))
+            .count();
+        assert_eq!(differ, 0, "{what}: {differ} points differ");
+        // And the engine's CPU denoise, which takes this path.
+        let d = Engine::Cpu(2).denoise(&cloud, &config).expect("engine");
+        assert!(d.positions == got.positions, "{what}: the engine's denoise");
+    }
+}

@@ -127,6 +127,15 @@ impl Engine {
                 (crate::filter::gpu::denoise(&g)?, g.sigma, graph)
             }
             Self::Cpu(_) => {
+                let none = crate::io::progress::Progress::default();
+                if let Some(d) = crate::filter::local::denoise(cloud, config, &none)? {
+                    return Ok(Denoised {
+                        positions: d.positions,
+                        sigma: d.sigma,
+                        graph_seconds: d.graph_seconds,
+                        filter_seconds: d.filter_seconds,
+                    });
+                }
                 let g = crate::graph::cpu::build_graph(cloud, config)?;
                 let graph = t.elapsed().as_secs_f64();
                 (crate::filter::cpu::denoise(cloud.positions(), &g), g.sigma, graph)

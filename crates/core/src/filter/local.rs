@@ -59,34 +59,23 @@ pub fn scores(
     filter: Filter,
     progress: &Progress,
 ) -> Result<Option<LocalScores>> {
-    config.validate()?;
-    let n = cloud.len();
-    let GraphKind::Knn { k } = config.kind else {
-        return Ok(None);
-    };
-    if !applies(filter, config) || n < 2 {
+    if !applies(filter, config) {
+        config.validate()?;
         return Ok(None);
     }
-    if u32::try_from(n).is_err() {
-        return Err(crate::error::Error::TooLarge(format!(
-            "{n} points: at most 2^32 - 1 per graph"
-        )));
-    }
-    let k = (k as usize).min(n - 1);
-    let t = Instant::now();
-    let points = cloud.positions();
-    let (lo, hi) = bbox(points);
-    let grid = SortedGrid::build(points, GridLayout::new(lo, hi, n));
-    // Each row's k-th squared distance from the sigma pass, then its score, in grid order.
-    let mut sorted = vec![0f32; n];
-    let passes = if matches!(config.sigma, Sigma::Auto) { 2 } else { 1 };
-    let rows = Rows::new(progress, passes * n);
-    let (sigma, kth_known) = match config.sigma {
-        Sigma::Fixed(v) => (v, false),
-        Sigma::Auto => (mean_edge_length(&grid, k, &mut sorted, &rows), true),
+    let Some(job) = Setup::new(cloud, config, progress)? else {
+        return Ok(None);
     };
-    let graph_seconds = t.elapsed().as_secs_f64();
-    let t = Instant::now();
+    let (n, points, t) = (cloud.len(), cloud.positions(), Instant::now());
+    let Setup {
+        k,
+        grid,
+        kth: mut sorted,
+        kth_known,
+        sigma,
+        rows,
+        graph_seconds,
+    } = job;
     let underflowed = score_rows(&grid, points, (k, kth_known), sigma, filter, (&mut sorted, &rows));
     // Only the order is kept; the rest of the grid goes before the input-order copy.
     let order = grid.into_order();
@@ -106,6 +95,137 @@ pub fn scores(
         graph_seconds,
         filter_seconds: t.elapsed().as_secs_f64(),
     }))
+}
+
+/// The denoised cloud of [`denoise`].
+#[derive(Debug, Clone)]
+pub struct LocalDenoised {
+    /// Every point moved by ½ (I + D⁻¹W) X (input order, relative to the cloud's origin).
+    pub positions: Vec<[f32; 3]>,
+    /// Sigma of the weights.
+    pub sigma: f32,
+    /// Seconds of the grid and the sigma pass.
+    pub graph_seconds: f64,
+    /// Seconds of the filter pass.
+    pub filter_seconds: f64,
+}
+
+/// The Haar low-pass denoising ½ (I + D⁻¹W) X on the kNN graph of `config`, without
+/// building the graph: the bits of [`super::cpu::denoise`] on the stored graph (the same
+/// two steps per row: y = −x/2, then x_i + Σ_j W_ij (y_i − y_j) / d_i). `None` for a radius
+/// graph or fewer than two points.
+pub fn denoise(cloud: &PointCloud, config: &GraphConfig, progress: &Progress) -> Result<Option<LocalDenoised>> {
+    let Some(job) = Setup::new(cloud, config, progress)? else {
+        return Ok(None);
+    };
+    let (n, points, t) = (cloud.len(), cloud.positions(), Instant::now());
+    let Setup {
+        k,
+        grid,
+        kth,
+        kth_known,
+        sigma,
+        rows,
+        graph_seconds,
+    } = job;
+    let inv_s2 = inv_sigma2(sigma);
+    // y = W 0 + (−½) x, as the graph path's first mat-vec computes it.
+    let half = |p: [f32; 3]| p.map(|v| 0.0 + -0.5 * v);
+    let mut moved = vec![[0f32; 3]; n];
+    moved
+        .par_chunks_mut(ROWS_PER_TASK)
+        .zip(kth.par_chunks(ROWS_PER_TASK))
+        .enumerate()
+        .for_each_init(Block::default, |block, (task, (out, known))| {
+            block.kth.clear();
+            block.kth.extend_from_slice(known);
+            let start = task * ROWS_PER_TASK;
+            block.search(
+                &grid,
+                start..start + out.len(),
+                (k, kth_known),
+                inv_s2,
+                |r, q, nbr, w, _| {
+                    let yi = half(q);
+                    let (mut acc, mut wsum) = ([0f32; 3], 0f32);
+                    for (&j, &wj) in nbr.iter().zip(w) {
+                        let yj = half(points[j as usize]);
+                        for d in 0..3 {
+                            acc[d] += wj * (yi[d] - yj[d]);
+                        }
+                        wsum += wj;
+                    }
+                    let step = if wsum > 0.0 { acc.map(|a| a / wsum) } else { [0.0; 3] };
+                    // x_i + step (the graph path's `r + h x` with h = 1, exact).
+                    out[r] = [0, 1, 2].map(|d| step[d] + q[d]);
+                },
+            );
+            rows.add(out.len());
+        });
+    drop(kth);
+    let order = grid.into_order();
+    let mut positions = vec![[0f32; 3]; n];
+    for (&o, &p) in order.iter().zip(&moved) {
+        positions[o as usize] = p;
+    }
+    Ok(Some(LocalDenoised {
+        positions,
+        sigma,
+        graph_seconds,
+        filter_seconds: t.elapsed().as_secs_f64(),
+    }))
+}
+
+/// What both graph-free jobs share: the sorted grid, sigma (with each row's k-th squared
+/// distance from its pass, in grid order) and the progress of every row of both passes.
+struct Setup<'a> {
+    k: usize,
+    grid: SortedGrid,
+    kth: Vec<f32>,
+    kth_known: bool,
+    sigma: f32,
+    rows: Rows<'a>,
+    graph_seconds: f64,
+}
+
+impl<'a> Setup<'a> {
+    /// `None` for a radius graph or fewer than two points.
+    fn new(cloud: &PointCloud, config: &GraphConfig, progress: &'a Progress) -> Result<Option<Self>> {
+        config.validate()?;
+        let n = cloud.len();
+        let GraphKind::Knn { k } = config.kind else {
+            return Ok(None);
+        };
+        if n < 2 {
+            return Ok(None);
+        }
+        if u32::try_from(n).is_err() {
+            return Err(crate::error::Error::TooLarge(format!(
+                "{n} points: at most 2^32 - 1 per graph"
+            )));
+        }
+        let k = (k as usize).min(n - 1);
+        let t = Instant::now();
+        let points = cloud.positions();
+        let (lo, hi) = bbox(points);
+        let grid = SortedGrid::build(points, GridLayout::new(lo, hi, n));
+        let mut kth = vec![0f32; n];
+        let passes = if matches!(config.sigma, Sigma::Auto) { 2 } else { 1 };
+        let rows = Rows::new(progress, passes * n);
+        let (sigma, kth_known) = match config.sigma {
+            Sigma::Fixed(v) => (v, false),
+            Sigma::Auto => (mean_edge_length(&grid, k, &mut kth, &rows), true),
+        };
+        Ok(Some(Self {
+            k,
+            grid,
+            kth,
+            kth_known,
+            sigma,
+            rows,
+            graph_seconds: t.elapsed().as_secs_f64(),
+        }))
+    }
 }
 
 /// Mean kNN edge length: the sorted-order rows' sqrt(d²) in f64, in chunks of
@@ -170,39 +290,73 @@ fn score_rows(
     sorted
         .par_chunks_mut(ROWS_PER_TASK)
         .enumerate()
-        .map_init(
-            || (Vec::new(), Vec::new(), Vec::new(), Vec::new()),
-            |(nbr, d2, w, kth): &mut (Vec<u32>, Vec<f32>, Vec<f32>, Vec<f32>), (task, out)| {
-                let start = task * ROWS_PER_TASK;
-                nbr.resize(out.len() * k, 0);
-                d2.resize(out.len() * k, 0.0);
-                w.resize(k, 0.0);
-                kth.clear();
-                kth.extend_from_slice(out);
-                let known = kth_known.then_some(&kth[..]);
-                grid.knn_rows_grouped(start..start + out.len(), k, known, nbr, d2);
-                let mut underflowed = 0;
-                for (r, score) in out.iter_mut().enumerate() {
-                    let row = r * k..(r + 1) * k;
-                    let mut degree = 0f32;
-                    for (wt, &d) in w.iter_mut().zip(&d2[row.clone()]) {
-                        *wt = (-d * inv_s2).exp();
-                        degree += *wt;
-                    }
-                    underflowed += usize::from(degree == 0.0);
-                    let q = grid.point(start + r);
+        .map_init(Block::default, |block, (task, out)| {
+            // The k-th distances are read before the scores overwrite them.
+            block.kth.clear();
+            block.kth.extend_from_slice(out);
+            let start = task * ROWS_PER_TASK;
+            let underflowed = block.search(
+                grid,
+                start..start + out.len(),
+                (k, kth_known),
+                inv_s2,
+                |r, q, nbr, w, degree| {
                     let at = |j: u32| points[j as usize];
-                    *score = if covariance {
-                        covariance_row(q, &nbr[row], w, degree, inv_s2, at)
+                    out[r] = if covariance {
+                        covariance_row(q, nbr, w, degree, inv_s2, at)
                     } else {
-                        variation_row(q, &nbr[row], w, degree, pairwise, inv_s2, at)
+                        variation_row(q, nbr, w, degree, pairwise, inv_s2, at)
                     };
-                }
-                done.add(out.len());
-                underflowed
-            },
-        )
+                },
+            );
+            done.add(out.len());
+            underflowed
+        })
         .sum()
+}
+
+/// One task's buffers: a block of rows' neighbours and squared distances, one row's
+/// weights, and the block's known k-th distances.
+#[derive(Default)]
+struct Block {
+    nbr: Vec<u32>,
+    d2: Vec<f32>,
+    w: Vec<f32>,
+    kth: Vec<f32>,
+}
+
+impl Block {
+    /// Searches the sorted rows `rows` (narrowed by `self.kth` when `kth_known`), weighs
+    /// each row as the graph does (w = exp(−d² / σ²), degree summed in row order) and hands
+    /// `each` its position in the block, point, neighbours (input indices), weights and
+    /// degree. Returns the rows whose weights all underflowed.
+    fn search(
+        &mut self,
+        grid: &SortedGrid,
+        rows: std::ops::Range<usize>,
+        (k, kth_known): (usize, bool),
+        inv_s2: f32,
+        mut each: impl FnMut(usize, [f32; 3], &[u32], &[f32], f32),
+    ) -> usize {
+        let len = rows.len();
+        self.nbr.resize(len * k, 0);
+        self.d2.resize(len * k, 0.0);
+        self.w.resize(k, 0.0);
+        let known = kth_known.then_some(&self.kth[..]);
+        grid.knn_rows_grouped(rows.clone(), k, known, &mut self.nbr, &mut self.d2);
+        let mut underflowed = 0;
+        for r in 0..len {
+            let row = r * k..(r + 1) * k;
+            let mut degree = 0f32;
+            for (wt, &d) in self.w.iter_mut().zip(&self.d2[row.clone()]) {
+                *wt = (-d * inv_s2).exp();
+                degree += *wt;
+            }
+            underflowed += usize::from(degree == 0.0);
+            each(r, grid.point(rows.start + r), &self.nbr[row], &self.w, degree);
+        }
+        underflowed
+    }
 }
 
 /// Rows done of all passes, reported to a [`Progress`] as a share of 0.95.
