@@ -2,12 +2,14 @@
 //! variation and the covariance each read one row of the kNN graph, so each point's score
 //! can be computed straight from its neighbour query: the rows are searched a block at a
 //! time in the grid's order, scored and dropped. Memory stays a few bytes a point (the
-//! sorted grid and the scores) instead of the graph's 20 bytes an edge.
+//! sorted grid and the scores) instead of the graph's 20 bytes an edge. The low-pass
+//! denoising step is one row too ([`denoise`]).
 //!
 //! With `Sigma::Auto` the weights need the mean edge length of the whole graph first, so
 //! the rows are searched twice: once for sigma, once for the scores. Both passes give the
-//! bits of [`crate::graph::cpu::build_graph_ordered`] followed by [`super::cpu::scores`]:
-//! the same search, sigma summed in the same chunks, the same row functions.
+//! bits of [`crate::graph::cpu::build_graph_ordered`] followed by [`super::cpu::scores`]
+//! (or [`super::cpu::denoise`]): the same search, sigma summed in the same chunks, the same
+//! row arithmetic.
 
 use super::cpu::{covariance_row, variation_row};
 use super::{apply_power, Filter};
