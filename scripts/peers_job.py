@@ -4,8 +4,9 @@
 For each input file: `pcresample -q resample FILE -o OUT --ratio R` (default options) and a
 fresh Python process that reads the file with Open3D, runs `voxel_down_sample` with a voxel
 size found beforehand (untimed) to keep about the same share, and writes the result. The two
-alternate, best wall time of --repeat runs each, peak RSS from the kernel (`ru_maxrss` of the
-child). Prints one JSON object: per file, both walls, RSS, bytes per point and the ratio.
+alternate, best wall time of --repeat runs each; then one more run of each under
+/usr/bin/time for its peak RSS. Prints one JSON object: per file, both walls, RSS, bytes per
+point and the ratio.
 
 Usage: scripts/peers_job.py FILE.ply [FILE.ply ...] [--ratio 0.05] [--repeat 3]
        [--pcresample target/release/pcresample] [--args "--device cpu"]

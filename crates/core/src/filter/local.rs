@@ -14,9 +14,9 @@
 use super::cpu::{covariance_row, variation_row};
 use super::{apply_power, Filter};
 use crate::error::Result;
-use crate::graph::cpu::{bbox, grid_hash::SortedGrid};
-use crate::graph::csr::{inv_sigma2, warn_underflow};
-use crate::graph::{GraphConfig, GraphKind, GridLayout, Sigma};
+use crate::graph::cpu::{check_count, grid_hash::SortedGrid, sorted_grid};
+use crate::graph::csr::{inv_sigma2, warn_underflow, SIGMA_CHUNK};
+use crate::graph::{GraphConfig, GraphKind, Sigma};
 use crate::io::progress::Progress;
 use crate::points::PointCloud;
 use rayon::prelude::*;
@@ -24,8 +24,6 @@ use std::time::Instant;
 
 /// Rows searched and scored per task.
 const ROWS_PER_TASK: usize = 2048;
-/// Edges per partial sum of sigma ([`crate::graph::csr::mean_edge_length`]'s chunk).
-const SIGMA_CHUNK: usize = 1 << 16;
 
 /// Scores in input order, with what the sampler and the report need.
 #[derive(Debug, Clone)]
@@ -68,7 +66,7 @@ pub fn scores(
     let Some(job) = Setup::new(cloud, config, progress)? else {
         return Ok(None);
     };
-    let (n, points, t) = (cloud.len(), cloud.positions(), Instant::now());
+    let (points, t) = (cloud.positions(), Instant::now());
     let Setup {
         k,
         grid,
@@ -81,10 +79,7 @@ pub fn scores(
     let underflowed = score_rows(&grid, points, (k, kth_known), sigma, filter, (&mut sorted, &rows));
     // Only the order is kept; the rest of the grid goes before the input-order copy.
     let order = grid.into_order();
-    let mut scores = vec![0f32; n];
-    for (&o, &s) in order.iter().zip(&sorted) {
-        scores[o as usize] = s;
-    }
+    let mut scores = to_input_order(&order, &sorted);
     drop(sorted);
     if matches!(config.sigma, Sigma::Fixed(_)) {
         warn_underflow(underflowed, sigma);
@@ -166,16 +161,22 @@ pub fn denoise(cloud: &PointCloud, config: &GraphConfig, progress: &Progress) ->
         });
     drop(kth);
     let order = grid.into_order();
-    let mut positions = vec![[0f32; 3]; n];
-    for (&o, &p) in order.iter().zip(&moved) {
-        positions[o as usize] = p;
-    }
+    let positions = to_input_order(&order, &moved);
     Ok(Some(LocalDenoised {
         positions,
         sigma,
         graph_seconds,
         filter_seconds: t.elapsed().as_secs_f64(),
     }))
+}
+
+/// Values in grid order (`order`: position -> input index) put in input order.
+fn to_input_order<T: Copy + Default>(order: &[u32], sorted: &[T]) -> Vec<T> {
+    let mut out = vec![T::default(); sorted.len()];
+    for (&o, &v) in order.iter().zip(sorted) {
+        out[o as usize] = v;
+    }
+    out
 }
 
 /// What both graph-free jobs share: the sorted grid, sigma (with each row's k-th squared
@@ -201,16 +202,10 @@ impl<'a> Setup<'a> {
         if n < 2 {
             return Ok(None);
         }
-        if u32::try_from(n).is_err() {
-            return Err(crate::error::Error::TooLarge(format!(
-                "{n} points: at most 2^32 - 1 per graph"
-            )));
-        }
+        check_count(n)?;
         let k = (k as usize).min(n - 1);
         let t = Instant::now();
-        let points = cloud.positions();
-        let (lo, hi) = bbox(points);
-        let grid = SortedGrid::build(points, GridLayout::new(lo, hi, n));
+        let grid = sorted_grid(cloud.positions());
         let mut kth = vec![0f32; n];
         let passes = if matches!(config.sigma, Sigma::Auto) { 2 } else { 1 };
         let rows = Rows::new(progress, passes * n);

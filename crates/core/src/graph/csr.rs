@@ -132,6 +132,10 @@ pub fn warn_underflow(rows: usize, sigma: f32) {
     }
 }
 
+/// Edges per partial sum of [`mean_edge_length`] (the graph-free path sums in the same
+/// chunks, so both give the same sigma).
+pub const SIGMA_CHUNK: usize = 1 << 16;
+
 /// Mean of sqrt(d2), summed in f64; 0 for no edges.
 pub fn mean_edge_length(dist2: &[f32]) -> f32 {
     if dist2.is_empty() {
@@ -139,7 +143,7 @@ pub fn mean_edge_length(dist2: &[f32]) -> f32 {
     }
     // Fixed chunks summed in order: the same input always gives the same sigma.
     let partial: Vec<f64> = dist2
-        .par_chunks(1 << 16)
+        .par_chunks(SIGMA_CHUNK)
         .map(|c| c.iter().map(|&d| f64::from(d.sqrt())).sum())
         .collect();
     let sum: f64 = partial.iter().sum();

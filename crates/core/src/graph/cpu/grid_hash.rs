@@ -67,12 +67,15 @@ pub fn fine_cell(g: [f32; 3], bits: [u32; 3]) -> [u32; 3] {
     })
 }
 
+/// Code of point `p`: the Morton code of its fine cell.
+#[inline]
+pub fn cell_key(p: [f32; 3], layout: &GridLayout) -> u32 {
+    morton(fine_cell(grid_coord(p, layout), layout.bits), layout.bits, layout.order)
+}
+
 /// Code of every point, in input order. Mirror of `cell_keys`.
 pub fn cell_keys(points: &[[f32; 3]], layout: &GridLayout) -> Vec<u32> {
-    points
-        .par_iter()
-        .map(|&p| morton(fine_cell(grid_coord(p, layout), layout.bits), layout.bits, layout.order))
-        .collect()
+    points.par_iter().map(|&p| cell_key(p, layout)).collect()
 }
 
 /// Directory entry p: the first sorted index whose code prefix is >= p.
@@ -122,11 +125,7 @@ impl SortedGrid {
             .par_iter()
             .enumerate()
             .map(|(i, &p)| {
-                let code = morton(
-                    fine_cell(grid_coord(p, &layout), layout.bits),
-                    layout.bits,
-                    layout.order,
-                );
+                let code = cell_key(p, &layout);
                 (code, u32::try_from(i).expect("point count fits u32"))
             })
             .collect();

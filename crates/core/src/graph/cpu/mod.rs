@@ -69,9 +69,7 @@ pub fn build_graph(cloud: &PointCloud, config: &GraphConfig) -> Result<Graph> {
 pub fn build_graph_ordered(cloud: &PointCloud, config: &GraphConfig) -> Result<(Graph, Vec<u32>)> {
     config.validate()?;
     let n = cloud.len();
-    if u32::try_from(n).is_err() {
-        return Err(Error::TooLarge(format!("{n} points: at most 2^32 - 1 per graph")));
-    }
+    check_count(n)?;
     if n == 0 {
         let empty = Graph {
             offsets: vec![0],
@@ -79,10 +77,8 @@ pub fn build_graph_ordered(cloud: &PointCloud, config: &GraphConfig) -> Result<(
         };
         return Ok((empty, Vec::new()));
     }
-    let points = cloud.positions();
     let t = std::time::Instant::now();
-    let (lo, hi) = bbox(points);
-    let grid = SortedGrid::build(points, GridLayout::new(lo, hi, n));
+    let grid = sorted_grid(cloud.positions());
     let t_grid = t.elapsed();
     let rows = sorted_rows(&grid, config.kind);
     let t_search = t.elapsed();
@@ -95,6 +91,20 @@ pub fn build_graph_ordered(cloud: &PointCloud, config: &GraphConfig) -> Result<(
         (t.elapsed() - t_search).as_secs_f64()
     );
     Ok((g, order))
+}
+
+/// A graph's indices are u32: refuses clouds of 2^32 points or more.
+pub fn check_count(n: usize) -> Result<()> {
+    if u32::try_from(n).is_err() {
+        return Err(Error::TooLarge(format!("{n} points: at most 2^32 - 1 per graph")));
+    }
+    Ok(())
+}
+
+/// The points sorted into the grid of their bounding box, the grid every search uses.
+pub fn sorted_grid(points: &[[f32; 3]]) -> SortedGrid {
+    let (lo, hi) = bbox(points);
+    SortedGrid::build(points, GridLayout::new(lo, hi, points.len()))
 }
 
 /// Neighbour rows in sorted order: (offsets, neighbours, d2). Neighbours are input indices
