@@ -54,6 +54,7 @@ pub use pcresample_core::graph;
 pub use pcresample_core::io;
 pub use pcresample_core::pipeline;
 pub use pcresample_core::sample;
+pub use pcresample_core::tiles;
 pub use pcresample_core::{
     Band, Config, DeviceChoice, Engine, Error, Filter, GpuContext, GpuGraph, Graph, GraphConfig, GraphKind, Output,
     Pipeline, PointCloud, Result, Sample, SamplerKind, Sigma, Size,

@@ -22,4 +22,5 @@ mod resident;
 mod sampler;
 mod spectral;
 mod stratified;
+mod tiles;
 mod writers;

@@ -35,6 +35,7 @@ pub mod io;
 pub mod pipeline;
 pub mod points;
 pub mod sample;
+pub mod tiles;
 
 pub use device::{DeviceChoice, Engine};
 pub use error::{Error, Result};

@@ -15,7 +15,7 @@ use super::cpu::{covariance_row, variation_row};
 use super::{apply_power, Filter};
 use crate::error::Result;
 use crate::graph::cpu::{check_count, grid_hash::SortedGrid, sorted_grid};
-use crate::graph::csr::{inv_sigma2, warn_underflow, SIGMA_CHUNK};
+use crate::graph::csr::{chunk_sum, inv_sigma2, mean_of, warn_underflow, SIGMA_CHUNK};
 use crate::graph::{GraphConfig, GraphKind, Sigma};
 use crate::io::progress::Progress;
 use crate::points::PointCloud;
@@ -76,7 +76,7 @@ pub fn scores(
         rows,
         graph_seconds,
     } = job;
-    let underflowed = score_rows(&grid, points, (k, kth_known), sigma, filter, (&mut sorted, &rows));
+    let underflowed = score_rows(&grid, points, (k, kth_known), sigma, filter, (0, &mut sorted, &rows));
     // Only the order is kept; the rest of the grid goes before the input-order copy.
     let order = grid.into_order();
     let mut scores = to_input_order(&order, &sorted);
@@ -226,60 +226,114 @@ impl<'a> Setup<'a> {
 }
 
 /// Mean kNN edge length: the sorted-order rows' sqrt(d²) in f64, in chunks of
-/// [`SIGMA_CHUNK`] edges summed in order, as the graph's flat `dist2` gives it. A task
-/// takes one chunk and searches the rows it touches (a row across a chunk border is
-/// searched by both of its tasks). Each row's k-th squared distance goes to `kth` (written
-/// by the task where the row starts), for the scoring pass.
+/// [`SIGMA_CHUNK`] edges summed in order, as the graph's flat `dist2` gives it (see
+/// [`sigma_parts`]). Each row's k-th squared distance goes to `kth`, for the scoring pass.
 fn mean_edge_length(grid: &SortedGrid, k: usize, kth: &mut [f32], done: &Rows<'_>) -> f32 {
     let n = grid.len();
+    let sums: Vec<f64> = sigma_parts(grid, k, (0..n, n), 0, kth, done)
+        .into_iter()
+        .map(|p| match p {
+            ChunkPart::Whole { sum, .. } => sum,
+            ChunkPart::Piece { .. } => unreachable!("every chunk of the whole cloud is whole"),
+        })
+        .collect();
+    mean_of(&sums, n * k)
+}
+
+/// Sigma's sum over one chunk of the global edge list (edge e is edge e mod k of row
+/// e / k, the rows in grid order), or the part of it that a window of rows holds.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ChunkPart {
+    /// Every edge of chunk `chunk`: their [`chunk_sum`].
+    Whole {
+        /// The chunk.
+        chunk: u64,
+        /// Σ sqrt(d²) of its edges, in order.
+        sum: f64,
+    },
+    /// Edges `first..first + d2.len()` (global) of chunk `chunk`: the rest lie outside
+    /// the window, and the chunk is summed once every piece is in.
+    Piece {
+        /// The chunk.
+        chunk: u64,
+        /// Its first edge here (global).
+        first: u64,
+        /// Their squared lengths, in order.
+        d2: Vec<f32>,
+    },
+}
+
+/// Sigma's chunks over the global rows `window` of a cloud of `n` points, the window's first
+/// row being sorted row `local0` of `grid` (the whole cloud: `0..n` at 0; a tile: its core
+/// rows). A task takes one chunk and searches the rows of the window it touches (a row
+/// across a chunk border is searched by both of its tasks). Each row's k-th squared
+/// distance goes to `kth` (one per window row, written by the task where the row starts).
+pub(crate) fn sigma_parts(
+    grid: &SortedGrid,
+    k: usize,
+    (window, n): (std::ops::Range<usize>, usize),
+    local0: usize,
+    kth: &mut [f32],
+    done: &Rows<'_>,
+) -> Vec<ChunkPart> {
     let edges = n * k;
-    let chunks = edges.div_ceil(SIGMA_CHUNK);
-    // The rows starting in chunk c: ceil(c C / k) .. ceil((c + 1) C / k).
-    let first_row = |c: usize| (c * SIGMA_CHUNK).div_ceil(k).min(n);
-    let mut owned = Vec::with_capacity(chunks);
+    let (g0, g1) = (window.start * k, window.end * k);
+    let chunks = g0 / SIGMA_CHUNK..g1.div_ceil(SIGMA_CHUNK);
+    // The window's rows starting in chunk c: ceil(c C / k) .. ceil((c + 1) C / k), clamped.
+    let first_row = |c: usize| (c * SIGMA_CHUNK).div_ceil(k).clamp(window.start, window.end);
+    let mut owned = Vec::with_capacity(chunks.len());
     let mut rest = kth;
-    for c in 0..chunks {
+    for c in chunks.clone() {
         let (head, tail) = rest.split_at_mut(first_row(c + 1) - first_row(c));
-        owned.push(head);
+        owned.push((c, head));
         rest = tail;
     }
-    let partial: Vec<f64> = owned
+    owned
         .into_par_iter()
-        .enumerate()
         .map_init(
             || (Vec::new(), Vec::new()),
             |(nbr, d2): &mut (Vec<u32>, Vec<f32>), (c, own)| {
-                let (e0, e1) = (c * SIGMA_CHUNK, ((c + 1) * SIGMA_CHUNK).min(edges));
+                let (whole0, whole1) = (c * SIGMA_CHUNK, ((c + 1) * SIGMA_CHUNK).min(edges));
+                let (e0, e1) = (whole0.max(g0), whole1.min(g1));
                 let rows = e0 / k..e1.div_ceil(k);
                 nbr.resize(rows.len() * k, 0);
                 d2.resize(rows.len() * k, 0.0);
-                grid.knn_rows_grouped(rows.clone(), k, None, nbr, d2);
+                let local = rows.start - window.start + local0;
+                grid.knn_rows_grouped(local..local + rows.len(), k, None, nbr, d2);
                 let at = first_row(c) - rows.start;
                 for (r, v) in own.iter_mut().enumerate() {
                     *v = d2[(at + r) * k + k - 1];
                 }
                 done.add(own.len());
                 let skip = e0 - rows.start * k;
-                d2[skip..skip + (e1 - e0)].iter().map(|&d| f64::from(d.sqrt())).sum()
+                let mine = &d2[skip..skip + (e1 - e0)];
+                if (e0, e1) == (whole0, whole1) {
+                    ChunkPart::Whole {
+                        chunk: c as u64,
+                        sum: chunk_sum(mine),
+                    }
+                } else {
+                    ChunkPart::Piece {
+                        chunk: c as u64,
+                        first: e0 as u64,
+                        d2: mine.to_vec(),
+                    }
+                }
             },
         )
-        .collect();
-    let sum: f64 = partial.iter().sum();
-    #[allow(clippy::cast_possible_truncation, reason = "a mean length in f32, as the graph's")]
-    let mean = (sum / edges as f64) as f32;
-    mean
+        .collect()
 }
 
-/// Every point's score before the power into `sorted` (grid order; on entry each row's
-/// k-th squared distance when `kth_known`), and the number of rows whose weights all
-/// underflowed.
-fn score_rows(
+/// The scores before the power of sorted rows `first..first + sorted.len()` into `sorted`
+/// (on entry each row's k-th squared distance when `kth_known`), and the number of rows
+/// whose weights all underflowed. `points` are the grid's points in input order.
+pub(crate) fn score_rows(
     grid: &SortedGrid,
     points: &[[f32; 3]],
     (k, kth_known): (usize, bool),
     sigma: f32,
     filter: Filter,
-    (sorted, done): (&mut [f32], &Rows<'_>),
+    (first, sorted, done): (usize, &mut [f32], &Rows<'_>),
 ) -> usize {
     let inv_s2 = inv_sigma2(sigma);
     let pairwise = filter == Filter::Pairwise;
@@ -291,7 +345,7 @@ fn score_rows(
             // The k-th distances are read before the scores overwrite them.
             block.kth.clear();
             block.kth.extend_from_slice(out);
-            let start = task * ROWS_PER_TASK;
+            let start = first + task * ROWS_PER_TASK;
             let underflowed = block.search(
                 grid,
                 start..start + out.len(),
@@ -357,14 +411,14 @@ impl Block {
 }
 
 /// Rows done of all passes, reported to a [`Progress`] as a share of 0.95.
-struct Rows<'a> {
+pub(crate) struct Rows<'a> {
     progress: &'a Progress,
     done: std::sync::atomic::AtomicUsize,
     total: usize,
 }
 
 impl<'a> Rows<'a> {
-    fn new(progress: &'a Progress, total: usize) -> Self {
+    pub(crate) fn new(progress: &'a Progress, total: usize) -> Self {
         Self {
             progress,
             done: std::sync::atomic::AtomicUsize::new(0),
@@ -372,7 +426,7 @@ impl<'a> Rows<'a> {
         }
     }
 
-    fn add(&self, rows: usize) {
+    pub(crate) fn add(&self, rows: usize) {
         let done = self.done.fetch_add(rows, std::sync::atomic::Ordering::Relaxed) + rows;
         self.progress.at(done * 19, self.total * 20);
     }

@@ -142,16 +142,24 @@ pub fn mean_edge_length(dist2: &[f32]) -> f32 {
         return 0.0;
     }
     // Fixed chunks summed in order: the same input always gives the same sigma.
-    let partial: Vec<f64> = dist2
-        .par_chunks(SIGMA_CHUNK)
-        .map(|c| c.iter().map(|&d| f64::from(d.sqrt())).sum())
-        .collect();
+    let partial: Vec<f64> = dist2.par_chunks(SIGMA_CHUNK).map(chunk_sum).collect();
+    mean_of(&partial, dist2.len())
+}
+
+/// One chunk's Σ sqrt(d²) in f64, in edge order (every path that sums sigma sums a chunk
+/// this way).
+pub(crate) fn chunk_sum(d2: &[f32]) -> f64 {
+    d2.iter().map(|&d| f64::from(d.sqrt())).sum()
+}
+
+/// The mean edge length from the chunks' sums (in chunk order) over `edges` edges.
+pub(crate) fn mean_of(partial: &[f64], edges: usize) -> f32 {
     let sum: f64 = partial.iter().sum();
     #[allow(
         clippy::cast_possible_truncation,
         reason = "a mean length in f32 is what the GPU uses"
     )]
-    let mean = (sum / dist2.len() as f64) as f32;
+    let mean = (sum / edges as f64) as f32;
     mean
 }
 

@@ -57,13 +57,7 @@ impl GridLayout {
         let mut order = [0u32, 1, 2];
         order.sort_by_key(|&a| (bits[a as usize], a));
         let total: u32 = bits.iter().sum();
-        let n_bits = usize::BITS - n.max(1).leading_zeros();
-        // About one entry per two points (2 bytes a point): each prefix's run is a few
-        // points, found by a short binary search.
-        let dir_bits = (n_bits.saturating_sub(1))
-            .min(total)
-            .min(MAX_DIR_BITS)
-            .max(total.min(8));
+        let dir_bits = dir_bits(total, n);
         Self {
             origin: lo,
             h0,
@@ -73,6 +67,14 @@ impl GridLayout {
             dir_bits,
             coverage_eps: e_max.max(h0) * 4e-6,
         }
+    }
+
+    /// The same grid for `n` of its points (a tile of the cloud): only the directory is
+    /// sized anew, so every point keeps its code and the points their order.
+    #[must_use]
+    pub fn with_points(mut self, n: usize) -> Self {
+        self.dir_bits = dir_bits(self.total_bits(), n);
+        self
     }
 
     /// Total code bits.
@@ -96,6 +98,16 @@ impl GridLayout {
             .find(|&l| self.h0 * (1u64 << l) as f32 >= width)
             .unwrap_or(self.max_level())
     }
+}
+
+/// Directory bits for `n` points under `total` code bits: about one entry per two points
+/// (2 bytes a point), so each prefix's run is a few points, found by a short binary search.
+fn dir_bits(total: u32, n: usize) -> u32 {
+    let n_bits = usize::BITS - n.max(1).leading_zeros();
+    (n_bits.saturating_sub(1))
+        .min(total)
+        .min(MAX_DIR_BITS)
+        .max(total.min(8))
 }
 
 /// Smallest b with 2^b * h > e (0 for a flat axis).

@@ -23,6 +23,8 @@
 mod bank;
 mod run;
 
+pub(crate) use run::sample_scores;
+
 pub use bank::Band;
 
 use crate::device::Engine;
@@ -234,7 +236,7 @@ impl Config {
     }
 
     /// The sampler's request for a cloud of `n` points.
-    fn request(&self, n: usize) -> SampleRequest {
+    pub(crate) fn request(&self, n: usize) -> SampleRequest {
         SampleRequest {
             uniform_floor: self.uniform_floor,
             ..SampleRequest::new(self.sampler, self.size.resolve(n), self.seed)

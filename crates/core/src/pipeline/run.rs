@@ -135,13 +135,7 @@ pub(super) fn on_cpu(cloud: &PointCloud, job: &Job<'_>) -> Result<Output> {
     seconds.filter = t.elapsed().as_secs_f64() - seconds.graph;
     job.progress.at(19, 20);
     let t = Instant::now();
-    let fallback = sampling_weights(&scores);
-    let weights = fallback.as_deref().unwrap_or(&scores);
-    let sample = if job.request.kind == SamplerKind::Stratified {
-        sample_in_order(weights, &order, job.request)?
-    } else {
-        sample_cpu(weights, job.request)?
-    };
+    let sample = sample_scores(&scores, &order, job.request)?;
     seconds.sample = t.elapsed().as_secs_f64();
     Ok(Output {
         sample,
@@ -151,4 +145,16 @@ pub(super) fn on_cpu(cloud: &PointCloud, job: &Job<'_>) -> Result<Output> {
         seconds,
         gpu: None,
     })
+}
+
+/// The CPU sampler on finished scores (input order), `order` the grid's order for the
+/// stratified sampler: what [`on_cpu`] draws, and the tiles' merge with it.
+pub(crate) fn sample_scores(scores: &[f32], order: &[u32], request: &SampleRequest) -> Result<crate::sample::Sample> {
+    let fallback = sampling_weights(scores);
+    let weights = fallback.as_deref().unwrap_or(scores);
+    if request.kind == SamplerKind::Stratified {
+        sample_in_order(weights, order, request)
+    } else {
+        sample_cpu(weights, request)
+    }
 }

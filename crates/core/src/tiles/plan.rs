@@ -1,0 +1,442 @@
+//! The plan of a tiled run: two streaming passes over the input find its count, bounds and
+//! a histogram of the grid's coarse cells, and cut the grid's Morton order into tiles of
+//! about `tile_points` points each. Everything a worker needs is in the plan, written as
+//! JSON ([`Plan::to_json`]).
+
+use super::region::coarse_level;
+use crate::error::{invalid, Error, Result};
+use crate::filter::Filter;
+use crate::graph::cpu::check_count;
+use crate::graph::cpu::grid_hash::{cell_key, level_shift};
+use crate::graph::{GraphConfig, GraphKind, GridLayout, Sigma};
+use crate::io::progress::Progress;
+use crate::io::scan::scan;
+use crate::io::select::Bounds;
+use crate::io::ReadOptions;
+use crate::pipeline::Config;
+use crate::sample::SamplerKind;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+/// How the input is read: the [`ReadOptions`] that a worker must repeat.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ReadSpec {
+    /// Reject non-finite coordinates instead of skipping them.
+    pub strict: bool,
+    /// Column names of a text file without a header.
+    pub columns: Option<Vec<String>>,
+    /// Only the points inside this box.
+    pub bounds: Option<Bounds>,
+    /// COPC: the octree levels read.
+    pub max_depth: Option<u32>,
+}
+
+impl ReadSpec {
+    /// The spec of `options` (its progress is not part of it).
+    pub fn of(options: &ReadOptions) -> Self {
+        Self {
+            strict: options.strict,
+            columns: options.columns.clone(),
+            bounds: options.bounds,
+            max_depth: options.max_depth,
+        }
+    }
+
+    /// Read options reporting to `progress`.
+    pub fn options(&self, progress: &Progress) -> ReadOptions {
+        ReadOptions {
+            strict: self.strict,
+            columns: self.columns.clone(),
+            progress: progress.clone(),
+            bounds: self.bounds,
+            max_depth: self.max_depth,
+        }
+    }
+}
+
+/// One tile: a run of the grid's coarse cells in Morton order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TileSpec {
+    /// Its coarse cell codes, `start..end`.
+    pub codes: [u32; 2],
+    /// Points whose cell lies in the tile.
+    pub points: u64,
+    /// Grid-order position of its first point (the points of the tiles before it).
+    pub first: u64,
+}
+
+/// The plan of a tiled run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// The input file.
+    pub input: PathBuf,
+    /// How it is read.
+    pub read: ReadSpec,
+    /// The job: a single-hop filter on a kNN graph, the sampler, the seed and the floor.
+    pub config: Config,
+    /// M, resolved for the input's count.
+    pub count: usize,
+    /// Points in the input (after skipped non-finite ones).
+    pub points: u64,
+    /// The f64 origin every point is recentred on (the centre of the bounding box).
+    pub origin: [f64; 3],
+    /// The recentred f32 bounding box the whole cloud's grid is laid over.
+    pub lo: [f32; 3],
+    /// Upper corner of that box.
+    pub hi: [f32; 3],
+    /// The grid level whose cells the tiles are cut from.
+    pub level: u32,
+    /// The first halo radius each tile is read with (recentred units); a tile widens its
+    /// own where a point's k-th neighbour lies farther.
+    pub halo: f32,
+    /// The tiles, in Morton order.
+    pub tiles: Vec<TileSpec>,
+}
+
+/// True when `config` can run tiled: a single-hop filter (high-pass, pairwise, covariance)
+/// on a kNN graph, no bank.
+pub fn supports(config: &Config) -> bool {
+    crate::filter::local::applies(config.filter, &config.graph) && config.bands.is_empty()
+}
+
+impl Plan {
+    /// Plans `input` read with `options` for `config` in tiles of about `tile_points`
+    /// points: two streaming passes, memory a few MiB besides the histogram.
+    pub fn build(input: &Path, options: &ReadOptions, config: &Config, tile_points: usize) -> Result<Self> {
+        config.validate()?;
+        if !supports(config) {
+            return Err(invalid(
+                "tiles",
+                format!("--filter {} on --graph {}", config.filter, config.graph.kind),
+                "a tiled run scores high-pass, pairwise or covariance on a kNN graph (no bank)",
+            ));
+        }
+        if tile_points == 0 {
+            return Err(invalid("tile points", 0, "at least 1"));
+        }
+        let progress = options.progress.clone();
+        let (points, lo64, hi64) = bounds(input, options)?;
+        let n = usize::try_from(points).map_err(|_| Error::TooLarge(format!("{points} points")))?;
+        check_count(n)?;
+        let GraphKind::Knn { k } = config.graph.kind else {
+            unreachable!("supports() checked the kNN graph")
+        };
+        if n <= k as usize {
+            return Err(invalid(
+                "tiles",
+                format!("{n} points"),
+                format!("a tiled run needs more points than k = {k} (run it in memory)"),
+            ));
+        }
+        let origin = if points == 0 {
+            [0.0; 3]
+        } else {
+            [0, 1, 2].map(|a| 0.5 * (lo64[a] + hi64[a]))
+        };
+        #[allow(clippy::cast_possible_truncation, reason = "recentred f32, as PointCloud::from_f64")]
+        let (lo, hi) = (
+            [0, 1, 2].map(|a| (lo64[a] - origin[a]) as f32),
+            [0, 1, 2].map(|a| (hi64[a] - origin[a]) as f32),
+        );
+        let layout = GridLayout::new(lo, hi, n);
+        let level = coarse_level(&layout);
+        let shift = level_shift(level, layout.bits);
+        let cells = 1usize << (layout.total_bits() - shift);
+        let mut histogram = vec![0u64; cells];
+        scan(input, &options.clone(), &mut |t| {
+            for p in &t.xyz {
+                let q = recentre(p, origin);
+                histogram[(cell_key(q, &layout) >> shift) as usize] += 1;
+            }
+            Ok(())
+        })?;
+        progress.at(1, 1);
+        let occupied = histogram.iter().filter(|&&c| c > 0).count();
+        let halo = first_halo(&layout, level, occupied, points, k as usize);
+        // Tiles of cells about as wide as the halo: a point's halo test then looks at the
+        // few cells around its own.
+        let level = (level..=layout.max_level())
+            .find(|&l| side(&layout, l) >= f64::from(halo))
+            .unwrap_or(layout.max_level());
+        let coarser = level_shift(level, layout.bits) - shift;
+        let mut merged = vec![0u64; cells >> coarser];
+        for (c, &h) in histogram.iter().enumerate() {
+            merged[c >> coarser] += h;
+        }
+        let tiles = cut(&merged, tile_points as u64);
+        let count = config.size.resolve(n);
+        Ok(Self {
+            input: input.to_path_buf(),
+            read: ReadSpec::of(options),
+            config: config.clone().count(count),
+            count,
+            points,
+            origin,
+            lo,
+            hi,
+            level,
+            halo,
+            tiles,
+        })
+    }
+
+    /// The whole cloud's grid.
+    pub fn layout(&self) -> GridLayout {
+        #[allow(clippy::cast_possible_truncation, reason = "checked below 2^32 when planned")]
+        GridLayout::new(self.lo, self.hi, self.points as usize)
+    }
+
+    /// k of the graph, at most N - 1 (as the in-memory graph).
+    pub fn k(&self) -> usize {
+        let GraphKind::Knn { k } = self.config.graph.kind else {
+            unreachable!("a plan is on a kNN graph")
+        };
+        #[allow(clippy::cast_possible_truncation, reason = "checked below 2^32 when planned")]
+        (k as usize).min(self.points as usize - 1)
+    }
+
+    /// Whether the weights need the whole cloud's mean edge length (a sigma pass).
+    pub fn needs_sigma(&self) -> bool {
+        matches!(self.config.graph.sigma, Sigma::Auto)
+    }
+
+    /// The plan as JSON (the format [`Plan::from_json`] reads).
+    pub fn to_json(&self) -> String {
+        let c = &self.config;
+        let v = json!({
+            "pcresample_plan": 1,
+            "input": self.input.to_string_lossy(),
+            "read": {
+                "strict": self.read.strict,
+                "columns": self.read.columns,
+                "bounds": self.read.bounds.map(|b| [b.min, b.max].concat()),
+                "max_depth": self.read.max_depth,
+            },
+            "graph": c.graph.kind.to_string(),
+            "sigma": c.graph.sigma.to_string(),
+            "filter": c.filter.to_string(),
+            "sampler": c.sampler.to_string(),
+            "count": self.count,
+            "seed": c.seed,
+            "uniform_floor": c.uniform_floor,
+            "points": self.points,
+            "origin": self.origin,
+            "lo": self.lo,
+            "hi": self.hi,
+            "level": self.level,
+            "halo": self.halo,
+            "tiles": self.tiles.iter().map(|t| json!({
+                "codes": t.codes, "points": t.points, "first": t.first
+            })).collect::<Vec<_>>(),
+        });
+        serde_json::to_string_pretty(&v).expect("a JSON value prints")
+    }
+
+    /// Reads a plan written by [`Plan::to_json`]; `path` names it in errors.
+    pub fn from_json(path: &Path, text: &str) -> Result<Self> {
+        let bad = |why: String| crate::io::bad(path, format!("not a pcresample tile plan: {why}"));
+        let v: Value = serde_json::from_str(text).map_err(|e| bad(e.to_string()))?;
+        if v["pcresample_plan"] != json!(1) {
+            return Err(bad("no `pcresample_plan: 1` field".into()));
+        }
+        let field = |name: &str| -> Result<&Value> { v.get(name).ok_or_else(|| bad(format!("no `{name}` field"))) };
+        let text_of = |name: &str| -> Result<String> {
+            field(name)?
+                .as_str()
+                .map(str::to_owned)
+                .ok_or_else(|| bad(format!("`{name}` is not a string")))
+        };
+        let parse = |name: &str, e: String| bad(format!("`{name}`: {e}"));
+        let u64_of = |x: &Value, name: &str| x.as_u64().ok_or_else(|| bad(format!("`{name}` is not a count")));
+        let f64_of = |x: &Value, name: &str| x.as_f64().ok_or_else(|| bad(format!("`{name}` is not a number")));
+        let three = |name: &str| -> Result<[f64; 3]> {
+            let a = field(name)?.as_array().filter(|a| a.len() == 3);
+            let a = a.ok_or_else(|| bad(format!("`{name}` is not three numbers")))?;
+            Ok([f64_of(&a[0], name)?, f64_of(&a[1], name)?, f64_of(&a[2], name)?])
+        };
+        #[allow(clippy::cast_possible_truncation, reason = "written from f32")]
+        let three32 = |name: &str| three(name).map(|a| a.map(|x| x as f32));
+        let graph: GraphKind = text_of("graph")?
+            .parse()
+            .map_err(|e: Error| parse("graph", e.to_string()))?;
+        let sigma: Sigma = text_of("sigma")?
+            .parse()
+            .map_err(|e: Error| parse("sigma", e.to_string()))?;
+        let filter: Filter = text_of("filter")?
+            .parse()
+            .map_err(|e: Error| parse("filter", e.to_string()))?;
+        let sampler: SamplerKind = text_of("sampler")?
+            .parse()
+            .map_err(|e: Error| parse("sampler", e.to_string()))?;
+        let count = usize::try_from(u64_of(field("count")?, "count")?).map_err(|e| parse("count", e.to_string()))?;
+        #[allow(clippy::cast_possible_truncation, reason = "written from f32")]
+        let floor = f64_of(field("uniform_floor")?, "uniform_floor")? as f32;
+        let config = Config {
+            graph: GraphConfig { kind: graph, sigma },
+            ..Config::default()
+        }
+        .filter(filter)
+        .sampler(sampler)
+        .uniform_floor(floor)
+        .count(count)
+        .seed(u64_of(field("seed")?, "seed")?);
+        let read = &v["read"];
+        let bounds = match read["bounds"].as_array() {
+            Some(b) if b.len() == 6 => {
+                let x: Vec<f64> = b.iter().map(|x| f64_of(x, "bounds")).collect::<Result<_>>()?;
+                Some(Bounds {
+                    min: [x[0], x[1], x[2]],
+                    max: [x[3], x[4], x[5]],
+                })
+            }
+            _ => None,
+        };
+        let columns = read["columns"]
+            .as_array()
+            .map(|c| c.iter().filter_map(|s| s.as_str().map(str::to_owned)).collect());
+        let tiles = field("tiles")?
+            .as_array()
+            .ok_or_else(|| bad("`tiles` is not a list".into()))?
+            .iter()
+            .map(|t| {
+                let codes = t["codes"].as_array().filter(|c| c.len() == 2);
+                let codes = codes.ok_or_else(|| bad("a tile's `codes` is not two codes".into()))?;
+                let code = |x: &Value| u32::try_from(u64_of(x, "codes")?).map_err(|e| parse("codes", e.to_string()));
+                Ok(TileSpec {
+                    codes: [code(&codes[0])?, code(&codes[1])?],
+                    points: u64_of(&t["points"], "points")?,
+                    first: u64_of(&t["first"], "first")?,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        #[allow(clippy::cast_possible_truncation, reason = "written from f32")]
+        let halo = f64_of(field("halo")?, "halo")? as f32;
+        let plan = Self {
+            input: PathBuf::from(text_of("input")?),
+            read: ReadSpec {
+                strict: read["strict"].as_bool().unwrap_or(false),
+                columns,
+                bounds,
+                max_depth: read["max_depth"].as_u64().and_then(|d| u32::try_from(d).ok()),
+            },
+            config,
+            count,
+            points: u64_of(field("points")?, "points")?,
+            origin: three("origin")?,
+            lo: three32("lo")?,
+            hi: three32("hi")?,
+            level: u32::try_from(u64_of(field("level")?, "level")?).map_err(|e| parse("level", e.to_string()))?,
+            halo,
+            tiles,
+        };
+        plan.check().map_err(bad)?;
+        Ok(plan)
+    }
+
+    /// The tiles cover the grid's codes once, in order, and their counts add up.
+    fn check(&self) -> std::result::Result<(), String> {
+        if !supports(&self.config) {
+            return Err(format!(
+                "{} on {} does not run tiled",
+                self.config.filter, self.config.graph.kind
+            ));
+        }
+        let layout = self.layout();
+        if self.level > layout.max_level() {
+            return Err(format!(
+                "level {} is past the grid's {}",
+                self.level,
+                layout.max_level()
+            ));
+        }
+        let cells = 1u64 << (layout.total_bits() - level_shift(self.level, layout.bits));
+        let (mut next, mut first) = (0u64, 0u64);
+        for (i, t) in self.tiles.iter().enumerate() {
+            if u64::from(t.codes[0]) != next || t.codes[1] <= t.codes[0] || t.first != first {
+                return Err(format!("tile {i} does not follow tile {}", i.saturating_sub(1)));
+            }
+            next = u64::from(t.codes[1]);
+            first += t.points;
+        }
+        if next != cells || first != self.points {
+            return Err(format!(
+                "the tiles cover {next} of {cells} cells and {first} of {} points",
+                self.points
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The recentred f32 point, as `PointCloud::from_f64` computes it.
+#[inline]
+pub(crate) fn recentre(p: &[f64; 3], origin: [f64; 3]) -> [f32; 3] {
+    #[allow(clippy::cast_possible_truncation, reason = "f64 -> f32 after recentring")]
+    [0, 1, 2].map(|a| (p[a] - origin[a]) as f32)
+}
+
+/// Count and f64 bounding box of the points `scan` gives.
+fn bounds(input: &Path, options: &ReadOptions) -> Result<(u64, [f64; 3], [f64; 3])> {
+    let (mut n, mut lo, mut hi) = (0u64, [f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    scan(input, options, &mut |t| {
+        n += t.xyz.len() as u64;
+        for p in &t.xyz {
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        Ok(())
+    })?;
+    Ok((n, lo, hi))
+}
+
+/// Consecutive runs of coarse cells holding at most `most` points each (a single cell with
+/// more is a tile of its own), covering every cell.
+fn cut(histogram: &[u64], most: u64) -> Vec<TileSpec> {
+    let mut tiles = Vec::new();
+    let (mut start, mut points, mut first) = (0usize, 0u64, 0u64);
+    for (c, &h) in histogram.iter().enumerate() {
+        if points > 0 && points + h > most {
+            tiles.push(tile(start, c, points, first));
+            first += points;
+            (start, points) = (c, 0);
+        }
+        points += h;
+    }
+    tiles.push(tile(start, histogram.len(), points, first));
+    tiles
+}
+
+fn tile(start: usize, end: usize, points: u64, first: u64) -> TileSpec {
+    let code = |c: usize| u32::try_from(c).expect("coarse codes fit u32");
+    TileSpec {
+        codes: [code(start), code(end)],
+        points,
+        first,
+    }
+}
+
+/// The side of a level-`level` cell (its widest axis).
+fn side(layout: &GridLayout, level: u32) -> f64 {
+    f64::from(layout.h0) * f64::from(1u32 << level.min(layout.max_level()))
+}
+
+/// A first guess of the k-th neighbour distance, with room: the larger of a surface's and
+/// a volume's estimate from the occupied coarse cells' density, times 1.5.
+fn first_halo(layout: &GridLayout, level: u32, occupied: usize, points: u64, k: usize) -> f32 {
+    let side = side(layout, level);
+    #[allow(clippy::cast_precision_loss, reason = "a density estimate")]
+    let per_cell = points as f64 / occupied.max(1) as f64;
+    #[allow(clippy::cast_precision_loss, reason = "a density estimate")]
+    let k = k as f64;
+    let surface = side * (k / (std::f64::consts::PI * per_cell)).sqrt();
+    let volume = side * (3.0 * k / (4.0 * std::f64::consts::PI * per_cell)).cbrt();
+    #[allow(clippy::cast_possible_truncation, reason = "a radius in f32")]
+    let h = (1.5 * surface.max(volume)) as f32;
+    if h.is_finite() && h > 0.0 {
+        h
+    } else {
+        layout.h0
+    }
+}

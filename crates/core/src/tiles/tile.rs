@@ -1,0 +1,188 @@
+//! One tile's work: read its points and a halo around them, check that the halo holds
+//! every own point's k nearest neighbours (widening it where not), then either sigma's
+//! chunk sums of its rows or its scores. Each own point's row is the in-memory graph's
+//! row: the same neighbours in the same order (rows are ordered by distance, ties by
+//! input index, and the tile keeps its points in input order), so the same bits.
+
+use super::plan::{recentre, Plan};
+use super::region::Region;
+use crate::error::Result;
+use crate::filter::local::{score_rows, sigma_parts, ChunkPart, Rows};
+use crate::graph::cpu::grid_hash::{level_shift, SortedGrid};
+use crate::io::progress::Progress;
+use crate::io::scan::scan;
+use rayon::prelude::*;
+use std::ops::Range;
+
+/// What a tile's first pass leaves: its halo radius and sigma's sums over its rows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SigmaPart {
+    /// The tile.
+    pub tile: usize,
+    /// The halo radius that held every own point's neighbours (the scores pass reads
+    /// with it).
+    pub halo: f32,
+    /// Sigma's chunks over the tile's rows (the whole chunks' sums, the border chunks'
+    /// pieces).
+    pub parts: Vec<ChunkPart>,
+}
+
+/// What a tile's second pass leaves: its own points' scores in grid order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TileScores {
+    /// The tile.
+    pub tile: usize,
+    /// Input indices of its points, in grid order.
+    pub indices: Vec<u64>,
+    /// Their scores (the filter's power applied).
+    pub scores: Vec<f32>,
+    /// Rows whose weights all underflowed (a fixed sigma far below the spacing).
+    pub underflowed: u64,
+}
+
+/// A tile's points (own and halo) in input order, sorted into the whole cloud's grid.
+struct TileGrid {
+    grid: SortedGrid,
+    points: Vec<[f32; 3]>,
+    global: Vec<u64>,
+    /// Sorted rows of the own points (contiguous: their codes are the tile's).
+    own: Range<usize>,
+}
+
+/// Reads tile `t` of `plan` with halo radius `h`: every point whose cell is the tile's,
+/// and every other point within `h` of the tile's cells.
+fn read(plan: &Plan, t: usize, h: f32, progress: &Progress) -> Result<TileGrid> {
+    let layout = plan.layout();
+    let region = Region::new(layout, plan.level, &plan.tiles);
+    let halo = region.halo(t, h);
+    let (mut points, mut global, mut own) = (Vec::new(), Vec::new(), 0u64);
+    let mut base = 0u64;
+    let options = plan.read.options(progress);
+    scan(&plan.input, &options, &mut |batch| {
+        let kept: Vec<([f32; 3], u64, bool)> = batch
+            .xyz
+            .par_iter()
+            .enumerate()
+            .filter_map(|(i, p)| {
+                let q = recentre(p, plan.origin);
+                region.place(&halo, q, t).map(|mine| (q, base + i as u64, mine))
+            })
+            .collect();
+        base += batch.xyz.len() as u64;
+        for (q, g, mine) in kept {
+            points.push(q);
+            global.push(g);
+            own += u64::from(mine);
+        }
+        Ok(())
+    })?;
+    let spec = plan.tiles[t];
+    if base != plan.points || own != spec.points {
+        return Err(crate::io::bad(
+            &plan.input,
+            format!(
+                "changed since it was planned: {base} points (planned {}), tile {t} holds {own} (planned {})",
+                plan.points, spec.points
+            ),
+        ));
+    }
+    let grid = SortedGrid::build(&points, layout.with_points(points.len()));
+    let shift = level_shift(plan.level, layout.bits);
+    let start = grid.codes.partition_point(|&c| (c >> shift) < spec.codes[0]);
+    #[allow(
+        clippy::cast_possible_truncation,
+        reason = "a tile's points fit u32 (checked by the grid)"
+    )]
+    let own = start..start + own as usize;
+    Ok(TileGrid {
+        grid,
+        points,
+        global,
+        own,
+    })
+}
+
+/// The radius to read again with when some own point's k-th neighbour lies beyond `h`
+/// (its distance, with room), else `None`.
+fn wider(kth: &[f32], h: f32) -> Option<f32> {
+    let far = kth.par_iter().map(|&d| d.sqrt()).reduce(|| 0.0, f32::max);
+    // The k-th distance rounds in f32: ask for a little more than it.
+    let need = far * (1.0 + 1e-5) + f32::MIN_POSITIVE;
+    (need > h).then(|| (need * 1.01).max(h * 1.01))
+}
+
+/// The first pass of tile `t`: the halo that holds every own point's k nearest
+/// neighbours, and sigma's chunk sums over the tile's rows.
+pub fn sigma_part(plan: &Plan, t: usize, progress: &Progress) -> Result<SigmaPart> {
+    check_tile(plan, t)?;
+    let k = plan.k();
+    let spec = plan.tiles[t];
+    #[allow(clippy::cast_possible_truncation, reason = "counts checked below 2^32 when planned")]
+    let (first, count, n) = (spec.first as usize, spec.points as usize, plan.points as usize);
+    let mut h = plan.halo;
+    loop {
+        let g = read(plan, t, h, progress)?;
+        if g.points.len() <= k && (g.points.len() as u64) < plan.points {
+            // Too few points to search k neighbours: a wider halo.
+            h *= 2.0;
+            continue;
+        }
+        let rows = Rows::new(progress, count);
+        let mut kth = vec![0f32; count];
+        let parts = sigma_parts(&g.grid, k, (first..first + count, n), g.own.start, &mut kth, &rows);
+        match wider(&kth, h) {
+            Some(more) => {
+                log::debug!("tile {t}: halo {h} too narrow, reading again with {more}");
+                h = more;
+            }
+            None => {
+                return Ok(SigmaPart {
+                    tile: t,
+                    halo: h,
+                    parts,
+                })
+            }
+        }
+    }
+}
+
+/// The second pass of tile `t`: its own points' scores with the whole cloud's `sigma`,
+/// read with the halo its first pass found.
+pub fn scores(plan: &Plan, t: usize, sigma: f32, halo: f32, progress: &Progress) -> Result<TileScores> {
+    check_tile(plan, t)?;
+    let g = read(plan, t, halo, progress)?;
+    let k = plan.k();
+    let rows = Rows::new(progress, g.own.len());
+    let mut out = vec![0f32; g.own.len()];
+    let filter = plan.config.filter;
+    let underflowed = score_rows(
+        &g.grid,
+        &g.points,
+        (k, false),
+        sigma,
+        filter,
+        (g.own.start, &mut out, &rows),
+    );
+    crate::filter::apply_power(filter, &mut out);
+    let indices = g.grid.perm[g.own.clone()]
+        .iter()
+        .map(|&i| g.global[i as usize])
+        .collect();
+    Ok(TileScores {
+        tile: t,
+        indices,
+        scores: out,
+        underflowed: underflowed as u64,
+    })
+}
+
+fn check_tile(plan: &Plan, t: usize) -> Result<()> {
+    if t >= plan.tiles.len() {
+        return Err(crate::error::invalid(
+            "tile",
+            t,
+            format!("the plan has tiles 0 to {}", plan.tiles.len().saturating_sub(1)),
+        ));
+    }
+    Ok(())
+}
