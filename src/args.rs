@@ -312,3 +312,47 @@ pub(crate) fn graph_for(args: &GraphArgs, filter: pcresample::Filter) -> GraphCo
         sigma: args.sigma,
     }
 }
+
+/// When `resample` cuts its input into tiles.
+#[derive(clap::Args, Clone, Default)]
+pub(crate) struct TileArgs {
+    /// Run in spatial tiles of about N points each (the same sample as in memory; for
+    /// inputs larger than memory). Default: tiles only when the job would not fit --memory.
+    #[arg(long, value_parser = parse_count)]
+    pub(crate) tile_points: Option<usize>,
+    /// Memory the job may use, e.g. 8G or 512M (default: the machine's available memory);
+    /// a larger input runs in tiles.
+    #[arg(long, value_parser = parse_size)]
+    pub(crate) memory: Option<u64>,
+}
+
+/// A size in bytes: a number with an optional K, M, G or T suffix (powers of 1024).
+pub(crate) fn parse_size(s: &str) -> std::result::Result<u64, String> {
+    let t = s.trim();
+    let (num, unit) = match t.char_indices().find(|(_, c)| c.is_ascii_alphabetic()) {
+        Some((i, _)) => t.split_at(i),
+        None => (t, ""),
+    };
+    let scale: u64 = match unit.trim().to_ascii_uppercase().trim_end_matches(['B', 'I']) {
+        "" => 1,
+        "K" => 1 << 10,
+        "M" => 1 << 20,
+        "G" => 1 << 30,
+        "T" => 1 << 40,
+        _ => return Err(format!("`{s}`: a size such as 8G, 512M or 1073741824")),
+    };
+    let v: f64 = num
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: a size such as 8G, 512M or 1073741824"))?;
+    if !(v > 0.0 && v.is_finite()) {
+        return Err(format!("`{s}`: a positive size"));
+    }
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_precision_loss,
+        reason = "a byte count"
+    )]
+    Ok((v * scale as f64) as u64)
+}

@@ -3,12 +3,12 @@
 
 use crate::args::{
     parse_count, parse_floor, parse_non_negative, parse_ratio, parse_ratio_arg, scene_parser, FilterArgs, GraphArgs,
-    IoArgs, Preset, RatioArg,
+    IoArgs, Preset, RatioArg, TileArgs,
 };
 use crate::commands::denoise::denoise_file;
 use crate::commands::info::info_file;
 use crate::commands::resample::{resample_file, Job};
-use crate::commands::{bench, demo, eval, generate};
+use crate::commands::{bench, demo, eval, generate, tiles};
 use crate::usage::usage_ensure;
 use anyhow::{Context, Result};
 use clap::{CommandFactory, Parser, Subcommand};
@@ -156,6 +156,8 @@ enum Command {
         #[arg(long, value_enum, conflicts_with_all = ["filter", "sampler", "uniform_floor"])]
         preset: Option<Preset>,
         #[command(flatten)]
+        tiling: TileArgs,
+        #[command(flatten)]
         args: GraphArgs,
         #[command(flatten)]
         io: IoArgs,
@@ -209,6 +211,13 @@ enum Command {
     /// graph stage; filter and sample time both and need a GPU adapter; --device is refused).
     #[command(after_help = BENCH_EXAMPLES)]
     Bench(bench::BenchArgs),
+    /// A tiled resample as independent jobs for a cluster or a big machine: plan, then
+    /// sigma and run for every tile, then finish (the same sample as `resample`).
+    #[command(after_help = tiles::TILES_EXAMPLES)]
+    Tiles {
+        #[command(subcommand)]
+        command: tiles::TilesCommand,
+    },
     /// Write a deterministic test scene, streamed: binary PLY (float x y z) or raw
     /// little-endian f32 xyz triples, by the output's extension.
     #[command(after_help = GENERATE_EXAMPLES)]
@@ -277,6 +286,7 @@ fn dispatch(command: Command, quiet: bool) -> Result<()> {
             args,
         } => demo::demo(points, seed, ratio, &out, &args, quiet),
         Command::Bench(a) => bench::bench(&a, quiet),
+        Command::Tiles { command } => tiles::tiles(command, quiet),
         Command::Resample {
             input,
             output,
@@ -288,6 +298,7 @@ fn dispatch(command: Command, quiet: bool) -> Result<()> {
             uniform_floor,
             seed,
             preset,
+            tiling,
             args,
             io,
         } => {
@@ -304,6 +315,7 @@ fn dispatch(command: Command, quiet: bool) -> Result<()> {
                 preset,
                 attributes: filter.attributes,
                 c: filter.c,
+                tiling,
             };
             resample_file(&job, &args, &io, quiet, false)
         }

@@ -4,6 +4,7 @@
 
 mod cli;
 mod cli_eval;
+mod cli_tiles;
 mod cli_usage;
 mod common;
 mod copc;

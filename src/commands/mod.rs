@@ -8,3 +8,4 @@ pub(crate) mod eval_extra;
 pub(crate) mod generate;
 pub(crate) mod info;
 pub(crate) mod resample;
+pub(crate) mod tiles;

@@ -4,6 +4,7 @@
 
 use crate::args::{
     graph_config, graph_for, AttributeArg, FilterArgs, FilterSpec, GraphArgs, IoArgs, OutputFormat, Preset, RatioArg,
+    TileArgs,
 };
 use crate::files::{check_output, open_engine, output_format, read_table, write_output};
 use crate::progress::Stage;
@@ -18,6 +19,7 @@ use summary::{AttributeSummary, Seconds, Summary, Written};
 
 mod bank;
 mod summary;
+pub(crate) mod tiled;
 
 /// What `resample` and `score` were asked to do.
 pub(crate) struct Job {
@@ -36,6 +38,8 @@ pub(crate) struct Job {
     pub(crate) preset: Option<Preset>,
     pub(crate) attributes: Option<Vec<AttributeArg>>,
     pub(crate) c: Option<f32>,
+    /// `--tile-points` and `--memory`.
+    pub(crate) tiling: TileArgs,
 }
 
 impl Job {
@@ -54,6 +58,7 @@ impl Job {
             preset: None,
             attributes: filter.attributes,
             c: filter.c,
+            tiling: TileArgs::default(),
         }
     }
 
@@ -75,7 +80,7 @@ impl Job {
 
     /// Every check of the arguments that needs no input: contradictions are usage errors
     /// before any work. `score_only`: the `score` command.
-    fn check(&self, args: &GraphArgs, score_only: bool) -> Result<()> {
+    pub(crate) fn check(&self, args: &GraphArgs, score_only: bool) -> Result<()> {
         let progressive = self.sampler_kind().is_progressive();
         for (k, r) in self.ratios.iter().enumerate() {
             if let Some(same) = self.ratios[..k].iter().find(|q| q.value == r.value) {
@@ -180,6 +185,11 @@ pub(crate) fn resample_file(job: &Job, args: &GraphArgs, iox: &IoArgs, quiet: bo
         check_output(&job.input, file)?;
         crate::files::check_output_format(&job.input, file, iox)?;
     }
+    if !score_only {
+        if let Some(points) = tiled::tile_points(job, args)? {
+            return tiled::resample_tiled(job, args, iox, quiet, points);
+        }
+    }
     let engine = open_engine(args.device, quiet)?;
     let show = crate::progress::enabled(quiet);
     let t = Instant::now();
@@ -273,7 +283,7 @@ impl Job {
 
     /// The pipeline's configuration: the `reference` preset, a bank or one filter; `score`
     /// ranks every point (the top sampler).
-    fn config(&self, args: &GraphArgs, m: usize, score_only: bool) -> Result<Config> {
+    pub(crate) fn config(&self, args: &GraphArgs, m: usize, score_only: bool) -> Result<Config> {
         let mut config = match (self.preset, &self.filter) {
             (Some(Preset::Reference), _) => {
                 let Some(GraphKind::Radius { radius, .. }) = args.graph else {

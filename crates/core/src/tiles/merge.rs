@@ -95,6 +95,10 @@ pub struct Merged {
     pub scores: Vec<f32>,
     /// Sigma of the weights.
     pub sigma: f32,
+    /// Seconds: `graph` the tiles' first passes (neighbourhoods and sigma), `filter` their
+    /// scores, `sample` the merge and the draw ([`run`](super::run) times the passes;
+    /// jobs run apart leave them 0).
+    pub seconds: crate::pipeline::Timings,
     /// Rows whose weights all underflowed (a fixed sigma far below the spacing).
     pub underflowed: u64,
 }
@@ -146,6 +150,7 @@ impl<'a> Merger<'a> {
 
     /// Draws the sample once every tile is in (`sigma`: the tiles' sigma, reported).
     pub fn finish(self, sigma: f32) -> Result<Merged> {
+        let t = std::time::Instant::now();
         if let Some(t) = self.have.iter().position(|&h| !h) {
             return Err(invalid("tile", t, "its scores are missing"));
         }
@@ -159,6 +164,10 @@ impl<'a> Merger<'a> {
             sample,
             scores: self.scores,
             sigma,
+            seconds: crate::pipeline::Timings {
+                sample: t.elapsed().as_secs_f64(),
+                ..Default::default()
+            },
             underflowed: self.underflowed,
         })
     }

@@ -31,6 +31,7 @@
 //! u64 in the plan and the tiles' results; the sampler still takes at most 2^32 - 1
 //! points.
 
+pub mod files;
 mod merge;
 mod plan;
 mod region;
@@ -42,28 +43,81 @@ pub use tile::{scores, sigma_part, SigmaPart, TileScores};
 
 use crate::error::Result;
 use crate::io::progress::Progress;
+use std::time::Instant;
 
 /// Every step of a tiled run in this process, the tiles one after the other (each uses
 /// every core). `progress` moves tile by tile over both passes.
 pub fn run(plan: &Plan, progress: &Progress) -> Result<Merged> {
     let t_count = plan.tiles.len();
     let each = Progress::default();
+    let t = Instant::now();
     let mut parts = Vec::with_capacity(t_count);
-    for t in 0..t_count {
-        log::info!("tile {} of {t_count}: neighbourhoods and sigma", t + 1);
-        parts.push(sigma_part(plan, t, &each)?);
-        progress.at(t + 1, 2 * t_count + 1);
+    for i in 0..t_count {
+        log::info!("tile {} of {t_count}: neighbourhoods and sigma", i + 1);
+        parts.push(sigma_part(plan, i, &each)?);
+        progress.at(i + 1, 2 * t_count + 1);
     }
     let sigma = sigma(plan, &parts)?;
     let halos: Vec<f32> = parts.iter().map(|p| p.halo).collect();
     drop(parts);
+    let graph = t.elapsed().as_secs_f64();
+    let t = Instant::now();
     let mut merger = Merger::new(plan);
-    for (t, &halo) in halos.iter().enumerate() {
-        log::info!("tile {} of {t_count}: scores", t + 1);
-        merger.add(&scores(plan, t, sigma, halo, &each)?)?;
-        progress.at(t_count + t + 1, 2 * t_count + 1);
+    for (i, &halo) in halos.iter().enumerate() {
+        log::info!("tile {} of {t_count}: scores", i + 1);
+        merger.add(&scores(plan, i, sigma, halo, &each)?)?;
+        progress.at(t_count + i + 1, 2 * t_count + 1);
     }
-    let merged = merger.finish(sigma)?;
+    let filter = t.elapsed().as_secs_f64();
+    let mut merged = merger.finish(sigma)?;
+    merged.seconds.graph = graph;
+    merged.seconds.filter = filter;
     progress.at(1, 1);
     Ok(merged)
+}
+
+/// The rows `sorted` (ascending input indices) of the plan's input, every column, in one
+/// streaming pass (for writing the sample), and the count of non-finite points skipped.
+pub fn read_rows(plan: &Plan, sorted: &[u32], progress: &Progress) -> Result<crate::io::Table> {
+    let options = plan.read.options(progress);
+    let (mut out, mut first, mut base, mut at, mut skipped) = (None, None, 0u64, 0usize, 0usize);
+    crate::io::scan::scan(&plan.input, &options, &mut |batch| {
+        skipped += batch.skipped;
+        let end = base + batch.xyz.len() as u64;
+        let from = at;
+        while at < sorted.len() && u64::from(sorted[at]) < end {
+            at += 1;
+        }
+        #[allow(clippy::cast_possible_truncation, reason = "a position inside the batch")]
+        let keep: Vec<u32> = sorted[from..at].iter().map(|&i| (u64::from(i) - base) as u32).collect();
+        base = end;
+        if first.is_none() {
+            first = Some(crate::io::select::empty_like(batch.clone()));
+        }
+        if !keep.is_empty() {
+            let part = crate::io::Table {
+                xyz: keep.iter().map(|&i| batch.xyz[i as usize]).collect(),
+                columns: batch.columns.iter().map(|c| c.select(&keep)).collect(),
+                skipped: 0,
+                ..batch
+            };
+            crate::io::select::append(&mut out, part);
+        }
+        Ok(())
+    })?;
+    let mut table = out
+        .or(first)
+        .ok_or_else(|| crate::io::bad(&plan.input, "no points to read"))?;
+    table.skipped = skipped;
+    if table.len() != sorted.len() {
+        return Err(crate::io::bad(
+            &plan.input,
+            format!(
+                "changed since it was planned: {} of {} kept points found",
+                table.len(),
+                sorted.len()
+            ),
+        ));
+    }
+    Ok(table)
 }
