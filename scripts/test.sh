@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 apt_missing=()
-for pkg in mesa-vulkan-drivers xvfb xauth; do
+for pkg in mesa-vulkan-drivers xvfb xauth parallel; do
   dpkg -s "$pkg" >/dev/null 2>&1 || apt_missing+=("$pkg")
 done
 if [ ${#apt_missing[@]} -gt 0 ]; then
@@ -84,6 +84,24 @@ shots="$(mktemp -d)"
 # recompile egui and wgpu with the viewer's own feature set.
 cargo build -q --locked --workspace --bins
 viewer=target/debug/pcresample-viewer
+echo "== tile jobs on Dask distributed (a LocalCluster of two worker processes) and GNU parallel"
+if ! python3 -c "import dask.distributed" 2>/dev/null; then
+  python3 -m pip install --quiet dask distributed 2>/dev/null \
+    || python3 -m pip install --quiet --break-system-packages dask distributed
+fi
+jobs="$(mktemp -d)"
+bin=target/debug/pcresample
+"$bin" -q generate city --points 300000 -o "$jobs/city.ply"
+"$bin" -q resample "$jobs/city.ply" -o "$jobs/memory.ply" --device cpu --ratio 0.02
+python3 scripts/dask_tiles.py "$jobs/city.ply" -o "$jobs/dask.ply" --tile-points 60000 --workers 2 \
+  --binary "$bin" -- --ratio 0.02
+cmp "$jobs/memory.ply" "$jobs/dask.ply" || { echo "the Dask tile jobs wrote another file than resample"; exit 1; }
+"$bin" -q tiles plan "$jobs/city.ply" -o "$jobs/plan.json" --tile-points 60000 --ratio 0.02
+"$bin" tiles list "$jobs/plan.json" | parallel --halt now,fail=1 "$bin" -q tiles sigma "$jobs/plan.json" --tile {}
+"$bin" tiles list "$jobs/plan.json" | parallel --halt now,fail=1 "$bin" -q tiles run "$jobs/plan.json" --tile {}
+"$bin" -q tiles finish "$jobs/plan.json" -o "$jobs/parallel.ply"
+cmp "$jobs/memory.ply" "$jobs/parallel.ply" || { echo "the GNU parallel tile jobs wrote another file than resample"; exit 1; }
+echo "tile jobs on Dask and on GNU parallel: resample's file, byte for byte: ok"
 echo "== cargo install (the README's install commands, into a temporary root)"
 # --debug and the workspace's target folder reuse what they can (each package's own feature
 # set compiles some crates again); the README's commands build the release profile,

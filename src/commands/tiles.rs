@@ -20,9 +20,11 @@ pub(crate) const TILES_EXAMPLES: &str = "Examples:
   pcresample tiles run plan.json --tile 0            each tile, once every sigma pass is done
   pcresample tiles finish plan.json -o kept.ply      the same points as `resample city.ply -o kept.ply --ratio 0.01`
 
-  With GNU parallel on one big machine (N tiles, from `tiles plan`'s output):
-  seq 0 $((N-1)) | parallel pcresample -q tiles sigma plan.json --tile {}
-  seq 0 $((N-1)) | parallel pcresample -q tiles run plan.json --tile {}";
+  With GNU parallel on one big machine (`tiles list` prints the tiles, one a line):
+  pcresample tiles list plan.json | parallel pcresample -q tiles sigma plan.json --tile {}
+  pcresample tiles list plan.json | parallel pcresample -q tiles run plan.json --tile {}
+  On Dask distributed (a local cluster, or SLURM/Kubernetes through dask-jobqueue/dask-kubernetes):
+  python3 scripts/dask_tiles.py city.ply -o kept.ply --tile-points 4000000 -- --ratio 0.01";
 
 /// The `tiles` subcommands.
 #[derive(clap::Subcommand)]
@@ -30,6 +32,11 @@ pub(crate) enum TilesCommand {
     /// Plan a tiled resample of INPUT: two streaming passes (count and bounds, then a
     /// histogram of the grid's cells), then the tiles written to the plan (JSON).
     Plan(Box<PlanArgs>),
+    /// Print the plan's tiles, one number a line (for `parallel` or a job array).
+    List {
+        /// The plan.
+        plan: PathBuf,
+    },
     /// Tile I's first pass: its points' neighbourhoods (the halo widened where needed) and
     /// its share of sigma, to PLAN.tiles/tile-I.sigma.
     Sigma {
@@ -152,6 +159,12 @@ pub(crate) fn tiles(command: TilesCommand, quiet: bool) -> Result<()> {
                     files::folder(&output).display()
                 );
             }
+            Ok(())
+        }
+        TilesCommand::List { plan: path } => {
+            let plan = read_plan(&path)?;
+            let lines: String = (0..plan.tiles.len()).map(|t| format!("{t}\n")).collect();
+            print!("{lines}");
             Ok(())
         }
         TilesCommand::Sigma { plan: path, tile } => {
