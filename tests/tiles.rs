@@ -18,8 +18,9 @@ fn ply(points: &[[f64; 3]], name: &str) -> (std::path::PathBuf, std::path::PathB
     (dir, path)
 }
 
-/// Runs `config` on `input` in memory (CPU) and tiled, and asserts the same bits.
-/// Returns the number of tiles.
+/// Runs `config` on `input` in memory (CPU) and tiled, and asserts the same bits. An even
+/// `tile_points` cuts the tiles' buckets first (the tiles read those), an odd one has each
+/// tile read the input. Returns the number of tiles.
 fn same_as_in_memory(input: &Path, config: &Config, tile_points: usize, narrow: bool, what: &str) -> usize {
     let options = ReadOptions::default();
     let table = io::read(input, &options).expect("read");
@@ -31,9 +32,15 @@ fn same_as_in_memory(input: &Path, config: &Config, tile_points: usize, narrow: 
         .expect("in memory");
     let mut plan = Plan::build(input, &options, config, tile_points).expect("plan");
     assert!(plan.tiles.len() > 1, "{what}: {} tile(s)", plan.tiles.len());
+    let dir = input.with_extension("tiles");
     if narrow {
-        // Start far too narrow: every tile must widen its halo to be exact.
+        // Start far too narrow: every tile must widen its halo to be exact (and, its
+        // bucket too narrow, read the input).
         plan.halo *= 1e-3;
+    }
+    if tile_points % 2 == 0 {
+        plan.buckets = Some(dir.clone());
+        tiles::split(&plan, &dir, &Progress::default()).expect("split");
     }
     let reread = Plan::from_json(Path::new("plan.json"), &plan.to_json()).expect("plan JSON reads back");
     assert_eq!(reread, plan, "{what}: the plan survives JSON");
@@ -63,6 +70,7 @@ fn same_as_in_memory(input: &Path, config: &Config, tile_points: usize, narrow: 
         "{what}: pi"
     );
     assert_eq!(bits(&got.sample.weight), bits(&want.sample.weight), "{what}: weights");
+    std::fs::remove_dir_all(dir).ok();
     plan.tiles.len()
 }
 
@@ -88,7 +96,7 @@ fn tiled_runs_keep_the_in_memory_sample_on_generated_scenes() {
         same_as_in_memory(
             &input,
             &config,
-            9_000,
+            9_001,
             false,
             &format!("city, {filter} {sampler} {sigma}"),
         );
@@ -97,7 +105,7 @@ fn tiled_runs_keep_the_in_memory_sample_on_generated_scenes() {
     // A scene of separate objects: tiles with empty cells between them, rows across tiles.
     let pts = generate(Scene::Hinge, 30_000, 2);
     let (dir, input) = ply(&pts, "hinge");
-    same_as_in_memory(&input, &Config::default().ratio(0.02), 3_000, false, "hinge");
+    same_as_in_memory(&input, &Config::default().ratio(0.02), 3_001, false, "hinge");
     std::fs::remove_dir_all(dir).ok();
 }
 
@@ -141,7 +149,7 @@ fn plans_and_tile_results_are_checked() {
     assert!(err.contains("tile") && err.contains('0'), "{err}");
     assert!(tiles::sigma_part(&plan, plan.tiles.len(), &each).is_err());
     let sigma = tiles::sigma(&plan, &parts).expect("sigma");
-    let first = tiles::scores(&plan, 0, sigma, parts[0].halo, &each).expect("scores");
+    let first = tiles::scores(&plan, 0, sigma, &parts[0], &each).expect("scores");
     let mut merger = tiles::Merger::new(&plan);
     merger.add(&first).expect("tile 0");
     assert!(merger.add(&first).is_err(), "tile 0 twice");

@@ -81,6 +81,10 @@ pub(crate) struct PlanArgs {
     /// Points per tile, about.
     #[arg(long, default_value_t = 4_000_000, value_parser = parse_count)]
     tile_points: usize,
+    /// Do not sort the points into the tiles' buckets (PLAN.tiles/tile-I.points, 20 bytes
+    /// a point and its halo): each tile job then reads the whole input.
+    #[arg(long)]
+    no_split: bool,
     #[command(flatten)]
     filter: FilterArgs,
     /// Share of the points to keep, in (0, 1] (default 0.05).
@@ -112,6 +116,7 @@ pub(crate) fn tiles(command: TilesCommand, quiet: bool) -> Result<()> {
                 input,
                 output,
                 tile_points,
+                no_split,
                 filter,
                 ratio,
                 count,
@@ -138,9 +143,16 @@ pub(crate) fn tiles(command: TilesCommand, quiet: bool) -> Result<()> {
             tiled::check(&job, &config)?;
             let options = read_options(&io);
             let show = crate::progress::enabled(quiet);
-            let plan = watched("planning", &options.progress, show, || {
+            let mut plan = watched("planning", &options.progress, show, || {
                 Plan::build(&job.input, &options, &config, tile_points)
             })?;
+            if !no_split {
+                let dir = files::folder(&output);
+                plan.buckets = Some(dir.clone());
+                watched("splitting", &options.progress, show, || {
+                    tiles::split(&plan, &dir, &options.progress)
+                })?;
+            }
             let json = plan.to_json();
             pcresample::io::atomic_write(&output, |w| {
                 w.write_all(json.as_bytes()).map_err(|e| pcresample::Error::File {
@@ -188,7 +200,7 @@ pub(crate) fn tiles(command: TilesCommand, quiet: bool) -> Result<()> {
             let t = Instant::now();
             let own = files::read_sigma(&files::sigma_file(&path, tile), &plan, tile)?;
             let sigma = plan_sigma(&path, &plan)?;
-            let scores = tiles::scores(&plan, tile, sigma, own.halo, &Progress::default())?;
+            let scores = tiles::scores(&plan, tile, sigma, &own, &Progress::default())?;
             let file = files::scores_file(&path, tile);
             files::write_scores(&file, &plan, &scores)?;
             if !quiet {

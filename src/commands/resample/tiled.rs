@@ -110,8 +110,15 @@ pub(super) fn resample_tiled(job: &Job, args: &GraphArgs, iox: &IoArgs, quiet: b
     let show = crate::progress::enabled(quiet);
     let options = read_options(iox);
     let t = Instant::now();
-    let plan = watched("planning", &options.progress, show, || {
+    let mut plan = watched("planning", &options.progress, show, || {
         Plan::build(&job.input, &options, &config, tile_points)
+    })?;
+    // The buckets go beside the output (not to a temporary folder that may live in memory)
+    // and are removed when the run ends, failed or not.
+    let buckets = Buckets(hidden_beside(&job.output, "tiles"));
+    plan.buckets = Some(buckets.0.clone());
+    watched("splitting", &options.progress, show, || {
+        tiles::split(&plan, &buckets.0, &options.progress)
     })?;
     let plan_seconds = t.elapsed().as_secs_f64();
     log::info!(
@@ -123,6 +130,24 @@ pub(super) fn resample_tiled(job: &Job, args: &GraphArgs, iox: &IoArgs, quiet: b
     let progress = Progress::watched();
     let merged = watched("tiles", &progress, show, || tiles::run(&plan, &progress))?;
     write_tiled(&plan, &merged, &job.output, iox, args.json, quiet, plan_seconds)
+}
+
+/// A folder removed when dropped.
+struct Buckets(std::path::PathBuf);
+
+impl Drop for Buckets {
+    fn drop(&mut self) {
+        std::fs::remove_dir_all(&self.0).ok();
+    }
+}
+
+/// `.NAME.WHAT-PID` beside `path`.
+fn hidden_beside(path: &Path, what: &str) -> std::path::PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.{what}-{}", std::process::id()))
 }
 
 /// Writes a tiled run's sample to `output` as `resample` writes it, and prints the

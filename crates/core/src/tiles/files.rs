@@ -92,6 +92,8 @@ pub fn write_sigma(path: &Path, plan: &Plan, part: &SigmaPart) -> Result<()> {
             }
         }
     }
+    out.extend_from_slice(&(part.kth.len() as u64).to_le_bytes());
+    out.extend_from_slice(bytemuck::cast_slice(&part.kth));
     finish_and_write(path, out)
 }
 
@@ -207,7 +209,18 @@ pub fn read_sigma(path: &Path, plan: &Plan, t: usize) -> Result<SigmaPart> {
             _ => return Err(bad(path, format!("tile {t}'s sigma is damaged (a bad part)"))),
         });
     }
-    Ok(SigmaPart { tile: t, halo, parts })
+    let n = r.len()?;
+    let raw = r.take(n.checked_mul(4).ok_or_else(|| bad(path, "a damaged length"))?)?;
+    let kth = raw
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes(b.try_into().expect("4")))
+        .collect();
+    Ok(SigmaPart {
+        tile: t,
+        halo,
+        parts,
+        kth,
+    })
 }
 
 /// Reads tile `t`'s scores from `path`.

@@ -31,12 +31,14 @@
 //! u64 in the plan and the tiles' results; the sampler still takes at most 2^32 - 1
 //! points.
 
+mod bucket;
 pub mod files;
 mod merge;
 mod plan;
 mod region;
 mod tile;
 
+pub use bucket::{bucket_file, split};
 pub use merge::{sigma, Merged, Merger};
 pub use plan::{supports, Plan, ReadSpec, TileSpec};
 pub use tile::{scores, sigma_part, SigmaPart, TileScores};
@@ -58,14 +60,17 @@ pub fn run(plan: &Plan, progress: &Progress) -> Result<Merged> {
         progress.at(i + 1, 2 * t_count + 1);
     }
     let sigma = sigma(plan, &parts)?;
-    let halos: Vec<f32> = parts.iter().map(|p| p.halo).collect();
-    drop(parts);
+    for p in &mut parts {
+        p.parts = Vec::new();
+    }
     let graph = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let mut merger = Merger::new(plan);
-    for (i, &halo) in halos.iter().enumerate() {
+    for (i, part) in parts.iter_mut().enumerate() {
         log::info!("tile {} of {t_count}: scores", i + 1);
-        merger.add(&scores(plan, i, sigma, halo, &each)?)?;
+        merger.add(&scores(plan, i, sigma, part, &each)?)?;
+        // Its k-th distances are spent.
+        part.kth = Vec::new();
         progress.at(t_count + i + 1, 2 * t_count + 1);
     }
     let filter = t.elapsed().as_secs_f64();

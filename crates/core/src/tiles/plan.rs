@@ -91,6 +91,9 @@ pub struct Plan {
     pub halo: f32,
     /// The tiles, in Morton order.
     pub tiles: Vec<TileSpec>,
+    /// The folder of the tiles' buckets ([`super::split`]), when cut: each tile pass then
+    /// reads its bucket instead of the whole input.
+    pub buckets: Option<PathBuf>,
 }
 
 /// True when `config` can run tiled: a single-hop filter (high-pass, pairwise, covariance)
@@ -177,6 +180,7 @@ impl Plan {
             level,
             halo,
             tiles,
+            buckets: None,
         })
     }
 
@@ -225,6 +229,7 @@ impl Plan {
             "hi": self.hi,
             "level": self.level,
             "halo": self.halo,
+            "buckets": self.buckets.as_ref().map(|b| b.to_string_lossy()),
             "tiles": self.tiles.iter().map(|t| json!({
                 "codes": t.codes, "points": t.points, "first": t.first
             })).collect::<Vec<_>>(),
@@ -328,6 +333,7 @@ impl Plan {
             level: u32::try_from(u64_of(field("level")?, "level")?).map_err(|e| parse("level", e.to_string()))?,
             halo,
             tiles,
+            buckets: v["buckets"].as_str().map(PathBuf::from),
         };
         plan.check().map_err(bad)?;
         Ok(plan)
@@ -423,7 +429,8 @@ fn side(layout: &GridLayout, level: u32) -> f64 {
 }
 
 /// A first guess of the k-th neighbour distance, with room: the larger of a surface's and
-/// a volume's estimate from the occupied coarse cells' density, times 1.5.
+/// a volume's estimate from the occupied coarse cells' density, times 3 (a halo a little
+/// wide costs a few points a tile; one too narrow costs the tile a pass over the input).
 fn first_halo(layout: &GridLayout, level: u32, occupied: usize, points: u64, k: usize) -> f32 {
     let side = side(layout, level);
     #[allow(clippy::cast_precision_loss, reason = "a density estimate")]
@@ -433,7 +440,7 @@ fn first_halo(layout: &GridLayout, level: u32, occupied: usize, points: u64, k: 
     let surface = side * (k / (std::f64::consts::PI * per_cell)).sqrt();
     let volume = side * (3.0 * k / (4.0 * std::f64::consts::PI * per_cell)).cbrt();
     #[allow(clippy::cast_possible_truncation, reason = "a radius in f32")]
-    let h = (1.5 * surface.max(volume)) as f32;
+    let h = (3.0 * surface.max(volume)) as f32;
     if h.is_finite() && h > 0.0 {
         h
     } else {

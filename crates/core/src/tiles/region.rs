@@ -135,3 +135,82 @@ pub(crate) struct Halo {
     reach: f64,
     r: [u32; 3],
 }
+
+/// Every tile's cells and borders at once, for sorting the points into the tiles' buckets
+/// in one pass: each coarse cell's owner, and whether another tile owns a cell within the
+/// halo's reach of it (only a point in such a border cell can lie in another tile's halo).
+pub(crate) struct Borders {
+    owner: Vec<u32>,
+    border: Vec<bool>,
+    reach: f64,
+    r: [u32; 3],
+}
+
+impl Region<'_> {
+    /// The borders for halo radius `h`.
+    pub(crate) fn borders(&self, h: f32) -> Borders {
+        let reach = f64::from(h) + self.slack;
+        let r = [0, 1, 2].map(|a| {
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "a cell count")]
+            let cells = (reach / self.side[a]).ceil().min(f64::from(self.cells[a])) as u32;
+            cells
+        });
+        let total = 1usize << (self.layout.total_bits() - self.shift);
+        let mut owner = vec![0u32; total];
+        let mut t = 0usize;
+        for (code, o) in owner.iter_mut().enumerate() {
+            while code as u64 >= u64::from(self.tiles[t].codes[1]) {
+                t += 1;
+            }
+            *o = u32::try_from(t).expect("tiles fit u32");
+        }
+        let mut border = vec![false; total];
+        for x in 0..self.cells[0] {
+            for y in 0..self.cells[1] {
+                for z in 0..self.cells[2] {
+                    let c = [x, y, z];
+                    let own = owner[self.code(c) as usize];
+                    if self.around(c, r).any(|n| owner[self.code(n) as usize] != own) {
+                        border[self.code(c) as usize] = true;
+                    }
+                }
+            }
+        }
+        Borders {
+            owner,
+            border,
+            reach,
+            r,
+        }
+    }
+
+    /// The tile whose cells hold `p`; the other tiles whose halo holds it go to `halos`
+    /// (counted generously, as [`Region::place`]).
+    pub(crate) fn tiles_of(&self, b: &Borders, p: [f32; 3], halos: &mut Vec<u32>) -> u32 {
+        halos.clear();
+        let own = b.owner[(cell_key(p, &self.layout) >> self.shift) as usize];
+        let c = self.cell(p);
+        if !b.border[self.code(c) as usize] {
+            return own;
+        }
+        let origin = self.layout.origin.map(f64::from);
+        let q = p.map(f64::from);
+        for n in self.around(c, b.r) {
+            let o = b.owner[self.code(n) as usize];
+            if o == own || halos.contains(&o) {
+                continue;
+            }
+            let d2: f64 = (0..3)
+                .map(|a| {
+                    let lo = origin[a] + f64::from(n[a]) * self.side[a];
+                    let gap = (lo - q[a]).max(q[a] - (lo + self.side[a])).max(0.0);
+                    gap * gap
+                })
+                .sum();
+            if d2.sqrt() <= b.reach {
+                halos.push(o);
+            }
+        }
+        own
+    }
+}

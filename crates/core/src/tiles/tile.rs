@@ -25,6 +25,9 @@ pub struct SigmaPart {
     /// Sigma's chunks over the tile's rows (the whole chunks' sums, the border chunks'
     /// pieces).
     pub parts: Vec<ChunkPart>,
+    /// Each own point's k-th squared neighbour distance, grid order (it narrows the
+    /// scores pass's search; the rows are the same without it).
+    pub kth: Vec<f32>,
 }
 
 /// What a tile's second pass leaves: its own points' scores in grid order.
@@ -50,56 +53,82 @@ struct TileGrid {
 }
 
 /// Reads tile `t` of `plan` with halo radius `h`: every point whose cell is the tile's,
-/// and every other point within `h` of the tile's cells.
+/// and every other point within `h` of the tile's cells (from the tile's bucket when the
+/// plan has buckets cut with a halo at least `h` wide, else from the input).
 fn read(plan: &Plan, t: usize, h: f32, progress: &Progress) -> Result<TileGrid> {
     let layout = plan.layout();
-    let region = Region::new(layout, plan.level, &plan.tiles);
+    let bucket = match &plan.buckets {
+        Some(dir) => super::bucket::read_bucket(dir, plan, t)?,
+        None => None,
+    };
+    let (points, global) = match bucket {
+        Some((points, global, cut)) if cut >= h => (points, global),
+        other => {
+            if plan.buckets.is_some() {
+                let why = if other.is_some() {
+                    "its bucket's halo is too narrow"
+                } else {
+                    "it has no bucket"
+                };
+                log::info!("tile {t}: {why}: reading the input");
+            }
+            scan_tile(plan, t, h, progress)?
+        }
+    };
+    let spec = plan.tiles[t];
+    let grid = SortedGrid::build(&points, layout.with_points(points.len()));
+    let shift = level_shift(plan.level, layout.bits);
+    let start = grid.codes.partition_point(|&c| (c >> shift) < spec.codes[0]);
+    let end = grid.codes.partition_point(|&c| (c >> shift) < spec.codes[1]);
+    if (end - start) as u64 != spec.points {
+        return Err(crate::io::bad(
+            &plan.input,
+            format!(
+                "changed since it was planned: tile {t} holds {} points (planned {})",
+                end - start,
+                spec.points
+            ),
+        ));
+    }
+    Ok(TileGrid {
+        grid,
+        points,
+        global,
+        own: start..end,
+    })
+}
+
+/// Tile `t`'s points and halo within `h`, from a pass over the whole input.
+fn scan_tile(plan: &Plan, t: usize, h: f32, progress: &Progress) -> Result<(Vec<[f32; 3]>, Vec<u64>)> {
+    let region = Region::new(plan.layout(), plan.level, &plan.tiles);
     let halo = region.halo(t, h);
-    let (mut points, mut global, mut own) = (Vec::new(), Vec::new(), 0u64);
+    let (mut points, mut global) = (Vec::new(), Vec::new());
     let mut base = 0u64;
     let options = plan.read.options(progress);
     scan(&plan.input, &options, &mut |batch| {
-        let kept: Vec<([f32; 3], u64, bool)> = batch
+        let kept: Vec<([f32; 3], u64)> = batch
             .xyz
             .par_iter()
             .enumerate()
             .filter_map(|(i, p)| {
                 let q = recentre(p, plan.origin);
-                region.place(&halo, q, t).map(|mine| (q, base + i as u64, mine))
+                region.place(&halo, q, t).map(|_| (q, base + i as u64))
             })
             .collect();
         base += batch.xyz.len() as u64;
-        for (q, g, mine) in kept {
+        for (q, g) in kept {
             points.push(q);
             global.push(g);
-            own += u64::from(mine);
         }
         Ok(())
     })?;
-    let spec = plan.tiles[t];
-    if base != plan.points || own != spec.points {
+    if base != plan.points {
         return Err(crate::io::bad(
             &plan.input,
-            format!(
-                "changed since it was planned: {base} points (planned {}), tile {t} holds {own} (planned {})",
-                plan.points, spec.points
-            ),
+            format!("changed since it was planned: {base} points (planned {})", plan.points),
         ));
     }
-    let grid = SortedGrid::build(&points, layout.with_points(points.len()));
-    let shift = level_shift(plan.level, layout.bits);
-    let start = grid.codes.partition_point(|&c| (c >> shift) < spec.codes[0]);
-    #[allow(
-        clippy::cast_possible_truncation,
-        reason = "a tile's points fit u32 (checked by the grid)"
-    )]
-    let own = start..start + own as usize;
-    Ok(TileGrid {
-        grid,
-        points,
-        global,
-        own,
-    })
+    Ok((points, global))
 }
 
 /// The radius to read again with when some own point's k-th neighbour lies beyond `h`
@@ -140,6 +169,7 @@ pub fn sigma_part(plan: &Plan, t: usize, progress: &Progress) -> Result<SigmaPar
                     tile: t,
                     halo: h,
                     parts,
+                    kth,
                 })
             }
         }
@@ -147,22 +177,24 @@ pub fn sigma_part(plan: &Plan, t: usize, progress: &Progress) -> Result<SigmaPar
 }
 
 /// The second pass of tile `t`: its own points' scores with the whole cloud's `sigma`,
-/// read with the halo its first pass found.
-pub fn scores(plan: &Plan, t: usize, sigma: f32, halo: f32, progress: &Progress) -> Result<TileScores> {
+/// read with the halo its first pass (`first`) found.
+pub fn scores(plan: &Plan, t: usize, sigma: f32, first: &SigmaPart, progress: &Progress) -> Result<TileScores> {
     check_tile(plan, t)?;
-    let g = read(plan, t, halo, progress)?;
+    let g = read(plan, t, first.halo, progress)?;
     let k = plan.k();
     let rows = Rows::new(progress, g.own.len());
-    let mut out = vec![0f32; g.own.len()];
+    if first.tile != t || first.kth.len() != g.own.len() {
+        return Err(crate::error::invalid(
+            "tile",
+            t,
+            format!("its first pass holds {} rows of tile {}", first.kth.len(), first.tile),
+        ));
+    }
+    // The k-th distances go in first: the scores overwrite them row by row.
+    let mut out = first.kth.clone();
     let filter = plan.config.filter;
-    let underflowed = score_rows(
-        &g.grid,
-        &g.points,
-        (k, false),
-        sigma,
-        filter,
-        (g.own.start, &mut out, &rows),
-    );
+    let own = (g.own.start, &mut out[..], &rows);
+    let underflowed = score_rows(&g.grid, &g.points, (k, true), sigma, filter, own);
     crate::filter::apply_power(filter, &mut out);
     let indices = g.grid.perm[g.own.clone()]
         .iter()

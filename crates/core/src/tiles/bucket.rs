@@ -1,0 +1,143 @@
+//! The tiles' buckets: one more streaming pass sorts every point into its tile's file and
+//! into the files of the tiles whose halo holds it, so each tile pass reads its own points
+//! instead of the whole input (without buckets each tile scans the input: T scans a pass).
+//! A bucket holds its points in input order: recentred f32 coordinates and the u64 input
+//! index (20 bytes a point), then a footer with the plan's hash, the tile, the count and
+//! the halo radius it was cut with.
+
+use super::files::plan_hash;
+use super::plan::{recentre, Plan};
+use super::region::Region;
+use crate::error::Result;
+use crate::io::progress::Progress;
+use crate::io::{bad, scan::scan};
+use rayon::prelude::*;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+const MAGIC: &[u8; 8] = b"PCRPTS01";
+const RECORD: usize = 20;
+const FOOTER: usize = 40;
+/// Tiles written by one pass over the input (open files).
+const TILES_PER_PASS: usize = 512;
+
+/// The bucket file of tile `t` in `dir`.
+pub fn bucket_file(dir: &Path, t: usize) -> PathBuf {
+    dir.join(format!("tile-{t:05}.points"))
+}
+
+/// Sorts the plan's points into one bucket per tile in `dir` (created if needed), each
+/// tile's own points and those within `plan.halo` of its cells. One pass over the input
+/// per 512 tiles; `progress` moves over the passes.
+pub fn split(plan: &Plan, dir: &Path, progress: &Progress) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| bad(dir, e))?;
+    let region = Region::new(plan.layout(), plan.level, &plan.tiles);
+    let borders = region.borders(plan.halo);
+    let hash = plan_hash(plan);
+    let t_count = plan.tiles.len();
+    let passes = t_count.div_ceil(TILES_PER_PASS);
+    for (pass, first) in (0..t_count).step_by(TILES_PER_PASS).enumerate() {
+        let last = (first + TILES_PER_PASS).min(t_count);
+        let buffer = (64usize << 20) / (last - first);
+        let mut out = Vec::with_capacity(last - first);
+        for t in first..last {
+            let path = bucket_file(dir, t);
+            let file = std::fs::File::create(&path).map_err(|e| bad(&path, e))?;
+            out.push((
+                path,
+                std::io::BufWriter::with_capacity(buffer.clamp(16 << 10, 1 << 20), file),
+                0u64,
+            ));
+        }
+        let mut base = 0u64;
+        let options = plan.read.options(&Progress::default());
+        scan(&plan.input, &options, &mut |batch| {
+            let placed: Vec<(u32, Option<Vec<u32>>)> = batch
+                .xyz
+                .par_iter()
+                .map_init(Vec::new, |halos, p| {
+                    let own = region.tiles_of(&borders, recentre(p, plan.origin), halos);
+                    (own, (!halos.is_empty()).then(|| halos.clone()))
+                })
+                .collect();
+            for (i, (p, (own, halos))) in batch.xyz.iter().zip(placed).enumerate() {
+                let q = recentre(p, plan.origin);
+                let index = base + i as u64;
+                for t in std::iter::once(own).chain(halos.into_iter().flatten()) {
+                    let t = t as usize;
+                    if (first..last).contains(&t) {
+                        let (path, w, n) = &mut out[t - first];
+                        let mut rec = [0u8; RECORD];
+                        for a in 0..3 {
+                            rec[4 * a..4 * a + 4].copy_from_slice(&q[a].to_le_bytes());
+                        }
+                        rec[12..].copy_from_slice(&index.to_le_bytes());
+                        w.write_all(&rec).map_err(|e| bad(path, e))?;
+                        *n += 1;
+                    }
+                }
+            }
+            base += batch.xyz.len() as u64;
+            Ok(())
+        })?;
+        for (t, (path, mut w, n)) in (first..).zip(out) {
+            let mut foot = Vec::with_capacity(FOOTER);
+            foot.extend_from_slice(MAGIC);
+            foot.extend_from_slice(&hash.to_le_bytes());
+            foot.extend_from_slice(&(t as u64).to_le_bytes());
+            foot.extend_from_slice(&n.to_le_bytes());
+            foot.extend_from_slice(&plan.halo.to_le_bytes());
+            foot.extend_from_slice(&[0u8; 4]);
+            w.write_all(&foot).and_then(|()| w.flush()).map_err(|e| bad(&path, e))?;
+        }
+        progress.at(pass + 1, passes);
+    }
+    Ok(())
+}
+
+/// Tile `t`'s bucket in `dir`: its points (input order), their input indices and the
+/// halo radius it was cut with; `None` when there is no bucket. A bucket of another plan
+/// or tile, or a damaged one, is an error naming the file.
+pub(crate) fn read_bucket(dir: &Path, plan: &Plan, t: usize) -> Result<Option<(Vec<[f32; 3]>, Vec<u64>, f32)>> {
+    let path = bucket_file(dir, t);
+    let bytes = match std::fs::read(&path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(bad(&path, e)),
+    };
+    let damaged = |why: &str| {
+        bad(
+            &path,
+            format!("tile {t}'s points are damaged ({why}): plan the tiles again"),
+        )
+    };
+    if bytes.len() < FOOTER {
+        return Err(damaged("cut short"));
+    }
+    let (body, foot) = bytes.split_at(bytes.len() - FOOTER);
+    let word = |at: usize| u64::from_le_bytes(foot[at..at + 8].try_into().expect("8 bytes"));
+    if &foot[..8] != MAGIC {
+        return Err(damaged("no footer"));
+    }
+    if word(8) != plan_hash(plan) {
+        return Err(bad(
+            &path,
+            format!("tile {t}'s points belong to another plan: plan the tiles again"),
+        ));
+    }
+    if word(16) != t as u64 || word(24) != (body.len() / RECORD) as u64 || !body.len().is_multiple_of(RECORD) {
+        return Err(damaged("its footer does not match its records"));
+    }
+    let halo = f32::from_le_bytes(foot[32..36].try_into().expect("4 bytes"));
+    let f = |b: &[u8]| f32::from_le_bytes(b.try_into().expect("4 bytes"));
+    let (points, global) = body
+        .par_chunks_exact(RECORD)
+        .map(|r| {
+            (
+                [f(&r[0..4]), f(&r[4..8]), f(&r[8..12])],
+                u64::from_le_bytes(r[12..20].try_into().expect("8 bytes")),
+            )
+        })
+        .unzip();
+    Ok(Some((points, global, halo)))
+}
