@@ -95,10 +95,13 @@ pub fn split(plan: &Plan, dir: &Path, progress: &Progress) -> Result<()> {
     Ok(())
 }
 
+/// A bucket's points (input order), their input indices, and its halo radius.
+pub(crate) type Bucket = (Vec<[f32; 3]>, Vec<u64>, f32);
+
 /// Tile `t`'s bucket in `dir`: its points (input order), their input indices and the
 /// halo radius it was cut with; `None` when there is no bucket. A bucket of another plan
 /// or tile, or a damaged one, is an error naming the file.
-pub(crate) fn read_bucket(dir: &Path, plan: &Plan, t: usize) -> Result<Option<(Vec<[f32; 3]>, Vec<u64>, f32)>> {
+pub(crate) fn read_bucket(dir: &Path, plan: &Plan, t: usize) -> Result<Option<Bucket>> {
     let path = bucket_file(dir, t);
     let bytes = match std::fs::read(&path) {
         Ok(b) => b,
