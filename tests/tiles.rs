@@ -38,7 +38,7 @@ fn same_as_in_memory(input: &Path, config: &Config, tile_points: usize, narrow: 
         // bucket too narrow, read the input).
         plan.halo *= 1e-3;
     }
-    if tile_points % 2 == 0 {
+    if tile_points.is_multiple_of(2) {
         plan.buckets = Some(dir.clone());
         tiles::split(&plan, &dir, &Progress::default()).expect("split");
     }
