@@ -1,4 +1,4 @@
-//! The house by stage: data flows one way, read -> graph -> filter -> sample -> pipeline, on
+//! The house by stage: data flows one way, read -> graph -> filter -> sample -> pipeline (and tiles), on
 //! a GPU base that uses no stage. A module may name (`crate::...`) only modules of its own
 //! rank or below; this test reads every source file and fails on a back-edge.
 
@@ -16,6 +16,7 @@ const RANKS: &[(&str, u32)] = &[
     ("sample", 5),
     ("device", 6),
     ("pipeline", 7),
+    ("tiles", 7),
     ("eval", 8),
 ];
 

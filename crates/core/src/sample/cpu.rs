@@ -33,6 +33,17 @@ pub fn build_cdf(weights: &[f32]) -> Vec<Vec<f32>> {
     hierarchical_scan_f32(&valid, true)
 }
 
+/// [`build_cdf`] of owned weights, level 0 scanned in their place (one copy less).
+pub fn build_cdf_owned(mut weights: Vec<f32>) -> Vec<Vec<f32>> {
+    let ok = |w: f32| (0.0..=f32::MAX).contains(&w);
+    weights.par_iter_mut().for_each(|w| {
+        if !ok(*w) {
+            *w = 0.0;
+        }
+    });
+    crate::gpu::scan::cpu::hierarchical_scan_f32_owned(weights, true)
+}
+
 /// The total weight, as the kernels see it (the top tile's last value).
 pub fn cdf_total(levels: &[Vec<f32>]) -> f32 {
     levels.last().and_then(|l| l.last()).copied().unwrap_or(0.0)

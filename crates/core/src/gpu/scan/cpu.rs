@@ -35,6 +35,30 @@ pub fn hierarchical_scan_f32(data: &[f32], inclusive: bool) -> Vec<Vec<f32>> {
     hierarchical(data, inclusive, 0.0, |a, b| a + b)
 }
 
+/// [`hierarchical_scan_f32`] with level 0 scanned in place of `data` (the same bits, one
+/// copy of the input less).
+pub fn hierarchical_scan_f32_owned(mut data: Vec<f32>, inclusive: bool) -> Vec<Vec<f32>> {
+    let add = |a: f32, b: f32| a + b;
+    let (mut tile, mut out) = (Vec::with_capacity(TILE_US), Vec::with_capacity(TILE_US));
+    let totals: Vec<f32> = data
+        .chunks_mut(TILE_US)
+        .map(|chunk| {
+            tile.clear();
+            tile.extend_from_slice(chunk);
+            out.clear();
+            let total = scan_tile(&tile, inclusive, None, 0.0, add, &mut out);
+            chunk.copy_from_slice(&out);
+            total
+        })
+        .collect();
+    if data.len() <= TILE_US {
+        return vec![data];
+    }
+    let mut levels = vec![data];
+    levels.extend(hierarchical(&totals, inclusive, 0.0, add));
+    levels
+}
+
 fn hierarchical<T: Copy>(data: &[T], inclusive: bool, zero: T, add: fn(T, T) -> T) -> Vec<Vec<T>> {
     let mut levels = Vec::new();
     // Level 0 reads `data` itself (no copy); the levels above, the totals below them.
@@ -116,4 +140,27 @@ fn scan_tile<T: Copy>(
         }
     }
     acc
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_owned_scan_gives_the_same_bits() {
+        for n in [0, 1, 7, TILE_US - 1, TILE_US, TILE_US + 1, 3 * TILE_US * TILE_US + 5] {
+            #[allow(clippy::cast_precision_loss, reason = "test values")]
+            let data: Vec<f32> = (0..n).map(|i| ((i * 7919) % 1013) as f32 * 0.37 + 0.01).collect();
+            for inclusive in [true, false] {
+                let want = hierarchical_scan_f32(&data, inclusive);
+                let got = hierarchical_scan_f32_owned(data.clone(), inclusive);
+                let bits = |l: &Vec<Vec<f32>>| {
+                    l.iter()
+                        .map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(bits(&got), bits(&want), "n {n}, inclusive {inclusive}");
+            }
+        }
+    }
 }

@@ -25,7 +25,7 @@
 
 pub(crate) mod gpu;
 
-use super::cpu::{build_cdf, cdf_total, draw_systematic, runs};
+use super::cpu::{build_cdf, build_cdf_owned, cdf_total, draw_systematic, runs};
 use super::random::streams;
 use super::{check_weights, too_few_positive, Sample, SampleRequest, SamplerKind};
 use crate::error::{invalid, Result};
@@ -272,7 +272,7 @@ pub fn sample_in_order(weights: &[f32], order: &[u32], request: &SampleRequest) 
     if m == 0 {
         return Ok(finish(&mut [], &v, &plan, 0));
     }
-    let levels = build_cdf(&cap_in_order(weights, order, plan.beta, plan.gain));
+    let levels = build_cdf_owned(cap_in_order(weights, order, plan.beta, plan.gain));
     let draws = u32::try_from(m).expect("validated");
     let offset = unit_open(random_u32(stream_key(request.seed, streams::SYSTEMATIC), 0));
     let mut mapped: Vec<u32> = (0..draws)
