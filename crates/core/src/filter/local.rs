@@ -244,7 +244,7 @@ fn mean_edge_length(grid: &SortedGrid, k: usize, kth: &mut [f32], done: &Rows<'_
 /// e / k, the rows in grid order), or the part of it that a window of rows holds.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ChunkPart {
-    /// Every edge of chunk `chunk`: their [`chunk_sum`].
+    /// Every edge of chunk `chunk`: Σ sqrt(d²) of them, in order.
     Whole {
         /// The chunk.
         chunk: u64,
