@@ -27,7 +27,7 @@ pub(crate) mod gpu;
 
 use super::cpu::{build_cdf, build_cdf_owned, cdf_total, draw_systematic, runs};
 use super::random::streams;
-use super::{check_weights, too_few_positive, Sample, SampleRequest, SamplerKind};
+use super::{check_weights, too_few_positive, Sample, SampleRequest};
 use crate::error::{invalid, Result};
 use crate::gpu::random::{random_u32, stream_key, unit_open};
 use rayon::prelude::*;
@@ -66,14 +66,52 @@ pub fn lifted(weights: &[f32], beta: f32) -> Vec<f32> {
     weights.par_iter().map(|&w| w + beta).collect()
 }
 
+/// The lifted weights v_i = w_i + β as a view, each computed where it is read (the same f32
+/// add as [`lifted`]), so the sampler holds no copy of N floats.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Lifted<'a> {
+    /// The weights w.
+    pub(crate) weights: &'a [f32],
+    /// β.
+    pub(crate) beta: f32,
+}
+
+impl Lifted<'_> {
+    /// v_i.
+    #[inline]
+    fn at(&self, i: usize) -> f32 {
+        self.weights[i] + self.beta
+    }
+
+    fn len(&self) -> usize {
+        self.weights.len()
+    }
+
+    /// Σ v in f64, deterministically: fixed chunks of [`SUM_CHUNK`] summed in order.
+    fn sum64(&self) -> f64 {
+        let beta = self.beta;
+        let parts: Vec<f64> = self
+            .weights
+            .par_chunks(SUM_CHUNK)
+            .map(|c| c.iter().map(|&w| f64::from(w + beta)).sum::<f64>())
+            .collect();
+        parts.iter().sum()
+    }
+}
+
 /// The gain g with Σ min(1, g v_i) = M, in f64, for `positive` points with v_i > 0 and
 /// 0 < M ≤ positive. Caps the points whose g v reaches 1 and rescales the rest until the
 /// capped set stops growing (g only grows, so it converges; exact once stable); a sort
 /// settles the rare case that needs many rounds.
 pub fn solve_gain(v: &[f32], m: usize) -> f64 {
+    solve_gain_lifted(Lifted { weights: v, beta: 0.0 }, m)
+}
+
+/// [`solve_gain`] on lifted weights.
+fn solve_gain_lifted(v: Lifted<'_>, m: usize) -> f64 {
     #[allow(clippy::cast_precision_loss, reason = "M in f64")]
     let mf = m as f64;
-    let mut gain = mf / sum64(v);
+    let mut gain = mf / v.sum64();
     let mut capped = 0usize;
     for _ in 0..MAX_ROUNDS {
         let (count, rest) = below_gain(v, gain);
@@ -93,22 +131,15 @@ pub fn solve_gain(v: &[f32], m: usize) -> f64 {
 /// its terms by the work stealing, which moves the last bits from run to run).
 const SUM_CHUNK: usize = 1 << 16;
 
-/// Σ v in f64, deterministically.
-pub(crate) fn sum64(v: &[f32]) -> f64 {
-    let parts: Vec<f64> = v
-        .par_chunks(SUM_CHUNK)
-        .map(|c| c.iter().map(|&x| f64::from(x)).sum::<f64>())
-        .collect();
-    parts.iter().sum()
-}
-
 /// (how many points have g v ≥ 1, Σ v of the others), deterministically.
-fn below_gain(v: &[f32], gain: f64) -> (usize, f64) {
+fn below_gain(v: Lifted<'_>, gain: f64) -> (usize, f64) {
+    let beta = v.beta;
     let parts: Vec<(usize, f64)> = v
+        .weights
         .par_chunks(SUM_CHUNK)
         .map(|c| {
-            c.iter().fold((0, 0.0), |(n, s), &x| {
-                let x = f64::from(x);
+            c.iter().fold((0, 0.0), |(n, s), &w| {
+                let x = f64::from(w + beta);
                 if gain * x >= 1.0 {
                     (n + 1, s)
                 } else {
@@ -122,8 +153,8 @@ fn below_gain(v: &[f32], gain: f64) -> (usize, f64) {
 
 /// [`solve_gain`] by sorting: the smallest k with (M - k) v_(k) ≤ Σ_{j ≥ k} v_(j), the
 /// weights in descending order.
-fn solve_gain_sorted(v: &[f32], m: usize) -> f64 {
-    let mut sorted: Vec<f32> = v.to_vec();
+fn solve_gain_sorted(v: Lifted<'_>, m: usize) -> f64 {
+    let mut sorted: Vec<f32> = (0..v.len()).into_par_iter().map(|i| v.at(i)).collect();
     sorted.par_sort_unstable_by(|a, b| b.total_cmp(a));
     let mut suffix = vec![0f64; sorted.len() + 1];
     for k in (0..sorted.len()).rev() {
@@ -181,14 +212,19 @@ pub(crate) struct Plan {
 /// Validates the request for the stratified sampler on `weights` (whose f32 total as the
 /// CDF sums it is `total`) and solves the plan (a gain of 0 when M = 0); returns it with
 /// the lifted weights (the sampler's π numerators).
-pub(crate) fn plan(weights: &[f32], total: f32, positive: usize, request: &SampleRequest) -> Result<(Plan, Vec<f32>)> {
+pub(crate) fn plan<'a>(
+    weights: &'a [f32],
+    total: f32,
+    positive: usize,
+    request: &SampleRequest,
+) -> Result<(Plan, Lifted<'a>)> {
     let n = weights.len();
     let floor = request.uniform_floor;
     if total <= 0.0 && request.count > 0 {
         return Err(invalid("weights", "all zero", "nothing can be drawn"));
     }
     let beta = lift(floor, total, n);
-    let v = lifted(weights, beta);
+    let v = Lifted { weights, beta };
     let positive = if beta > 0.0 { n } else { positive };
     if request.count > positive {
         return Err(too_few_positive(request.count, positive));
@@ -196,9 +232,9 @@ pub(crate) fn plan(weights: &[f32], total: f32, positive: usize, request: &Sampl
     let gain = if request.count == 0 {
         0.0
     } else {
-        solve_gain(&v, request.count)
+        solve_gain_lifted(v, request.count)
     };
-    let sum = sum64(&v);
+    let sum = v.sum64();
     Ok((
         Plan {
             beta,
@@ -214,23 +250,41 @@ pub(crate) fn plan(weights: &[f32], total: f32, positive: usize, request: &Sampl
 /// f32 position resolves less than a point's width); each draw so lost goes to the point of
 /// largest p not kept (ties by index), so the sample always holds M distinct points. The
 /// same on both paths (the same draws, the same f32 p).
-pub(crate) fn finish(mapped: &mut [u32], v: &[f32], plan: &Plan, m: usize) -> Sample {
+pub(crate) fn finish(mapped: &mut [u32], v: &Lifted<'_>, plan: &Plan, m: usize) -> Sample {
     mapped.sort_unstable();
     let (mut idx, _) = runs(mapped);
     let missing = m.saturating_sub(idx.len());
     if missing > 0 {
         top_up(&mut idx, v, plan.gain, missing);
     }
-    let total = sum64(v);
+    let total = v.sum64();
     let count = idx.len();
-    let mut s = Sample::finish(idx, vec![1; count], v, total, m, SamplerKind::Stratified);
-    s.design = super::Design::Capped { scale: plan.scale };
-    s.weight = s.design.weights(&s.probability, m);
-    s
+    // π of the kept points as `Sample::finish` computes it, from v read in place.
+    #[allow(clippy::cast_possible_truncation, reason = "probabilities are reported in f32")]
+    let probability: Vec<f32> = idx
+        .iter()
+        .map(|&i| {
+            if total > 0.0 {
+                (f64::from(v.at(i as usize)) / total) as f32
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let design = super::Design::Capped { scale: plan.scale };
+    let weight = design.weights(&probability, m);
+    Sample {
+        indices: idx,
+        multiplicity: vec![1; count],
+        probability,
+        weight,
+        draws: m,
+        design,
+    }
 }
 
 /// Adds the `missing` points of largest p = min(1, v g) that `idx` (sorted) lacks.
-fn top_up(idx: &mut Vec<u32>, v: &[f32], gain: f32, missing: usize) {
+fn top_up(idx: &mut Vec<u32>, v: &Lifted<'_>, gain: f32, missing: usize) {
     log::debug!("stratified: {missing} draw(s) fell on a point already kept; topped up");
     let mut kept = vec![false; v.len()];
     for &i in idx.iter() {
@@ -240,7 +294,7 @@ fn top_up(idx: &mut Vec<u32>, v: &[f32], gain: f32, missing: usize) {
     let mut rest: Vec<u64> = (0..v.len())
         .filter(|&i| !kept[i])
         .map(|i| {
-            let p = (1f32).min(v[i] * gain);
+            let p = (1f32).min(v.at(i) * gain);
             (u64::from(!p.to_bits()) << 32) | i as u64
         })
         .collect();
