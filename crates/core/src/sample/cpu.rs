@@ -44,6 +44,15 @@ pub fn build_cdf_owned(mut weights: Vec<f32>) -> Vec<Vec<f32>> {
     crate::gpu::scan::cpu::hierarchical_scan_f32_owned(weights, true)
 }
 
+/// `cdf_total(&build_cdf(weights))` without holding the CDF's N floats.
+pub fn cdf_total_of(weights: &[f32]) -> f32 {
+    let ok = |w: f32| (0.0..=f32::MAX).contains(&w);
+    if weights.par_iter().all(|&w| ok(w)) {
+        return crate::gpu::scan::cpu::hierarchical_total_f32(weights);
+    }
+    cdf_total(&build_cdf(weights))
+}
+
 /// The total weight, as the kernels see it (the top tile's last value).
 pub fn cdf_total(levels: &[Vec<f32>]) -> f32 {
     levels.last().and_then(|l| l.last()).copied().unwrap_or(0.0)

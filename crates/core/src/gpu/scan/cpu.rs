@@ -59,6 +59,26 @@ pub fn hierarchical_scan_f32_owned(mut data: Vec<f32>, inclusive: bool) -> Vec<V
     levels
 }
 
+/// The last value of the top level of [`hierarchical_scan_f32`] (inclusive): the total as
+/// the kernels see it, without holding level 0 (each tile is scanned into a scratch buffer
+/// for its total; the levels above are scanned as usual).
+pub fn hierarchical_total_f32(data: &[f32]) -> f32 {
+    if data.len() <= TILE_US {
+        return hierarchical_scan_f32(data, true)[0].last().copied().unwrap_or(0.0);
+    }
+    let add = |a: f32, b: f32| a + b;
+    let mut out = Vec::with_capacity(TILE_US);
+    let totals: Vec<f32> = data
+        .chunks(TILE_US)
+        .map(|tile| {
+            out.clear();
+            scan_tile(tile, true, None, 0.0, add, &mut out)
+        })
+        .collect();
+    let upper = hierarchical(&totals, true, 0.0, add);
+    upper.last().and_then(|l| l.last()).copied().unwrap_or(0.0)
+}
+
 fn hierarchical<T: Copy>(data: &[T], inclusive: bool, zero: T, add: fn(T, T) -> T) -> Vec<Vec<T>> {
     let mut levels = Vec::new();
     // Level 0 reads `data` itself (no copy); the levels above, the totals below them.
@@ -154,6 +174,10 @@ mod tests {
             for inclusive in [true, false] {
                 let want = hierarchical_scan_f32(&data, inclusive);
                 let got = hierarchical_scan_f32_owned(data.clone(), inclusive);
+                if inclusive {
+                    let last = want.last().and_then(|l| l.last()).copied().unwrap_or(0.0);
+                    assert_eq!(hierarchical_total_f32(&data).to_bits(), last.to_bits(), "total of {n}");
+                }
                 let bits = |l: &Vec<Vec<f32>>| {
                     l.iter()
                         .map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())

@@ -25,7 +25,7 @@
 
 pub(crate) mod gpu;
 
-use super::cpu::{build_cdf, build_cdf_owned, cdf_total, draw_systematic, runs};
+use super::cpu::{build_cdf_owned, cdf_total_of, draw_systematic, runs};
 use super::random::streams;
 use super::{check_weights, too_few_positive, Sample, SampleRequest};
 use crate::error::{invalid, Result};
@@ -317,7 +317,7 @@ pub fn sample_in_order(weights: &[f32], order: &[u32], request: &SampleRequest) 
     if let Some(even) = uniform_instead(request) {
         return sample_in_order(&vec![1.0; n], order, &even);
     }
-    let total = cdf_total(&build_cdf(weights));
+    let total = cdf_total_of(weights);
     if !total.is_finite() {
         return Err(super::overflow());
     }
