@@ -18,10 +18,12 @@ use std::path::PathBuf;
 
 const EXAMPLES: &str = "Examples:
   pcresample demo                                                the main job on a built-in city block
-  pcresample resample scan.laz -o kept.laz --ratio 0.05          5% by high-pass, LAZ records kept
+  pcresample resample scan.laz -o kept.laz --ratio 0.05          5% by the defaults, LAZ records kept
   pcresample resample scan.ply -o kept.ply --attributes rgb:0.5  colour contrasts count too
   pcresample resample scan.ply -o k.ply --ratios 0.01,0.05,0.2   k-0.01.ply, k-0.05.ply, k-0.2.ply, nested
   pcresample resample scan.ply -o b.ply --count 10000 --filter bank:high-pass=0.7,low-pass=0.3
+  pcresample resample big.laz -o kept.laz --tile-points 4000000  larger than memory: in tiles, the same sample
+  pcresample tiles plan big.laz -o plan.json                     the same as tile jobs for a cluster (see tiles --help)
   pcresample score scan.pcd -o scored.ply                        every point with its score
   pcresample info scan.csv --columns x,y,z,intensity             count, box, attributes, spacing
   pcresample eval scan.ply --ratio 0.05                          our filters against uniform, voxel, FPS, Poisson
@@ -39,10 +41,11 @@ const DEMO_EXAMPLES: &str = "Examples:
   pcresample demo --device cpu --json              the CPU path, one JSON object on stdout";
 
 const RESAMPLE_EXAMPLES: &str = "Examples:
-  pcresample resample scan.laz -o kept.laz --ratio 0.05            5% by high-pass, LAZ records kept
+  pcresample resample scan.laz -o kept.laz --ratio 0.05            5% by the defaults, LAZ records kept
   pcresample resample scan.ply -o kept.ply --count 10000 --sampler top
   pcresample resample scan.ply -o k.ply --ratios 0.01,0.05,0.2     k-0.01.ply, k-0.05.ply, k-0.2.ply, nested
   pcresample resample scan.pcd -o kept.ply --attributes rgb:0.5    colour contrasts count too
+  pcresample resample big.ply -o kept.ply --tile-points 4000000    in tiles (larger than memory), the same sample
   pcresample resample scan.ply -o b.ply --filter bank:high-pass=0.7,low-pass=0.3
   pcresample resample scan.ply -o r.ply --preset reference --graph radius:0.01";
 
