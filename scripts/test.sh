@@ -75,20 +75,12 @@ else
   # wildcard rules.
   echo "note: cargo-deny is not installed (cargo install cargo-deny --locked); deny-check.py ran instead"
 fi
-echo "== viewer under Xvfb (demo city, then a real scan)"
-# Each run loads, recomputes scores and samples on lavapipe, draws N frames, saves the last
-# and prints the average frame time; the check below decodes the PNG and requires a real
-# picture: the expected size, many colours, and the point view not a single colour.
-shots="$(mktemp -d)"
-# Built with the workspace's features (the tests' build): `-p pcresample-viewer` would
-# recompile egui and wgpu with the viewer's own feature set.
-cargo build -q --locked --workspace --bins
-viewer=target/debug/pcresample-viewer
 echo "== tile jobs on Dask distributed (a LocalCluster of two worker processes) and GNU parallel"
 if ! python3 -c "import dask.distributed" 2>/dev/null; then
   python3 -m pip install --quiet dask distributed 2>/dev/null \
     || python3 -m pip install --quiet --break-system-packages dask distributed
 fi
+cargo build -q --locked --workspace --bins
 jobs="$(mktemp -d)"
 bin=target/debug/pcresample
 "$bin" -q generate city --points 300000 -o "$jobs/city.ply"
@@ -102,6 +94,15 @@ cmp "$jobs/memory.ply" "$jobs/dask.ply" || { echo "the Dask tile jobs wrote anot
 "$bin" -q tiles finish "$jobs/plan.json" -o "$jobs/parallel.ply"
 cmp "$jobs/memory.ply" "$jobs/parallel.ply" || { echo "the GNU parallel tile jobs wrote another file than resample"; exit 1; }
 echo "tile jobs on Dask and on GNU parallel: resample's file, byte for byte: ok"
+echo "== viewer under Xvfb (demo city, then a real scan)"
+# Each run loads, recomputes scores and samples on lavapipe, draws N frames, saves the last
+# and prints the average frame time; the check below decodes the PNG and requires a real
+# picture: the expected size, many colours, and the point view not a single colour.
+shots="$(mktemp -d)"
+# Built with the workspace's features (the tests' build): `-p pcresample-viewer` would
+# recompile egui and wgpu with the viewer's own feature set.
+cargo build -q --locked --workspace --bins
+viewer=target/debug/pcresample-viewer
 echo "== cargo install (the README's install commands, into a temporary root)"
 # --debug and the workspace's target folder reuse what they can (each package's own feature
 # set compiles some crates again); the README's commands build the release profile,
