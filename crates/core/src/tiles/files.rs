@@ -134,6 +134,20 @@ impl<'a> Reader<'a> {
     }
 }
 
+/// Little-endian f32s.
+fn f32s(raw: &[u8]) -> Vec<f32> {
+    raw.chunks_exact(4)
+        .map(|b| f32::from_le_bytes(b.try_into().expect("4 bytes")))
+        .collect()
+}
+
+/// Little-endian u64s.
+fn u64s(raw: &[u8]) -> Vec<u64> {
+    raw.chunks_exact(8)
+        .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
+        .collect()
+}
+
 /// Reads and checks the file of tile `t`'s pass `kind`; `what` names the pass in errors,
 /// `command` the `pcresample tiles` command that writes it.
 fn open(path: &Path, plan: &Plan, t: usize, kind: u32, (what, command): (&str, &str)) -> Result<Vec<u8>> {
@@ -200,10 +214,7 @@ pub fn read_sigma(path: &Path, plan: &Plan, t: usize) -> Result<SigmaPart> {
                 ChunkPart::Piece {
                     chunk,
                     first,
-                    d2: raw
-                        .chunks_exact(4)
-                        .map(|b| f32::from_le_bytes(b.try_into().expect("4")))
-                        .collect(),
+                    d2: f32s(raw),
                 }
             }
             _ => return Err(bad(path, format!("tile {t}'s sigma is damaged (a bad part)"))),
@@ -211,10 +222,7 @@ pub fn read_sigma(path: &Path, plan: &Plan, t: usize) -> Result<SigmaPart> {
     }
     let n = r.len()?;
     let raw = r.take(n.checked_mul(4).ok_or_else(|| bad(path, "a damaged length"))?)?;
-    let kth = raw
-        .chunks_exact(4)
-        .map(|b| f32::from_le_bytes(b.try_into().expect("4")))
-        .collect();
+    let kth = f32s(raw);
     Ok(SigmaPart {
         tile: t,
         halo,
@@ -234,15 +242,8 @@ pub fn read_scores(path: &Path, plan: &Plan, t: usize) -> Result<TileScores> {
     let n = r.len()?;
     let underflowed = r.u64()?;
     let raw = r.take(n.checked_mul(8).ok_or_else(|| bad(path, "a damaged length"))?)?;
-    let indices = raw
-        .chunks_exact(8)
-        .map(|b| u64::from_le_bytes(b.try_into().expect("8")))
-        .collect();
-    let raw = r.take(n * 4)?;
-    let scores = raw
-        .chunks_exact(4)
-        .map(|b| f32::from_le_bytes(b.try_into().expect("4")))
-        .collect();
+    let indices = u64s(raw);
+    let scores = f32s(r.take(n * 4)?);
     Ok(TileScores {
         tile: t,
         indices,

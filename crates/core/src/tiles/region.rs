@@ -51,6 +51,28 @@ impl<'a> Region<'a> {
         [0, 1, 2].map(|a| fine[a] >> self.per_axis[a])
     }
 
+    /// The halo radius `h` with the rounding allowance, and the cells it spans per axis.
+    fn reach(&self, h: f32) -> (f64, [u32; 3]) {
+        let reach = f64::from(h) + self.slack;
+        let r = [0, 1, 2].map(|a| {
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "a cell count")]
+            let cells = (reach / self.side[a]).ceil().min(f64::from(self.cells[a])) as u32;
+            cells
+        });
+        (reach, r)
+    }
+
+    /// The squared distance from `q` to coarse cell `n`'s box (0 inside).
+    fn gap2(&self, q: [f64; 3], n: [u32; 3]) -> f64 {
+        (0..3)
+            .map(|a| {
+                let lo = f64::from(self.layout.origin[a]) + f64::from(n[a]) * self.side[a];
+                let gap = (lo - q[a]).max(q[a] - (lo + self.side[a])).max(0.0);
+                gap * gap
+            })
+            .sum()
+    }
+
     /// Code of the coarse cell at `c`.
     fn code(&self, c: [u32; 3]) -> u32 {
         let fine = [0, 1, 2].map(|a| c[a] << self.per_axis[a]);
@@ -67,12 +89,7 @@ impl<'a> Region<'a> {
     /// The halo of tile `t` at radius `h`: the other tiles' coarse cells that a point
     /// within `h` of one of `t`'s cells may lie in.
     pub(crate) fn halo(&self, t: usize, h: f32) -> Halo {
-        let reach = f64::from(h) + self.slack;
-        let r = [0, 1, 2].map(|a| {
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "a cell count")]
-            let cells = (reach / self.side[a]).ceil().min(f64::from(self.cells[a])) as u32;
-            cells
-        });
+        let (reach, r) = self.reach(h);
         let total = 1usize << (self.layout.total_bits() - self.shift);
         let mut marked = vec![false; total];
         let [s, e] = self.tiles[t].codes;
@@ -108,19 +125,12 @@ impl<'a> Region<'a> {
         if !halo.marked[code as usize] {
             return None;
         }
-        let origin = self.layout.origin.map(f64::from);
         let q = p.map(f64::from);
         for n in self.around(self.cell(p), halo.r) {
             if !(s..e).contains(&self.code(n)) {
                 continue;
             }
-            let d2: f64 = (0..3)
-                .map(|a| {
-                    let lo = origin[a] + f64::from(n[a]) * self.side[a];
-                    let gap = (lo - q[a]).max(q[a] - (lo + self.side[a])).max(0.0);
-                    gap * gap
-                })
-                .sum();
+            let d2 = self.gap2(q, n);
             if d2.sqrt() <= halo.reach {
                 return Some(false);
             }
@@ -149,12 +159,7 @@ pub(crate) struct Borders {
 impl Region<'_> {
     /// The borders for halo radius `h`.
     pub(crate) fn borders(&self, h: f32) -> Borders {
-        let reach = f64::from(h) + self.slack;
-        let r = [0, 1, 2].map(|a| {
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, reason = "a cell count")]
-            let cells = (reach / self.side[a]).ceil().min(f64::from(self.cells[a])) as u32;
-            cells
-        });
+        let (reach, r) = self.reach(h);
         let total = 1usize << (self.layout.total_bits() - self.shift);
         let mut owner = vec![0u32; total];
         let mut t = 0usize;
@@ -193,20 +198,13 @@ impl Region<'_> {
         if !b.border[self.code(c) as usize] {
             return own;
         }
-        let origin = self.layout.origin.map(f64::from);
         let q = p.map(f64::from);
         for n in self.around(c, b.r) {
             let o = b.owner[self.code(n) as usize];
             if o == own || halos.contains(&o) {
                 continue;
             }
-            let d2: f64 = (0..3)
-                .map(|a| {
-                    let lo = origin[a] + f64::from(n[a]) * self.side[a];
-                    let gap = (lo - q[a]).max(q[a] - (lo + self.side[a])).max(0.0);
-                    gap * gap
-                })
-                .sum();
+            let d2 = self.gap2(q, n);
             if d2.sqrt() <= b.reach {
                 halos.push(o);
             }
