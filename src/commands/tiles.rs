@@ -128,6 +128,10 @@ pub(crate) fn tiles(command: TilesCommand, quiet: bool) -> Result<()> {
             } = *a;
             crate::files::check_read_args(&input, &io)?;
             check_output(&input, &output)?;
+            // Absolute paths in the plan: a worker may start in another folder.
+            let absolute =
+                |p: &Path| std::path::absolute(p).with_context(|| format!("{}: no absolute path", p.display()));
+            let (input, output) = (absolute(&input)?, absolute(&output)?);
             let job = Job {
                 ratio,
                 count,

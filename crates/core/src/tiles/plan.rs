@@ -347,6 +347,12 @@ impl Plan {
                 self.config.filter, self.config.graph.kind
             ));
         }
+        let GraphKind::Knn { k } = self.config.graph.kind else {
+            unreachable!("supports() checked the kNN graph")
+        };
+        if self.points <= u64::from(k) {
+            return Err(format!("{} points, not more than k = {k}", self.points));
+        }
         let layout = self.layout();
         if self.level > layout.max_level() {
             return Err(format!(
