@@ -16,12 +16,9 @@ use crate::sample::Sample;
 /// from every tile's first pass (`parts`, one per tile in any order), summed in the chunks
 /// and the order of the in-memory graph.
 pub fn sigma(plan: &Plan, parts: &[SigmaPart]) -> Result<f32> {
-    let Sigma::Auto = plan.config.graph.sigma else {
-        let Sigma::Fixed(v) = plan.config.graph.sigma else {
-            unreachable!()
-        };
+    if let Sigma::Fixed(v) = plan.config.graph.sigma {
         return Ok(v);
-    };
+    }
     let mut have = vec![false; plan.tiles.len()];
     for p in parts {
         if p.tile >= have.len() || std::mem::replace(&mut have[p.tile], true) {

@@ -146,7 +146,7 @@ impl Plan {
         let shift = level_shift(level, layout.bits);
         let cells = 1usize << (layout.total_bits() - shift);
         let mut histogram = vec![0u64; cells];
-        scan(input, &options.clone(), &mut |t| {
+        scan(input, options, &mut |t| {
             for p in &t.xyz {
                 let q = recentre(p, origin);
                 histogram[(cell_key(q, &layout) >> shift) as usize] += 1;
