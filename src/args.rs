@@ -236,11 +236,7 @@ impl FilterArgs {
     pub(crate) fn spec(&self) -> FilterSpec {
         self.filter
             .clone()
-            .unwrap_or(FilterSpec::One(if self.attributes.is_some() {
-                Filter::HighPass { power: 2 }
-            } else {
-                Filter::Covariance { power: 2 }
-            }))
+            .unwrap_or(FilterSpec::One(Filter::default_for(self.attributes.is_some())))
     }
 }
 

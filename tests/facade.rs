@@ -70,3 +70,22 @@ fn attributes_steer_the_scores_on_cpu_and_gpu() {
         assert_eq!(g.sample.indices.len(), 150);
     }
 }
+
+#[test]
+fn a_cancelled_run_stops_with_cancelled_and_the_pipeline_runs_again() {
+    let (_, cloud) = scene();
+    let cpu = Engine::open(pcresample::DeviceChoice::Cpu).expect("cpu");
+    let progress = pcresample::io::Progress::watched();
+    let pipeline = Pipeline::new(&cpu, Config::default().count(100))
+        .expect("pipeline")
+        .with_progress(progress.clone());
+    let whole = pipeline.run(&cloud).expect("a run");
+    progress.cancel();
+    assert!(matches!(pipeline.run(&cloud), Err(pcresample::Error::Cancelled)));
+    // The denoising and tile passes check the same flag; a fresh progress runs in full.
+    let again = pipeline
+        .with_progress(pcresample::io::Progress::watched())
+        .run(&cloud)
+        .expect("a run after the cancel");
+    assert_eq!(again.sample.indices, whole.sample.indices);
+}

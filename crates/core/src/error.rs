@@ -50,6 +50,9 @@ pub enum Error {
         /// What is wrong, and where.
         what: String,
     },
+    /// The caller cancelled the run ([`crate::io::Progress::cancel`]).
+    #[error("cancelled")]
+    Cancelled,
     /// An I/O error.
     #[error(transparent)]
     Io(#[from] std::io::Error),

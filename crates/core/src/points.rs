@@ -59,14 +59,25 @@ impl PointCloud {
         Ok(Self { origin, positions })
     }
 
-    /// Recentres f32 coordinates (in f64) on the centre of their bounding box.
+    /// Recentres f32 coordinates (in f64) on the centre of their bounding box: the cloud
+    /// [`PointCloud::from_f64`] makes of the same values widened, without a widened copy.
     pub fn from_f32(points: &[[f32; 3]]) -> Result<Self> {
         check_finite(points, f32::is_finite)?;
-        let wide: Vec<[f64; 3]> = points
+        let wide = |p: &[f32; 3]| p.map(f64::from);
+        let origin = centre(points.iter().map(wide));
+        #[allow(
+            clippy::cast_possible_truncation,
+            reason = "f64 -> f32 after recentring is the point"
+        )]
+        let positions = points
             .iter()
-            .map(|p| [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])])
+            .map(|p| {
+                let w = wide(p);
+                [0, 1, 2].map(|a| (w[a] - origin[a]) as f32)
+            })
             .collect();
-        Self::from_f64(&wide)
+        // Finite f32 values recentred within their own range stay finite.
+        Ok(Self { origin, positions })
     }
 
     /// Number of points.
@@ -113,4 +124,32 @@ fn centre(points: impl Iterator<Item = [f64; 3]>) -> [f64; 3] {
         return [0.0; 3];
     }
     [0, 1, 2].map(|a| 0.5 * (lo[a] + hi[a]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn f32_input_gives_the_cloud_of_its_widened_values() {
+        let points: Vec<[f32; 3]> = (0..1000u16)
+            .map(|i| {
+                let t = f32::from(i);
+                [5.0e5 + t * 0.37, -3.0e3 + (t * 0.11).sin(), t.sqrt() * 1e-3]
+            })
+            .collect();
+        let wide: Vec<[f64; 3]> = points.iter().map(|p| p.map(f64::from)).collect();
+        assert_eq!(
+            PointCloud::from_f32(&points).unwrap(),
+            PointCloud::from_f64(&wide).unwrap()
+        );
+        let extreme = [[f32::MAX, -f32::MAX, 0.0], [-f32::MAX, f32::MAX, 1.0]];
+        let cloud = PointCloud::from_f32(&extreme).unwrap();
+        assert!(cloud.positions().iter().flatten().all(|v| v.is_finite()));
+        let bad = [[0.0, 1.0, 2.0], [f32::NAN, 0.0, 0.0]];
+        assert!(matches!(
+            PointCloud::from_f32(&bad),
+            Err(Error::NonFinite { count: 1, first: 1 })
+        ));
+    }
 }

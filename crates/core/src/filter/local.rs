@@ -77,6 +77,7 @@ pub fn scores(
         graph_seconds,
     } = job;
     let underflowed = score_rows(&grid, points, (k, kth_known), sigma, filter, (0, &mut sorted, &rows));
+    rows.check()?;
     // Only the order is kept; the rest of the grid goes before the input-order copy.
     let order = grid.into_order();
     let mut scores = to_input_order(&order, &sorted);
@@ -134,6 +135,9 @@ pub fn denoise(cloud: &PointCloud, config: &GraphConfig, progress: &Progress) ->
         .zip(kth.par_chunks(ROWS_PER_TASK))
         .enumerate()
         .for_each_init(Block::default, |block, (task, (out, known))| {
+            if rows.cancelled() {
+                return;
+            }
             block.kth.clear();
             block.kth.extend_from_slice(known);
             let start = task * ROWS_PER_TASK;
@@ -159,6 +163,7 @@ pub fn denoise(cloud: &PointCloud, config: &GraphConfig, progress: &Progress) ->
             );
             rows.add(out.len());
         });
+    rows.check()?;
     drop(kth);
     let order = grid.into_order();
     let positions = to_input_order(&order, &moved);
@@ -213,6 +218,7 @@ impl<'a> Setup<'a> {
             Sigma::Fixed(v) => (v, false),
             Sigma::Auto => (mean_edge_length(&grid, k, &mut kth, &rows), true),
         };
+        rows.check()?;
         Ok(Some(Self {
             k,
             grid,
@@ -299,7 +305,9 @@ pub(crate) fn sigma_parts(
                 nbr.resize(rows.len() * k, 0);
                 d2.resize(rows.len() * k, 0.0);
                 let local = rows.start - window.start + local0;
-                grid.knn_rows_grouped(local..local + rows.len(), k, None, nbr, d2);
+                if !done.cancelled() {
+                    grid.knn_rows_grouped(local..local + rows.len(), k, None, nbr, d2);
+                }
                 let at = first_row(c) - rows.start;
                 for (r, v) in own.iter_mut().enumerate() {
                     *v = d2[(at + r) * k + k - 1];
@@ -343,6 +351,9 @@ pub(crate) fn score_rows(
         .enumerate()
         .map_init(Block::default, |block, (task, out)| {
             // The k-th distances are read before the scores overwrite them.
+            if done.cancelled() {
+                return 0;
+            }
             block.kth.clear();
             block.kth.extend_from_slice(out);
             let start = first + task * ROWS_PER_TASK;
@@ -424,6 +435,18 @@ impl<'a> Rows<'a> {
             done: std::sync::atomic::AtomicUsize::new(0),
             total,
         }
+    }
+
+    /// True once the run was cancelled: a task then skips its rows (its caller's next
+    /// [`Progress`] check returns the error).
+    pub(crate) fn cancelled(&self) -> bool {
+        self.progress.cancelled()
+    }
+
+    /// [`crate::Error::Cancelled`] once cancelled: after a pass whose tasks may have
+    /// skipped rows.
+    pub(crate) fn check(&self) -> Result<()> {
+        self.progress.check()
     }
 
     pub(crate) fn add(&self, rows: usize) {

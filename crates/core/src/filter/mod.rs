@@ -93,6 +93,18 @@ impl Default for Filter {
 }
 
 impl Filter {
+    /// The filter a job scores with unless told otherwise (`resample` and `score` without
+    /// `--filter`, [`crate::Config::default`]): the covariance's squared surface variation,
+    /// or, when attribute signals are given, the squared high-pass (the covariance scores
+    /// geometry alone).
+    pub fn default_for(with_attributes: bool) -> Self {
+        if with_attributes {
+            Self::HighPass { power: 2 }
+        } else {
+            Self::Covariance { power: 2 }
+        }
+    }
+
     /// The neighbour graph this filter is scored on unless told otherwise: kNN with
     /// k = 30 for the covariance (a 3×3 covariance from 10 neighbours is mostly noise; 30
     /// keeps its effective neighbour count 1/Σ A_ij² near 25, and measured best of 10, 20

@@ -92,7 +92,7 @@ pub struct Config {
 
 impl Default for Config {
     fn default() -> Self {
-        let filter = Filter::Covariance { power: 2 };
+        let filter = Filter::default_for(false);
         Self {
             graph: GraphConfig {
                 kind: filter.default_graph(),
@@ -375,8 +375,9 @@ impl Pipeline {
         let out = match self.engine.gpu() {
             Some(ctx) => run::on_gpu(ctx, cloud, &job, self.config.keep_on_gpu),
             None => run::on_cpu(cloud, &job),
-        };
+        }?;
+        self.progress.check()?;
         self.progress.at(1, 1);
-        out
+        Ok(out)
     }
 }

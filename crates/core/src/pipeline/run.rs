@@ -73,6 +73,7 @@ pub(super) fn on_gpu(ctx: &Arc<GpuContext>, cloud: &PointCloud, job: &Job<'_>, k
         (None, vec![1.0; cloud.len()], 0.0, None)
     };
     seconds.filter = t.elapsed().as_secs_f64() - seconds.graph;
+    job.progress.check()?;
     job.progress.at(2, 3);
     let t = Instant::now();
     let fallback = sampling_weights(&scores);
@@ -133,6 +134,7 @@ pub(super) fn on_cpu(cloud: &PointCloud, job: &Job<'_>) -> Result<Output> {
         (vec![1.0; cloud.len()], 0.0, Vec::new())
     };
     seconds.filter = t.elapsed().as_secs_f64() - seconds.graph;
+    job.progress.check()?;
     job.progress.at(19, 20);
     let t = Instant::now();
     let sample = sample_scores(&scores, &order, job.request)?;

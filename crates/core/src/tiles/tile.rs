@@ -159,6 +159,7 @@ pub fn sigma_part(plan: &Plan, t: usize, progress: &Progress) -> Result<SigmaPar
         let rows = Rows::new(progress, count);
         let mut kth = vec![0f32; count];
         let parts = sigma_parts(&g.grid, k, (first..first + count, n), g.own.start, &mut kth, &rows);
+        rows.check()?;
         match wider(&kth, h) {
             Some(more) => {
                 log::debug!("tile {t}: halo {h} too narrow, reading again with {more}");
@@ -195,6 +196,7 @@ pub fn scores(plan: &Plan, t: usize, sigma: f32, first: &SigmaPart, progress: &P
     let filter = plan.config.filter;
     let own = (g.own.start, &mut out[..], &rows);
     let underflowed = score_rows(&g.grid, &g.points, (k, true), sigma, filter, own);
+    rows.check()?;
     crate::filter::apply_power(filter, &mut out);
     let indices = g.grid.perm[g.own.clone()]
         .iter()
