@@ -6,11 +6,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 apt_missing=()
-for pkg in mesa-vulkan-drivers xvfb xauth parallel; do
+for pkg in mesa-vulkan-drivers xvfb xauth parallel libusb-1.0-0; do
   dpkg -s "$pkg" >/dev/null 2>&1 || apt_missing+=("$pkg")
 done
 if [ ${#apt_missing[@]} -gt 0 ]; then
-  echo "== installing ${apt_missing[*]} (Vulkan software driver lavapipe, virtual X server)"
+  echo "== installing ${apt_missing[*]} (Vulkan software driver lavapipe, virtual X server, GNU parallel, libusb for Open3D)"
   apt-get update -qq
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${apt_missing[@]}" >/dev/null
 fi
@@ -94,6 +94,22 @@ cmp "$jobs/memory.ply" "$jobs/dask.ply" || { echo "the Dask tile jobs wrote anot
 "$bin" -q tiles finish "$jobs/plan.json" -o "$jobs/parallel.ply"
 cmp "$jobs/memory.ply" "$jobs/parallel.ply" || { echo "the GNU parallel tile jobs wrote another file than resample"; exit 1; }
 echo "tile jobs on Dask and on GNU parallel: resample's file, byte for byte: ok"
+echo "== Python bindings: the wheel (maturin), installed, then its pytest suite (against the command line)"
+# The README builds with --release; --profile dev reuses the tests' build (seconds, not minutes).
+if ! python3 -c "import maturin, pytest, scipy, open3d" 2>/dev/null; then
+  python3 -m pip install --quiet maturin pytest scipy open3d 2>/dev/null \
+    || python3 -m pip install --quiet --break-system-packages maturin pytest scipy open3d
+fi
+wheels="$(mktemp -d)"
+maturin build --quiet --locked --profile dev -m crates/python/Cargo.toml --out "$wheels" --compatibility linux
+python3 -m pip install --quiet --force-reinstall --no-deps "$wheels"/pcresample-*.whl 2>/dev/null \
+  || python3 -m pip install --quiet --force-reinstall --no-deps --break-system-packages "$wheels"/pcresample-*.whl
+# Run from the tests' folder, so `import pcresample` is the installed wheel.
+binpath="$(pwd)/$bin"
+if ! (cd crates/python/tests && PCRESAMPLE_BIN="$binpath" python3 -m pytest -q -rs -p no:cacheprovider . 2>&1) \
+  | tee -a "$log"; then
+  echo "the Python bindings' tests failed"; exit 1
+fi
 echo "== viewer under Xvfb (demo city, then a real scan)"
 # Each run loads, recomputes scores and samples on lavapipe, draws N frames, saves the last
 # and prints the average frame time; the check below decodes the PNG and requires a real
@@ -193,7 +209,8 @@ PY
 echo "== demo (the README's run command)"
 cargo run -q --locked -- demo --points 50000
 # One closing line with the totals of every test binary above (cargo test's "test result:"
-# lines, nextest's "Summary" line).
+# lines, nextest's "Summary" line) and of pytest's closing line.
 awk '/^test result:/ { p += $4; f += $6 }
      /^ *Summary \[/ { for (i = 1; i <= NF; i++) { if ($(i) ~ /^passed/) p += $(i - 1); if ($(i) ~ /^failed/) f += $(i - 1) } }
+     /^[0-9]+ (passed|failed).* in [0-9.]+s/ { for (i = 1; i <= NF; i++) { if ($(i) ~ /^passed/) p += $(i - 1); if ($(i) ~ /^failed/) f += $(i - 1) } }
      END { printf "tests: %d passed, %d failed\n", p, f; exit (f > 0) }' "$log"
