@@ -10,7 +10,7 @@ for pkg in mesa-vulkan-drivers xvfb xauth parallel libusb-1.0-0; do
   dpkg -s "$pkg" >/dev/null 2>&1 || apt_missing+=("$pkg")
 done
 if [ ${#apt_missing[@]} -gt 0 ]; then
-  echo "== installing ${apt_missing[*]} (Vulkan software driver lavapipe, virtual X server, GNU parallel, libusb for Open3D)"
+  echo "== [${SECONDS}s] installing ${apt_missing[*]} (Vulkan software driver lavapipe, virtual X server, GNU parallel, libusb for Open3D)"
   apt-get update -qq
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${apt_missing[@]}" >/dev/null
 fi
@@ -32,7 +32,7 @@ fi
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp/xdg-runtime-$(id -u)}"
 mkdir -p "$XDG_RUNTIME_DIR" && chmod 700 "$XDG_RUNTIME_DIR"
 
-echo "== LAS/LAZ fixtures against laspy + lazrs (the independent reader)"
+echo "== [${SECONDS}s] LAS/LAZ fixtures against laspy + lazrs (the independent reader)"
 if ! python3 -c "import laspy, lazrs" 2>/dev/null; then
   if ! python3 -m pip --version >/dev/null 2>&1; then
     apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-pip >/dev/null
@@ -42,11 +42,11 @@ if ! python3 -c "import laspy, lazrs" 2>/dev/null; then
     || python3 -m pip install --quiet --break-system-packages laspy lazrs
 fi
 python3 scripts/las_fixtures.py
-echo "== cargo fmt --check"
+echo "== [${SECONDS}s] cargo fmt --check"
 cargo fmt --all -- --check
-echo "== cargo clippy"
+echo "== [${SECONDS}s] cargo clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
-echo "== tests (GPU tests on the first adapter found; lavapipe here)"
+echo "== [${SECONDS}s] tests (GPU tests on the first adapter found; lavapipe here)"
 log="$(mktemp)"
 if cargo nextest --version >/dev/null 2>&1; then
   # cargo-nextest runs the test binaries side by side (cargo test runs them one after the
@@ -56,14 +56,14 @@ if cargo nextest --version >/dev/null 2>&1; then
 else
   cargo test --workspace --locked 2>&1 | tee "$log"
 fi
-echo "== cargo doc (warnings denied: broken or private intra-doc links fail)"
+echo "== [${SECONDS}s] cargo doc (warnings denied: broken or private intra-doc links fail)"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --locked -q
-echo "== the core example (the three calls of a Rust app)"
+echo "== [${SECONDS}s] the core example (the three calls of a Rust app)"
 # Built with the whole workspace's features (as the tests were), so nothing is recompiled;
 # `cargo run -p pcresample-core` would rebuild wgpu and core with other features (minutes).
 cargo build -q --locked --workspace --examples
 target/debug/examples/resample
-echo "== deny.toml: licences, sources, wildcards (scripts/deny-check.py, from cargo metadata)"
+echo "== [${SECONDS}s] deny.toml: licences, sources, wildcards (scripts/deny-check.py, from cargo metadata)"
 python3 scripts/deny-check.py
 if cargo deny --version >/dev/null 2>&1; then
   echo "== cargo deny (the same rules, by cargo-deny itself)"
@@ -75,7 +75,7 @@ else
   # wildcard rules.
   echo "note: cargo-deny is not installed (cargo install cargo-deny --locked); deny-check.py ran instead"
 fi
-echo "== tile jobs on Dask distributed (a LocalCluster of two worker processes) and GNU parallel"
+echo "== [${SECONDS}s] tile jobs on Dask distributed (a LocalCluster of two worker processes) and GNU parallel"
 if ! python3 -c "import dask.distributed" 2>/dev/null; then
   python3 -m pip install --quiet dask distributed 2>/dev/null \
     || python3 -m pip install --quiet --break-system-packages dask distributed
@@ -94,7 +94,7 @@ cmp "$jobs/memory.ply" "$jobs/dask.ply" || { echo "the Dask tile jobs wrote anot
 "$bin" -q tiles finish "$jobs/plan.json" -o "$jobs/parallel.ply"
 cmp "$jobs/memory.ply" "$jobs/parallel.ply" || { echo "the GNU parallel tile jobs wrote another file than resample"; exit 1; }
 echo "tile jobs on Dask and on GNU parallel: resample's file, byte for byte: ok"
-echo "== Python bindings: the wheel (maturin), installed, then its pytest suite (against the command line)"
+echo "== [${SECONDS}s] Python bindings: the wheel (maturin), installed, then its pytest suite (against the command line)"
 # The README builds with --release; --profile dev reuses the tests' build (seconds, not minutes).
 if ! python3 -c "import maturin, pytest, scipy, open3d" 2>/dev/null; then
   python3 -m pip install --quiet maturin pytest scipy open3d 2>/dev/null \
@@ -110,7 +110,7 @@ if ! (cd crates/python/tests && PCRESAMPLE_BIN="$binpath" python3 -m pytest -q -
   | tee -a "$log"; then
   echo "the Python bindings' tests failed"; exit 1
 fi
-echo "== viewer under Xvfb (demo city, then a real scan)"
+echo "== [${SECONDS}s] viewer under Xvfb (demo city, then a real scan)"
 # Each run loads, recomputes scores and samples on lavapipe, draws N frames, saves the last
 # and prints the average frame time; the check below decodes the PNG and requires a real
 # picture: the expected size, many colours, and the point view not a single colour.
@@ -119,7 +119,7 @@ shots="$(mktemp -d)"
 # recompile egui and wgpu with the viewer's own feature set.
 cargo build -q --locked --workspace --bins
 viewer=target/debug/pcresample-viewer
-echo "== cargo install (the README's install commands, into a temporary root)"
+echo "== [${SECONDS}s] cargo install (the README's install commands, into a temporary root)"
 # --debug and the workspace's target folder reuse what they can (each package's own feature
 # set compiles some crates again); the README's commands build the release profile,
 # otherwise the same.
@@ -206,7 +206,7 @@ for path in sys.argv[1:]:
     assert covered > 0.02 and colours > 50, f"{path}: trivial point view ({covered:.1%} off the background, {colours} colours)"
     print(f"{path}: {w}x{h}, point view {covered:.1%} covered, {colours} colours: ok")
 PY
-echo "== demo (the README's run command)"
+echo "== [${SECONDS}s] demo (the README's run command)"
 cargo run -q --locked -- demo --points 50000
 # One closing line with the totals of every test binary above (cargo test's "test result:"
 # lines, nextest's "Summary" line) and of pytest's closing line.
