@@ -309,11 +309,12 @@ pub(crate) fn graph_for(args: &GraphArgs, filter: pcresample::Filter) -> GraphCo
     }
 }
 
-/// When `resample` cuts its input into tiles.
+/// When `resample`, `score` and `denoise` cut their input into tiles.
 #[derive(clap::Args, Clone, Default)]
 pub(crate) struct TileArgs {
-    /// Run in spatial tiles of about N points each (the same sample as in memory; for
-    /// inputs larger than memory). Default: tiles only when the job would not fit --memory.
+    /// Run in spatial tiles of about N points each, on the CPU path (the same result as in
+    /// memory; for inputs larger than memory). Default: tiles only when the job would not
+    /// fit --memory.
     #[arg(long, value_parser = parse_count)]
     pub(crate) tile_points: Option<usize>,
     /// Memory the job may use, e.g. 8G or 512M (default: the machine's available memory);

@@ -176,6 +176,8 @@ enum Command {
         #[command(flatten)]
         filter: FilterArgs,
         #[command(flatten)]
+        tiling: TileArgs,
+        #[command(flatten)]
         args: GraphArgs,
         #[command(flatten)]
         io: IoArgs,
@@ -188,6 +190,8 @@ enum Command {
         /// Output (.ply, .las/.laz for a LAS/LAZ input, .xyz, .csv).
         #[arg(short, long)]
         output: PathBuf,
+        #[command(flatten)]
+        tiling: TileArgs,
         #[command(flatten)]
         args: GraphArgs,
         #[command(flatten)]
@@ -326,15 +330,17 @@ fn dispatch(command: Command, quiet: bool) -> Result<()> {
             input,
             output,
             filter,
+            tiling,
             args,
             io,
-        } => resample_file(&Job::score(input, output, filter), &args, &io, quiet, true),
+        } => resample_file(&Job::score(input, output, filter, tiling), &args, &io, quiet, true),
         Command::Denoise {
             input,
             output,
+            tiling,
             args,
             io,
-        } => denoise_file(&input, &output, &args, &io, quiet),
+        } => denoise_file(&input, &output, (&args, &tiling), &io, quiet),
         Command::Info { input, json, io } => {
             usage_ensure!(
                 io.format.is_none(),

@@ -2,7 +2,8 @@
 //! an input too large for it) writes the in-memory run's file byte for byte, on a
 //! 2M-point generated city and on a real LAS scan; `pcresample tiles plan / sigma / run /
 //! finish` as separate jobs write it too; missing, damaged and foreign tile results are
-//! refused by name; what a tiled run does not do is a usage error.
+//! refused by name; `score` and `denoise` in tiles write the in-memory files; what a tiled
+//! run does not do (or `--device gpu`) is a usage error.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -182,7 +183,108 @@ fn what_tiles_do_not_do_is_a_usage_error() {
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(says), "{args:?}: {err}");
     }
+    // Tiles run on the CPU path: --device gpu is refused, not ignored.
+    for args in [
+        vec!["resample", "--tile-points", "1000", "--device", "gpu", "-o"],
+        vec!["score", "--tile-points", "1000", "--device", "gpu", "-o"],
+        vec!["resample", "--memory", "1K", "--device", "gpu", "-o"],
+    ] {
+        let o = run(&args, &[&out, &city]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("--device gpu runs in memory"), "{args:?}: {err}");
+    }
+    let o = run(
+        &["tiles", "plan", "--tile-points", "1000", "--device", "gpu", "-o"],
+        &[&dir.join("p.json"), &city],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("drop --device gpu"));
+    for command in ["score", "denoise"] {
+        let o = run(&[command, "--tile-points", "1000", "-o"], &[&dir.join("o.csv"), &city]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("writes PLY or LAS/LAZ"));
+    }
+    let o = run(
+        &["denoise", "--tile-points", "1000", "--graph", "radius:0.5", "-o"],
+        &[&out, &city],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("denoises on a kNN graph"));
+    let o = run(
+        &["denoise", "--tile-points", "1000", "--device", "gpu", "-o"],
+        &[&out, &city],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--device gpu runs in memory"));
     assert!(!out.exists(), "no output written");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// `score` and `denoise` in tiles write the in-memory file byte for byte: every point,
+/// batch by batch (PLY), forced by --tile-points and chosen by --memory, with a fixed sigma
+/// and another k too.
+#[test]
+fn tiled_score_and_denoise_write_the_in_memory_file() {
+    let dir = temp_dir("score");
+    let city = dir.join("city.ply");
+    ok(
+        &run(&["generate", "city", "--points", "400000", "-o"], &[&city]),
+        "generate",
+    );
+    for (command, extra) in [
+        ("score", vec![]),
+        ("score", vec!["--filter", "high-pass", "--sigma", "0.05"]),
+        ("denoise", vec![]),
+        ("denoise", vec!["--graph", "knn:16", "--sigma", "0.05"]),
+    ] {
+        let (mem, tiled, auto) = (dir.join("mem.ply"), dir.join("tiled.ply"), dir.join("auto.ply"));
+        let mut a = vec![command, "--device", "cpu"];
+        a.extend_from_slice(&extra);
+        a.push("-o");
+        ok(&run(&a, &[&mem, &city]), "in memory");
+        let mut a = vec![command, "--tile-points", "70000"];
+        a.extend_from_slice(&extra);
+        a.push("-o");
+        ok(&run(&a, &[&tiled, &city]), "tiled");
+        same_file(&mem, &tiled);
+        let mut a = vec![command, "--memory", "16M"];
+        a.extend_from_slice(&extra);
+        a.push("-o");
+        ok(&run(&a, &[&auto, &city]), "--memory");
+        same_file(&mem, &auto);
+    }
+    // No bucket folder is left beside the output.
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn tiled_score_and_denoise_of_a_las_scan_write_the_in_memory_file() {
+    if crate::common::no_shared_data() {
+        return;
+    }
+    let input = crate::common::shared_data("autzen_trim.las");
+    let dir = temp_dir("score-las");
+    for (command, ext) in [
+        ("score", "las"),
+        ("score", "ply"),
+        ("denoise", "laz"),
+        ("denoise", "ply"),
+    ] {
+        let (mem, tiled) = (dir.join(format!("mem.{ext}")), dir.join(format!("tiled.{ext}")));
+        ok(&run(&[command, "--device", "cpu", "-o"], &[&mem, &input]), "in memory");
+        ok(
+            &run(&[command, "--tile-points", "30000", "-o"], &[&tiled, &input]),
+            "tiled",
+        );
+        same_file(&mem, &tiled);
+    }
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -1,18 +1,39 @@
 //! `denoise`: the low-pass filtered cloud, every attribute kept.
 
-use crate::args::{graph_config, GraphArgs, IoArgs, OutputFormat};
-use crate::files::{check_output, open_engine, output_format, read_table, write_output};
+use crate::args::{graph_config, GraphArgs, IoArgs, OutputFormat, TileArgs};
+use crate::commands::resample::tiled::{by_memory, every_point_format, plan_and_split, refuse_gpu};
+use crate::files::{check_output, open_engine, output_format, read_table, watched, write_output};
 use crate::progress::Stage;
+use crate::usage::usage_ensure;
 use anyhow::Result;
 use pcresample::io::{self, Column};
+use pcresample::tiles;
+use pcresample::{Config, Filter, GraphKind};
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
 
 /// `denoise`: the low-pass filtered cloud, every attribute kept (LAS/LAZ: every record with
 /// its X, Y, Z re-quantised).
-pub(crate) fn denoise_file(input: &Path, output: &Path, args: &GraphArgs, iox: &IoArgs, quiet: bool) -> Result<()> {
+pub(crate) fn denoise_file(
+    input: &Path,
+    output: &Path,
+    (args, tiling): (&GraphArgs, &TileArgs),
+    iox: &IoArgs,
+    quiet: bool,
+) -> Result<()> {
     check_output(input, output)?;
+    let config = graph_config(args);
+    let tile_points = match tiling.tile_points {
+        Some(n) => Some(n),
+        // Only a kNN graph is denoised in tiles; anything else stays in memory.
+        None if matches!(config.kind, GraphKind::Knn { .. }) => by_memory(input, tiling),
+        None => None,
+    };
+    refuse_gpu(input, tiling, args, tile_points.is_some())?;
+    if let Some(points) = tile_points {
+        return denoise_tiled(input, output, args, iox, quiet, points);
+    }
     let engine = open_engine(args.device, quiet)?;
     let show = crate::progress::enabled(quiet);
     let t = Instant::now();
@@ -33,10 +54,7 @@ pub(crate) fn denoise_file(input: &Path, output: &Path, args: &GraphArgs, iox: &
         .collect();
     let n = table.len();
     let keep: Vec<u32> = (0..u32::try_from(n)?).collect();
-    let mut index = Column::with_capacity("index", io::ScalarType::U32, n);
-    for i in &keep {
-        index.data.extend_from_slice(&i.to_le_bytes());
-    }
+    let index = index_column(0..u32::try_from(n)?);
     // LAS/LAZ: the input's records with X, Y, Z re-quantised (the scale and offset widened,
     // with a warning, only if a moved point leaves their range).
     let quantisation = if format.is_las() {
@@ -70,12 +88,112 @@ pub(crate) fn denoise_file(input: &Path, output: &Path, args: &GraphArgs, iox: &
         },
         quantisation,
     };
-    if args.json {
-        println!("{}", serde_json::to_string(&summary)?);
-    } else if !quiet {
-        println!("{}", summary.line());
+    summary.print(args.json, quiet)
+}
+
+/// `denoise` in tiles (`--tile-points`, or an input that would not fit `--memory`): every
+/// tile's neighbourhoods and sigma, then every tile's own points moved, then every point
+/// written with its attributes in one more streaming pass, as `denoise` writes them in
+/// memory. PLY is written batch by batch; LAS/LAZ hold every new coordinate (24 bytes a
+/// point) for their re-quantisation; text is refused.
+fn denoise_tiled(
+    input: &Path,
+    output: &Path,
+    args: &GraphArgs,
+    iox: &IoArgs,
+    quiet: bool,
+    tile_points: usize,
+) -> Result<()> {
+    let graph = graph_config(args);
+    // The plan's filter only says which neighbourhoods the passes need: one hop on kNN.
+    let config = Config::default()
+        .filter(Filter::HighPass { power: 2 })
+        .graph(graph.kind)
+        .sigma(graph.sigma);
+    usage_ensure!(
+        tiles::supports(&config),
+        "--tile-points denoises on a kNN graph; --graph {} needs the whole cloud in memory",
+        graph.kind
+    );
+    let format = every_point_format("denoise", input, output, iox)?;
+    let show = crate::progress::enabled(quiet);
+    let (plan, buckets, t_read) = plan_and_split((input, output), iox, &config, tile_points, show)?;
+    let progress = io::Progress::watched();
+    let moved = watched("tiles", &progress, show, || tiles::denoise_all(&plan, &progress))?;
+    drop(buckets);
+    let t = Instant::now();
+    let o = plan.origin;
+    let world = |p: &[f32; 3]| [0, 1, 2].map(|a| o[a] + f64::from(p[a]));
+    let writing = io::Progress::watched();
+    let (skipped, quantisation) = watched("writing", &writing, show, || -> Result<_> {
+        if format.is_las() {
+            let xyz: Vec<[f64; 3]> = moved.positions.iter().map(world).collect();
+            let n = u32::try_from(xyz.len())?;
+            let q = io::las::write_moved(input, output, &xyz, format == OutputFormat::Laz, &[index_column(0..n)])?;
+            return Ok((
+                0,
+                Some(Quantisation {
+                    scale: q.scale,
+                    offset: q.offset,
+                    widened: q.widened,
+                }),
+            ));
+        }
+        let mut skipped = 0usize;
+        io::ply_write::write_batches(output, plan.points, &mut |emit| {
+            tiles::for_each_batch(&plan, &writing, &mut |batch, first| {
+                skipped += batch.skipped;
+                #[allow(clippy::cast_possible_truncation, reason = "counts checked below 2^32 when planned")]
+                let rows = first as usize..first as usize + batch.len();
+                let Some(part) = moved.positions.get(rows.clone()) else {
+                    return Err(pcresample::Error::File {
+                        path: plan.input.clone(),
+                        what: format!(
+                            "more than the {} points planned: the file changed since the plan",
+                            plan.points
+                        ),
+                    });
+                };
+                let mut table = batch.clone();
+                table.xyz = part.iter().map(world).collect();
+                let ids = u32::try_from(rows.start).ok().zip(u32::try_from(rows.end).ok());
+                let Some((a, b)) = ids else {
+                    return Err(pcresample::Error::TooLarge("an index column past 2^32 points".into()));
+                };
+                emit(&table, &[index_column(a..b)])
+            })
+        })?;
+        Ok((skipped, None))
+    })?;
+    let summary = Summary {
+        command: "denoise",
+        input: input.display().to_string(),
+        output: output.display().to_string(),
+        format,
+        points: moved.positions.len(),
+        skipped_non_finite: skipped,
+        graph: graph.kind.to_string(),
+        sigma_rule: graph.sigma.to_string(),
+        sigma: moved.sigma,
+        device: format!("cpu, {} tiles", plan.tiles.len()),
+        seconds: Seconds {
+            read: t_read,
+            graph: moved.seconds.graph,
+            filter: moved.seconds.filter,
+            write: t.elapsed().as_secs_f64(),
+        },
+        quantisation,
+    };
+    summary.print(args.json, quiet)
+}
+
+/// The u32 `index` column of the points `rows`.
+fn index_column(rows: std::ops::Range<u32>) -> Column {
+    let mut index = Column::with_capacity("index", io::ScalarType::U32, rows.len());
+    for i in rows {
+        index.data.extend_from_slice(&i.to_le_bytes());
     }
-    Ok(())
+    index
 }
 
 /// What `denoise` reports: printed as one JSON object (`--json`) or as one line.
@@ -115,6 +233,16 @@ struct Quantisation {
 }
 
 impl Summary {
+    /// Prints the summary as JSON (`json`) or as a line (unless `quiet`).
+    fn print(&self, json: bool, quiet: bool) -> Result<()> {
+        if json {
+            println!("{}", serde_json::to_string(self)?);
+        } else if !quiet {
+            println!("{}", self.line());
+        }
+        Ok(())
+    }
+
     /// The text form.
     fn line(&self) -> String {
         let s = &self.seconds;

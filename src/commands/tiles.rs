@@ -5,7 +5,7 @@
 //! another machine that sees the same files; `finish` writes exactly what `resample` writes.
 
 use super::resample::{tiled, Job};
-use crate::args::{parse_count, parse_floor, parse_ratio, FilterArgs, GraphArgs, IoArgs, OutputFormat};
+use crate::args::{parse_count, parse_floor, parse_ratio, FilterArgs, GraphArgs, IoArgs, OutputFormat, TileArgs};
 use crate::files::{check_output, read_options, watched};
 use anyhow::{Context, Result};
 use pcresample::io::Progress;
@@ -140,9 +140,13 @@ pub(crate) fn tiles(command: TilesCommand, quiet: bool) -> Result<()> {
                 seed,
                 attributes: filter.attributes.clone(),
                 c: filter.c,
-                ..Job::score(input, output.clone(), filter)
+                ..Job::score(input, output.clone(), filter, TileArgs::default())
             };
             job.check(&args, false)?;
+            crate::usage::usage_ensure!(
+                args.device != pcresample::DeviceChoice::Gpu,
+                "tile jobs run on the CPU path: drop --device gpu"
+            );
             let config = tiled::config_for(&job, &args)?;
             tiled::check(&job, &config)?;
             let options = read_options(&io);

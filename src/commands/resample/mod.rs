@@ -44,7 +44,7 @@ pub(crate) struct Job {
 
 impl Job {
     /// `score`: every point scored, nothing drawn.
-    pub(crate) fn score(input: PathBuf, output: PathBuf, filter: FilterArgs) -> Self {
+    pub(crate) fn score(input: PathBuf, output: PathBuf, filter: FilterArgs, tiling: TileArgs) -> Self {
         Self {
             input,
             output,
@@ -58,7 +58,7 @@ impl Job {
             preset: None,
             attributes: filter.attributes,
             c: filter.c,
-            tiling: TileArgs::default(),
+            tiling,
         }
     }
 
@@ -185,10 +185,12 @@ pub(crate) fn resample_file(job: &Job, args: &GraphArgs, iox: &IoArgs, quiet: bo
         check_output(&job.input, file)?;
         crate::files::check_output_format(&job.input, file, iox)?;
     }
-    if !score_only {
-        if let Some(points) = tiled::tile_points(job, args)? {
-            return tiled::resample_tiled(job, args, iox, quiet, points);
-        }
+    if let Some(points) = tiled::tile_points(job, args)? {
+        return if score_only {
+            tiled::score_tiled(job, args, iox, quiet, points)
+        } else {
+            tiled::resample_tiled(job, args, iox, quiet, points)
+        };
     }
     let engine = open_engine(args.device, quiet)?;
     let show = crate::progress::enabled(quiet);

@@ -5,7 +5,7 @@
 
 use super::summary::{Seconds, Summary, Written};
 use super::Job;
-use crate::args::{GraphArgs, IoArgs};
+use crate::args::{GraphArgs, IoArgs, OutputFormat, TileArgs};
 use crate::files::{output_format, read_options, watched, write_output};
 use crate::progress::Stage;
 use crate::usage::{usage_bail, usage_ensure};
@@ -37,8 +37,34 @@ fn available_memory() -> Option<u64> {
 /// The tile size to run with: `--tile-points`, else tiles of about a quarter of the memory
 /// budget when the in-memory job would not fit it, else `None` (in memory).
 pub(super) fn tile_points(job: &Job, args: &GraphArgs) -> Result<Option<usize>> {
-    let tiling = &job.tiling;
-    if let Some(n) = tiling.tile_points {
+    let points = choose_tile_points(job, args)?;
+    refuse_gpu(&job.input, &job.tiling, args, points.is_some())?;
+    Ok(points)
+}
+
+/// `--device gpu` with a run in tiles (`tiled`) is a usage error: tiles run on the CPU path.
+pub(crate) fn refuse_gpu(input: &Path, tiling: &TileArgs, args: &GraphArgs, tiled: bool) -> Result<()> {
+    let forced = tiling.tile_points.is_some();
+    usage_ensure!(
+        !tiled || args.device != pcresample::DeviceChoice::Gpu,
+        "--device gpu runs in memory, and {} runs in tiles on the CPU path ({}): drop --device gpu{}",
+        input.display(),
+        if forced {
+            "--tile-points"
+        } else {
+            "it would not fit --memory"
+        },
+        if forced {
+            " or --tile-points"
+        } else {
+            ", or give a larger --memory"
+        }
+    );
+    Ok(())
+}
+
+fn choose_tile_points(job: &Job, args: &GraphArgs) -> Result<Option<usize>> {
+    if let Some(n) = job.tiling.tile_points {
         return Ok(Some(n));
     }
     // Only what a tiled run does is tiled unasked; the rest stays in memory.
@@ -46,16 +72,18 @@ pub(super) fn tile_points(job: &Job, args: &GraphArgs) -> Result<Option<usize>> 
     if check(job, &config).is_err() || !matches!(job.filter, crate::args::FilterSpec::One(_)) {
         return Ok(None);
     }
-    let Some(budget) = tiling.memory.or_else(available_memory) else {
-        return Ok(None);
-    };
-    let Ok(format) = Format::of(&job.input) else {
-        return Ok(None);
-    };
-    let bytes = std::fs::metadata(&job.input).map(|m| m.len()).unwrap_or(0);
+    Ok(by_memory(&job.input, &job.tiling))
+}
+
+/// Tiles of about a quarter of the memory budget (`--memory`, else the machine's available
+/// memory) when the in-memory job on `input` would not fit it, else `None`.
+pub(crate) fn by_memory(input: &Path, tiling: &TileArgs) -> Option<usize> {
+    let budget = tiling.memory.or_else(available_memory)?;
+    let format = Format::of(input).ok()?;
+    let bytes = std::fs::metadata(input).map(|m| m.len()).unwrap_or(0);
     let need = bytes.saturating_mul(memory_per_file_byte(format));
     if need <= budget {
-        return Ok(None);
+        return None;
     }
     // A tile takes about 150 bytes a point with its halo, and the merge 8 a point of the
     // whole input besides.
@@ -64,11 +92,11 @@ pub(super) fn tile_points(job: &Job, args: &GraphArgs) -> Result<Option<usize>> 
     let points = usize::try_from(room / 150).unwrap_or(usize::MAX).max(100_000);
     log::warn!(
         "{}: about {} MiB in memory, over the budget of {} MiB: running in tiles of {points} points (--tile-points sets the size)",
-        job.input.display(),
+        input.display(),
         need >> 20,
         budget >> 20
     );
-    Ok(Some(points))
+    Some(points)
 }
 
 /// Refuses what a tiled run does not do yet, as usage errors before any work.
@@ -108,32 +136,170 @@ pub(super) fn resample_tiled(job: &Job, args: &GraphArgs, iox: &IoArgs, quiet: b
     let config = config_for(job, args)?;
     check(job, &config)?;
     let show = crate::progress::enabled(quiet);
-    let options = read_options(iox);
-    let t = Instant::now();
-    let mut plan = watched("planning", &options.progress, show, || {
-        Plan::build(&job.input, &options, &config, tile_points)
-    })?;
-    // The buckets go beside the output (not to a temporary folder that may live in memory)
-    // and are removed when the run ends, failed or not.
-    let buckets = Buckets(hidden_beside(&job.output, "tiles"));
-    plan.buckets = Some(buckets.0.clone());
-    watched("splitting", &options.progress, show, || {
-        tiles::split(&plan, &buckets.0, &options.progress)
-    })?;
-    let plan_seconds = t.elapsed().as_secs_f64();
-    log::info!(
-        "{}: {} points in {} tiles of at most {tile_points}",
-        job.input.display(),
-        plan.points,
-        plan.tiles.len()
-    );
+    let (plan, _buckets, plan_seconds) = plan_and_split((&job.input, &job.output), iox, &config, tile_points, show)?;
     let progress = Progress::watched();
     let merged = watched("tiles", &progress, show, || tiles::run(&plan, &progress))?;
     write_tiled(&plan, &merged, &job.output, iox, args.json, quiet, plan_seconds)
 }
 
+/// `score` in tiles: every point's score from the tiles' two passes (no draw), then every
+/// point written with its attributes, score, multiplicity and index in one more streaming
+/// pass, as `score` writes them in memory. PLY is written batch by batch; LAS/LAZ copy the
+/// input's records (holding the added columns, 12 bytes a point); text is refused.
+pub(super) fn score_tiled(job: &Job, args: &GraphArgs, iox: &IoArgs, quiet: bool, tile_points: usize) -> Result<()> {
+    let config = config_for(job, args)?;
+    check(job, &config)?;
+    let format = every_point_format("score", &job.input, &job.output, iox)?;
+    let show = crate::progress::enabled(quiet);
+    let (plan, buckets, plan_seconds) = plan_and_split((&job.input, &job.output), iox, &config, tile_points, show)?;
+    let progress = Progress::watched();
+    let scored = watched("tiles", &progress, show, || tiles::score(&plan, &progress))?;
+    drop(buckets);
+    let t = Instant::now();
+    let writing = Progress::watched();
+    let skipped = watched("writing", &writing, show, || {
+        write_scored(&plan, &scored.scores, &job.output, format, &writing)
+    })?;
+    let points = scored.scores.len();
+    let summary = Summary {
+        command: "score",
+        input: plan.input.display().to_string(),
+        output: job.output.display().to_string(),
+        format,
+        outputs: vec![Written {
+            file: job.output.display().to_string(),
+            ratio: None,
+            points,
+        }],
+        points_in: points,
+        points_out: points,
+        draws: None,
+        skipped_non_finite: skipped,
+        graph: config.graph.kind.to_string(),
+        sigma_rule: config.graph.sigma.to_string(),
+        sigma: scored.sigma,
+        filter: config.filter.to_string(),
+        sampler: None,
+        uniform_floor: None,
+        seed: None,
+        c: 1.0,
+        attributes: Vec::new(),
+        device: format!("cpu, {} tiles", plan.tiles.len()),
+        seconds: Seconds {
+            read: plan_seconds,
+            graph: scored.seconds.graph,
+            filter: scored.seconds.filter,
+            sample: 0.0,
+            write: t.elapsed().as_secs_f64(),
+        },
+    };
+    summary.print(args.json, quiet);
+    Ok(())
+}
+
+/// Every point of the plan's input with `scores`: the columns of
+/// [`pcresample::Sample::every_point`]. Returns the non-finite points skipped.
+fn write_scored(
+    plan: &Plan,
+    scores: &[f32],
+    output: &Path,
+    format: OutputFormat,
+    progress: &Progress,
+) -> Result<usize> {
+    let mut skipped = 0usize;
+    if format.is_las() {
+        let all = pcresample::Sample::every_point(scores);
+        let extra = all.columns(scores);
+        pcresample::io::las::write_selected(&plan.input, output, &all.indices, format == OutputFormat::Laz, &extra)?;
+        return Ok(0);
+    }
+    pcresample::io::ply_write::write_batches(output, plan.points, &mut |emit| {
+        tiles::for_each_batch(plan, progress, &mut |batch, first| {
+            skipped += batch.skipped;
+            #[allow(clippy::cast_possible_truncation, reason = "counts checked below 2^32 when planned")]
+            let rows = first as usize..first as usize + batch.len();
+            let Some(part) = scores.get(rows.clone()) else {
+                return Err(pcresample::Error::File {
+                    path: plan.input.clone(),
+                    what: format!(
+                        "more than the {} points planned: the file changed since the plan",
+                        scores.len()
+                    ),
+                });
+            };
+            emit(batch, &score_columns(part, rows.start)?)
+        })
+    })?;
+    Ok(skipped)
+}
+
+/// The columns `score` adds to the points `first..first + scores.len()`: score,
+/// multiplicity (1) and index, as [`pcresample::Sample::columns`] of every point.
+fn score_columns(scores: &[f32], first: usize) -> pcresample::Result<Vec<pcresample::io::Column>> {
+    use pcresample::io::{Column, ScalarType};
+    let n = scores.len();
+    let mut score = Column::with_capacity("score", ScalarType::F32, n);
+    let mut mult = Column::with_capacity("multiplicity", ScalarType::U32, n);
+    let mut index = Column::with_capacity("index", ScalarType::U32, n);
+    for (k, s) in scores.iter().enumerate() {
+        score.data.extend_from_slice(&s.to_le_bytes());
+        mult.data.extend_from_slice(&1u32.to_le_bytes());
+        let i = u32::try_from(first + k)
+            .map_err(|_| pcresample::Error::TooLarge("an index column past 2^32 points".into()))?;
+        index.data.extend_from_slice(&i.to_le_bytes());
+    }
+    Ok(vec![score, mult, index])
+}
+
+/// The plan of `input` in tiles of about `tile_points` points and its split into buckets
+/// beside `output` (not in a temporary folder that may live in memory; removed when the
+/// returned guard drops, failed run or not), with the seconds both took.
+pub(crate) fn plan_and_split(
+    (input, output): (&Path, &Path),
+    iox: &IoArgs,
+    config: &Config,
+    tile_points: usize,
+    show: bool,
+) -> Result<(Plan, Buckets, f64)> {
+    let options = read_options(iox);
+    let t = Instant::now();
+    let mut plan = watched("planning", &options.progress, show, || {
+        Plan::build(input, &options, config, tile_points)
+    })?;
+    let buckets = Buckets(hidden_beside(output, "tiles"));
+    plan.buckets = Some(buckets.0.clone());
+    watched("splitting", &options.progress, show, || {
+        tiles::split(&plan, &buckets.0, &options.progress)
+    })?;
+    log::info!(
+        "{}: {} points in {} tiles of at most {tile_points}",
+        input.display(),
+        plan.points,
+        plan.tiles.len()
+    );
+    Ok((plan, buckets, t.elapsed().as_secs_f64()))
+}
+
+/// The output format of `command` in tiles, which writes every point batch by batch: PLY or
+/// LAS/LAZ (a usage error for text, which needs the cloud in memory).
+pub(crate) fn every_point_format(command: &str, input: &Path, output: &Path, iox: &IoArgs) -> Result<OutputFormat> {
+    let empty = pcresample::io::Table {
+        xyz: Vec::new(),
+        columns: Vec::new(),
+        format: Format::of(input)?,
+        skipped: 0,
+    };
+    let format = output_format(output, iox, &empty)?;
+    usage_ensure!(
+        matches!(format, OutputFormat::Ply | OutputFormat::Las | OutputFormat::Laz),
+        "{}: `{command}` in tiles writes PLY or LAS/LAZ (every point, batch by batch); text output needs the cloud in memory",
+        output.display()
+    );
+    Ok(format)
+}
+
 /// A folder removed when dropped.
-struct Buckets(std::path::PathBuf);
+pub(crate) struct Buckets(std::path::PathBuf);
 
 impl Drop for Buckets {
     fn drop(&mut self) {

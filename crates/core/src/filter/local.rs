@@ -126,43 +126,8 @@ pub fn denoise(cloud: &PointCloud, config: &GraphConfig, progress: &Progress) ->
         rows,
         graph_seconds,
     } = job;
-    let inv_s2 = inv_sigma2(sigma);
-    // y = W 0 + (−½) x, as the graph path's first mat-vec computes it.
-    let half = |p: [f32; 3]| p.map(|v| 0.0 + -0.5 * v);
     let mut moved = vec![[0f32; 3]; n];
-    moved
-        .par_chunks_mut(ROWS_PER_TASK)
-        .zip(kth.par_chunks(ROWS_PER_TASK))
-        .enumerate()
-        .for_each_init(Block::default, |block, (task, (out, known))| {
-            if rows.cancelled() {
-                return;
-            }
-            block.kth.clear();
-            block.kth.extend_from_slice(known);
-            let start = task * ROWS_PER_TASK;
-            block.search(
-                &grid,
-                start..start + out.len(),
-                (k, kth_known),
-                inv_s2,
-                |r, q, nbr, w, _| {
-                    let yi = half(q);
-                    let (mut acc, mut wsum) = ([0f32; 3], 0f32);
-                    for (&j, &wj) in nbr.iter().zip(w) {
-                        let yj = half(points[j as usize]);
-                        for d in 0..3 {
-                            acc[d] += wj * (yi[d] - yj[d]);
-                        }
-                        wsum += wj;
-                    }
-                    let step = if wsum > 0.0 { acc.map(|a| a / wsum) } else { [0.0; 3] };
-                    // x_i + step (the graph path's `r + h x` with h = 1, exact).
-                    out[r] = [0, 1, 2].map(|d| step[d] + q[d]);
-                },
-            );
-            rows.add(out.len());
-        });
+    denoise_rows(&grid, points, (k, kth_known), sigma, (0, &kth, &mut moved, &rows));
     rows.check()?;
     drop(kth);
     let order = grid.into_order();
@@ -375,6 +340,54 @@ pub(crate) fn score_rows(
             underflowed
         })
         .sum()
+}
+
+/// The denoised positions ½ (I + D⁻¹W) X of sorted rows `first..first + out.len()` into
+/// `out` (`kth`: each row's k-th squared distance when `kth_known`): the same two steps per
+/// row as the stored graph's path, y = −x/2, then x_i + Σ_j W_ij (y_i − y_j) / d_i. `points`
+/// are the grid's points in input order.
+pub(crate) fn denoise_rows(
+    grid: &SortedGrid,
+    points: &[[f32; 3]],
+    (k, kth_known): (usize, bool),
+    sigma: f32,
+    (first, kth, out, done): (usize, &[f32], &mut [[f32; 3]], &Rows<'_>),
+) {
+    let inv_s2 = inv_sigma2(sigma);
+    // y = W 0 + (−½) x, as the graph path's first mat-vec computes it.
+    let half = |p: [f32; 3]| p.map(|v| 0.0 + -0.5 * v);
+    out.par_chunks_mut(ROWS_PER_TASK)
+        .zip(kth.par_chunks(ROWS_PER_TASK))
+        .enumerate()
+        .for_each_init(Block::default, |block, (task, (out, known))| {
+            if done.cancelled() {
+                return;
+            }
+            block.kth.clear();
+            block.kth.extend_from_slice(known);
+            let start = first + task * ROWS_PER_TASK;
+            block.search(
+                grid,
+                start..start + out.len(),
+                (k, kth_known),
+                inv_s2,
+                |r, q, nbr, w, _| {
+                    let yi = half(q);
+                    let (mut acc, mut wsum) = ([0f32; 3], 0f32);
+                    for (&j, &wj) in nbr.iter().zip(w) {
+                        let yj = half(points[j as usize]);
+                        for d in 0..3 {
+                            acc[d] += wj * (yi[d] - yj[d]);
+                        }
+                        wsum += wj;
+                    }
+                    let step = if wsum > 0.0 { acc.map(|a| a / wsum) } else { [0.0; 3] };
+                    // x_i + step (the graph path's `r + h x` with h = 1, exact).
+                    out[r] = [0, 1, 2].map(|d| step[d] + q[d]);
+                },
+            );
+            done.add(out.len());
+        });
 }
 
 /// One task's buffers: a block of rows' neighbours and squared distances, one row's

@@ -145,17 +145,30 @@ impl<'a> Merger<'a> {
         Ok(())
     }
 
-    /// Draws the sample once every tile is in (`sigma`: the tiles' sigma, reported).
-    pub fn finish(self, sigma: f32) -> Result<Merged> {
-        let t = std::time::Instant::now();
+    /// An error naming the first tile not added; the underflow warning of a fixed sigma.
+    fn complete(&self, sigma: f32) -> Result<()> {
         if let Some(t) = self.have.iter().position(|&h| !h) {
             return Err(invalid("tile", t, "its scores are missing"));
         }
-        let request = self.plan.config.request(self.scores.len());
         if matches!(self.plan.config.graph.sigma, Sigma::Fixed(_)) {
             #[allow(clippy::cast_possible_truncation, reason = "below the point count")]
             crate::graph::csr::warn_underflow(self.underflowed as usize, sigma);
         }
+        Ok(())
+    }
+
+    /// Every point's score in input order, once every tile is in (`score` in tiles: no
+    /// sample is drawn).
+    pub fn into_scores(self, sigma: f32) -> Result<Vec<f32>> {
+        self.complete(sigma)?;
+        Ok(self.scores)
+    }
+
+    /// Draws the sample once every tile is in (`sigma`: the tiles' sigma, reported).
+    pub fn finish(self, sigma: f32) -> Result<Merged> {
+        let t = std::time::Instant::now();
+        self.complete(sigma)?;
+        let request = self.plan.config.request(self.scores.len());
         let sample = crate::pipeline::sample_scores(&self.scores, &self.order, &request)?;
         Ok(Merged {
             sample,

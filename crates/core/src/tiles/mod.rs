@@ -41,7 +41,7 @@ mod tile;
 pub use bucket::{bucket_file, split};
 pub use merge::{sigma, Merged, Merger};
 pub use plan::{supports, Plan, ReadSpec, TileSpec};
-pub use tile::{scores, sigma_part, SigmaPart, TileScores};
+pub use tile::{denoise, scores, sigma_part, SigmaPart, TileMoved, TileScores};
 
 use crate::error::Result;
 use crate::io::progress::Progress;
@@ -50,19 +50,89 @@ use std::time::Instant;
 /// Every step of a tiled run in this process, the tiles one after the other (each uses
 /// every core). `progress` moves tile by tile over both passes.
 pub fn run(plan: &Plan, progress: &Progress) -> Result<Merged> {
+    let (merger, sigma, seconds) = passes(plan, progress)?;
+    let mut merged = merger.finish(sigma)?;
+    merged.seconds.graph = seconds.graph;
+    merged.seconds.filter = seconds.filter;
+    progress.at(1, 1);
+    Ok(merged)
+}
+
+/// Every point's score in tiles (what `score` writes): [`run`]'s passes without the draw.
+pub fn score(plan: &Plan, progress: &Progress) -> Result<Scored> {
+    let (merger, sigma, seconds) = passes(plan, progress)?;
+    let scores = merger.into_scores(sigma)?;
+    progress.at(1, 1);
+    Ok(Scored { scores, sigma, seconds })
+}
+
+/// Every point denoised in tiles (what `denoise` writes): the first passes, sigma, then
+/// each tile's [`denoise`] pass; 12 bytes a point of the whole cloud.
+pub fn denoise_all(plan: &Plan, progress: &Progress) -> Result<Denoised> {
     let t_count = plan.tiles.len();
     let each = Progress::default();
     let t = Instant::now();
-    let mut parts = Vec::with_capacity(t_count);
-    for i in 0..t_count {
-        log::info!("tile {} of {t_count}: neighbourhoods and sigma", i + 1);
-        parts.push(sigma_part(plan, i, &each)?);
-        progress.at(i + 1, 2 * t_count + 1);
+    let (mut parts, sigma) = first_passes(plan, progress)?;
+    let graph = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    #[allow(clippy::cast_possible_truncation, reason = "counts checked below 2^32 when planned")]
+    let n = plan.points as usize;
+    let (mut positions, mut have) = (vec![[0f32; 3]; n], vec![false; n]);
+    for (i, part) in parts.iter_mut().enumerate() {
+        log::info!("tile {} of {t_count}: denoising", i + 1);
+        let moved = denoise(plan, i, sigma, part, &each)?;
+        for (&g, &p) in moved.indices.iter().zip(&moved.positions) {
+            #[allow(clippy::cast_possible_truncation, reason = "below the point count")]
+            let g = g as usize;
+            positions[g] = p;
+            have[g] = true;
+        }
+        part.kth = Vec::new();
+        progress.at(t_count + i + 1, 2 * t_count + 1);
     }
-    let sigma = sigma(plan, &parts)?;
-    for p in &mut parts {
-        p.parts = Vec::new();
+    if let Some(i) = have.iter().position(|&h| !h) {
+        return Err(crate::error::invalid("tiles", format!("point {i}"), "no tile holds it"));
     }
+    progress.at(1, 1);
+    Ok(Denoised {
+        positions,
+        sigma,
+        seconds: crate::pipeline::Timings {
+            graph,
+            filter: t.elapsed().as_secs_f64(),
+            sample: 0.0,
+        },
+    })
+}
+
+/// The result of [`denoise_all`].
+#[derive(Debug, Clone)]
+pub struct Denoised {
+    /// Every point's denoised position relative to the plan's origin, input order.
+    pub positions: Vec<[f32; 3]>,
+    /// Sigma of the weights.
+    pub sigma: f32,
+    /// Seconds of the first passes (`graph`) and the denoising passes (`filter`).
+    pub seconds: crate::pipeline::Timings,
+}
+
+/// The scores of a tiled [`score`] run.
+#[derive(Debug, Clone)]
+pub struct Scored {
+    /// Every point's score, input order.
+    pub scores: Vec<f32>,
+    /// Sigma of the weights.
+    pub sigma: f32,
+    /// Seconds of the first passes (`graph`) and the scores (`filter`).
+    pub seconds: crate::pipeline::Timings,
+}
+
+/// Both passes of every tile, the scores gathered.
+fn passes<'a>(plan: &'a Plan, progress: &Progress) -> Result<(Merger<'a>, f32, crate::pipeline::Timings)> {
+    let t_count = plan.tiles.len();
+    let each = Progress::default();
+    let t = Instant::now();
+    let (mut parts, sigma) = first_passes(plan, progress)?;
     let graph = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let mut merger = Merger::new(plan);
@@ -73,12 +143,57 @@ pub fn run(plan: &Plan, progress: &Progress) -> Result<Merged> {
         part.kth = Vec::new();
         progress.at(t_count + i + 1, 2 * t_count + 1);
     }
-    let filter = t.elapsed().as_secs_f64();
-    let mut merged = merger.finish(sigma)?;
-    merged.seconds.graph = graph;
-    merged.seconds.filter = filter;
-    progress.at(1, 1);
-    Ok(merged)
+    let seconds = crate::pipeline::Timings {
+        graph,
+        filter: t.elapsed().as_secs_f64(),
+        sample: 0.0,
+    };
+    Ok((merger, sigma, seconds))
+}
+
+/// Every tile's first pass (`progress` over the first half of both passes) and the whole
+/// cloud's sigma; the parts keep their halos and k-th distances for the second pass.
+fn first_passes(plan: &Plan, progress: &Progress) -> Result<(Vec<SigmaPart>, f32)> {
+    let t_count = plan.tiles.len();
+    let each = Progress::default();
+    let mut parts = Vec::with_capacity(t_count);
+    for i in 0..t_count {
+        log::info!("tile {} of {t_count}: neighbourhoods and sigma", i + 1);
+        parts.push(sigma_part(plan, i, &each)?);
+        progress.at(i + 1, 2 * t_count + 1);
+    }
+    let sigma = sigma(plan, &parts)?;
+    for p in &mut parts {
+        p.parts = Vec::new();
+    }
+    Ok((parts, sigma))
+}
+
+/// Calls `each(batch, first)` for every batch of the plan's input in one streaming pass,
+/// `first` the input index of the batch's first point (non-finite points skipped, as the
+/// plan counts them): for writing every point of a tiled run.
+pub fn for_each_batch(
+    plan: &Plan,
+    progress: &Progress,
+    each: &mut dyn FnMut(&crate::io::Table, u64) -> Result<()>,
+) -> Result<()> {
+    let options = plan.read.options(progress);
+    let mut base = 0u64;
+    crate::io::scan::scan(&plan.input, &options, &mut |batch| {
+        each(&batch, base)?;
+        base += batch.xyz.len() as u64;
+        Ok(())
+    })?;
+    if base != plan.points {
+        return Err(crate::io::bad(
+            &plan.input,
+            format!(
+                "{base} points read, {} planned: the file changed since the plan",
+                plan.points
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The rows `sorted` (ascending input indices) of the plan's input, every column, in one

@@ -7,7 +7,7 @@
 use super::plan::{recentre, Plan};
 use super::region::Region;
 use crate::error::Result;
-use crate::filter::local::{score_rows, sigma_parts, ChunkPart, Rows};
+use crate::filter::local::{denoise_rows, score_rows, sigma_parts, ChunkPart, Rows};
 use crate::graph::cpu::grid_hash::{level_shift, SortedGrid};
 use crate::io::progress::Progress;
 use crate::io::scan::scan;
@@ -184,13 +184,7 @@ pub fn scores(plan: &Plan, t: usize, sigma: f32, first: &SigmaPart, progress: &P
     let g = read(plan, t, first.halo, progress)?;
     let k = plan.k();
     let rows = Rows::new(progress, g.own.len());
-    if first.tile != t || first.kth.len() != g.own.len() {
-        return Err(crate::error::invalid(
-            "tile",
-            t,
-            format!("its first pass holds {} rows of tile {}", first.kth.len(), first.tile),
-        ));
-    }
+    check_first(t, first, g.own.len())?;
     // The k-th distances go in first: the scores overwrite them row by row.
     let mut out = first.kth.clone();
     let filter = plan.config.filter;
@@ -198,16 +192,67 @@ pub fn scores(plan: &Plan, t: usize, sigma: f32, first: &SigmaPart, progress: &P
     let underflowed = score_rows(&g.grid, &g.points, (k, true), sigma, filter, own);
     rows.check()?;
     crate::filter::apply_power(filter, &mut out);
-    let indices = g.grid.perm[g.own.clone()]
-        .iter()
-        .map(|&i| g.global[i as usize])
-        .collect();
     Ok(TileScores {
         tile: t,
-        indices,
+        indices: own_indices(&g),
         scores: out,
         underflowed: underflowed as u64,
     })
+}
+
+/// What a tile's denoising pass leaves: its own points moved, in grid order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TileMoved {
+    /// The tile.
+    pub tile: usize,
+    /// Input indices of its points, in grid order.
+    pub indices: Vec<u64>,
+    /// Their denoised positions ½ (I + D⁻¹W) X, relative to the plan's origin.
+    pub positions: Vec<[f32; 3]>,
+}
+
+/// The denoising pass of tile `t` (instead of [`scores`]): its own points moved by the
+/// Haar low-pass with the whole cloud's `sigma`, as [`crate::Engine::denoise`] moves them
+/// in memory, read with the halo its first pass (`first`) found.
+pub fn denoise(plan: &Plan, t: usize, sigma: f32, first: &SigmaPart, progress: &Progress) -> Result<TileMoved> {
+    check_tile(plan, t)?;
+    let g = read(plan, t, first.halo, progress)?;
+    check_first(t, first, g.own.len())?;
+    let rows = Rows::new(progress, g.own.len());
+    let mut out = vec![[0f32; 3]; g.own.len()];
+    denoise_rows(
+        &g.grid,
+        &g.points,
+        (plan.k(), true),
+        sigma,
+        (g.own.start, &first.kth, &mut out, &rows),
+    );
+    rows.check()?;
+    Ok(TileMoved {
+        tile: t,
+        indices: own_indices(&g),
+        positions: out,
+    })
+}
+
+/// The first pass must be this tile's, with a row per own point.
+fn check_first(t: usize, first: &SigmaPart, own: usize) -> Result<()> {
+    if first.tile != t || first.kth.len() != own {
+        return Err(crate::error::invalid(
+            "tile",
+            t,
+            format!("its first pass holds {} rows of tile {}", first.kth.len(), first.tile),
+        ));
+    }
+    Ok(())
+}
+
+/// The input indices of the tile's own points, grid order.
+fn own_indices(g: &TileGrid) -> Vec<u64> {
+    g.grid.perm[g.own.clone()]
+        .iter()
+        .map(|&i| g.global[i as usize])
+        .collect()
 }
 
 fn check_tile(plan: &Plan, t: usize) -> Result<()> {
