@@ -27,7 +27,9 @@
 //!    the tiles hold about 70 bytes a point of one tile.
 //!
 //! Each step is a function of the plan and files, so the tiles can run as independent
-//! jobs (`pcresample tiles`); [`run`] does them all in one process. Point counts are
+//! jobs (`pcresample tiles`); [`run`] does them all in one process. [`score`] runs the same
+//! passes without the draw, and [`denoise_all`] the first passes then [`denoise`] per tile;
+//! [`for_each_batch`] streams the input once more to write every point. Point counts are
 //! u64 in the plan and the tiles' results; the sampler still takes at most 2^32 - 1
 //! points.
 
