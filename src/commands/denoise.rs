@@ -1,12 +1,14 @@
 //! `denoise`: the low-pass filtered cloud, every attribute kept.
 
 use crate::args::{graph_config, GraphArgs, IoArgs, OutputFormat, TileArgs};
-use crate::commands::resample::tiled::{by_memory, every_point_format, plan_and_split, refuse_gpu};
+use crate::commands::resample::tiled::{
+    batch_rows, by_memory, every_point_format, index_column, plan_and_split, refuse_gpu,
+};
 use crate::files::{check_output, open_engine, output_format, read_table, watched, write_output};
 use crate::progress::Stage;
 use crate::usage::usage_ensure;
 use anyhow::Result;
-use pcresample::io::{self, Column};
+use pcresample::io;
 use pcresample::tiles;
 use pcresample::{Config, Filter, GraphKind};
 use serde::Serialize;
@@ -143,24 +145,13 @@ fn denoise_tiled(
         io::ply_write::write_batches(output, plan.points, &mut |emit| {
             tiles::for_each_batch(&plan, &writing, &mut |batch, first| {
                 skipped += batch.skipped;
-                #[allow(clippy::cast_possible_truncation, reason = "counts checked below 2^32 when planned")]
-                let rows = first as usize..first as usize + batch.len();
-                let Some(part) = moved.positions.get(rows.clone()) else {
-                    return Err(pcresample::Error::File {
-                        path: plan.input.clone(),
-                        what: format!(
-                            "more than the {} points planned: the file changed since the plan",
-                            plan.points
-                        ),
-                    });
-                };
+                let rows = batch_rows(&plan, first, batch.len())?;
                 let mut table = batch.clone();
-                table.xyz = part.iter().map(world).collect();
-                let ids = u32::try_from(rows.start).ok().zip(u32::try_from(rows.end).ok());
-                let Some((a, b)) = ids else {
-                    return Err(pcresample::Error::TooLarge("an index column past 2^32 points".into()));
-                };
-                emit(&table, &[index_column(a..b)])
+                table.xyz = moved.positions[rows.start as usize..rows.end as usize]
+                    .iter()
+                    .map(world)
+                    .collect();
+                emit(&table, &[index_column(rows)])
             })
         })?;
         Ok((skipped, None))
@@ -185,15 +176,6 @@ fn denoise_tiled(
         quantisation,
     };
     summary.print(args.json, quiet)
-}
-
-/// The u32 `index` column of the points `rows`.
-fn index_column(rows: std::ops::Range<u32>) -> Column {
-    let mut index = Column::with_capacity("index", io::ScalarType::U32, rows.len());
-    for i in rows {
-        index.data.extend_from_slice(&i.to_le_bytes());
-    }
-    index
 }
 
 /// What `denoise` reports: printed as one JSON object (`--json`) or as one line.

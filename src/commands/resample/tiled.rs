@@ -208,47 +208,64 @@ fn write_scored(
 ) -> Result<usize> {
     let mut skipped = 0usize;
     if format.is_las() {
-        let all = pcresample::Sample::every_point(scores);
-        let extra = all.columns(scores);
-        pcresample::io::las::write_selected(&plan.input, output, &all.indices, format == OutputFormat::Laz, &extra)?;
+        let all = 0..u32::try_from(scores.len())?;
+        let extra = score_columns(scores, all.clone());
+        let keep: Vec<u32> = all.collect();
+        pcresample::io::las::write_selected(&plan.input, output, &keep, format == OutputFormat::Laz, &extra)?;
         return Ok(0);
     }
     pcresample::io::ply_write::write_batches(output, plan.points, &mut |emit| {
         tiles::for_each_batch(plan, progress, &mut |batch, first| {
             skipped += batch.skipped;
-            #[allow(clippy::cast_possible_truncation, reason = "counts checked below 2^32 when planned")]
-            let rows = first as usize..first as usize + batch.len();
-            let Some(part) = scores.get(rows.clone()) else {
-                return Err(pcresample::Error::File {
-                    path: plan.input.clone(),
-                    what: format!(
-                        "more than the {} points planned: the file changed since the plan",
-                        scores.len()
-                    ),
-                });
-            };
-            emit(batch, &score_columns(part, rows.start)?)
+            let rows = batch_rows(plan, first, batch.len())?;
+            emit(
+                batch,
+                &score_columns(&scores[rows.start as usize..rows.end as usize], rows),
+            )
         })
     })?;
     Ok(skipped)
 }
 
-/// The columns `score` adds to the points `first..first + scores.len()`: score,
-/// multiplicity (1) and index, as [`pcresample::Sample::columns`] of every point.
-fn score_columns(scores: &[f32], first: usize) -> pcresample::Result<Vec<pcresample::io::Column>> {
+/// The input indices of a batch of `len` points from input index `first`, checked against
+/// the plan (a file grown since the plan is an error, not a panic or a wrong file).
+pub(crate) fn batch_rows(plan: &Plan, first: u64, len: usize) -> pcresample::Result<std::ops::Range<u32>> {
+    let end = first + len as u64;
+    if end > plan.points {
+        return Err(pcresample::Error::File {
+            path: plan.input.clone(),
+            what: format!(
+                "more than the {} points planned: the file changed since the plan",
+                plan.points
+            ),
+        });
+    }
+    // The plan holds at most 2^32 - 1 points (checked when planned).
+    let index = |i: u64| u32::try_from(i).map_err(|_| pcresample::Error::TooLarge("2^32 points or more".into()));
+    Ok(index(first)?..index(end)?)
+}
+
+/// The columns `score` adds to the points `rows` (`scores` theirs): score, multiplicity (1)
+/// and index, as [`pcresample::Sample::columns`] of every point.
+fn score_columns(scores: &[f32], rows: std::ops::Range<u32>) -> Vec<pcresample::io::Column> {
     use pcresample::io::{Column, ScalarType};
     let n = scores.len();
     let mut score = Column::with_capacity("score", ScalarType::F32, n);
     let mut mult = Column::with_capacity("multiplicity", ScalarType::U32, n);
-    let mut index = Column::with_capacity("index", ScalarType::U32, n);
-    for (k, s) in scores.iter().enumerate() {
+    for s in scores {
         score.data.extend_from_slice(&s.to_le_bytes());
         mult.data.extend_from_slice(&1u32.to_le_bytes());
-        let i = u32::try_from(first + k)
-            .map_err(|_| pcresample::Error::TooLarge("an index column past 2^32 points".into()))?;
+    }
+    vec![score, mult, index_column(rows)]
+}
+
+/// The u32 `index` column of the points `rows`.
+pub(crate) fn index_column(rows: std::ops::Range<u32>) -> pcresample::io::Column {
+    let mut index = pcresample::io::Column::with_capacity("index", pcresample::io::ScalarType::U32, rows.len());
+    for i in rows {
         index.data.extend_from_slice(&i.to_le_bytes());
     }
-    Ok(vec![score, mult, index])
+    index
 }
 
 /// The plan of `input` in tiles of about `tile_points` points and its split into buckets

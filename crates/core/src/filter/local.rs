@@ -315,10 +315,10 @@ pub(crate) fn score_rows(
         .par_chunks_mut(ROWS_PER_TASK)
         .enumerate()
         .map_init(Block::default, |block, (task, out)| {
-            // The k-th distances are read before the scores overwrite them.
             if done.cancelled() {
                 return 0;
             }
+            // The k-th distances are read before the scores overwrite them.
             block.kth.clear();
             block.kth.extend_from_slice(out);
             let start = first + task * ROWS_PER_TASK;
