@@ -101,7 +101,7 @@ def mark(ok):
 
 def summary_table(results):
     lines = [
-        "| scan | N | M | uniform Chamfer / H95 | default Chamfer / H95 | voxel H95 | default features (× 10%) | distinct features (× 10%) | Chamfer ≤ uniform | H95 ≤ uniform | features ≥ 2× | moonshot |",
+        "| scan | N | M | uniform Chamfer / H95 | default Chamfer / H95 | voxel H95 | default features (× 10%) | stratified features (× 10%) | Chamfer ≤ uniform | H95 ≤ uniform | features ≥ 2× | moonshot |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, d in results:
@@ -109,7 +109,7 @@ def summary_table(results):
             lines.append(f"| {name} | | | eval failed: {d['error']} | | | | | | | | |")
             continue
         r = rows_by_method(d)
-        u, dflt, vox, dist = r["uniform"], r["default"], r["voxel"], r.get("distinct")
+        u, dflt, vox, dist = r["uniform"], r["default"], r["voxel"], r.get("stratified")
         c, h, f, moon = goal(d)
         dist_f = f"{dist['feature_ratio']:.2f}" if dist else "-"
         lines.append(

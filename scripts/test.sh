@@ -150,7 +150,7 @@ xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" --screenshot "$shot
   --points 50000 --view side-by-side --color sampled --point-size 4 --device gpu | tee "$shots/side.out"
 grep -q "adapter: .*compute on the same device" "$shots/side.out" \
   || { echo "viewer --device gpu did not compute on its device"; exit 1; }
-grep -q "^eval figures: uniform: Chamfer .*; stratified (default): Chamfer .*features" "$shots/side.out" \
+grep -q "^eval figures: uniform: Chamfer .*; blue-noise (default): Chamfer .*features" "$shots/side.out" \
   || { echo "the side-by-side view printed no eval figures for both sides"; exit 1; }
 # A coloured scan in its own colours (the rgb mode reads the file's attributes).
 if [ "$shared" = yes ]; then

@@ -142,12 +142,12 @@ enum Command {
         /// Number of points (draws for iid and systematic) to keep, at least 1.
         #[arg(long, value_parser = parse_count, allow_negative_numbers = true)]
         count: Option<usize>,
-        /// stratified (default; distinct with --ratios), distinct, iid, systematic, top or
-        /// uniform.
+        /// blue-noise (default; distinct with --ratios), stratified, distinct, iid,
+        /// systematic, top or uniform.
         #[arg(long)]
         sampler: Option<SamplerKind>,
-        /// Mix this share of the uniform distribution into pi (0 to 1; default 0.6 for
-        /// stratified, 0 for the others).
+        /// Mix this share of the uniform distribution into pi (0 to 1; default 0.5 for
+        /// blue-noise, 0.6 for stratified, 0 for the others).
         #[arg(long, value_parser = parse_floor, allow_negative_numbers = true)]
         uniform_floor: Option<f32>,
         /// Seed of the sampler.

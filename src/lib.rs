@@ -14,7 +14,7 @@
 //! let points = generate::generate(generate::Scene::Cube, 4_000, 1); // or your f64 xyz
 //! let cloud = PointCloud::from_f64(&points)?; // recentred on an f64 origin
 //! let engine = Engine::open(DeviceChoice::Cpu)?; // DeviceChoice::Auto: a GPU when one opens
-//! // The defaults: the covariance filter on kNN k = 30, the stratified sampler.
+//! // The defaults: the covariance filter on kNN k = 30, the blue-noise sampler.
 //! let config = Config::default().count(200).seed(7);
 //! let kept = Pipeline::new(&engine, config)?.run(&cloud)?;
 //! assert_eq!(kept.sample.indices.len(), 200);

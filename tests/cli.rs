@@ -63,7 +63,7 @@ fn generate_then_bench_a_file() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     assert_eq!(v["results"][0]["points"], 3000);
     // The whole job on both paths, as resample runs it by default (the covariance filter on
-    // knn:30, 5% by the stratified sampler), with its stages.
+    // knn:30, 5% by the blue-noise sampler), with its stages.
     let o = pcresample()
         .args(["bench", "--stage", "job", "--repeat", "1", "--json"])
         .arg(&file)
@@ -76,7 +76,7 @@ fn generate_then_bench_a_file() {
     let what = [&row["filter"], &row["graph"], &row["sampler"]].map(|v| v.as_str().unwrap_or_default().to_string());
     assert_eq!(
         what,
-        ["covariance", "knn:30", "stratified"],
+        ["covariance", "knn:30", "blue-noise"],
         "the job is resample's default"
     );
     for path in ["gpu", "cpu"] {

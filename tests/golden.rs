@@ -1,6 +1,7 @@
 //! Golden outputs: `pcresample resample` on every real scan, with the default options (the
-//! covariance filter and the stratified sampler) and with `--sampler distinct --filter
-//! high-pass` (the defaults before them, on the same kNN k = 10 graph) on the CPU path
+//! covariance filter and the blue-noise sampler), with `--sampler stratified` (the default
+//! before blue-noise) and with `--sampler distinct --filter high-pass` (the defaults before
+//! both, on the same kNN k = 10 graph) on the CPU path
 //! and a fixed seed, writes files whose digests are pinned in `tests/golden/resample.txt`. A refactor must leave every byte of them as it was; a change
 //! of behaviour that is meant (a new default, a fixed bug) renews the digests with
 //! `PCRESAMPLE_BLESS=1` and says so in its commit.
@@ -44,10 +45,11 @@ fn golden_path() -> std::path::PathBuf {
 /// The runs pinned: (key prefix, extra arguments).
 const VARIANTS: &[(&str, &[&str])] = &[
     ("", &[]),
+    ("stratified:", &["--sampler", "stratified"]),
     ("distinct:", &["--sampler", "distinct", "--filter", "high-pass"]),
 ];
 
-/// `scan digest` lines (`distinct:scan digest` for the distinct runs).
+/// `scan digest` lines (`stratified:scan digest`, `distinct:scan digest` for the others).
 fn read_golden() -> BTreeMap<String, String> {
     let text = std::fs::read_to_string(golden_path()).unwrap_or_default();
     text.lines()
@@ -90,7 +92,8 @@ fn resample_outputs_are_byte_for_byte_the_pinned_ones() {
     if std::env::var("PCRESAMPLE_BLESS").as_deref() == Ok("1") {
         let mut text = String::from(
             "# FNV-1a 64 of `pcresample -q resample --device cpu --seed 7 -o OUT.ply SCAN`\n\
-             # (distinct:SCAN: with --sampler distinct --filter high-pass; tests/golden.rs;\n\
+             # (stratified:SCAN: with --sampler stratified; distinct:SCAN: with --sampler\n\
+             # distinct --filter high-pass; tests/golden.rs;\n\
              # renew with PCRESAMPLE_BLESS=1 only for a meant change)\n",
         );
         for (scan, d) in &got {

@@ -224,10 +224,9 @@ fn bad_requests_are_refused_with_a_reason() {
 }
 
 #[test]
-fn the_default_pipeline_is_stratified_and_the_same_on_gpu_and_cpu() {
+fn the_stratified_pipeline_is_the_same_on_gpu_and_cpu() {
     let cloud = PointCloud::from_f64(&generate::generate(generate::Scene::City, 30_000, 3)).expect("cloud");
-    let config = Config::default().count(1_500).seed(5);
-    assert_eq!(config.sampler, SamplerKind::Stratified);
+    let config = Config::default().sampler(SamplerKind::Stratified).count(1_500).seed(5);
     assert_eq!(config.uniform_floor, 0.6);
     let cpu = Pipeline::new(&Engine::open(DeviceChoice::Cpu).expect("cpu"), config.clone())
         .expect("pipeline")

@@ -2,6 +2,7 @@
 
 #![allow(clippy::cast_possible_truncation, reason = "test arithmetic on small, known values")]
 
+mod blue_noise;
 mod cli;
 mod cli_eval;
 mod cli_tiles;

@@ -43,7 +43,7 @@ pub(crate) struct BenchArgs {
     /// Stage to time: read (INPUT against a plain copy of its bytes), graph, filter (on
     /// the --graph graph, default knn:10), sample (scans and samplers on generated weights
     /// of 1M and 10M points), job (what `resample` runs after reading, with its defaults:
-    /// the covariance filter on its graph, knn:30 unless --graph, and 5% by the stratified
+    /// the covariance filter on its graph, knn:30 unless --graph, and 5% by the blue-noise
     /// sampler, in one call; the viewer's default recompute) or all.
     #[arg(long, value_enum, default_value_t = Stage::Graph)]
     pub(crate) stage: Stage,

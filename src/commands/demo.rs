@@ -159,7 +159,7 @@ struct Shown {
     seconds: Timings,
 }
 
-/// Uniform, default (covariance filter, stratified sampler) and top-M-by-that-score samples of M points. The uniform
+/// Uniform, default (covariance filter, blue-noise sampler) and top-M-by-that-score samples of M points. The uniform
 /// sample needs no graph; the top M reuse the default run's scores (one graph for both).
 fn sample_three(
     engine: &pcresample::Engine,

@@ -93,7 +93,7 @@ pub(crate) struct PlanArgs {
     /// Number of points (draws for iid and systematic) to keep.
     #[arg(long, value_parser = parse_count, allow_negative_numbers = true)]
     count: Option<usize>,
-    /// stratified (default), distinct, iid, systematic, top or uniform.
+    /// blue-noise (default), stratified, distinct, iid, systematic, top or uniform.
     #[arg(long)]
     sampler: Option<SamplerKind>,
     /// Mix this share of the uniform distribution into pi (default: the sampler's).

@@ -32,6 +32,7 @@ pub mod generate;
 pub mod gpu;
 pub mod graph;
 pub mod io;
+pub mod kdtree;
 pub mod pipeline;
 pub mod points;
 pub mod sample;

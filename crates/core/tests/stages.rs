@@ -9,6 +9,7 @@ const RANKS: &[(&str, u32)] = &[
     ("error", 0),
     ("gpu", 1),
     ("points", 2),
+    ("kdtree", 2),
     ("generate", 2),
     ("io", 2),
     ("graph", 3),

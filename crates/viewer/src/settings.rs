@@ -42,8 +42,9 @@ pub const FILTERS: [(&str, Filter); 6] = [
 ];
 
 /// Samplers offered in the panel (`None`: the high/low-pass filter bank).
-pub const SAMPLERS: [(&str, Option<SamplerKind>); 7] = [
-    ("stratified (default)", Some(SamplerKind::Stratified)),
+pub const SAMPLERS: [(&str, Option<SamplerKind>); 8] = [
+    ("blue-noise (default)", Some(SamplerKind::BlueNoise)),
+    ("stratified", Some(SamplerKind::Stratified)),
     ("distinct", Some(SamplerKind::Distinct)),
     ("iid", Some(SamplerKind::Iid)),
     ("systematic", Some(SamplerKind::Systematic)),
@@ -85,7 +86,7 @@ pub struct PipelineUi {
 
 impl Default for PipelineUi {
     fn default() -> Self {
-        // The library's defaults (covariance on kNN k = 30, stratified with its floor).
+        // The library's defaults (covariance on kNN k = 30, blue-noise with its floor).
         Self {
             knn: true,
             k: 30,
@@ -97,7 +98,7 @@ impl Default for PipelineUi {
             sampler: 0,
             ratio: 0.05,
             seed: 1,
-            floor: SamplerKind::Stratified.default_floor(),
+            floor: SamplerKind::BlueNoise.default_floor(),
             bank_share: 0.7,
             weights: Weights::default(),
         }

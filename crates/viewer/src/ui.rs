@@ -161,7 +161,7 @@ fn pipeline_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
             }
         });
     if p.sampler != before {
-        // Each sampler starts from its own floor (stratified: 0.6).
+        // Each sampler starts from its own floor (blue-noise: 0.5, stratified: 0.6).
         p.floor = SAMPLERS[p.sampler].1.map_or(0.0, SamplerKind::default_floor);
     }
     if SAMPLERS[p.sampler].1.is_none() {

@@ -30,7 +30,7 @@ pub(crate) struct Job {
     /// `--ratios`, as given (empty when not given).
     pub(crate) ratios: Vec<RatioArg>,
     pub(crate) count: Option<usize>,
-    /// `--sampler` when given (default stratified; distinct with `--ratios`).
+    /// `--sampler` when given (default blue-noise; distinct with `--ratios`).
     pub(crate) sampler: Option<SamplerKind>,
     /// `--uniform-floor` when given (default: the sampler's).
     pub(crate) uniform_floor: Option<f32>,
@@ -62,7 +62,7 @@ impl Job {
         }
     }
 
-    /// The sampler asked for: stratified by default, distinct (the progressive sampler
+    /// The sampler asked for: blue-noise by default, distinct (the progressive sampler
     /// whose prefixes are samples) with `--ratios`.
     fn sampler_kind(&self) -> SamplerKind {
         let default = if self.ratios.is_empty() {

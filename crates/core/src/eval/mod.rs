@@ -10,14 +10,14 @@
 //! overlapping parts of the sample after a known motion. [`Method`] names the samplers:
 //! the baselines of [`baselines`] and the library's own [`Pipeline`] runs.
 //!
-//! Nearest-neighbour queries go through a small k-d tree ([`kdtree`]): the graph's grid
+//! Nearest-neighbour queries go through the crate's k-d tree ([`kdtree`]): the graph's grid
 //! search answers queries of the cloud's own points, and these also ask from kept subsets
 //! and moved parts. Eigenvalues come from a cyclic Jacobi solver ([`linalg`]).
 
 pub mod baselines;
 pub mod external;
 pub mod icp;
-pub mod kdtree;
+pub use crate::kdtree;
 pub mod linalg;
 pub mod metrics;
 #[cfg(test)]
@@ -47,8 +47,11 @@ pub enum Method {
     /// Dart throwing (Poisson disk), the radius bisected for M.
     Poisson,
     /// The library's defaults ([`Config::default`]: the covariance filter, power 2, on a
-    /// kNN graph with k = 30, the stratified sampler with a uniform floor of 0.6).
+    /// kNN graph with k = 30, the blue-noise sampler with a uniform floor of 0.5).
     Default,
+    /// The defaults with the stratified sampler and its floor of 0.6 (the library's
+    /// default before `blue-noise`).
+    Stratified,
     /// The high-pass filter (power 2) on a kNN graph with k = 10, stratified sampler with
     /// its default floor.
     HighPassStratified,
@@ -64,12 +67,13 @@ pub enum Method {
 
 impl Method {
     /// Every method, baselines first.
-    pub const ALL: [Self; 9] = [
+    pub const ALL: [Self; 10] = [
         Self::Uniform,
         Self::Voxel,
         Self::Fps,
         Self::Poisson,
         Self::Default,
+        Self::Stratified,
         Self::HighPassStratified,
         Self::Distinct,
         Self::HighPass,
@@ -84,6 +88,7 @@ impl Method {
             Self::Fps => "fps",
             Self::Poisson => "poisson",
             Self::Default => "default",
+            Self::Stratified => "stratified",
             Self::HighPassStratified => "high-pass-stratified",
             Self::Distinct => "distinct",
             Self::HighPass => "high-pass",
@@ -98,7 +103,12 @@ impl Method {
         match self {
             Self::Uniform | Self::Voxel | Self::Fps | Self::Poisson => None,
             Self::Default => Some(base),
-            Self::HighPassStratified => Some(base.filter(Filter::default()).graph(GraphKind::knn(10))),
+            Self::Stratified => Some(base.sampler(SamplerKind::Stratified)),
+            Self::HighPassStratified => Some(
+                base.filter(Filter::default())
+                    .graph(GraphKind::knn(10))
+                    .sampler(SamplerKind::Stratified),
+            ),
             Self::Distinct => Some(
                 base.filter(Filter::default())
                     .graph(GraphKind::knn(10))

@@ -74,14 +74,15 @@ pub struct Config {
     /// A filter bank instead of one filter, when not empty: each band draws its share of M
     /// by the distinct sampler among the points no earlier band took.
     pub bands: Vec<Band>,
-    /// The sampler (default: stratified along the grid's order).
+    /// The sampler (default: blue-noise, its pool drawn along the grid's order).
     pub sampler: SamplerKind,
     /// How many points (default: 5% of the cloud).
     pub size: Size,
     /// The seed of every random number (default 1).
     pub seed: u64,
     /// The share of the uniform distribution mixed into π, 0 to 1 (default: the
-    /// sampler's, [`SamplerKind::default_floor`]: 0.6 for stratified, 0 for the others).
+    /// sampler's, [`SamplerKind::default_floor`]: 0.5 for blue-noise, 0.6 for stratified, 0 for
+    /// the others).
     pub uniform_floor: f32,
     /// The paper's normalisation c of the coordinates against attribute signals (default 1).
     pub c: Option<f32>,

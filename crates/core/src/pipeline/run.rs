@@ -12,7 +12,7 @@ use crate::graph::{GraphConfig, Sigma};
 use crate::io::progress::Progress;
 use crate::points::PointCloud;
 use crate::sample::stratified::sample_in_order;
-use crate::sample::{sample_cpu, sample_gpu_in_order, SampleRequest, SamplerKind};
+use crate::sample::{blue_noise, sample_cpu, sample_gpu_in_order, SampleRequest, SamplerKind};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -28,11 +28,11 @@ pub(super) struct Job<'a> {
 
 impl Job<'_> {
     /// The `uniform` sampler, and the all-pass filter without attributes, need no graph;
-    /// `stratified` always does (its order is the graph's grid order).
+    /// `stratified` and `blue-noise` always do (their order is the graph's grid order).
     fn needs_graph(&self) -> bool {
         let plain_all_pass = self.filter == Filter::AllPass && self.signals.attributes.is_empty();
-        let stratified = self.request.kind == SamplerKind::Stratified;
-        stratified || (self.request.kind != SamplerKind::Uniform && !plain_all_pass)
+        let ordered = self.request.kind.in_spatial_order();
+        ordered || (self.request.kind != SamplerKind::Uniform && !plain_all_pass)
     }
 }
 
@@ -81,10 +81,21 @@ pub(super) fn on_gpu(ctx: &Arc<GpuContext>, cloud: &PointCloud, job: &Job<'_>, k
         Some(w) => (w.as_slice(), None),
         None => (scores.as_slice(), buffer.as_ref()),
     };
-    let (sample, indices) = match &order {
-        Some(order) => sample_gpu_in_order(ctx, device, weights, order, job.request)?,
-        None => crate::sample::sample_gpu_resident(ctx, device, weights, job.request)?,
+    let blue = job.request.kind == SamplerKind::BlueNoise;
+    let request = if blue {
+        blue_noise::pool_request(job.request, weights.len())
+    } else {
+        *job.request
     };
+    let (mut sample, mut indices) = match &order {
+        Some(order) => sample_gpu_in_order(ctx, device, weights, order, &request)?,
+        None => crate::sample::sample_gpu_resident(ctx, device, weights, &request)?,
+    };
+    if blue {
+        // The pool's points are thinned on the host, as on the CPU path.
+        sample = thin(&sample, cloud, weights, job.request)?;
+        indices = crate::sample::gpu::upload_indices(ctx, &sample.indices);
+    }
     seconds.sample = t.elapsed().as_secs_f64();
     let gpu = keep.then(|| OnGpu {
         scores: buffer.unwrap_or_else(|| upload_scores(ctx, &scores)),
@@ -137,7 +148,7 @@ pub(super) fn on_cpu(cloud: &PointCloud, job: &Job<'_>) -> Result<Output> {
     job.progress.check()?;
     job.progress.at(19, 20);
     let t = Instant::now();
-    let sample = sample_scores(&scores, &order, job.request)?;
+    let sample = sample_scores(&scores, &order, job.request, &mut |pool| Ok(gather(cloud, pool)))?;
     seconds.sample = t.elapsed().as_secs_f64();
     Ok(Output {
         sample,
@@ -149,14 +160,43 @@ pub(super) fn on_cpu(cloud: &PointCloud, job: &Job<'_>) -> Result<Output> {
     })
 }
 
+/// The positions of a blue-noise pool's points (its indices into the cloud).
+pub(crate) type PoolPositions<'a> = dyn FnMut(&[u32]) -> Result<Vec<[f32; 3]>> + 'a;
+
 /// The CPU sampler on finished scores (input order), `order` the grid's order for the
-/// stratified sampler: what [`on_cpu`] draws, and the tiles' merge with it.
-pub(crate) fn sample_scores(scores: &[f32], order: &[u32], request: &SampleRequest) -> Result<crate::sample::Sample> {
+/// stratified sampler and blue-noise's pool, `positions` the pool's points for
+/// blue-noise's elimination: what [`on_cpu`] draws, and the tiles' merge with it.
+pub(crate) fn sample_scores(
+    scores: &[f32],
+    order: &[u32],
+    request: &SampleRequest,
+    positions: &mut PoolPositions<'_>,
+) -> Result<crate::sample::Sample> {
     let fallback = sampling_weights(scores);
     let weights = fallback.as_deref().unwrap_or(scores);
-    if request.kind == SamplerKind::Stratified {
-        sample_in_order(weights, order, request)
-    } else {
-        sample_cpu(weights, request)
+    match request.kind {
+        SamplerKind::Stratified => sample_in_order(weights, order, request),
+        SamplerKind::BlueNoise => {
+            let pool = sample_in_order(weights, order, &blue_noise::pool_request(request, weights.len()))?;
+            let points = positions(&pool.indices)?;
+            blue_noise::refine(&pool, &points, weights, request)
+        }
+        _ => sample_cpu(weights, request),
     }
+}
+
+/// Blue-noise's elimination of a pool drawn from `weights` over `cloud`'s points.
+fn thin(
+    pool: &crate::sample::Sample,
+    cloud: &PointCloud,
+    weights: &[f32],
+    request: &SampleRequest,
+) -> Result<crate::sample::Sample> {
+    blue_noise::refine(pool, &gather(cloud, &pool.indices), weights, request)
+}
+
+/// The positions of `indices` in `cloud`.
+fn gather(cloud: &PointCloud, indices: &[u32]) -> Vec<[f32; 3]> {
+    let p = cloud.positions();
+    indices.iter().map(|&i| p[i as usize]).collect()
 }

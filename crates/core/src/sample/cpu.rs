@@ -154,9 +154,13 @@ pub(crate) fn runs(sorted: &[u32]) -> (Vec<u32>, Vec<u32>) {
 
 /// Samples on the CPU; for the same seed, the GPU draws the same points.
 /// `stratified` runs along the input order here ([`super::stratified::sample_in_order`]
-/// takes another).
+/// takes another); `blue-noise` needs the points and is an error here (see
+/// [`super::blue_noise`]).
 pub fn sample_cpu(weights: &[f32], request: &SampleRequest) -> Result<Sample> {
     let n = weights.len();
+    if request.kind == SamplerKind::BlueNoise {
+        return Err(super::needs_positions());
+    }
     if request.kind == SamplerKind::Stratified {
         let order: Vec<u32> = (0..u32::try_from(n).unwrap_or(u32::MAX)).collect();
         return super::stratified::sample_in_order(weights, &order, request);
@@ -210,7 +214,7 @@ pub fn sample_cpu(weights: &[f32], request: &SampleRequest) -> Result<Sample> {
             let (idx, mult) = runs(&drawn);
             Ok(Sample::finish(idx, mult, w, total64, m, kind))
         }
-        SamplerKind::Stratified => unreachable!("returned above"),
+        SamplerKind::Stratified | SamplerKind::BlueNoise => unreachable!("returned above"),
         SamplerKind::Distinct | SamplerKind::Top | SamplerKind::Uniform => {
             // A uniform floor gives every point a positive weight.
             let floored = request.uniform_floor > 0.0;

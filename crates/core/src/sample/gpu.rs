@@ -126,6 +126,9 @@ fn sample_weights(
     let n = weights.len();
     request.validate(n)?;
     let kind = request.kind;
+    if kind == SamplerKind::BlueNoise {
+        return Err(super::needs_positions());
+    }
     if kind == SamplerKind::Stratified {
         // Without an order: the input order.
         return super::stratified::gpu::sample(ctx, device, weights, None, request);
@@ -201,7 +204,7 @@ fn sample_weights(
             let on_gpu = upload_indices(ctx, &idx);
             return Ok((Sample::finish(idx, mult, &w_host, total64, m, kind), on_gpu));
         }
-        SamplerKind::Stratified => {
+        SamplerKind::Stratified | SamplerKind::BlueNoise => {
             return Err(invalid(
                 "sampler",
                 kind,
@@ -248,7 +251,7 @@ pub(super) fn weight_slices(
 }
 
 /// The distinct indices of iid and systematic draws (counted on the host) on the GPU.
-pub(super) fn upload_indices(ctx: &GpuContext, idx: &[u32]) -> Slice {
+pub(crate) fn upload_indices(ctx: &GpuContext, idx: &[u32]) -> Slice {
     let bytes = (idx.len() as u64 * 4).max(4);
     let on_gpu = pooled(ctx, "sample.indices", bytes);
     if !idx.is_empty() {

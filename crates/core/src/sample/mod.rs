@@ -13,7 +13,11 @@
 //!   distinct sample of that size.
 //! * `top` — the M highest weights (ties by index): a score rank, with no design weight.
 //! * `uniform` — distinct sampling with equal weights, through the same machinery.
-//! * `stratified` (the default) — M distinct points, point i kept with probability
+//! * `blue-noise` (the default) — M distinct points: a stratified pool of about 6 M, thinned
+//!   by score-weighted sample elimination so that the kept points spread like a Poisson-disk
+//!   set whose spacing follows the scores ([`blue_noise`]; the pipeline draws the pool on
+//!   either device and thins it on the host, which needs the points' positions).
+//! * `stratified` — M distinct points, point i kept with probability
 //!   p_i = min(1, g v_i) (v the weights after the uniform floor, 0.6 by default), drawn
 //!   systematically along the grid's Morton order so that the sample spreads over the
 //!   surface ([`stratified`]; [`cpu::sample_cpu`] and [`sample_gpu`] use the input order,
@@ -26,6 +30,7 @@
 //! (`crate::gpu::chunks`), and the key-based samplers pick their M keys by a top-M radix select
 //! ([`select`]) rather than a full sort.
 
+pub mod blue_noise;
 mod cdf;
 mod coarse_key;
 mod columns;
@@ -51,9 +56,12 @@ pub use gpu::{mark_on_gpu, sample_gpu, sample_gpu_in_order, sample_gpu_resident,
 /// How the M points are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SamplerKind {
+    /// A stratified pool thinned by score-weighted sample elimination: distinct points
+    /// spread like blue noise, denser where the scores are higher.
+    #[default]
+    BlueNoise,
     /// Without replacement, kept with probabilities proportional to the floored weights
     /// (capped at 1), systematically along a spatial order.
-    #[default]
     Stratified,
     /// Independent draws with replacement.
     Iid,
@@ -78,11 +86,12 @@ impl FromStr for SamplerKind {
             "top" => Self::Top,
             "uniform" => Self::Uniform,
             "stratified" => Self::Stratified,
+            "blue-noise" => Self::BlueNoise,
             _ => {
                 return Err(invalid(
                     "sampler",
                     s,
-                    "expected stratified, distinct, iid, systematic, top or uniform",
+                    "expected blue-noise, stratified, distinct, iid, systematic, top or uniform",
                 ))
             }
         })
@@ -98,19 +107,26 @@ impl fmt::Display for SamplerKind {
             Self::Top => "top",
             Self::Uniform => "uniform",
             Self::Stratified => "stratified",
+            Self::BlueNoise => "blue-noise",
         })
     }
 }
 
 impl SamplerKind {
     /// The uniform floor this sampler uses unless told otherwise:
-    /// [`stratified::DEFAULT_FLOOR`] for `stratified`, none for the others.
+    /// [`blue_noise::DEFAULT_FLOOR`] for `blue-noise`, [`stratified::DEFAULT_FLOOR`] for
+    /// `stratified`, none for the others.
     pub fn default_floor(self) -> f32 {
-        if self == Self::Stratified {
-            stratified::DEFAULT_FLOOR
-        } else {
-            0.0
+        match self {
+            Self::BlueNoise => blue_noise::DEFAULT_FLOOR,
+            Self::Stratified => stratified::DEFAULT_FLOOR,
+            _ => 0.0,
         }
+    }
+
+    /// Whether its draw follows the grid's spatial order (stratified, and blue-noise's pool).
+    pub fn in_spatial_order(self) -> bool {
+        matches!(self, Self::Stratified | Self::BlueNoise)
     }
 
     /// Whether every prefix of its sample is itself a sample (distinct, top, uniform).
@@ -120,7 +136,7 @@ impl SamplerKind {
 
     /// Whether it returns M distinct points.
     pub fn is_distinct(self) -> bool {
-        self.is_progressive() || self == Self::Stratified
+        self.is_progressive() || self.in_spatial_order()
     }
 }
 
@@ -172,7 +188,7 @@ impl SampleRequest {
 /// A resampled set.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Sample {
-    /// The distinct chosen points: ascending for iid, systematic and stratified, in rank
+    /// The distinct chosen points: ascending for iid, systematic, stratified and blue-noise, in rank
     /// order (the progressive order) for distinct, top and uniform.
     pub indices: Vec<u32>,
     /// How often each was drawn (1 for the distinct samplers; for stratified 1 but where
@@ -183,7 +199,8 @@ pub struct Sample {
     pub probability: Vec<f32>,
     /// The design weight of each chosen point (see [`design`]): 1 / (M π_i) per draw for
     /// iid and systematic (multiply by the multiplicity), 1 / (inclusion probability) for
-    /// distinct and uniform, 1 / p_i (exact) for stratified; empty where there is none (top, [`Sample::every_point`]).
+    /// distinct and uniform, 1 / p_i for stratified (exact) and blue-noise (the target p_i);
+    /// empty where there is none (top, [`Sample::every_point`]).
     pub weight: Vec<f32>,
     /// M.
     pub draws: usize,
@@ -216,7 +233,7 @@ impl Sample {
         let design = match kind {
             SamplerKind::Iid | SamplerKind::Systematic => Design::WithReplacement,
             // Replaced by the caller, who knows the gain (stratified::finish).
-            SamplerKind::Stratified => Design::None,
+            SamplerKind::Stratified | SamplerKind::BlueNoise => Design::None,
             SamplerKind::Uniform => Design::Uniform { points: weights.len() },
             SamplerKind::Top => Design::None,
             SamplerKind::Distinct if draws == 0 => Design::Successive(Default::default()),
@@ -297,6 +314,16 @@ pub(crate) fn overflow() -> crate::Error {
         "weights",
         "their sum",
         "overflows f32 (above 3.4e38): scale the weights down",
+    )
+}
+
+/// The error when the blue-noise sampler is asked for without the points' positions.
+pub(crate) fn needs_positions() -> crate::Error {
+    invalid(
+        "sampler",
+        SamplerKind::BlueNoise,
+        "thins its pool by the points' positions: run it through a Pipeline (or draw the pool \
+         with blue_noise::pool_request and thin it with blue_noise::refine)",
     )
 }
 

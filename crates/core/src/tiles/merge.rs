@@ -1,7 +1,8 @@
 //! The global steps between and after the tiles: sigma from every tile's chunk sums, and
 //! the sample from every tile's scores, drawn by the in-memory sampler itself over the
 //! scores in input order and the grid's order (the tiles, in Morton order, are that
-//! order's runs). So the tiled run keeps exactly the points the in-memory run keeps, with
+//! order's runs; blue-noise reads its pool's points back from the input for the
+//! elimination). So the tiled run keeps exactly the points the in-memory run keeps, with
 //! the same weights.
 
 use super::plan::Plan;
@@ -169,7 +170,17 @@ impl<'a> Merger<'a> {
         let t = std::time::Instant::now();
         self.complete(sigma)?;
         let request = self.plan.config.request(self.scores.len());
-        let sample = crate::pipeline::sample_scores(&self.scores, &self.order, &request)?;
+        let plan = self.plan;
+        // Blue-noise's pool: its points read back from the input, in the in-memory frame.
+        let mut positions = |pool: &[u32]| -> Result<Vec<[f32; 3]>> {
+            let table = super::read_rows(plan, pool, &crate::io::progress::Progress::default())?;
+            Ok(table
+                .xyz
+                .iter()
+                .map(|p| super::plan::recentre(p, plan.origin))
+                .collect())
+        };
+        let sample = crate::pipeline::sample_scores(&self.scores, &self.order, &request, &mut positions)?;
         Ok(Merged {
             sample,
             scores: self.scores,

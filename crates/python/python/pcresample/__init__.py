@@ -240,12 +240,14 @@ def resample(
         graph: "auto" (the filter's default: kNN with k = 30 for the covariance, k = 10 for
             the others), "knn:K" or "radius:T[,MAX]" (T in the cloud's units).
         sigma: the weights' scale, "auto" (the mean edge length) or a positive number.
-        sampler: "stratified" (default; a score-weighted draw spread along the grid's
+        sampler: "blue-noise" (default; a score-weighted pool thinned by sample
+            elimination, so the points spread evenly and gather at contours),
+            "stratified" (a score-weighted draw spread along the grid's
             order), "distinct" (the paper's draw without replacement, progressive),
             "iid", "systematic", "top", "uniform".
         seed: the seed of every random number.
         uniform_floor: share of the uniform distribution mixed into π, 0 to 1 (default:
-            the sampler's, 0.6 for stratified and 0 for the others).
+            the sampler's, 0.5 for blue-noise, 0.6 for stratified and 0 for the others).
         attributes: extra signals by name, each an (N,) or (N, C) array, optionally with a
             weight: ``{"rgb": (colours / 255, 0.5), "intensity": values}``.
         c: the paper's c, the coordinates' scale against the attributes (default 1).

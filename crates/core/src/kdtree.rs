@@ -1,6 +1,7 @@
-//! A static k-d tree over f64 points for the evaluation's queries: the k nearest points of
-//! any query point (not only of the tree's own points, which the graph's grid search
-//! answers), optionally excluding one index.
+//! A static k-d tree over f64 points: the k nearest points of any query point (not only of
+//! the tree's own points, which the graph's grid search answers), optionally excluding one
+//! index, and every point within a radius. The evaluation measures with it and the
+//! blue-noise sampler thins its pool with it.
 //!
 //! The tree is implicit: a permutation of the indices where the median of every range
 //! `lo..hi` sits at `lo + (hi - lo) / 2`, with its split axis (the widest of the range's
@@ -67,6 +68,38 @@ impl KdTree {
         let mut best = Best::new(k, None);
         self.search(0, self.order.len(), q, &mut best);
         best.items
+    }
+
+    /// Calls `each(index, squared distance)` for every point within `radius2` (squared) of
+    /// `q`, in the tree's order (the same order for the same tree and query).
+    pub fn within(&self, q: [f64; 3], radius2: f64, each: &mut impl FnMut(u32, f64)) {
+        self.visit(0, self.order.len(), q, radius2, each);
+    }
+
+    fn visit(&self, lo: usize, hi: usize, q: [f64; 3], radius2: f64, each: &mut impl FnMut(u32, f64)) {
+        if hi - lo <= LEAF {
+            for &i in &self.order[lo..hi] {
+                let d = dist2(q, self.points[i as usize]);
+                if d <= radius2 {
+                    each(i, d);
+                }
+            }
+            return;
+        }
+        let mid = lo + (hi - lo) / 2;
+        let p = self.order[mid];
+        let d = dist2(q, self.points[p as usize]);
+        if d <= radius2 {
+            each(p, d);
+        }
+        let ax = usize::from(self.axis[mid]);
+        let diff = q[ax] - self.points[p as usize][ax];
+        if diff <= 0.0 || diff * diff <= radius2 {
+            self.visit(lo, mid, q, radius2, each);
+        }
+        if diff >= 0.0 || diff * diff <= radius2 {
+            self.visit(mid + 1, hi, q, radius2, each);
+        }
     }
 
     fn search(&self, lo: usize, hi: usize, q: [f64; 3], best: &mut Best) {
