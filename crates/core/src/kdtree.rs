@@ -145,15 +145,8 @@ fn split(points: &[[f64; 3]], order: &mut [u32], axis: &mut [u8]) {
             hi[a] = hi[a].max(p[a]);
         }
     }
-    let ax = (0..3)
-        .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
-        .unwrap_or(0);
     let mid = order.len() / 2;
-    order.select_nth_unstable_by(mid, |&a, &b| {
-        points[a as usize][ax]
-            .total_cmp(&points[b as usize][ax])
-            .then(a.cmp(&b))
-    });
+    let ax = median_split(order, lo, hi, |i, a| points[i as usize][a]);
     #[allow(clippy::cast_possible_truncation, reason = "an axis, 0 to 2")]
     let ax = ax as u8;
     axis[mid] = ax;
@@ -161,6 +154,17 @@ fn split(points: &[[f64; 3]], order: &mut [u32], axis: &mut [u8]) {
     let (left_axis, right_axis) = axis.split_at_mut(mid);
     split(points, left, left_axis);
     split(points, &mut right[1..], &mut right_axis[1..]);
+}
+
+/// Moves the median of `ids` along the widest axis of the box `lo..hi` to the middle
+/// (`ids.len() / 2`; ties by index), the smaller coordinates before it, and returns the axis.
+pub(crate) fn median_split(ids: &mut [u32], lo: [f64; 3], hi: [f64; 3], coord: impl Fn(u32, usize) -> f64) -> usize {
+    let ax = (0..3)
+        .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
+        .unwrap_or(0);
+    let mid = ids.len() / 2;
+    ids.select_nth_unstable_by(mid, |&a, &b| coord(a, ax).total_cmp(&coord(b, ax)).then(a.cmp(&b)));
+    ax
 }
 
 /// The k best candidates so far, sorted by (distance, index).

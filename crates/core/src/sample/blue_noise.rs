@@ -4,7 +4,7 @@
 //! thins the pool to M points. The scores set how close kept points may lie, so contours
 //! stay dense while flat parts spread out evenly.
 //!
-//! 1. The pool: [`stratified`](super::stratified) draws P = min(N, max(6 M, 2^13)) points
+//! 1. The pool: [`stratified`] sampling draws P = min(N, max(6 M, 2^13)) points
 //!    with inclusion probabilities q_i = min(1, g_P v_i) (v the floored weights, floor
 //!    [`DEFAULT_FLOOR`]). A small cloud is its own pool.
 //! 2. The target: p_i = min(1, g_M v_i), the stratified sampler's inclusion probabilities
@@ -243,14 +243,9 @@ impl Buckets {
         if ids.len() <= BUCKET {
             return;
         }
-        let ax = (0..3)
-            .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
-            .unwrap_or(0);
         let mid = ids.len() / 2;
-        ids.select_nth_unstable_by(mid, |&a, &b| {
-            points[a as usize][ax]
-                .total_cmp(&points[b as usize][ax])
-                .then(a.cmp(&b))
+        crate::kdtree::median_split(ids, lo.map(f64::from), hi.map(f64::from), |i, a| {
+            f64::from(points[i as usize][a])
         });
         let (left, right) = ids.split_at_mut(mid);
         Self::split(points, left, start, nodes);
