@@ -84,10 +84,10 @@ def rows_by_method(d):
     return {m["method"]: m for m in d["methods"]}
 
 
-def goal(d):
-    """(chamfer ok, h95 ok, features ok, moonshot ok) of the default against uniform/voxel."""
+def goal(d, method="default"):
+    """(chamfer ok, h95 ok, features ok, moonshot ok) of `method` against uniform/voxel."""
     r = rows_by_method(d)
-    u, dflt, vox = r["uniform"], r["default"], r.get("voxel")
+    u, dflt, vox = r["uniform"], r[method], r.get("voxel")
     c = dflt["chamfer_h"] <= u["chamfer_h"]
     h = dflt["hausdorff95_h"] <= u["hausdorff95_h"]
     f = dflt["feature_ratio"] >= 2.0
@@ -101,21 +101,23 @@ def mark(ok):
 
 def summary_table(results):
     lines = [
-        "| scan | N | M | uniform Chamfer / H95 | default Chamfer / H95 | voxel H95 | default features (× 10%) | stratified features (× 10%) | Chamfer ≤ uniform | H95 ≤ uniform | features ≥ 2× | moonshot |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| scan | N | M | uniform Chamfer / H95 | default Chamfer / H95 | voxel H95 | default features (× 10%) | stratified features (× 10%) | graph-auto features (× 10%), goal | Chamfer ≤ uniform | H95 ≤ uniform | features ≥ 2× | moonshot |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, d in results:
         if "error" in d:
-            lines.append(f"| {name} | | | eval failed: {d['error']} | | | | | | | | |")
+            lines.append(f"| {name} | | | eval failed: {d['error']} | | | | | | | | | |")
             continue
         r = rows_by_method(d)
         u, dflt, vox, dist = r["uniform"], r["default"], r["voxel"], r.get("stratified")
         c, h, f, moon = goal(d)
         dist_f = f"{dist['feature_ratio']:.2f}" if dist else "-"
+        auto = r.get("graph-auto")
+        auto_f = f"{auto['feature_ratio']:.2f}, {mark(all(goal(d, 'graph-auto')[:3]))}" if auto else "-"
         lines.append(
             f"| {name} | {d['points']:,} | {d['target']:,} | {u['chamfer_h']:.3f} / {u['hausdorff95_h']:.2f} | "
             f"{dflt['chamfer_h']:.3f} / {dflt['hausdorff95_h']:.2f} | {vox['hausdorff95_h']:.2f} | "
-            f"{dflt['feature_ratio']:.2f} | {dist_f} | {mark(c)} | {mark(h)} | {mark(f)} | {mark(moon)} |"
+            f"{dflt['feature_ratio']:.2f} | {dist_f} | {auto_f} | {mark(c)} | {mark(h)} | {mark(f)} | {mark(moon)} |"
         )
     return "\n".join(lines)
 
@@ -171,6 +173,7 @@ def main():
         results.append((scan, d))
 
     ok = [n for n, d in results if "error" not in d and all(goal(d)[:3])]
+    ok_auto = [n for n, d in results if "error" not in d and "graph-auto" in rows_by_method(d) and all(goal(d, "graph-auto")[:3])]
     evaluated = [n for n, d in results if "error" not in d]
     date = datetime.date.today().isoformat()
     text = [
@@ -191,7 +194,7 @@ def main():
         "## The goal, per scan",
         "",
         f"The default meets all three of Chamfer ≤ uniform, H95 ≤ uniform and features ≥ 2× on "
-        f"{len(ok)} of {len(evaluated)} scans. Features are counted against the 10% a uniform "
+        f"{len(ok)} of {len(evaluated)} scans (`graph-auto`, the default on `--graph auto`: {len(ok_auto)}). Features are counted against the 10% a uniform "
         "sample keeps in expectation (one uniform draw of a few dozen points strays far from it). "
         "The moonshot is features ≥ 2.5× with H95 within 1.2× the voxel sample's.",
         "",

@@ -13,8 +13,9 @@ use std::str::FromStr;
 
 #[derive(clap::Args, Clone)]
 pub(crate) struct GraphArgs {
-    /// Neighbour graph: knn:K or radius:T[,MAX] (default: knn:30 for the covariance filter,
-    /// knn:10 for the others; demo: knn:48).
+    /// Neighbour graph: knn:K, radius:T[,MAX] or auto (kNN with k chosen from the cloud: 24
+    /// where curvature dominates, 30 where noise does; in memory only) (default: knn:30 for
+    /// the covariance filter, knn:10 for the others; demo: knn:48).
     #[arg(long)]
     pub(crate) graph: Option<GraphKind>,
     /// Sigma of the weights: auto (mean edge length) or a positive number.

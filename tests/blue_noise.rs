@@ -2,21 +2,14 @@
 //! coverage than the stratified draw it thins while it keeps the contours, its pool, and
 //! clear errors where it cannot run.
 
-use crate::common::gpu;
+use crate::common::{gpu, run_pipeline};
 use pcresample::generate;
 use pcresample::sample::stratified::sample_in_order;
 use pcresample::sample::{blue_noise, sample_cpu, SampleRequest, SamplerKind};
-use pcresample::{Config, DeviceChoice, Engine, Pipeline, PointCloud};
+use pcresample::{Config, DeviceChoice, Engine, PointCloud};
 
 fn city(n: usize) -> PointCloud {
     PointCloud::from_f64(&generate::generate(generate::Scene::City, n, 3)).expect("cloud")
-}
-
-fn run(engine: &Engine, config: Config, cloud: &PointCloud) -> pcresample::Output {
-    Pipeline::new(engine, config)
-        .expect("pipeline")
-        .run(cloud)
-        .expect("run")
 }
 
 #[test]
@@ -27,7 +20,7 @@ fn the_default_is_blue_noise_and_the_gpu_keeps_what_its_cpu_mirror_keeps() {
     assert_eq!(config.sampler, SamplerKind::BlueNoise);
     assert_eq!(config.uniform_floor, 0.5);
     let cpu_engine = Engine::open(DeviceChoice::Cpu).expect("cpu");
-    let cpu = run(&cpu_engine, config.clone(), &cloud);
+    let cpu = run_pipeline(&cpu_engine, config.clone(), &cloud);
     assert_eq!(cpu.sample.indices.len(), 1_500);
     assert!(
         cpu.sample.indices.windows(2).all(|w| w[0] < w[1]),
@@ -38,7 +31,7 @@ fn the_default_is_blue_noise_and_the_gpu_keeps_what_its_cpu_mirror_keeps() {
     assert!((total / 30_000.0 - 1.0).abs() < 0.15, "Σ 1/p = {total}");
     if let Some(ctx) = gpu() {
         let engine = Engine::Gpu(ctx);
-        let g = run(&engine, config.clone().keep_on_gpu(true), &cloud);
+        let g = run_pipeline(&engine, config.clone().keep_on_gpu(true), &cloud);
         let on_gpu = g.gpu.as_ref().expect("kept on the GPU");
         assert_eq!(on_gpu.indices.size, 1_500 * 4, "the thinned indices, not the pool's");
         // The GPU's draw of the pool and the host's elimination against the CPU mirror, on
@@ -74,7 +67,7 @@ fn it_covers_better_than_the_stratified_draw_and_keeps_the_contours() {
     let reference = pcresample::eval::Reference::new(cloud.positions()).expect("reference");
     let measure = |config: Config| {
         reference
-            .metrics(&run(&engine, config, &cloud).sample.indices)
+            .metrics(&run_pipeline(&engine, config, &cloud).sample.indices)
             .expect("metrics")
     };
     let blue = measure(Config::default().count(2_000).seed(2));

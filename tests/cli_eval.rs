@@ -54,6 +54,7 @@ fn eval_measures_every_method_on_a_generated_cube() {
         "fps",
         "poisson",
         "default",
+        "graph-auto",
         "stratified",
         "high-pass-stratified",
         "distinct",

@@ -14,6 +14,7 @@ mod facade;
 mod filters;
 mod golden;
 mod gpu_vs_cpu;
+mod graph_auto;
 mod io;
 mod kernels;
 mod las_variants;

@@ -146,3 +146,15 @@ pub(crate) fn on_grid(points: Vec<[f64; 3]>) -> Vec<[f64; 3]> {
         .map(|p| p.map(|c| (c * 1024.0).round() / 1024.0))
         .collect()
 }
+
+/// One run of the pipeline with `config` on `engine`.
+pub(crate) fn run_pipeline(
+    engine: &pcresample::Engine,
+    config: pcresample::Config,
+    cloud: &pcresample::PointCloud,
+) -> pcresample::Output {
+    pcresample::Pipeline::new(engine, config)
+        .expect("pipeline")
+        .run(cloud)
+        .expect("run")
+}

@@ -91,6 +91,7 @@ fn resample<'py>(
     d.set_item("draws", s.draws)?;
     d.set_item("scores", out.scores.into_pyarray(py))?;
     d.set_item("sigma", out.sigma)?;
+    d.set_item("graph", out.graph.to_string())?;
     d.set_item("device", engine.inner.describe())?;
     let t = PyDict::new(py);
     t.set_item("graph", out.seconds.graph)?;

@@ -30,12 +30,12 @@ impl Options {
         }
     }
 
-    /// The graph: `None` or "auto" is `default`, what the command line builds without
-    /// `--graph` (the filter's default graph for `resample` and `score`, kNN k = 10 for
-    /// `denoise`).
+    /// The graph: `None` is `default`, what the command line builds without `--graph` (the
+    /// filter's default graph for `resample` and `score`, kNN k = 10 for `denoise`); "auto"
+    /// chooses k from the cloud, as `--graph auto`.
     pub(crate) fn graph_config(&self, default: GraphKind) -> core::Result<GraphConfig> {
         let kind = match self.graph.as_deref() {
-            None | Some("auto") => default,
+            None => default,
             Some(g) => g.parse::<GraphKind>()?,
         };
         let sigma = match &self.sigma {

@@ -112,3 +112,18 @@ def test_help_explains_every_argument(function):
     assert doc
     for name in inspect.signature(function).parameters:
         assert name in doc, f"{function.__name__}'s docstring does not mention {name}"
+
+
+def test_graph_auto_chooses_k_from_the_cloud_and_none_is_the_default():
+    # A smooth sphere on a golden-angle spiral: curvature dominates, so k = 24.
+    n = 20000
+    i = np.arange(n) + 0.5
+    z = 1 - 2 * i / n
+    r = np.sqrt(1 - z * z)
+    a = np.pi * (3 - np.sqrt(5)) * np.arange(n)
+    xyz = np.stack([r * np.cos(a), r * np.sin(a), z], axis=1)
+    chosen = pcresample.resample(xyz, count=500, graph="auto", device="cpu")
+    assert chosen.graph == "knn:24"
+    fixed = pcresample.resample(xyz, count=500, graph="knn:24", device="cpu")
+    assert np.array_equal(chosen.indices, fixed.indices)
+    assert pcresample.resample(xyz, count=500, device="cpu").graph == "knn:30"

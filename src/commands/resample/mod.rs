@@ -243,7 +243,8 @@ pub(crate) fn resample_file(job: &Job, args: &GraphArgs, iox: &IoArgs, quiet: bo
         // `score` draws nothing: no sampler, seed or floor.
         draws: (!score_only).then_some(r.sample.draws),
         skipped_non_finite: table.skipped,
-        graph: config.graph.kind.to_string(),
+        graph: r.graph.to_string(),
+        graph_rule: config.graph.kind.to_string(),
         sigma_rule: config.graph.sigma.to_string(),
         sigma: r.sigma,
         filter: config.filter.to_string(),

@@ -43,7 +43,10 @@ pub(super) struct Summary {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub(super) draws: Option<usize>,
     pub(super) skipped_non_finite: usize,
+    /// The graph used (`auto` resolved to its k)...
     pub(super) graph: String,
+    /// ...and as asked (`auto`, or the same as `graph`).
+    pub(super) graph_rule: String,
     pub(super) sigma_rule: String,
     pub(super) sigma: f32,
     pub(super) filter: String,
@@ -70,8 +73,13 @@ impl Summary {
                 _ => format!("{} scored", self.points_out),
             };
             let s = &self.seconds;
+            let chosen = if self.graph_rule == self.graph {
+                ""
+            } else {
+                ", chosen by auto"
+            };
             println!(
-                "{} in, {sampled}, graph {} (sigma {}), filter {}, device {}; read {:.2} s, graph {:.2} s, filter {:.2} s, sample {:.2} s, write {:.2} s -> {}",
+                "{} in, {sampled}, graph {}{chosen} (sigma {}), filter {}, device {}; read {:.2} s, graph {:.2} s, filter {:.2} s, sample {:.2} s, write {:.2} s -> {}",
                 self.points_in,
                 self.graph,
                 self.sigma,

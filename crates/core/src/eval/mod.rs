@@ -49,6 +49,8 @@ pub enum Method {
     /// The library's defaults ([`Config::default`]: the covariance filter, power 2, on a
     /// kNN graph with k = 30, the blue-noise sampler with a uniform floor of 0.5).
     Default,
+    /// The defaults on `--graph auto` (k chosen from the cloud, [`crate::graph::auto`]).
+    GraphAuto,
     /// The defaults with the stratified sampler and its floor of 0.6 (the library's
     /// default before `blue-noise`).
     Stratified,
@@ -67,12 +69,13 @@ pub enum Method {
 
 impl Method {
     /// Every method, baselines first.
-    pub const ALL: [Self; 10] = [
+    pub const ALL: [Self; 11] = [
         Self::Uniform,
         Self::Voxel,
         Self::Fps,
         Self::Poisson,
         Self::Default,
+        Self::GraphAuto,
         Self::Stratified,
         Self::HighPassStratified,
         Self::Distinct,
@@ -88,6 +91,7 @@ impl Method {
             Self::Fps => "fps",
             Self::Poisson => "poisson",
             Self::Default => "default",
+            Self::GraphAuto => "graph-auto",
             Self::Stratified => "stratified",
             Self::HighPassStratified => "high-pass-stratified",
             Self::Distinct => "distinct",
@@ -103,6 +107,7 @@ impl Method {
         match self {
             Self::Uniform | Self::Voxel | Self::Fps | Self::Poisson => None,
             Self::Default => Some(base),
+            Self::GraphAuto => Some(base.graph(GraphKind::Auto)),
             Self::Stratified => Some(base.sampler(SamplerKind::Stratified)),
             Self::HighPassStratified => Some(
                 base.filter(Filter::default())

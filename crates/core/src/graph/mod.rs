@@ -11,6 +11,7 @@
 //! every edge has length zero (all points identical) sigma is reported as 0 and every
 //! weight is 1. No path produces a NaN.
 
+pub mod auto;
 pub mod cpu;
 pub mod csr;
 pub mod gpu;
@@ -46,6 +47,9 @@ pub enum GraphKind {
         /// Keep at most this many (the nearest), 1 to [`MAX_RADIUS_CAP`].
         max: Option<u32>,
     },
+    /// A kNN graph whose k is chosen from the cloud ([`auto::choose`]); every run resolves
+    /// it ([`GraphConfig::resolve`]) before building.
+    Auto,
 }
 
 impl GraphKind {
@@ -88,6 +92,7 @@ impl fmt::Display for GraphKind {
             Self::Knn { k } => write!(f, "knn:{k}"),
             Self::Radius { radius, max: None } => write!(f, "radius:{radius}"),
             Self::Radius { radius, max: Some(m) } => write!(f, "radius:{radius},{m}"),
+            Self::Auto => f.write_str("auto"),
         }
     }
 }
@@ -95,11 +100,12 @@ impl fmt::Display for GraphKind {
 impl FromStr for GraphKind {
     type Err = crate::Error;
 
-    /// Parses `knn`, `knn:K`, `radius:T` or `radius:T,MAX`.
+    /// Parses `knn`, `knn:K`, `radius:T`, `radius:T,MAX` or `auto`.
     fn from_str(s: &str) -> Result<Self> {
         let bad = |why: &str| invalid("graph", s, why);
         let (name, args) = s.split_once(':').unwrap_or((s, ""));
         let kind = match name.trim() {
+            "auto" if args.is_empty() => Self::Auto,
             "knn" if args.is_empty() => Self::default(),
             "knn" => Self::Knn {
                 k: args
@@ -120,7 +126,7 @@ impl FromStr for GraphKind {
                 };
                 Self::Radius { radius, max }
             }
-            _ => return Err(bad("expected knn:K or radius:T[,MAX]")),
+            _ => return Err(bad("expected knn:K, radius:T[,MAX] or auto")),
         };
         kind.validate()?;
         Ok(kind)
@@ -180,5 +186,17 @@ impl GraphConfig {
             }
         }
         Ok(())
+    }
+
+    /// The configuration with [`GraphKind::Auto`] replaced by the kNN graph chosen for
+    /// `points` (any other kind is returned as it is).
+    pub fn resolve(&self, points: &[[f32; 3]]) -> Self {
+        match self.kind {
+            GraphKind::Auto => Self {
+                kind: auto::choose(points).kind,
+                ..*self
+            },
+            _ => *self,
+        }
     }
 }

@@ -19,6 +19,7 @@ fn dist2(a: [f32; 3], b: [f32; 3]) -> f32 {
 pub fn reference_graph(cloud: &PointCloud, config: &GraphConfig) -> Result<Graph> {
     config.validate()?;
     let pts = cloud.positions();
+    let config = &config.resolve(pts);
     let n = pts.len();
     let tree: ImmutableKdTree<f32, 3> = ImmutableKdTree::new_from_slice(pts);
     let rows = (0..n)
@@ -26,6 +27,7 @@ pub fn reference_graph(cloud: &PointCloud, config: &GraphConfig) -> Result<Graph
             let q = pts[i];
             let mut row: Vec<(u32, f32)> = match config.kind {
                 GraphKind::Knn { k } => nearest(&tree, pts, i, (k as usize).min(n - 1), f32::MAX),
+                GraphKind::Auto => unreachable!("resolved above"),
                 GraphKind::Radius { radius, max } => {
                     let r2 = radius * radius;
                     match max {

@@ -130,6 +130,7 @@ pub(super) fn run(
         scores: scores.first().cloned().unwrap_or_default(),
         bands: Some(Bands { of_point, scores }),
         sigma,
+        graph: graph.kind,
         seconds,
         gpu: None,
     })

@@ -287,6 +287,8 @@ pub struct Output {
     pub bands: Option<Bands>,
     /// Sigma of the graph's weights (0 when no graph was needed).
     pub sigma: f32,
+    /// The graph the scores were computed on ([`GraphKind::Auto`] resolved to its k).
+    pub graph: GraphKind,
     /// Time per stage.
     pub seconds: Timings,
     /// The device buffers of [`Config::keep_on_gpu`] (single-filter runs on the GPU only).
@@ -353,6 +355,9 @@ impl Pipeline {
         };
         signals.validate(cloud.len())?;
         let request = self.config.request(cloud.len());
+        let t = std::time::Instant::now();
+        let graph = self.config.graph.resolve(cloud.positions());
+        let choosing = t.elapsed().as_secs_f64();
         if !self.config.bands.is_empty() {
             if !attributes.is_empty() || self.config.c.is_some() {
                 return Err(invalid(
@@ -361,22 +366,24 @@ impl Pipeline {
                     "a bank scores geometry alone (no attributes, no c)",
                 ));
             }
-            let out = bank::run(&self.engine, cloud, &self.config.graph, &self.config.bands, &request);
+            let mut out = bank::run(&self.engine, cloud, &graph, &self.config.bands, &request)?;
+            out.seconds.graph += choosing;
             self.progress.at(1, 1);
-            return out;
+            return Ok(out);
         }
         let job = run::Job {
-            graph: &self.config.graph,
+            graph: &graph,
             filter: self.config.filter,
             request: &request,
             signals: &signals,
             progress: &self.progress,
         };
         self.progress.at(0, 1);
-        let out = match self.engine.gpu() {
+        let mut out = match self.engine.gpu() {
             Some(ctx) => run::on_gpu(ctx, cloud, &job, self.config.keep_on_gpu),
             None => run::on_cpu(cloud, &job),
         }?;
+        out.seconds.graph += choosing;
         self.progress.check()?;
         self.progress.at(1, 1);
         Ok(out)

@@ -106,6 +106,7 @@ pub(super) fn on_gpu(ctx: &Arc<GpuContext>, cloud: &PointCloud, job: &Job<'_>, k
         scores,
         bands: None,
         sigma,
+        graph: job.graph.kind,
         seconds,
         gpu,
     })
@@ -155,6 +156,7 @@ pub(super) fn on_cpu(cloud: &PointCloud, job: &Job<'_>) -> Result<Output> {
         scores,
         bands: None,
         sigma,
+        graph: job.graph.kind,
         seconds,
         gpu: None,
     })

@@ -111,7 +111,7 @@ impl Plan {
             return Err(invalid(
                 "tiles",
                 format!("--filter {} on --graph {}", config.filter, config.graph.kind),
-                "a tiled run scores high-pass, pairwise or covariance on a kNN graph (no bank)",
+                "a tiled run scores high-pass, pairwise or covariance on a kNN graph knn:K (no bank; `auto` chooses k in memory only)",
             ));
         }
         if tile_points == 0 {

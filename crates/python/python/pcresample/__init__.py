@@ -101,7 +101,7 @@ def _options(
     ratio: Optional[float] = None,
     count: Optional[int] = None,
     filter: Optional[str] = None,
-    graph: Optional[str] = "auto",
+    graph: Optional[str] = None,
     sigma: Union[str, float, None] = "auto",
     sampler: Optional[str] = None,
     seed: int = 1,
@@ -137,12 +137,25 @@ class Result:
         probability: float32 (M,), π_i of each chosen point.
         scores: float32 (N,), every point's filter score in input order.
         sigma: float, the graph's weight scale (0 when no graph was needed).
+        graph: str, the graph the scores were computed on, e.g. "knn:24" (``graph="auto"``
+            resolved to its k).
         device: str, where it ran, e.g. "CPU: 8 threads".
         timings: dict of seconds: "graph", "filter", "sample".
         draws: int, M.
     """
 
-    __slots__ = ("indices", "weights", "multiplicity", "probability", "scores", "sigma", "device", "timings", "draws")
+    __slots__ = (
+        "indices",
+        "weights",
+        "multiplicity",
+        "probability",
+        "scores",
+        "sigma",
+        "graph",
+        "device",
+        "timings",
+        "draws",
+    )
 
     def __init__(self, out: Dict[str, Any]):
         for k in self.__slots__:
@@ -213,7 +226,7 @@ def resample(
     count: Optional[int] = None,
     *,
     filter: Optional[str] = None,
-    graph: Optional[str] = "auto",
+    graph: Optional[str] = None,
     sigma: Union[str, float] = "auto",
     sampler: Optional[str] = None,
     seed: int = 1,
@@ -237,8 +250,10 @@ def resample(
             the squared local variation ‖x_i − Σ_j A_ij x_j‖²), "high-pass:1", "low-pass",
             "all-pass", "pairwise", "reference", "polynomial:h0,h1,..[@operator]",
             "polynomial-rv:...", "ideal-low-pass:B[,ORDER[,PROBES[,SEED]]]".
-        graph: "auto" (the filter's default: kNN with k = 30 for the covariance, k = 10 for
-            the others), "knn:K" or "radius:T[,MAX]" (T in the cloud's units).
+        graph: None (the filter's default: kNN with k = 30 for the covariance, k = 10 for
+            the others), "knn:K", "radius:T[,MAX]" (T in the cloud's units) or "auto" (kNN
+            with k chosen from the cloud: 24 where curvature dominates, 30 where noise
+            does; as ``--graph auto``).
         sigma: the weights' scale, "auto" (the mean edge length) or a positive number.
         sampler: "blue-noise" (default; a score-weighted pool thinned by sample
             elimination, so the points spread evenly and gather at contours),
@@ -274,7 +289,7 @@ def score(
     xyz: Any,
     *,
     filter: Optional[str] = None,
-    graph: Optional[str] = "auto",
+    graph: Optional[str] = None,
     sigma: Union[str, float] = "auto",
     attributes: Attributes = None,
     c: Optional[float] = None,
@@ -288,7 +303,7 @@ def score(
         xyz: (N, 3) coordinates.
         filter: the filter, as for :func:`resample` (default "covariance", "high-pass"
             with ``attributes``).
-        graph: "auto" (the filter's default graph), "knn:K" or "radius:T[,MAX]".
+        graph: None (the filter's default graph), "knn:K", "radius:T[,MAX]" or "auto".
         sigma: "auto" (the mean edge length) or a positive number.
         attributes: extra signals by name, as for :func:`resample`.
         c: the coordinates' scale against the attributes (default 1).
@@ -304,7 +319,7 @@ def score(
 def denoise(
     xyz: Any,
     *,
-    graph: Optional[str] = "auto",
+    graph: Optional[str] = None,
     sigma: Union[str, float] = "auto",
     device: str = "auto",
     progress: Progress = None,
@@ -314,7 +329,7 @@ def denoise(
 
     Args:
         xyz: (N, 3) coordinates.
-        graph: "auto" (kNN with k = 10, the command line's default), "knn:K" or
+        graph: None (kNN with k = 10, the command line's default), "auto", "knn:K" or
             "radius:T[,MAX]".
         sigma: "auto" (the mean edge length) or a positive number.
         device: "auto", "gpu" or "cpu".
@@ -328,7 +343,7 @@ def denoise(
 def graph(
     xyz: Any,
     *,
-    graph: Optional[str] = "auto",
+    graph: Optional[str] = None,
     sigma: Union[str, float] = "auto",
     device: str = "auto",
 ) -> Any:
@@ -338,7 +353,7 @@ def graph(
 
     Args:
         xyz: (N, 3) coordinates.
-        graph: "auto" (kNN with k = 10), "knn:K" or "radius:T[,MAX]".
+        graph: None (kNN with k = 10), "auto", "knn:K" or "radius:T[,MAX]".
         sigma: "auto" (the mean edge length) or a positive number.
         device: "auto", "gpu" or "cpu".
     """

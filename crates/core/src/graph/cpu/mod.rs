@@ -124,6 +124,7 @@ const ROWS_PER_TASK: usize = 2048;
 fn sorted_rows(grid: &SortedGrid, kind: GraphKind) -> SortedRows {
     let n = grid.len();
     match kind {
+        GraphKind::Auto => sorted_rows(grid, super::auto::choose_on(grid).kind),
         GraphKind::Knn { k } => {
             let k = (k as usize).min(n - 1);
             let mut nbr = memory::filled(n * k, 0u32);

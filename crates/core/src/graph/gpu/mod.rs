@@ -153,6 +153,8 @@ pub fn build_graph_gpu_with(
     options: GpuGraphOptions,
 ) -> Result<GpuGraph> {
     config.validate()?;
+    // `auto` is chosen on the host (a sort of the points; Pipeline resolves it once).
+    let config = &config.resolve(cloud.positions());
     if options.budget < 400 {
         return Err(crate::error::invalid("search budget", options.budget, "at least 400"));
     }

@@ -90,6 +90,9 @@ impl Search<'_> {
 
     pub(super) fn all_chunks(&self, kind: GraphKind, stats: &mut BuildStats) -> Result<Vec<EdgeChunk>> {
         let (stride, radius2, start, capped) = match kind {
+            GraphKind::Auto => {
+                return Err(crate::error::invalid("graph", kind, "resolved before the search"));
+            }
             GraphKind::Knn { k } => (k.min(self.n - 1), f32::MAX, self.layout.max_level(), true),
             GraphKind::Radius { radius, max } => {
                 let level = self.layout.level_at_least(2.0 * radius);

@@ -14,6 +14,17 @@ pub(super) struct Buckets {
     /// Nodes in depth-first order: (box low, box high, range start, range end, right child
     /// or 0 for a bucket). The left child follows its parent.
     nodes: Vec<Node>,
+    /// The points still in the buckets (all until [`Buckets::remove`]): each bucket's range
+    /// holds its remaining slots first, in ascending order, with their coordinates, so a
+    /// query scans only those and meets them in the same order as before the removals.
+    live: [Vec<f32>; 3],
+    live_slot: Vec<u32>,
+    /// The bucket (node index) of each slot.
+    bucket_of: Vec<u32>,
+    /// For each bucket (by node index), the buckets a query from one of its points may
+    /// reach, ascending ([`Buckets::set_radii`]): CSR offsets by bucket node, then nodes.
+    near_offsets: Vec<u32>,
+    near: Vec<u32>,
 }
 
 /// Points per bucket at most.
@@ -25,6 +36,10 @@ struct Node {
     start: u32,
     end: u32,
     right: u32,
+    /// End of the bucket's remaining points (`end` until a removal; buckets only).
+    live_end: u32,
+    /// The largest radius of its points ([`Buckets::set_radii`]; infinite before).
+    max_radius: f32,
 }
 
 impl Node {
@@ -45,8 +60,117 @@ impl Buckets {
         let mut ids: Vec<u32> = (0..points.len() as u32).collect();
         let mut nodes = Vec::new();
         Self::split(points, &mut ids, 0, &mut nodes);
-        let axes = [0, 1, 2].map(|a| ids.iter().map(|&i| points[i as usize][a]).collect());
-        Self { axes, ids, nodes }
+        let axes: [Vec<f32>; 3] = [0, 1, 2].map(|a| ids.iter().map(|&i| points[i as usize][a]).collect());
+        let mut bucket_of = vec![0u32; ids.len()];
+        for (at, node) in nodes.iter().enumerate() {
+            if node.right == 0 {
+                bucket_of[node.start as usize..node.end as usize].fill(at as u32);
+            }
+        }
+        Self {
+            live: axes.clone(),
+            live_slot: (0..ids.len() as u32).collect(),
+            axes,
+            ids,
+            nodes,
+            bucket_of,
+            near_offsets: Vec::new(),
+            near: Vec::new(),
+        }
+    }
+
+    /// Records each node's largest radius (`radius` in bucket order), then each bucket's
+    /// list of the buckets its points' queries may reach, for [`Buckets::within`]: a point
+    /// of radius r_i counts a neighbour j within 2 min(r_i, `reach` r_j) and is counted by
+    /// it within 2 min(r_j, `reach` r_i).
+    pub(super) fn set_radii(&mut self, radius: &[f64], reach: f64) {
+        self.set_max_radii(radius);
+        let buckets: Vec<u32> = (0..self.nodes.len() as u32)
+            .filter(|&at| self.nodes[at as usize].right == 0)
+            .collect();
+        let lists: Vec<Vec<u32>> = buckets.par_iter().map(|&b| self.reachable(b, reach)).collect();
+        let mut offsets = vec![0u32; self.nodes.len() + 1];
+        let mut near = Vec::with_capacity(lists.iter().map(Vec::len).sum());
+        let mut next = 0;
+        for (at, slot) in offsets.iter_mut().enumerate().skip(1) {
+            if next < buckets.len() && buckets[next] as usize == at - 1 {
+                near.extend_from_slice(&lists[next]);
+                next += 1;
+            }
+            *slot = near.len() as u32;
+        }
+        self.near_offsets = offsets;
+        self.near = near;
+    }
+
+    /// The buckets (ascending) that a query from a point of bucket `b` may reach: a
+    /// superset, by the boxes and the largest radii, of those whose own test in
+    /// [`Buckets::within`] can pass.
+    fn reachable(&self, b: u32, reach: f64) -> Vec<u32> {
+        let from = &self.nodes[b as usize];
+        let mb = f64::from(from.max_radius);
+        let mut out = Vec::new();
+        let mut stack = vec![0usize];
+        while let Some(at) = stack.pop() {
+            let node = &self.nodes[at];
+            let mc = f64::from(node.max_radius);
+            let d = 2.0 * mc.min(reach * mb).max(mb.min(reach * mc));
+            let gap: f64 = (0..3)
+                .map(|a| {
+                    let g = f64::from((node.lo[a] - from.hi[a]).max(from.lo[a] - node.hi[a]).max(0.0));
+                    g * g
+                })
+                .sum();
+            // A margin well beyond f32's rounding of the queries' own tests.
+            if gap > d * d * 1.001 {
+                continue;
+            }
+            if node.right == 0 {
+                out.push(at as u32);
+            } else {
+                stack.push(node.right as usize);
+                stack.push(at + 1);
+            }
+        }
+        out
+    }
+
+    fn set_max_radii(&mut self, radius: &[f64]) {
+        // Children follow their parent: from the last node back, each is done before its
+        // parent.
+        for at in (0..self.nodes.len()).rev() {
+            let node = &self.nodes[at];
+            let most = if node.right == 0 {
+                radius[node.start as usize..node.end as usize]
+                    .iter()
+                    .fold(0f64, |a, &r| a.max(r))
+            } else {
+                f64::from(
+                    self.nodes[at + 1]
+                        .max_radius
+                        .max(self.nodes[node.right as usize].max_radius),
+                )
+            };
+            // Rounded up, so that the f32 bound never falls below an f64 radius.
+            #[allow(clippy::cast_possible_truncation, reason = "rounded up just below")]
+            let r = most as f32;
+            self.nodes[at].max_radius = if f64::from(r) < most { r.next_up() } else { r };
+        }
+    }
+
+    /// Takes the point at `slot` out of later queries (the others keep their order).
+    pub(super) fn remove(&mut self, slot: usize) {
+        let node = &mut self.nodes[self.bucket_of[slot] as usize];
+        let (start, end) = (node.start as usize, node.live_end as usize);
+        let Some(at) = self.live_slot[start..end].iter().position(|&s| s as usize == slot) else {
+            return;
+        };
+        let at = start + at;
+        self.live_slot.copy_within(at + 1..end, at);
+        for axis in &mut self.live {
+            axis.copy_within(at + 1..end, at);
+        }
+        node.live_end -= 1;
     }
 
     fn split(points: &[[f32; 3]], ids: &mut [u32], start: usize, nodes: &mut Vec<Node>) {
@@ -65,6 +189,8 @@ impl Buckets {
             start: start as u32,
             end: (start + ids.len()) as u32,
             right: 0,
+            live_end: (start + ids.len()) as u32,
+            max_radius: f32::INFINITY,
         });
         if ids.len() <= BUCKET {
             return;
@@ -160,30 +286,36 @@ impl Buckets {
         dx * dx + dy * dy + dz * dz
     }
 
-    /// Calls `each(slot, squared distance)` for every point within `radius2` of `q`, in
-    /// bucket order; distances in f32, widened.
-    pub(super) fn within(&self, q: [f32; 3], radius2: f64, each: &mut impl FnMut(usize, f64)) {
-        if self.nodes.is_empty() {
-            return;
-        }
+    /// Calls `each(slot, squared distance)` for every remaining point within `radius2` of
+    /// the point at `from`, in bucket order; distances in f32, widened. `bound(r)` (a
+    /// squared distance) narrows the search in a bucket whose points' radii are at most r:
+    /// it is no smaller than the squared distance at which any of them still counts, as the
+    /// caller decides, and never more than [`Buckets::set_radii`]'s `reach` allows. Only the
+    /// buckets of `from`'s list are scanned, in the order a walk down the tree meets them.
+    pub(super) fn within(
+        &self,
+        from: usize,
+        radius2: f64,
+        bound: impl Fn(f32) -> f32,
+        each: &mut impl FnMut(usize, f64),
+    ) {
         #[allow(clippy::cast_possible_truncation, reason = "compared in f32, as the distances")]
         let r2 = radius2 as f32;
-        let mut stack = vec![0usize];
-        while let Some(at) = stack.pop() {
-            let node = &self.nodes[at];
-            if node.gap(q) > r2 {
+        let q = self.point(from);
+        let b = self.bucket_of[from] as usize;
+        let [x, y, z] = &self.live;
+        for &at in &self.near[self.near_offsets[b] as usize..self.near_offsets[b + 1] as usize] {
+            let node = &self.nodes[at as usize];
+            let near = r2.min(bound(node.max_radius));
+            if node.gap(q) > near {
                 continue;
             }
-            if node.right == 0 {
-                for j in node.start as usize..node.end as usize {
-                    let d2 = self.dist2(j, q);
-                    if d2 <= r2 {
-                        each(j, f64::from(d2));
-                    }
+            for j in node.start as usize..node.live_end as usize {
+                let (dx, dy, dz) = (x[j] - q[0], y[j] - q[1], z[j] - q[2]);
+                let d2 = dx * dx + dy * dy + dz * dz;
+                if d2 <= near {
+                    each(self.live_slot[j] as usize, f64::from(d2));
                 }
-            } else {
-                stack.push(node.right as usize);
-                stack.push(at + 1);
             }
         }
     }

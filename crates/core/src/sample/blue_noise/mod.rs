@@ -131,17 +131,23 @@ pub fn refine(pool: &Sample, positions: &[[f32; 3]], weights: &[f32], request: &
 /// (see the module notes).
 pub fn eliminate(points: &[[f32; 3]], ratio: &[f64], m: usize) -> Vec<bool> {
     let n = points.len();
+    let t = std::time::Instant::now();
     // Everything below runs in the buckets' order, so that neighbours' weights, radii and
     // flags lie close together in memory.
-    let tree = Buckets::new(points);
+    let mut tree = Buckets::new(points);
+    let t_tree = t.elapsed();
     let radius = tree.radii(&tree.ids.iter().map(|&i| ratio[i as usize]).collect::<Vec<_>>());
+    tree.set_radii(&radius, REACH);
+    let t_radii = t.elapsed();
     // Initial weights, each a sum in the buckets' (fixed) order.
     let mut weight: Vec<f64> = (0..n)
         .into_par_iter()
         .map(|i| {
             let mut w = 0.0;
             let ri = radius[i];
-            tree.within(tree.point(i), 4.0 * ri * ri, &mut |j, d2| {
+            // j counts only within 2 min(r_i, REACH r_j).
+            let bound = |rj: f32| generous(2.0 * ri.min(REACH * f64::from(rj)));
+            tree.within(i, 4.0 * ri * ri, bound, &mut |j, d2| {
                 if j != i {
                     w += crowding(d2.sqrt(), ri, radius[j]);
                 }
@@ -149,27 +155,46 @@ pub fn eliminate(points: &[[f32; 3]], ratio: &[f64], m: usize) -> Vec<bool> {
             w
         })
         .collect();
+    let t_weights = t.elapsed();
     let mut heap = Heap::new(&weight);
     let mut alive = vec![true; n];
     for _ in m..n {
         let Some(k) = heap.pop(&weight) else { break };
         alive[k] = false;
+        tree.remove(k);
         let rk = radius[k];
         let reach = 2.0 * REACH * rk;
-        tree.within(tree.point(k), reach * reach, &mut |i, d2| {
-            if alive[i] {
-                let c = crowding(d2.sqrt(), radius[i], rk);
-                if c > 0.0 {
-                    weight[i] -= c;
-                }
+        // Only the remaining points: the removed ones' weights are never read again.
+        // k crowds i only within 2 min(r_i, REACH r_k).
+        let bound = |ri: f32| generous(2.0 * f64::from(ri).min(REACH * rk));
+        tree.within(k, reach * reach, bound, &mut |i, d2| {
+            let c = crowding(d2.sqrt(), radius[i], rk);
+            if c > 0.0 {
+                weight[i] -= c;
             }
         });
     }
+    log::debug!(
+        "elimination of {n} to {m}: tree {:.3} s, radii {:.3} s, weights {:.3} s, removals {:.3} s",
+        t_tree.as_secs_f64(),
+        (t_radii - t_tree).as_secs_f64(),
+        (t_weights - t_radii).as_secs_f64(),
+        (t.elapsed() - t_weights).as_secs_f64()
+    );
     let mut out = vec![false; n];
     for (slot, &id) in tree.ids.iter().enumerate() {
         out[id as usize] = alive[slot];
     }
     out
+}
+
+/// The squared `reach` in f32, a little larger than any rounding: a search bound that
+/// keeps every pair [`crowding`] counts.
+#[inline]
+fn generous(reach: f64) -> f32 {
+    #[allow(clippy::cast_possible_truncation, reason = "widened by far more than f32's rounding")]
+    let r2 = (reach * reach * (1.0 + 1e-5)) as f32;
+    r2
 }
 
 /// How much a neighbour of radius `rj` at distance `d` crowds a point of radius `ri`.
