@@ -20,7 +20,7 @@ use pcresample_core::gpu::buffers::Slice;
 use pcresample_core::io::{self, Format, ReadOptions, Table};
 use pcresample_core::pipeline::OnGpu;
 use pcresample_core::sample::{sample_cpu, sample_gpu_resident, Sample, SampleRequest, SamplerKind};
-use pcresample_core::{Band, Config, Engine, GraphConfig, Pipeline, PointCloud};
+use pcresample_core::{Band, Config, Engine, GraphConfig, GraphKind, Pipeline, PointCloud};
 use std::path::PathBuf;
 use std::sync::mpsc::Sender;
 use std::time::Instant;
@@ -109,6 +109,8 @@ pub struct Computed {
     pub stages: Vec<(&'static str, f64)>,
     /// The graph's sigma.
     pub sigma: f32,
+    /// The graph used (`auto` resolved to its k).
+    pub graph: GraphKind,
     /// Seconds from the recompute's start until its scores and sample were shown.
     pub shown_after: f64,
     /// The scores and the sample's indices on the compute device (GPU engine, one filter).
@@ -277,6 +279,7 @@ pub fn compute(
         lod: Vec::new(),
         stages,
         sigma: r.sigma,
+        graph: r.graph,
         shown_after: 0.0,
         gpu: r.gpu,
         figures: None,

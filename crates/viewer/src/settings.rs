@@ -60,6 +60,8 @@ pub struct PipelineUi {
     pub knn: bool,
     /// k.
     pub k: u32,
+    /// k chosen from the cloud (`--graph auto`) instead of `k`.
+    pub k_auto: bool,
     /// Radius τ.
     pub radius: f32,
     /// Radius graph's neighbour cap.
@@ -90,6 +92,7 @@ impl Default for PipelineUi {
         Self {
             knn: true,
             k: 30,
+            k_auto: false,
             radius: 1.0,
             radius_cap: 32,
             sigma_auto: true,
@@ -108,7 +111,9 @@ impl Default for PipelineUi {
 impl PipelineUi {
     /// The recompute's parameters.
     pub fn params(&self) -> Params {
-        let kind = if self.knn {
+        let kind = if self.knn && self.k_auto {
+            GraphKind::Auto
+        } else if self.knn {
             GraphKind::knn(self.k)
         } else {
             GraphKind::Radius {
@@ -142,5 +147,27 @@ impl PipelineUi {
             SAMPLERS[self.sampler.min(SAMPLERS.len() - 1)].1,
             Some(SamplerKind::Distinct | SamplerKind::Uniform) | None
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_panel_maps_to_the_graph_kinds() {
+        let p = PipelineUi::default();
+        assert_eq!(p.params().graph.kind, GraphKind::knn(30), "the library's default");
+        let auto = PipelineUi { k_auto: true, ..p };
+        assert_eq!(auto.params().graph.kind, GraphKind::Auto);
+        let radius = PipelineUi {
+            knn: false,
+            k_auto: true,
+            ..p
+        };
+        assert!(
+            matches!(radius.params().graph.kind, GraphKind::Radius { .. }),
+            "auto is a kNN choice"
+        );
     }
 }

@@ -126,7 +126,13 @@ fn pipeline_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
         ui.radio_value(&mut p.knn, false, "radius");
     });
     if p.knn {
-        ui.add(egui::Slider::new(&mut p.k, 1..=pcresample_core::graph::MAX_K).text("k"));
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut p.k_auto, "k auto")
+                .on_hover_text("k from the cloud: 24 where curvature dominates, 30 where noise does");
+            if !p.k_auto {
+                ui.add(egui::Slider::new(&mut p.k, 1..=pcresample_core::graph::MAX_K).text("k"));
+            }
+        });
     } else {
         ui.add(
             egui::Slider::new(&mut p.radius, 0.001..=100.0)
@@ -243,7 +249,12 @@ fn progress_section(app: &mut ViewerApp, ui: &mut egui::Ui) {
             ui.label(format!("{total:.3} s"));
             ui.end_row();
         });
-        ui.label(format!("σ = {:.4}, {} points sampled", c.sigma, c.sample.indices.len()));
+        ui.label(format!(
+            "graph {}, σ = {:.4}, {} points sampled",
+            c.graph,
+            c.sigma,
+            c.sample.indices.len()
+        ));
     }
     ui.label(format!(
         "frame {:.1} ms, {} points drawn per view",
