@@ -43,7 +43,7 @@ fn the_default_is_blue_noise_and_the_gpu_keeps_what_its_cpu_mirror_keeps() {
         };
         let pool = sample_in_order(&g.scores, &order, &blue_noise::pool_request(&request, cloud.len())).expect("pool");
         let at: Vec<[f32; 3]> = pool.indices.iter().map(|&i| cloud.positions()[i as usize]).collect();
-        let mirror = blue_noise::refine(&pool, &at, &g.scores, &request).expect("refine");
+        let mirror = blue_noise::refine(&pool, at, &g.scores, &request).expect("refine");
         assert_eq!(
             g.sample.indices, mirror.indices,
             "the GPU path keeps what its CPU mirror keeps"
@@ -115,7 +115,7 @@ fn without_positions_it_is_a_clear_error() {
         .expect("pool");
     let err = blue_noise::refine(
         &pool,
-        &[[0.0; 3]; 3],
+        vec![[0.0; 3]; 3],
         &w,
         &SampleRequest::new(SamplerKind::BlueNoise, 10, 1),
     )

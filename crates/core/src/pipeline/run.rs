@@ -181,7 +181,7 @@ pub(crate) fn sample_scores(
         SamplerKind::BlueNoise => {
             let pool = sample_in_order(weights, order, &blue_noise::pool_request(request, weights.len()))?;
             let points = positions(&pool.indices)?;
-            blue_noise::refine(&pool, &points, weights, request)
+            blue_noise::refine(&pool, points, weights, request)
         }
         _ => sample_cpu(weights, request),
     }
@@ -194,7 +194,7 @@ fn thin(
     weights: &[f32],
     request: &SampleRequest,
 ) -> Result<crate::sample::Sample> {
-    blue_noise::refine(pool, &gather(cloud, &pool.indices), weights, request)
+    blue_noise::refine(pool, gather(cloud, &pool.indices), weights, request)
 }
 
 /// The positions of `indices` in `cloud`.

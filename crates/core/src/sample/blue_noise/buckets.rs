@@ -7,9 +7,7 @@ use rayon::prelude::*;
 /// box, for radius queries: a query scans whole buckets of contiguous coordinates and skips
 /// every node whose box lies beyond the radius.
 pub(super) struct Buckets {
-    /// Coordinates in bucket order, one array per axis.
-    axes: [Vec<f32>; 3],
-    /// The original index of each.
+    /// The original index of each slot (slots are positions in bucket order).
     pub(super) ids: Vec<u32>,
     /// Nodes in depth-first order: (box low, box high, range start, range end, right child
     /// or 0 for a bucket). The left child follows its parent.
@@ -60,7 +58,7 @@ impl Buckets {
         let mut ids: Vec<u32> = (0..points.len() as u32).collect();
         let mut nodes = Vec::new();
         Self::split(points, &mut ids, 0, &mut nodes);
-        let axes: [Vec<f32>; 3] = [0, 1, 2].map(|a| ids.iter().map(|&i| points[i as usize][a]).collect());
+        let live: [Vec<f32>; 3] = [0, 1, 2].map(|a| ids.iter().map(|&i| points[i as usize][a]).collect());
         let mut bucket_of = vec![0u32; ids.len()];
         for (at, node) in nodes.iter().enumerate() {
             if node.right == 0 {
@@ -68,9 +66,8 @@ impl Buckets {
             }
         }
         Self {
-            live: axes.clone(),
+            live,
             live_slot: (0..ids.len() as u32).collect(),
-            axes,
             ids,
             nodes,
             bucket_of,
@@ -205,9 +202,12 @@ impl Buckets {
         Self::split(points, right, start + mid, nodes);
     }
 
-    /// The point at bucket position `slot`.
-    pub(super) fn point(&self, slot: usize) -> [f32; 3] {
-        [self.axes[0][slot], self.axes[1][slot], self.axes[2][slot]]
+    /// The point at `slot` while it is in the buckets (every point before the first
+    /// removal), else `None`.
+    pub(super) fn point(&self, slot: usize) -> Option<[f32; 3]> {
+        let node = &self.nodes[*self.bucket_of.get(slot)? as usize];
+        let j = (node.start as usize..node.live_end as usize).find(|&j| self.live_slot[j] as usize == slot)?;
+        Some([self.live[0][j], self.live[1][j], self.live[2][j]])
     }
 
     /// r = ½ s √ratio for every point (bucket order), s the RMS distance to the
@@ -241,7 +241,9 @@ impl Buckets {
     /// The squared distances (f32) from the point at `slot` to its [`SPACING_K`] nearest
     /// others (fewer in a smaller set), ascending.
     fn nearest(&self, slot: usize) -> Vec<f32> {
-        let q = self.point(slot);
+        let Some(q) = self.point(slot) else {
+            return Vec::new();
+        };
         let mut best: Vec<f32> = Vec::with_capacity(SPACING_K + 1);
         let mut stack = vec![0usize];
         while let Some(at) = stack.pop() {
@@ -281,13 +283,14 @@ impl Buckets {
 
     #[inline]
     fn dist2(&self, j: usize, q: [f32; 3]) -> f32 {
-        let [x, y, z] = &self.axes;
+        // Before any removal: position j holds slot j.
+        let [x, y, z] = &self.live;
         let (dx, dy, dz) = (x[j] - q[0], y[j] - q[1], z[j] - q[2]);
         dx * dx + dy * dy + dz * dz
     }
 
     /// Calls `each(slot, squared distance)` for every remaining point within `radius2` of
-    /// the point at `from`, in bucket order; distances in f32, widened. `bound(r)` (a
+    /// the point at `from` (itself included; nothing when `from` was removed), in bucket order; distances in f32, widened. `bound(r)` (a
     /// squared distance) narrows the search in a bucket whose points' radii are at most r:
     /// it is no smaller than the squared distance at which any of them still counts, as the
     /// caller decides, and never more than [`Buckets::set_radii`]'s `reach` allows. Only the
@@ -301,7 +304,9 @@ impl Buckets {
     ) {
         #[allow(clippy::cast_possible_truncation, reason = "compared in f32, as the distances")]
         let r2 = radius2 as f32;
-        let q = self.point(from);
+        let Some(q) = self.point(from) else {
+            return;
+        };
         let b = self.bucket_of[from] as usize;
         let [x, y, z] = &self.live;
         for &at in &self.near[self.near_offsets[b] as usize..self.near_offsets[b + 1] as usize] {

@@ -70,8 +70,9 @@ pub fn pool_request(request: &SampleRequest, n: usize) -> SampleRequest {
 
 /// Thins `pool` (the stratified sample of [`pool_request`], indices ascending) to the
 /// request's M points. `weights` are every point's weights as the pool was drawn from,
-/// `positions` the pool's points in its order.
-pub fn refine(pool: &Sample, positions: &[[f32; 3]], weights: &[f32], request: &SampleRequest) -> Result<Sample> {
+/// `positions` the pool's points in its order (taken, so that the elimination can free them
+/// once its buckets hold their copy).
+pub fn refine(pool: &Sample, positions: Vec<[f32; 3]>, weights: &[f32], request: &SampleRequest) -> Result<Sample> {
     let n = weights.len();
     request.validate(n)?;
     if positions.len() != pool.indices.len() {
@@ -111,7 +112,7 @@ pub fn refine(pool: &Sample, positions: &[[f32; 3]], weights: &[f32], request: &
                 (pool_scale * p).min(1.0) / (plan.scale * p).min(1.0)
             })
             .collect();
-        let alive = eliminate(positions, &ratio, m);
+        let alive = eliminate(positions, ratio, m);
         (0..alive.len()).filter(|&i| alive[i]).collect()
     };
     let indices: Vec<u32> = chosen.iter().map(|&i| pool.indices[i]).collect();
@@ -128,15 +129,19 @@ pub fn refine(pool: &Sample, positions: &[[f32; 3]], weights: &[f32], request: &
 }
 
 /// Which of `points` survive elimination down to `m`, point i's radius ½ s_i √`ratio[i]`
-/// (see the module notes).
-pub fn eliminate(points: &[[f32; 3]], ratio: &[f64], m: usize) -> Vec<bool> {
+/// (see the module notes). Both are freed as soon as the buckets hold what they need.
+pub fn eliminate(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize) -> Vec<bool> {
     let n = points.len();
     let t = std::time::Instant::now();
     // Everything below runs in the buckets' order, so that neighbours' weights, radii and
     // flags lie close together in memory.
-    let mut tree = Buckets::new(points);
+    let mut tree = Buckets::new(&points);
+    drop(points);
     let t_tree = t.elapsed();
-    let radius = tree.radii(&tree.ids.iter().map(|&i| ratio[i as usize]).collect::<Vec<_>>());
+    let in_order: Vec<f64> = tree.ids.iter().map(|&i| ratio[i as usize]).collect();
+    drop(ratio);
+    let radius = tree.radii(&in_order);
+    drop(in_order);
     tree.set_radii(&radius, REACH);
     let t_radii = t.elapsed();
     // Initial weights, each a sum in the buckets' (fixed) order.
@@ -161,7 +166,6 @@ pub fn eliminate(points: &[[f32; 3]], ratio: &[f64], m: usize) -> Vec<bool> {
     for _ in m..n {
         let Some(k) = heap.pop(&weight) else { break };
         alive[k] = false;
-        tree.remove(k);
         let rk = radius[k];
         let reach = 2.0 * REACH * rk;
         // Only the remaining points: the removed ones' weights are never read again.
@@ -169,10 +173,12 @@ pub fn eliminate(points: &[[f32; 3]], ratio: &[f64], m: usize) -> Vec<bool> {
         let bound = |ri: f32| generous(2.0 * f64::from(ri).min(REACH * rk));
         tree.within(k, reach * reach, bound, &mut |i, d2| {
             let c = crowding(d2.sqrt(), radius[i], rk);
-            if c > 0.0 {
+            if i != k && c > 0.0 {
                 weight[i] -= c;
             }
         });
+        // After its own query, which reads its coordinates from the buckets.
+        tree.remove(k);
     }
     log::debug!(
         "elimination of {n} to {m}: tree {:.3} s, radii {:.3} s, weights {:.3} s, removals {:.3} s",
@@ -240,7 +246,7 @@ mod tests {
         // 32 x 32 grid thinned to 1/4: a blue-noise subset leaves no hole much larger
         // than its spacing (2 steps); the best of random quarters leaves holes of 3 or more.
         let points = grid(32, 1.0);
-        let alive = eliminate(&points, &vec![4.0; points.len()], 256);
+        let alive = eliminate(points.clone(), vec![4.0; points.len()], 256);
         let kept: Vec<[f32; 3]> = points.iter().zip(&alive).filter(|(_, &a)| a).map(|(p, _)| *p).collect();
         assert_eq!(kept.len(), 256);
         let hole = cover(&points, &kept);
@@ -253,7 +259,7 @@ mod tests {
         // out of the same pool): it keeps about four times the points.
         let points = grid(40, 1.0);
         let ratio: Vec<f64> = points.iter().map(|p| if p[0] < 20.0 { 2.0 } else { 8.0 }).collect();
-        let alive = eliminate(&points, &ratio, 400);
+        let alive = eliminate(points.clone(), ratio, 400);
         let left = points.iter().zip(&alive).filter(|(p, &a)| a && p[0] < 20.0).count();
         let right = 400 - left;
         assert!(
@@ -266,7 +272,7 @@ mod tests {
     fn duplicates_crowd_each_other() {
         let mut points = grid(10, 1.0);
         points.extend(std::iter::repeat_n([4.0, 4.0, 0.0], 20));
-        let alive = eliminate(&points, &vec![4.0; points.len()], 25);
+        let alive = eliminate(points.clone(), vec![4.0; points.len()], 25);
         let dups = alive[100..].iter().filter(|&&a| a).count();
         assert!(dups <= 1, "{dups} copies of one point kept");
     }
