@@ -124,3 +124,22 @@ fn the_cli_reports_the_choice_and_tiles_refuse_it() {
     assert!(!dir.join("tiled.ply").exists(), "nothing written");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn denoise_resolves_auto_as_the_chosen_knn() {
+    let cloud = scene(Scene::NoisySphere, 5_000);
+    let cpu = Engine::open(DeviceChoice::Cpu).expect("cpu");
+    let with = |kind| {
+        cpu.denoise(
+            &cloud,
+            &pcresample::GraphConfig {
+                kind,
+                ..Default::default()
+            },
+        )
+        .expect("denoise")
+    };
+    let (chosen, fixed) = (with(GraphKind::Auto), with(GraphKind::knn(auto::NOISY_K)));
+    assert_eq!(chosen.positions, fixed.positions);
+    assert_eq!(chosen.sigma, fixed.sigma);
+}

@@ -119,6 +119,8 @@ impl Engine {
     /// time of the graph and of the filter.
     pub fn denoise(&self, cloud: &PointCloud, config: &GraphConfig) -> Result<Denoised> {
         let t = Instant::now();
+        // `auto` resolved here, so that the CPU path can denoise without a stored graph.
+        let config = &config.resolve(cloud.positions());
         let (positions, sigma, graph) = match self {
             Self::Gpu(ctx) => {
                 let g = crate::graph::gpu::build_graph_gpu(ctx, cloud, config)?;

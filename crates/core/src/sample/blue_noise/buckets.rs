@@ -4,8 +4,9 @@ use super::SPACING_K;
 use rayon::prelude::*;
 
 /// Points in buckets of at most [`BUCKET`] along a k-d split, each node with its bounding
-/// box, for radius queries: a query scans whole buckets of contiguous coordinates and skips
-/// every node whose box lies beyond the radius.
+/// box and largest radius, for the elimination's radius queries: a query scans the
+/// remaining points of the buckets its own bucket's list names, skipping those whose box
+/// lies beyond its reach. The tree itself serves the spacing's nearest-neighbour search.
 pub(super) struct Buckets {
     /// The original index of each slot (slots are positions in bucket order).
     pub(super) ids: Vec<u32>,
@@ -290,11 +291,12 @@ impl Buckets {
     }
 
     /// Calls `each(slot, squared distance)` for every remaining point within `radius2` of
-    /// the point at `from` (itself included; nothing when `from` was removed), in bucket order; distances in f32, widened. `bound(r)` (a
-    /// squared distance) narrows the search in a bucket whose points' radii are at most r:
-    /// it is no smaller than the squared distance at which any of them still counts, as the
-    /// caller decides, and never more than [`Buckets::set_radii`]'s `reach` allows. Only the
-    /// buckets of `from`'s list are scanned, in the order a walk down the tree meets them.
+    /// the point at `from` (itself included; nothing once `from` was removed), in bucket
+    /// order; distances in f32, widened. `bound(r)` (a squared distance) narrows the search
+    /// in a bucket whose points' radii are at most r: it is no smaller than the squared
+    /// distance at which any of them still counts, as the caller decides, and never more
+    /// than [`Buckets::set_radii`]'s `reach` allows. Only the buckets of `from`'s list are
+    /// scanned, in the order a walk down the tree meets them.
     pub(super) fn within(
         &self,
         from: usize,
