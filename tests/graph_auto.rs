@@ -112,6 +112,20 @@ fn the_cli_reports_the_choice_and_tiles_refuse_it() {
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(json["graph"], format!("knn:{}", auto::SMOOTH_K));
     assert_eq!(json["graph_rule"], "auto");
+    let denoised = Command::new(bin)
+        .args(["denoise", "--graph", "auto", "--json", "--device", "cpu", "-o"])
+        .arg(dir.join("denoised.ply"))
+        .arg(&input)
+        .output()
+        .expect("denoise");
+    assert!(
+        denoised.status.success(),
+        "{}",
+        String::from_utf8_lossy(&denoised.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&denoised.stdout).expect("json");
+    assert_eq!(json["graph"], format!("knn:{}", auto::SMOOTH_K));
+    assert_eq!(json["graph_rule"], "auto");
     let tiled = Command::new(bin)
         .args(["-q", "resample", "--graph", "auto", "--tile-points", "5000", "-o"])
         .arg(dir.join("tiled.ply"))

@@ -46,7 +46,7 @@ pub(crate) fn denoise_file(
     let stage = Stage::start("graph and denoising", None, show);
     let d = engine.denoise(&cloud, &config)?;
     stage.done();
-    let (t_graph, t_filter, sigma, local) = (d.graph_seconds, d.filter_seconds, d.sigma, d.positions);
+    let (t_graph, t_filter, sigma, used, local) = (d.graph_seconds, d.filter_seconds, d.sigma, d.graph, d.positions);
     let t = Instant::now();
     let stage = Stage::start("writing", None, show);
     let o = cloud.origin();
@@ -78,7 +78,8 @@ pub(crate) fn denoise_file(
         format,
         points: n,
         skipped_non_finite: table.skipped,
-        graph: config.kind.to_string(),
+        graph: used.to_string(),
+        graph_rule: config.kind.to_string(),
         sigma_rule: config.sigma.to_string(),
         sigma,
         device: engine.describe(),
@@ -164,6 +165,7 @@ fn denoise_tiled(
         points: moved.positions.len(),
         skipped_non_finite: skipped,
         graph: graph.kind.to_string(),
+        graph_rule: graph.kind.to_string(),
         sigma_rule: graph.sigma.to_string(),
         sigma: moved.sigma,
         device: format!("cpu, {} tiles", plan.tiles.len()),
@@ -187,7 +189,10 @@ struct Summary {
     format: OutputFormat,
     points: usize,
     skipped_non_finite: usize,
+    /// The graph used (`auto` resolved to its k)...
     graph: String,
+    /// ...and as asked.
+    graph_rule: String,
     sigma_rule: String,
     sigma: f32,
     device: String,
@@ -228,8 +233,13 @@ impl Summary {
     /// The text form.
     fn line(&self) -> String {
         let s = &self.seconds;
+        let chosen = if self.graph_rule == self.graph {
+            ""
+        } else {
+            ", chosen by auto"
+        };
         format!(
-            "{} points denoised (low-pass (I + D^-1 W) / 2; graph {} (sigma {}), device {}); read {:.2} s, graph {:.2} s, filter {:.2} s, write {:.2} s -> {}",
+            "{} points denoised (low-pass (I + D^-1 W) / 2; graph {}{chosen} (sigma {}), device {}); read {:.2} s, graph {:.2} s, filter {:.2} s, write {:.2} s -> {}",
             self.points, self.graph, self.sigma, self.device, s.read, s.graph, s.filter, s.write, self.output
         )
     }

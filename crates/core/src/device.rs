@@ -134,6 +134,7 @@ impl Engine {
                     return Ok(Denoised {
                         positions: d.positions,
                         sigma: d.sigma,
+                        graph: config.kind,
                         graph_seconds: d.graph_seconds,
                         filter_seconds: d.filter_seconds,
                     });
@@ -146,6 +147,7 @@ impl Engine {
         Ok(Denoised {
             positions,
             sigma,
+            graph: config.kind,
             graph_seconds: graph,
             filter_seconds: t.elapsed().as_secs_f64() - graph,
         })
@@ -159,6 +161,8 @@ pub struct Denoised {
     pub positions: Vec<[f32; 3]>,
     /// Sigma of the graph's weights.
     pub sigma: f32,
+    /// The graph used (`auto` resolved to its k).
+    pub graph: crate::graph::GraphKind,
     /// Seconds spent on the graph.
     pub graph_seconds: f64,
     /// Seconds spent on the filter.
