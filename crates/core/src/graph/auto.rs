@@ -53,22 +53,24 @@ impl Choice {
 /// gets [`NOISY_K`].
 pub fn choose(points: &[[f32; 3]]) -> Choice {
     if points.len() <= 2 * LARGE {
-        return choose_on(&sorted_grid(&[]));
+        return TOO_SMALL;
     }
     choose_on(&sorted_grid(points))
 }
 
+/// The choice for a cloud too small to tell.
+const TOO_SMALL: Choice = Choice {
+    kind: GraphKind::Knn { k: NOISY_K },
+    small: 0.0,
+    large: 0.0,
+    probes: 0,
+};
+
 /// [`choose`] on the points already sorted into their grid.
 pub fn choose_on(grid: &SortedGrid) -> Choice {
     let n = grid.len();
-    let too_small = Choice {
-        kind: GraphKind::knn(NOISY_K),
-        small: 0.0,
-        large: 0.0,
-        probes: 0,
-    };
     if n <= 2 * LARGE {
-        return too_small;
+        return TOO_SMALL;
     }
     let threshold = (u64::MAX / n as u64).saturating_mul(PROBES);
     let probes: Vec<usize> = (0..n)
@@ -92,7 +94,7 @@ pub fn choose_on(grid: &SortedGrid) -> Choice {
         )
         .collect();
     if variation.is_empty() {
-        return too_small;
+        return TOO_SMALL;
     }
     let small = median(variation.iter().map(|v| v.0).collect());
     let large = median(variation.iter().map(|v| v.1).collect());
