@@ -102,30 +102,23 @@ fn the_cli_reports_the_choice_and_tiles_refuse_it() {
         .status()
         .expect("generate");
     assert!(ok.success());
-    let out = Command::new(bin)
-        .args(["resample", "--graph", "auto", "--json", "--device", "cpu", "-o"])
-        .arg(dir.join("out.ply"))
-        .arg(&input)
-        .output()
-        .expect("resample");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-    assert_eq!(json["graph"], format!("knn:{}", auto::SMOOTH_K));
-    assert_eq!(json["graph_rule"], "auto");
-    let denoised = Command::new(bin)
-        .args(["denoise", "--graph", "auto", "--json", "--device", "cpu", "-o"])
-        .arg(dir.join("denoised.ply"))
-        .arg(&input)
-        .output()
-        .expect("denoise");
-    assert!(
-        denoised.status.success(),
-        "{}",
-        String::from_utf8_lossy(&denoised.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&denoised.stdout).expect("json");
-    assert_eq!(json["graph"], format!("knn:{}", auto::SMOOTH_K));
-    assert_eq!(json["graph_rule"], "auto");
+    // resample and denoise both name the graph used and the rule asked for.
+    for command in ["resample", "denoise"] {
+        let out = Command::new(bin)
+            .args([command, "--graph", "auto", "--json", "--device", "cpu", "-o"])
+            .arg(dir.join(format!("{command}.ply")))
+            .arg(&input)
+            .output()
+            .expect(command);
+        assert!(
+            out.status.success(),
+            "{command}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+        assert_eq!(json["graph"], format!("knn:{}", auto::SMOOTH_K), "{command}");
+        assert_eq!(json["graph_rule"], "auto", "{command}");
+    }
     let tiled = Command::new(bin)
         .args(["-q", "resample", "--graph", "auto", "--tile-points", "5000", "-o"])
         .arg(dir.join("tiled.ply"))

@@ -42,13 +42,6 @@ pub struct Choice {
     pub probes: usize,
 }
 
-impl Choice {
-    /// Whether the variation rose with the neighbourhood (curvature dominates).
-    pub fn smooth(&self) -> bool {
-        self.kind == GraphKind::knn(SMOOTH_K)
-    }
-}
-
 /// Chooses k for `points` (see the module notes). A cloud of at most 2 × [`LARGE`] points
 /// gets [`NOISY_K`].
 pub fn choose(points: &[[f32; 3]]) -> Choice {

@@ -93,7 +93,7 @@ pub(super) fn on_gpu(ctx: &Arc<GpuContext>, cloud: &PointCloud, job: &Job<'_>, k
     };
     if blue {
         // The pool's points are thinned on the host, as on the CPU path.
-        sample = thin(&sample, cloud, weights, job.request)?;
+        sample = blue_noise::refine(&sample, gather(cloud, &sample.indices), weights, job.request)?;
         indices = crate::sample::gpu::upload_indices(ctx, &sample.indices);
     }
     seconds.sample = t.elapsed().as_secs_f64();
@@ -185,16 +185,6 @@ pub(crate) fn sample_scores(
         }
         _ => sample_cpu(weights, request),
     }
-}
-
-/// Blue-noise's elimination of a pool drawn from `weights` over `cloud`'s points.
-fn thin(
-    pool: &crate::sample::Sample,
-    cloud: &PointCloud,
-    weights: &[f32],
-    request: &SampleRequest,
-) -> Result<crate::sample::Sample> {
-    blue_noise::refine(pool, gather(cloud, &pool.indices), weights, request)
 }
 
 /// The positions of `indices` in `cloud`.
