@@ -33,7 +33,8 @@ export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp/xdg-runtime-$(id -u)}"
 mkdir -p "$XDG_RUNTIME_DIR" && chmod 700 "$XDG_RUNTIME_DIR"
 
 echo "== [${SECONDS}s] LAS/LAZ fixtures against laspy + lazrs (the independent reader)"
-if ! python3 -c "import laspy, lazrs" 2>/dev/null; then
+# laszip: the LASzip C++ decoder's bindings, the second reader of lod's COPC files below.
+if ! python3 -c "import laspy, lazrs, laszip" 2>/dev/null; then
   if ! python3 -m pip --version >/dev/null 2>&1; then
     apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-pip >/dev/null
   fi
@@ -94,6 +95,10 @@ cmp "$jobs/memory.ply" "$jobs/dask.ply" || { echo "the Dask tile jobs wrote anot
 "$bin" -q tiles finish "$jobs/plan.json" -o "$jobs/parallel.ply"
 cmp "$jobs/memory.ply" "$jobs/parallel.ply" || { echo "the GNU parallel tile jobs wrote another file than resample"; exit 1; }
 echo "tile jobs on Dask and on GNU parallel: resample's file, byte for byte: ok"
+echo "== [${SECONDS}s] lod: a 1M-point COPC file, read node by node by laspy (lazrs) and whole by LASzip"
+"$bin" -q generate city --points 1000000 -o "$jobs/city1m.ply"
+"$bin" -q lod "$jobs/city1m.ply" -o "$jobs/city1m.copc.laz" --device cpu
+python3 scripts/copc_check.py "$jobs/city1m.copc.laz" --source "$jobs/city1m.ply"
 echo "== [${SECONDS}s] Python bindings: the wheel (maturin), installed, then its pytest suite (against the command line)"
 # The README builds with --release; --profile dev reuses the tests' build (seconds, not minutes).
 if ! python3 -c "import maturin, pytest, scipy, open3d" 2>/dev/null; then

@@ -8,7 +8,7 @@ use crate::args::{
 use crate::commands::denoise::denoise_file;
 use crate::commands::info::info_file;
 use crate::commands::resample::{resample_file, Job};
-use crate::commands::{bench, demo, eval, generate, tiles};
+use crate::commands::{bench, demo, eval, generate, lod, tiles};
 use crate::usage::usage_ensure;
 use anyhow::{Context, Result};
 use clap::{CommandFactory, Parser, Subcommand};
@@ -29,11 +29,17 @@ const EXAMPLES: &str = "Examples:
   pcresample eval scan.ply --ratio 0.05                          our filters against uniform, voxel, FPS, Poisson
   pcresample bench --stage graph                                 GPU vs CPU graph timings, 1M and 4M points
   pcresample bench --stage read big.ply                          reader throughput
+  pcresample lod scan.laz -o scan.copc.laz                       a COPC octree whose coarse levels keep the contours
   pcresample generate city --points 100000000 -o city.ply        streamed, in constant memory
   pcresample completions bash > /etc/bash_completion.d/pcresample
   pcresample man > pcresample.1
 
 Exit codes: 0 success, 1 failure (bad input, no device, ...), 2 usage error, 130 interrupted.";
+
+const LOD_EXAMPLES: &str = "Examples:
+  pcresample lod scan.laz -o scan.copc.laz                       coarse levels by the default scores and sampler
+  pcresample lod a.laz b.laz c.ply -o all.copc.laz               many files, one octree (shared columns kept)
+  pcresample lod scan.laz -o random.copc.laz --sampler uniform   random points per node, for comparison";
 
 const DEMO_EXAMPLES: &str = "Examples:
   pcresample demo                                  300,000 points, 2% kept, PLY files in pcresample-demo/
@@ -225,6 +231,11 @@ enum Command {
         #[command(subcommand)]
         command: tiles::TilesCommand,
     },
+    /// One or many point files as one COPC file (a level-of-detail octree, every point
+    /// once) whose every node holds our sample of its subtree, so coarse levels keep the
+    /// contours.
+    #[command(after_help = LOD_EXAMPLES)]
+    Lod(lod::LodArgs),
     /// Write a deterministic test scene, streamed: binary PLY (float x y z) or raw
     /// little-endian f32 xyz triples, by the output's extension.
     #[command(after_help = GENERATE_EXAMPLES)]
@@ -349,6 +360,7 @@ fn dispatch(command: Command, quiet: bool) -> Result<()> {
             info_file(&input, &io, json, quiet)
         }
         Command::Eval(a) => eval::eval(&a, quiet),
+        Command::Lod(a) => lod::lod(&a, quiet),
         Command::Generate {
             scene,
             points,

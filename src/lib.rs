@@ -52,6 +52,7 @@ pub use pcresample_core::generate;
 pub use pcresample_core::gpu;
 pub use pcresample_core::graph;
 pub use pcresample_core::io;
+pub use pcresample_core::lod;
 pub use pcresample_core::pipeline;
 pub use pcresample_core::sample;
 pub use pcresample_core::tiles;

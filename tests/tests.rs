@@ -5,6 +5,7 @@
 mod blue_noise;
 mod cli;
 mod cli_eval;
+mod cli_lod;
 mod cli_tiles;
 mod cli_usage;
 mod common;

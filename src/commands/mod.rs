@@ -7,5 +7,6 @@ pub(crate) mod eval;
 pub(crate) mod eval_extra;
 pub(crate) mod generate;
 pub(crate) mod info;
+pub(crate) mod lod;
 pub(crate) mod resample;
 pub(crate) mod tiles;

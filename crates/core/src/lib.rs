@@ -33,6 +33,7 @@ pub mod gpu;
 pub mod graph;
 pub mod io;
 pub mod kdtree;
+pub mod lod;
 pub mod pipeline;
 pub mod points;
 pub mod sample;

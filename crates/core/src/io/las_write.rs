@@ -79,7 +79,7 @@ pub fn write_moved(
 
 /// The input's scale and offset if every point fits, else the widened ones (see
 /// [`write_moved`]).
-fn quantisation(output: &Path, xyz: &[[f64; 3]], scale: [f64; 3], offset: [f64; 3]) -> Result<Quantisation> {
+pub(super) fn quantisation(output: &Path, xyz: &[[f64; 3]], scale: [f64; 3], offset: [f64; 3]) -> Result<Quantisation> {
     let mut q = Quantisation {
         scale,
         offset,
@@ -106,7 +106,7 @@ fn quantisation(output: &Path, xyz: &[[f64; 3]], scale: [f64; 3], offset: [f64; 
         }
         let o = offset[a] + ((0.5 * (lo + hi) - offset[a]) / s).round() * s;
         log::warn!(
-            "{}: the moved points reach {axis} {lo}..{hi}, beyond what scale {} and offset {} store in 32 bits; \
+            "{}: the points reach {axis} {lo}..{hi}, beyond what scale {} and offset {} store in 32 bits; \
              written with scale {s} and offset {o}",
             output.display(),
             scale[a],

@@ -7,13 +7,15 @@
 //! little/big endian), PCD (ascii, binary, LZF `binary_compressed`), XYZ/CSV text and raw
 //! little-endian f32 triples (`.f32`).
 //! Writers: binary PLY ([`ply_write`]), LAS/LAZ keeping the input's header ([`las`]),
-//! text ([`text`]) and `.f32`. Every writer goes through a temporary file and a rename
+//! text ([`text`]), `.f32`, and COPC built as a level-of-detail octree ([`copc_write`]).
+//! Every writer goes through a temporary file and a rename
 //! ([`atomic_write`]), so a failed run never leaves a partial or clobbered file.
 //! [`ReadOptions`] can ask for part of a file (a box; COPC octree levels: [`select`]), and
 //! [`scan`] reads batch by batch in bounded memory.
 
 pub mod column;
 mod copc;
+pub mod copc_write;
 pub mod las;
 mod las_copy;
 mod las_extra;

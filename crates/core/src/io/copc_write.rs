@@ -1,0 +1,595 @@
+//! COPC 1.0 out (<https://copc.io>): a level-of-detail octree ([`crate::lod`]) written as a
+//! LAS 1.4 LAZ file of point format 6, 7 (colour) or 8 (colour and NIR), one variable-size
+//! LAZ chunk per octree node, the `copc` info VLR first and the hierarchy as one EVLR page.
+//!
+//! The table's LAS fields (intensity, returns, classification and its flags, scan angle,
+//! user data, point source, GPS time, colour, NIR) go to their LAS 1.4 places; every other
+//! column, and the added ones (the scores), to described extra bytes. Colour is 16-bit:
+//! 16-bit columns are copied, 8-bit ones scaled by 257, floats in [0, 1] by 65535. The
+//! coordinates are stored with the scale and offset of [`quantisation`], which keeps a LAS
+//! input's own, so a LAS input's X, Y, Z come back as they were.
+//!
+//! Chunks are compressed in parallel, a batch of nodes at a time, and written in the order of
+//! the nodes (level by level); the file is staged and renamed into place when whole.
+
+#![allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    reason = "LAS fields are clamped to their ranges before the casts; counts are below 2^32"
+)]
+
+use super::las_write::{quantisation as fit, Quantisation};
+use super::{bad, las_extra, staging, Column, Progress, ScalarType, Table};
+use crate::error::Result;
+use crate::lod::Lod;
+use laz::laszip::{ChunkTable, ChunkTableEntry, LazItemRecordBuilder, LazVlr, LazVlrBuilder};
+use rayon::prelude::*;
+use std::io::{Seek, SeekFrom, Write};
+use std::path::Path;
+
+/// Points compressed per parallel batch of nodes.
+const BATCH_POINTS: usize = 1 << 20;
+/// Steps across the widest span when the input has no scale of its own (about f32's
+/// precision).
+const STEPS: f64 = 1e7;
+
+/// The scale and offset of a COPC file for points `xyz`: a LAS input's `own` (widened, with
+/// a warning, only when a point leaves what they store), else per axis a power of ten giving
+/// about 10^7 steps across the widest span, the offset a whole number of steps at the
+/// lowest point.
+pub fn quantisation(output: &Path, xyz: &[[f64; 3]], own: Option<([f64; 3], [f64; 3])>) -> Result<Quantisation> {
+    if let Some((scale, offset)) = own {
+        return fit(output, xyz, scale, offset);
+    }
+    let lo = [0, 1, 2].map(|a| xyz.iter().fold(f64::INFINITY, |m, p| m.min(p[a])));
+    let hi = [0, 1, 2].map(|a| xyz.iter().fold(f64::NEG_INFINITY, |m, p| m.max(p[a])));
+    if xyz.is_empty() {
+        return Ok(Quantisation {
+            scale: [1e-3; 3],
+            offset: [0.0; 3],
+            widened: false,
+        });
+    }
+    let span = (0..3).map(|a| hi[a] - lo[a]).fold(f64::MIN_POSITIVE, f64::max);
+    let scale = 10f64.powf((span / STEPS).log10().ceil());
+    let offset = lo.map(|l| (l / scale).floor() * scale);
+    fit(output, xyz, [scale; 3], offset)
+}
+
+/// What a LAS/LAZ input gives its COPC file: scale, offset and WKT CRS.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LasFrame {
+    /// Scale per axis.
+    pub scale: [f64; 3],
+    /// Offset per axis.
+    pub offset: [f64; 3],
+    /// The WKT CRS (the `LASF_Projection` record 2112), if the file has one.
+    pub wkt: Option<Vec<u8>>,
+}
+
+/// The [`LasFrame`] of the LAS/LAZ file `path`; `None` for other files.
+pub fn las_frame(path: &Path) -> Result<Option<LasFrame>> {
+    if !matches!(super::Format::of(path)?, super::Format::Las | super::Format::Laz) {
+        return Ok(None);
+    }
+    let d = super::map(path)?;
+    if d.len() < 227 || &d[..4] != b"LASF" {
+        return Err(bad(path, "not a LAS/LAZ file (no `LASF` magic at offset 0)"));
+    }
+    let f = |o: usize| super::las::f64_at(&d, o);
+    let header_size = usize::from(u16::from_le_bytes([d[94], d[95]]));
+    let points_at = super::las::u32_at(&d, 96) as usize;
+    let wkt = las_extra::vlrs(&d, header_size, super::las::u32_at(&d, 100), points_at)
+        .into_iter()
+        .find(|(user, id, _)| user == "LASF_Projection" && *id == 2112)
+        .map(|(_, _, data)| data.to_vec());
+    Ok(Some(LasFrame {
+        scale: [f(131), f(139), f(147)],
+        offset: [f(155), f(163), f(171)],
+        wkt,
+    }))
+}
+
+/// Moves every point onto the grid of `q` (what the file will store), so that the octree is
+/// built on the stored coordinates and every point stays in its node's cube.
+pub fn snap(xyz: &mut [[f64; 3]], q: &Quantisation) {
+    xyz.par_iter_mut().for_each(|p| {
+        *p = [0, 1, 2].map(|a| q.offset[a] + q.scale[a] * q.integer(p[a], a));
+    });
+}
+
+/// What [`write`] wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CopcWritten {
+    /// Point data record format (6, 7 or 8).
+    pub point_format: u8,
+    /// Bytes per record.
+    pub record_length: usize,
+    /// The extra-bytes fields, in record order.
+    pub extra_fields: Vec<String>,
+    /// Bytes of the file.
+    pub bytes: u64,
+}
+
+/// Where a column goes in a format 6–8 record.
+#[derive(Debug, Clone, Copy)]
+enum Slot {
+    U8(usize),
+    U16(usize),
+    I16(usize),
+    F64(usize),
+    /// `width` bits at `shift` of byte `at`.
+    Bits {
+        at: usize,
+        shift: u8,
+        width: u8,
+    },
+    /// A legacy scan angle rank (whole degrees) as the 0.006° steps of format 6.
+    Rank,
+    /// A colour channel, `full` the column's full scale.
+    Colour {
+        at: usize,
+        full: f64,
+    },
+    /// A packed 8-bit colour (PCD `rgb`, `rgba`: red in bits 16-23) as three channels.
+    Packed,
+}
+
+fn slot_of(name: &str) -> Option<Slot> {
+    Some(match name {
+        "intensity" => Slot::U16(12),
+        "return_number" => Slot::Bits {
+            at: 14,
+            shift: 0,
+            width: 4,
+        },
+        "number_of_returns" => Slot::Bits {
+            at: 14,
+            shift: 4,
+            width: 4,
+        },
+        "synthetic" => Slot::Bits {
+            at: 15,
+            shift: 0,
+            width: 1,
+        },
+        "key_point" => Slot::Bits {
+            at: 15,
+            shift: 1,
+            width: 1,
+        },
+        "withheld" => Slot::Bits {
+            at: 15,
+            shift: 2,
+            width: 1,
+        },
+        "overlap" => Slot::Bits {
+            at: 15,
+            shift: 3,
+            width: 1,
+        },
+        "scanner_channel" => Slot::Bits {
+            at: 15,
+            shift: 4,
+            width: 2,
+        },
+        "scan_direction" => Slot::Bits {
+            at: 15,
+            shift: 6,
+            width: 1,
+        },
+        "edge_of_flight_line" => Slot::Bits {
+            at: 15,
+            shift: 7,
+            width: 1,
+        },
+        "classification" => Slot::U8(16),
+        "user_data" => Slot::U8(17),
+        "scan_angle" => Slot::I16(18),
+        "scan_angle_rank" => Slot::Rank,
+        "point_source_id" => Slot::U16(20),
+        "gps_time" => Slot::F64(22),
+        _ => return None,
+    })
+}
+
+/// The record layout of a table: format, where each column goes, the extra bytes.
+struct Layout<'a> {
+    format: u8,
+    base: usize,
+    mapped: Vec<(&'a Column, Slot)>,
+    /// Extra-bytes columns with the names they are written under.
+    extra: Vec<(&'a Column, String)>,
+}
+
+impl<'a> Layout<'a> {
+    fn of(table: &'a Table, added: &'a [Column]) -> Self {
+        let colour = ["red", "green", "blue"].map(|c| table.column(c));
+        let has_colour = colour.iter().all(Option::is_some);
+        let packed = if has_colour {
+            None
+        } else {
+            ["rgb", "rgba"]
+                .into_iter()
+                .find(|n| table.column(n).is_some_and(|c| c.ty.size() == 4))
+        };
+        let nir = table.column("nir");
+        let format = match (has_colour || packed.is_some(), nir.is_some()) {
+            (_, true) => 8,
+            (true, false) => 7,
+            (false, false) => 6,
+        };
+        let mut mapped = Vec::new();
+        let mut extra = Vec::new();
+        for c in &table.columns {
+            let slot = match c.name.as_str() {
+                "red" | "green" | "blue" if has_colour => {
+                    let at = 30 + 2 * ["red", "green", "blue"].iter().position(|n| *n == c.name).unwrap_or(0);
+                    Some(Slot::Colour {
+                        at,
+                        full: colour_scale(c),
+                    })
+                }
+                name if Some(name) == packed => Some(Slot::Packed),
+                "nir" => Some(Slot::Colour {
+                    at: 36,
+                    full: colour_scale(c),
+                }),
+                name => slot_of(name),
+            };
+            match slot {
+                Some(s) => mapped.push((c, s)),
+                None => {
+                    let clash = added.iter().any(|a| a.name == c.name);
+                    let name = if clash {
+                        format!("input_{}", c.name)
+                    } else {
+                        c.name.clone()
+                    };
+                    extra.push((c, name));
+                }
+            }
+        }
+        extra.extend(added.iter().map(|c| (c, c.name.clone())));
+        Self {
+            format,
+            base: [30, 36, 38][usize::from(format - 6)],
+            mapped,
+            extra,
+        }
+    }
+
+    fn record_length(&self) -> usize {
+        self.base + self.extra.iter().map(|(c, _)| c.ty.size()).sum::<usize>()
+    }
+
+    /// Record `i` (of the table) into `out`, X, Y, Z from `ints`.
+    fn encode(&self, i: usize, ints: [i32; 3], out: &mut [u8]) {
+        out.fill(0);
+        for (a, v) in ints.iter().enumerate() {
+            out[4 * a..4 * a + 4].copy_from_slice(&v.to_le_bytes());
+        }
+        for (c, slot) in &self.mapped {
+            let v = c.get(i);
+            match *slot {
+                Slot::U8(at) => out[at] = v.round().clamp(0.0, 255.0) as u8,
+                Slot::U16(at) => put16(out, at, v.round().clamp(0.0, 65535.0) as u16),
+                Slot::I16(at) => put16(out, at, v.round().clamp(-32768.0, 32767.0) as i16 as u16),
+                Slot::F64(at) => out[at..at + 8].copy_from_slice(&v.to_le_bytes()),
+                Slot::Bits { at, shift, width } => {
+                    let mask = (1u8 << width) - 1;
+                    out[at] |= ((v.clamp(0.0, 255.0) as u8) & mask) << shift;
+                }
+                Slot::Rank => put16(out, 18, (v / 0.006).round().clamp(-30000.0, 30000.0) as i16 as u16),
+                Slot::Colour { at, full } => put16(out, at, (v * full).round().clamp(0.0, 65535.0) as u16),
+                Slot::Packed => {
+                    let bits = c.bits32(i);
+                    for (k, shift) in [16, 8, 0].into_iter().enumerate() {
+                        put16(out, 30 + 2 * k, ((bits >> shift) & 0xff) as u16 * 257);
+                    }
+                }
+            }
+        }
+        let mut at = self.base;
+        for (c, _) in &self.extra {
+            let b = c.bytes(i);
+            out[at..at + b.len()].copy_from_slice(b);
+            at += b.len();
+        }
+    }
+}
+
+fn put16(out: &mut [u8], at: usize, v: u16) {
+    out[at..at + 2].copy_from_slice(&v.to_le_bytes());
+}
+
+/// The factor to 16 bits of a colour column: 1 for 16-bit values, 257 for 8-bit, 65535 for
+/// floats in [0, 1].
+fn colour_scale(c: &Column) -> f64 {
+    match c.ty {
+        ScalarType::U8 | ScalarType::I8 => 257.0,
+        ScalarType::F32 | ScalarType::F64 if (0..c.len()).all(|i| c.get(i) <= 1.0) => 65535.0,
+        _ => 1.0,
+    }
+}
+
+/// Writes `lod` of the points of `table` (coordinates on the grid of `q`, see [`snap`]) as a
+/// COPC file at `path`, with the `added` columns (one value per point) as extra bytes and
+/// `wkt` (a WKT CRS, the `LASF_Projection` record 2112) when given.
+pub fn write(
+    path: &Path,
+    table: &Table,
+    lod: &Lod,
+    q: &Quantisation,
+    added: &[Column],
+    wkt: Option<&[u8]>,
+    progress: &Progress,
+) -> Result<CopcWritten> {
+    let layout = Layout::of(table, added);
+    let record = layout.record_length();
+    let extra_len = record - layout.base;
+    let items = LazItemRecordBuilder::default_for_point_format_id(layout.format, extra_len as u16)
+        .map_err(|e| bad(path, format!("LAZ items of point format {}: {e}", layout.format)))?;
+    let vlr = LazVlrBuilder::new(items).with_variable_chunk_size().build();
+    let staged = staging::Staged::new(path);
+    let tmp = staged.path();
+    let file = std::fs::File::create(tmp)
+        .map_err(|e| bad(path, format!("cannot create the temporary file {}: {e}", tmp.display())))?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+    let io = |e: std::io::Error| bad(tmp, e);
+    let ints: Vec<[i32; 3]> = table
+        .xyz
+        .par_iter()
+        .map(|p| [0, 1, 2].map(|a| q.integer(p[a], a) as i32))
+        .collect();
+
+    let mut vlrs = Vec::new();
+    vlrs.extend(vlr_bytes("copc", 1, "copc info", &[0u8; 160]));
+    let mut laz = Vec::new();
+    vlr.write_to(&mut laz).map_err(io)?;
+    vlrs.extend(vlr_bytes("laszip encoded", 22204, "lazperf variant", &laz));
+    let names: Vec<Column> = layout
+        .extra
+        .iter()
+        .map(|(c, name)| Column {
+            name: name.clone(),
+            ty: c.ty,
+            data: Vec::new(),
+        })
+        .collect();
+    if !names.is_empty() {
+        vlrs.extend(las_extra::vlr(&las_extra::entries(&names, 0)));
+    }
+    let vlr_count = 2 + u32::from(!names.is_empty()) + u32::from(wkt.is_some());
+    if let Some(wkt) = wkt {
+        vlrs.extend(vlr_bytes("LASF_Projection", 2112, "WKT", wkt));
+    }
+    let points_at = 375 + vlrs.len() as u64;
+    w.write_all(&[0u8; 375]).map_err(io)?;
+    w.write_all(&vlrs).map_err(io)?;
+    w.write_all(&(-1i64).to_le_bytes()).map_err(io)?;
+    let mut at = points_at + 8;
+
+    // Chunks, a batch of nodes at a time.
+    let mut table_entries = ChunkTable::with_capacity(lod.nodes.len());
+    let mut entries = Vec::with_capacity(lod.nodes.len());
+    let total: usize = lod.nodes.iter().map(|n| n.points.len()).sum();
+    let mut done = 0;
+    let mut first = 0;
+    while first < lod.nodes.len() {
+        progress.check()?;
+        let mut last = first;
+        let mut points = 0;
+        while last < lod.nodes.len() && (last == first || points + lod.nodes[last].points.len() <= BATCH_POINTS) {
+            points += lod.nodes[last].points.len();
+            last += 1;
+        }
+        let chunks: Vec<Vec<u8>> = lod.nodes[first..last]
+            .par_iter()
+            .map(|node| {
+                let mut raw = vec![0u8; node.points.len() * record];
+                for (k, &i) in node.points.iter().enumerate() {
+                    layout.encode(i as usize, ints[i as usize], &mut raw[k * record..(k + 1) * record]);
+                }
+                compress(&vlr, &raw)
+            })
+            .collect::<std::io::Result<_>>()
+            .map_err(io)?;
+        for (node, chunk) in lod.nodes[first..last].iter().zip(&chunks) {
+            w.write_all(chunk).map_err(io)?;
+            table_entries.push(ChunkTableEntry {
+                point_count: node.points.len() as u64,
+                byte_count: chunk.len() as u64,
+            });
+            entries.push((node, at, chunk.len()));
+            at += chunk.len() as u64;
+        }
+        done += points;
+        progress.at(done, total);
+        first = last;
+    }
+    let chunk_table_at = at;
+    let mut ct = Vec::new();
+    table_entries.write_to(&mut ct, &vlr).map_err(io)?;
+    w.write_all(&ct).map_err(io)?;
+    at += ct.len() as u64;
+
+    // The hierarchy: one page listing every node.
+    let evlr_at = at;
+    let mut page = Vec::with_capacity(32 * entries.len());
+    for (node, offset, bytes) in &entries {
+        for v in [node.level, node.xyz[0], node.xyz[1], node.xyz[2]] {
+            page.extend_from_slice(&(v as i32).to_le_bytes());
+        }
+        page.extend_from_slice(&offset.to_le_bytes());
+        page.extend_from_slice(&(*bytes as i32).to_le_bytes());
+        page.extend_from_slice(&(node.points.len() as i32).to_le_bytes());
+    }
+    w.write_all(&evlr_header("copc", 1000, "EPT hierarchy", page.len() as u64))
+        .map_err(io)?;
+    w.write_all(&page).map_err(io)?;
+    let root_page_at = evlr_at + 60;
+    let end = root_page_at + page.len() as u64;
+
+    // Back to the header, the COPC info and the chunk table's offset.
+    let header = header(table, lod, q, &ints, &layout, (points_at, vlr_count), (evlr_at, total));
+    let info = info(table, lod, (root_page_at, page.len() as u64));
+    let mut file = w.into_inner().map_err(|e| bad(tmp, e.error()))?;
+    let mut patch = |offset: u64, bytes: &[u8]| -> std::io::Result<()> {
+        file.seek(SeekFrom::Start(offset))?;
+        file.write_all(bytes)
+    };
+    patch(0, &header).map_err(io)?;
+    patch(375 + 54, &info).map_err(io)?;
+    patch(points_at, &chunk_table_at.to_le_bytes()).map_err(io)?;
+    file.sync_all().map_err(io)?;
+    drop(file);
+    staged.commit(path).map_err(|e| bad(path, e))?;
+    Ok(CopcWritten {
+        point_format: layout.format,
+        record_length: record,
+        extra_fields: layout.extra.iter().map(|(_, n)| n.clone()).collect(),
+        bytes: end,
+    })
+}
+
+/// One LAZ chunk of the records `raw` (without the stream's chunk-table offset).
+fn compress(vlr: &LazVlr, raw: &[u8]) -> std::io::Result<Vec<u8>> {
+    let mut c = laz::LasZipCompressor::new(std::io::Cursor::new(Vec::new()), vlr.clone())
+        .map_err(|e| std::io::Error::other(e.to_string()))?;
+    c.compress_many(raw)?;
+    c.finish_current_chunk()?;
+    let mut bytes = c.into_inner().into_inner();
+    bytes.drain(..8);
+    Ok(bytes)
+}
+
+fn text(field: &mut [u8], s: &str) {
+    let b = s.as_bytes();
+    let n = b.len().min(field.len());
+    field[..n].copy_from_slice(&b[..n]);
+}
+
+fn vlr_bytes(user: &str, id: u16, what: &str, data: &[u8]) -> Vec<u8> {
+    let mut v = vec![0u8; 54];
+    text(&mut v[2..18], user);
+    v[18..20].copy_from_slice(&id.to_le_bytes());
+    v[20..22].copy_from_slice(&(data.len() as u16).to_le_bytes());
+    text(&mut v[22..54], what);
+    v.extend_from_slice(data);
+    v
+}
+
+fn evlr_header(user: &str, id: u16, what: &str, len: u64) -> Vec<u8> {
+    let mut v = vec![0u8; 60];
+    text(&mut v[2..18], user);
+    v[18..20].copy_from_slice(&id.to_le_bytes());
+    v[20..28].copy_from_slice(&len.to_le_bytes());
+    text(&mut v[28..60], what);
+    v
+}
+
+/// The 160 bytes of the `copc` info VLR.
+fn info(table: &Table, lod: &Lod, (root_at, root_len): (u64, u64)) -> Vec<u8> {
+    let mut v = Vec::with_capacity(160);
+    let c = lod.cube;
+    let root = lod.nodes.first().map_or(1, |n| n.points.len().max(1));
+    #[allow(clippy::cast_precision_loss, reason = "a spacing")]
+    let spacing = 2.0 * c.halfsize / (root as f64).sqrt();
+    for f in [c.centre[0], c.centre[1], c.centre[2], c.halfsize, spacing] {
+        v.extend_from_slice(&f.to_le_bytes());
+    }
+    v.extend_from_slice(&root_at.to_le_bytes());
+    v.extend_from_slice(&root_len.to_le_bytes());
+    let (lo, hi) = table.column("gps_time").map_or((0.0, 0.0), |g| {
+        (0..g.len()).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), i| {
+            (l.min(g.get(i)), h.max(g.get(i)))
+        })
+    });
+    for f in [lo, hi] {
+        v.extend_from_slice(&f.to_le_bytes());
+    }
+    v.resize(160, 0);
+    v
+}
+
+/// The LAS 1.4 header (375 bytes).
+fn header(
+    table: &Table,
+    lod: &Lod,
+    q: &Quantisation,
+    ints: &[[i32; 3]],
+    layout: &Layout<'_>,
+    (points_at, vlr_count): (u64, u32),
+    (evlr_at, points): (u64, usize),
+) -> Vec<u8> {
+    let mut h = vec![0u8; 375];
+    h[..4].copy_from_slice(b"LASF");
+    h[6..8].copy_from_slice(&16u16.to_le_bytes()); // WKT
+    h[24] = 1;
+    h[25] = 4;
+    text(&mut h[26..58], "pcresample");
+    text(&mut h[58..90], concat!("pcresample lod ", env!("CARGO_PKG_VERSION")));
+    let (day, year) = today();
+    h[90..92].copy_from_slice(&day.to_le_bytes());
+    h[92..94].copy_from_slice(&year.to_le_bytes());
+    h[94..96].copy_from_slice(&375u16.to_le_bytes());
+    h[96..100].copy_from_slice(&(points_at as u32).to_le_bytes());
+    h[100..104].copy_from_slice(&vlr_count.to_le_bytes());
+    h[104] = layout.format | 0x80;
+    h[105..107].copy_from_slice(&(layout.record_length() as u16).to_le_bytes());
+    for a in 0..3 {
+        h[131 + 8 * a..139 + 8 * a].copy_from_slice(&q.scale[a].to_le_bytes());
+        h[155 + 8 * a..163 + 8 * a].copy_from_slice(&q.offset[a].to_le_bytes());
+        let (lo, hi) = ints
+            .iter()
+            .fold((i32::MAX, i32::MIN), |(l, h), p| (l.min(p[a]), h.max(p[a])));
+        let world = |v: i32| q.offset[a] + q.scale[a] * f64::from(v);
+        let (lo, hi) = if ints.is_empty() {
+            (0.0, 0.0)
+        } else {
+            (world(lo), world(hi))
+        };
+        h[179 + 16 * a..187 + 16 * a].copy_from_slice(&hi.to_le_bytes());
+        h[187 + 16 * a..195 + 16 * a].copy_from_slice(&lo.to_le_bytes());
+    }
+    h[235..243].copy_from_slice(&evlr_at.to_le_bytes());
+    h[243..247].copy_from_slice(&1u32.to_le_bytes());
+    h[247..255].copy_from_slice(&(points as u64).to_le_bytes());
+    let mut by_return = [0u64; 15];
+    if let Some(r) = table.column("return_number") {
+        for node in &lod.nodes {
+            for &i in &node.points {
+                let v = r.get(i as usize) as usize;
+                if (1..=15).contains(&v) {
+                    by_return[v - 1] += 1;
+                }
+            }
+        }
+    }
+    for (k, c) in by_return.iter().enumerate() {
+        h[255 + 8 * k..263 + 8 * k].copy_from_slice(&c.to_le_bytes());
+    }
+    h
+}
+
+/// Today's day of the year (1-based) and year, from the system clock (UTC).
+fn today() -> (u16, u16) {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let mut days = secs / 86_400;
+    let mut year = 1970u64;
+    loop {
+        let leap = (year.is_multiple_of(4) && !year.is_multiple_of(100)) || year.is_multiple_of(400);
+        let len = if leap { 366 } else { 365 };
+        if days < len {
+            return ((days + 1) as u16, year as u16);
+        }
+        days -= len;
+        year += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests;
