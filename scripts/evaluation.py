@@ -24,6 +24,7 @@ POINT_FILES = (".las", ".laz", ".ply", ".pcd", ".xyz", ".csv", ".txt", ".f32")
 
 
 SLOW = ("fps", "poisson")
+LOD_BEGIN, LOD_END = "<!-- lod: begin -->", "<!-- lod: end -->"
 
 
 def methods_for(args, points):
@@ -217,6 +218,15 @@ def main():
             scan_table(d),
             "",
         ]
+    # The level-of-detail section (scripts/lod_evaluation.py) is kept as it was, before the
+    # per-scan tables.
+    if os.path.exists(args.out):
+        with open(args.out) as f:
+            old = f.read()
+        if LOD_BEGIN in old and LOD_END in old:
+            block = LOD_BEGIN + old.split(LOD_BEGIN, 1)[1].split(LOD_END, 1)[0] + LOD_END
+            at = text.index("## Every method, per scan")
+            text[at:at] = [block, ""]
     with open(args.out, "w") as f:
         f.write("\n".join(text))
     print(f"wrote {args.out}: goal met on {len(ok)} of {len(evaluated)} scans", file=sys.stderr)
