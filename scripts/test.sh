@@ -162,6 +162,16 @@ if [ "$shared" = yes ]; then
 xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" ../shared/data/milk_color.pcd \
   --screenshot "$shots/milk.png" --frames 3 --view all --color rgb --point-size 3
 fi
+# A COPC file streamed (lod's 1M-point city from above): nodes chosen by screen-space
+# error, decoded on worker threads, uploaded and drawn; the moving run prints its frame time
+# against the empty scene's in the same run.
+xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" "$jobs/city1m.copc.laz" \
+  --screenshot "$shots/stream.png" --frames 5 | tee "$shots/stream.out"
+grep -q "points drawn in [1-9][0-9]* nodes" "$shots/stream.out" || { echo "the COPC stream drew no node"; exit 1; }
+xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" "$jobs/city1m.copc.laz" \
+  --screenshot "$shots/stream-moving.png" --frames 20 --orbit | tee "$shots/stream-moving.out"
+grep -q "x the empty scene's .* camera moving" "$shots/stream-moving.out" \
+  || { echo "the moving COPC stream printed no frame times"; exit 1; }
 # A broken file: the error is shown (and printed) and the run fails, without a crash.
 printf 'ply\nformat ascii 1.0\n' > "$shots/broken.ply"
 if xvfb-run -a -s "-screen 0 1280x800x24" timeout 120 "$viewer" "$shots/broken.ply" \
@@ -171,7 +181,7 @@ fi
 grep -q "broken.ply" "$shots/broken.err" || { echo "viewer error does not name the file:"; cat "$shots/broken.err"; exit 1; }
 [ -s "$shots/broken.png" ] || { echo "viewer died on a broken file instead of showing the error"; exit 1; }
 echo "broken file: error shown, viewer kept running: ok"
-pngs=("$shots/demo.png" "$shots/side.png")
+pngs=("$shots/demo.png" "$shots/side.png" "$shots/stream.png")
 [ "$shared" = yes ] && pngs+=("$shots/bunny.png" "$shots/milk.png")
 python3 - "${pngs[@]}" <<'PY'
 import sys, zlib, struct

@@ -63,6 +63,21 @@ pub struct Args {
     /// Weight of the file's intensity (divided by its maximum) in the scores.
     #[arg(long, default_value_t = 0.0)]
     pub intensity_weight: f32,
+    /// COPC files: points the GPU holds at most while streaming (default: what the
+    /// adapter's storage binding allows, at most 16 million).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub budget_points: Option<u64>,
+    /// COPC files: refine a node while its points lie farther apart on screen than this, in
+    /// pixels.
+    #[arg(long, default_value_t = 1.5)]
+    pub error_px: f32,
+    /// COPC files: draw no level deeper than this (0: the root only).
+    #[arg(long)]
+    pub max_level: Option<i32>,
+    /// COPC files: read the whole file and score it, as for any other file, instead of
+    /// streaming its octree.
+    #[arg(long)]
+    pub whole: bool,
 }
 
 fn parse_size(s: &str) -> Result<[u32; 2], String> {
@@ -95,6 +110,30 @@ fn parse_color(s: &str) -> Result<ColorMode, String> {
 }
 
 impl Args {
+    /// The streaming app's options, when the file is a COPC file to stream (named
+    /// `*.copc.laz` and no `--whole`).
+    pub fn stream_options(&self) -> Option<crate::stream::app::StreamOptions> {
+        let path = self.file.clone()?;
+        let copc = path.to_string_lossy().to_lowercase().ends_with(".copc.laz");
+        (copc && !self.whole).then(|| crate::stream::app::StreamOptions {
+            path,
+            budget_points: self.budget_points,
+            error_px: self.error_px.clamp(0.05, 64.0),
+            max_level: self.max_level,
+            screenshot: self.screenshot.clone(),
+            frames: self.frames,
+            orbit: self.orbit,
+            color: if self.color == ColorMode::Rgb {
+                ColorMode::Rgb
+            } else {
+                ColorMode::Score
+            },
+            point_size: self.point_size.clamp(1.0, 16.0),
+            edl: self.edl.max(0.0),
+            y_up: self.up == "y",
+        })
+    }
+
     /// The app's options.
     pub fn options(&self) -> Options {
         Options {
@@ -172,5 +211,24 @@ mod tests {
         assert_eq!(device(&["v", "--device", "gpu"]), DeviceChoice::Gpu);
         assert_eq!(device(&["v", "--cpu"]), DeviceChoice::Cpu);
         assert!(Args::try_parse_from(["v", "--device", "tpu"]).is_err());
+    }
+
+    #[test]
+    fn a_copc_file_streams_unless_whole() {
+        let s = Args::try_parse_from(["v", "city.copc.laz", "--budget-points", "500000", "--max-level", "1"])
+            .expect("parses")
+            .stream_options()
+            .expect("streams");
+        assert_eq!(
+            (s.budget_points, s.max_level, s.error_px),
+            (Some(500_000), Some(1), 1.5)
+        );
+        let whole = Args::try_parse_from(["v", "city.copc.laz", "--whole"]).expect("parses");
+        assert!(whole.stream_options().is_none());
+        assert!(Args::try_parse_from(["v", "city.laz"])
+            .unwrap()
+            .stream_options()
+            .is_none());
+        assert!(Args::try_parse_from(["v", "c.copc.laz", "--budget-points", "0"]).is_err());
     }
 }

@@ -1,5 +1,5 @@
 //! pcresample-viewer's library: the point renderer (egui paint callback and offscreen), the
-//! orbit camera, colour maps, the file's attributes (colour, export), level of detail, background recomputes, the side-by-side view's eval figures and the app itself;
+//! orbit camera, colour maps, the file's attributes (colour, export), level of detail, background recomputes, COPC streaming, the side-by-side view's eval figures and the app itself;
 //! `main.rs` only parses the command line and starts eframe.
 
 pub mod app;
@@ -15,5 +15,6 @@ pub mod render;
 pub mod script;
 pub mod settings;
 pub mod stats;
+pub mod stream;
 pub mod ui;
 pub mod view;

@@ -5,6 +5,7 @@
 use clap::Parser as _;
 use pcresample_viewer::app::ViewerApp;
 use pcresample_viewer::cli::Args;
+use pcresample_viewer::stream::app::StreamApp;
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::Arc;
 
@@ -43,10 +44,17 @@ fn main() -> std::process::ExitCode {
     let done = Arc::new(AtomicBool::new(false));
     let code = Arc::new(AtomicI32::new(0));
     let (d, c) = (done.clone(), code.clone());
+    let stream = args.stream_options();
     let run = eframe::run_native(
         "pcresample viewer",
         options,
-        Box::new(move |cc| Ok(Box::new(ViewerApp::new(cc, opts, d, c)))),
+        Box::new(move |cc| match stream {
+            Some(s) => match StreamApp::new(cc, s, d, c) {
+                Ok(app) => Ok(Box::new(app) as Box<dyn eframe::App>),
+                Err(e) => Err(format!("{e:#}").into()),
+            },
+            None => Ok(Box::new(ViewerApp::new(cc, opts, d, c))),
+        }),
     );
     if let Err(e) = run {
         eprintln!("pcresample-viewer: {e}");

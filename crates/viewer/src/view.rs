@@ -141,7 +141,8 @@ impl ViewerApp {
             .as_ref()
             .map_or(0, |s| u32::try_from(s.cloud.len()).unwrap_or(u32::MAX));
         match s {
-            Selection::All => n,
+            // The whole-cloud app draws no ranges (the streaming app counts its own).
+            Selection::All | Selection::Ranges => n,
             Selection::Order(slot, k) => {
                 let len = self.computed.as_ref().map_or(0, |c| match slot {
                     OrderSlot::Graph => c.sample.indices.len(),

@@ -452,3 +452,48 @@ fn rgb_and_band_modes_draw_the_points_own_colours() {
         "points without a band not grey"
     );
 }
+
+#[test]
+fn a_streaming_pool_draws_only_its_ranges() {
+    let Some(ctx) = gpu() else { return };
+    let renderer = PointRenderer::new(&ctx.device, COLOR_FORMAT);
+    let (pts, scores) = sphere(40_000);
+    let (top, bottom): (Vec<usize>, Vec<usize>) = (0..pts.len()).partition(|&i| pts[i][2] > 0.0);
+    // Two "nodes" in slots of 30,000 points: the top half at 0, the bottom half at 30,000.
+    let pool = CloudBuffers::with_capacity(&renderer, &ctx.device, 60_000);
+    for (start, part) in [(0u32, &top), (30_000, &bottom)] {
+        let p: Vec<[f32; 3]> = part.iter().map(|&i| pts[i]).collect();
+        let s: Vec<f32> = part.iter().map(|&i| scores[i]).collect();
+        pool.write_points(&ctx.queue, start, &p, &s, &vec![0xffff_ffff; p.len()]);
+    }
+    let s = Setup {
+        ctx,
+        renderer,
+        cloud: pool,
+    };
+    let cam = camera();
+    let full = [0.0, 0.0, SIZE as f32, SIZE as f32];
+    let st = style(&cam);
+    let (upper, lower) = ((SIZE * 3 / 10, SIZE * 9 / 20), (SIZE * 11 / 20, SIZE * 7 / 10));
+    let draw = |s: &mut Setup, ranges: Vec<std::ops::Range<u32>>| {
+        s.cloud.ranges = ranges;
+        let img = render(s, &[view(&cam, full, Selection::Ranges)], &st);
+        let mid = (SIZE * 2 / 5, SIZE * 3 / 5);
+        (
+            covered(&img, mid.0, mid.1, upper.0, upper.1),
+            covered(&img, mid.0, mid.1, lower.0, lower.1),
+        )
+    };
+    let mut s = s;
+    let (nt, nb) = (u32::try_from(top.len()).unwrap(), u32::try_from(bottom.len()).unwrap());
+    let one = |r: std::ops::Range<u32>| std::iter::once(r).collect::<Vec<_>>();
+    let (t, b) = draw(&mut s, one(0..nt));
+    assert!(t > 0.9 && b < 0.05, "top node only: upper {t:.2}, lower {b:.2}");
+    let (t, b) = draw(&mut s, vec![0..nt, 30_000..30_000 + nb]);
+    assert!(t > 0.9 && b > 0.9, "both nodes: upper {t:.2}, lower {b:.2}");
+    let (t, b) = draw(&mut s, vec![]);
+    assert!(t == 0.0 && b == 0.0, "no range: upper {t:.2}, lower {b:.2}");
+    // A prefix of a range draws part of it (fewer covered pixels, same place).
+    let (part, _) = draw(&mut s, one(0..200));
+    assert!(part > 0.0 && part < 0.5, "a 200-point prefix: upper {part:.2}");
+}

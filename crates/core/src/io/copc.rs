@@ -67,6 +67,11 @@ pub(super) fn info(d: &[u8], header_size: usize, offset: usize) -> Option<Info> 
 }
 
 impl Info {
+    /// The root cube: centre and half side.
+    pub(super) fn root(&self) -> ([f64; 3], f64) {
+        (self.centre, self.halfsize)
+    }
+
     /// The cube of the node `level, x, y, z`.
     fn cube(&self, level: i32, xyz: [i32; 3]) -> ([f64; 3], [f64; 3]) {
         let side = 2.0 * self.halfsize / f64::from(1u32 << level.clamp(0, 31));

@@ -15,6 +15,7 @@
 
 pub mod column;
 mod copc;
+mod copc_file;
 pub mod copc_write;
 pub mod las;
 mod las_copy;
@@ -36,6 +37,7 @@ mod unwind;
 
 pub use column::{Column, ScalarType};
 pub use copc::Node as CopcNode;
+pub use copc_file::CopcFile;
 pub use progress::Progress;
 pub use select::Bounds;
 

@@ -257,11 +257,16 @@ impl Sorted<'_> {
         }
         #[allow(clippy::cast_sign_loss, clippy::cast_precision_loss, reason = "a count, clamped")]
         let k = ((self.config.ratio_per_level * n as f64).ceil() as usize).clamp(1, self.config.node_points);
-        let weights: Vec<f32> = w
+        let mut weights: Vec<f32> = w
             .rest
             .iter()
             .map(|&p| self.scores[self.order[p as usize] as usize])
             .collect();
+        // A subtree without contours (a flat roof: every score zero) is sampled uniformly,
+        // silently (the samplers would warn once per node).
+        if weights.iter().all(|&v| v == 0.0) {
+            weights.fill(1.0);
+        }
         let in_order: Vec<u32> = (0..n as u32).collect();
         let request = SampleRequest {
             kind: self.config.sampler,

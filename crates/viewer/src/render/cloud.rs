@@ -54,6 +54,9 @@ pub struct CloudBuffers {
     rgb: wgpu::Buffer,
     pub(crate) group: wgpu::BindGroup,
     orders: [Order; 3],
+    /// What [`super::Selection::Ranges`] draws: ranges of points (a streaming pool's
+    /// resident nodes), each one draw.
+    pub ranges: Vec<std::ops::Range<u32>>,
 }
 
 fn storage(device: &wgpu::Device, label: &str, bytes: &[u8]) -> wgpu::Buffer {
@@ -95,6 +98,40 @@ fn slot_index(slot: OrderSlot) -> usize {
 }
 
 impl CloudBuffers {
+    /// Buffers for `n` points, all zero (a streaming pool, filled by
+    /// [`CloudBuffers::write_points`]); orders empty, no range drawn.
+    pub fn with_capacity(renderer: &PointRenderer, device: &wgpu::Device, n: u32) -> Self {
+        let zeroed = |label: &str, bytes: u64| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: bytes.max(4),
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
+        };
+        let k = u64::from(n);
+        let positions = zeroed("pool.positions", 12 * k);
+        let scores = Arc::new(zeroed("pool.scores", 4 * k));
+        let flags = Arc::new(zeroed("pool.flags", 4 * k));
+        let rgb = zeroed("pool.rgb", 4 * k);
+        let group = cloud_group(renderer, device, [&positions, &scores, &flags, &rgb]);
+        let orders = ["pool.order.graph", "pool.order.uniform", "pool.order.lod"].map(|label| {
+            let buffer = Arc::new(storage(device, label, &[]));
+            Self::make_order(renderer, device, buffer, true, 0, 0)
+        });
+        Self {
+            len: n,
+            positions,
+            own_scores: scores.clone(),
+            scores,
+            flags,
+            rgb,
+            group,
+            orders,
+            ranges: Vec::new(),
+        }
+    }
+
     /// Uploads positions (and RGB, packed RGBA8, when given); scores start at zero, flags
     /// empty, orders empty.
     pub fn new(renderer: &PointRenderer, device: &wgpu::Device, positions: &[[f32; 3]], rgb: Option<&[u32]>) -> Self {
@@ -120,6 +157,7 @@ impl CloudBuffers {
             rgb,
             group,
             orders,
+            ranges: Vec::new(),
         }
     }
 
@@ -235,6 +273,20 @@ impl CloudBuffers {
         if !Arc::ptr_eq(&self.scores, &self.own_scores) {
             self.bind_scores(renderer, device, self.own_scores.clone());
         }
+    }
+
+    /// Writes the points `start..start + positions.len()` (positions, scores, packed RGBA8
+    /// colours, one each; flags cleared): a streaming pool's node. Ignored past the end.
+    pub fn write_points(&self, queue: &wgpu::Queue, start: u32, positions: &[[f32; 3]], scores: &[f32], rgb: &[u32]) {
+        let n = positions.len();
+        if n == 0 || scores.len() != n || rgb.len() != n || u64::from(start) + n as u64 > u64::from(self.len) {
+            return;
+        }
+        let at = u64::from(start);
+        queue.write_buffer(&self.positions, at * 12, bytemuck::cast_slice(positions));
+        queue.write_buffer(&self.own_scores, at * 4, bytemuck::cast_slice(scores));
+        queue.write_buffer(&self.rgb, at * 4, bytemuck::cast_slice(rgb));
+        queue.write_buffer(&self.flags, at * 4, bytemuck::cast_slice(&vec![0u32; n]));
     }
 
     /// Writes every point's flags (length N).

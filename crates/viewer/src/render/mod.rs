@@ -69,6 +69,8 @@ pub enum Selection {
     Order(OrderSlot, u32),
     /// Every `stride`-th point.
     Stride(u32),
+    /// The cloud's ranges of points ([`CloudBuffers::ranges`]: a streaming pool's nodes).
+    Ranges,
 }
 
 /// What one frame draws: the views, the style, and where the composite's rectangle starts
@@ -182,7 +184,7 @@ impl PointRenderer {
         let (lo, hi) = style.scale.ends();
         for (k, v) in views.iter().take(MAX_VIEWS).enumerate() {
             let (select, stride) = match v.selection {
-                Selection::All => (0, 1),
+                Selection::All | Selection::Ranges => (0, 1),
                 Selection::Order(..) => (1, 1),
                 Selection::Stride(s) => (2, s.max(1)),
             };
@@ -273,8 +275,20 @@ impl PointRenderer {
             pass.set_scissor_rect(x0 as u32, y0 as u32, (w as u32).max(1), (h as u32).max(1));
             #[allow(clippy::cast_possible_truncation, reason = "two views")]
             pass.set_bind_group(0, &self.view_group, &[(k as u64 * VIEW_STRIDE) as u32]);
+            if v.selection == Selection::Ranges {
+                // Sprite k is vertices 3k..3k+2 and the shader reads point k: each range
+                // is one draw of its vertices (the order group is bound, unused).
+                pass.set_bind_group(2, cloud.order_group(OrderSlot::Graph), &[]);
+                for r in &cloud.ranges {
+                    let (a, b) = (r.start.min(cloud.len), r.end.min(cloud.len));
+                    if b > a {
+                        pass.draw(a.saturating_mul(3)..b.saturating_mul(3), 0..1);
+                    }
+                }
+                continue;
+            }
             let (slot, count) = match v.selection {
-                Selection::All => (OrderSlot::Graph, cloud.len),
+                Selection::All | Selection::Ranges => (OrderSlot::Graph, cloud.len),
                 Selection::Order(slot, n) => (slot, n.min(cloud.order_len(slot))),
                 Selection::Stride(s) => (OrderSlot::Graph, cloud.len.div_ceil(s.max(1))),
             };

@@ -1,0 +1,192 @@
+//! A COPC file opened for streaming ([`CopcFile`]): its octree cube and hierarchy read once,
+//! then any node's points decoded on demand, one LAZ chunk at a time (the viewer's loader
+//! thread reads nodes by screen-space error this way).
+
+use super::copc::{self, Node};
+use super::laz::{self, Columns, Head};
+use super::{bad, map, Bytes, ReadOptions, Table};
+use crate::error::Result;
+use ::laz::laszip::LazVlr;
+use std::path::{Path, PathBuf};
+
+/// An open COPC file: memory-mapped, hierarchy parsed.
+pub struct CopcFile {
+    path: PathBuf,
+    d: Bytes,
+    head: Head,
+    vlr: LazVlr,
+    centre: [f64; 3],
+    halfsize: f64,
+    nodes: Vec<Node>,
+}
+
+impl std::fmt::Debug for CopcFile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CopcFile")
+            .field("path", &self.path)
+            .field("nodes", &self.nodes.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl CopcFile {
+    /// Opens `path`: an error naming it when it is not a COPC file or its hierarchy is damaged.
+    pub fn open(path: &Path) -> Result<Self> {
+        let d = map(path)?;
+        if d.len() < 375 || &d[..4] != b"LASF" {
+            return Err(bad(path, "not a LAS/LAZ file (no `LASF` magic at offset 0)"));
+        }
+        let head = laz::head(path, &d)?;
+        let info = copc::info(&d, head.header_size, head.offset).ok_or_else(|| {
+            bad(
+                path,
+                "no COPC info VLR: not a COPC file (write one with `pcresample lod`)",
+            )
+        })?;
+        let nodes = copc::nodes(path, &d, &info, None, None)?;
+        let (vlr, _) = laz::laz_vlr(path, &d, &head)?;
+        let (centre, halfsize) = info.root();
+        Ok(Self {
+            path: path.to_owned(),
+            d,
+            head,
+            vlr,
+            centre,
+            halfsize,
+            nodes,
+        })
+    }
+
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The root cube: centre and half side.
+    pub fn cube(&self) -> ([f64; 3], f64) {
+        (self.centre, self.halfsize)
+    }
+
+    /// The header's bounding box of the points: (min, max).
+    pub fn bounds(&self) -> ([f64; 3], [f64; 3]) {
+        let f = |o: usize| super::las::f64_at(&self.d, o);
+        ([f(187), f(203), f(219)], [f(179), f(195), f(211)])
+    }
+
+    /// Every node with points, in hierarchy order.
+    pub fn nodes(&self) -> &[Node] {
+        &self.nodes
+    }
+
+    /// Points in the whole file.
+    pub fn points(&self) -> u64 {
+        self.nodes.iter().map(|n| u64::from(n.points)).sum()
+    }
+
+    /// The points of `node` (one of [`CopcFile::nodes`]) with every attribute.
+    pub fn read_node(&self, node: &Node) -> Result<Table> {
+        let chunks = copc::chunks(&self.path, std::slice::from_ref(node), self.head.offset, self.d.len())?;
+        let mut records = Vec::new();
+        laz::decode_chunks(
+            &self.path,
+            &self.d,
+            &chunks,
+            &self.vlr,
+            self.head.record,
+            &mut |r, _| {
+                records.extend_from_slice(r);
+                Ok(())
+            },
+        )?;
+        let mut t = Columns::new(&self.path, &self.d, &self.head).table(&records, u64::from(node.points))?;
+        if t.len() != node.points as usize {
+            return Err(bad(
+                &self.path,
+                format!(
+                    "COPC node {}-{:?}: {} points decoded, the hierarchy says {}",
+                    node.level,
+                    node.xyz,
+                    t.len(),
+                    node.points
+                ),
+            ));
+        }
+        t = t.finish(&self.path, ReadOptions::default().strict)?;
+        Ok(t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::{read, scan};
+
+    #[test]
+    fn every_node_reads_back_its_points_and_together_they_are_the_file() {
+        let dir = std::env::temp_dir().join(format!("pcresample-copc-file-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("city.copc.laz");
+        let mut table = crate::io::Table {
+            xyz: crate::generate::generate(crate::generate::Scene::City, 20_000, 2),
+            columns: Vec::new(),
+            format: crate::io::Format::Ply,
+            skipped: 0,
+        };
+        let q = crate::io::copc_write::quantisation(&path, &table.xyz, None).unwrap();
+        crate::io::copc_write::snap(&mut table.xyz, &q);
+        let scores = vec![1.0; table.len()];
+        let config = crate::lod::LodConfig {
+            node_points: 3_000,
+            ..Default::default()
+        };
+        let lod = crate::lod::build(&table.xyz, &scores, q.scale[0], &config, &Default::default()).unwrap();
+        crate::io::copc_write::write(&path, &table, &lod, &q, &[], None, &Default::default()).unwrap();
+
+        let file = CopcFile::open(&path).unwrap();
+        assert_eq!(file.nodes(), scan::copc_nodes(&path, &ReadOptions::default()).unwrap());
+        assert_eq!(file.points(), 20_000);
+        let (lo, hi) = file.bounds();
+        for a in 0..3 {
+            let (l, h) = table
+                .xyz
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(l, h), p| (l.min(p[a]), h.max(p[a])));
+            assert!((lo[a] - l).abs() < 1e-9 && (hi[a] - h).abs() < 1e-9, "axis {a}");
+        }
+        let mut all: Vec<[u64; 3]> = Vec::new();
+        for (node, want) in file.nodes().iter().zip(&lod.nodes) {
+            let t = file.read_node(node).unwrap();
+            let mut got: Vec<[u64; 3]> = t.xyz.iter().map(|p| p.map(f64::to_bits)).collect();
+            let mut own: Vec<[u64; 3]> = want
+                .points
+                .iter()
+                .map(|&i| table.xyz[i as usize].map(f64::to_bits))
+                .collect();
+            got.sort_unstable();
+            own.sort_unstable();
+            assert_eq!(got, own, "node {:?}", node.xyz);
+            all.extend(got);
+        }
+        let mut whole: Vec<[u64; 3]> = read(&path, &ReadOptions::default())
+            .unwrap()
+            .xyz
+            .iter()
+            .map(|p| p.map(f64::to_bits))
+            .collect();
+        all.sort_unstable();
+        whole.sort_unstable();
+        assert_eq!(all, whole);
+        crate::io::write_f32(&dir.join("x.f32"), &[[0.0; 3]]).unwrap();
+        assert!(CopcFile::open(&dir.join("x.f32"))
+            .unwrap_err()
+            .to_string()
+            .contains("x.f32"));
+        let las = dir.join("plain.laz");
+        crate::io::las::write_selected(&path, &las, &[0, 1, 2], true, &[]).unwrap();
+        assert!(CopcFile::open(&las)
+            .unwrap_err()
+            .to_string()
+            .contains("no COPC info VLR"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
