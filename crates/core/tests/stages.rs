@@ -18,6 +18,7 @@ const RANKS: &[(&str, u32)] = &[
     ("device", 6),
     ("pipeline", 7),
     ("tiles", 7),
+    ("lod", 7),
     ("eval", 8),
 ];
 

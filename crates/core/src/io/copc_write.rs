@@ -21,7 +21,6 @@
 use super::las_write::{quantisation as fit, Quantisation};
 use super::{bad, las_extra, staging, Column, Progress, ScalarType, Table};
 use crate::error::Result;
-use crate::lod::Lod;
 use laz::laszip::{ChunkTable, ChunkTableEntry, LazItemRecordBuilder, LazVlr, LazVlrBuilder};
 use rayon::prelude::*;
 use std::io::{Seek, SeekFrom, Write};
@@ -98,7 +97,53 @@ pub fn snap(xyz: &mut [[f64; 3]], q: &Quantisation) {
     });
 }
 
-/// What [`write`] wrote.
+/// The root cube of an octree.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cube {
+    /// Centre.
+    pub centre: [f64; 3],
+    /// Half the side.
+    pub halfsize: f64,
+}
+
+/// One node of an octree to write: its key and its points.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OctreeNode {
+    /// Depth (0: the root).
+    pub level: u32,
+    /// Position among the `2^level` cubes per axis.
+    pub xyz: [u32; 3],
+    /// Indices of its points into the table.
+    pub points: Vec<u32>,
+}
+
+/// An octree of a table's points, every point in one node inside the node's cube (the
+/// level-of-detail build, [`crate::lod`], fills one).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Octree {
+    /// The root cube.
+    pub cube: Cube,
+    /// Every node with points, level by level (root first); a node's parent comes before it.
+    pub nodes: Vec<OctreeNode>,
+}
+
+impl Octree {
+    /// The deepest level with points.
+    pub fn depth(&self) -> u32 {
+        self.nodes.iter().map(|n| n.level).max().unwrap_or(0)
+    }
+
+    /// Points per level, root first.
+    pub fn points_per_level(&self) -> Vec<usize> {
+        let mut out = vec![0; self.depth() as usize + 1];
+        for n in &self.nodes {
+            out[n.level as usize] += n.points.len();
+        }
+        out
+    }
+}
+
+/// What [`write()`] wrote.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CopcWritten {
     /// Point data record format (6, 7 or 8).
@@ -313,13 +358,13 @@ fn colour_scale(c: &Column) -> f64 {
     }
 }
 
-/// Writes `lod` of the points of `table` (coordinates on the grid of `q`, see [`snap`]) as a
+/// Writes the octree `lod` of the points of `table` (coordinates on the grid of `q`, see [`snap`]) as a
 /// COPC file at `path`, with the `added` columns (one value per point) as extra bytes and
 /// `wkt` (a WKT CRS, the `LASF_Projection` record 2112) when given.
 pub fn write(
     path: &Path,
     table: &Table,
-    lod: &Lod,
+    lod: &Octree,
     q: &Quantisation,
     added: &[Column],
     wkt: Option<&[u8]>,
@@ -490,7 +535,7 @@ fn evlr_header(user: &str, id: u16, what: &str, len: u64) -> Vec<u8> {
 }
 
 /// The 160 bytes of the `copc` info VLR.
-fn info(table: &Table, lod: &Lod, (root_at, root_len): (u64, u64)) -> Vec<u8> {
+fn info(table: &Table, lod: &Octree, (root_at, root_len): (u64, u64)) -> Vec<u8> {
     let mut v = Vec::with_capacity(160);
     let c = lod.cube;
     let root = lod.nodes.first().map_or(1, |n| n.points.len().max(1));
@@ -516,7 +561,7 @@ fn info(table: &Table, lod: &Lod, (root_at, root_len): (u64, u64)) -> Vec<u8> {
 /// The LAS 1.4 header (375 bytes).
 fn header(
     table: &Table,
-    lod: &Lod,
+    lod: &Octree,
     q: &Quantisation,
     ints: &[[i32; 3]],
     layout: &Layout<'_>,
@@ -590,6 +635,3 @@ fn today() -> (u16, u16) {
         year += 1;
     }
 }
-
-#[cfg(test)]
-mod tests;

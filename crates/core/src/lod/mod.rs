@@ -79,45 +79,30 @@ impl LodConfig {
     }
 }
 
-/// The octree's root cube.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Cube {
-    /// Centre.
-    pub centre: [f64; 3],
-    /// Half the side.
-    pub halfsize: f64,
+pub use crate::io::copc_write::{Cube, Octree as Lod, OctreeNode as LodNode};
+
+/// The bounding cube of `xyz` (a hair larger, so the highest point is inside; a side of at
+/// least `min_side`).
+pub fn cube_around(xyz: &[[f64; 3]], min_side: f64) -> Cube {
+    let lo = [0, 1, 2].map(|a| xyz.iter().fold(f64::INFINITY, |m, p| m.min(p[a])));
+    let hi = [0, 1, 2].map(|a| xyz.iter().fold(f64::NEG_INFINITY, |m, p| m.max(p[a])));
+    let centre = [0, 1, 2].map(|a| 0.5 * (lo[a] + hi[a]));
+    let half = (0..3).map(|a| 0.5 * (hi[a] - lo[a])).fold(0.5 * min_side, f64::max);
+    Cube {
+        centre,
+        halfsize: half * (1.0 + 1e-9),
+    }
 }
 
-impl Cube {
-    /// The bounding cube of `xyz` (a hair larger, so the highest point is inside; a side of
-    /// at least `min_side`).
-    pub fn around(xyz: &[[f64; 3]], min_side: f64) -> Self {
-        let mut lo = [f64::INFINITY; 3];
-        let mut hi = [f64::NEG_INFINITY; 3];
-        for p in xyz {
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
-        }
-        let centre = [0, 1, 2].map(|a| 0.5 * (lo[a] + hi[a]));
-        let half = (0..3).map(|a| 0.5 * (hi[a] - lo[a])).fold(0.5 * min_side, f64::max);
-        Self {
-            centre,
-            halfsize: half * (1.0 + 1e-9),
-        }
-    }
-
-    /// The cell of `p` at [`DEPTH`] bits per axis.
-    fn cell(&self, p: &[f64; 3]) -> [u32; 3] {
-        let cells = f64::from(1u32 << DEPTH);
-        [0, 1, 2].map(|a| {
-            let t = (p[a] - (self.centre[a] - self.halfsize)) / (2.0 * self.halfsize);
-            #[allow(clippy::cast_sign_loss, reason = "clamped to 0..2^21")]
-            let c = (t * cells).floor().clamp(0.0, cells - 1.0) as u32;
-            c
-        })
-    }
+/// The cell of `p` in `cube` at [`DEPTH`] bits per axis.
+pub fn cell(cube: &Cube, p: &[f64; 3]) -> [u32; 3] {
+    let cells = f64::from(1u32 << DEPTH);
+    [0, 1, 2].map(|a| {
+        let t = (p[a] - (cube.centre[a] - cube.halfsize)) / (2.0 * cube.halfsize);
+        #[allow(clippy::cast_sign_loss, reason = "clamped to 0..2^21")]
+        let c = (t * cells).floor().clamp(0.0, cells - 1.0) as u32;
+        c
+    })
 }
 
 /// Spreads the 21 low bits of `v` to every third bit.
@@ -133,42 +118,6 @@ fn spread(v: u32) -> u64 {
 /// The Morton code of a cell: x in bit 0 of every triple, y in bit 1, z in bit 2.
 pub fn morton(cell: [u32; 3]) -> u64 {
     spread(cell[0]) | spread(cell[1]) << 1 | spread(cell[2]) << 2
-}
-
-/// One node: its key and the points it holds.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct LodNode {
-    /// Depth (0: the root).
-    pub level: u32,
-    /// Position among the `2^level` cubes per axis.
-    pub xyz: [u32; 3],
-    /// Indices of its points into the cloud, in Morton order.
-    pub points: Vec<u32>,
-}
-
-/// The filled octree.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Lod {
-    /// The root cube.
-    pub cube: Cube,
-    /// Every node with points, level by level (root first), each level in Morton order.
-    pub nodes: Vec<LodNode>,
-}
-
-impl Lod {
-    /// The deepest level with points.
-    pub fn depth(&self) -> u32 {
-        self.nodes.iter().map(|n| n.level).max().unwrap_or(0)
-    }
-
-    /// Points per level, root first.
-    pub fn points_per_level(&self) -> Vec<usize> {
-        let mut out = vec![0; self.depth() as usize + 1];
-        for n in &self.nodes {
-            out[n.level as usize] += n.points.len();
-        }
-        out
-    }
 }
 
 /// A node still to fill: its key and its subtree's remaining points (positions in the
@@ -199,8 +148,8 @@ pub fn build(xyz: &[[f64; 3]], scores: &[f32], min_side: f64, config: &LodConfig
     if u32::try_from(n).is_err() {
         return Err(invalid("points", n, "at most 2^32 - 1 in one level-of-detail build"));
     }
-    let cube = Cube::around(xyz, min_side);
-    let codes: Vec<u64> = xyz.par_iter().map(|p| morton(cube.cell(p))).collect();
+    let cube = cube_around(xyz, min_side);
+    let codes: Vec<u64> = xyz.par_iter().map(|p| morton(cell(&cube, p))).collect();
     let mut order: Vec<u32> = (0..n as u32).collect();
     order.par_sort_unstable_by_key(|&i| (codes[i as usize], i));
     let sorted = Sorted {

@@ -49,7 +49,7 @@ fn every_point_lies_once_in_a_node_whose_cube_holds_it() {
             assert!(!node.points.is_empty() && node.points.len() <= 1_000);
             for &i in &node.points {
                 seen[i as usize] += 1;
-                let cell = lod.cube.cell(&xyz[i as usize]);
+                let cell = cell(&lod.cube, &xyz[i as usize]);
                 let shift = DEPTH - node.level;
                 assert_eq!(
                     cell.map(|c| c >> shift),

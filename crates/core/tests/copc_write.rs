@@ -1,7 +1,19 @@
-use super::*;
-use crate::generate::{generate, Scene};
-use crate::io::{read, scan, Format, ReadOptions};
-use crate::lod::{build, LodConfig};
+//! The COPC writer and the node-by-node reader: the hierarchy lists every node with its
+//! points, the file reads back whole and by depth, an independent decoder (the `las` crate)
+//! reads it, LAS scales are kept, and `CopcFile` reads each node on its own.
+
+#![allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_precision_loss,
+    reason = "test arithmetic on small, known values"
+)]
+
+use pcresample_core::generate::{generate, Scene};
+use pcresample_core::io::copc_write::{quantisation, snap, write, CopcWritten};
+use pcresample_core::io::las::Quantisation;
+use pcresample_core::io::{read, scan, Column, CopcFile, Format, Progress, ReadOptions, ScalarType, Table};
+use pcresample_core::lod::{build, Lod, LodConfig};
+use std::path::Path;
 
 fn column<T: Copy>(name: &str, ty: ScalarType, values: &[T], bytes: impl Fn(T) -> Vec<u8>) -> Column {
     Column {
@@ -103,7 +115,7 @@ fn the_hierarchy_lists_every_node_with_its_points_and_the_file_reads_back_whole(
     let back = read(&w.path, &ReadOptions::default()).unwrap();
     assert_eq!(back.len(), w.table.len());
     let key = |t: &Table, i: usize, q: &Quantisation| {
-        let ints = [0, 1, 2].map(|a| q.integer(t.xyz[i][a], a) as i64);
+        let ints = [0, 1, 2].map(|a| ((t.xyz[i][a] - q.offset[a]) / q.scale[a]).round() as i64);
         let get = |n: &str| t.column(n).map(|c| c.get(i).to_bits());
         (
             ints,
@@ -181,4 +193,73 @@ fn a_las_scale_is_kept_and_a_cloud_without_one_gets_ten_million_steps() {
     assert_eq!(q.offset, [0.0; 3]);
     let own = quantisation(Path::new("x.copc.laz"), &xyz, Some(([0.01; 3], [1.0; 3]))).unwrap();
     assert_eq!((own.scale, own.offset, own.widened), ([0.01; 3], [1.0; 3], false));
+}
+
+#[test]
+fn every_node_reads_back_its_points_and_together_they_are_the_file() {
+    let dir = std::env::temp_dir().join(format!("pcresample-copc-file-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("city.copc.laz");
+    let mut table = pcresample_core::io::Table {
+        xyz: pcresample_core::generate::generate(pcresample_core::generate::Scene::City, 20_000, 2),
+        columns: Vec::new(),
+        format: pcresample_core::io::Format::Ply,
+        skipped: 0,
+    };
+    let q = pcresample_core::io::copc_write::quantisation(&path, &table.xyz, None).unwrap();
+    pcresample_core::io::copc_write::snap(&mut table.xyz, &q);
+    let scores = vec![1.0; table.len()];
+    let config = pcresample_core::lod::LodConfig {
+        node_points: 3_000,
+        ..Default::default()
+    };
+    let lod = pcresample_core::lod::build(&table.xyz, &scores, q.scale[0], &config, &Default::default()).unwrap();
+    pcresample_core::io::copc_write::write(&path, &table, &lod, &q, &[], None, &Default::default()).unwrap();
+
+    let file = CopcFile::open(&path).unwrap();
+    assert_eq!(file.nodes(), scan::copc_nodes(&path, &ReadOptions::default()).unwrap());
+    assert_eq!(file.points(), 20_000);
+    let (lo, hi) = file.bounds();
+    for a in 0..3 {
+        let (l, h) = table
+            .xyz
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(l, h), p| (l.min(p[a]), h.max(p[a])));
+        assert!((lo[a] - l).abs() < 1e-9 && (hi[a] - h).abs() < 1e-9, "axis {a}");
+    }
+    let mut all: Vec<[u64; 3]> = Vec::new();
+    for (node, want) in file.nodes().iter().zip(&lod.nodes) {
+        let t = file.read_node(node).unwrap();
+        let mut got: Vec<[u64; 3]> = t.xyz.iter().map(|p| p.map(f64::to_bits)).collect();
+        let mut own: Vec<[u64; 3]> = want
+            .points
+            .iter()
+            .map(|&i| table.xyz[i as usize].map(f64::to_bits))
+            .collect();
+        got.sort_unstable();
+        own.sort_unstable();
+        assert_eq!(got, own, "node {:?}", node.xyz);
+        all.extend(got);
+    }
+    let mut whole: Vec<[u64; 3]> = read(&path, &ReadOptions::default())
+        .unwrap()
+        .xyz
+        .iter()
+        .map(|p| p.map(f64::to_bits))
+        .collect();
+    all.sort_unstable();
+    whole.sort_unstable();
+    assert_eq!(all, whole);
+    pcresample_core::io::write_f32(&dir.join("x.f32"), &[[0.0; 3]]).unwrap();
+    assert!(CopcFile::open(&dir.join("x.f32"))
+        .unwrap_err()
+        .to_string()
+        .contains("x.f32"));
+    let las = dir.join("plain.laz");
+    pcresample_core::io::las::write_selected(&path, &las, &[0, 1, 2], true, &[]).unwrap();
+    assert!(CopcFile::open(&las)
+        .unwrap_err()
+        .to_string()
+        .contains("no COPC info VLR"));
+    std::fs::remove_dir_all(&dir).unwrap();
 }
