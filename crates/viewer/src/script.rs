@@ -75,18 +75,27 @@ impl ViewerApp {
                 println!("{figures}");
             }
             println!("adapter: {adapter}");
-            let (path, done) = (s.path.clone(), s.done.clone());
-            let code = s.exit_code.clone();
-            ctx.request_screenshot(move |image| {
-                match crate::ui::save_png(&path, &image) {
-                    Ok(()) => eprintln!("saved {}", path.display()),
-                    Err(e) => {
-                        eprintln!("pcresample-viewer: {e:#}");
-                        code.store(1, Ordering::SeqCst);
-                    }
-                }
-                done.store(true, Ordering::SeqCst);
-            });
+            save_and_finish(ctx, s.path.clone(), s.done.clone(), s.exit_code.clone());
         }
     }
+}
+
+/// Asks egui for this frame's pixels, saves them to `path` (a failure sets `code` to 1) and
+/// then sets `done`, which closes a scripted run (both apps' screenshot mode).
+pub(crate) fn save_and_finish(
+    ctx: &egui::Context,
+    path: std::path::PathBuf,
+    done: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    code: std::sync::Arc<std::sync::atomic::AtomicI32>,
+) {
+    ctx.request_screenshot(move |image| {
+        match crate::ui::save_png(&path, &image) {
+            Ok(()) => eprintln!("saved {}", path.display()),
+            Err(e) => {
+                eprintln!("pcresample-viewer: {e:#}");
+                code.store(1, Ordering::SeqCst);
+            }
+        }
+        done.store(true, Ordering::SeqCst);
+    });
 }

@@ -10,51 +10,69 @@ use crate::render::{ColorMode, OrderSlot, ScoreScale, Selection, Style, ViewDraw
 use crate::settings::ViewMode;
 use std::time::{Duration, Instant};
 
+/// Drag to orbit (shift, right or middle drag to pan), scroll to zoom, and a turn per frame
+/// when `orbit`: true when the camera moved (both apps' point views).
+pub(crate) fn camera_input(
+    ui: &egui::Ui,
+    response: &egui::Response,
+    rect: egui::Rect,
+    camera: &mut crate::camera::OrbitCamera,
+    orbit: bool,
+) -> bool {
+    let mut moved = false;
+    let d = response.drag_delta();
+    let pan = ui.input(|i| i.modifiers.shift)
+        || response.dragged_by(egui::PointerButton::Secondary)
+        || response.dragged_by(egui::PointerButton::Middle);
+    if d != egui::Vec2::ZERO {
+        if pan {
+            camera.pan(d.x / rect.height(), d.y / rect.height());
+        } else {
+            camera.orbit(d.x * 0.01, d.y * 0.01);
+        }
+        moved = true;
+    }
+    if response.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+        if scroll != 0.0 {
+            camera.zoom((-scroll * 0.002).exp());
+            moved = true;
+        }
+    }
+    if orbit {
+        camera.orbit(0.02, 0.0);
+    }
+    moved
+}
+
+/// The view rectangle in physical pixels: its top-left corner and its size.
+pub(crate) fn pixels(ui: &egui::Ui, rect: egui::Rect) -> ([f32; 2], [u32; 2]) {
+    let ppp = ui.ctx().pixels_per_point();
+    let px = |v: f32| (v * ppp).round();
+    let origin = [px(rect.min.x), px(rect.min.y)];
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "a window's size in pixels"
+    )]
+    let size = [
+        (px(rect.max.x) - origin[0]).max(1.0) as u32,
+        (px(rect.max.y) - origin[1]).max(1.0) as u32,
+    ];
+    (origin, size)
+}
+
 impl ViewerApp {
     pub(crate) fn central(&mut self, ui: &mut egui::Ui) {
         let rect = ui.available_rect_before_wrap();
         let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
-        let mut moved = false;
-        let d = response.drag_delta();
-        let pan = ui.input(|i| i.modifiers.shift)
-            || response.dragged_by(egui::PointerButton::Secondary)
-            || response.dragged_by(egui::PointerButton::Middle);
-        if d != egui::Vec2::ZERO {
-            if pan {
-                self.camera.pan(d.x / rect.height(), d.y / rect.height());
-            } else {
-                self.camera.orbit(d.x * 0.01, d.y * 0.01);
-            }
-            moved = true;
-        }
-        if response.hovered() {
-            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
-            if scroll != 0.0 {
-                self.camera.zoom((-scroll * 0.002).exp());
-                moved = true;
-            }
-        }
         if response.double_clicked() {
             self.fit();
         }
-        if self.orbit {
-            self.camera.orbit(0.02, 0.0);
-        }
-        if moved {
+        if camera_input(ui, &response, rect, &mut self.camera, self.orbit) {
             self.moving_until = Instant::now() + Duration::from_millis(200);
         }
-        let ppp = ui.ctx().pixels_per_point();
-        let px = |v: f32| (v * ppp).round();
-        let origin = [px(rect.min.x), px(rect.min.y)];
-        #[allow(
-            clippy::cast_possible_truncation,
-            clippy::cast_sign_loss,
-            reason = "a window's size in pixels"
-        )]
-        let size = [
-            (px(rect.max.x) - origin[0]).max(1.0) as u32,
-            (px(rect.max.y) - origin[1]).max(1.0) as u32,
-        ];
+        let (origin, size) = pixels(ui, rect);
         self.aspect = match self.view {
             ViewMode::SideBySide => size[0] as f32 * 0.5 / size[1] as f32,
             _ => size[0] as f32 / size[1] as f32,

@@ -114,13 +114,24 @@ impl CloudBuffers {
         let scores = Arc::new(zeroed("pool.scores", 4 * k));
         let flags = Arc::new(zeroed("pool.flags", 4 * k));
         let rgb = zeroed("pool.rgb", 4 * k);
+        Self::assemble(renderer, device, n, [positions, rgb], [scores, flags])
+    }
+
+    /// The bind group and empty orders around `len` points' buffers.
+    fn assemble(
+        renderer: &PointRenderer,
+        device: &wgpu::Device,
+        len: u32,
+        [positions, rgb]: [wgpu::Buffer; 2],
+        [scores, flags]: [Arc<wgpu::Buffer>; 2],
+    ) -> Self {
         let group = cloud_group(renderer, device, [&positions, &scores, &flags, &rgb]);
-        let orders = ["pool.order.graph", "pool.order.uniform", "pool.order.lod"].map(|label| {
+        let orders = ["cloud.order.graph", "cloud.order.uniform", "cloud.order.lod"].map(|label| {
             let buffer = Arc::new(storage(device, label, &[]));
             Self::make_order(renderer, device, buffer, true, 0, 0)
         });
         Self {
-            len: n,
+            len,
             positions,
             own_scores: scores.clone(),
             scores,
@@ -143,22 +154,7 @@ impl CloudBuffers {
         let flags = Arc::new(storage(device, "cloud.flags", bytemuck::cast_slice(&zeros)));
         let grey = vec![0xffb0_b0b0u32; n];
         let rgb = storage(device, "cloud.rgb", bytemuck::cast_slice(rgb.unwrap_or(&grey)));
-        let group = cloud_group(renderer, device, [&positions, &scores, &flags, &rgb]);
-        let orders = ["cloud.order.graph", "cloud.order.uniform", "cloud.order.lod"].map(|label| {
-            let buffer = Arc::new(storage(device, label, &[]));
-            Self::make_order(renderer, device, buffer, true, 0, 0)
-        });
-        Self {
-            len,
-            positions,
-            own_scores: scores.clone(),
-            scores,
-            flags,
-            rgb,
-            group,
-            orders,
-            ranges: Vec::new(),
-        }
+        Self::assemble(renderer, device, len, [positions, rgb], [scores, flags])
     }
 
     /// An order over `len` u32 of `buffer` from byte `offset`.

@@ -287,41 +287,14 @@ impl StreamApp {
     fn central(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame) {
         let rect = ui.available_rect_before_wrap();
         let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
-        let d = response.drag_delta();
-        let mut moved = false;
-        if d != egui::Vec2::ZERO {
-            if ui.input(|i| i.modifiers.shift) || response.dragged_by(egui::PointerButton::Secondary) {
-                self.camera.pan(d.x / rect.height(), d.y / rect.height());
-            } else {
-                self.camera.orbit(d.x * 0.01, d.y * 0.01);
-            }
-            moved = true;
+        if response.double_clicked() {
+            self.fitted = false;
         }
-        if response.hovered() {
-            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
-            if scroll != 0.0 {
-                self.camera.zoom((-scroll * 0.002).exp());
-                moved = true;
-            }
-        }
-        if self.orbit {
-            self.camera.orbit(0.02, 0.0);
-        }
-        if moved {
+        if crate::view::camera_input(ui, &response, rect, &mut self.camera, self.orbit) {
             self.moving_until = Instant::now() + Duration::from_millis(200);
         }
         let ppp = ui.ctx().pixels_per_point();
-        let px = |v: f32| (v * ppp).round();
-        let origin = [px(rect.min.x), px(rect.min.y)];
-        #[allow(
-            clippy::cast_possible_truncation,
-            clippy::cast_sign_loss,
-            reason = "a window's size in pixels"
-        )]
-        let size = [
-            (px(rect.max.x) - origin[0]).max(1.0) as u32,
-            (px(rect.max.y) - origin[1]).max(1.0) as u32,
-        ];
+        let (origin, size) = crate::view::pixels(ui, rect);
         let aspect = size[0] as f32 / size[1] as f32;
         if !self.fitted {
             // The header's box of the points, in the render frame (the cube's centre at 0).
@@ -542,17 +515,7 @@ impl StreamApp {
                         if moving { "moving" } else { "still" }
                     );
                 }
-                let (path, done, code) = (s.path.clone(), s.done.clone(), s.code.clone());
-                ctx.request_screenshot(move |image| {
-                    match crate::ui::save_png(&path, &image) {
-                        Ok(()) => eprintln!("saved {}", path.display()),
-                        Err(e) => {
-                            eprintln!("pcresample-viewer: {e:#}");
-                            code.store(1, Ordering::SeqCst);
-                        }
-                    }
-                    done.store(true, Ordering::SeqCst);
-                });
+                crate::script::save_and_finish(ctx, s.path.clone(), s.done.clone(), s.code.clone());
             }
             Phase::Shot => {}
         }
