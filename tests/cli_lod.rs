@@ -196,6 +196,7 @@ fn bad_arguments_are_usage_errors_and_a_failed_run_leaves_no_file() {
         (vec!["-o", "x.copc.laz", "--sampler", "iid"], "distinct points"),
         (vec!["-o", "x.copc.laz", "--ratio-per-level", "0"], "(0, 1]"),
         (vec!["-o", "x.copc.laz", "--node-points", "0"], "at least 1"),
+        (vec!["-o", "x.copc.laz", "--format", "ply"], "--format is for resample"),
     ] {
         let mut all = vec!["lod", s(&a)];
         all.extend(args);

@@ -96,6 +96,10 @@ pub(crate) fn lod(a: &LodArgs, quiet: bool) -> Result<()> {
         a.output.display()
     );
     usage_ensure!(
+        a.io.format.is_none(),
+        "lod writes COPC (.copc.laz): --format is for resample, score and denoise"
+    );
+    usage_ensure!(
         a.sampler.is_distinct(),
         "--sampler {}: a node keeps distinct points (blue-noise, stratified, distinct, top or uniform)",
         a.sampler

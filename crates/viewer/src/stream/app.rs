@@ -78,6 +78,8 @@ pub struct StreamApp {
     drawn: (usize, u64),
     wanted: Vec<(usize, u32)>,
     picked: Option<(usize, usize)>,
+    /// Nodes that failed to decode: reported once, not asked for again.
+    failed: HashSet<usize>,
     errors: Vec<String>,
     orbit: bool,
     y_up: bool,
@@ -169,6 +171,7 @@ impl StreamApp {
             drawn: (0, 0),
             wanted: Vec::new(),
             picked: None,
+            failed: HashSet::new(),
             errors: Vec::new(),
             orbit: opts.orbit,
             y_up: opts.y_up,
@@ -210,7 +213,9 @@ impl StreamApp {
             let loaded = match result {
                 Ok(l) => l,
                 Err(e) => {
-                    self.errors.push(e);
+                    if self.failed.insert(node) {
+                        self.errors.push(e);
+                    }
                     continue;
                 }
             };
@@ -251,7 +256,7 @@ impl StreamApp {
             .wanted
             .iter()
             .map(|w| w.0)
-            .filter(|&n| !self.pool.is_resident(n))
+            .filter(|&n| !self.pool.is_resident(n) && !self.failed.contains(&n))
             .collect();
         self.loader.want(&missing);
         let drawn: Vec<(usize, u32)> = self
@@ -461,8 +466,12 @@ impl StreamApp {
     /// (the empty scene's cost, loads and camera as usual), then `frames` frames streaming;
     /// prints both averages and their ratio, then saves the last frame.
     fn script_step(&mut self, ctx: &egui::Context) {
-        let settled =
-            self.loader.pending() == 0 && self.wanted.iter().all(|w| self.pool.is_resident(w.0)) && self.frame > 2;
+        let settled = self.loader.pending() == 0
+            && self
+                .wanted
+                .iter()
+                .all(|w| self.pool.is_resident(w.0) || self.failed.contains(&w.0))
+            && self.frame > 2;
         let (ms, drawn, resident, budget) = (self.frame_ms, self.drawn, self.pool.resident_points(), self.budget);
         let moving = self.moving();
         let errors = self.errors.join("; ");
