@@ -172,6 +172,25 @@ xvfb-run -a -s "-screen 0 1280x800x24" timeout 300 "$viewer" "$jobs/city1m.copc.
   --screenshot "$shots/stream-moving.png" --frames 20 --orbit | tee "$shots/stream-moving.out"
 grep -q "x the empty scene's .* camera moving" "$shots/stream-moving.out" \
   || { echo "the moving COPC stream printed no frame times"; exit 1; }
+# Damaged COPC files: a truncated hierarchy is refused at the start and a damaged node is
+# reported (the scripted run fails), each naming the file, without a panic.
+python3 - "$jobs/city1m.copc.laz" "$shots" <<'PY'
+import struct, sys
+d = bytearray(open(sys.argv[1], "rb").read())
+open(sys.argv[2] + "/trunc.copc.laz", "wb").write(d[:-100])
+at = struct.unpack_from("<I", d, 96)[0] + 5000  # inside the root node's chunk
+d[at:at + 4000] = bytes(b ^ 0x5A for b in d[at:at + 4000])
+open(sys.argv[2] + "/bad.copc.laz", "wb").write(d)
+PY
+for f in trunc bad; do
+  if xvfb-run -a -s "-screen 0 1280x800x24" timeout 120 "$viewer" "$shots/$f.copc.laz" \
+    --screenshot "$shots/$f.png" --frames 2 2> "$shots/$f.err"; then
+    echo "the viewer streamed a damaged COPC file ($f) without an error"; exit 1
+  fi
+  grep -q "$f.copc.laz: " "$shots/$f.err" || { echo "the stream's error does not name the file:"; cat "$shots/$f.err"; exit 1; }
+  if grep -q "panicked" "$shots/$f.err"; then echo "the stream panicked on a damaged COPC file:"; cat "$shots/$f.err"; exit 1; fi
+done
+echo "damaged COPC files: errors naming the file, no panic: ok"
 # A broken file: the error is shown (and printed) and the run fails, without a crash.
 printf 'ply\nformat ascii 1.0\n' > "$shots/broken.ply"
 if xvfb-run -a -s "-screen 0 1280x800x24" timeout 120 "$viewer" "$shots/broken.ply" \

@@ -87,17 +87,21 @@ impl CopcFile {
     pub fn read_node(&self, node: &Node) -> Result<Table> {
         let chunks = copc::chunks(&self.path, std::slice::from_ref(node), self.head.offset, self.d.len())?;
         let mut records = Vec::new();
-        laz::decode_chunks(
-            &self.path,
-            &self.d,
-            &chunks,
-            &self.vlr,
-            self.head.record,
-            &mut |r, _| {
-                records.extend_from_slice(r);
-                Ok(())
-            },
-        )?;
+        // A panic of the decoder on damaged bytes becomes an error naming the file, off stderr.
+        let reached = std::cell::Cell::new(0);
+        super::unwind::guarded(&self.path, &reached, || {
+            laz::decode_chunks(
+                &self.path,
+                &self.d,
+                &chunks,
+                &self.vlr,
+                self.head.record,
+                &mut |r, _| {
+                    records.extend_from_slice(r);
+                    Ok(())
+                },
+            )
+        })?;
         let mut t = Columns::new(&self.path, &self.d, &self.head).table(&records, u64::from(node.points))?;
         if t.len() != node.points as usize {
             return Err(bad(
