@@ -1,5 +1,6 @@
 //! The streaming app (eframe): camera input, each frame's node selection, loads and
-//! uploads, the drawn ranges, picking, the panel, and the scripted screenshot mode.
+//! uploads, the drawn ranges, picking and the panel; the moving budget in `moving.rs`, the
+//! scripted screenshot mode in `script.rs`.
 
 use super::loader::{Loaded, Loader};
 use super::pool::Pool;
@@ -8,12 +9,18 @@ use crate::callback::{GpuState, PointsCallback};
 use crate::camera::OrbitCamera;
 use crate::colormap::ColorMap;
 use crate::render::{CloudBuffers, ColorMode, ScoreScale, Selection, Style, ViewDraw};
+use moving::MovingBudget;
 use pcresample_core::io::CopcFile;
+use script::{Phase, Script};
 use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+mod moving;
+mod panel;
+mod script;
 
 /// How the streaming viewer was started.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,19 +47,6 @@ pub struct StreamOptions {
     pub edl: f32,
     /// The cloud's up axis is +y.
     pub y_up: bool,
-}
-
-/// A scripted run's state.
-struct Script {
-    path: PathBuf,
-    frames: u32,
-    phase: Phase,
-    /// Frame times with nothing drawn, then while streaming.
-    empty_ms: Vec<f32>,
-    times_ms: Vec<f32>,
-    requested: bool,
-    done: Arc<AtomicBool>,
-    code: Arc<AtomicI32>,
 }
 
 /// The streaming viewer.
@@ -391,219 +385,6 @@ impl StreamApp {
         }
         best.map(|b| (b.2, b.3))
     }
-
-    fn panel(&mut self, ui: &mut egui::Ui) {
-        ui.heading("COPC stream");
-        let name = self
-            .file
-            .path()
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        ui.label(name);
-        let levels = self.tree.nodes.iter().map(|n| n.node.level).max().unwrap_or(0) + 1;
-        ui.label(format!(
-            "{} points in {} nodes, {levels} levels",
-            fmt(self.file.points()),
-            self.tree.nodes.len()
-        ));
-        ui.separator();
-        ui.label(format!(
-            "resident: {} nodes, {} points",
-            self.pool.resident_nodes(),
-            fmt(self.pool.resident_points())
-        ));
-        ui.label(format!("drawn: {} nodes, {} points", self.drawn.0, fmt(self.drawn.1)));
-        ui.label(format!("loading: {} nodes", self.loader.pending()));
-        ui.label(format!(
-            "GPU budget: {} points ({} slots)",
-            fmt(self.budget),
-            self.pool.slots()
-        ));
-        ui.label(format!(
-            "frame: {:.1} ms; while moving at most {} points",
-            self.frame_ms,
-            fmt(self.moving_budget.points)
-        ));
-        ui.separator();
-        ui.add(
-            egui::Slider::new(&mut self.error_px, 0.25..=16.0)
-                .logarithmic(true)
-                .text("error px"),
-        );
-        ui.add(egui::Slider::new(&mut self.style.point_size, 1.0..=8.0).text("point size"));
-        ui.add(egui::Slider::new(&mut self.style.edl, 0.0..=3.0).text("EDL"));
-        ui.horizontal(|ui| {
-            ui.radio_value(&mut self.style.color_mode, ColorMode::Score, "score");
-            ui.radio_value(&mut self.style.color_mode, ColorMode::Rgb, "rgb");
-        });
-        ui.checkbox(&mut self.orbit, "orbit");
-        ui.separator();
-        match self
-            .picked
-            .and_then(|(n, row)| self.resident.get(&n).map(|l| (n, l, row)))
-        {
-            Some((n, l, k)) => {
-                let node = &self.tree.nodes[n].node;
-                let row = l.rows[k] as usize;
-                ui.label(format!("picked: node {}-{:?}, point {row}", node.level, node.xyz));
-                let p = l.table.xyz[row];
-                ui.monospace(format!("x {:.3}\ny {:.3}\nz {:.3}", p[0], p[1], p[2]));
-                for c in &l.table.columns {
-                    ui.monospace(format!("{} {}", c.name, c.get(row)));
-                }
-            }
-            None => {
-                ui.label("click a point to see its attributes and score");
-            }
-        }
-        for e in self.errors.iter().rev().take(3) {
-            ui.colored_label(egui::Color32::LIGHT_RED, e);
-        }
-    }
-
-    /// Screenshot mode: once every wanted node is loaded, `frames` frames with nothing drawn
-    /// (the empty scene's cost, loads and camera as usual), then `frames` frames streaming;
-    /// prints both averages and their ratio, then saves the last frame.
-    fn script_step(&mut self, ctx: &egui::Context) {
-        let settled = self.loader.pending() == 0
-            && self
-                .wanted
-                .iter()
-                .all(|w| self.pool.is_resident(w.0) || self.failed.contains(&w.0))
-            && self.frame > 2;
-        let (ms, drawn, resident, budget) = (self.frame_ms, self.drawn, self.pool.resident_points(), self.budget);
-        let moving = self.moving();
-        let errors = self.errors.join("; ");
-        let Some(s) = self.script.as_mut() else { return };
-        if s.done.load(Ordering::SeqCst) {
-            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-            return;
-        }
-        ctx.request_repaint();
-        if !errors.is_empty() && !s.requested {
-            eprintln!("pcresample-viewer: {errors}");
-            s.code.store(1, Ordering::SeqCst);
-            s.phase = Phase::Shot;
-        }
-        // The first frame of each phase is not timed (it still holds the last one's work).
-        match s.phase {
-            Phase::Settle if settled => s.phase = Phase::Empty,
-            Phase::Settle => {}
-            Phase::Empty => {
-                s.empty_ms.push(ms);
-                if s.empty_ms.len() > s.frames as usize {
-                    s.phase = Phase::Streaming;
-                }
-            }
-            Phase::Streaming => {
-                s.times_ms.push(ms);
-                if s.times_ms.len() > s.frames as usize {
-                    s.phase = Phase::Shot;
-                }
-            }
-            Phase::Shot if !s.requested => {
-                s.requested = true;
-                // The last half of each phase: the moving budget has adapted by then.
-                let mean = |v: &[f32]| {
-                    let v = &v[v.len() / 2..];
-                    v.iter().sum::<f32>() / v.len().max(1) as f32
-                };
-                let (empty, avg) = (mean(&s.empty_ms), mean(&s.times_ms));
-                if avg > 0.0 {
-                    println!(
-                        "average frame time {avg:.2} ms ({:.1} fps) over the last {} frames, {:.2}x the empty scene's \
-                         {empty:.2} ms; {} points drawn in {} nodes, {} resident of a budget of {}; camera {}",
-                        1000.0 / avg,
-                        s.frames.div_ceil(2),
-                        avg / empty.max(1e-3),
-                        drawn.1,
-                        drawn.0,
-                        resident,
-                        budget,
-                        if moving { "moving" } else { "still" }
-                    );
-                }
-                crate::script::save_and_finish(ctx, s.path.clone(), s.done.clone(), s.code.clone());
-            }
-            Phase::Shot => {}
-        }
-    }
-}
-
-/// Where a scripted run is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Phase {
-    /// Loading until every wanted node is resident.
-    Settle,
-    /// Timing frames that draw nothing.
-    Empty,
-    /// Timing frames that stream.
-    Streaming,
-    /// Saving the screenshot.
-    Shot,
-}
-
-/// The points drawn while the camera moves: adapted so that a frame costs about
-/// [`MOVING_COST`] times a frame that draws nothing (measured whenever nothing is drawn,
-/// else assumed [`EMPTY_MS`]).
-#[derive(Debug, Clone, PartialEq)]
-struct MovingBudget {
-    points: u64,
-    most: u64,
-    empty_ms: Vec<f32>,
-}
-
-/// A moving frame's cost against the empty scene's that the budget aims for.
-const MOVING_COST: f32 = 1.2;
-/// The empty scene's frame time assumed before one is measured, milliseconds.
-const EMPTY_MS: f32 = 25.0;
-/// Fewest points drawn while moving.
-const MOVING_MIN: u64 = 2_000;
-
-impl MovingBudget {
-    fn new(most: u64) -> Self {
-        Self {
-            points: most.min(20_000),
-            most,
-            empty_ms: Vec::new(),
-        }
-    }
-
-    /// After a frame of `ms` that drew `drawn` points (moving or not).
-    fn update(&mut self, moving: bool, drawn: u64, ms: f32) {
-        if !(ms.is_finite() && ms > 0.0) {
-            return;
-        }
-        if drawn == 0 {
-            if self.empty_ms.len() < 64 {
-                self.empty_ms.push(ms);
-            }
-            return;
-        }
-        if !moving {
-            return;
-        }
-        let mut e = self.empty_ms.clone();
-        e.sort_unstable_by(f32::total_cmp);
-        let empty = e.get(e.len() / 2).copied().unwrap_or(EMPTY_MS);
-        let ratio = MOVING_COST * empty / ms;
-        let factor = if ratio < 0.95 {
-            ratio.max(0.5)
-        } else if ratio > 1.1 {
-            ratio.min(1.2)
-        } else {
-            1.0
-        };
-        #[allow(
-            clippy::cast_possible_truncation,
-            clippy::cast_sign_loss,
-            clippy::cast_precision_loss,
-            reason = "a count"
-        )]
-        let p = (self.points as f64 * f64::from(factor)).round() as u64;
-        self.points = p.clamp(MOVING_MIN, self.most.max(MOVING_MIN));
-    }
 }
 
 impl eframe::App for StreamApp {
@@ -670,51 +451,14 @@ fn robust_range(v: &[f32]) -> (f32, f32) {
     }
 }
 
-fn fmt(n: u64) -> String {
-    let s = n.to_string();
-    let mut out = String::new();
-    for (k, c) in s.chars().enumerate() {
-        if k > 0 && (s.len() - k).is_multiple_of(3) {
-            out.push(',');
-        }
-        out.push(c);
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     #[test]
     fn ranges_and_counts_read_well() {
-        assert_eq!(super::fmt(1_234_567), "1,234,567");
-        assert_eq!(super::fmt(12), "12");
+        assert_eq!(super::panel::fmt(1_234_567), "1,234,567");
+        assert_eq!(super::panel::fmt(12), "12");
         let v: Vec<f32> = (0..=100).map(|i| i as f32).collect();
         assert_eq!(super::robust_range(&v), (2.0, 98.0));
         assert_eq!(super::robust_range(&[5.0; 4]), (5.0, 6.0));
-    }
-
-    #[test]
-    fn the_moving_budget_aims_at_the_empty_scenes_cost() {
-        let mut b = super::MovingBudget::new(1_000_000);
-        assert_eq!(b.points, 20_000);
-        b.points = 200_000;
-        for _ in 0..5 {
-            b.update(true, 0, 20.0);
-        }
-        // 60 ms against a target of 1.2 x 20 ms: halve (the largest step down).
-        b.update(true, 200_000, 60.0);
-        assert_eq!(b.points, 100_000);
-        b.update(true, 100_000, 24.0);
-        assert_eq!(b.points, 100_000, "on target");
-        b.update(false, 100_000, 200.0);
-        assert_eq!(b.points, 100_000, "still frames leave it alone");
-        for _ in 0..50 {
-            b.update(true, 5, 1_000.0);
-        }
-        assert_eq!(b.points, super::MOVING_MIN);
-        for _ in 0..200 {
-            b.update(true, 5, 1.0);
-        }
-        assert_eq!(b.points, 1_000_000);
     }
 }
