@@ -26,6 +26,40 @@ pub(super) struct Buckets {
     near: Vec<u32>,
 }
 
+/// A run of slots that is one node of the split, with the box of its points.
+pub(super) struct Block {
+    pub(super) start: usize,
+    pub(super) end: usize,
+    lo: [f32; 3],
+    hi: [f32; 3],
+}
+
+impl Block {
+    /// Squared distance (f64) from `q` to the block's box (0 inside): no point of the
+    /// block lies nearer.
+    pub(super) fn gap(&self, q: [f32; 3]) -> f64 {
+        (0..3)
+            .map(|a| {
+                let (lo, hi, q) = (f64::from(self.lo[a]), f64::from(self.hi[a]), f64::from(q[a]));
+                let d = (lo - q).max(q - hi).max(0.0);
+                d * d
+            })
+            .sum()
+    }
+
+    /// Squared distance (f64) between the boxes of two blocks.
+    pub(super) fn gap_to(&self, other: &Block) -> f64 {
+        (0..3)
+            .map(|a| {
+                let d = (f64::from(other.lo[a]) - f64::from(self.hi[a]))
+                    .max(f64::from(self.lo[a]) - f64::from(other.hi[a]))
+                    .max(0.0);
+                d * d
+            })
+            .sum()
+    }
+}
+
 /// Points per bucket at most.
 const BUCKET: usize = 16;
 
@@ -201,6 +235,41 @@ impl Buckets {
         Self::split(points, left, start, nodes);
         nodes[at].right = nodes.len() as u32;
         Self::split(points, right, start + mid, nodes);
+    }
+
+    /// The slot ranges of the nodes `log2(n / min_points)` levels down (the whole set in
+    /// one block below `2 min_points` points), ascending, each with its box: spatial blocks
+    /// of about equal counts that depend on the points alone.
+    pub(super) fn blocks(&self, min_points: usize) -> Vec<Block> {
+        let n = self.ids.len();
+        let depth = if min_points == 0 || n < min_points.saturating_mul(2) {
+            0
+        } else {
+            (n / min_points).ilog2()
+        };
+        let mut out = Vec::new();
+        let mut stack = vec![(0usize, 0u32)];
+        while let Some((at, level)) = stack.pop() {
+            let Some(node) = self.nodes.get(at) else { break };
+            if level == depth || node.right == 0 {
+                out.push(Block {
+                    start: node.start as usize,
+                    end: node.end as usize,
+                    lo: node.lo,
+                    hi: node.hi,
+                });
+            } else {
+                stack.push((node.right as usize, level + 1));
+                stack.push((at + 1, level + 1));
+            }
+        }
+        out
+    }
+
+    /// The coordinates of every slot in `range`, read before any removal.
+    pub(super) fn positions(&self, range: std::ops::Range<usize>) -> Vec<[f32; 3]> {
+        let [x, y, z] = &self.live;
+        range.map(|j| [x[j], y[j], z[j]]).collect()
     }
 
     /// The point at `slot` while it is in the buckets (every point before the first

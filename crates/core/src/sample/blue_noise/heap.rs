@@ -9,9 +9,10 @@ pub(super) struct Heap {
 }
 
 impl Heap {
-    pub(super) fn new(weight: &[f64]) -> Self {
+    /// A heap of only the points `which` (the others are never popped).
+    pub(super) fn of(weight: &[f64], which: impl IntoIterator<Item = u32>) -> Self {
         let mut h = Self {
-            items: weight.iter().enumerate().map(|(i, &w)| (w, i as u32)).collect(),
+            items: which.into_iter().map(|i| (weight[i as usize], i)).collect(),
         };
         for i in (0..h.items.len() / 2).rev() {
             h.down(i);
@@ -76,7 +77,7 @@ mod tests {
     #[test]
     fn heap_pops_largest_first_and_follows_lowered_weights() {
         let mut w = vec![3.0, 1.0, 5.0, 5.0, 2.0];
-        let mut h = Heap::new(&w);
+        let mut h = Heap::of(&w, 0..5);
         assert_eq!(h.pop(&w), Some(3), "ties go to the larger index");
         w[2] = 0.5;
         let order: Vec<usize> = std::iter::from_fn(|| h.pop(&w)).collect();

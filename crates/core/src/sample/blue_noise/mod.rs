@@ -15,6 +15,11 @@
 //!    (1 − d_ij / 2r_i)^8 (its own radius: a contour point with a small radius is barely
 //!    crowded by its flat neighbours, which are). The most crowded point leaves, its
 //!    neighbours' weights drop, until M remain. Ties go by a fixed order (the buckets').
+//! 4. Blocks: a pool of at least 2^17 points is cut into spatial blocks of 2^16 or more,
+//!    thinned in parallel: each block eliminates its inner points (those that crowd and are
+//!    crowded only within it) down to 1.25 times its share of M, and the whole pool's pass
+//!    then finishes the edges and the last removals. The result depends on the points
+//!    alone, not on the threads; it keeps the whole pool's evenness (see the tests).
 //!
 //! Everything after the draw runs on the host in f64 with fixed summation orders, so from
 //! the same scores the GPU's pool (its kernels mirror the CPU's draw) is thinned to the
@@ -37,7 +42,7 @@ use rayon::prelude::*;
 mod buckets;
 mod heap;
 
-use buckets::Buckets;
+use buckets::{Block, Buckets};
 use heap::Heap;
 
 /// The uniform floor that `blue-noise` uses unless told otherwise: half the target
@@ -130,7 +135,24 @@ pub fn refine(pool: &Sample, positions: Vec<[f32; 3]>, weights: &[f32], request:
 
 /// Which of `points` survive elimination down to `m`, point i's radius ½ s_i √`ratio[i]`
 /// (see the module notes). Both are freed as soon as the buckets hold what they need.
+///
+/// A pool of at least 2 × [`BLOCK_POINTS`] points is first thinned block by block, in
+/// parallel ([`thin_blocks`]); the last removals, and those of the points near a block's
+/// edge, are then made over the whole pool, so no seam is left where the blocks meet.
 pub fn eliminate(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize) -> Vec<bool> {
+    eliminate_in_blocks(points, ratio, m, BLOCK_POINTS)
+}
+
+/// Blocks of at least this many pool points are thinned on their own: large enough that
+/// few points lie near an edge, small enough that a block's structures stay in a core's
+/// cache and a 1M-point job's pool makes four of them.
+const BLOCK_POINTS: usize = 1 << 16;
+/// A block thins its inner points to this many times its share of the sample, and
+/// leaves the rest to the whole pool's pass.
+const SLACK: f64 = 1.25;
+
+/// [`eliminate`] with blocks of at least `block_points` (tests use small ones).
+fn eliminate_in_blocks(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize, block_points: usize) -> Vec<bool> {
     let n = points.len();
     let t = std::time::Instant::now();
     // Everything below runs in the buckets' order, so that neighbours' weights, radii and
@@ -141,57 +163,198 @@ pub fn eliminate(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize) -> Vec<bool> 
     let in_order: Vec<f64> = tree.ids.iter().map(|&i| ratio[i as usize]).collect();
     drop(ratio);
     let radius = tree.radii(&in_order);
-    drop(in_order);
     tree.set_radii(&radius, REACH);
     let t_radii = t.elapsed();
     // Initial weights, each a sum in the buckets' (fixed) order.
     let mut weight: Vec<f64> = (0..n)
         .into_par_iter()
-        .map(|i| {
-            let mut w = 0.0;
-            let ri = radius[i];
-            // j counts only within 2 min(r_i, REACH r_j).
-            let bound = |rj: f32| generous(2.0 * ri.min(REACH * f64::from(rj)));
-            tree.within(i, 4.0 * ri * ri, bound, &mut |j, d2| {
-                if j != i {
-                    w += crowding(d2.sqrt(), ri, radius[j]);
-                }
-            });
-            w
-        })
+        .map(|i| crowded(&tree, &radius, i, |_| 1.0))
         .collect();
     let t_weights = t.elapsed();
-    let mut heap = Heap::new(&weight);
     let mut alive = vec![true; n];
-    for _ in m..n {
+    let blocks = tree.blocks(block_points);
+    if blocks.len() > 1 {
+        // Point i is expected to stay with probability p_i / q_i = 1 / ratio_i.
+        let stay: Vec<f64> = in_order.iter().map(|&r| 1.0 / r).collect();
+        thin_blocks(&tree, &blocks, &radius, &stay, m, &mut weight, &mut alive);
+        for slot in (0..n).filter(|&s| !alive[s]) {
+            tree.remove(slot);
+        }
+    }
+    drop(in_order);
+    let t_blocks = t.elapsed();
+    let mut left = alive.iter().filter(|&&a| a).count();
+    let blocked = left;
+    let mut heap = Heap::of(&weight, (0..n as u32).filter(|&s| alive[s as usize]));
+    while left > m {
         let Some(k) = heap.pop(&weight) else { break };
+        remove(&mut tree, &radius, &mut weight, k);
         alive[k] = false;
-        let rk = radius[k];
-        let reach = 2.0 * REACH * rk;
-        // Only the remaining points: the removed ones' weights are never read again.
-        // k crowds i only within 2 min(r_i, REACH r_k).
-        let bound = |ri: f32| generous(2.0 * f64::from(ri).min(REACH * rk));
-        tree.within(k, reach * reach, bound, &mut |i, d2| {
-            let c = crowding(d2.sqrt(), radius[i], rk);
-            if i != k && c > 0.0 {
-                weight[i] -= c;
-            }
-        });
-        // After its own query, which reads its coordinates from the buckets.
-        tree.remove(k);
+        left -= 1;
     }
     log::debug!(
-        "elimination of {n} to {m}: tree {:.3} s, radii {:.3} s, weights {:.3} s, removals {:.3} s",
+        "elimination of {n} to {m}: tree {:.3} s, radii {:.3} s, weights {:.3} s, {} block(s) {:.3} s ({blocked} left), removals {:.3} s",
         t_tree.as_secs_f64(),
         (t_radii - t_tree).as_secs_f64(),
         (t_weights - t_radii).as_secs_f64(),
-        (t.elapsed() - t_weights).as_secs_f64()
+        blocks.len(),
+        (t_blocks - t_weights).as_secs_f64(),
+        (t.elapsed() - t_blocks).as_secs_f64()
     );
     let mut out = vec![false; n];
     for (slot, &id) in tree.ids.iter().enumerate() {
         out[id as usize] = alive[slot];
     }
     out
+}
+
+/// How much the remaining points crowd the one at `slot` i, neighbour j's share scaled by
+/// `scale(j)`; the sum runs in the buckets' (fixed) order.
+fn crowded(tree: &Buckets, radius: &[f64], i: usize, mut scale: impl FnMut(usize) -> f64) -> f64 {
+    let mut w = 0.0;
+    let ri = radius[i];
+    // j counts only within 2 min(r_i, REACH r_j).
+    let bound = |rj: f32| generous(2.0 * ri.min(REACH * f64::from(rj)));
+    tree.within(i, 4.0 * ri * ri, bound, &mut |j, d2| {
+        if j != i {
+            w += crowding(d2.sqrt(), ri, radius[j]) * scale(j);
+        }
+    });
+    w
+}
+
+/// Takes the point at `slot` k out: its neighbours' weights drop by its crowding. Only
+/// the remaining points are met; the removed ones' weights are never read again.
+fn remove(tree: &mut Buckets, radius: &[f64], weight: &mut [f64], k: usize) {
+    let rk = radius[k];
+    let reach = 2.0 * REACH * rk;
+    // k crowds i only within 2 min(r_i, REACH r_k).
+    let bound = |ri: f32| generous(2.0 * f64::from(ri).min(REACH * rk));
+    tree.within(k, reach * reach, bound, &mut |i, d2| {
+        let c = crowding(d2.sqrt(), radius[i], rk);
+        if i != k && c > 0.0 {
+            weight[i] -= c;
+        }
+    });
+    // After its own query, which reads its coordinates from the buckets.
+    tree.remove(k);
+}
+
+/// The blocks' own passes, in parallel: in each block, the points whose every neighbour
+/// within their reach (2 · REACH · r) lies in the block are its inner points; they are
+/// eliminated, most crowded first, until [`SLACK`] times the block's share of M remain
+/// (the share: its inner points' expected stays against the pool's). Such a removal only
+/// touches points of its own block, so the blocks run apart and the result does not depend
+/// on the number of threads; `weight` and `alive` (by slot) come back as the removals
+/// left them.
+fn thin_blocks(
+    tree: &Buckets,
+    blocks: &[Block],
+    radius: &[f64],
+    stay: &[f64],
+    m: usize,
+    weight: &mut [f64],
+    alive: &mut [bool],
+) {
+    let total: f64 = stay.iter().sum();
+    #[allow(clippy::cast_precision_loss, reason = "a count of points")]
+    let share = SLACK * m as f64 / total;
+    let done: Vec<(Vec<f64>, Vec<bool>)> = blocks
+        .par_iter()
+        .enumerate()
+        .map(|(b, block)| {
+            let range = block.start..block.end;
+            let points = tree.positions(range.clone());
+            let reach = |s: usize| 2.0 * REACH * radius[s];
+            // The other blocks that any point of this one could reach.
+            let most = range.clone().map(reach).fold(0.0, f64::max);
+            let near: Vec<&Block> = blocks
+                .iter()
+                .enumerate()
+                .filter(|&(c, other)| c != b && block.gap_to(other) <= most * most * MARGIN)
+                .map(|(_, other)| other)
+                .collect();
+            let inner: Vec<bool> = range
+                .clone()
+                .zip(&points)
+                .map(|(s, &p)| {
+                    let r = reach(s);
+                    near.iter().all(|other| other.gap(p) > r * r * MARGIN)
+                })
+                .collect();
+            let expected: f64 = range
+                .clone()
+                .zip(&inner)
+                .filter(|(_, &i)| i)
+                .map(|(s, _)| stay[s])
+                .sum();
+            #[allow(
+                clippy::cast_possible_truncation,
+                clippy::cast_sign_loss,
+                reason = "at most the inner count"
+            )]
+            let keep = (share * expected).ceil() as usize;
+            thin_block(points, &radius[range.clone()], &weight[range], &inner, keep)
+        })
+        .collect();
+    for (block, (w, a)) in blocks.iter().zip(done) {
+        weight[block.start..block.end].copy_from_slice(&w);
+        alive[block.start..block.end].copy_from_slice(&a);
+    }
+}
+
+/// A squared reach widened well beyond the f32 rounding of the queries' own tests.
+const MARGIN: f64 = 1.001;
+
+/// One block's pass: `points`, `radius`, `weight` and `inner` by the block's slots; the
+/// inner points are eliminated until `keep` of them remain. Returns the weights and the
+/// flags of the block's points, in its slot order.
+fn thin_block(
+    points: Vec<[f32; 3]>,
+    radius: &[f64],
+    weight: &[f64],
+    inner: &[bool],
+    keep: usize,
+) -> (Vec<f64>, Vec<bool>) {
+    let mut tree = Buckets::new(&points);
+    drop(points);
+    let ids: Vec<usize> = tree.ids.iter().map(|&i| i as usize).collect();
+    let r: Vec<f64> = ids.iter().map(|&i| radius[i]).collect();
+    tree.set_radii(&r, REACH);
+    let inner: Vec<bool> = ids.iter().map(|&i| inner[i]).collect();
+    // The edge points wait at full density for the whole pool's pass; meanwhile the inner
+    // points do not count them. (Counted, even scaled down to their share, a dense edge
+    // would crowd the inner points beside it until every one of them had left: a gap
+    // along the edge. Uncounted, the edge is like the cloud's own border to them.)
+    let wait: Vec<f64> = (0..ids.len())
+        .map(|s| {
+            if inner[s] {
+                crowded(&tree, &r, s, |j| if inner[j] { 0.0 } else { 1.0 })
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let mut w: Vec<f64> = ids.iter().zip(&wait).map(|(&i, &d)| weight[i] - d).collect();
+    let mut alive = vec![true; ids.len()];
+    let mut left = inner.iter().filter(|&&i| i).count();
+    let mut heap = Heap::of(&w, (0..ids.len() as u32).filter(|&s| inner[s as usize]));
+    while left > keep {
+        let Some(k) = heap.pop(&w) else { break };
+        remove(&mut tree, &r, &mut w, k);
+        alive[k] = false;
+        left -= 1;
+    }
+    for (w, d) in w.iter_mut().zip(&wait) {
+        *w += d;
+    }
+    let mut weight_out = vec![0.0; ids.len()];
+    let mut alive_out = vec![true; ids.len()];
+    for (slot, &i) in ids.iter().enumerate() {
+        weight_out[i] = w[slot];
+        alive_out[i] = alive[slot];
+    }
+    (weight_out, alive_out)
 }
 
 /// The squared `reach` in f32, a little larger than any rounding: a search bound that
@@ -266,6 +429,75 @@ mod tests {
             (2.5..6.0).contains(&(left as f64 / right as f64)),
             "{left} against {right}"
         );
+    }
+
+    /// Kept shares of the points within `band` of another block's box, and of the rest.
+    fn kept_near_edges(points: &[[f32; 3]], alive: &[bool], block_points: usize, band: f64) -> (f64, f64) {
+        let tree = Buckets::new(points);
+        let blocks = tree.blocks(block_points);
+        assert!(blocks.len() >= 16, "{} blocks", blocks.len());
+        let (mut near, mut far) = ([0usize; 2], [0usize; 2]);
+        for slot in 0..points.len() {
+            let p = tree.positions(slot..slot + 1)[0];
+            let own = blocks.iter().position(|b| (b.start..b.end).contains(&slot)).unwrap();
+            let edge = blocks
+                .iter()
+                .enumerate()
+                .any(|(c, b)| c != own && b.gap(p) <= band * band);
+            let count = if edge { &mut near } else { &mut far };
+            count[0] += 1;
+            count[1] += usize::from(alive[tree.ids[slot] as usize]);
+        }
+        #[allow(clippy::cast_precision_loss, reason = "small counts")]
+        let share = |c: [usize; 2]| c[1] as f64 / c[0] as f64;
+        (share(near), share(far))
+    }
+
+    #[test]
+    fn blocks_leave_no_seam_and_keep_the_whole_pools_evenness() {
+        // 160 x 160 grid in 16 blocks of 1,600, thinned to a quarter: as even as the
+        // whole pool's elimination, and the points near the blocks' edges are kept at the
+        // same rate as the others (a block whose inner points counted the waiting edge's
+        // full density kept 0.20 there against 0.26).
+        let points = grid(160, 1.0);
+        let m = points.len() / 4;
+        let whole = eliminate_in_blocks(points.clone(), vec![4.0; points.len()], m, usize::MAX);
+        let blocked = eliminate_in_blocks(points.clone(), vec![4.0; points.len()], m, 1024);
+        assert_ne!(whole, blocked, "the blocks ran");
+        for alive in [&whole, &blocked] {
+            let kept: Vec<[f32; 3]> = points.iter().zip(alive).filter(|(_, &a)| a).map(|(p, _)| *p).collect();
+            assert_eq!(kept.len(), m);
+            let hole = cover(&points, &kept);
+            assert!(hole <= 2.3, "largest hole {hole}");
+        }
+        for alive in [&whole, &blocked] {
+            // 3 steps: the edge points and the first inner ones beside them.
+            let (near, far) = kept_near_edges(&points, alive, 1024, 3.0);
+            assert!(
+                (near / far - 1.0).abs() < 0.08,
+                "kept {near:.3} near the edges against {far:.3}"
+            );
+        }
+        // The same on thinner blocks of a denser left half.
+        let ratio: Vec<f64> = points.iter().map(|p| if p[0] < 80.0 { 2.0 } else { 8.0 }).collect();
+        let alive = eliminate_in_blocks(points.clone(), ratio, 1600, 1024);
+        let left = points.iter().zip(&alive).filter(|(p, &a)| a && p[0] < 80.0).count();
+        assert_eq!(alive.iter().filter(|&&a| a).count(), 1600);
+        assert!(
+            (2.5..6.0).contains(&(left as f64 / (1600 - left) as f64)),
+            "{left} against {}",
+            1600 - left
+        );
+    }
+
+    #[test]
+    fn blocks_depend_on_the_points_not_on_the_threads() {
+        let points = grid(100, 1.0);
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| eliminate_in_blocks(points.clone(), vec![4.0; points.len()], 2500, 512))
+        };
+        assert_eq!(run(1), run(3));
     }
 
     #[test]
