@@ -1,0 +1,131 @@
+//! The elimination's own tests: evenness, densities, blocks.
+
+use super::*;
+
+fn grid(side: usize, step: f32) -> Vec<[f32; 3]> {
+    let mut p = Vec::new();
+    for y in 0..side {
+        for x in 0..side {
+            #[allow(clippy::cast_precision_loss, reason = "small grid")]
+            p.push([x as f32 * step, y as f32 * step, 0.0]);
+        }
+    }
+    p
+}
+
+/// Largest distance from any point of `all` to its nearest kept one.
+fn cover(all: &[[f32; 3]], kept: &[[f32; 3]]) -> f32 {
+    all.iter()
+        .map(|a| {
+            kept.iter()
+                .map(|k| (0..3).map(|i| (a[i] - k[i]).powi(2)).sum::<f32>())
+                .fold(f32::MAX, f32::min)
+                .sqrt()
+        })
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn equal_radii_on_a_grid_keep_an_even_subset() {
+    // 32 x 32 grid thinned to 1/4: a blue-noise subset leaves no hole much larger
+    // than its spacing (2 steps); the best of random quarters leaves holes of 3 or more.
+    let points = grid(32, 1.0);
+    let alive = eliminate(points.clone(), vec![4.0; points.len()], 256);
+    let kept: Vec<[f32; 3]> = points.iter().zip(&alive).filter(|(_, &a)| a).map(|(p, _)| *p).collect();
+    assert_eq!(kept.len(), 256);
+    let hole = cover(&points, &kept);
+    assert!(hole <= 2.3, "largest hole {hole}");
+}
+
+#[test]
+fn small_radii_keep_their_points_dense() {
+    // The left half asks for four times the density of the right (ratio 1 against 4
+    // out of the same pool): it keeps about four times the points.
+    let points = grid(40, 1.0);
+    let ratio: Vec<f64> = points.iter().map(|p| if p[0] < 20.0 { 2.0 } else { 8.0 }).collect();
+    let alive = eliminate(points.clone(), ratio, 400);
+    let left = points.iter().zip(&alive).filter(|(p, &a)| a && p[0] < 20.0).count();
+    let right = 400 - left;
+    assert!(
+        (2.5..6.0).contains(&(left as f64 / right as f64)),
+        "{left} against {right}"
+    );
+}
+
+/// Kept shares of the points within `band` of another block's box, and of the rest.
+fn kept_near_edges(points: &[[f32; 3]], alive: &[bool], block_points: usize, band: f64) -> (f64, f64) {
+    let tree = Buckets::new(points);
+    let blocks = tree.blocks(block_points);
+    assert!(blocks.len() >= 16, "{} blocks", blocks.len());
+    let (mut near, mut far) = ([0usize; 2], [0usize; 2]);
+    for slot in 0..points.len() {
+        let p = tree.positions(slot..slot + 1)[0];
+        let own = blocks.iter().position(|b| (b.start..b.end).contains(&slot)).unwrap();
+        let edge = blocks
+            .iter()
+            .enumerate()
+            .any(|(c, b)| c != own && b.gap(p) <= band * band);
+        let count = if edge { &mut near } else { &mut far };
+        count[0] += 1;
+        count[1] += usize::from(alive[tree.ids[slot] as usize]);
+    }
+    #[allow(clippy::cast_precision_loss, reason = "small counts")]
+    let share = |c: [usize; 2]| c[1] as f64 / c[0] as f64;
+    (share(near), share(far))
+}
+
+#[test]
+fn blocks_leave_no_seam_and_keep_the_whole_pools_evenness() {
+    // 160 x 160 grid in 16 blocks of 1,600, thinned to a quarter: as even as the
+    // whole pool's elimination, and the points near the blocks' edges are kept at the
+    // same rate as the others (a block whose inner points counted the waiting edge's
+    // full density kept 0.20 there against 0.26).
+    let points = grid(160, 1.0);
+    let m = points.len() / 4;
+    let whole = eliminate_in_blocks(points.clone(), vec![4.0; points.len()], m, usize::MAX);
+    let blocked = eliminate_in_blocks(points.clone(), vec![4.0; points.len()], m, 1024);
+    assert_ne!(whole, blocked, "the blocks ran");
+    for alive in [&whole, &blocked] {
+        let kept: Vec<[f32; 3]> = points.iter().zip(alive).filter(|(_, &a)| a).map(|(p, _)| *p).collect();
+        assert_eq!(kept.len(), m);
+        let hole = cover(&points, &kept);
+        assert!(hole <= 2.3, "largest hole {hole}");
+    }
+    for alive in [&whole, &blocked] {
+        // 3 steps: the edge points and the first inner ones beside them.
+        let (near, far) = kept_near_edges(&points, alive, 1024, 3.0);
+        assert!(
+            (near / far - 1.0).abs() < 0.08,
+            "kept {near:.3} near the edges against {far:.3}"
+        );
+    }
+    // The same on thinner blocks of a denser left half.
+    let ratio: Vec<f64> = points.iter().map(|p| if p[0] < 80.0 { 2.0 } else { 8.0 }).collect();
+    let alive = eliminate_in_blocks(points.clone(), ratio, 1600, 1024);
+    let left = points.iter().zip(&alive).filter(|(p, &a)| a && p[0] < 80.0).count();
+    assert_eq!(alive.iter().filter(|&&a| a).count(), 1600);
+    assert!(
+        (2.5..6.0).contains(&(left as f64 / (1600 - left) as f64)),
+        "{left} against {}",
+        1600 - left
+    );
+}
+
+#[test]
+fn blocks_depend_on_the_points_not_on_the_threads() {
+    let points = grid(100, 1.0);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| eliminate_in_blocks(points.clone(), vec![4.0; points.len()], 2500, 512))
+    };
+    assert_eq!(run(1), run(3));
+}
+
+#[test]
+fn duplicates_crowd_each_other() {
+    let mut points = grid(10, 1.0);
+    points.extend(std::iter::repeat_n([4.0, 4.0, 0.0], 20));
+    let alive = eliminate(points.clone(), vec![4.0; points.len()], 25);
+    let dups = alive[100..].iter().filter(|&&a| a).count();
+    assert!(dups <= 1, "{dups} copies of one point kept");
+}
