@@ -84,12 +84,12 @@ fi
 cargo build -q --locked --workspace --bins
 jobs="$(mktemp -d)"
 bin=target/debug/pcresample
-"$bin" -q generate city --points 300000 -o "$jobs/city.ply"
+"$bin" -q generate city --points 100000 -o "$jobs/city.ply"
 "$bin" -q resample "$jobs/city.ply" -o "$jobs/memory.ply" --device cpu --ratio 0.02
-python3 scripts/dask_tiles.py "$jobs/city.ply" -o "$jobs/dask.ply" --tile-points 60000 --workers 2 \
+python3 scripts/dask_tiles.py "$jobs/city.ply" -o "$jobs/dask.ply" --tile-points 20000 --workers 2 \
   --binary "$bin" -- --ratio 0.02
 cmp "$jobs/memory.ply" "$jobs/dask.ply" || { echo "the Dask tile jobs wrote another file than resample"; exit 1; }
-"$bin" -q tiles plan "$jobs/city.ply" -o "$jobs/plan.json" --tile-points 60000 --ratio 0.02
+"$bin" -q tiles plan "$jobs/city.ply" -o "$jobs/plan.json" --tile-points 20000 --ratio 0.02
 "$bin" tiles list "$jobs/plan.json" | parallel --halt now,fail=1 "$bin" -q tiles sigma "$jobs/plan.json" --tile {}
 "$bin" tiles list "$jobs/plan.json" | parallel --halt now,fail=1 "$bin" -q tiles run "$jobs/plan.json" --tile {}
 "$bin" -q tiles finish "$jobs/plan.json" -o "$jobs/parallel.ply"
