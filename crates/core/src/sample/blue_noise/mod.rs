@@ -136,8 +136,8 @@ pub fn refine(pool: &Sample, positions: Vec<[f32; 3]>, weights: &[f32], request:
 /// Which of `points` survive elimination down to `m`, point i's radius ½ s_i √`ratio[i]`
 /// (see the module notes). Both are freed as soon as the buckets hold what they need.
 ///
-/// A pool of at least 2 × [`BLOCK_POINTS`] points is first thinned block by block, in
-/// parallel ([`thin_blocks`]); the last removals, and those of the points near a block's
+/// A pool of at least 2^17 points is first thinned in spatial blocks of at least 2^16, in
+/// parallel (step 4 of the module notes); the last removals, and those of the points near a block's
 /// edge, are then made over the whole pool, so no seam is left where the blocks meet.
 pub fn eliminate(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize) -> Vec<bool> {
     eliminate_in_blocks(points, ratio, m, BLOCK_POINTS)
@@ -165,24 +165,30 @@ fn eliminate_in_blocks(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize, block_p
     let radius = tree.radii(&in_order);
     tree.set_radii(&radius, REACH);
     let t_radii = t.elapsed();
-    // Initial weights, each a sum in the buckets' (fixed) order.
-    let mut weight: Vec<f64> = (0..n)
-        .into_par_iter()
-        .map(|i| crowded(&tree, &radius, i, |_| 1.0))
-        .collect();
-    let t_weights = t.elapsed();
     let mut alive = vec![true; n];
     let blocks = tree.blocks(block_points);
     if blocks.len() > 1 {
         // Point i is expected to stay with probability p_i / q_i = 1 / ratio_i.
         let stay: Vec<f64> = in_order.iter().map(|&r| 1.0 / r).collect();
-        thin_blocks(&tree, &blocks, &radius, &stay, m, &mut weight, &mut alive);
+        thin_blocks(&tree, &blocks, &radius, &stay, m, &mut alive);
         for slot in (0..n).filter(|&s| !alive[s]) {
             tree.remove(slot);
         }
     }
     drop(in_order);
     let t_blocks = t.elapsed();
+    // The weights of the points left, each a sum in the buckets' (fixed) order.
+    let mut weight: Vec<f64> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            if alive[i] {
+                crowded(&tree, &radius, i, |_| 1.0)
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let t_left = t.elapsed();
     let mut left = alive.iter().filter(|&&a| a).count();
     let blocked = left;
     let mut heap = Heap::of(&weight, (0..n as u32).filter(|&s| alive[s as usize]));
@@ -193,13 +199,13 @@ fn eliminate_in_blocks(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize, block_p
         left -= 1;
     }
     log::debug!(
-        "elimination of {n} to {m}: tree {:.3} s, radii {:.3} s, weights {:.3} s, {} block(s) {:.3} s ({blocked} left), removals {:.3} s",
+        "elimination of {n} to {m}: tree {:.3} s, radii {:.3} s, {} block(s) {:.3} s ({blocked} left), weights {:.3} s, removals {:.3} s",
         t_tree.as_secs_f64(),
         (t_radii - t_tree).as_secs_f64(),
-        (t_weights - t_radii).as_secs_f64(),
         blocks.len(),
-        (t_blocks - t_weights).as_secs_f64(),
-        (t.elapsed() - t_blocks).as_secs_f64()
+        (t_blocks - t_radii).as_secs_f64(),
+        (t_left - t_blocks).as_secs_f64(),
+        (t.elapsed() - t_left).as_secs_f64()
     );
     let mut out = vec![false; n];
     for (slot, &id) in tree.ids.iter().enumerate() {
@@ -245,21 +251,12 @@ fn remove(tree: &mut Buckets, radius: &[f64], weight: &mut [f64], k: usize) {
 /// eliminated, most crowded first, until [`SLACK`] times the block's share of M remain
 /// (the share: its inner points' expected stays against the pool's). Such a removal only
 /// touches points of its own block, so the blocks run apart and the result does not depend
-/// on the number of threads; `weight` and `alive` (by slot) come back as the removals
-/// left them.
-fn thin_blocks(
-    tree: &Buckets,
-    blocks: &[Block],
-    radius: &[f64],
-    stay: &[f64],
-    m: usize,
-    weight: &mut [f64],
-    alive: &mut [bool],
-) {
+/// on the number of threads; `alive` (by slot) comes back as the removals left it.
+fn thin_blocks(tree: &Buckets, blocks: &[Block], radius: &[f64], stay: &[f64], m: usize, alive: &mut [bool]) {
     let total: f64 = stay.iter().sum();
     #[allow(clippy::cast_precision_loss, reason = "a count of points")]
     let share = SLACK * m as f64 / total;
-    let done: Vec<(Vec<f64>, Vec<bool>)> = blocks
+    let done: Vec<Vec<bool>> = blocks
         .par_iter()
         .enumerate()
         .map(|(b, block)| {
@@ -294,11 +291,10 @@ fn thin_blocks(
                 reason = "at most the inner count"
             )]
             let keep = (share * expected).ceil() as usize;
-            thin_block(points, &radius[range.clone()], &weight[range], &inner, keep)
+            thin_block(points, &radius[range], &inner, keep)
         })
         .collect();
-    for (block, (w, a)) in blocks.iter().zip(done) {
-        weight[block.start..block.end].copy_from_slice(&w);
+    for (block, a) in blocks.iter().zip(done) {
         alive[block.start..block.end].copy_from_slice(&a);
     }
 }
@@ -306,16 +302,10 @@ fn thin_blocks(
 /// A squared reach widened well beyond the f32 rounding of the queries' own tests.
 const MARGIN: f64 = 1.001;
 
-/// One block's pass: `points`, `radius`, `weight` and `inner` by the block's slots; the
-/// inner points are eliminated until `keep` of them remain. Returns the weights and the
-/// flags of the block's points, in its slot order.
-fn thin_block(
-    points: Vec<[f32; 3]>,
-    radius: &[f64],
-    weight: &[f64],
-    inner: &[bool],
-    keep: usize,
-) -> (Vec<f64>, Vec<bool>) {
+/// One block's pass: `points`, `radius` and `inner` by the block's slots; the inner points
+/// are eliminated until `keep` of them remain. Returns the flags of the block's points, in
+/// its slot order.
+fn thin_block(points: Vec<[f32; 3]>, radius: &[f64], inner: &[bool], keep: usize) -> Vec<bool> {
     let mut tree = Buckets::new(&points);
     drop(points);
     let ids: Vec<usize> = tree.ids.iter().map(|&i| i as usize).collect();
@@ -326,16 +316,15 @@ fn thin_block(
     // points do not count them. (Counted, even scaled down to their share, a dense edge
     // would crowd the inner points beside it until every one of them had left: a gap
     // along the edge. Uncounted, the edge is like the cloud's own border to them.)
-    let wait: Vec<f64> = (0..ids.len())
+    let mut w: Vec<f64> = (0..ids.len())
         .map(|s| {
             if inner[s] {
-                crowded(&tree, &r, s, |j| if inner[j] { 0.0 } else { 1.0 })
+                crowded(&tree, &r, s, |j| if inner[j] { 1.0 } else { 0.0 })
             } else {
                 0.0
             }
         })
         .collect();
-    let mut w: Vec<f64> = ids.iter().zip(&wait).map(|(&i, &d)| weight[i] - d).collect();
     let mut alive = vec![true; ids.len()];
     let mut left = inner.iter().filter(|&&i| i).count();
     let mut heap = Heap::of(&w, (0..ids.len() as u32).filter(|&s| inner[s as usize]));
@@ -345,16 +334,11 @@ fn thin_block(
         alive[k] = false;
         left -= 1;
     }
-    for (w, d) in w.iter_mut().zip(&wait) {
-        *w += d;
-    }
-    let mut weight_out = vec![0.0; ids.len()];
-    let mut alive_out = vec![true; ids.len()];
+    let mut out = vec![true; ids.len()];
     for (slot, &i) in ids.iter().enumerate() {
-        weight_out[i] = w[slot];
-        alive_out[i] = alive[slot];
+        out[i] = alive[slot];
     }
-    (weight_out, alive_out)
+    out
 }
 
 /// The squared `reach` in f32, a little larger than any rounding: a search bound that

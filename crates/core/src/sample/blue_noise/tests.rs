@@ -99,15 +99,26 @@ fn blocks_leave_no_seam_and_keep_the_whole_pools_evenness() {
             "kept {near:.3} near the edges against {far:.3}"
         );
     }
-    // The same on thinner blocks of a denser left half.
+    // The same on thinner blocks of a denser left half, as dense as the whole pool's run
+    // keeps it: the left half asks for four times the density (ratio 2 against 8), 6,400
+    // against 1,600 of the points.
     let ratio: Vec<f64> = points.iter().map(|p| if p[0] < 80.0 { 2.0 } else { 8.0 }).collect();
-    let alive = eliminate_in_blocks(points.clone(), ratio, 1600, 1024);
-    let left = points.iter().zip(&alive).filter(|(p, &a)| a && p[0] < 80.0).count();
-    assert_eq!(alive.iter().filter(|&&a| a).count(), 1600);
+    let left_of = |block_points: usize| {
+        let alive = eliminate_in_blocks(points.clone(), ratio.clone(), 8000, block_points);
+        assert_eq!(alive.iter().filter(|&&a| a).count(), 8000);
+        points.iter().zip(&alive).filter(|(p, &a)| a && p[0] < 80.0).count()
+    };
+    let (whole, blocked) = (left_of(usize::MAX), left_of(1024));
+    #[allow(clippy::cast_precision_loss, reason = "small counts")]
+    let share = |left: usize| left as f64 / (8000 - left) as f64;
     assert!(
-        (2.5..6.0).contains(&(left as f64 / (1600 - left) as f64)),
-        "{left} against {}",
-        1600 - left
+        (3.0..5.0).contains(&share(blocked)),
+        "{blocked} against {}",
+        8000 - blocked
+    );
+    assert!(
+        (share(blocked) / share(whole) - 1.0).abs() < 0.1,
+        "{blocked} against {whole} on the left"
     );
 }
 
