@@ -253,6 +253,7 @@ fn remove(tree: &mut Buckets, radius: &[f64], weight: &mut [f64], k: usize) {
 /// touches points of its own block, so the blocks run apart and the result does not depend
 /// on the number of threads; `alive` (by slot) comes back as the removals left it.
 fn thin_blocks(tree: &Buckets, blocks: &[Block], radius: &[f64], stay: &[f64], m: usize, alive: &mut [bool]) {
+    let n = stay.len();
     let total: f64 = stay.iter().sum();
     #[allow(clippy::cast_precision_loss, reason = "a count of points")]
     let share = SLACK * m as f64 / total;
@@ -291,7 +292,13 @@ fn thin_blocks(tree: &Buckets, blocks: &[Block], radius: &[f64], stay: &[f64], m
                 reason = "at most the inner count"
             )]
             let keep = (share * expected).ceil() as usize;
-            thin_block(points, &radius[range], &inner, keep)
+            // And never fewer than the block's inner count's share of M: then the blocks
+            // and the edges keep at least M together, whatever the stays (edges whose points
+            // all should stay, in a pool whose inner ones should nearly all leave, would
+            // otherwise leave fewer).
+            let inner_count = inner.iter().filter(|&&i| i).count();
+            let fair = (m * inner_count).div_ceil(n);
+            thin_block(points, &radius[range], &inner, keep.max(fair))
         })
         .collect();
     for (block, a) in blocks.iter().zip(done) {

@@ -140,3 +140,24 @@ fn duplicates_crowd_each_other() {
     let dups = alive[100..].iter().filter(|&&a| a).count();
     assert!(dups <= 1, "{dups} copies of one point kept");
 }
+
+#[test]
+fn blocks_keep_m_when_the_edges_should_stay_and_the_rest_leave() {
+    // Stays of 1 on the rows along the blocks' edges and of 1/16 elsewhere, and M = 0.9 n:
+    // by the stays' shares the blocks would keep about a third of M inside, and the points
+    // outside them (about a third of n) could not make up the rest.
+    let points = grid(160, 1.0);
+    let tree = Buckets::new(&points);
+    let blocks = tree.blocks(1024);
+    let mut ratio = vec![16.0; points.len()];
+    for (slot, &id) in tree.ids.iter().enumerate() {
+        let p = tree.positions(slot..slot + 1)[0];
+        let own = blocks.iter().position(|b| (b.start..b.end).contains(&slot)).unwrap();
+        if blocks.iter().enumerate().any(|(c, b)| c != own && b.gap(p) <= 1.0) {
+            ratio[id as usize] = 1.0;
+        }
+    }
+    let m = points.len() * 9 / 10;
+    let alive = eliminate_in_blocks(points, ratio, m, 1024);
+    assert_eq!(alive.iter().filter(|&&a| a).count(), m);
+}
