@@ -17,9 +17,10 @@
 //!    neighbours' weights drop, until M remain. Ties go by a fixed order (the buckets').
 //! 4. Blocks: a pool of at least 2^17 points is cut into spatial blocks of 2^16 or more,
 //!    thinned in parallel: each block eliminates its inner points (those that crowd and are
-//!    crowded only within it) down to 1.25 times its share of M, and the whole pool's pass
-//!    then finishes the edges and the last removals. The result depends on the points
-//!    alone, not on the threads; it keeps the whole pool's evenness (see the tests).
+//!    crowded only within it) down to 1.25 times its share of M (never below its inner
+//!    count's share), and the whole pool's pass then finishes the edges and the last
+//!    removals. The result depends on the points alone, not on the threads; it keeps the
+//!    whole pool's evenness (see the tests).
 //!
 //! Everything after the draw runs on the host in f64 with fixed summation orders, so from
 //! the same scores the GPU's pool (its kernels mirror the CPU's draw) is thinned to the
