@@ -169,9 +169,7 @@ fn eliminate_in_blocks(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize, block_p
     let mut alive = vec![true; n];
     let blocks = tree.blocks(block_points);
     if blocks.len() > 1 {
-        // Point i is expected to stay with probability p_i / q_i = 1 / ratio_i.
-        let stay: Vec<f64> = in_order.iter().map(|&r| 1.0 / r).collect();
-        thin_blocks(&tree, &blocks, &radius, &stay, m, &mut alive);
+        thin_blocks(&tree, &blocks, &radius, &in_order, m, &mut alive);
         for slot in (0..n).filter(|&s| !alive[s]) {
             tree.remove(slot);
         }
@@ -253,9 +251,11 @@ fn remove(tree: &mut Buckets, radius: &[f64], weight: &mut [f64], k: usize) {
 /// (the share: its inner points' expected stays against the pool's). Such a removal only
 /// touches points of its own block, so the blocks run apart and the result does not depend
 /// on the number of threads; `alive` (by slot) comes back as the removals left it.
-fn thin_blocks(tree: &Buckets, blocks: &[Block], radius: &[f64], stay: &[f64], m: usize, alive: &mut [bool]) {
-    let n = stay.len();
-    let total: f64 = stay.iter().sum();
+fn thin_blocks(tree: &Buckets, blocks: &[Block], radius: &[f64], ratio: &[f64], m: usize, alive: &mut [bool]) {
+    // Point i is expected to stay with probability p_i / q_i = 1 / ratio_i.
+    let stay = |s: usize| 1.0 / ratio[s];
+    let n = ratio.len();
+    let total: f64 = (0..n).map(stay).sum();
     #[allow(clippy::cast_precision_loss, reason = "a count of points")]
     let share = SLACK * m as f64 / total;
     let done: Vec<Vec<bool>> = blocks
@@ -285,7 +285,7 @@ fn thin_blocks(tree: &Buckets, blocks: &[Block], radius: &[f64], stay: &[f64], m
                 .clone()
                 .zip(&inner)
                 .filter(|(_, &i)| i)
-                .map(|(s, _)| stay[s])
+                .map(|(s, _)| stay(s))
                 .sum();
             #[allow(
                 clippy::cast_possible_truncation,
@@ -298,7 +298,9 @@ fn thin_blocks(tree: &Buckets, blocks: &[Block], radius: &[f64], stay: &[f64], m
             // all should stay, in a pool whose inner ones should nearly all leave, would
             // otherwise leave fewer).
             let inner_count = inner.iter().filter(|&&i| i).count();
-            let fair = (m * inner_count).div_ceil(n);
+            // (In u128: m times a count may pass 2^64 for pools near 2^32 points.)
+            #[allow(clippy::cast_possible_truncation, reason = "at most m")]
+            let fair = (m as u128 * inner_count as u128).div_ceil(n as u128) as usize;
             thin_block(points, &radius[range], &inner, keep.max(fair))
         })
         .collect();
