@@ -95,10 +95,13 @@ cmp "$jobs/memory.ply" "$jobs/dask.ply" || { echo "the Dask tile jobs wrote anot
 "$bin" -q tiles finish "$jobs/plan.json" -o "$jobs/parallel.ply"
 cmp "$jobs/memory.ply" "$jobs/parallel.ply" || { echo "the GNU parallel tile jobs wrote another file than resample"; exit 1; }
 echo "tile jobs on Dask and on GNU parallel: resample's file, byte for byte: ok"
-echo "== [${SECONDS}s] lod: a 1M-point COPC file, read node by node by laspy (lazrs) and whole by LASzip"
+echo "== [${SECONDS}s] lod: a 1M-point COPC file in memory and out of core, read node by node by laspy (lazrs) and whole by LASzip"
 "$bin" -q generate city --points 1000000 -o "$jobs/city1m.ply"
 "$bin" -q lod "$jobs/city1m.ply" -o "$jobs/city1m.copc.laz" --device cpu
 python3 scripts/copc_check.py "$jobs/city1m.copc.laz" --source "$jobs/city1m.ply"
+# The same file built out of core (buckets of 200,000 points), checked the same way.
+"$bin" -q lod "$jobs/city1m.ply" -o "$jobs/city1m-tiled.copc.laz" --tile-points 200000
+python3 scripts/copc_check.py "$jobs/city1m-tiled.copc.laz" --source "$jobs/city1m.ply"
 echo "== [${SECONDS}s] Python bindings: the wheel (maturin), installed, then its pytest suite (against the command line)"
 # The README builds with --release; --profile dev reuses the tests' build (seconds, not minutes).
 if ! python3 -c "import maturin, pytest, scipy, open3d" 2>/dev/null; then

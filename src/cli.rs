@@ -39,7 +39,8 @@ Exit codes: 0 success, 1 failure (bad input, no device, ...), 2 usage error, 130
 const LOD_EXAMPLES: &str = "Examples:
   pcresample lod scan.laz -o scan.copc.laz                       coarse levels by the default scores and sampler
   pcresample lod a.laz b.laz c.ply -o all.copc.laz               many files, one octree (shared columns kept)
-  pcresample lod scan.laz -o random.copc.laz --sampler uniform   random points per node, for comparison";
+  pcresample lod scan.laz -o random.copc.laz --sampler uniform   random points per node, for comparison
+  pcresample lod city.ply -o city.copc.laz --memory 2G           larger than 2 GiB: out of core, the same nodes";
 
 const DEMO_EXAMPLES: &str = "Examples:
   pcresample demo                                  300,000 points, 2% kept, PLY files in pcresample-demo/

@@ -197,6 +197,14 @@ fn bad_arguments_are_usage_errors_and_a_failed_run_leaves_no_file() {
         (vec!["-o", "x.copc.laz", "--ratio-per-level", "0"], "(0, 1]"),
         (vec!["-o", "x.copc.laz", "--node-points", "0"], "at least 1"),
         (vec!["-o", "x.copc.laz", "--format", "ply"], "--format is for resample"),
+        (
+            vec![s(&a), "-o", "x.copc.laz", "--tile-points", "500"],
+            "one input out of core",
+        ),
+        (
+            vec!["-o", "x.copc.laz", "--tile-points", "500", "--device", "gpu"],
+            "drop --device gpu",
+        ),
     ] {
         let mut all = vec!["lod", s(&a)];
         all.extend(args);
@@ -220,5 +228,69 @@ fn bad_arguments_are_usage_errors_and_a_failed_run_leaves_no_file() {
         .map(|e| e.unwrap().file_name())
         .collect();
     assert!(!out.exists() && left.len() == 2, "left behind: {left:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn out_of_core_writes_the_nodes_of_the_in_memory_build_and_leaves_no_buckets() {
+    let dir = temp_dir("tiled");
+    let input = generated(&dir, "city", "40000", "3");
+    let (memory, tiled) = (dir.join("memory.copc.laz"), dir.join("tiled.copc.laz"));
+    let common = ["--node-points", "1500", "--seed", "4"];
+    let mut args = vec!["lod", s(&input), "-o", s(&memory)];
+    args.extend(common);
+    ok(&run(&args), "in memory");
+    let mut args = vec!["lod", s(&input), "-o", s(&tiled), "--tile-points", "6000", "--json"];
+    args.extend(common);
+    let o = run(&args);
+    ok(&o, "out of core");
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert!(summary["tiled"]["buckets"].as_u64() > Some(1), "{summary}");
+    assert!(summary["tiled"]["coarse_nodes"].as_u64() > Some(1), "{summary}");
+    let (a, b) = (
+        io::CopcFile::open(&tiled).expect("tiled"),
+        io::CopcFile::open(&memory).expect("memory"),
+    );
+    let nodes = |f: &io::CopcFile| {
+        let mut v: Vec<_> = f
+            .nodes()
+            .iter()
+            .map(|n| {
+                let t = f.read_node(n).expect("node");
+                let cols: Vec<_> = t.columns.iter().map(|c| (c.name.clone(), c.data.clone())).collect();
+                ((n.level, n.xyz), t.xyz, cols)
+            })
+            .collect();
+        v.sort_by_key(|n| n.0);
+        v
+    };
+    let (got, want) = (nodes(&a), nodes(&b));
+    assert!(want.len() > 8, "{} nodes", want.len());
+    assert!(
+        got == want,
+        "the out-of-core file's nodes differ from the in-memory file's"
+    );
+    // Only the input and the two files: the tiles' and the octree's buckets are gone.
+    let mut left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["city-3.ply", "memory.copc.laz", "tiled.copc.laz"]);
+    // A filter that tiles cannot run fails cleanly, leaving nothing behind.
+    let bad = dir.join("bad.copc.laz");
+    let o = run(&[
+        "lod",
+        s(&input),
+        "-o",
+        s(&bad),
+        "--tile-points",
+        "6000",
+        "--filter",
+        "low-pass",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("tiled run"));
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 3);
     std::fs::remove_dir_all(&dir).unwrap();
 }

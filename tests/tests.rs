@@ -21,6 +21,7 @@ mod kernels;
 mod las_variants;
 mod lavapipe_limits;
 mod local_scores;
+mod lod_tiled;
 mod properties;
 mod resident;
 mod sampler;

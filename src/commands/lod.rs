@@ -1,13 +1,16 @@
 //! `lod`: one or many point files become one COPC file whose coarse levels are our samples
-//! (read → quantise → score → octree → write; the library's [`pcresample::lod`] and
-//! [`pcresample::io::copc_write`]).
+//! (read → score → quantise → octree → write; the library's [`pcresample::lod`] and
+//! [`pcresample::io::copc_write`]). An input that would not fit `--memory` (or any input
+//! with `--tile-points`) is built out of core ([`pcresample::lod::Tiled`]): the same nodes.
 
-use crate::args::{graph_for, parse_count, parse_ratio, GraphArgs, IoArgs};
+use crate::args::{graph_for, parse_count, parse_ratio, GraphArgs, IoArgs, TileArgs};
+use crate::commands::resample::tiled::{by_memory, plan_and_split, refuse_gpu};
 use crate::files::{check_folder, open_engine, read_table, watched};
 use crate::progress::Stage;
-use crate::usage::usage_ensure;
+use crate::usage::{usage_bail, usage_ensure};
 use anyhow::Result;
 use pcresample::io::copc_write::{self, LasFrame};
+use pcresample::io::staging::Scratch;
 use pcresample::io::{self, Column, ScalarType, Table};
 use pcresample::lod::{self, LodConfig};
 use pcresample::{Config, Filter, Pipeline, PointCloud, SamplerKind};
@@ -44,6 +47,8 @@ pub(crate) struct LodArgs {
     #[command(flatten)]
     args: GraphArgs,
     #[command(flatten)]
+    tiling: TileArgs,
+    #[command(flatten)]
     io: IoArgs,
 }
 
@@ -67,12 +72,21 @@ struct Summary {
     offset: [f64; 3],
     filter: String,
     graph: String,
+    /// Out of core: the buckets and the nodes filled above them (null in memory).
+    tiled: Option<TiledSummary>,
     sampler: String,
     ratio_per_level: f64,
     node_points: usize,
     seed: u64,
     device: String,
     seconds: Seconds,
+}
+
+#[derive(Serialize)]
+struct TiledSummary {
+    tile_points: usize,
+    buckets: usize,
+    coarse_nodes: usize,
 }
 
 #[derive(Serialize)]
@@ -119,6 +133,25 @@ pub(crate) fn lod(a: &LodArgs, quiet: bool) -> Result<()> {
         seed: a.seed,
     };
     config.validate()?;
+    let scoring = Config {
+        graph,
+        ..Config::default()
+    }
+    .filter(filter)
+    .sampler(SamplerKind::Top)
+    .count(1);
+    let tile_points = match (a.tiling.tile_points, a.inputs.as_slice()) {
+        (Some(n), [_]) => Some(n),
+        (Some(_), _) => usage_bail!(
+            "--tile-points: lod builds one input out of core (join the inputs first, or drop --tile-points)"
+        ),
+        (None, [input]) if pcresample::tiles::supports(&scoring) => by_memory(input, &a.tiling),
+        (None, _) => None,
+    };
+    refuse_gpu(&a.inputs[0], &a.tiling, &a.args, tile_points.is_some())?;
+    if let Some(points) = tile_points {
+        return lod_tiled(a, (&config, &scoring), points, quiet);
+    }
     let engine = open_engine(a.args.device, quiet)?;
     let show = crate::progress::enabled(quiet);
 
@@ -129,24 +162,19 @@ pub(crate) fn lod(a: &LodArgs, quiet: bool) -> Result<()> {
         .iter()
         .map(|p| copc_write::las_frame(p))
         .collect::<pcresample::Result<Vec<_>>>()?;
-    let q = copc_write::quantisation(&a.output, &table.xyz, shared_frame(&a.inputs, &frames))?;
-    copc_write::snap(&mut table.xyz, &q);
     let t_read = t.elapsed().as_secs_f64();
 
+    // Scored on the coordinates as read (as a tiled build scores them), then snapped to
+    // the grid the file stores, on which the octree is built.
     let t = Instant::now();
     let stage = Stage::start("scores", None, show);
     let cloud = PointCloud::from_f64(&table.xyz)?;
-    let scoring = Config {
-        graph,
-        ..Config::default()
-    }
-    .filter(filter)
-    .sampler(SamplerKind::Top)
-    .count(1);
     let out = Pipeline::new(&engine, scoring)?.run(&cloud)?;
     drop(cloud);
     stage.done();
     let t_score = t.elapsed().as_secs_f64();
+    let q = copc_write::quantisation(&a.output, &table.xyz, shared_frame(&a.inputs, &frames))?;
+    copc_write::snap(&mut table.xyz, &q);
 
     let t = Instant::now();
     let progress = io::Progress::watched();
@@ -186,6 +214,7 @@ pub(crate) fn lod(a: &LodArgs, quiet: bool) -> Result<()> {
         offset: q.offset,
         filter: filter.to_string(),
         graph: out.graph.to_string(),
+        tiled: None,
         sampler: a.sampler.to_string(),
         ratio_per_level: a.ratio_per_level,
         node_points: a.node_points,
@@ -196,6 +225,83 @@ pub(crate) fn lod(a: &LodArgs, quiet: bool) -> Result<()> {
             score: t_score,
             octree: t_octree,
             write: t_write,
+        },
+    };
+    print(&summary, a.args.json, quiet)
+}
+
+/// `lod` out of core: the tiles' plan and scores, the buckets, the coarse nodes, then each
+/// bucket's subtree written as it is grown.
+fn lod_tiled(a: &LodArgs, (config, scoring): (&LodConfig, &Config), tile_points: usize, quiet: bool) -> Result<()> {
+    let input = &a.inputs[0];
+    let show = crate::progress::enabled(quiet);
+    let t = Instant::now();
+    let (plan, split, t_plan) = plan_and_split((input, &a.output), &a.io, scoring, tile_points, show)?;
+    let t_read = t.elapsed().as_secs_f64() - t_plan;
+    let t = Instant::now();
+    let progress = io::Progress::watched();
+    let scored = watched("scores", &progress, show, || pcresample::tiles::score(&plan, &progress))?;
+    let t_score = t.elapsed().as_secs_f64();
+    drop(split);
+    let frame = copc_write::las_frame(input)?;
+    let t = Instant::now();
+    let dir = Scratch::beside(&a.output, "lod");
+    let progress = io::Progress::watched();
+    let mut tiled = watched("buckets", &progress, show, || {
+        pcresample::lod::Tiled::cut(
+            &plan,
+            scored.scores,
+            (&a.output, frame.as_ref()),
+            config,
+            (tile_points, dir.path()),
+            &progress,
+        )
+    })?;
+    let t_read = t_read + t_plan + t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let progress = io::Progress::watched();
+    watched("coarse levels", &progress, show, || tiled.coarse(&progress))?;
+    let (q, skipped) = (tiled.quantisation, tiled.skipped);
+    let wkt = frame.and_then(|f| f.wkt);
+    let progress = io::Progress::watched();
+    let done = watched("octree and writing", &progress, show, || {
+        tiled.write(&a.output, wkt.as_deref(), &progress)
+    })?;
+    let t_octree = t.elapsed().as_secs_f64();
+    let depth = u32::try_from(done.points_per_level.len().saturating_sub(1))?;
+    let summary = Summary {
+        command: "lod",
+        inputs: vec![input.display().to_string()],
+        output: a.output.display().to_string(),
+        points: usize::try_from(plan.points)?,
+        skipped_non_finite: skipped,
+        nodes: done.nodes,
+        depth,
+        points_per_level: done.points_per_level,
+        point_format: done.written.point_format,
+        record_length: done.written.record_length,
+        extra_fields: done.written.extra_fields,
+        dropped_columns: Vec::new(),
+        bytes: done.written.bytes,
+        scale: q.scale,
+        offset: q.offset,
+        filter: scoring.filter.to_string(),
+        graph: scoring.graph.kind.to_string(),
+        tiled: Some(TiledSummary {
+            tile_points,
+            buckets: done.buckets,
+            coarse_nodes: done.coarse_nodes,
+        }),
+        sampler: a.sampler.to_string(),
+        ratio_per_level: a.ratio_per_level,
+        node_points: a.node_points,
+        seed: a.seed,
+        device: "CPU (tiles)".to_owned(),
+        seconds: Seconds {
+            read: t_read,
+            score: t_score,
+            octree: t_octree,
+            write: 0.0,
         },
     };
     print(&summary, a.args.json, quiet)
@@ -291,6 +397,17 @@ fn print(s: &Summary, json: bool, quiet: bool) -> Result<()> {
         println!("  extra bytes: {}", s.extra_fields.join(", "));
     }
     let t = &s.seconds;
+    if let Some(tiled) = &s.tiled {
+        println!(
+            "  out of core: tiles and buckets of at most {} points, {} buckets, {} nodes filled above them",
+            tiled.tile_points, tiled.buckets, tiled.coarse_nodes
+        );
+        println!(
+            "  seconds: read and split {:.2}, scores {:.2}, octree and writing {:.2}",
+            t.read, t.score, t.octree
+        );
+        return Ok(());
+    }
     println!(
         "  seconds: read {:.2}, scores {:.2}, octree {:.2}, write {:.2}",
         t.read, t.score, t.octree, t.write

@@ -10,6 +10,7 @@ use crate::files::{output_format, read_options, watched, write_output};
 use crate::progress::Stage;
 use crate::usage::{usage_bail, usage_ensure};
 use anyhow::Result;
+use pcresample::io::staging::Scratch as Buckets;
 use pcresample::io::{Format, Progress};
 use pcresample::tiles::{self, Merged, Plan};
 use pcresample::{Config, Size};
@@ -284,10 +285,10 @@ pub(crate) fn plan_and_split(
     let mut plan = watched("planning", &options.progress, show, || {
         Plan::build(input, &options, config, tile_points)
     })?;
-    let buckets = Buckets(hidden_beside(output, "tiles"));
-    plan.buckets = Some(buckets.0.clone());
+    let buckets = Buckets::beside(output, "tiles");
+    plan.buckets = Some(buckets.path().to_path_buf());
     watched("splitting", &options.progress, show, || {
-        tiles::split(&plan, &buckets.0, &options.progress)
+        tiles::split(&plan, buckets.path(), &options.progress)
     })?;
     log::info!(
         "{}: {} points in {} tiles of at most {tile_points}",
@@ -314,24 +315,6 @@ pub(crate) fn every_point_format(command: &str, input: &Path, output: &Path, iox
         output.display()
     );
     Ok(format)
-}
-
-/// A folder removed when dropped.
-pub(crate) struct Buckets(std::path::PathBuf);
-
-impl Drop for Buckets {
-    fn drop(&mut self) {
-        std::fs::remove_dir_all(&self.0).ok();
-    }
-}
-
-/// `.NAME.WHAT-PID` beside `path`.
-fn hidden_beside(path: &Path, what: &str) -> std::path::PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!(".{name}.{what}-{}", std::process::id()))
 }
 
 /// Writes a tiled run's sample to `output` as `resample` writes it, and prints the

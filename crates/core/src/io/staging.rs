@@ -81,18 +81,57 @@ impl Drop for Staged {
     }
 }
 
-/// The staged files that exist now (for tests and diagnostics).
+/// A registered scratch folder (a tiled run's buckets): removed with everything in it when
+/// the guard drops, or by [`remove_all_and_hold`] when the run is interrupted.
+#[derive(Debug)]
+pub struct Scratch {
+    path: PathBuf,
+}
+
+impl Scratch {
+    /// Registers the folder `dir/.name.TAG-PID` beside `target` (created by the caller).
+    pub fn beside(target: &Path, tag: &str) -> Self {
+        let path = temp_name_with(target, tag);
+        registry().push(path.clone());
+        Self { path }
+    }
+
+    /// The folder.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.path);
+        let mut list = registry();
+        if let Some(k) = list.iter().position(|p| *p == self.path) {
+            list.swap_remove(k);
+        }
+    }
+}
+
+/// The staged files and scratch folders that exist now (for tests and diagnostics).
 pub fn in_flight() -> Vec<PathBuf> {
     registry().clone()
 }
 
 /// Removes every staged file and keeps the registry locked until the process exits, so no
-/// writer can stage a new file afterwards. Returns how many files were removed. Call this
+/// writer can stage a new file afterwards (scratch folders go too). Returns how many files
+/// and folders were removed. Call this
 /// only on the way out (a signal handler's thread, right before `exit`): any writer that
 /// then tries to stage or finish a file blocks.
 pub fn remove_all_and_hold() -> usize {
     let list = registry();
-    let removed = list.iter().filter(|p| std::fs::remove_file(p).is_ok()).count();
+    let remove = |p: &PathBuf| {
+        if p.is_dir() {
+            std::fs::remove_dir_all(p).is_ok()
+        } else {
+            std::fs::remove_file(p).is_ok()
+        }
+    };
+    let removed = list.iter().filter(|p| remove(p)).count();
     std::mem::forget(list);
     removed
 }

@@ -122,14 +122,14 @@ pub fn morton(cell: [u32; 3]) -> u64 {
 
 /// A node still to fill: its key and its subtree's remaining points (positions in the
 /// Morton order, ascending).
-struct Work {
-    level: u32,
-    xyz: [u32; 3],
-    rest: Vec<u32>,
+pub(crate) struct Work {
+    pub(crate) level: u32,
+    pub(crate) xyz: [u32; 3],
+    pub(crate) rest: Vec<u32>,
 }
 
 /// What [`build`] works on: the points sorted by Morton code.
-struct Sorted<'a> {
+pub(crate) struct Sorted<'a> {
     order: Vec<u32>,
     codes: Vec<u64>,
     scores: &'a [f32],
@@ -149,86 +149,74 @@ pub fn build(xyz: &[[f64; 3]], scores: &[f32], min_side: f64, config: &LodConfig
         return Err(invalid("points", n, "at most 2^32 - 1 in one level-of-detail build"));
     }
     let cube = cube_around(xyz, min_side);
-    let codes: Vec<u64> = xyz.par_iter().map(|p| morton(cell(&cube, p))).collect();
-    let mut order: Vec<u32> = (0..n as u32).collect();
-    order.par_sort_unstable_by_key(|&i| (codes[i as usize], i));
-    let sorted = Sorted {
-        codes: order.par_iter().map(|&i| codes[i as usize]).collect(),
-        local: order
-            .par_iter()
-            .map(|&i| {
-                let p = xyz[i as usize];
-                [0, 1, 2].map(|a| (p[a] - cube.centre[a]) as f32)
-            })
-            .collect(),
-        order,
-        scores,
-        config,
-    };
-    drop(codes);
-    let mut nodes = Vec::new();
-    let mut level = if n == 0 {
-        Vec::new()
-    } else {
-        vec![Work {
-            level: 0,
-            xyz: [0; 3],
-            rest: (0..n as u32).collect(),
-        }]
-    };
-    let mut placed = 0;
-    while !level.is_empty() {
-        progress.check()?;
-        let filled: Vec<(LodNode, Vec<Work>)> = level.into_par_iter().map(|w| sorted.fill(w)).collect::<Result<_>>()?;
-        level = Vec::new();
-        for (node, children) in filled {
-            placed += node.points.len();
-            nodes.push(node);
-            level.extend(children);
-        }
-        progress.at(placed, n);
-    }
+    let sorted = Sorted::new(xyz, scores, &cube, config);
+    let root = (n > 0).then(|| Work {
+        level: 0,
+        xyz: [0; 3],
+        rest: (0..n as u32).collect(),
+    });
+    let nodes = sorted.grow(root.into_iter().collect(), progress)?;
     Ok(Lod { cube, nodes })
 }
 
-impl Sorted<'_> {
+impl<'a> Sorted<'a> {
+    /// `xyz` (inside `cube`) sorted by Morton code, ties by index; `scores` one per point.
+    pub(crate) fn new(xyz: &[[f64; 3]], scores: &'a [f32], cube: &Cube, config: &'a LodConfig) -> Self {
+        let n = xyz.len();
+        let codes: Vec<u64> = xyz.par_iter().map(|p| morton(cell(cube, p))).collect();
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        order.par_sort_unstable_by_key(|&i| (codes[i as usize], i));
+        Sorted {
+            codes: order.par_iter().map(|&i| codes[i as usize]).collect(),
+            local: order.par_iter().map(|&i| local(cube, &xyz[i as usize])).collect(),
+            order,
+            scores,
+            config,
+        }
+    }
+
+    /// Fills the nodes of `level` (one level's work) and of every level below, level by
+    /// level; `progress` counts the points placed.
+    pub(crate) fn grow(&self, mut level: Vec<Work>, progress: &Progress) -> Result<Vec<LodNode>> {
+        let n: usize = level.iter().map(|w| w.rest.len()).sum();
+        let mut nodes = Vec::new();
+        let mut placed = 0;
+        while !level.is_empty() {
+            progress.check()?;
+            let filled: Vec<(LodNode, Vec<Work>)> =
+                level.into_par_iter().map(|w| self.fill(w)).collect::<Result<_>>()?;
+            level = Vec::new();
+            for (node, children) in filled {
+                placed += node.points.len();
+                nodes.push(node);
+                level.extend(children);
+            }
+            progress.at(placed, n);
+        }
+        Ok(nodes)
+    }
+
     /// The node of `w` and the children its remaining points pass to.
     fn fill(&self, w: Work) -> Result<(LodNode, Vec<Work>)> {
-        let n = w.rest.len();
         let points = |rest: &[u32]| rest.iter().map(|&p| self.order[p as usize]).collect();
-        if n <= self.config.node_points || w.level == DEPTH {
+        let weights: Vec<f32> = w
+            .rest
+            .iter()
+            .map(|&p| self.scores[self.order[p as usize] as usize])
+            .collect();
+        let rest = &w.rest;
+        let chosen = choose(self.config, w.level, w.xyz, weights, &mut |pool| {
+            Ok(pool.iter().map(|&j| self.local[rest[j as usize] as usize]).collect())
+        })?;
+        let Some(chosen) = chosen else {
             let node = LodNode {
                 level: w.level,
                 xyz: w.xyz,
                 points: points(&w.rest),
             };
             return Ok((node, Vec::new()));
-        }
-        #[allow(clippy::cast_sign_loss, clippy::cast_precision_loss, reason = "a count, clamped")]
-        let k = ((self.config.ratio_per_level * n as f64).ceil() as usize).clamp(1, self.config.node_points);
-        let mut weights: Vec<f32> = w
-            .rest
-            .iter()
-            .map(|&p| self.scores[self.order[p as usize] as usize])
-            .collect();
-        // A subtree without contours (a flat roof: every score zero) is sampled uniformly,
-        // silently (the samplers would warn once per node).
-        if weights.iter().all(|&v| v == 0.0) {
-            weights.fill(1.0);
-        }
-        let in_order: Vec<u32> = (0..n as u32).collect();
-        let request = SampleRequest {
-            kind: self.config.sampler,
-            count: k,
-            seed: node_seed(self.config.seed, w.level, w.xyz),
-            uniform_floor: self.config.sampler.default_floor(),
         };
-        let rest = &w.rest;
-        let mut chosen = sample_scores(&weights, &in_order, &request, &mut |pool| {
-            Ok(pool.iter().map(|&j| self.local[rest[j as usize] as usize]).collect())
-        })?
-        .indices;
-        chosen.sort_unstable();
+        let n = w.rest.len();
         let mut keep = Vec::with_capacity(chosen.len());
         let mut pass = Vec::with_capacity(n - chosen.len());
         let mut next = chosen.iter().peekable();
@@ -269,6 +257,45 @@ impl Sorted<'_> {
     }
 }
 
+/// `p` relative to the cube's centre, in f32 (what the samplers measure distances in).
+pub(crate) fn local(cube: &Cube, p: &[f64; 3]) -> [f32; 3] {
+    [0, 1, 2].map(|a| (p[a] - cube.centre[a]) as f32)
+}
+
+/// The points that node `level, xyz` keeps of its subtree's remaining points, whose
+/// `weights` (scores) are given in Morton order: `None` when it keeps them all (at most
+/// `node_points`, or the deepest level), else the positions chosen (ascending) by the
+/// sampler, `positions` giving the pool's points for blue-noise.
+pub(crate) fn choose(
+    config: &LodConfig,
+    level: u32,
+    xyz: [u32; 3],
+    mut weights: Vec<f32>,
+    positions: &mut crate::pipeline::PoolPositions<'_>,
+) -> Result<Option<Vec<u32>>> {
+    let n = weights.len();
+    if n <= config.node_points || level == DEPTH {
+        return Ok(None);
+    }
+    #[allow(clippy::cast_sign_loss, clippy::cast_precision_loss, reason = "a count, clamped")]
+    let k = ((config.ratio_per_level * n as f64).ceil() as usize).clamp(1, config.node_points);
+    // A subtree without contours (a flat roof: every score zero) is sampled uniformly,
+    // silently (the samplers would warn once per node).
+    if weights.iter().all(|&v| v == 0.0) {
+        weights.fill(1.0);
+    }
+    let in_order: Vec<u32> = (0..n as u32).collect();
+    let request = SampleRequest {
+        kind: config.sampler,
+        count: k,
+        seed: node_seed(config.seed, level, xyz),
+        uniform_floor: config.sampler.default_floor(),
+    };
+    let mut chosen = sample_scores(&weights, &in_order, &request, positions)?.indices;
+    chosen.sort_unstable();
+    Ok(Some(chosen))
+}
+
 /// The seed of node `level, xyz`: the run's seed mixed with the key (splitmix64 steps).
 fn node_seed(seed: u64, level: u32, xyz: [u32; 3]) -> u64 {
     let mix = |mut z: u64| {
@@ -286,6 +313,9 @@ fn node_seed(seed: u64, level: u32, xyz: [u32; 3]) -> u64 {
     .into_iter()
     .fold(mix(seed), |h, v| mix(h ^ v))
 }
+
+mod tiled;
+pub use tiled::{Tiled, TiledLod};
 
 #[cfg(test)]
 mod tests;

@@ -23,7 +23,7 @@
 mod bank;
 mod run;
 
-pub(crate) use run::sample_scores;
+pub(crate) use run::{sample_scores, PoolPositions};
 
 pub use bank::Band;
 

@@ -6,8 +6,7 @@
     reason = "LAS fields are clamped to their ranges before the casts; counts are below 2^32"
 )]
 
-use super::record::Layout;
-use super::{Octree, Quantisation, Table};
+use super::{Cube, Quantisation};
 
 fn text(field: &mut [u8], s: &str) {
     let b = s.as_bytes();
@@ -34,11 +33,10 @@ pub(super) fn evlr_header(user: &str, id: u16, what: &str, len: u64) -> Vec<u8> 
     v
 }
 
-/// The 160 bytes of the `copc` info VLR.
-pub(super) fn info(table: &Table, lod: &Octree, (root_at, root_len): (u64, u64)) -> Vec<u8> {
+/// The 160 bytes of the `copc` info VLR: the cube, the root's spacing from its `root`
+/// points, the hierarchy's root page, the GPS time range.
+pub(super) fn info(c: Cube, root: usize, gps: (f64, f64), (root_at, root_len): (u64, u64)) -> Vec<u8> {
     let mut v = Vec::with_capacity(160);
-    let c = lod.cube;
-    let root = lod.nodes.first().map_or(1, |n| n.points.len().max(1));
     #[allow(clippy::cast_precision_loss, reason = "a spacing")]
     let spacing = 2.0 * c.halfsize / (root as f64).sqrt();
     for f in [c.centre[0], c.centre[1], c.centre[2], c.halfsize, spacing] {
@@ -46,25 +44,20 @@ pub(super) fn info(table: &Table, lod: &Octree, (root_at, root_len): (u64, u64))
     }
     v.extend_from_slice(&root_at.to_le_bytes());
     v.extend_from_slice(&root_len.to_le_bytes());
-    let (lo, hi) = table.column("gps_time").map_or((0.0, 0.0), |g| {
-        (0..g.len()).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), i| {
-            (l.min(g.get(i)), h.max(g.get(i)))
-        })
-    });
-    for f in [lo, hi] {
+    for f in [gps.0, gps.1] {
         v.extend_from_slice(&f.to_le_bytes());
     }
     v.resize(160, 0);
     v
 }
 
-/// The LAS 1.4 header (375 bytes).
+/// The LAS 1.4 header (375 bytes): `bounds` the lowest and highest stored integers (none
+/// for an empty file), `by_return` the points per return number.
 pub(super) fn header(
-    table: &Table,
-    lod: &Octree,
     q: &Quantisation,
-    ints: &[[i32; 3]],
-    layout: &Layout<'_>,
+    bounds: Option<([i32; 3], [i32; 3])>,
+    by_return: &[u64; 15],
+    (format, record): (u8, usize),
     (points_at, vlr_count): (u64, u32),
     (evlr_at, points): (u64, usize),
 ) -> Vec<u8> {
@@ -81,37 +74,19 @@ pub(super) fn header(
     h[94..96].copy_from_slice(&375u16.to_le_bytes());
     h[96..100].copy_from_slice(&(points_at as u32).to_le_bytes());
     h[100..104].copy_from_slice(&vlr_count.to_le_bytes());
-    h[104] = layout.format | 0x80;
-    h[105..107].copy_from_slice(&(layout.record_length() as u16).to_le_bytes());
+    h[104] = format | 0x80;
+    h[105..107].copy_from_slice(&(record as u16).to_le_bytes());
     for a in 0..3 {
         h[131 + 8 * a..139 + 8 * a].copy_from_slice(&q.scale[a].to_le_bytes());
         h[155 + 8 * a..163 + 8 * a].copy_from_slice(&q.offset[a].to_le_bytes());
-        let (lo, hi) = ints
-            .iter()
-            .fold((i32::MAX, i32::MIN), |(l, h), p| (l.min(p[a]), h.max(p[a])));
         let world = |v: i32| q.offset[a] + q.scale[a] * f64::from(v);
-        let (lo, hi) = if ints.is_empty() {
-            (0.0, 0.0)
-        } else {
-            (world(lo), world(hi))
-        };
+        let (lo, hi) = bounds.map_or((0.0, 0.0), |(lo, hi)| (world(lo[a]), world(hi[a])));
         h[179 + 16 * a..187 + 16 * a].copy_from_slice(&hi.to_le_bytes());
         h[187 + 16 * a..195 + 16 * a].copy_from_slice(&lo.to_le_bytes());
     }
     h[235..243].copy_from_slice(&evlr_at.to_le_bytes());
     h[243..247].copy_from_slice(&1u32.to_le_bytes());
     h[247..255].copy_from_slice(&(points as u64).to_le_bytes());
-    let mut by_return = [0u64; 15];
-    if let Some(r) = table.column("return_number") {
-        for node in &lod.nodes {
-            for &i in &node.points {
-                let v = r.get(i as usize) as usize;
-                if (1..=15).contains(&v) {
-                    by_return[v - 1] += 1;
-                }
-            }
-        }
-    }
     for (k, c) in by_return.iter().enumerate() {
         h[255 + 8 * k..263 + 8 * k].copy_from_slice(&c.to_le_bytes());
     }

@@ -22,6 +22,7 @@
 use super::las_write::{quantisation as fit, Quantisation};
 use super::{bad, las_extra, staging, Column, Progress, Table};
 use header::{evlr_header, header, info, vlr_bytes};
+pub use record::unit_colours;
 use record::Layout;
 
 mod header;
@@ -174,54 +175,8 @@ pub fn write(
     wkt: Option<&[u8]>,
     progress: &Progress,
 ) -> Result<CopcWritten> {
-    let layout = Layout::of(table, added);
-    let record = layout.record_length();
-    let extra_len = record - layout.base;
-    let items = LazItemRecordBuilder::default_for_point_format_id(layout.format, extra_len as u16)
-        .map_err(|e| bad(path, format!("LAZ items of point format {}: {e}", layout.format)))?;
-    let vlr = LazVlrBuilder::new(items).with_variable_chunk_size().build();
-    let staged = staging::Staged::new(path);
-    let tmp = staged.path();
-    let file = std::fs::File::create(tmp)
-        .map_err(|e| bad(path, format!("cannot create the temporary file {}: {e}", tmp.display())))?;
-    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
-    let io = |e: std::io::Error| bad(tmp, e);
-    let ints: Vec<[i32; 3]> = table
-        .xyz
-        .par_iter()
-        .map(|p| [0, 1, 2].map(|a| q.integer(p[a], a) as i32))
-        .collect();
-
-    let mut vlrs = Vec::new();
-    vlrs.extend(vlr_bytes("copc", 1, "copc info", &[0u8; 160]));
-    let mut laz = Vec::new();
-    vlr.write_to(&mut laz).map_err(io)?;
-    vlrs.extend(vlr_bytes("laszip encoded", 22204, "lazperf variant", &laz));
-    let names: Vec<Column> = layout
-        .extra
-        .iter()
-        .map(|(c, name)| Column {
-            name: name.clone(),
-            ty: c.ty,
-            data: Vec::new(),
-        })
-        .collect();
-    if !names.is_empty() {
-        vlrs.extend(las_extra::vlr(&las_extra::entries(&names, 0)));
-    }
-    let vlr_count = 2 + u32::from(!names.is_empty()) + u32::from(wkt.is_some());
-    if let Some(wkt) = wkt {
-        vlrs.extend(vlr_bytes("LASF_Projection", 2112, "WKT", wkt));
-    }
-    let points_at = 375 + vlrs.len() as u64;
-    w.write_all(&[0u8; 375]).map_err(io)?;
-    w.write_all(&vlrs).map_err(io)?;
-    w.write_all(&(-1i64).to_le_bytes()).map_err(io)?;
-    let mut at = points_at + 8;
-
-    // Chunks, a batch of nodes at a time.
-    let mut table_entries = ChunkTable::with_capacity(lod.nodes.len());
-    let mut entries = Vec::with_capacity(lod.nodes.len());
+    let unit = unit_colours(table);
+    let mut w = Writer::create(path, table, added, &unit, q, wkt, lod.cube)?;
     let total: usize = lod.nodes.iter().map(|n| n.points.len()).sum();
     let mut done = 0;
     let mut first = 0;
@@ -233,73 +188,249 @@ pub fn write(
             points += lod.nodes[last].points.len();
             last += 1;
         }
-        let chunks: Vec<Vec<u8>> = lod.nodes[first..last]
-            .par_iter()
-            .map(|node| {
-                let mut raw = vec![0u8; node.points.len() * record];
-                for (k, &i) in node.points.iter().enumerate() {
-                    layout.encode(i as usize, ints[i as usize], &mut raw[k * record..(k + 1) * record]);
-                }
-                compress(&vlr, &raw)
-            })
-            .collect::<std::io::Result<_>>()
-            .map_err(io)?;
-        for (node, chunk) in lod.nodes[first..last].iter().zip(&chunks) {
-            w.write_all(chunk).map_err(io)?;
-            table_entries.push(ChunkTableEntry {
-                point_count: node.points.len() as u64,
-                byte_count: chunk.len() as u64,
-            });
-            entries.push((node, at, chunk.len()));
-            at += chunk.len() as u64;
-        }
+        w.nodes(table, added, &lod.nodes[first..last])?;
         done += points;
         progress.at(done, total);
         first = last;
     }
-    let chunk_table_at = at;
-    let mut ct = Vec::new();
-    table_entries.write_to(&mut ct, &vlr).map_err(io)?;
-    w.write_all(&ct).map_err(io)?;
-    at += ct.len() as u64;
+    w.finish()
+}
 
-    // The hierarchy: one page listing every node.
-    let evlr_at = at;
-    let mut page = Vec::with_capacity(32 * entries.len());
-    for (node, offset, bytes) in &entries {
-        for v in [node.level, node.xyz[0], node.xyz[1], node.xyz[2]] {
-            page.extend_from_slice(&(v as i32).to_le_bytes());
+/// A COPC file written node by node (what [`write()`] does for a whole octree in memory,
+/// and the level-of-detail build out of core does a part of the cloud at a time): the
+/// header and VLRs first, then each call's chunks, then the chunk table and the hierarchy;
+/// staged, and renamed into place by [`Writer::finish`] only.
+pub struct Writer {
+    path: std::path::PathBuf,
+    staged: staging::Staged,
+    w: std::io::BufWriter<std::fs::File>,
+    vlr: LazVlr,
+    q: Quantisation,
+    cube: Cube,
+    unit: Vec<String>,
+    format: u8,
+    record: usize,
+    extra_fields: Vec<String>,
+    points_at: u64,
+    vlr_count: u32,
+    at: u64,
+    chunks: ChunkTable,
+    /// Per node: key, offset, bytes, points.
+    entries: Vec<(u32, [u32; 3], u64, usize, usize)>,
+    stats: Stats,
+}
+
+/// What the header sums over every point written.
+#[derive(Debug, Clone)]
+struct Stats {
+    points: usize,
+    lo: [i32; 3],
+    hi: [i32; 3],
+    by_return: [u64; 15],
+    gps: (f64, f64),
+}
+
+impl Writer {
+    /// Starts a COPC file at `path` whose points have the columns of `schema` (names and
+    /// types; its rows are not read) and the `added` ones, `unit` the float colour columns
+    /// in [0, 1] ([`unit_colours`] of every point), coordinates on the grid of `q` inside
+    /// `cube`.
+    pub fn create(
+        path: &Path,
+        schema: &Table,
+        added: &[Column],
+        unit: &[String],
+        q: &Quantisation,
+        wkt: Option<&[u8]>,
+        cube: Cube,
+    ) -> Result<Self> {
+        let layout = Layout::of(schema, added, unit);
+        let record = layout.record_length();
+        let extra_len = record - layout.base;
+        let items = LazItemRecordBuilder::default_for_point_format_id(layout.format, extra_len as u16)
+            .map_err(|e| bad(path, format!("LAZ items of point format {}: {e}", layout.format)))?;
+        let vlr = LazVlrBuilder::new(items).with_variable_chunk_size().build();
+        let staged = staging::Staged::new(path);
+        let tmp = staged.path().to_path_buf();
+        let file = std::fs::File::create(&tmp)
+            .map_err(|e| bad(path, format!("cannot create the temporary file {}: {e}", tmp.display())))?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+        let io = |e: std::io::Error| bad(&tmp, e);
+        let mut vlrs = Vec::new();
+        vlrs.extend(vlr_bytes("copc", 1, "copc info", &[0u8; 160]));
+        let mut laz = Vec::new();
+        vlr.write_to(&mut laz).map_err(io)?;
+        vlrs.extend(vlr_bytes("laszip encoded", 22204, "lazperf variant", &laz));
+        let names: Vec<Column> = layout
+            .extra
+            .iter()
+            .map(|(c, name)| Column {
+                name: name.clone(),
+                ty: c.ty,
+                data: Vec::new(),
+            })
+            .collect();
+        if !names.is_empty() {
+            vlrs.extend(las_extra::vlr(&las_extra::entries(&names, 0)));
         }
-        page.extend_from_slice(&offset.to_le_bytes());
-        page.extend_from_slice(&(*bytes as i32).to_le_bytes());
-        page.extend_from_slice(&(node.points.len() as i32).to_le_bytes());
+        let vlr_count = 2 + u32::from(!names.is_empty()) + u32::from(wkt.is_some());
+        if let Some(wkt) = wkt {
+            vlrs.extend(vlr_bytes("LASF_Projection", 2112, "WKT", wkt));
+        }
+        let points_at = 375 + vlrs.len() as u64;
+        w.write_all(&[0u8; 375]).map_err(io)?;
+        w.write_all(&vlrs).map_err(io)?;
+        w.write_all(&(-1i64).to_le_bytes()).map_err(io)?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            staged,
+            w,
+            vlr,
+            q: *q,
+            cube,
+            unit: unit.to_vec(),
+            format: layout.format,
+            record,
+            extra_fields: layout.extra.iter().map(|(_, n)| n.clone()).collect(),
+            points_at,
+            vlr_count,
+            at: points_at + 8,
+            chunks: ChunkTable::default(),
+            entries: Vec::new(),
+            stats: Stats {
+                points: 0,
+                lo: [i32::MAX; 3],
+                hi: [i32::MIN; 3],
+                by_return: [0; 15],
+                gps: (f64::INFINITY, f64::NEG_INFINITY),
+            },
+        })
     }
-    w.write_all(&evlr_header("copc", 1000, "EPT hierarchy", page.len() as u64))
-        .map_err(io)?;
-    w.write_all(&page).map_err(io)?;
-    let root_page_at = evlr_at + 60;
-    let end = root_page_at + page.len() as u64;
 
-    // Back to the header, the COPC info and the chunk table's offset.
-    let header = header(table, lod, q, &ints, &layout, (points_at, vlr_count), (evlr_at, total));
-    let info = info(table, lod, (root_page_at, page.len() as u64));
-    let mut file = w.into_inner().map_err(|e| bad(tmp, e.error()))?;
-    let mut patch = |offset: u64, bytes: &[u8]| -> std::io::Result<()> {
-        file.seek(SeekFrom::Start(offset))?;
-        file.write_all(bytes)
-    };
-    patch(0, &header).map_err(io)?;
-    patch(375 + 54, &info).map_err(io)?;
-    patch(points_at, &chunk_table_at.to_le_bytes()).map_err(io)?;
-    file.sync_all().map_err(io)?;
-    drop(file);
-    staged.commit(path).map_err(|e| bad(path, e))?;
-    Ok(CopcWritten {
-        point_format: layout.format,
-        record_length: record,
-        extra_fields: layout.extra.iter().map(|(_, n)| n.clone()).collect(),
-        bytes: end,
-    })
+    /// Writes `nodes`, whose points index `table` (with the columns of the schema) and
+    /// `added` (one value per row of `table`), one LAZ chunk each, compressed in parallel.
+    pub fn nodes(&mut self, table: &Table, added: &[Column], nodes: &[OctreeNode]) -> Result<()> {
+        let layout = Layout::of(table, added, &self.unit);
+        if layout.format != self.format || layout.record_length() != self.record {
+            return Err(bad(
+                &self.path,
+                format!(
+                    "a part's records (format {}, {} bytes) differ from the file's (format {}, {} bytes)",
+                    layout.format,
+                    layout.record_length(),
+                    self.format,
+                    self.record
+                ),
+            ));
+        }
+        let record = self.record;
+        let q = &self.q;
+        let int = |i: u32| {
+            let p = table.xyz[i as usize];
+            [0, 1, 2].map(|a| q.integer(p[a], a) as i32)
+        };
+        let vlr = &self.vlr;
+        let chunks: Vec<Vec<u8>> = nodes
+            .par_iter()
+            .map(|node| {
+                let mut raw = vec![0u8; node.points.len() * record];
+                for (k, &i) in node.points.iter().enumerate() {
+                    layout.encode(i as usize, int(i), &mut raw[k * record..(k + 1) * record]);
+                }
+                compress(vlr, &raw)
+            })
+            .collect::<std::io::Result<_>>()
+            .map_err(|e| bad(self.staged.path(), e))?;
+        let returns = table.column("return_number");
+        let gps = table.column("gps_time");
+        for (node, chunk) in nodes.iter().zip(&chunks) {
+            self.w.write_all(chunk).map_err(|e| bad(self.staged.path(), e))?;
+            self.chunks.push(ChunkTableEntry {
+                point_count: node.points.len() as u64,
+                byte_count: chunk.len() as u64,
+            });
+            self.entries
+                .push((node.level, node.xyz, self.at, chunk.len(), node.points.len()));
+            self.at += chunk.len() as u64;
+            let s = &mut self.stats;
+            s.points += node.points.len();
+            for &i in &node.points {
+                let p = int(i);
+                s.lo = [0, 1, 2].map(|a| s.lo[a].min(p[a]));
+                s.hi = [0, 1, 2].map(|a| s.hi[a].max(p[a]));
+                if let Some(r) = returns {
+                    let v = r.get(i as usize) as usize;
+                    if (1..=15).contains(&v) {
+                        s.by_return[v - 1] += 1;
+                    }
+                }
+                if let Some(g) = gps {
+                    let t = g.get(i as usize);
+                    s.gps = (s.gps.0.min(t), s.gps.1.max(t));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the chunk table, the hierarchy (nodes by level, then Morton order), the header and the
+    /// COPC info, and renames the file into place.
+    pub fn finish(mut self) -> Result<CopcWritten> {
+        let tmp = self.staged.path().to_path_buf();
+        let io = |e: std::io::Error| bad(&tmp, e);
+        let chunk_table_at = self.at;
+        let mut ct = Vec::new();
+        self.chunks.write_to(&mut ct, &self.vlr).map_err(io)?;
+        self.w.write_all(&ct).map_err(io)?;
+        let evlr_at = self.at + ct.len() as u64;
+        let mut entries = std::mem::take(&mut self.entries);
+        entries.sort_by_key(|e| (e.0, crate::lod::morton(e.1)));
+        let mut page = Vec::with_capacity(32 * entries.len());
+        for (level, xyz, offset, bytes, points) in &entries {
+            for v in [*level, xyz[0], xyz[1], xyz[2]] {
+                page.extend_from_slice(&(v as i32).to_le_bytes());
+            }
+            page.extend_from_slice(&offset.to_le_bytes());
+            page.extend_from_slice(&(*bytes as i32).to_le_bytes());
+            page.extend_from_slice(&(*points as i32).to_le_bytes());
+        }
+        self.w
+            .write_all(&evlr_header("copc", 1000, "EPT hierarchy", page.len() as u64))
+            .map_err(io)?;
+        self.w.write_all(&page).map_err(io)?;
+        let root_page_at = evlr_at + 60;
+        let end = root_page_at + page.len() as u64;
+        let root = entries.iter().find(|e| e.0 == 0).map_or(1, |e| e.4.max(1));
+        let s = &self.stats;
+        let bounds = (s.points > 0).then_some((s.lo, s.hi));
+        let header = header(
+            &self.q,
+            bounds,
+            &s.by_return,
+            (self.format, self.record),
+            (self.points_at, self.vlr_count),
+            (evlr_at, s.points),
+        );
+        let gps = if s.gps.0 <= s.gps.1 { s.gps } else { (0.0, 0.0) };
+        let info = info(self.cube, root, gps, (root_page_at, page.len() as u64));
+        let mut file = self.w.into_inner().map_err(|e| bad(&tmp, e.error()))?;
+        let mut patch = |offset: u64, bytes: &[u8]| -> std::io::Result<()> {
+            file.seek(SeekFrom::Start(offset))?;
+            file.write_all(bytes)
+        };
+        patch(0, &header).map_err(io)?;
+        patch(375 + 54, &info).map_err(io)?;
+        patch(self.points_at, &chunk_table_at.to_le_bytes()).map_err(io)?;
+        file.sync_all().map_err(io)?;
+        drop(file);
+        self.staged.commit(&self.path).map_err(|e| bad(&self.path, e))?;
+        Ok(CopcWritten {
+            point_format: self.format,
+            record_length: self.record,
+            extra_fields: self.extra_fields,
+            bytes: end,
+        })
+    }
 }
 
 /// One LAZ chunk of the records `raw` (without the stream's chunk-table offset).

@@ -101,7 +101,10 @@ pub(super) struct Layout<'a> {
 }
 
 impl<'a> Layout<'a> {
-    pub(super) fn of(table: &'a Table, added: &'a [Column]) -> Self {
+    /// The layout of `table`'s columns and the `added` ones; `unit` names the float colour
+    /// columns whose values all lie in [0, 1] (scaled by 65535; see [`unit_colours`]).
+    pub(super) fn of(table: &'a Table, added: &'a [Column], unit: &[String]) -> Self {
+        let colour_scale = |c: &Column| colour_scale(c, unit.contains(&c.name));
         let colour = ["red", "green", "blue"].map(|c| table.column(c));
         let has_colour = colour.iter().all(Option::is_some);
         let packed = if has_colour {
@@ -202,11 +205,24 @@ fn put16(out: &mut [u8], at: usize, v: u16) {
 }
 
 /// The factor to 16 bits of a colour column: 1 for 16-bit values, 257 for 8-bit, 65535 for
-/// floats in [0, 1].
-fn colour_scale(c: &Column) -> f64 {
+/// floats in [0, 1] (`unit`).
+fn colour_scale(c: &Column, unit: bool) -> f64 {
     match c.ty {
         ScalarType::U8 | ScalarType::I8 => 257.0,
-        ScalarType::F32 | ScalarType::F64 if (0..c.len()).all(|i| c.get(i) <= 1.0) => 65535.0,
+        ScalarType::F32 | ScalarType::F64 if unit => 65535.0,
         _ => 1.0,
     }
+}
+
+/// The float colour columns of `table` (red, green, blue, nir) whose values all lie at or
+/// below 1: written scaled by 65535. A file written in parts takes the names every part
+/// lists.
+pub fn unit_colours(table: &Table) -> Vec<String> {
+    table
+        .columns
+        .iter()
+        .filter(|c| matches!(c.name.as_str(), "red" | "green" | "blue" | "nir"))
+        .filter(|c| matches!(c.ty, ScalarType::F32 | ScalarType::F64) && (0..c.len()).all(|i| c.get(i) <= 1.0))
+        .map(|c| c.name.clone())
+        .collect()
 }
