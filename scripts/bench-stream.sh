@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Frame times of the viewer streaming a COPC file under Xvfb at 1280x800: one still run
 # (every wanted node loaded) and REPEATS moving runs (--orbit), each printing its frame
-# time against the empty scene's in the same run (frames that draw nothing, timed first).
+# time against the empty scene's in the same run (blocks of frames that draw nothing,
+# alternating with the streaming blocks), mean and median.
 # Usage: scripts/bench-stream.sh FILE.copc.laz [REPEATS] [VIEWER]
 set -euo pipefail
 file="$1"

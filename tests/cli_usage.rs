@@ -391,3 +391,32 @@ fn extreme_coordinates_neither_panic_nor_mislead() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_interrupted_out_of_core_lod_leaves_no_buckets() {
+    let dir = temp_dir("signal-lod");
+    let input = dir.join("city.ply");
+    let o = pcresample()
+        .args(["-q", "generate", "city", "--points", "1000000", "-o"])
+        .arg(&input)
+        .output()
+        .expect("generate");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut child = pcresample()
+        .args(["-q", "lod", "--tile-points", "50000", "-o"])
+        .arg(dir.join("city.copc.laz"))
+        .arg(&input)
+        .spawn()
+        .expect("spawn");
+    assert!(
+        wait_for(&dir, ".city.copc.laz.lod-", 120),
+        "the octree's buckets never appeared"
+    );
+    let pid = i32::try_from(child.id()).expect("pid");
+    // SAFETY: sends a signal to the child this test spawned and still owns.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGINT) }, 0, "kill");
+    let status = child.wait().expect("wait");
+    assert_eq!(status.code(), Some(130), "exit status {status:?}");
+    assert_eq!(others(&dir, &["city.ply"]), Vec::<String>::new(), "left behind");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -133,6 +133,8 @@ impl StreamApp {
             path,
             frames: opts.frames.max(1),
             phase: Phase::Settle,
+            timed: 0,
+            last: [false; 2],
             empty_ms: Vec::new(),
             times_ms: Vec::new(),
             requested: false,
@@ -261,7 +263,7 @@ impl StreamApp {
             .collect();
         self.pool
             .touch(&drawn.iter().map(|w| w.0).collect::<Vec<_>>(), self.frame);
-        let empty = self.script.as_ref().is_some_and(|s| s.phase == Phase::Empty);
+        let empty = self.script.as_ref().is_some_and(Script::empty_now);
         let ranges: Vec<std::ops::Range<u32>> = if empty {
             Vec::new()
         } else {

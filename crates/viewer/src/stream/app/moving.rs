@@ -11,7 +11,8 @@ pub(super) struct MovingBudget {
 }
 
 /// A moving frame's cost against the empty scene's that the budget aims for.
-const MOVING_COST: f32 = 1.2;
+/// (1.15: the issue allows 1.3, and a frame on a busy 2-core machine varies by 0.1 either way.)
+const MOVING_COST: f32 = 1.15;
 /// The empty scene's frame time assumed before one is measured, milliseconds.
 const EMPTY_MS: f32 = 25.0;
 /// Fewest points drawn while moving.
@@ -72,7 +73,7 @@ mod tests {
         for _ in 0..5 {
             b.update(true, 0, 20.0);
         }
-        // 60 ms against a target of 1.2 x 20 ms: halve (the largest step down).
+        // 60 ms against a target of 1.15 x 20 ms: halve (the largest step down).
         b.update(true, 200_000, 60.0);
         assert_eq!(b.points, 100_000);
         b.update(true, 100_000, 24.0);

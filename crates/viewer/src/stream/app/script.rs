@@ -1,5 +1,8 @@
-//! The streaming app's scripted run (`--screenshot`): load, time the empty scene, time the
-//! stream, print both, save the frame.
+//! The streaming app's scripted run (`--screenshot`): load, then time blocks of frames that
+//! draw nothing (the empty scene) alternating with blocks that stream, print both, save the
+//! frame. Alternating blocks compare the two under the same conditions (a slow spell of the
+//! machine falls on both), and each block's first frame, which still holds the other
+//! block's work, is not counted.
 
 use super::StreamApp;
 use std::path::PathBuf;
@@ -11,7 +14,11 @@ pub(super) struct Script {
     pub(super) path: PathBuf,
     pub(super) frames: u32,
     pub(super) phase: Phase,
-    /// Frame times with nothing drawn, then while streaming.
+    /// Frames timed so far (both kinds).
+    pub(super) timed: u32,
+    /// Whether the last two frames drew nothing.
+    pub(super) last: [bool; 2],
+    /// Frame times with nothing drawn, and while streaming.
     pub(super) empty_ms: Vec<f32>,
     pub(super) times_ms: Vec<f32>,
     pub(super) requested: bool,
@@ -24,18 +31,38 @@ pub(super) struct Script {
 pub(super) enum Phase {
     /// Loading until every wanted node is resident.
     Settle,
-    /// Timing frames that draw nothing.
-    Empty,
-    /// Timing frames that stream.
-    Streaming,
+    /// Timing blocks of frames that draw nothing and blocks that stream, alternately.
+    Timing,
     /// Saving the screenshot.
     Shot,
 }
 
+/// Frames per block of one kind.
+const BLOCK: u32 = 6;
+
+impl Script {
+    /// Whether this frame draws nothing (a block of the empty scene).
+    pub(super) fn empty_now(&self) -> bool {
+        self.phase == Phase::Timing && (self.timed / BLOCK).is_multiple_of(2)
+    }
+}
+
+/// The mean and the median of the last half of `v` (the moving budget has adapted by then).
+fn last_half(v: &[f32]) -> (f32, f32) {
+    let mut h = v[v.len() / 2..].to_vec();
+    if h.is_empty() {
+        return (0.0, 0.0);
+    }
+    let mean = h.iter().sum::<f32>() / h.len() as f32;
+    h.sort_unstable_by(f32::total_cmp);
+    (mean, h[h.len() / 2])
+}
+
 impl StreamApp {
-    /// Screenshot mode: once every wanted node is loaded, `frames` frames with nothing drawn
-    /// (the empty scene's cost, loads and camera as usual), then `frames` frames streaming;
-    /// prints both averages and their ratio, then saves the last frame.
+    /// Screenshot mode: once every wanted node is loaded, blocks of frames with nothing
+    /// drawn (the empty scene's cost, loads and camera as usual) alternating with blocks
+    /// streaming, until each kind has `frames` timed frames; prints both means and medians
+    /// and their ratios, then saves the last frame.
     pub(super) fn script_step(&mut self, ctx: &egui::Context) {
         let settled = self.loader.pending() == 0
             && self
@@ -57,37 +84,38 @@ impl StreamApp {
             s.code.store(1, Ordering::SeqCst);
             s.phase = Phase::Shot;
         }
-        // The first frame of each phase is not timed (it still holds the last one's work).
         match s.phase {
-            Phase::Settle if settled => s.phase = Phase::Empty,
+            Phase::Settle if settled => s.phase = Phase::Timing,
             Phase::Settle => {}
-            Phase::Empty => {
-                s.empty_ms.push(ms);
-                if s.empty_ms.len() > s.frames as usize {
-                    s.phase = Phase::Streaming;
+            Phase::Timing => {
+                // `ms` is the time since the last frame: the last frame's. Counted when the
+                // frame before it was of the same kind (not a block's first).
+                let empty = s.empty_now();
+                if s.timed >= 2 && s.last[0] == s.last[1] {
+                    if s.last[1] {
+                        s.empty_ms.push(ms);
+                    } else {
+                        s.times_ms.push(ms);
+                    }
                 }
-            }
-            Phase::Streaming => {
-                s.times_ms.push(ms);
-                if s.times_ms.len() > s.frames as usize {
+                s.last = [s.last[1], empty];
+                s.timed += 1;
+                if s.empty_ms.len() >= s.frames as usize && s.times_ms.len() >= s.frames as usize {
                     s.phase = Phase::Shot;
                 }
             }
             Phase::Shot if !s.requested => {
                 s.requested = true;
-                // The last half of each phase: the moving budget has adapted by then.
-                let mean = |v: &[f32]| {
-                    let v = &v[v.len() / 2..];
-                    v.iter().sum::<f32>() / v.len().max(1) as f32
-                };
-                let (empty, avg) = (mean(&s.empty_ms), mean(&s.times_ms));
+                let ((empty, empty_median), (avg, median)) = (last_half(&s.empty_ms), last_half(&s.times_ms));
                 if avg > 0.0 {
                     println!(
                         "average frame time {avg:.2} ms ({:.1} fps) over the last {} frames, {:.2}x the empty scene's \
-                         {empty:.2} ms; {} points drawn in {} nodes, {} resident of a budget of {}; camera {}",
+                         {empty:.2} ms; median {median:.2} ms, {:.2}x the empty scene's {empty_median:.2} ms; \
+                         {} points drawn in {} nodes, {} resident of a budget of {}; camera {}",
                         1000.0 / avg,
-                        s.frames.div_ceil(2),
+                        s.times_ms.len() - s.times_ms.len() / 2,
                         avg / empty.max(1e-3),
+                        median / empty_median.max(1e-3),
                         drawn.1,
                         drawn.0,
                         resident,
