@@ -61,6 +61,27 @@ pub const SOFTWARE_BUDGET: u32 = 4096;
 /// The loop budget of hardware adapters: 2^20 iterations per invocation and pass.
 pub const HARDWARE_BUDGET: u32 = 1 << 20;
 
+/// Whether `dev` holds a node through which Linux reaches a hardware GPU: a DRM node
+/// (`dri/renderD*`, `dri/card*`: Mesa's and nouveau's drivers), NVIDIA's (`nvidia*`) or
+/// WSL's (`dxg`). Without one no hardware adapter can open, so `--device auto` skips loading
+/// the Vulkan drivers only to refuse the software adapter they find (some 50 MB resident and
+/// 0.05 s). Other systems always probe.
+pub fn gpu_device_nodes(dev: &std::path::Path) -> bool {
+    if !cfg!(target_os = "linux") {
+        return true;
+    }
+    let any = |dir: &std::path::Path, prefixes: &[&str]| {
+        std::fs::read_dir(dir).is_ok_and(|d| {
+            d.flatten().any(|e| {
+                let name = e.file_name();
+                let name = name.to_string_lossy();
+                prefixes.iter().any(|p| name.starts_with(p))
+            })
+        })
+    };
+    any(&dev.join("dri"), &["renderD", "card"]) || any(dev, &["nvidia", "dxg"])
+}
+
 fn rank(info: &wgpu::AdapterInfo) -> (u32, u32) {
     let kind = match info.device_type {
         wgpu::DeviceType::DiscreteGpu => 0,
@@ -84,8 +105,15 @@ impl GpuContext {
 
     /// Like [`Self::new_headless`], but only a hardware adapter will do (software ones such
     /// as lavapipe are refused with [`Error::NoAdapter`]), unless `PCRESAMPLE_ADAPTER`
-    /// names one.
+    /// names one. On Linux, a machine without a GPU device node answers at once, without
+    /// loading the Vulkan drivers ([`gpu_device_nodes`]).
     pub fn new_headless_hardware() -> Result<Arc<Self>> {
+        let named = std::env::var(ADAPTER_ENV).is_ok_and(|s| !s.is_empty());
+        if !named && !gpu_device_nodes(std::path::Path::new("/dev")) {
+            return Err(Error::NoAdapter(
+                " (no GPU device node: /dev/dri/renderD*, /dev/nvidia* or /dev/dxg)".to_owned(),
+            ));
+        }
         pollster::block_on(Self::new_headless_async(false))
     }
 
@@ -266,4 +294,24 @@ pub fn quiet_device_select() {
             std::env::set_var("NODEVICE_SELECT", "1");
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    #[cfg(target_os = "linux")]
+    fn a_gpu_is_possible_only_with_a_device_node() {
+        let dev = std::env::temp_dir().join(format!("pcresample-dev-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dev);
+        std::fs::create_dir_all(dev.join("dri")).expect("dir");
+        std::fs::write(dev.join("null"), b"").expect("file");
+        assert!(!super::gpu_device_nodes(&dev), "no node");
+        assert!(!super::gpu_device_nodes(&dev.join("absent")), "no /dev at all");
+        for node in ["dri/renderD128", "dri/card0", "nvidia0", "nvidiactl", "dxg"] {
+            std::fs::write(dev.join(node), b"").expect("node");
+            assert!(super::gpu_device_nodes(&dev), "{node}");
+            std::fs::remove_file(dev.join(node)).expect("remove");
+        }
+        let _ = std::fs::remove_dir_all(&dev);
+    }
 }

@@ -79,7 +79,7 @@ impl LodConfig {
     }
 }
 
-pub use crate::io::copc_write::{Cube, Octree as Lod, OctreeNode as LodNode};
+pub use crate::io::copc_write::{morton, Cube, Octree as Lod, OctreeNode as LodNode};
 
 /// The bounding cube of `xyz` (a hair larger, so the highest point is inside; a side of at
 /// least `min_side`).
@@ -103,21 +103,6 @@ pub fn cell(cube: &Cube, p: &[f64; 3]) -> [u32; 3] {
         let c = (t * cells).floor().clamp(0.0, cells - 1.0) as u32;
         c
     })
-}
-
-/// Spreads the 21 low bits of `v` to every third bit.
-fn spread(v: u32) -> u64 {
-    let mut x = u64::from(v) & 0x1f_ffff;
-    x = (x | x << 32) & 0x1f_0000_0000_ffff;
-    x = (x | x << 16) & 0x1f_0000_ff00_00ff;
-    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
-    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
-    (x | x << 2) & 0x1249_2492_4924_9249
-}
-
-/// The Morton code of a cell: x in bit 0 of every triple, y in bit 1, z in bit 2.
-pub fn morton(cell: [u32; 3]) -> u64 {
-    spread(cell[0]) | spread(cell[1]) << 1 | spread(cell[2]) << 2
 }
 
 /// A node still to fill: its key and its subtree's remaining points (positions in the

@@ -113,6 +113,21 @@ pub struct Cube {
     pub halfsize: f64,
 }
 
+/// Spreads the 21 low bits of `v` to every third bit.
+fn spread(v: u32) -> u64 {
+    let mut x = u64::from(v) & 0x1f_ffff;
+    x = (x | x << 32) & 0x1f_0000_0000_ffff;
+    x = (x | x << 16) & 0x1f_0000_ff00_00ff;
+    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+    (x | x << 2) & 0x1249_2492_4924_9249
+}
+
+/// The Morton code of a cell: x in bit 0 of every triple, y in bit 1, z in bit 2.
+pub fn morton(cell: [u32; 3]) -> u64 {
+    spread(cell[0]) | spread(cell[1]) << 1 | spread(cell[2]) << 2
+}
+
 /// One node of an octree to write: its key and its points.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct OctreeNode {
@@ -384,7 +399,7 @@ impl Writer {
         self.w.write_all(&ct).map_err(io)?;
         let evlr_at = self.at + ct.len() as u64;
         let mut entries = std::mem::take(&mut self.entries);
-        entries.sort_by_key(|e| (e.0, crate::lod::morton(e.1)));
+        entries.sort_by_key(|e| (e.0, morton(e.1)));
         let mut page = Vec::with_capacity(32 * entries.len());
         for (level, xyz, offset, bytes, points) in &entries {
             for v in [*level, xyz[0], xyz[1], xyz[2]] {
