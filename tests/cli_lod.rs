@@ -270,6 +270,16 @@ fn out_of_core_writes_the_nodes_of_the_in_memory_build_and_leaves_no_buckets() {
         got == want,
         "the out-of-core file's nodes differ from the in-memory file's"
     );
+    // An input over --memory is built out of core unasked (the same nodes again).
+    let unasked = dir.join("unasked.copc.laz");
+    let mut args = vec!["lod", s(&input), "-o", s(&unasked), "--memory", "4M", "--json"];
+    args.extend(common);
+    let o = run(&args);
+    ok(&o, "over --memory");
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert!(summary["tiled"].is_object(), "{summary}");
+    assert!(nodes(&io::CopcFile::open(&unasked).expect("unasked")) == want);
+    std::fs::remove_file(&unasked).unwrap();
     // Only the input and the two files: the tiles' and the octree's buckets are gone.
     let mut left: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()

@@ -4,7 +4,7 @@
 //! with `--tile-points`) is built out of core ([`pcresample::lod::Tiled`]): the same nodes.
 
 use crate::args::{graph_for, parse_count, parse_ratio, GraphArgs, IoArgs, TileArgs};
-use crate::commands::resample::tiled::{by_memory, plan_and_split, refuse_gpu};
+use crate::commands::resample::tiled::{by_memory_times, plan_and_split, refuse_gpu};
 use crate::files::{check_folder, open_engine, read_table, watched};
 use crate::progress::Stage;
 use crate::usage::{usage_bail, usage_ensure};
@@ -145,7 +145,8 @@ pub(crate) fn lod(a: &LodArgs, quiet: bool) -> Result<()> {
         (Some(_), _) => usage_bail!(
             "--tile-points: lod builds one input out of core (join the inputs first, or drop --tile-points)"
         ),
-        (None, [input]) if pcresample::tiles::supports(&scoring) => by_memory(input, &a.tiling),
+        // The in-memory build takes about twice resample's memory (167 bytes a point at 1M).
+        (None, [input]) if pcresample::tiles::supports(&scoring) => by_memory_times(input, &a.tiling, 2),
         (None, _) => None,
     };
     refuse_gpu(&a.inputs[0], &a.tiling, &a.args, tile_points.is_some())?;

@@ -79,16 +79,23 @@ fn choose_tile_points(job: &Job, args: &GraphArgs) -> Result<Option<usize>> {
 /// Tiles of about a quarter of the memory budget (`--memory`, else the machine's available
 /// memory) when the in-memory job on `input` would not fit it, else `None`.
 pub(crate) fn by_memory(input: &Path, tiling: &TileArgs) -> Option<usize> {
+    by_memory_times(input, tiling, 1)
+}
+
+/// [`by_memory`] for a job that takes `times` as much memory in memory as `resample` (`lod`:
+/// about twice).
+pub(crate) fn by_memory_times(input: &Path, tiling: &TileArgs, times: u64) -> Option<usize> {
     let budget = tiling.memory.or_else(available_memory)?;
     let format = Format::of(input).ok()?;
     let bytes = std::fs::metadata(input).map(|m| m.len()).unwrap_or(0);
     let need = bytes.saturating_mul(memory_per_file_byte(format));
-    if need <= budget {
+    if need.saturating_mul(times) <= budget {
         return None;
     }
     // A tile takes about 150 bytes a point with its halo, and the merge 8 a point of the
     // whole input besides.
     let records = need / 70;
+    let need = need.saturating_mul(times);
     let room = budget.saturating_sub(records * 8) / 4;
     let points = usize::try_from(room / 150).unwrap_or(usize::MAX).max(100_000);
     log::warn!(

@@ -163,7 +163,8 @@ impl<'a> Tiled<'a> {
         for c in 0..self.coarse.len() {
             progress.check()?;
             let node = self.coarse[c].clone();
-            let mut weights = Vec::new();
+            let most: u64 = self.buckets[node.first..node.last].iter().map(|b| b.count).sum();
+            let mut weights = Vec::with_capacity(most as usize);
             for b in node.first..node.last {
                 let w = read_f32s(&self.weights_file(b))?;
                 let start = self.buckets[b].start;
