@@ -14,6 +14,7 @@
 //!
 //! The nodes of one level are independent and run in parallel; each draws from its own seed
 //! (the run's seed mixed with the node's key), so the result does not depend on the threads.
+//! [`Tiled`] builds the same nodes out of core, a bucket of the Morton order at a time.
 
 #![allow(
     clippy::cast_possible_truncation,
@@ -184,6 +185,14 @@ impl<'a> Sorted<'a> {
     /// The node of `w` and the children its remaining points pass to.
     fn fill(&self, w: Work) -> Result<(LodNode, Vec<Work>)> {
         let points = |rest: &[u32]| rest.iter().map(|&p| self.order[p as usize]).collect();
+        if keeps_all(self.config, w.level, w.rest.len()) {
+            let node = LodNode {
+                level: w.level,
+                xyz: w.xyz,
+                points: points(&w.rest),
+            };
+            return Ok((node, Vec::new()));
+        }
         let weights: Vec<f32> = w
             .rest
             .iter()
@@ -247,6 +256,12 @@ pub(crate) fn local(cube: &Cube, p: &[f64; 3]) -> [f32; 3] {
     [0, 1, 2].map(|a| (p[a] - cube.centre[a]) as f32)
 }
 
+/// Whether a node of `level` whose subtree has `n` remaining points keeps them all: at most
+/// `node_points`, or the deepest level.
+fn keeps_all(config: &LodConfig, level: u32, n: usize) -> bool {
+    n <= config.node_points || level == DEPTH
+}
+
 /// The points that node `level, xyz` keeps of its subtree's remaining points, whose
 /// `weights` (scores) are given in Morton order: `None` when it keeps them all (at most
 /// `node_points`, or the deepest level), else the positions chosen (ascending) by the
@@ -259,7 +274,7 @@ pub(crate) fn choose(
     positions: &mut crate::pipeline::PoolPositions<'_>,
 ) -> Result<Option<Vec<u32>>> {
     let n = weights.len();
-    if n <= config.node_points || level == DEPTH {
+    if keeps_all(config, level, n) {
         return Ok(None);
     }
     #[allow(clippy::cast_sign_loss, clippy::cast_precision_loss, reason = "a count, clamped")]
