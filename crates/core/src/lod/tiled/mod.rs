@@ -26,20 +26,18 @@
     reason = "point counts are below 2^32 (the plan checks) and grid cells below 2^21"
 )]
 
-use super::{cell, choose, cube_around, morton, Cube, LodConfig, LodNode, Sorted, Work, DEPTH};
+use super::{choose, cube_around, Cube, LodConfig, LodNode, Sorted, Work};
 use crate::error::{invalid, Result};
-use crate::io::copc_write::{self, snap, unit_colours, CopcWritten, LasFrame, Writer};
+use crate::io::copc_write::{self, snap, CopcWritten, LasFrame, Writer};
 use crate::io::las::Quantisation;
 use crate::io::{bad, Column, Progress, ScalarType, Table};
-use crate::tiles::{self, Plan};
-use rayon::prelude::*;
-use std::io::{Read, Seek, SeekFrom, Write};
+use crate::tiles::Plan;
+use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
-/// Level of the counting grid (8^7 cells, 16 MiB of counts).
-const GRID: u32 = 7;
-/// Buckets written by one pass over the input (open files).
-const BUCKETS_PER_PASS: usize = 256;
+mod passes;
+use passes::{count_cells, cut_tree, first_pass};
+
 /// Points per call of the COPC writer.
 const WRITE_POINTS: usize = 1 << 20;
 /// A record's fixed part: the input index (u64), x, y, z (f64), the score (f32).
@@ -320,97 +318,6 @@ impl<'a> Tiled<'a> {
         }
     }
 
-    /// The third pass: every point's record into its bucket's file, in input order.
-    fn split(&self, scores: &[f32], progress: &Progress) -> Result<()> {
-        let mut owner = vec![u32::MAX; 1 << (3 * GRID)];
-        for (b, bucket) in self.buckets.iter().enumerate() {
-            let shift = 3 * (GRID - bucket.level);
-            let m = morton(bucket.xyz) as usize;
-            owner[m << shift..(m + 1) << shift].fill(b as u32);
-        }
-        let passes = self.buckets.len().div_ceil(BUCKETS_PER_PASS);
-        for (pass, first) in (0..self.buckets.len()).step_by(BUCKETS_PER_PASS).enumerate() {
-            let last = (first + BUCKETS_PER_PASS).min(self.buckets.len());
-            let buffer = ((64usize << 20) / (last - first)).clamp(16 << 10, 1 << 20);
-            let mut out = Vec::with_capacity(last - first);
-            for b in first..last {
-                let path = self.rows_file(b);
-                let file = std::fs::File::create(&path).map_err(|e| bad(&path, e))?;
-                out.push((path, std::io::BufWriter::with_capacity(buffer, file)));
-            }
-            let each = Progress::default();
-            tiles::for_each_batch(self.plan, &each, &mut |batch, base| {
-                let mut xyz = batch.xyz.clone();
-                snap(&mut xyz, &self.quantisation);
-                let cells: Vec<u32> = xyz.par_iter().map(|p| owner[grid_cell(&self.cube, p)]).collect();
-                let mut rec = vec![0u8; self.record];
-                for (i, (&b, p)) in cells.iter().zip(&xyz).enumerate() {
-                    let b = b as usize;
-                    if !(first..last).contains(&b) {
-                        continue;
-                    }
-                    let index = base + i as u64;
-                    rec[..8].copy_from_slice(&index.to_le_bytes());
-                    for a in 0..3 {
-                        rec[8 + 8 * a..16 + 8 * a].copy_from_slice(&p[a].to_le_bytes());
-                    }
-                    rec[32..36].copy_from_slice(&scores[index as usize].to_le_bytes());
-                    let mut at = FIXED;
-                    for c in &batch.columns {
-                        let v = c.bytes(i);
-                        rec[at..at + v.len()].copy_from_slice(v);
-                        at += v.len();
-                    }
-                    let (path, w) = &mut out[b - first];
-                    w.write_all(&rec).map_err(|e| bad(path, e))?;
-                }
-                Ok(())
-            })?;
-            for (path, w) in out {
-                w.into_inner()
-                    .map_err(|e| bad(&path, e.error()))?
-                    .sync_all()
-                    .map_err(|e| bad(&path, e))?;
-            }
-            progress.at(pass + 1, passes);
-        }
-        Ok(())
-    }
-
-    /// Sorts each bucket's records by Morton code and input index, and writes its scores
-    /// in that order beside them.
-    fn sort_buckets(&self, progress: &Progress) -> Result<()> {
-        for (b, bucket) in self.buckets.iter().enumerate() {
-            progress.check()?;
-            let path = self.rows_file(b);
-            let rows = std::fs::read(&path).map_err(|e| bad(&path, e))?;
-            let r = self.record;
-            if rows.len() as u64 != bucket.count * r as u64 {
-                return Err(bad(
-                    &path,
-                    format!("{} bytes, {} points of {r} bytes expected", rows.len(), bucket.count),
-                ));
-            }
-            let keys: Vec<(u64, u64)> = rows
-                .par_chunks_exact(r)
-                .map(|rec| (morton(cell(&self.cube, &xyz_of(rec))), u64_at(rec, 0)))
-                .collect();
-            let mut order: Vec<u32> = (0..bucket.count as u32).collect();
-            order.par_sort_unstable_by_key(|&i| keys[i as usize]);
-            let mut sorted = vec![0u8; rows.len()];
-            sorted.par_chunks_exact_mut(r).zip(&order).for_each(|(dst, &i)| {
-                let i = i as usize;
-                dst.copy_from_slice(&rows[i * r..(i + 1) * r]);
-            });
-            drop(rows);
-            std::fs::write(&path, &sorted).map_err(|e| bad(&path, e))?;
-            let scores: Vec<u8> = sorted.chunks_exact(r).flat_map(|rec| rec[32..36].to_vec()).collect();
-            std::fs::write(self.weights_file(b), scores).map_err(|e| bad(&self.weights_file(b), e))?;
-            progress.at(b + 1, self.buckets.len());
-        }
-        Ok(())
-    }
-
     /// The ranks of coarse node `node`'s remaining points at positions `js` (ascending) of
     /// its remaining points in Morton order; every remaining one when `None`.
     fn ranks_of(&self, node: &Coarse, js: Option<&[u32]>) -> Vec<u64> {
@@ -509,130 +416,6 @@ fn f32_at(rec: &[u8], at: usize) -> f32 {
 
 fn xyz_of(rec: &[u8]) -> [f64; 3] {
     [0, 1, 2].map(|a| f64::from_bits(u64_at(rec, 8 + 8 * a)))
-}
-
-/// The counting grid's cell of `p` (a Morton code of [`GRID`] bits per axis).
-fn grid_cell(cube: &Cube, p: &[f64; 3]) -> usize {
-    morton(cell(cube, p).map(|c| c >> (DEPTH - GRID))) as usize
-}
-
-/// What the first pass finds: the bounds, the columns, the float colours in [0, 1] and the
-/// points skipped.
-type FirstPass = ([f64; 3], [f64; 3], Table, Vec<String>, usize);
-
-/// The first pass: the bounds, the columns (every batch the same), the float colours in
-/// [0, 1] and the points the reader skipped.
-fn first_pass(plan: &Plan, progress: &Progress) -> Result<FirstPass> {
-    let mut skipped = 0;
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    let mut schema: Option<Table> = None;
-    let mut unit: Option<Vec<String>> = None;
-    tiles::for_each_batch(plan, progress, &mut |batch, _| {
-        skipped += batch.skipped;
-        for p in &batch.xyz {
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
-        }
-        let names = |t: &Table| t.columns.iter().map(|c| (c.name.clone(), c.ty)).collect::<Vec<_>>();
-        match &schema {
-            None => {
-                schema = Some(Table {
-                    xyz: Vec::new(),
-                    columns: batch
-                        .columns
-                        .iter()
-                        .map(|c| Column::with_capacity(&c.name, c.ty, 0))
-                        .collect(),
-                    format: batch.format,
-                    skipped: 0,
-                });
-            }
-            Some(s) if names(s) != names(batch) => {
-                return Err(bad(
-                    &plan.input,
-                    "the columns change from one batch of points to the next",
-                ));
-            }
-            Some(_) => {}
-        }
-        let u = unit_colours(batch);
-        unit = Some(match unit.take() {
-            None => u,
-            Some(prev) => prev.into_iter().filter(|n| u.contains(n)).collect(),
-        });
-        Ok(())
-    })?;
-    let schema = schema.ok_or_else(|| bad(&plan.input, "no points"))?;
-    Ok((lo, hi, schema, unit.unwrap_or_default(), skipped))
-}
-
-/// The second pass: points per cell of the counting grid.
-fn count_cells(plan: &Plan, q: &Quantisation, cube: &Cube, progress: &Progress) -> Result<Vec<u64>> {
-    let mut counts = vec![0u64; 1 << (3 * GRID)];
-    tiles::for_each_batch(plan, progress, &mut |batch, _| {
-        let mut xyz = batch.xyz.clone();
-        snap(&mut xyz, q);
-        let cells: Vec<usize> = xyz.par_iter().map(|p| grid_cell(cube, p)).collect();
-        for c in cells {
-            counts[c] += 1;
-        }
-        Ok(())
-    })?;
-    Ok(counts)
-}
-
-/// The buckets (Morton order) and the coarse nodes above them (parents first) from the
-/// grid's counts: a node of at most `limit` points, or a grid cell, is a bucket.
-fn cut_tree(counts: &[u64], limit: u64) -> (Vec<Bucket>, Vec<Coarse>) {
-    let mut before = Vec::with_capacity(counts.len() + 1);
-    before.push(0u64);
-    for &c in counts {
-        before.push(before[before.len() - 1] + c);
-    }
-    let mut buckets = Vec::new();
-    let mut coarse = Vec::new();
-    let mut stack = vec![(0u32, [0u32; 3], 0usize, None::<usize>)];
-    // Depth first, children in octant order, so buckets come in Morton order; each coarse
-    // node's `last` is set when its subtree is done (a marker entry).
-    while let Some((level, xyz, m, done)) = stack.pop() {
-        if let Some(c) = done {
-            let nodes: &mut Vec<Coarse> = &mut coarse;
-            nodes[c].last = buckets.len();
-            continue;
-        }
-        let shift = 3 * (GRID - level);
-        let (a, z) = (m << shift, (m + 1) << shift);
-        let count = before[z] - before[a];
-        if count == 0 {
-            continue;
-        }
-        if count <= limit || level == GRID {
-            buckets.push(Bucket {
-                level,
-                xyz,
-                start: before[a],
-                count,
-            });
-            continue;
-        }
-        coarse.push(Coarse {
-            level,
-            xyz,
-            first: buckets.len(),
-            last: buckets.len(),
-        });
-        stack.push((level, xyz, m, Some(coarse.len() - 1)));
-        for o in (0..8u32).rev() {
-            let child = [0, 1, 2].map(|k| 2 * xyz[k] + ((o >> k) & 1));
-            stack.push((level + 1, child, m * 8 + o as usize, None));
-        }
-    }
-    // Parents first, level by level (the order the in-memory build fills them in).
-    coarse.sort_by_key(|c| (c.level, c.first));
-    (buckets, coarse)
 }
 
 /// Reads a file of little-endian f32s.
