@@ -198,10 +198,6 @@ fn bad_arguments_are_usage_errors_and_a_failed_run_leaves_no_file() {
         (vec!["-o", "x.copc.laz", "--node-points", "0"], "at least 1"),
         (vec!["-o", "x.copc.laz", "--format", "ply"], "--format is for resample"),
         (
-            vec![s(&a), "-o", "x.copc.laz", "--tile-points", "500"],
-            "one input out of core",
-        ),
-        (
             vec!["-o", "x.copc.laz", "--tile-points", "500", "--device", "gpu"],
             "drop --device gpu",
         ),
@@ -235,12 +231,23 @@ fn bad_arguments_are_usage_errors_and_a_failed_run_leaves_no_file() {
 fn out_of_core_writes_the_nodes_of_the_in_memory_build_and_leaves_no_buckets() {
     let dir = temp_dir("tiled");
     let input = generated(&dir, "city", "40000", "3");
+    // A second input, read after the first as one cloud (every point of both written once).
+    let second = generated(&dir, "cube", "8000", "5");
     let (memory, tiled) = (dir.join("memory.copc.laz"), dir.join("tiled.copc.laz"));
     let common = ["--node-points", "1500", "--seed", "4"];
-    let mut args = vec!["lod", s(&input), "-o", s(&memory)];
+    let mut args = vec!["lod", s(&input), s(&second), "-o", s(&memory)];
     args.extend(common);
     ok(&run(&args), "in memory");
-    let mut args = vec!["lod", s(&input), "-o", s(&tiled), "--tile-points", "6000", "--json"];
+    let mut args = vec![
+        "lod",
+        s(&input),
+        s(&second),
+        "-o",
+        s(&tiled),
+        "--tile-points",
+        "6000",
+        "--json",
+    ];
     args.extend(common);
     let o = run(&args);
     ok(&o, "out of core");
@@ -266,13 +273,23 @@ fn out_of_core_writes_the_nodes_of_the_in_memory_build_and_leaves_no_buckets() {
     };
     let (got, want) = (nodes(&a), nodes(&b));
     assert!(want.len() > 8, "{} nodes", want.len());
+    assert_eq!(summary["points"].as_u64(), Some(48_000), "{summary}");
     assert!(
         got == want,
         "the out-of-core file's nodes differ from the in-memory file's"
     );
     // An input over --memory is built out of core unasked (the same nodes again).
     let unasked = dir.join("unasked.copc.laz");
-    let mut args = vec!["lod", s(&input), "-o", s(&unasked), "--memory", "4M", "--json"];
+    let mut args = vec![
+        "lod",
+        s(&input),
+        s(&second),
+        "-o",
+        s(&unasked),
+        "--memory",
+        "4M",
+        "--json",
+    ];
     args.extend(common);
     let o = run(&args);
     ok(&o, "over --memory");
@@ -286,7 +303,7 @@ fn out_of_core_writes_the_nodes_of_the_in_memory_build_and_leaves_no_buckets() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     left.sort();
-    assert_eq!(left, ["city-3.ply", "memory.copc.laz", "tiled.copc.laz"]);
+    assert_eq!(left, ["city-3.ply", "cube-5.ply", "memory.copc.laz", "tiled.copc.laz"]);
     // A filter that tiles cannot run fails cleanly, leaving nothing behind.
     let bad = dir.join("bad.copc.laz");
     let o = run(&[
@@ -301,6 +318,6 @@ fn out_of_core_writes_the_nodes_of_the_in_memory_build_and_leaves_no_buckets() {
     ]);
     assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).contains("tiled run"));
-    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 3);
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 4);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -125,3 +125,28 @@ fn a_real_las_scan_out_of_core_is_the_in_memory_octree() {
     same_as_in_memory(&shared_data("autzen_trim.las"), &dir, &config, (30_000, 20_000));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_plan_of_two_inputs_reads_both_and_survives_json() {
+    let dir = temp("two");
+    let (a, b) = (dir.join("a.ply"), dir.join("b.ply"));
+    for (path, n, seed) in [(&a, 3_000, 1), (&b, 2_000, 2)] {
+        let points = generate(Scene::City, n, seed);
+        io::stream::write_points(path, points.len(), points.iter().copied(), &mut |_| {}).expect("write");
+    }
+    let scoring = Config::default().sampler(SamplerKind::Top).count(1);
+    let plan = Plan::build_many(&[a.clone(), b.clone()], &ReadOptions::default(), &scoring, 1_000).expect("plan");
+    assert_eq!(plan.points, 5_000);
+    assert_eq!(plan.inputs().collect::<Vec<_>>(), [a.as_path(), b.as_path()]);
+    let back = Plan::from_json(Path::new("plan.json"), &plan.to_json()).expect("reads back");
+    assert_eq!(back, plan);
+    let mut seen = 0;
+    tiles::for_each_file_batch(&plan, &Progress::default(), &mut |path, batch, first| {
+        assert_eq!(first, seen, "{}", path.display());
+        seen += batch.len() as u64;
+        Ok(())
+    })
+    .expect("batches");
+    assert_eq!(seen, 5_000);
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,13 +1,13 @@
 //! `lod`: one or many point files become one COPC file whose coarse levels are our samples
 //! (read → score → quantise → octree → write; the library's [`pcresample::lod`] and
-//! [`pcresample::io::copc_write`]). An input that would not fit `--memory` (or any input
-//! with `--tile-points`) is built out of core ([`pcresample::lod::Tiled`]): the same nodes.
+//! [`pcresample::io::copc_write`]). Inputs that would not fit `--memory` (or any with
+//! `--tile-points`) are built out of core ([`pcresample::lod::Tiled`]): the same nodes.
 
 use crate::args::{graph_for, parse_count, parse_ratio, GraphArgs, IoArgs, TileArgs};
-use crate::commands::resample::tiled::{by_memory_times, plan_and_split, refuse_gpu};
+use crate::commands::resample::tiled::{by_memory_times, plan_and_split_many, refuse_gpu};
 use crate::files::{check_folder, open_engine, read_table, watched};
 use crate::progress::Stage;
-use crate::usage::{usage_bail, usage_ensure};
+use crate::usage::usage_ensure;
 use anyhow::Result;
 use pcresample::io::copc_write::{self, LasFrame};
 use pcresample::io::staging::Scratch;
@@ -140,14 +140,11 @@ pub(crate) fn lod(a: &LodArgs, quiet: bool) -> Result<()> {
     .filter(filter)
     .sampler(SamplerKind::Top)
     .count(1);
-    let tile_points = match (a.tiling.tile_points, a.inputs.as_slice()) {
-        (Some(n), [_]) => Some(n),
-        (Some(_), _) => usage_bail!(
-            "--tile-points: lod builds one input out of core (join the inputs first, or drop --tile-points)"
-        ),
+    let tile_points = match a.tiling.tile_points {
+        Some(n) => Some(n),
         // The in-memory build takes about twice resample's memory (167 bytes a point at 1M).
-        (None, [input]) if pcresample::tiles::supports(&scoring) => by_memory_times(input, &a.tiling, 2),
-        (None, _) => None,
+        None if pcresample::tiles::supports(&scoring) => by_memory_times(&a.inputs, &a.tiling, 2),
+        None => None,
     };
     refuse_gpu(&a.inputs[0], &a.tiling, &a.args, tile_points.is_some())?;
     if let Some(points) = tile_points {
@@ -234,17 +231,26 @@ pub(crate) fn lod(a: &LodArgs, quiet: bool) -> Result<()> {
 /// `lod` out of core: the tiles' plan and scores, the buckets, the coarse nodes, then each
 /// bucket's subtree written as it is grown.
 fn lod_tiled(a: &LodArgs, (config, scoring): (&LodConfig, &Config), tile_points: usize, quiet: bool) -> Result<()> {
-    let input = &a.inputs[0];
     let show = crate::progress::enabled(quiet);
     let t = Instant::now();
-    let (plan, split, t_plan) = plan_and_split((input, &a.output), &a.io, scoring, tile_points, show)?;
+    let (plan, split, t_plan) = plan_and_split_many((&a.inputs, &a.output), &a.io, scoring, tile_points, show)?;
     let t_read = t.elapsed().as_secs_f64() - t_plan;
     let t = Instant::now();
     let progress = io::Progress::watched();
     let scored = watched("scores", &progress, show, || pcresample::tiles::score(&plan, &progress))?;
     let t_score = t.elapsed().as_secs_f64();
     drop(split);
-    let frame = copc_write::las_frame(input)?;
+    let frames = a
+        .inputs
+        .iter()
+        .map(|p| copc_write::las_frame(p))
+        .collect::<pcresample::Result<Vec<_>>>()?;
+    let own = shared_frame(&a.inputs, &frames);
+    let frame = own.map(|(scale, offset)| LasFrame {
+        scale,
+        offset,
+        wkt: frames.iter().flatten().next().and_then(|f| f.wkt.clone()),
+    });
     let t = Instant::now();
     let dir = Scratch::beside(&a.output, "lod");
     let progress = io::Progress::watched();
@@ -262,8 +268,8 @@ fn lod_tiled(a: &LodArgs, (config, scoring): (&LodConfig, &Config), tile_points:
     let t = Instant::now();
     let progress = io::Progress::watched();
     watched("coarse levels", &progress, show, || tiled.coarse(&progress))?;
-    let (q, skipped) = (tiled.quantisation, tiled.skipped);
-    let wkt = frame.and_then(|f| f.wkt);
+    let (q, skipped, dropped) = (tiled.quantisation, tiled.skipped, tiled.dropped.clone());
+    let wkt = frames.into_iter().next().flatten().and_then(|f| f.wkt);
     let progress = io::Progress::watched();
     let done = watched("octree and writing", &progress, show, || {
         tiled.write(&a.output, wkt.as_deref(), &progress)
@@ -272,7 +278,7 @@ fn lod_tiled(a: &LodArgs, (config, scoring): (&LodConfig, &Config), tile_points:
     let depth = u32::try_from(done.points_per_level.len().saturating_sub(1))?;
     let summary = Summary {
         command: "lod",
-        inputs: vec![input.display().to_string()],
+        inputs: a.inputs.iter().map(|p| p.display().to_string()).collect(),
         output: a.output.display().to_string(),
         points: usize::try_from(plan.points)?,
         skipped_non_finite: skipped,
@@ -282,7 +288,7 @@ fn lod_tiled(a: &LodArgs, (config, scoring): (&LodConfig, &Config), tile_points:
         point_format: done.written.point_format,
         record_length: done.written.record_length,
         extra_fields: done.written.extra_fields,
-        dropped_columns: Vec::new(),
+        dropped_columns: dropped,
         bytes: done.written.bytes,
         scale: q.scale,
         offset: q.offset,

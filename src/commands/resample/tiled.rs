@@ -79,16 +79,20 @@ fn choose_tile_points(job: &Job, args: &GraphArgs) -> Result<Option<usize>> {
 /// Tiles of about a quarter of the memory budget (`--memory`, else the machine's available
 /// memory) when the in-memory job on `input` would not fit it, else `None`.
 pub(crate) fn by_memory(input: &Path, tiling: &TileArgs) -> Option<usize> {
-    by_memory_times(input, tiling, 1)
+    by_memory_times(&[input.to_path_buf()], tiling, 1)
 }
 
-/// [`by_memory`] for a job that takes `times` as much memory in memory as `resample` (`lod`:
-/// about twice).
-pub(crate) fn by_memory_times(input: &Path, tiling: &TileArgs, times: u64) -> Option<usize> {
+/// [`by_memory`] for a job on `inputs` (read as one cloud) that takes `times` as much memory
+/// in memory as `resample` (`lod`: about twice).
+pub(crate) fn by_memory_times(inputs: &[std::path::PathBuf], tiling: &TileArgs, times: u64) -> Option<usize> {
     let budget = tiling.memory.or_else(available_memory)?;
-    let format = Format::of(input).ok()?;
-    let bytes = std::fs::metadata(input).map(|m| m.len()).unwrap_or(0);
-    let need = bytes.saturating_mul(memory_per_file_byte(format));
+    let mut need = 0u64;
+    for input in inputs {
+        let format = Format::of(input).ok()?;
+        let bytes = std::fs::metadata(input).map(|m| m.len()).unwrap_or(0);
+        need = need.saturating_add(bytes.saturating_mul(memory_per_file_byte(format)));
+    }
+    let input = inputs.first()?;
     if need.saturating_mul(times) <= budget {
         return None;
     }
@@ -287,11 +291,23 @@ pub(crate) fn plan_and_split(
     tile_points: usize,
     show: bool,
 ) -> Result<(Plan, Buckets, f64)> {
+    plan_and_split_many((&[input.to_path_buf()], output), iox, config, tile_points, show)
+}
+
+/// [`plan_and_split`] of several inputs read as one cloud (`lod` of many files).
+pub(crate) fn plan_and_split_many(
+    (inputs, output): (&[std::path::PathBuf], &Path),
+    iox: &IoArgs,
+    config: &Config,
+    tile_points: usize,
+    show: bool,
+) -> Result<(Plan, Buckets, f64)> {
     let options = read_options(iox);
     let t = Instant::now();
     let mut plan = watched("planning", &options.progress, show, || {
-        Plan::build(input, &options, config, tile_points)
+        Plan::build_many(inputs, &options, config, tile_points)
     })?;
+    let input = &plan.input;
     let buckets = Buckets::beside(output, "tiles");
     plan.buckets = Some(buckets.path().to_path_buf());
     watched("splitting", &options.progress, show, || {

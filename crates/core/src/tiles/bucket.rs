@@ -9,8 +9,8 @@ use super::files::plan_hash;
 use super::plan::{recentre, Plan};
 use super::region::Region;
 use crate::error::Result;
+use crate::io::bad;
 use crate::io::progress::Progress;
-use crate::io::{bad, scan::scan};
 use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -51,7 +51,7 @@ pub fn split(plan: &Plan, dir: &Path, progress: &Progress) -> Result<()> {
         }
         let mut base = 0u64;
         let options = plan.read.options(&Progress::default());
-        scan(&plan.input, &options, &mut |batch| {
+        plan.scan(&options, &mut |batch| {
             let placed: Vec<(u32, Option<Vec<u32>>)> = batch
                 .xyz
                 .par_iter()

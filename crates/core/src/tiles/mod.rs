@@ -179,13 +179,25 @@ pub fn for_each_batch(
     progress: &Progress,
     each: &mut dyn FnMut(&crate::io::Table, u64) -> Result<()>,
 ) -> Result<()> {
+    for_each_file_batch(plan, progress, &mut |_, batch, first| each(batch, first))
+}
+
+/// [`for_each_batch`], `each` also given the file each batch comes from (a plan of several
+/// inputs reads them one after the other).
+pub fn for_each_file_batch(
+    plan: &Plan,
+    progress: &Progress,
+    each: &mut dyn FnMut(&std::path::Path, &crate::io::Table, u64) -> Result<()>,
+) -> Result<()> {
     let options = plan.read.options(progress);
     let mut base = 0u64;
-    crate::io::scan::scan(&plan.input, &options, &mut |batch| {
-        each(&batch, base)?;
-        base += batch.xyz.len() as u64;
-        Ok(())
-    })?;
+    for path in plan.inputs() {
+        crate::io::scan::scan(path, &options, &mut |batch| {
+            each(path, &batch, base)?;
+            base += batch.xyz.len() as u64;
+            Ok(())
+        })?;
+    }
     if base != plan.points {
         return Err(crate::io::bad(
             &plan.input,
@@ -203,7 +215,7 @@ pub fn for_each_batch(
 pub fn read_rows(plan: &Plan, sorted: &[u32], progress: &Progress) -> Result<crate::io::Table> {
     let options = plan.read.options(progress);
     let (mut out, mut first, mut base, mut at, mut skipped) = (None, None, 0u64, 0usize, 0usize);
-    crate::io::scan::scan(&plan.input, &options, &mut |batch| {
+    plan.scan(&options, &mut |batch| {
         skipped += batch.skipped;
         let end = base + batch.xyz.len() as u64;
         let from = at;

@@ -70,6 +70,9 @@ pub struct TileSpec {
 pub struct Plan {
     /// The input file.
     pub input: PathBuf,
+    /// Further input files, read after `input` in this order as one cloud (`lod` of many
+    /// files); usually none.
+    pub more_inputs: Vec<PathBuf>,
     /// How it is read.
     pub read: ReadSpec,
     /// The job: a single-hop filter on a kNN graph, the sampler, the seed and the floor.
@@ -106,6 +109,15 @@ impl Plan {
     /// Plans `input` read with `options` for `config` in tiles of about `tile_points`
     /// points: two streaming passes, memory a few MiB besides the histogram.
     pub fn build(input: &Path, options: &ReadOptions, config: &Config, tile_points: usize) -> Result<Self> {
+        Self::build_many(&[input.to_path_buf()], options, config, tile_points)
+    }
+
+    /// [`Plan::build`] for the points of several files read one after the other (at least
+    /// one) as one cloud.
+    pub fn build_many(inputs: &[PathBuf], options: &ReadOptions, config: &Config, tile_points: usize) -> Result<Self> {
+        let (input, more) = inputs
+            .split_first()
+            .ok_or_else(|| invalid("tiles", "no input", "at least one file"))?;
         config.validate()?;
         if !supports(config) {
             return Err(invalid(
@@ -118,7 +130,7 @@ impl Plan {
             return Err(invalid("tile points", 0, "at least 1"));
         }
         let progress = options.progress.clone();
-        let (points, lo64, hi64) = bounds(input, options)?;
+        let (points, lo64, hi64) = bounds(inputs, options)?;
         let n = usize::try_from(points).map_err(|_| Error::TooLarge(format!("{points} points")))?;
         check_count(n)?;
         let GraphKind::Knn { k } = config.graph.kind else {
@@ -146,7 +158,7 @@ impl Plan {
         let shift = level_shift(level, layout.bits);
         let cells = 1usize << (layout.total_bits() - shift);
         let mut histogram = vec![0u64; cells];
-        scan(input, options, &mut |t| {
+        scan_inputs(inputs.iter().map(PathBuf::as_path), options, &mut |t| {
             for p in &t.xyz {
                 let q = recentre(p, origin);
                 histogram[(cell_key(q, &layout) >> shift) as usize] += 1;
@@ -170,6 +182,7 @@ impl Plan {
         let count = config.size.resolve(n);
         Ok(Self {
             input: input.to_path_buf(),
+            more_inputs: more.to_vec(),
             read: ReadSpec::of(options),
             config: config.clone().count(count),
             count,
@@ -182,6 +195,16 @@ impl Plan {
             tiles,
             buckets: None,
         })
+    }
+
+    /// Every input, in reading order.
+    pub fn inputs(&self) -> impl Iterator<Item = &Path> {
+        std::iter::once(self.input.as_path()).chain(self.more_inputs.iter().map(PathBuf::as_path))
+    }
+
+    /// Streams every input's batches to `sink`, the inputs one after the other.
+    pub fn scan(&self, options: &ReadOptions, sink: &mut crate::io::scan::Sink<'_>) -> Result<()> {
+        scan_inputs(self.inputs(), options, sink)
     }
 
     /// The whole cloud's grid.
@@ -210,6 +233,7 @@ impl Plan {
         let v = json!({
             "pcresample_plan": 1,
             "input": self.input.to_string_lossy(),
+            "more_inputs": self.more_inputs.iter().map(|p| p.to_string_lossy()).collect::<Vec<_>>(),
             "read": {
                 "strict": self.read.strict,
                 "columns": self.read.columns,
@@ -318,6 +342,10 @@ impl Plan {
         let halo = f64_of(field("halo")?, "halo")? as f32;
         let plan = Self {
             input: PathBuf::from(text_of("input")?),
+            more_inputs: v["more_inputs"]
+                .as_array()
+                .map(|a| a.iter().filter_map(|s| s.as_str().map(PathBuf::from)).collect())
+                .unwrap_or_default(),
             read: ReadSpec {
                 strict: read["strict"].as_bool().unwrap_or(false),
                 columns,
@@ -388,9 +416,9 @@ pub(crate) fn recentre(p: &[f64; 3], origin: [f64; 3]) -> [f32; 3] {
 }
 
 /// Count and f64 bounding box of the points `scan` gives.
-fn bounds(input: &Path, options: &ReadOptions) -> Result<(u64, [f64; 3], [f64; 3])> {
+fn bounds(inputs: &[PathBuf], options: &ReadOptions) -> Result<(u64, [f64; 3], [f64; 3])> {
     let (mut n, mut lo, mut hi) = (0u64, [f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    scan(input, options, &mut |t| {
+    scan_inputs(inputs.iter().map(PathBuf::as_path), options, &mut |t| {
         n += t.xyz.len() as u64;
         for p in &t.xyz {
             for a in 0..3 {
@@ -401,6 +429,18 @@ fn bounds(input: &Path, options: &ReadOptions) -> Result<(u64, [f64; 3], [f64; 3
         Ok(())
     })?;
     Ok((n, lo, hi))
+}
+
+/// Streams the batches of `inputs`, one file after the other, to `sink`.
+fn scan_inputs<'a>(
+    inputs: impl Iterator<Item = &'a Path>,
+    options: &ReadOptions,
+    sink: &mut crate::io::scan::Sink<'_>,
+) -> Result<()> {
+    for path in inputs {
+        scan(path, options, sink)?;
+    }
+    Ok(())
 }
 
 /// Consecutive runs of coarse cells holding at most `most` points each (a single cell with

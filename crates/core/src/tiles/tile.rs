@@ -10,7 +10,6 @@ use crate::error::Result;
 use crate::filter::local::{denoise_rows, score_rows, sigma_parts, ChunkPart, Rows};
 use crate::graph::cpu::grid_hash::{level_shift, SortedGrid};
 use crate::io::progress::Progress;
-use crate::io::scan::scan;
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -105,7 +104,7 @@ fn scan_tile(plan: &Plan, t: usize, h: f32, progress: &Progress) -> Result<(Vec<
     let (mut points, mut global) = (Vec::new(), Vec::new());
     let mut base = 0u64;
     let options = plan.read.options(progress);
-    scan(&plan.input, &options, &mut |batch| {
+    plan.scan(&options, &mut |batch| {
         let kept: Vec<([f32; 3], u64)> = batch
             .xyz
             .par_iter()

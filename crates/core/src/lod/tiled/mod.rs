@@ -36,7 +36,7 @@ use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 mod passes;
-use passes::{count_cells, cut_tree, first_pass};
+use passes::{count_cells, cut_tree, first_pass, FirstPass};
 
 /// Points per call of the COPC writer.
 const WRITE_POINTS: usize = 1 << 20;
@@ -77,6 +77,8 @@ pub struct Tiled<'a> {
     pub cube: Cube,
     /// Points the reader skipped (a coordinate not finite).
     pub skipped: usize,
+    /// Columns not written: not in every input with the same type.
+    pub dropped: Vec<String>,
     buckets: Vec<Bucket>,
     coarse: Vec<Coarse>,
     record: usize,
@@ -125,7 +127,14 @@ impl<'a> Tiled<'a> {
             ));
         }
         std::fs::create_dir_all(dir).map_err(|e| bad(dir, e))?;
-        let (lo, hi, schema, unit, skipped) = first_pass(plan, progress)?;
+        let FirstPass {
+            lo,
+            hi,
+            schema,
+            unit,
+            skipped,
+            dropped,
+        } = first_pass(plan, progress)?;
         let own = frame.map(|f| (f.scale, f.offset));
         let quantisation = copc_write::quantisation(output, &[lo, hi], own)?;
         let mut corners = [lo, hi];
@@ -144,6 +153,7 @@ impl<'a> Tiled<'a> {
             quantisation,
             cube,
             skipped,
+            dropped,
             taken: vec![0; (plan.points as usize).div_ceil(64)],
             kept: vec![Vec::new(); coarse.len()],
             buckets,

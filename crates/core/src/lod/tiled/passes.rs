@@ -5,7 +5,7 @@ use super::{u64_at, xyz_of, Bucket, Coarse, Tiled, FIXED};
 use crate::error::Result;
 use crate::io::copc_write::{snap, unit_colours};
 use crate::io::las::Quantisation;
-use crate::io::{bad, Column, Progress, Table};
+use crate::io::{bad, Column, Progress, ScalarType, Table};
 use crate::lod::{cell, morton, Cube, DEPTH};
 use crate::tiles::{self, Plan};
 use rayon::prelude::*;
@@ -41,6 +41,11 @@ impl Tiled<'_> {
                 snap(&mut xyz, &self.quantisation);
                 let cells: Vec<u32> = xyz.par_iter().map(|p| owner[grid_cell(&self.cube, p)]).collect();
                 let mut rec = vec![0u8; self.record];
+                // The schema's columns in this batch (every input has them: the first pass).
+                let columns: Vec<usize> = (self.schema.columns.iter())
+                    .map(|s| batch.columns.iter().position(|c| c.name == s.name && c.ty == s.ty))
+                    .collect::<Option<_>>()
+                    .ok_or_else(|| bad(&self.plan.input, "an input lost a column since the first pass"))?;
                 for (i, (&b, p)) in cells.iter().zip(&xyz).enumerate() {
                     let b = b as usize;
                     if !(first..last).contains(&b) {
@@ -53,8 +58,8 @@ impl Tiled<'_> {
                     }
                     rec[32..36].copy_from_slice(&scores[index as usize].to_le_bytes());
                     let mut at = FIXED;
-                    for c in &batch.columns {
-                        let v = c.bytes(i);
+                    for &c in &columns {
+                        let v = batch.columns[c].bytes(i);
                         rec[at..at + v.len()].copy_from_slice(v);
                         at += v.len();
                     }
@@ -114,19 +119,29 @@ pub(super) fn grid_cell(cube: &Cube, p: &[f64; 3]) -> usize {
     morton(cell(cube, p).map(|c| c >> (DEPTH - GRID))) as usize
 }
 
-/// What the first pass finds: the bounds, the columns, the float colours in [0, 1] and the
-/// points skipped.
-type FirstPass = ([f64; 3], [f64; 3], Table, Vec<String>, usize);
+/// What the first pass finds: the bounds, the columns every input has, the float colours
+/// in [0, 1], the points skipped and the columns dropped.
+pub(super) struct FirstPass {
+    pub(super) lo: [f64; 3],
+    pub(super) hi: [f64; 3],
+    pub(super) schema: Table,
+    pub(super) unit: Vec<String>,
+    pub(super) skipped: usize,
+    pub(super) dropped: Vec<String>,
+}
 
-/// The first pass: the bounds, the columns (every batch the same), the float colours in
+/// The first pass: the bounds, the columns every batch of every input has with the same
+/// type (the others are dropped with a warning, as in memory), the float colours in
 /// [0, 1] and the points the reader skipped.
 pub(super) fn first_pass(plan: &Plan, progress: &Progress) -> Result<FirstPass> {
     let mut skipped = 0;
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
-    let mut schema: Option<Table> = None;
+    let mut shared: Option<Vec<(String, ScalarType)>> = None;
+    let mut dropped: Vec<String> = Vec::new();
     let mut unit: Option<Vec<String>> = None;
-    tiles::for_each_batch(plan, progress, &mut |batch, _| {
+    let mut format = None;
+    tiles::for_each_file_batch(plan, progress, &mut |path, batch, _| {
         skipped += batch.skipped;
         for p in &batch.xyz {
             for a in 0..3 {
@@ -134,27 +149,27 @@ pub(super) fn first_pass(plan: &Plan, progress: &Progress) -> Result<FirstPass> 
                 hi[a] = hi[a].max(p[a]);
             }
         }
-        let names = |t: &Table| t.columns.iter().map(|c| (c.name.clone(), c.ty)).collect::<Vec<_>>();
-        match &schema {
-            None => {
-                schema = Some(Table {
-                    xyz: Vec::new(),
-                    columns: batch
-                        .columns
-                        .iter()
-                        .map(|c| Column::with_capacity(&c.name, c.ty, 0))
-                        .collect(),
-                    format: batch.format,
-                    skipped: 0,
-                });
+        format.get_or_insert(batch.format);
+        let here: Vec<(String, ScalarType)> = batch.columns.iter().map(|c| (c.name.clone(), c.ty)).collect();
+        let keep = shared.get_or_insert_with(|| here.clone());
+        let mut lost = Vec::new();
+        keep.retain(|c| {
+            here.contains(c) || {
+                lost.push(c.0.clone());
+                false
             }
-            Some(s) if names(s) != names(batch) => {
-                return Err(bad(
-                    &plan.input,
-                    "the columns change from one batch of points to the next",
-                ));
+        });
+        for (name, _) in here.iter().filter(|c| !keep.contains(c)) {
+            lost.push(name.clone());
+        }
+        for name in lost {
+            if !dropped.contains(&name) {
+                log::warn!(
+                    "{}: column {name} is not in every input with the same type; not written",
+                    path.display()
+                );
+                dropped.push(name);
             }
-            Some(_) => {}
         }
         let u = unit_colours(batch);
         unit = Some(match unit.take() {
@@ -163,8 +178,25 @@ pub(super) fn first_pass(plan: &Plan, progress: &Progress) -> Result<FirstPass> 
         });
         Ok(())
     })?;
-    let schema = schema.ok_or_else(|| bad(&plan.input, "no points"))?;
-    Ok((lo, hi, schema, unit.unwrap_or_default(), skipped))
+    let shared = shared.ok_or_else(|| bad(&plan.input, "no points"))?;
+    let schema = Table {
+        xyz: Vec::new(),
+        columns: shared
+            .iter()
+            .filter(|(name, _)| !dropped.contains(name))
+            .map(|(name, ty)| Column::with_capacity(name, *ty, 0))
+            .collect(),
+        format: format.unwrap_or(crate::io::Format::Ply),
+        skipped: 0,
+    };
+    Ok(FirstPass {
+        lo,
+        hi,
+        schema,
+        unit: unit.unwrap_or_default(),
+        skipped,
+        dropped,
+    })
 }
 
 /// The second pass: points per cell of the counting grid.
