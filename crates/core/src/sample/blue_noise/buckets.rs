@@ -191,6 +191,46 @@ impl Buckets {
     }
 
     /// Takes the point at `slot` out of later queries (the others keep their order).
+    /// The copies of coincident points beyond the first `keep` (by input index) of each
+    /// point that has more, at most `spare` of them (the lowest indices kept first), as
+    /// flags by input index; `None` when there are none. Only buckets whose points all
+    /// coincide are read (a point with many copies fills such buckets), so a cloud
+    /// without large groups of copies costs a pass over the buckets' boxes.
+    pub(super) fn surplus_copies(&self, keep: usize, spare: usize) -> Option<Vec<bool>> {
+        let mut flat: Vec<([u32; 3], u32)> = Vec::new();
+        for node in self
+            .nodes
+            .iter()
+            .filter(|n| n.right == 0 && n.lo == n.hi && n.end - n.start > 1)
+        {
+            let key = node.lo.map(f32::to_bits);
+            flat.extend(
+                self.ids[node.start as usize..node.end as usize]
+                    .iter()
+                    .map(|&id| (key, id)),
+            );
+        }
+        if flat.len() <= keep {
+            return None;
+        }
+        flat.sort_unstable();
+        let mut surplus: Vec<u32> = Vec::new();
+        for group in flat.chunk_by(|a, b| a.0 == b.0) {
+            surplus.extend(group.iter().skip(keep).map(|&(_, id)| id));
+        }
+        if surplus.is_empty() || spare == 0 {
+            return None;
+        }
+        // Within `spare`: the highest indices leave first.
+        surplus.sort_unstable_by(|a, b| b.cmp(a));
+        surplus.truncate(spare);
+        let mut out = vec![false; self.ids.len()];
+        for id in surplus {
+            out[id as usize] = true;
+        }
+        Some(out)
+    }
+
     pub(super) fn remove(&mut self, slot: usize) {
         let node = &mut self.nodes[self.bucket_of[slot] as usize];
         let (start, end) = (node.start as usize, node.live_end as usize);

@@ -21,6 +21,9 @@
 //!    count's share), and the whole pool's pass then finishes the edges and the last
 //!    removals. The result depends on the points alone, not on the threads; it keeps the
 //!    whole pool's evenness (see the tests).
+//! 5. Copies: a point with more than 32 exact copies in the pool (a scanner's missing
+//!    returns at its origin) keeps 32; the others leave before the elimination, which would
+//!    take them first anyway and would otherwise spend their count squared.
 //!
 //! Everything after the draw runs on the host in f64 with fixed summation orders, so from
 //! the same scores the GPU's pool (its kernels mirror the CPU's draw) is thinned to the
@@ -148,6 +151,8 @@ pub fn eliminate(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize) -> Vec<bool> 
 /// few points lie near an edge, small enough that a block's structures stay in a core's
 /// cache and a 1M-point job's pool makes four of them.
 const BLOCK_POINTS: usize = 1 << 16;
+/// Copies of one point that stay in the elimination (the rest leave first).
+const COPIES_KEPT: usize = 32;
 /// A block thins its inner points to this many times its share of the sample, and
 /// leaves the rest to the whole pool's pass.
 const SLACK: f64 = 1.25;
@@ -159,6 +164,25 @@ fn eliminate_in_blocks(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize, block_p
     // Everything below runs in the buckets' order, so that neighbours' weights, radii and
     // flags lie close together in memory.
     let mut tree = Buckets::new(&points);
+    if let Some(surplus) = tree.surplus_copies(COPIES_KEPT, n.saturating_sub(m)) {
+        // Thousands of copies of one point (a scanner's missing returns at its origin)
+        // would each crowd all the others: the elimination would take their count squared.
+        // All but COPIES_KEPT of them leave first, as elimination would take them first.
+        drop(tree);
+        let rest: Vec<usize> = (0..n).filter(|&i| !surplus[i]).collect();
+        log::debug!("elimination: {} copies of coincident points left first", n - rest.len());
+        let kept = eliminate_in_blocks(
+            rest.iter().map(|&i| points[i]).collect(),
+            rest.iter().map(|&i| ratio[i]).collect(),
+            m,
+            block_points,
+        );
+        let mut out = vec![false; n];
+        for (k, &i) in rest.iter().enumerate() {
+            out[i] = kept[k];
+        }
+        return out;
+    }
     drop(points);
     let t_tree = t.elapsed();
     let in_order: Vec<f64> = tree.ids.iter().map(|&i| ratio[i as usize]).collect();

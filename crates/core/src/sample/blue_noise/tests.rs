@@ -142,6 +142,37 @@ fn duplicates_crowd_each_other() {
 }
 
 #[test]
+fn thousands_of_copies_leave_first_and_m_is_still_reached() {
+    // A scanner's missing returns at its origin: 5,000 copies of one point in a grid.
+    let mut points = grid(10, 1.0);
+    points.extend(std::iter::repeat_n([4.0, 4.0, 0.0], 5_000));
+    let n = points.len();
+    let alive = eliminate(points.clone(), vec![4.0; n], 25);
+    assert_eq!(alive.iter().filter(|&&a| a).count(), 25);
+    let copies = alive[100..].iter().filter(|&&a| a).count();
+    assert!(copies <= 1, "{copies} copies of one point kept");
+    // When M needs copies, they stay: M = 90 of a 4-point grid and 100 copies.
+    let mut points = grid(2, 1.0);
+    points.extend(std::iter::repeat_n([0.5, 0.5, 0.0], 100));
+    let alive = eliminate(points.clone(), vec![4.0; points.len()], 90);
+    assert_eq!(alive.iter().filter(|&&a| a).count(), 90);
+    // Without large groups nothing is flagged.
+    let tree = Buckets::new(&grid(20, 1.0));
+    assert!(tree.surplus_copies(COPIES_KEPT, 100).is_none());
+    let mut points = grid(20, 1.0);
+    points.extend(std::iter::repeat_n([3.0, 3.0, 0.0], 200));
+    let surplus = Buckets::new(&points)
+        .surplus_copies(COPIES_KEPT, usize::MAX)
+        .expect("copies");
+    let flagged = surplus.iter().filter(|&&f| f).count();
+    assert!(
+        (200 - COPIES_KEPT - 2 * 16..=200 - COPIES_KEPT).contains(&flagged),
+        "{flagged}"
+    );
+    assert!(!surplus[..400].iter().any(|&f| f), "a grid point flagged");
+}
+
+#[test]
 fn blocks_keep_m_when_the_edges_should_stay_and_the_rest_leave() {
     // Stays of 1 on the rows along the blocks' edges and of 1/16 elsewhere, and M = 0.9 n:
     // by the stays' shares the blocks would keep about a third of M inside, and the points
