@@ -150,3 +150,60 @@ fn a_plan_of_two_inputs_reads_both_and_survives_json() {
     assert_eq!(seen, 5_000);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_damaged_bucket_is_an_error_naming_it() {
+    let dir = temp("damaged");
+    let input = dir.join("city.ply");
+    let points = generate(Scene::City, 30_000, 6);
+    io::stream::write_points(&input, points.len(), points.iter().copied(), &mut |_| {}).expect("write");
+    let scoring = Config::default().sampler(SamplerKind::Top).count(1);
+    let plan = Plan::build(&input, &ReadOptions::default(), &scoring, 8_000).expect("plan");
+    let scores = tiles::score(&plan, &Progress::default()).expect("scores").scores;
+    let config = LodConfig {
+        node_points: 1_000,
+        ..LodConfig::default()
+    };
+    let (out, work) = (dir.join("out.copc.laz"), dir.join("buckets"));
+    let cut = |scores: Vec<f32>| {
+        Tiled::cut(
+            &plan,
+            scores,
+            (&out, None),
+            &config,
+            (4_000, &work),
+            &Progress::default(),
+        )
+        .expect("cut")
+    };
+    let shorten = |name: &str| {
+        let path = work.join(name);
+        let len = std::fs::metadata(&path).expect("bucket").len();
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open(&path)
+            .expect("open")
+            .set_len(len - 4)
+            .expect("cut short");
+    };
+    let mut t = cut(scores.clone());
+    shorten("bucket-000000.scores");
+    let err = t
+        .coarse(&Progress::default())
+        .expect_err("a short scores file")
+        .to_string();
+    assert!(
+        err.contains("bucket-000000.scores") && err.contains("cut short"),
+        "{err}"
+    );
+    let mut t = cut(scores);
+    t.coarse(&Progress::default()).expect("coarse nodes");
+    shorten("bucket-000001.rows");
+    let err = t
+        .write(&out, None, &Progress::default())
+        .expect_err("a short rows file")
+        .to_string();
+    assert!(err.contains("bucket-000001.rows"), "{err}");
+    assert!(!out.exists(), "a partial file left behind");
+    std::fs::remove_dir_all(&dir).ok();
+}

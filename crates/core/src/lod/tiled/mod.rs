@@ -174,7 +174,7 @@ impl<'a> Tiled<'a> {
             let most: u64 = self.buckets[node.first..node.last].iter().map(|b| b.count).sum();
             let mut weights = Vec::with_capacity(most as usize);
             for b in node.first..node.last {
-                let w = read_f32s(&self.weights_file(b))?;
+                let w = read_f32s(&self.read_bucket(&self.weights_file(b), b, 4)?);
                 let start = self.buckets[b].start;
                 weights.extend(
                     w.iter()
@@ -235,7 +235,7 @@ impl<'a> Tiled<'a> {
         let total = self.plan.points as usize;
         for (b, bucket) in self.buckets.iter().enumerate() {
             progress.check()?;
-            let rows = std::fs::read(self.rows_file(b)).map_err(|e| bad(&self.rows_file(b), e))?;
+            let rows = self.read_bucket(&self.rows_file(b), b, self.record)?;
             let (table, scores) = self.table_of(&rows, 0..bucket.count as usize);
             while o < owners.len() && owners[o].0 < bucket.start + bucket.count {
                 let (r, c) = owners[o];
@@ -305,6 +305,23 @@ impl<'a> Tiled<'a> {
             coarse_nodes: self.coarse.len(),
             written,
         })
+    }
+
+    /// The file `path` of bucket `b` (its rows, or its scores), checked to hold one
+    /// `record` of bytes per point.
+    fn read_bucket(&self, path: &Path, b: usize, record: usize) -> Result<Vec<u8>> {
+        let bytes = std::fs::read(path).map_err(|e| bad(path, e))?;
+        let count = self.buckets[b].count;
+        if bytes.len() as u64 != count * record as u64 {
+            return Err(bad(
+                path,
+                format!(
+                    "{} bytes, {count} points of {record} bytes expected (the bucket was changed or cut short)",
+                    bytes.len()
+                ),
+            ));
+        }
+        Ok(bytes)
     }
 
     fn rows_file(&self, b: usize) -> PathBuf {
@@ -428,11 +445,10 @@ fn xyz_of(rec: &[u8]) -> [f64; 3] {
     [0, 1, 2].map(|a| f64::from_bits(u64_at(rec, 8 + 8 * a)))
 }
 
-/// Reads a file of little-endian f32s.
-fn read_f32s(path: &Path) -> Result<Vec<f32>> {
-    let bytes = std::fs::read(path).map_err(|e| bad(path, e))?;
-    Ok(bytes
+/// Little-endian f32s.
+fn read_f32s(bytes: &[u8]) -> Vec<f32> {
+    bytes
         .chunks_exact(4)
         .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-        .collect())
+        .collect()
 }

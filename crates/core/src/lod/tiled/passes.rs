@@ -85,14 +85,8 @@ impl Tiled<'_> {
         for (b, bucket) in self.buckets.iter().enumerate() {
             progress.check()?;
             let path = self.rows_file(b);
-            let rows = std::fs::read(&path).map_err(|e| bad(&path, e))?;
+            let rows = self.read_bucket(&path, b, self.record)?;
             let r = self.record;
-            if rows.len() as u64 != bucket.count * r as u64 {
-                return Err(bad(
-                    &path,
-                    format!("{} bytes, {} points of {r} bytes expected", rows.len(), bucket.count),
-                ));
-            }
             let keys: Vec<(u64, u64)> = rows
                 .par_chunks_exact(r)
                 .map(|rec| (morton(cell(&self.cube, &xyz_of(rec))), u64_at(rec, 0)))
