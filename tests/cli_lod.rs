@@ -234,22 +234,24 @@ fn out_of_core_writes_the_nodes_of_the_in_memory_build_and_leaves_no_buckets() {
     // A second input, read after the first as one cloud (every point of both written once).
     let second = generated(&dir, "cube", "8000", "5");
     let (memory, tiled) = (dir.join("memory.copc.laz"), dir.join("tiled.copc.laz"));
-    let common = ["--node-points", "1500", "--seed", "4"];
-    let mut args = vec!["lod", s(&input), s(&second), "-o", s(&memory)];
-    args.extend(common);
-    ok(&run(&args), "in memory");
-    let mut args = vec![
-        "lod",
-        s(&input),
-        s(&second),
-        "-o",
-        s(&tiled),
-        "--tile-points",
-        "6000",
-        "--json",
-    ];
-    args.extend(common);
-    let o = run(&args);
+    // Both inputs, the same node size and seed, and `extra`.
+    let lod = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "lod",
+            s(&input),
+            s(&second),
+            "-o",
+            s(out),
+            "--node-points",
+            "1500",
+            "--seed",
+            "4",
+        ];
+        args.extend(extra);
+        run(&args)
+    };
+    ok(&lod(&memory, &[]), "in memory");
+    let o = lod(&tiled, &["--tile-points", "6000", "--json"]);
     ok(&o, "out of core");
     let summary: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
     assert!(summary["tiled"]["buckets"].as_u64() > Some(1), "{summary}");
@@ -280,18 +282,7 @@ fn out_of_core_writes_the_nodes_of_the_in_memory_build_and_leaves_no_buckets() {
     );
     // An input over --memory is built out of core unasked (the same nodes again).
     let unasked = dir.join("unasked.copc.laz");
-    let mut args = vec![
-        "lod",
-        s(&input),
-        s(&second),
-        "-o",
-        s(&unasked),
-        "--memory",
-        "4M",
-        "--json",
-    ];
-    args.extend(common);
-    let o = run(&args);
+    let o = lod(&unasked, &["--memory", "4M", "--json"]);
     ok(&o, "over --memory");
     let summary: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
     assert!(summary["tiled"].is_object(), "{summary}");

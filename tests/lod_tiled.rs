@@ -17,8 +17,7 @@ use std::path::Path;
 fn same_as_in_memory(input: &Path, dir: &Path, config: &LodConfig, (tile_points, bucket_points): (usize, usize)) {
     let what = input.display();
     let options = ReadOptions::default();
-    let scoring = Config::default().sampler(SamplerKind::Top).count(1);
-    let plan = Plan::build(input, &options, &scoring, tile_points).expect("plan");
+    let plan = Plan::build(input, &options, &scoring(), tile_points).expect("plan");
     let scores = tiles::score(&plan, &Progress::default()).expect("scores").scores;
     let frame = las_frame(input).expect("frame");
 
@@ -27,7 +26,7 @@ fn same_as_in_memory(input: &Path, dir: &Path, config: &LodConfig, (tile_points,
     let mut t = Tiled::cut(
         &plan,
         scores.clone(),
-        (&tiled, frame.as_ref()),
+        (&tiled, frame.as_ref().map(|f| (f.scale, f.offset))),
         config,
         (bucket_points, &work),
         &Progress::default(),
@@ -88,6 +87,17 @@ fn same_as_in_memory(input: &Path, dir: &Path, config: &LodConfig, (tile_points,
     std::fs::remove_dir_all(&work).ok();
 }
 
+/// Writes a generated city of `n` points as a binary PLY at `path`.
+fn city(path: &Path, n: usize, seed: u64) {
+    let points = generate(Scene::City, n, seed);
+    io::stream::write_points(path, points.len(), points.iter().copied(), &mut |_| {}).expect("write");
+}
+
+/// The scores' job: the default filter, one point drawn (only the scores are used).
+fn scoring() -> Config {
+    Config::default().sampler(SamplerKind::Top).count(1)
+}
+
 fn temp(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("pcresample-lod-tiled-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
@@ -98,8 +108,7 @@ fn temp(name: &str) -> std::path::PathBuf {
 fn a_generated_city_out_of_core_is_the_in_memory_octree() {
     let dir = temp("city");
     let input = dir.join("city.ply");
-    let points = generate(Scene::City, 60_000, 4);
-    io::stream::write_points(&input, points.len(), points.iter().copied(), &mut |_| {}).expect("write");
+    city(&input, 60_000, 4);
     for sampler in [SamplerKind::BlueNoise, SamplerKind::Uniform] {
         let config = LodConfig {
             node_points: 1_500,
@@ -130,12 +139,9 @@ fn a_real_las_scan_out_of_core_is_the_in_memory_octree() {
 fn a_plan_of_two_inputs_reads_both_and_survives_json() {
     let dir = temp("two");
     let (a, b) = (dir.join("a.ply"), dir.join("b.ply"));
-    for (path, n, seed) in [(&a, 3_000, 1), (&b, 2_000, 2)] {
-        let points = generate(Scene::City, n, seed);
-        io::stream::write_points(path, points.len(), points.iter().copied(), &mut |_| {}).expect("write");
-    }
-    let scoring = Config::default().sampler(SamplerKind::Top).count(1);
-    let plan = Plan::build_many(&[a.clone(), b.clone()], &ReadOptions::default(), &scoring, 1_000).expect("plan");
+    city(&a, 3_000, 1);
+    city(&b, 2_000, 2);
+    let plan = Plan::build_many(&[a.clone(), b.clone()], &ReadOptions::default(), &scoring(), 1_000).expect("plan");
     assert_eq!(plan.points, 5_000);
     assert_eq!(plan.inputs().collect::<Vec<_>>(), [a.as_path(), b.as_path()]);
     let back = Plan::from_json(Path::new("plan.json"), &plan.to_json()).expect("reads back");
@@ -155,10 +161,8 @@ fn a_plan_of_two_inputs_reads_both_and_survives_json() {
 fn a_damaged_bucket_is_an_error_naming_it() {
     let dir = temp("damaged");
     let input = dir.join("city.ply");
-    let points = generate(Scene::City, 30_000, 6);
-    io::stream::write_points(&input, points.len(), points.iter().copied(), &mut |_| {}).expect("write");
-    let scoring = Config::default().sampler(SamplerKind::Top).count(1);
-    let plan = Plan::build(&input, &ReadOptions::default(), &scoring, 8_000).expect("plan");
+    city(&input, 30_000, 6);
+    let plan = Plan::build(&input, &ReadOptions::default(), &scoring(), 8_000).expect("plan");
     let scores = tiles::score(&plan, &Progress::default()).expect("scores").scores;
     let config = LodConfig {
         node_points: 1_000,

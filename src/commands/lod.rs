@@ -232,9 +232,7 @@ pub(crate) fn lod(a: &LodArgs, quiet: bool) -> Result<()> {
 /// bucket's subtree written as it is grown.
 fn lod_tiled(a: &LodArgs, (config, scoring): (&LodConfig, &Config), tile_points: usize, quiet: bool) -> Result<()> {
     let show = crate::progress::enabled(quiet);
-    let t = Instant::now();
     let (plan, split, t_plan) = plan_and_split_many((&a.inputs, &a.output), &a.io, scoring, tile_points, show)?;
-    let t_read = t.elapsed().as_secs_f64() - t_plan;
     let t = Instant::now();
     let progress = io::Progress::watched();
     let scored = watched("scores", &progress, show, || pcresample::tiles::score(&plan, &progress))?;
@@ -246,11 +244,6 @@ fn lod_tiled(a: &LodArgs, (config, scoring): (&LodConfig, &Config), tile_points:
         .map(|p| copc_write::las_frame(p))
         .collect::<pcresample::Result<Vec<_>>>()?;
     let own = shared_frame(&a.inputs, &frames);
-    let frame = own.map(|(scale, offset)| LasFrame {
-        scale,
-        offset,
-        wkt: frames.iter().flatten().next().and_then(|f| f.wkt.clone()),
-    });
     let t = Instant::now();
     let dir = Scratch::beside(&a.output, "lod");
     let progress = io::Progress::watched();
@@ -258,13 +251,13 @@ fn lod_tiled(a: &LodArgs, (config, scoring): (&LodConfig, &Config), tile_points:
         pcresample::lod::Tiled::cut(
             &plan,
             scored.scores,
-            (&a.output, frame.as_ref()),
+            (&a.output, own),
             config,
             (tile_points, dir.path()),
             &progress,
         )
     })?;
-    let t_read = t_read + t_plan + t.elapsed().as_secs_f64();
+    let t_read = t_plan + t.elapsed().as_secs_f64();
     let t = Instant::now();
     let progress = io::Progress::watched();
     watched("coarse levels", &progress, show, || tiled.coarse(&progress))?;
@@ -317,7 +310,7 @@ fn lod_tiled(a: &LodArgs, (config, scoring): (&LodConfig, &Config), tile_points:
 /// The LAS scale and offset the COPC file keeps: the first input's when every input is
 /// LAS/LAZ with the same scale (its offset then covers them all, widened if need be), else
 /// none (the file gets a scale of its own, and LAS inputs are re-quantised, with a warning).
-fn shared_frame(inputs: &[PathBuf], frames: &[Option<LasFrame>]) -> Option<([f64; 3], [f64; 3])> {
+fn shared_frame(inputs: &[PathBuf], frames: &[Option<LasFrame>]) -> Option<copc_write::ScaleOffset> {
     let first = frames.first()?.as_ref()?;
     if frames
         .iter()

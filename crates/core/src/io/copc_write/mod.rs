@@ -39,11 +39,14 @@ const BATCH_POINTS: usize = 1 << 20;
 /// precision).
 const STEPS: f64 = 1e7;
 
+/// A LAS scale and offset, per axis.
+pub type ScaleOffset = ([f64; 3], [f64; 3]);
+
 /// The scale and offset of a COPC file for points `xyz`: a LAS input's `own` (widened, with
 /// a warning, only when a point leaves what they store), else per axis a power of ten giving
 /// about 10^7 steps across the widest span, the offset a whole number of steps at the
 /// lowest point.
-pub fn quantisation(output: &Path, xyz: &[[f64; 3]], own: Option<([f64; 3], [f64; 3])>) -> Result<Quantisation> {
+pub fn quantisation(output: &Path, xyz: &[[f64; 3]], own: Option<ScaleOffset>) -> Result<Quantisation> {
     if let Some((scale, offset)) = own {
         return fit(output, xyz, scale, offset);
     }
@@ -192,22 +195,7 @@ pub fn write(
 ) -> Result<CopcWritten> {
     let unit = unit_colours(table);
     let mut w = Writer::create(path, table, added, &unit, q, wkt, lod.cube)?;
-    let total: usize = lod.nodes.iter().map(|n| n.points.len()).sum();
-    let mut done = 0;
-    let mut first = 0;
-    while first < lod.nodes.len() {
-        progress.check()?;
-        let mut last = first;
-        let mut points = 0;
-        while last < lod.nodes.len() && (last == first || points + lod.nodes[last].points.len() <= BATCH_POINTS) {
-            points += lod.nodes[last].points.len();
-            last += 1;
-        }
-        w.nodes(table, added, &lod.nodes[first..last])?;
-        done += points;
-        progress.at(done, total);
-        first = last;
-    }
+    w.nodes(table, added, &lod.nodes, progress)?;
     w.finish()
 }
 
@@ -243,6 +231,43 @@ struct Stats {
     hi: [i32; 3],
     by_return: [u64; 15],
     gps: (f64, f64),
+}
+
+impl Default for Stats {
+    fn default() -> Self {
+        Self {
+            points: 0,
+            lo: [i32::MAX; 3],
+            hi: [i32::MIN; 3],
+            by_return: [0; 15],
+            gps: (f64::INFINITY, f64::NEG_INFINITY),
+        }
+    }
+}
+
+impl Stats {
+    /// One point: its stored integers, return number and GPS time (when the file has them).
+    fn add(&mut self, p: [i32; 3], ret: Option<f64>, gps: Option<f64>) {
+        self.points += 1;
+        self.lo = [0, 1, 2].map(|a| self.lo[a].min(p[a]));
+        self.hi = [0, 1, 2].map(|a| self.hi[a].max(p[a]));
+        if let Some(v) = ret.map(|v| v as usize).filter(|v| (1..=15).contains(v)) {
+            self.by_return[v - 1] += 1;
+        }
+        if let Some(t) = gps {
+            self.gps = (self.gps.0.min(t), self.gps.1.max(t));
+        }
+    }
+
+    fn merge(&mut self, o: &Self) {
+        self.points += o.points;
+        self.lo = [0, 1, 2].map(|a| self.lo[a].min(o.lo[a]));
+        self.hi = [0, 1, 2].map(|a| self.hi[a].max(o.hi[a]));
+        for (a, b) in self.by_return.iter_mut().zip(&o.by_return) {
+            *a += b;
+        }
+        self.gps = (self.gps.0.min(o.gps.0), self.gps.1.max(o.gps.1));
+    }
 }
 
 impl Writer {
@@ -312,19 +337,14 @@ impl Writer {
             at: points_at + 8,
             chunks: ChunkTable::default(),
             entries: Vec::new(),
-            stats: Stats {
-                points: 0,
-                lo: [i32::MAX; 3],
-                hi: [i32::MIN; 3],
-                by_return: [0; 15],
-                gps: (f64::INFINITY, f64::NEG_INFINITY),
-            },
+            stats: Stats::default(),
         })
     }
 
     /// Writes `nodes`, whose points index `table` (with the columns of the schema) and
-    /// `added` (one value per row of `table`), one LAZ chunk each, compressed in parallel.
-    pub fn nodes(&mut self, table: &Table, added: &[Column], nodes: &[OctreeNode]) -> Result<()> {
+    /// `added` (one value per row of `table`), one LAZ chunk each, compressed in parallel a
+    /// batch of about 2^20 points at a time; `progress` counts their points.
+    pub fn nodes(&mut self, table: &Table, added: &[Column], nodes: &[OctreeNode], progress: &Progress) -> Result<()> {
         let layout = Layout::of(table, added, &self.unit);
         if layout.format != self.format || layout.record_length() != self.record {
             return Err(bad(
@@ -338,28 +358,47 @@ impl Writer {
                 ),
             ));
         }
-        let record = self.record;
-        let q = &self.q;
-        let int = |i: u32| {
-            let p = table.xyz[i as usize];
-            [0, 1, 2].map(|a| q.integer(p[a], a) as i32)
-        };
-        let vlr = &self.vlr;
-        let chunks: Vec<Vec<u8>> = nodes
+        let total: usize = nodes.iter().map(|n| n.points.len()).sum();
+        let (mut first, mut done) = (0, 0);
+        while first < nodes.len() {
+            progress.check()?;
+            let (mut last, mut points) = (first, 0);
+            while last < nodes.len() && (last == first || points + nodes[last].points.len() <= BATCH_POINTS) {
+                points += nodes[last].points.len();
+                last += 1;
+            }
+            self.batch(table, &layout, &nodes[first..last])?;
+            done += points;
+            progress.at(done, total);
+            first = last;
+        }
+        Ok(())
+    }
+
+    /// One batch of [`Writer::nodes`]: each node's chunk and its points' share of the
+    /// header's sums in parallel, then written in order.
+    fn batch(&mut self, table: &Table, layout: &Layout<'_>, nodes: &[OctreeNode]) -> Result<()> {
+        let (record, q, vlr) = (self.record, &self.q, &self.vlr);
+        let returns = table.column("return_number");
+        let gps = table.column("gps_time");
+        let done: Vec<(Vec<u8>, Stats)> = nodes
             .par_iter()
             .map(|node| {
                 let mut raw = vec![0u8; node.points.len() * record];
+                let mut s = Stats::default();
                 for (k, &i) in node.points.iter().enumerate() {
-                    layout.encode(i as usize, int(i), &mut raw[k * record..(k + 1) * record]);
+                    let i = i as usize;
+                    let p = table.xyz[i];
+                    let int = [0, 1, 2].map(|a| q.integer(p[a], a) as i32);
+                    layout.encode(i, int, &mut raw[k * record..(k + 1) * record]);
+                    s.add(int, returns.map(|r| r.get(i)), gps.map(|g| g.get(i)));
                 }
-                compress(vlr, &raw)
+                Ok((compress(vlr, &raw)?, s))
             })
             .collect::<std::io::Result<_>>()
             .map_err(|e| bad(self.staged.path(), e))?;
-        let returns = table.column("return_number");
-        let gps = table.column("gps_time");
-        for (node, chunk) in nodes.iter().zip(&chunks) {
-            self.w.write_all(chunk).map_err(|e| bad(self.staged.path(), e))?;
+        for (node, (chunk, s)) in nodes.iter().zip(done) {
+            self.w.write_all(&chunk).map_err(|e| bad(self.staged.path(), e))?;
             self.chunks.push(ChunkTableEntry {
                 point_count: node.points.len() as u64,
                 byte_count: chunk.len() as u64,
@@ -367,23 +406,7 @@ impl Writer {
             self.entries
                 .push((node.level, node.xyz, self.at, chunk.len(), node.points.len()));
             self.at += chunk.len() as u64;
-            let s = &mut self.stats;
-            s.points += node.points.len();
-            for &i in &node.points {
-                let p = int(i);
-                s.lo = [0, 1, 2].map(|a| s.lo[a].min(p[a]));
-                s.hi = [0, 1, 2].map(|a| s.hi[a].max(p[a]));
-                if let Some(r) = returns {
-                    let v = r.get(i as usize) as usize;
-                    if (1..=15).contains(&v) {
-                        s.by_return[v - 1] += 1;
-                    }
-                }
-                if let Some(g) = gps {
-                    let t = g.get(i as usize);
-                    s.gps = (s.gps.0.min(t), s.gps.1.max(t));
-                }
-            }
+            self.stats.merge(&s);
         }
         Ok(())
     }

@@ -28,7 +28,7 @@
 
 use super::{choose, cube_around, Cube, LodConfig, LodNode, Sorted, Work};
 use crate::error::{invalid, Result};
-use crate::io::copc_write::{self, snap, CopcWritten, LasFrame, Writer};
+use crate::io::copc_write::{self, snap, CopcWritten, ScaleOffset, Writer};
 use crate::io::las::Quantisation;
 use crate::io::{bad, Column, Progress, ScalarType, Table};
 use crate::tiles::Plan;
@@ -38,8 +38,6 @@ use std::path::{Path, PathBuf};
 mod passes;
 use passes::{count_cells, cut_tree, first_pass, FirstPass};
 
-/// Points per call of the COPC writer.
-const WRITE_POINTS: usize = 1 << 20;
 /// A record's fixed part: the input index (u64), x, y, z (f64), the score (f32).
 const FIXED: usize = 36;
 
@@ -106,11 +104,12 @@ pub struct TiledLod {
 impl<'a> Tiled<'a> {
     /// Cuts the plan's input into buckets of at most `bucket_points` points in `dir`, each
     /// point with its score (`scores`, input order, one per point; freed here), on the grid
-    /// of the quantisation that `output` gets (`frame`: a LAS input's own scale and offset).
+    /// of the quantisation that `output` gets (`own`: a LAS input's scale and offset, as
+    /// [`copc_write::quantisation`] takes them).
     pub fn cut(
         plan: &'a Plan,
         scores: Vec<f32>,
-        (output, frame): (&Path, Option<&LasFrame>),
+        (output, own): (&Path, Option<ScaleOffset>),
         config: &'a LodConfig,
         (bucket_points, dir): (usize, &Path),
         progress: &Progress,
@@ -135,7 +134,6 @@ impl<'a> Tiled<'a> {
             skipped,
             dropped,
         } = first_pass(plan, progress)?;
-        let own = frame.map(|f| (f.scale, f.offset));
         let quantisation = copc_write::quantisation(output, &[lo, hi], own)?;
         let mut corners = [lo, hi];
         snap(&mut corners, &quantisation);
@@ -236,7 +234,7 @@ impl<'a> Tiled<'a> {
         for (b, bucket) in self.buckets.iter().enumerate() {
             progress.check()?;
             let rows = self.read_bucket(&self.rows_file(b), b, self.record)?;
-            let (table, scores) = self.table_of(&rows, 0..bucket.count as usize);
+            let (table, scores) = self.table_of(&rows);
             while o < owners.len() && owners[o].0 < bucket.start + bucket.count {
                 let (r, c) = owners[o];
                 let (t, s) = &mut gathered[c as usize];
@@ -257,17 +255,7 @@ impl<'a> Tiled<'a> {
                 rest,
             };
             let nodes = sorted.grow(vec![work], &Progress::default())?;
-            let score = [score_column(&scores)];
-            let mut first = 0;
-            while first < nodes.len() {
-                let (mut last, mut points) = (first, 0);
-                while last < nodes.len() && (last == first || points + nodes[last].points.len() <= WRITE_POINTS) {
-                    points += nodes[last].points.len();
-                    last += 1;
-                }
-                w.nodes(&table, &score, &nodes[first..last])?;
-                first = last;
-            }
+            w.nodes(&table, &[score_column(&scores)], &nodes, &Progress::default())?;
             for n in &nodes {
                 count(n.level, n.points.len());
                 done += n.points.len();
@@ -286,7 +274,7 @@ impl<'a> Tiled<'a> {
             };
             count(node.level, node.points.len());
             done += node.points.len();
-            w.nodes(&table, &[score_column(&scores)], &[node])?;
+            w.nodes(&table, &[score_column(&scores)], &[node], &Progress::default())?;
             nodes_written += 1;
         }
         if done != total {
@@ -383,24 +371,23 @@ impl<'a> Tiled<'a> {
             let bucket = &self.buckets[b];
             let path = self.rows_file(b);
             let mut file = std::fs::File::open(&path).map_err(|e| bad(&path, e))?;
-            let mut rec = [0u8; 24];
+            // A record's index and coordinates.
+            let mut rec = [0u8; 32];
             while at < ranks.len() && ranks[at] < bucket.start + bucket.count {
                 let p = ranks[at] - bucket.start;
-                file.seek(SeekFrom::Start(p * self.record as u64 + 8))
+                file.seek(SeekFrom::Start(p * self.record as u64))
                     .and_then(|_| file.read_exact(&mut rec))
                     .map_err(|e| bad(&path, e))?;
-                let xyz = [0, 1, 2].map(|a| f64::from_le_bytes(rec[8 * a..8 * a + 8].try_into().unwrap_or_default()));
-                out.push(super::local(&self.cube, &xyz));
+                out.push(super::local(&self.cube, &xyz_of(&rec)));
                 at += 1;
             }
         }
         Ok(out)
     }
 
-    /// The rows `range` of a bucket's records as a table, and their scores.
-    fn table_of(&self, rows: &[u8], range: std::ops::Range<usize>) -> (Table, Vec<f32>) {
+    /// A bucket's records as a table, and their scores.
+    fn table_of(&self, recs: &[u8]) -> (Table, Vec<f32>) {
         let r = self.record;
-        let recs = &rows[range.start * r..range.end * r];
         let mut t = self.empty();
         t.xyz = recs.chunks_exact(r).map(xyz_of).collect();
         let scores = recs.chunks_exact(r).map(|rec| f32_at(rec, 32)).collect();

@@ -190,7 +190,6 @@ impl Buckets {
         }
     }
 
-    /// Takes the point at `slot` out of later queries (the others keep their order).
     /// The copies of coincident points beyond the first `keep` (by input index) of each
     /// point that has more, at most `spare` of them (the lowest indices kept first), as
     /// flags by input index; `None` when there are none. Only buckets whose points all
@@ -231,6 +230,7 @@ impl Buckets {
         Some(out)
     }
 
+    /// Takes the point at `slot` out of later queries (the others keep their order).
     pub(super) fn remove(&mut self, slot: usize) {
         let node = &mut self.nodes[self.bucket_of[slot] as usize];
         let (start, end) = (node.start as usize, node.live_end as usize);
