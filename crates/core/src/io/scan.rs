@@ -234,6 +234,12 @@ impl PlyStream {
         })
     }
 
+    /// The byte offsets of x, y and z when all three are little-endian f32.
+    fn f32_axes(&self) -> Option<[usize; 3]> {
+        let f32 = |p: usize| self.props[p].0 == ScalarType::F32;
+        (!self.big && self.axes.iter().all(|&p| f32(p))).then(|| self.axes.map(|p| self.offs[p]))
+    }
+
     /// Property `p` of the record `rec`, as f64.
     fn value(&self, rec: &[u8], p: usize, tmp: &mut [u8; 8]) -> f64 {
         let (t, o) = (self.props[p].0, self.offs[p]);
@@ -246,38 +252,54 @@ impl PlyStream {
         }
     }
 
-    /// The points of `k` whole records (`records`), every property but x, y, z a column.
+    /// The points of `k` whole records (`records`), every property but x, y, z a column;
+    /// decoded on every core, a run of records or a column at a time.
     fn batch(&self, records: &[u8], k: usize) -> Table {
+        use rayon::prelude::*;
+        const RUN: usize = 4096;
         let [x, y, z] = self.axes;
-        let mut tmp = [0u8; 8];
-        let mut xyz = Vec::with_capacity(k);
-        let mut columns: Vec<Column> = self
+        let mut xyz = vec![[0f64; 3]; k];
+        xyz.par_chunks_mut(RUN)
+            .zip(records.par_chunks(RUN * self.stride))
+            .for_each(|(out, recs)| {
+                let mut tmp = [0u8; 8];
+                if let Some(offs) = self.f32_axes() {
+                    // The common layout: little-endian f32 coordinates.
+                    let f = |rec: &[u8], o: usize| {
+                        f64::from(f32::from_le_bytes([rec[o], rec[o + 1], rec[o + 2], rec[o + 3]]))
+                    };
+                    for (o, rec) in out.iter_mut().zip(recs.chunks_exact(self.stride)) {
+                        *o = offs.map(|at| f(rec, at));
+                    }
+                    return;
+                }
+                for (o, rec) in out.iter_mut().zip(recs.chunks_exact(self.stride)) {
+                    *o = [
+                        self.value(rec, x, &mut tmp),
+                        self.value(rec, y, &mut tmp),
+                        self.value(rec, z, &mut tmp),
+                    ];
+                }
+            });
+        let columns: Vec<Column> = self
             .props
-            .iter()
+            .par_iter()
             .enumerate()
             .filter(|(p, _)| ![x, y, z].contains(p))
-            .map(|(_, (t, name))| Column::with_capacity(name, *t, k))
+            .map(|(p, (t, name))| {
+                let mut c = Column::with_capacity(name, *t, k);
+                let (o, size) = (self.offs[p], t.size());
+                for rec in records.chunks_exact(self.stride) {
+                    let v = &rec[o..o + size];
+                    if self.big {
+                        c.data.extend(v.iter().rev());
+                    } else {
+                        c.data.extend_from_slice(v);
+                    }
+                }
+                c
+            })
             .collect();
-        for rec in records.chunks_exact(self.stride) {
-            xyz.push([
-                self.value(rec, x, &mut tmp),
-                self.value(rec, y, &mut tmp),
-                self.value(rec, z, &mut tmp),
-            ]);
-            let mut c = 0;
-            for (p, (t, _)) in self.props.iter().enumerate() {
-                if [x, y, z].contains(&p) {
-                    continue;
-                }
-                let v = &rec[self.offs[p]..self.offs[p] + t.size()];
-                if self.big {
-                    columns[c].data.extend(v.iter().rev());
-                } else {
-                    columns[c].data.extend_from_slice(v);
-                }
-                c += 1;
-            }
-        }
         Table {
             xyz,
             columns,

@@ -20,6 +20,8 @@ const RECORD: usize = 20;
 const FOOTER: usize = 40;
 /// Tiles written by one pass over the input (open files).
 const TILES_PER_PASS: usize = 512;
+/// Points a worker places at a time.
+const CHUNK: usize = 1 << 14;
 
 /// The bucket file of tile `t` in `dir`.
 pub fn bucket_file(dir: &Path, t: usize) -> PathBuf {
@@ -31,6 +33,7 @@ pub fn bucket_file(dir: &Path, t: usize) -> PathBuf {
 /// per 512 tiles; `progress` moves over the passes.
 pub fn split(plan: &Plan, dir: &Path, progress: &Progress) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| bad(dir, e))?;
+    let t = std::time::Instant::now();
     let region = Region::new(plan.layout(), plan.level, &plan.tiles);
     let borders = region.borders(plan.halo);
     let hash = plan_hash(plan);
@@ -52,29 +55,36 @@ pub fn split(plan: &Plan, dir: &Path, progress: &Progress) -> Result<()> {
         let mut base = 0u64;
         let options = plan.read.options(&Progress::default());
         plan.scan(&options, &mut |batch| {
-            let placed: Vec<(u32, Option<Vec<u32>>)> = batch
+            // Each chunk's records per tile, in parallel; then written in input order.
+            let chunks: Vec<Vec<Vec<u8>>> = batch
                 .xyz
-                .par_iter()
-                .map_init(Vec::new, |halos, p| {
-                    let own = region.tiles_of(&borders, recentre(p, plan.origin), halos);
-                    (own, (!halos.is_empty()).then(|| halos.clone()))
+                .par_chunks(CHUNK)
+                .enumerate()
+                .map(|(c, points)| {
+                    let mut records = vec![Vec::new(); last - first];
+                    let mut halos = Vec::new();
+                    for (j, p) in points.iter().enumerate() {
+                        let q = recentre(p, plan.origin);
+                        let index = base + (c * CHUNK + j) as u64;
+                        let own = region.tiles_of(&borders, q, &mut halos);
+                        for &t in std::iter::once(&own).chain(&halos) {
+                            let t = t as usize;
+                            if (first..last).contains(&t) {
+                                let r = &mut records[t - first];
+                                for v in q {
+                                    r.extend_from_slice(&v.to_le_bytes());
+                                }
+                                r.extend_from_slice(&index.to_le_bytes());
+                            }
+                        }
+                    }
+                    records
                 })
                 .collect();
-            for (i, (p, (own, halos))) in batch.xyz.iter().zip(placed).enumerate() {
-                let q = recentre(p, plan.origin);
-                let index = base + i as u64;
-                for t in std::iter::once(own).chain(halos.into_iter().flatten()) {
-                    let t = t as usize;
-                    if (first..last).contains(&t) {
-                        let (path, w, n) = &mut out[t - first];
-                        let mut rec = [0u8; RECORD];
-                        for a in 0..3 {
-                            rec[4 * a..4 * a + 4].copy_from_slice(&q[a].to_le_bytes());
-                        }
-                        rec[12..].copy_from_slice(&index.to_le_bytes());
-                        w.write_all(&rec).map_err(|e| bad(path, e))?;
-                        *n += 1;
-                    }
+            for records in chunks {
+                for ((path, w, n), r) in out.iter_mut().zip(records) {
+                    w.write_all(&r).map_err(|e| bad(path, e))?;
+                    *n += (r.len() / RECORD) as u64;
                 }
             }
             base += batch.xyz.len() as u64;
@@ -92,6 +102,7 @@ pub fn split(plan: &Plan, dir: &Path, progress: &Progress) -> Result<()> {
         }
         progress.at(pass + 1, passes);
     }
+    log::debug!("splitting: {t_count} buckets in {:.2} s", t.elapsed().as_secs_f64());
     Ok(())
 }
 

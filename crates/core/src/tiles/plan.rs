@@ -130,7 +130,9 @@ impl Plan {
             return Err(invalid("tile points", 0, "at least 1"));
         }
         let progress = options.progress.clone();
+        let t = std::time::Instant::now();
         let (points, lo64, hi64) = bounds(inputs, options)?;
+        log::debug!("planning: count and bounds in {:.2} s", t.elapsed().as_secs_f64());
         let n = usize::try_from(points).map_err(|_| Error::TooLarge(format!("{points} points")))?;
         check_count(n)?;
         let GraphKind::Knn { k } = config.graph.kind else {
@@ -158,13 +160,20 @@ impl Plan {
         let shift = level_shift(level, layout.bits);
         let cells = 1usize << (layout.total_bits() - shift);
         let mut histogram = vec![0u64; cells];
+        let t = std::time::Instant::now();
         scan_inputs(inputs.iter().map(PathBuf::as_path), options, &mut |t| {
-            for p in &t.xyz {
-                let q = recentre(p, origin);
-                histogram[(cell_key(q, &layout) >> shift) as usize] += 1;
+            use rayon::prelude::*;
+            let cells: Vec<u32> = t
+                .xyz
+                .par_iter()
+                .map(|p| cell_key(recentre(p, origin), &layout) >> shift)
+                .collect();
+            for c in cells {
+                histogram[c as usize] += 1;
             }
             Ok(())
         })?;
+        log::debug!("planning: histogram in {:.2} s", t.elapsed().as_secs_f64());
         progress.at(1, 1);
         let occupied = histogram.iter().filter(|&&c| c > 0).count();
         let halo = first_halo(&layout, level, occupied, points, k as usize);

@@ -64,13 +64,15 @@ impl<'a> Region<'a> {
 
     /// The squared distance from `q` to coarse cell `n`'s box (0 inside).
     fn gap2(&self, q: [f64; 3], n: [u32; 3]) -> f64 {
-        (0..3)
-            .map(|a| {
-                let lo = f64::from(self.layout.origin[a]) + f64::from(n[a]) * self.side[a];
-                let gap = (lo - q[a]).max(q[a] - (lo + self.side[a])).max(0.0);
-                gap * gap
-            })
-            .sum()
+        (0..3).map(|a| self.axis_gap2(q, a, n[a])).sum()
+    }
+
+    /// The squared gap along axis `a` from `q` to the coarse cells at `n` on that axis (a
+    /// term of [`Region::gap2`]).
+    fn axis_gap2(&self, q: [f64; 3], a: usize, n: u32) -> f64 {
+        let lo = f64::from(self.layout.origin[a]) + f64::from(n) * self.side[a];
+        let gap = (lo - q[a]).max(q[a] - (lo + self.side[a])).max(0.0);
+        gap * gap
     }
 
     /// Code of the coarse cell at `c`.
@@ -149,35 +151,60 @@ pub(crate) struct Halo {
 /// Every tile's cells and borders at once, for sorting the points into the tiles' buckets
 /// in one pass: each coarse cell's owner, and whether another tile owns a cell within the
 /// halo's reach of it (only a point in such a border cell can lie in another tile's halo).
+/// Both are indexed by the cell's position (x fastest), so a point's neighbouring cells
+/// are looked up without their Morton codes. Where the reach is at most one cell per axis,
+/// `border` is the mask of the 27 cells around (bit `dx + 3 dy + 9 dz`, offsets from -1)
+/// that another tile owns; else any bit set marks a border cell.
 pub(crate) struct Borders {
     owner: Vec<u32>,
-    border: Vec<bool>,
+    border: Vec<u32>,
     reach: f64,
     r: [u32; 3],
 }
 
 impl Region<'_> {
+    /// Index of coarse cell `c` in [`Borders`]' tables.
+    fn linear(&self, c: [u32; 3]) -> usize {
+        let [nx, ny, _] = self.cells.map(|n| n as usize);
+        c[0] as usize + nx * (c[1] as usize + ny * c[2] as usize)
+    }
+
     /// The borders for halo radius `h`.
     pub(crate) fn borders(&self, h: f32) -> Borders {
         let (reach, r) = self.reach(h);
-        let total = 1usize << (self.layout.total_bits() - self.shift);
-        let mut owner = vec![0u32; total];
+        let [nx, ny, nz] = self.cells;
+        let total = self.cells.iter().map(|&n| n as usize).product();
+        // Owner of each Morton code, then of each cell by position.
+        let mut by_code = vec![0u32; 1usize << (self.layout.total_bits() - self.shift)];
         let mut t = 0usize;
-        for (code, o) in owner.iter_mut().enumerate() {
+        for (code, o) in by_code.iter_mut().enumerate() {
             while code as u64 >= u64::from(self.tiles[t].codes[1]) {
                 t += 1;
             }
             *o = u32::try_from(t).expect("tiles fit u32");
         }
-        let mut border = vec![false; total];
-        for x in 0..self.cells[0] {
-            for y in 0..self.cells[1] {
-                for z in 0..self.cells[2] {
+        let mut owner = vec![0u32; total];
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
                     let c = [x, y, z];
-                    let own = owner[self.code(c) as usize];
-                    if self.around(c, r).any(|n| owner[self.code(n) as usize] != own) {
-                        border[self.code(c) as usize] = true;
+                    owner[self.linear(c)] = by_code[self.code(c) as usize];
+                }
+            }
+        }
+        drop(by_code);
+        let mut border = vec![0u32; total];
+        let near = r.iter().all(|&r| r <= 1);
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
+                    let c = [x, y, z];
+                    let own = owner[self.linear(c)];
+                    let mut mask = 0u32;
+                    for n in self.around(c, r).filter(|&n| owner[self.linear(n)] != own) {
+                        mask |= if near { 1 << neighbour_bit(c, n) } else { 1 };
                     }
+                    border[self.linear(c)] = mask;
                 }
             }
         }
@@ -193,22 +220,100 @@ impl Region<'_> {
     /// (counted generously, as [`Region::place`]).
     pub(crate) fn tiles_of(&self, b: &Borders, p: [f32; 3], halos: &mut Vec<u32>) -> u32 {
         halos.clear();
-        let own = b.owner[(cell_key(p, &self.layout) >> self.shift) as usize];
         let c = self.cell(p);
-        if !b.border[self.code(c) as usize] {
+        let at = self.linear(c);
+        let own = b.owner[at];
+        let mask = b.border[at];
+        if mask == 0 {
             return own;
         }
         let q = p.map(f64::from);
-        for n in self.around(c, b.r) {
-            let o = b.owner[self.code(n) as usize];
+        if b.r.iter().all(|&r| r <= 1) {
+            // The cells around that another tile owns, from the mask.
+            let gaps = [0, 1, 2].map(|a| {
+                [0u32, 1, 2].map(|d| match (c[a] + d).checked_sub(1) {
+                    Some(n) if n < self.cells[a] => self.axis_gap2(q, a, n),
+                    _ => f64::INFINITY,
+                })
+            });
+            let mut bits = mask;
+            while bits != 0 {
+                let bit = bits.trailing_zeros();
+                bits &= bits - 1;
+                let d = [bit % 3, bit / 3 % 3, bit / 9];
+                let n = [0, 1, 2].map(|a| c[a] + d[a] - 1);
+                let o = b.owner[self.linear(n)];
+                if halos.contains(&o) {
+                    continue;
+                }
+                let d2 = gaps[0][d[0] as usize] + gaps[1][d[1] as usize] + gaps[2][d[2] as usize];
+                if d2.sqrt() <= b.reach {
+                    halos.push(o);
+                }
+            }
+            return own;
+        }
+        // The squared gaps along each axis to the cells in reach (as `gap2` sums them).
+        let mut gaps = [[0f64; 2 * MAX_REACH + 1]; 3];
+        let mut lo = [0u32; 3];
+        let mut hi = [0u32; 3];
+        for a in 0..3 {
+            lo[a] = c[a].saturating_sub(b.r[a]);
+            hi[a] = (c[a] + b.r[a]).min(self.cells[a] - 1);
+            if (hi[a] - lo[a]) as usize >= gaps[a].len() {
+                // A reach wider than the table: the plain test, cell by cell.
+                return self.tiles_of_slow(b, p, own, halos);
+            }
+            for n in lo[a]..=hi[a] {
+                gaps[a][(n - lo[a]) as usize] = self.axis_gap2(q, a, n);
+            }
+        }
+        let reach2 = b.reach * b.reach;
+        for x in lo[0]..=hi[0] {
+            let gx = gaps[0][(x - lo[0]) as usize];
+            for y in lo[1]..=hi[1] {
+                let gxy = gx + gaps[1][(y - lo[1]) as usize];
+                // Past the reach already (with room for the rounding of the root below).
+                if gxy > reach2 * (1.0 + 1e-9) {
+                    continue;
+                }
+                for z in lo[2]..=hi[2] {
+                    let o = b.owner[self.linear([x, y, z])];
+                    if o == own || halos.contains(&o) {
+                        continue;
+                    }
+                    let d2 = gxy + gaps[2][(z - lo[2]) as usize];
+                    if d2.sqrt() <= b.reach {
+                        halos.push(o);
+                    }
+                }
+            }
+        }
+        own
+    }
+
+    /// [`Region::tiles_of`]'s test over every cell in reach, for reaches wider than its
+    /// tables.
+    fn tiles_of_slow(&self, b: &Borders, p: [f32; 3], own: u32, halos: &mut Vec<u32>) -> u32 {
+        let q = p.map(f64::from);
+        for n in self.around(self.cell(p), b.r) {
+            let o = b.owner[self.linear(n)];
             if o == own || halos.contains(&o) {
                 continue;
             }
-            let d2 = self.gap2(q, n);
-            if d2.sqrt() <= b.reach {
+            if self.gap2(q, n).sqrt() <= b.reach {
                 halos.push(o);
             }
         }
         own
     }
 }
+
+/// The bit of cell `n` (at most one cell from `c` per axis) in a [`Borders`] mask.
+fn neighbour_bit(c: [u32; 3], n: [u32; 3]) -> u32 {
+    let d = [0, 1, 2].map(|a| n[a] + 1 - c[a]);
+    d[0] + 3 * d[1] + 9 * d[2]
+}
+
+/// Cells of reach per axis that [`Region::tiles_of`] tabulates the gaps of.
+const MAX_REACH: usize = 15;

@@ -61,8 +61,9 @@ pub fn grid_coord(p: [f32; 3], layout: &GridLayout) -> [f32; 3] {
 pub fn fine_cell(g: [f32; 3], bits: [u32; 3]) -> [u32; 3] {
     [0, 1, 2].map(|a| {
         let top = ((1u32 << bits[a]) - 1) as f32;
+        // Truncating a value clamped to 0..=top is its floor (NaN clamps to NaN, then 0).
         #[allow(clippy::cast_possible_truncation, reason = "clamped to 0..2^24 first")]
-        let c = g[a].floor().clamp(0.0, top) as u32;
+        let c = g[a].clamp(0.0, top) as u32;
         c
     })
 }
@@ -121,17 +122,19 @@ impl SortedGrid {
     pub fn build(points: &[[f32; 3]], layout: GridLayout) -> Self {
         // (code, index) pairs straight from the points (the codes of `cell_keys`), so the
         // peak is the pairs and their two halves, not a codes array besides.
-        let mut pairs: Vec<(u32, u32)> = points
+        let mut pairs: Vec<u64> = points
             .par_iter()
             .enumerate()
             .map(|(i, &p)| {
                 let code = cell_key(p, &layout);
-                (code, u32::try_from(i).expect("point count fits u32"))
+                (u64::from(code) << 32) | u64::from(u32::try_from(i).expect("point count fits u32"))
             })
             .collect();
-        pairs.par_sort_unstable();
-        let codes: Vec<u32> = pairs.par_iter().map(|p| p.0).collect();
-        let perm: Vec<u32> = pairs.par_iter().map(|p| p.1).collect();
+        super::radix::sort_by_code(&mut pairs, layout.total_bits());
+        #[allow(clippy::cast_possible_truncation, reason = "the halves of a key")]
+        let codes: Vec<u32> = pairs.par_iter().map(|p| (p >> 32) as u32).collect();
+        #[allow(clippy::cast_possible_truncation, reason = "the halves of a key")]
+        let perm: Vec<u32> = pairs.par_iter().map(|&p| p as u32).collect();
         drop(pairs);
         let pick = |a: usize| perm.par_iter().map(|&i| points[i as usize][a]).collect::<Vec<f32>>();
         let (xs, ys, zs) = (pick(0), pick(1), pick(2));

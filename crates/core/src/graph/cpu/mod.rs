@@ -17,6 +17,7 @@
 pub mod grid_hash;
 pub mod knn_groups;
 pub mod memory;
+pub mod radix;
 pub mod search;
 
 use crate::error::{Error, Result};
