@@ -81,7 +81,7 @@ pub(crate) struct PlanArgs {
     /// Points per tile, about.
     #[arg(long, default_value_t = 4_000_000, value_parser = parse_count)]
     tile_points: usize,
-    /// Do not sort the points into the tiles' buckets (PLAN.tiles/tile-I.points, 20 bytes
+    /// Do not sort the points into the tiles' buckets (PLAN.tiles/tile-I.points, 16 bytes
     /// a point and its halo): each tile job then reads the whole input.
     #[arg(long)]
     no_split: bool,

@@ -1,9 +1,10 @@
 //! The tiles' buckets: one more streaming pass sorts every point into its tile's file and
 //! into the files of the tiles whose halo holds it, so each tile pass reads its own points
 //! instead of the whole input (without buckets each tile scans the input: T scans a pass).
-//! A bucket holds its points in input order: recentred f32 coordinates and the u64 input
-//! index (20 bytes a point), then a footer with the plan's hash, the tile, the count and
-//! the halo radius it was cut with.
+//! A bucket holds its points in input order: recentred f32 coordinates and the input
+//! index (u32 when the plan has fewer than 2^32 points, else u64: 16 or 20 bytes a point),
+//! then a footer with the plan's hash, the tile, the count, the halo radius it was cut
+//! with and the record's size.
 
 use super::files::plan_hash;
 use super::plan::{recentre, Plan};
@@ -16,7 +17,8 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"PCRPTS01";
-const RECORD: usize = 20;
+/// Bytes of a record with a u64 index (the only size before the footer named it).
+const WIDE: usize = 20;
 const FOOTER: usize = 40;
 /// Tiles written by one pass over the input (open files).
 const TILES_PER_PASS: usize = 512;
@@ -39,6 +41,7 @@ pub fn split(plan: &Plan, dir: &Path, progress: &Progress) -> Result<()> {
     let hash = plan_hash(plan);
     let t_count = plan.tiles.len();
     let passes = t_count.div_ceil(TILES_PER_PASS);
+    let record = record_size(plan);
     for (pass, first) in (0..t_count).step_by(TILES_PER_PASS).enumerate() {
         let last = (first + TILES_PER_PASS).min(t_count);
         let buffer = (64usize << 20) / (last - first);
@@ -74,7 +77,12 @@ pub fn split(plan: &Plan, dir: &Path, progress: &Progress) -> Result<()> {
                                 for v in q {
                                     r.extend_from_slice(&v.to_le_bytes());
                                 }
-                                r.extend_from_slice(&index.to_le_bytes());
+                                if record == WIDE {
+                                    r.extend_from_slice(&index.to_le_bytes());
+                                } else {
+                                    #[allow(clippy::cast_possible_truncation, reason = "the plan has < 2^32 points")]
+                                    r.extend_from_slice(&(index as u32).to_le_bytes());
+                                }
                             }
                         }
                     }
@@ -84,7 +92,7 @@ pub fn split(plan: &Plan, dir: &Path, progress: &Progress) -> Result<()> {
             for records in chunks {
                 for ((path, w, n), r) in out.iter_mut().zip(records) {
                     w.write_all(&r).map_err(|e| bad(path, e))?;
-                    *n += (r.len() / RECORD) as u64;
+                    *n += (r.len() / record) as u64;
                 }
             }
             base += batch.xyz.len() as u64;
@@ -97,13 +105,23 @@ pub fn split(plan: &Plan, dir: &Path, progress: &Progress) -> Result<()> {
             foot.extend_from_slice(&(t as u64).to_le_bytes());
             foot.extend_from_slice(&n.to_le_bytes());
             foot.extend_from_slice(&plan.halo.to_le_bytes());
-            foot.extend_from_slice(&[0u8; 4]);
+            #[allow(clippy::cast_possible_truncation, reason = "16 or 20")]
+            foot.extend_from_slice(&(record as u32).to_le_bytes());
             w.write_all(&foot).and_then(|()| w.flush()).map_err(|e| bad(&path, e))?;
         }
         progress.at(pass + 1, passes);
     }
     log::debug!("splitting: {t_count} buckets in {:.2} s", t.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// Bytes a record takes in `plan`'s buckets: a u32 index below 2^32 points, else u64.
+fn record_size(plan: &Plan) -> usize {
+    if plan.points <= u64::from(u32::MAX) {
+        16
+    } else {
+        WIDE
+    }
 }
 
 /// A bucket's points (input order), their input indices, and its halo radius.
@@ -139,19 +157,72 @@ pub(crate) fn read_bucket(dir: &Path, plan: &Plan, t: usize) -> Result<Option<Bu
             format!("tile {t}'s points belong to another plan: plan the tiles again"),
         ));
     }
-    if word(16) != t as u64 || word(24) != (body.len() / RECORD) as u64 || !body.len().is_multiple_of(RECORD) {
+    let halo = f32::from_le_bytes(foot[32..36].try_into().expect("4 bytes"));
+    let record = match u32::from_le_bytes(foot[36..40].try_into().expect("4 bytes")) {
+        0 => WIDE,
+        r => r as usize,
+    };
+    if record != record_size(plan) {
+        return Err(damaged("its records are not of this plan's size"));
+    }
+    if word(16) != t as u64 || word(24) != (body.len() / record) as u64 || !body.len().is_multiple_of(record) {
         return Err(damaged("its footer does not match its records"));
     }
-    let halo = f32::from_le_bytes(foot[32..36].try_into().expect("4 bytes"));
     let f = |b: &[u8]| f32::from_le_bytes(b.try_into().expect("4 bytes"));
     let (points, global) = body
-        .par_chunks_exact(RECORD)
+        .par_chunks_exact(record)
         .map(|r| {
-            (
-                [f(&r[0..4]), f(&r[4..8]), f(&r[8..12])],
-                u64::from_le_bytes(r[12..20].try_into().expect("8 bytes")),
-            )
+            let index = if record == WIDE {
+                u64::from_le_bytes(r[12..20].try_into().expect("8 bytes"))
+            } else {
+                u64::from(u32::from_le_bytes(r[12..16].try_into().expect("4 bytes")))
+            };
+            ([f(&r[0..4]), f(&r[4..8]), f(&r[8..12])], index)
         })
         .unzip();
     Ok(Some((points, global, halo)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::{generate, Scene};
+    use crate::io::ReadOptions;
+    use crate::Config;
+
+    /// Every bucket of `plan` in `dir`, read back.
+    fn all(dir: &Path, plan: &Plan) -> Vec<Bucket> {
+        (0..plan.tiles.len())
+            .map(|t| read_bucket(dir, plan, t).expect("read").expect("a bucket"))
+            .collect()
+    }
+
+    #[test]
+    fn a_plan_past_2_to_the_32_points_writes_u64_indices_and_reads_the_same_points() {
+        let dir = std::env::temp_dir().join(format!("pcresample-buckets-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let input = dir.join("cloud.ply");
+        let points = generate(Scene::City, 20_000, 3);
+        crate::io::stream::write_points(&input, points.len(), points.iter().copied(), &mut |_| {}).expect("write");
+        let plan = Plan::build(&input, &ReadOptions::default(), &Config::default(), 4_000).expect("plan");
+        assert!(plan.tiles.len() > 2);
+        let (narrow, wide) = (dir.join("narrow"), dir.join("wide"));
+        split(&plan, &narrow, &Progress::default()).expect("split");
+        let mut big = plan.clone();
+        big.points = 1 << 32;
+        split(&big, &wide, &Progress::default()).expect("split");
+        let size = |d: &Path| {
+            std::fs::metadata(bucket_file(d, 0))
+                .expect("bucket")
+                .len()
+                .saturating_sub(FOOTER as u64)
+        };
+        assert_eq!(size(&narrow) * 20, size(&wide) * 16, "16- and 20-byte records");
+        assert_eq!(all(&narrow, &plan), all(&wide, &big));
+        // A bucket read with the other plan's record size is refused by name.
+        std::fs::copy(bucket_file(&narrow, 1), bucket_file(&wide, 1)).expect("copy");
+        let err = read_bucket(&wide, &big, 1).expect_err("another plan's bucket");
+        assert!(err.to_string().contains("tile-00001.points"), "{err}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

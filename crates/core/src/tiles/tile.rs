@@ -56,6 +56,7 @@ struct TileGrid {
 /// plan has buckets cut with a halo at least `h` wide, else from the input).
 fn read(plan: &Plan, t: usize, h: f32, progress: &Progress) -> Result<TileGrid> {
     let layout = plan.layout();
+    let clock = std::time::Instant::now();
     let bucket = match &plan.buckets {
         Some(dir) => super::bucket::read_bucket(dir, plan, t)?,
         None => None,
@@ -75,7 +76,13 @@ fn read(plan: &Plan, t: usize, h: f32, progress: &Progress) -> Result<TileGrid> 
         }
     };
     let spec = plan.tiles[t];
+    let read = clock.elapsed().as_secs_f64();
     let grid = SortedGrid::build(&points, layout.with_points(points.len()));
+    log::debug!(
+        "tile {t}: {} points read in {read:.3} s, sorted into the grid in {:.3} s",
+        points.len(),
+        clock.elapsed().as_secs_f64() - read
+    );
     let shift = level_shift(plan.level, layout.bits);
     let start = grid.codes.partition_point(|&c| (c >> shift) < spec.codes[0]);
     let end = grid.codes.partition_point(|&c| (c >> shift) < spec.codes[1]);

@@ -85,17 +85,17 @@ pub fn build_directory(codes: &[u32], layout: &GridLayout) -> Vec<u32> {
     let shift = layout.dir_shift();
     let entries = (1usize << layout.dir_bits) + 1;
     let n = u32::try_from(codes.len()).expect("point count fits u32");
-    (0..entries)
-        .into_par_iter()
-        .map(|p| {
-            if p == entries - 1 {
-                n
-            } else {
-                let i = codes.partition_point(|&c| ((c >> shift) as usize) < p);
-                u32::try_from(i).expect("fits u32")
-            }
-        })
-        .collect()
+    // One pass over the sorted codes: each prefix up to a code's is first reached there.
+    let mut dir = vec![n; entries];
+    let mut p = 0usize;
+    for (i, &c) in (0u32..).zip(codes) {
+        let prefix = (c >> shift) as usize;
+        while p <= prefix && p < entries - 1 {
+            dir[p] = i;
+            p += 1;
+        }
+    }
+    dir
 }
 
 /// Points sorted into cell order, with everything the search needs.
@@ -131,13 +131,29 @@ impl SortedGrid {
             })
             .collect();
         super::radix::sort_by_code(&mut pairs, layout.total_bits());
-        #[allow(clippy::cast_possible_truncation, reason = "the halves of a key")]
-        let codes: Vec<u32> = pairs.par_iter().map(|p| (p >> 32) as u32).collect();
-        #[allow(clippy::cast_possible_truncation, reason = "the halves of a key")]
-        let perm: Vec<u32> = pairs.par_iter().map(|&p| p as u32).collect();
+        // The keys' halves and the sorted coordinates in one pass.
+        let n = points.len();
+        let (mut codes, mut perm) = (vec![0u32; n], vec![0u32; n]);
+        let (mut xs, mut ys, mut zs) = (vec![0f32; n], vec![0f32; n], vec![0f32; n]);
+        const RUN: usize = 1 << 14;
+        pairs
+            .par_chunks(RUN)
+            .zip(codes.par_chunks_mut(RUN))
+            .zip(perm.par_chunks_mut(RUN))
+            .zip(
+                xs.par_chunks_mut(RUN)
+                    .zip(ys.par_chunks_mut(RUN))
+                    .zip(zs.par_chunks_mut(RUN)),
+            )
+            .for_each(|(((keys, codes), perm), ((xs, ys), zs))| {
+                for (j, &key) in keys.iter().enumerate() {
+                    #[allow(clippy::cast_possible_truncation, reason = "the halves of a key")]
+                    let (code, i) = ((key >> 32) as u32, key as u32);
+                    let p = points[i as usize];
+                    (codes[j], perm[j], xs[j], ys[j], zs[j]) = (code, i, p[0], p[1], p[2]);
+                }
+            });
         drop(pairs);
-        let pick = |a: usize| perm.par_iter().map(|&i| points[i as usize][a]).collect::<Vec<f32>>();
-        let (xs, ys, zs) = (pick(0), pick(1), pick(2));
         let dir = build_directory(&codes, &layout);
         Self {
             layout,

@@ -221,11 +221,13 @@ impl SortedGrid {
         if best.len() < k {
             return false;
         }
-        if best.len() > k {
+        if best.len() > 2 * k {
             best.select_nth_unstable(k - 1);
             best.truncate(k);
         }
+        // A few more than k are sorted whole sooner than selected, then sorted.
         best.sort_unstable();
+        best.truncate(k);
         let kth = f32::from_bits((best[k - 1] >> 32) as u32);
         top.prev = kth.is_finite().then_some((q, kth));
         let w = (1u32 << cand.level) as f32;
