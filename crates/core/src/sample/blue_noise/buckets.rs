@@ -62,6 +62,8 @@ impl Block {
 
 /// Points per bucket at most.
 const BUCKET: usize = 16;
+/// Subtrees of at least this many points build their halves in parallel.
+const PARALLEL_SPLIT: usize = 1 << 16;
 
 struct Node {
     lo: [f32; 3],
@@ -245,6 +247,8 @@ impl Buckets {
         node.live_end -= 1;
     }
 
+    /// Builds the subtree of `ids` (slots from `start`) into `nodes` in preorder, each
+    /// node's right child by index (0 for a bucket).
     fn split(points: &[[f32; 3]], ids: &mut [u32], start: usize, nodes: &mut Vec<Node>) {
         let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
         for &i in ids.iter() {
@@ -271,10 +275,33 @@ impl Buckets {
         crate::kdtree::median_split(ids, lo.map(f64::from), hi.map(f64::from), |i, a| {
             f64::from(points[i as usize][a])
         });
+        let parallel = ids.len() >= PARALLEL_SPLIT;
         let (left, right) = ids.split_at_mut(mid);
-        Self::split(points, left, start, nodes);
-        nodes[at].right = nodes.len() as u32;
-        Self::split(points, right, start + mid, nodes);
+        if !parallel {
+            Self::split(points, left, start, nodes);
+            nodes[at].right = nodes.len() as u32;
+            Self::split(points, right, start + mid, nodes);
+            return;
+        }
+        // Large halves are built apart, in parallel, then appended in the same preorder.
+        let subtree = |ids: &mut [u32], start: usize| {
+            let mut own = Vec::new();
+            Self::split(points, ids, start, &mut own);
+            own
+        };
+        let (l, r) = rayon::join(|| subtree(left, start), || subtree(right, start + mid));
+        for part in [l, r] {
+            let base = nodes.len() as u32;
+            if nodes.len() > at + 1 {
+                nodes[at].right = base;
+            }
+            nodes.extend(part.into_iter().map(|mut n| {
+                if n.right != 0 {
+                    n.right += base;
+                }
+                n
+            }));
+        }
     }
 
     /// The slot ranges of the nodes `log2(n / min_points)` levels down (the whole set in
