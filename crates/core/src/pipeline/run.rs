@@ -179,8 +179,15 @@ pub(crate) fn sample_scores(
     match request.kind {
         SamplerKind::Stratified => sample_in_order(weights, order, request),
         SamplerKind::BlueNoise => {
+            let t = std::time::Instant::now();
             let pool = sample_in_order(weights, order, &blue_noise::pool_request(request, weights.len()))?;
+            let drawn = t.elapsed().as_secs_f64();
             let points = positions(&pool.indices)?;
+            log::debug!(
+                "blue-noise: pool of {} drawn in {drawn:.3} s, its points gathered in {:.3} s",
+                pool.indices.len(),
+                t.elapsed().as_secs_f64() - drawn
+            );
             blue_noise::refine(&pool, points, weights, request)
         }
         _ => sample_cpu(weights, request),

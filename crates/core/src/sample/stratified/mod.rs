@@ -290,12 +290,24 @@ fn top_up(idx: &mut Vec<u32>, v: &Lifted<'_>, gain: f32, missing: usize) {
     for &i in idx.iter() {
         kept[i as usize] = true;
     }
-    // Largest p first, then smallest index: one u64 key, ascending.
-    let mut rest: Vec<u64> = (0..v.len())
-        .filter(|&i| !kept[i])
-        .map(|i| {
-            let p = (1f32).min(v.at(i) * gain);
-            (u64::from(!p.to_bits()) << 32) | i as u64
+    // Largest p first, then smallest index: one u64 key, ascending. Each chunk of points
+    // offers its `missing` smallest keys (the keys are distinct, so the smallest of those
+    // are the smallest of all), without a key for every point at once.
+    const CHUNK: usize = 1 << 20;
+    let key = |i: usize| {
+        let p = (1f32).min(v.at(i) * gain);
+        (u64::from(!p.to_bits()) << 32) | i as u64
+    };
+    let mut rest: Vec<u64> = (0..v.len().div_ceil(CHUNK))
+        .into_par_iter()
+        .flat_map_iter(|c| {
+            let chunk = c * CHUNK..((c + 1) * CHUNK).min(v.len());
+            let mut keys: Vec<u64> = chunk.filter(|&i| !kept[i]).map(key).collect();
+            if keys.len() > missing {
+                keys.select_nth_unstable(missing - 1);
+                keys.truncate(missing);
+            }
+            keys
         })
         .collect();
     let missing = missing.min(rest.len());
@@ -311,6 +323,8 @@ fn top_up(idx: &mut Vec<u32>, v: &Lifted<'_>, gain: f32, missing: usize) {
 /// grid order in the pipeline). The same points as the GPU for the same seed.
 pub fn sample_in_order(weights: &[f32], order: &[u32], request: &SampleRequest) -> Result<Sample> {
     let n = weights.len();
+    let clock = std::time::Instant::now();
+    let lap = |what: &str| log::debug!("stratified: {what} at {:.3} s", clock.elapsed().as_secs_f64());
     request.validate(n)?;
     check_order(order, n)?;
     let positive = check_weights(weights)?;
@@ -321,17 +335,65 @@ pub fn sample_in_order(weights: &[f32], order: &[u32], request: &SampleRequest) 
     if !total.is_finite() {
         return Err(super::overflow());
     }
+    lap("checks and total");
     let (plan, v) = plan(weights, total, positive, request)?;
+    lap("plan");
     let m = request.count;
     if m == 0 {
         return Ok(finish(&mut [], &v, &plan, 0));
     }
     let levels = build_cdf_owned(cap_in_order(weights, order, plan.beta, plan.gain));
+    lap("CDF");
     let draws = u32::try_from(m).expect("validated");
     let offset = unit_open(random_u32(stream_key(request.seed, streams::SYSTEMATIC), 0));
     let mut mapped: Vec<u32> = (0..draws)
         .into_par_iter()
         .map(|d| order[draw_systematic(&levels, offset, draws, d) as usize])
         .collect();
-    Ok(finish(&mut mapped, &v, &plan, m))
+    lap("draws");
+    let out = finish(&mut mapped, &v, &plan, m);
+    lap("finish");
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The top-up's chunked selection adds the points a whole sort of every key would.
+    #[test]
+    fn the_top_up_adds_the_largest_missing_p_across_chunks() {
+        let n = 3 * (1 << 20) + 12_345;
+        // Pseudo-random weights with many ties (a few distinct values), so the index breaks
+        // most of them.
+        let mut s = 7u64;
+        let weights: Vec<f32> = (0..n)
+            .map(|_| {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                ((s >> 60) as f32) * 0.25
+            })
+            .collect();
+        let v = Lifted {
+            weights: &weights,
+            beta: 0.5,
+        };
+        let gain = 0.01;
+        let kept: Vec<u32> = (0..n as u32).step_by(7).collect();
+        for missing in [1, 500, 40_000] {
+            let mut idx = kept.clone();
+            top_up(&mut idx, &v, gain, missing);
+            let mut want: Vec<(std::cmp::Reverse<u32>, u32)> = (0..n as u32)
+                .filter(|i| i % 7 != 0)
+                .map(|i| (std::cmp::Reverse((1f32).min(v.at(i as usize) * gain).to_bits()), i))
+                .collect();
+            want.sort_unstable();
+            let mut expect: Vec<u32> = kept
+                .iter()
+                .copied()
+                .chain(want[..missing].iter().map(|w| w.1))
+                .collect();
+            expect.sort_unstable();
+            assert_eq!(idx, expect, "{missing} missing");
+        }
+    }
 }
