@@ -37,6 +37,7 @@ mod bucket;
 pub mod files;
 mod merge;
 mod plan;
+mod plan_json;
 mod region;
 mod tile;
 

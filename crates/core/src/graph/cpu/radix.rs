@@ -14,8 +14,7 @@ const SMALL: usize = 1 << 12;
 pub fn sort_by_code(keys: &mut Vec<u64>, code_bits: u32) {
     let code_bits = code_bits.min(32);
     if keys.len() < SMALL || code_bits == 0 {
-        // Stable on the code: ties are ordered by the low half only if it was; it is
-        // (indices ascending) wherever this is used, and then (code, index) order equals it.
+        // A stable sort on the code alone, as below: ties keep their (index) order.
         keys.sort_by_key(|k| k >> 32);
         return;
     }
