@@ -10,6 +10,7 @@ use super::files::plan_hash;
 use super::plan::{recentre, Plan};
 use super::region::Region;
 use crate::error::Result;
+use crate::graph::cpu::memory::{filled, reserved};
 use crate::io::bad;
 use crate::io::progress::Progress;
 use rayon::prelude::*;
@@ -132,7 +133,7 @@ pub(crate) type Bucket = (Vec<[f32; 3]>, Vec<u64>, f32);
 /// or tile, or a damaged one, is an error naming the file.
 pub(crate) fn read_bucket(dir: &Path, plan: &Plan, t: usize) -> Result<Option<Bucket>> {
     let path = bucket_file(dir, t);
-    let bytes = match std::fs::read(&path) {
+    let bytes = match read_whole(&path) {
         Ok(b) => b,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
         Err(e) => return Err(bad(&path, e)),
@@ -169,18 +170,35 @@ pub(crate) fn read_bucket(dir: &Path, plan: &Plan, t: usize) -> Result<Option<Bu
         return Err(damaged("its footer does not match its records"));
     }
     let f = |b: &[u8]| f32::from_le_bytes(b.try_into().expect("4 bytes"));
-    let (points, global) = body
-        .par_chunks_exact(record)
-        .map(|r| {
-            let index = if record == WIDE {
-                u64::from_le_bytes(r[12..20].try_into().expect("8 bytes"))
-            } else {
-                u64::from(u32::from_le_bytes(r[12..16].try_into().expect("4 bytes")))
-            };
-            ([f(&r[0..4]), f(&r[4..8]), f(&r[8..12])], index)
-        })
-        .unzip();
+    let n = body.len() / record;
+    let (mut points, mut global) = (filled(n, [0f32; 3]), filled(n, 0u64));
+    const RUN: usize = 1 << 14;
+    points
+        .par_chunks_mut(RUN)
+        .zip(global.par_chunks_mut(RUN))
+        .zip(body.par_chunks(RUN * record))
+        .for_each(|((points, global), records)| {
+            for ((p, g), r) in points.iter_mut().zip(global).zip(records.chunks_exact(record)) {
+                *g = if record == WIDE {
+                    u64::from_le_bytes(r[12..20].try_into().expect("8 bytes"))
+                } else {
+                    u64::from(u32::from_le_bytes(r[12..16].try_into().expect("4 bytes")))
+                };
+                *p = [f(&r[0..4]), f(&r[4..8]), f(&r[8..12])];
+            }
+        });
     Ok(Some((points, global, halo)))
+}
+
+/// The whole file, into memory backed by huge pages where the system allows (a tiled run
+/// reads each bucket twice: tens of MB each time).
+fn read_whole(path: &Path) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut file = std::fs::File::open(path)?;
+    let len = usize::try_from(file.metadata()?.len()).map_err(std::io::Error::other)?;
+    let mut bytes = reserved(len);
+    file.read_to_end(&mut bytes)?;
+    Ok(bytes)
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! CPU mirror of grid_hash.wgsl (and of the radix sort's result): Morton codes of the fine
 //! cells, the points sorted by code (ties by index), and the cell directory.
 
+use super::memory::filled;
 use crate::graph::GridLayout;
 use rayon::prelude::*;
 
@@ -86,7 +87,7 @@ pub fn build_directory(codes: &[u32], layout: &GridLayout) -> Vec<u32> {
     let entries = (1usize << layout.dir_bits) + 1;
     let n = u32::try_from(codes.len()).expect("point count fits u32");
     // One pass over the sorted codes: each prefix up to a code's is first reached there.
-    let mut dir = vec![n; entries];
+    let mut dir = filled(entries, n);
     let mut p = 0usize;
     for (i, &c) in (0u32..).zip(codes) {
         let prefix = (c >> shift) as usize;
@@ -122,20 +123,26 @@ impl SortedGrid {
     pub fn build(points: &[[f32; 3]], layout: GridLayout) -> Self {
         // (code, index) pairs straight from the points (the codes of `cell_keys`), so the
         // peak is the pairs and their two halves, not a codes array besides.
-        let mut pairs: Vec<u64> = points
-            .par_iter()
+        // Every array here is fresh (a tiled run builds a grid per tile and pass): backed
+        // by huge pages where the system allows, it costs a few hundred page faults, not
+        // tens of thousands.
+        const RUN: usize = 1 << 14;
+        let n = points.len();
+        let mut pairs = filled(n, 0u64);
+        pairs
+            .par_chunks_mut(RUN)
+            .zip(points.par_chunks(RUN))
             .enumerate()
-            .map(|(i, &p)| {
-                let code = cell_key(p, &layout);
-                (u64::from(code) << 32) | u64::from(u32::try_from(i).expect("point count fits u32"))
-            })
-            .collect();
+            .for_each(|(c, (keys, points))| {
+                for (j, (key, &p)) in keys.iter_mut().zip(points).enumerate() {
+                    let i = u32::try_from(c * RUN + j).expect("point count fits u32");
+                    *key = (u64::from(cell_key(p, &layout)) << 32) | u64::from(i);
+                }
+            });
         super::radix::sort_by_code(&mut pairs, layout.total_bits());
         // The keys' halves and the sorted coordinates in one pass.
-        let n = points.len();
-        let (mut codes, mut perm) = (vec![0u32; n], vec![0u32; n]);
-        let (mut xs, mut ys, mut zs) = (vec![0f32; n], vec![0f32; n], vec![0f32; n]);
-        const RUN: usize = 1 << 14;
+        let (mut codes, mut perm) = (filled(n, 0u32), filled(n, 0u32));
+        let (mut xs, mut ys, mut zs) = (filled(n, 0f32), filled(n, 0f32), filled(n, 0f32));
         pairs
             .par_chunks(RUN)
             .zip(codes.par_chunks_mut(RUN))

@@ -30,7 +30,7 @@ pub fn sort_by_code(keys: &mut Vec<u64>, code_bits: u32) {
         *s = at;
         at += c;
     }
-    let mut out = vec![0u64; keys.len()];
+    let mut out = super::memory::filled(keys.len(), 0u64);
     let mut next = start;
     for &k in keys.iter() {
         let d = digit(k, top);
