@@ -269,7 +269,7 @@ impl PlyStream {
                         f64::from(f32::from_le_bytes([rec[o], rec[o + 1], rec[o + 2], rec[o + 3]]))
                     };
                     for (o, rec) in out.iter_mut().zip(recs.chunks_exact(self.stride)) {
-                        *o = offs.map(|at| f(rec, at));
+                        *o = [f(rec, offs[0]), f(rec, offs[1]), f(rec, offs[2])];
                     }
                     return;
                 }

@@ -238,7 +238,9 @@ impl Plan {
 #[inline]
 pub(crate) fn recentre(p: &[f64; 3], origin: [f64; 3]) -> [f32; 3] {
     #[allow(clippy::cast_possible_truncation, reason = "f64 -> f32 after recentring")]
-    [0, 1, 2].map(|a| (p[a] - origin[a]) as f32)
+    let r = |a: usize| (p[a] - origin[a]) as f32;
+    // Written out: the array map was left as a call in the passes' loops.
+    [r(0), r(1), r(2)]
 }
 
 /// Count and f64 bounding box of the points `scan` gives.

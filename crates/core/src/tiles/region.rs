@@ -48,7 +48,8 @@ impl<'a> Region<'a> {
     /// Coarse cell coordinates of `p`.
     fn cell(&self, p: [f32; 3]) -> [u32; 3] {
         let fine = fine_cell(grid_coord(p, &self.layout), self.layout.bits);
-        [0, 1, 2].map(|a| fine[a] >> self.per_axis[a])
+        let s = self.per_axis;
+        [fine[0] >> s[0], fine[1] >> s[1], fine[2] >> s[2]]
     }
 
     /// The halo radius `h` with the rounding allowance, and the cells it spans per axis.

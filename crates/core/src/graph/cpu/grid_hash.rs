@@ -54,19 +54,24 @@ pub fn level_shift(l: u32, bits: [u32; 3]) -> u32 {
 /// Position in fine-cell units. Mirror of `grid_coord`.
 #[inline]
 pub fn grid_coord(p: [f32; 3], layout: &GridLayout) -> [f32; 3] {
-    [0, 1, 2].map(|a| (p[a] - layout.origin[a]) * layout.inv_h0)
+    // Written out, not `[0, 1, 2].map(..)`: a per-point helper of hot loops, where the
+    // array map was left as a call.
+    let g = |a: usize| (p[a] - layout.origin[a]) * layout.inv_h0;
+    [g(0), g(1), g(2)]
 }
 
 /// Fine cell of a grid coordinate, clamped into the grid. Mirror of `fine_cell`.
 #[inline]
 pub fn fine_cell(g: [f32; 3], bits: [u32; 3]) -> [u32; 3] {
-    [0, 1, 2].map(|a| {
+    let cell = |a: usize| {
         let top = ((1u32 << bits[a]) - 1) as f32;
         // Truncating a value clamped to 0..=top is its floor (NaN clamps to NaN, then 0).
         #[allow(clippy::cast_possible_truncation, reason = "clamped to 0..2^24 first")]
         let c = g[a].clamp(0.0, top) as u32;
         c
-    })
+    };
+    // Written out (see `grid_coord`).
+    [cell(0), cell(1), cell(2)]
 }
 
 /// Code of point `p`: the Morton code of its fine cell.
