@@ -71,18 +71,12 @@ impl Plan {
         };
         #[allow(clippy::cast_possible_truncation, reason = "written from f32")]
         let three32 = |name: &str| three(name).map(|a| a.map(|x| x as f32));
-        let graph: GraphKind = text_of("graph")?
-            .parse()
-            .map_err(|e: Error| parse("graph", e.to_string()))?;
-        let sigma: Sigma = text_of("sigma")?
-            .parse()
-            .map_err(|e: Error| parse("sigma", e.to_string()))?;
-        let filter: Filter = text_of("filter")?
-            .parse()
-            .map_err(|e: Error| parse("filter", e.to_string()))?;
-        let sampler: SamplerKind = text_of("sampler")?
-            .parse()
-            .map_err(|e: Error| parse("sampler", e.to_string()))?;
+        // A field's parse error, under the field's name.
+        let in_field = |name: &'static str| move |e: Error| parse(name, e.to_string());
+        let graph: GraphKind = text_of("graph")?.parse().map_err(in_field("graph"))?;
+        let sigma: Sigma = text_of("sigma")?.parse().map_err(in_field("sigma"))?;
+        let filter: Filter = text_of("filter")?.parse().map_err(in_field("filter"))?;
+        let sampler: SamplerKind = text_of("sampler")?.parse().map_err(in_field("sampler"))?;
         let count = usize::try_from(u64_of(field("count")?, "count")?).map_err(|e| parse("count", e.to_string()))?;
         #[allow(clippy::cast_possible_truncation, reason = "written from f32")]
         let floor = f64_of(field("uniform_floor")?, "uniform_floor")? as f32;

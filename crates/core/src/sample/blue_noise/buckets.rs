@@ -94,7 +94,7 @@ impl Buckets {
     pub(super) fn new(points: &[[f32; 3]]) -> Self {
         let mut ids: Vec<u32> = (0..points.len() as u32).collect();
         let mut nodes = Vec::new();
-        Self::split(points, &mut ids, 0, &mut nodes);
+        Self::split(points, &mut ids, 0, &mut nodes, PARALLEL_SPLIT);
         let live: [Vec<f32>; 3] = [0, 1, 2].map(|a| ids.iter().map(|&i| points[i as usize][a]).collect());
         let mut bucket_of = vec![0u32; ids.len()];
         for (at, node) in nodes.iter().enumerate() {
@@ -248,8 +248,9 @@ impl Buckets {
     }
 
     /// Builds the subtree of `ids` (slots from `start`) into `nodes` in preorder, each
-    /// node's right child by index (0 for a bucket).
-    fn split(points: &[[f32; 3]], ids: &mut [u32], start: usize, nodes: &mut Vec<Node>) {
+    /// node's right child by index (0 for a bucket); subtrees of `parallel_from` points or
+    /// more build their halves in parallel (the same nodes).
+    fn split(points: &[[f32; 3]], ids: &mut [u32], start: usize, nodes: &mut Vec<Node>, parallel_from: usize) {
         let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
         for &i in ids.iter() {
             let p = points[i as usize];
@@ -275,33 +276,34 @@ impl Buckets {
         crate::kdtree::median_split(ids, lo.map(f64::from), hi.map(f64::from), |i, a| {
             f64::from(points[i as usize][a])
         });
-        let parallel = ids.len() >= PARALLEL_SPLIT;
+        let parallel = ids.len() >= parallel_from;
         let (left, right) = ids.split_at_mut(mid);
         if !parallel {
-            Self::split(points, left, start, nodes);
+            Self::split(points, left, start, nodes, parallel_from);
             nodes[at].right = nodes.len() as u32;
-            Self::split(points, right, start + mid, nodes);
+            Self::split(points, right, start + mid, nodes, parallel_from);
             return;
         }
         // Large halves are built apart, in parallel, then appended in the same preorder.
         let subtree = |ids: &mut [u32], start: usize| {
             let mut own = Vec::new();
-            Self::split(points, ids, start, &mut own);
+            Self::split(points, ids, start, &mut own, parallel_from);
             own
         };
         let (l, r) = rayon::join(|| subtree(left, start), || subtree(right, start + mid));
-        for part in [l, r] {
+        // A subtree's right-child links are by its own indices: shifted by where it lands.
+        let append = |nodes: &mut Vec<Node>, part: Vec<Node>| {
             let base = nodes.len() as u32;
-            if nodes.len() > at + 1 {
-                nodes[at].right = base;
-            }
             nodes.extend(part.into_iter().map(|mut n| {
                 if n.right != 0 {
                     n.right += base;
                 }
                 n
             }));
-        }
+        };
+        append(nodes, l);
+        nodes[at].right = nodes.len() as u32;
+        append(nodes, r);
     }
 
     /// The slot ranges of the nodes `log2(n / min_points)` levels down (the whole set in
@@ -460,6 +462,37 @@ impl Buckets {
                     each(self.live_slot[j] as usize, f64::from(d2));
                 }
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Halves built in parallel and appended give the serial build's preorder exactly.
+    #[test]
+    fn the_parallel_build_gives_the_serial_tree() {
+        let mut s = 11u64;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let points: Vec<[f32; 3]> = (0..20_000).map(|_| [next(), next(), next() * 0.1]).collect();
+        let build = |parallel_from: usize| {
+            let mut ids: Vec<u32> = (0..points.len() as u32).collect();
+            let mut nodes = Vec::new();
+            Buckets::split(&points, &mut ids, 0, &mut nodes, parallel_from);
+            let nodes: Vec<_> = nodes.iter().map(|n| (n.lo, n.hi, n.start, n.end, n.right)).collect();
+            (ids, nodes)
+        };
+        let serial = build(usize::MAX);
+        assert!(serial.1.len() > 1000);
+        for parallel_from in [64, 1000, 5000] {
+            assert!(
+                build(parallel_from) == serial,
+                "halves in parallel from {parallel_from} points"
+            );
         }
     }
 }
