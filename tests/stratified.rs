@@ -213,6 +213,11 @@ fn bad_requests_are_refused_with_a_reason() {
     );
     let err = sample_in_order(&w, &[0, 1, 1, 3], &request(2, 1, 0.5)).expect_err("not a permutation");
     assert!(err.to_string().contains("permutation"), "{err}");
+    // An index past the points, inside the last word of the check's bit table.
+    let err = sample_in_order(&w, &[0, 1, 2, 4], &request(2, 1, 0.5)).expect_err("past the points");
+    assert!(err.to_string().contains("permutation"), "{err}");
+    let err = sample_in_order(&w, &[0, 1, 2, 64], &request(2, 1, 0.5)).expect_err("past the table");
+    assert!(err.to_string().contains("permutation"), "{err}");
     let err = sample_in_order(&w, &[0, 1], &request(2, 1, 0.5)).expect_err("short order");
     assert!(err.to_string().contains("permutation"), "{err}");
     let err = sample_in_order(&[0.0; 4], &order, &request(2, 1, 0.0)).expect_err("all zero");

@@ -161,12 +161,14 @@ pub(crate) struct Borders {
     border: Vec<u32>,
     reach: f64,
     r: [u32; 3],
+    /// The reach is at most one cell per axis (`border` holds masks).
+    near: bool,
 }
 
 impl Region<'_> {
     /// Index of coarse cell `c` in [`Borders`]' tables.
     fn linear(&self, c: [u32; 3]) -> usize {
-        let [nx, ny, _] = self.cells.map(|n| n as usize);
+        let (nx, ny) = (self.cells[0] as usize, self.cells[1] as usize);
         c[0] as usize + nx * (c[1] as usize + ny * c[2] as usize)
     }
 
@@ -214,6 +216,7 @@ impl Region<'_> {
             border,
             reach,
             r,
+            near,
         }
     }
 
@@ -228,21 +231,24 @@ impl Region<'_> {
         if mask == 0 {
             return own;
         }
-        let q = p.map(f64::from);
-        if b.r.iter().all(|&r| r <= 1) {
+        // Written out, not with `[_; 3].map(..)` (left as calls in this per-point loop).
+        let q = [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])];
+        if b.near {
             // The cells around that another tile owns, from the mask.
-            let gaps = [0, 1, 2].map(|a| {
-                [0u32, 1, 2].map(|d| match (c[a] + d).checked_sub(1) {
-                    Some(n) if n < self.cells[a] => self.axis_gap2(q, a, n),
-                    _ => f64::INFINITY,
-                })
-            });
+            let mut gaps = [[f64::INFINITY; 3]; 3];
+            for (a, row) in gaps.iter_mut().enumerate() {
+                for (d, g) in (0u32..).zip(row.iter_mut()) {
+                    if let Some(n) = (c[a] + d).checked_sub(1).filter(|&n| n < self.cells[a]) {
+                        *g = self.axis_gap2(q, a, n);
+                    }
+                }
+            }
             let mut bits = mask;
             while bits != 0 {
                 let bit = bits.trailing_zeros();
                 bits &= bits - 1;
                 let d = [bit % 3, bit / 3 % 3, bit / 9];
-                let n = [0, 1, 2].map(|a| c[a] + d[a] - 1);
+                let n = [c[0] + d[0] - 1, c[1] + d[1] - 1, c[2] + d[2] - 1];
                 let o = b.owner[self.linear(n)];
                 if halos.contains(&o) {
                     continue;

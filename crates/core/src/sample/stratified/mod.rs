@@ -188,11 +188,15 @@ pub(crate) fn check_order(order: &[u32], n: usize) -> Result<()> {
             format!("a permutation of the {n} points"),
         ));
     }
-    let mut seen = vec![false; n];
+    // A bit a point: at 10^8 points the table (12.5 MB) stays in the cache where a byte a
+    // point (100 MB) does not, and the order's random reach into it costs half as much.
+    let mut seen = vec![0u64; n.div_ceil(64)];
     for &i in order {
         let i = i as usize;
-        if i >= n || std::mem::replace(&mut seen[i], true) {
-            return Err(invalid("order", i, "not a permutation of the points"));
+        let bit = 1u64 << (i % 64);
+        match seen.get_mut(i / 64) {
+            Some(word) if i < n && *word & bit == 0 => *word |= bit,
+            _ => return Err(invalid("order", i, "not a permutation of the points")),
         }
     }
     Ok(())
