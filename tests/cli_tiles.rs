@@ -111,6 +111,30 @@ fn tile_jobs_write_the_in_memory_file() {
     ok(&run(&["tiles", "finish", "-o"], &[&fin, &plan]), "finish again");
     same_file(&mem, &fin);
     let tiles = dir.join("plan.tiles");
+    // Each sigma pass keeps its grid's order for the tile's second pass; an order that is
+    // not the tile's (entries swapped, cut short, another tile's) is sorted again, so the
+    // file stays the same.
+    let order = |t: usize| tiles.join(format!("tile-{t:05}.order"));
+    for t in 0..n {
+        assert!(order(t).is_file(), "tile {t} kept no order");
+    }
+    let mut swapped = std::fs::read(order(2)).expect("order");
+    let len = swapped.len();
+    let (a, b) = (swapped[len - 8..len - 4].to_vec(), swapped[len - 4..].to_vec());
+    swapped[len - 8..len - 4].copy_from_slice(&b);
+    swapped[len - 4..].copy_from_slice(&a);
+    std::fs::write(order(2), swapped).expect("swap");
+    let cut = std::fs::read(order(3)).expect("order");
+    std::fs::write(order(3), &cut[..cut.len() - 4]).expect("cut");
+    std::fs::copy(order(1), order(4)).expect("copy");
+    for t in ["2", "3", "4"] {
+        ok(&run(&["tiles", "run", "--tile", t], &[&plan]), "run with a bad order");
+    }
+    ok(
+        &run(&["tiles", "finish", "-o"], &[&fin, &plan]),
+        "finish after bad orders",
+    );
+    same_file(&mem, &fin);
     // A damaged result names its tile and file.
     let scores = tiles.join("tile-00003.scores");
     let mut bytes = std::fs::read(&scores).expect("scores");

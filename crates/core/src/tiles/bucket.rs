@@ -4,7 +4,8 @@
 //! A bucket holds its points in input order: recentred f32 coordinates and the input
 //! index (u32 when the plan has fewer than 2^32 points, else u64: 16 or 20 bytes a point),
 //! then a footer with the plan's hash, the tile, the count, the halo radius it was cut
-//! with and the record's size.
+//! with and the record's size. Beside it, a tile's first pass keeps its grid's order (4
+//! bytes a point) so that the second pass skips the sort.
 
 use super::files::plan_hash;
 use super::plan::{recentre, Plan};
@@ -188,6 +189,51 @@ pub(crate) fn read_bucket(dir: &Path, plan: &Plan, t: usize) -> Result<Option<Bu
             }
         });
     Ok(Some((points, global, halo)))
+}
+
+/// Tile `t`'s grid order in `dir`, kept by its first pass for its second.
+fn order_file(dir: &Path, t: usize) -> PathBuf {
+    dir.join(format!("tile-{t:05}.order"))
+}
+
+const ORDER_MAGIC: &[u8; 8] = b"PCRORD01";
+
+/// Keeps tile `t`'s grid order (sorted position -> the tile's point) in `dir`, so that
+/// its second pass skips the sort. Only a cache: renamed into place whole but not synced
+/// (a damaged one fails [`crate::graph::cpu::grid_hash::SortedGrid::with_order`]'s check
+/// and the grid is sorted again).
+pub(crate) fn write_order(dir: &Path, plan: &Plan, t: usize, perm: &[u32]) -> Result<()> {
+    let path = order_file(dir, t);
+    let mut bytes = Vec::with_capacity(32 + 4 * perm.len());
+    bytes.extend_from_slice(ORDER_MAGIC);
+    for word in [plan_hash(plan), t as u64, perm.len() as u64] {
+        bytes.extend_from_slice(&word.to_le_bytes());
+    }
+    bytes.extend(perm.iter().flat_map(|v| v.to_le_bytes()));
+    let staged = crate::io::staging::Staged::new(&path);
+    std::fs::write(staged.path(), &bytes)
+        .and_then(|()| staged.commit(&path))
+        .map_err(|e| bad(&path, e))
+}
+
+/// Tile `t`'s kept grid order for `n` points, when `dir` holds one of this plan.
+pub(crate) fn read_order(dir: &Path, plan: &Plan, t: usize, n: usize) -> Option<Vec<u32>> {
+    let bytes = read_whole(&order_file(dir, t)).ok()?;
+    let word = |at: usize| u64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"));
+    let fits = bytes.len() == 32 + 4 * n && &bytes[..8] == ORDER_MAGIC;
+    if !fits || word(8) != plan_hash(plan) || word(16) != t as u64 || word(24) != n as u64 {
+        return None;
+    }
+    let mut perm = filled(n, 0u32);
+    const RUN: usize = 1 << 14;
+    perm.par_chunks_mut(RUN)
+        .zip(bytes[32..].par_chunks(4 * RUN))
+        .for_each(|(perm, words)| {
+            for (v, w) in perm.iter_mut().zip(words.chunks_exact(4)) {
+                *v = u32::from_le_bytes(w.try_into().expect("4 bytes"));
+            }
+        });
+    Some(perm)
 }
 
 /// The whole file, into memory backed by huge pages where the system allows (a tiled run

@@ -53,8 +53,9 @@ struct TileGrid {
 
 /// Reads tile `t` of `plan` with halo radius `h`: every point whose cell is the tile's,
 /// and every other point within `h` of the tile's cells (from the tile's bucket when the
-/// plan has buckets cut with a halo at least `h` wide, else from the input).
-fn read(plan: &Plan, t: usize, h: f32, progress: &Progress) -> Result<TileGrid> {
+/// plan has buckets cut with a halo at least `h` wide, else from the input). A second
+/// pass (`again`) takes the grid's order from the first pass's file where there is one.
+fn read(plan: &Plan, t: usize, h: f32, again: bool, progress: &Progress) -> Result<TileGrid> {
     let layout = plan.layout();
     let clock = std::time::Instant::now();
     let bucket = match &plan.buckets {
@@ -77,7 +78,20 @@ fn read(plan: &Plan, t: usize, h: f32, progress: &Progress) -> Result<TileGrid> 
     };
     let spec = plan.tiles[t];
     let read = clock.elapsed().as_secs_f64();
-    let grid = SortedGrid::build(&points, layout.with_points(points.len()));
+    let layout = layout.with_points(points.len());
+    let kept = match &plan.buckets {
+        Some(dir) if again => super::bucket::read_order(dir, plan, t, points.len()),
+        _ => None,
+    };
+    let grid = match kept.and_then(|perm| SortedGrid::with_order(&points, layout, perm)) {
+        Some(grid) => grid,
+        None => {
+            if again && plan.buckets.is_some() {
+                log::debug!("tile {t}: no order kept from its first pass: sorting again");
+            }
+            SortedGrid::build(&points, layout)
+        }
+    };
     log::debug!(
         "tile {t}: {} points read in {read:.3} s, sorted into the grid in {:.3} s",
         points.len(),
@@ -156,7 +170,7 @@ pub fn sigma_part(plan: &Plan, t: usize, progress: &Progress) -> Result<SigmaPar
     let (first, count, n) = (spec.first as usize, spec.points as usize, plan.points as usize);
     let mut h = plan.halo;
     loop {
-        let g = read(plan, t, h, progress)?;
+        let g = read(plan, t, h, false, progress)?;
         if g.points.len() <= k && (g.points.len() as u64) < plan.points {
             // Too few points to search k neighbours: a wider halo.
             h *= 2.0;
@@ -172,12 +186,18 @@ pub fn sigma_part(plan: &Plan, t: usize, progress: &Progress) -> Result<SigmaPar
                 h = more;
             }
             None => {
+                if let Some(dir) = &plan.buckets {
+                    // Only a cache: the second pass sorts again without it.
+                    if let Err(e) = super::bucket::write_order(dir, plan, t, &g.grid.perm) {
+                        log::warn!("tile {t}: its grid order not kept ({e})");
+                    }
+                }
                 return Ok(SigmaPart {
                     tile: t,
                     halo: h,
                     parts,
                     kth,
-                })
+                });
             }
         }
     }
@@ -187,7 +207,7 @@ pub fn sigma_part(plan: &Plan, t: usize, progress: &Progress) -> Result<SigmaPar
 /// read with the halo its first pass (`first`) found.
 pub fn scores(plan: &Plan, t: usize, sigma: f32, first: &SigmaPart, progress: &Progress) -> Result<TileScores> {
     check_tile(plan, t)?;
-    let g = read(plan, t, first.halo, progress)?;
+    let g = read(plan, t, first.halo, true, progress)?;
     let k = plan.k();
     let rows = Rows::new(progress, g.own.len());
     check_first(t, first, g.own.len())?;
@@ -222,7 +242,7 @@ pub struct TileMoved {
 /// in memory, read with the halo its first pass (`first`) found.
 pub fn denoise(plan: &Plan, t: usize, sigma: f32, first: &SigmaPart, progress: &Progress) -> Result<TileMoved> {
     check_tile(plan, t)?;
-    let g = read(plan, t, first.halo, progress)?;
+    let g = read(plan, t, first.halo, true, progress)?;
     check_first(t, first, g.own.len())?;
     let rows = Rows::new(progress, g.own.len());
     let mut out = vec![[0f32; 3]; g.own.len()];

@@ -178,6 +178,71 @@ impl SortedGrid {
         }
     }
 
+    /// The grid [`Self::build`] makes of `points`, from the order (`perm`: sorted position
+    /// -> index) of an earlier build of the same points: the keys and their sort skipped,
+    /// every code computed and checked. `None` when `perm` is not that order (other
+    /// points, a damaged file).
+    pub fn with_order(points: &[[f32; 3]], layout: GridLayout, perm: Vec<u32>) -> Option<Self> {
+        const RUN: usize = 1 << 14;
+        let n = points.len();
+        if perm.len() != n {
+            return None;
+        }
+        let mut codes = filled(n, 0u32);
+        let (mut xs, mut ys, mut zs) = (filled(n, 0f32), filled(n, 0f32), filled(n, 0f32));
+        // Indices past the points count here (the gather reads a point's copy instead).
+        let past = perm
+            .par_chunks(RUN)
+            .zip(
+                xs.par_chunks_mut(RUN)
+                    .zip(ys.par_chunks_mut(RUN))
+                    .zip(zs.par_chunks_mut(RUN)),
+            )
+            .map(|(perm, ((xs, ys), zs))| {
+                let mut past = 0usize;
+                for (j, &i) in perm.iter().enumerate() {
+                    let i = i as usize;
+                    past += usize::from(i >= n);
+                    let p = points[i.min(n - 1)];
+                    (xs[j], ys[j], zs[j]) = (p[0], p[1], p[2]);
+                }
+                past
+            })
+            .sum::<usize>();
+        if past > 0 {
+            return None;
+        }
+        // The codes apart from the gather, in sorted order: a loop the compiler vectorises
+        // (as `build`'s keys; computed on each gathered point, it takes several times as long).
+        codes
+            .par_chunks_mut(RUN)
+            .zip(xs.par_chunks(RUN).zip(ys.par_chunks(RUN)).zip(zs.par_chunks(RUN)))
+            .for_each(|(codes, ((xs, ys), zs))| {
+                for (j, c) in codes.iter_mut().enumerate() {
+                    *c = cell_key([xs[j], ys[j], zs[j]], &layout);
+                }
+            });
+        // The sort's order: codes ascending, ties by ascending index. (No index can then
+        // come twice: both copies would have its code, so they would be one tie.)
+        let sorted = (1..n)
+            .into_par_iter()
+            .with_min_len(RUN)
+            .all(|s| (codes[s - 1], perm[s - 1]) < (codes[s], perm[s]));
+        if !sorted {
+            return None;
+        }
+        let dir = build_directory(&codes, &layout);
+        Some(Self {
+            layout,
+            xs,
+            ys,
+            zs,
+            codes,
+            perm,
+            dir,
+        })
+    }
+
     /// The order alone (sorted position -> input index), the rest freed.
     pub fn into_order(self) -> Vec<u32> {
         self.perm
@@ -197,5 +262,50 @@ impl SortedGrid {
     #[inline]
     pub fn point(&self, i: usize) -> [f32; 3] {
         [self.xs[i], self.ys[i], self.zs[i]]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A kept order gives the sorted grid again, bit for bit; an order that is not the
+    /// points' is refused.
+    #[test]
+    fn a_kept_order_gives_the_built_grid_and_a_wrong_one_is_refused() {
+        let mut s = 5u64;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 40) as f32 / (1u64 << 24) as f32
+        };
+        // Copies of points too, so that some codes tie.
+        let mut points: Vec<[f32; 3]> = (0..30_000).map(|_| [next(), next(), next() * 0.2]).collect();
+        points.extend_from_within(..500);
+        let layout = GridLayout::new([0.0; 3], [1.0, 1.0, 0.2], points.len());
+        let built = SortedGrid::build(&points, layout);
+        let again = SortedGrid::with_order(&points, layout, built.perm.clone()).expect("the order");
+        assert_eq!(
+            (&again.codes, &again.perm, &again.dir),
+            (&built.codes, &built.perm, &built.dir)
+        );
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            (bits(&again.xs), bits(&again.ys), bits(&again.zs)),
+            (bits(&built.xs), bits(&built.ys), bits(&built.zs))
+        );
+        let wrong = |change: &dyn Fn(&mut Vec<u32>)| {
+            let mut perm = built.perm.clone();
+            change(&mut perm);
+            SortedGrid::with_order(&points, layout, perm).is_none()
+        };
+        let n = points.len();
+        assert!(wrong(&|p| p.swap(0, n - 1)), "far entries swapped");
+        // A tie (a point and its copy share a code) swapped: indices must ascend.
+        let tie = (1..n).find(|&s| built.codes[s] == built.codes[s - 1]).expect("a tie");
+        assert!(wrong(&|p| p.swap(tie - 1, tie)), "a tie swapped");
+        assert!(wrong(&|p| p[tie] = p[tie - 1]), "an index twice");
+        assert!(wrong(&|p| p[n - 1] = n as u32), "an index past the points");
+        assert!(wrong(&|p| p.truncate(n - 1)), "one short");
+        assert!(SortedGrid::with_order(&points[1..], layout, built.perm.clone()).is_none());
     }
 }
