@@ -6,7 +6,7 @@ use rayon::prelude::*;
 /// Points in buckets of at most [`BUCKET`] along a k-d split, each node with its bounding
 /// box and largest radius, for the elimination's radius queries: a query scans the
 /// remaining points of the buckets its own bucket's list names, skipping those whose box
-/// lies beyond its reach. The tree itself serves the spacing's nearest-neighbour search.
+/// lies beyond its reach. (The spacing's nearest neighbours come from the graph's grid.)
 pub(super) struct Buckets {
     /// The original index of each slot (slots are positions in bucket order).
     pub(super) ids: Vec<u32>,
@@ -349,85 +349,6 @@ impl Buckets {
         Some([self.live[0][j], self.live[1][j], self.live[2][j]])
     }
 
-    /// r = ½ s √ratio for every point (bucket order), s the RMS distance to the
-    /// [`SPACING_K`] nearest other points; a point with that many duplicates takes a
-    /// thousandth of the median spacing, so that duplicates still crowd each other.
-    pub(super) fn radii(&self, ratio: &[f64]) -> Vec<f64> {
-        let n = self.ids.len();
-        let spacing: Vec<f64> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let near = self.nearest(i);
-                #[allow(clippy::cast_precision_loss, reason = "a handful of neighbours")]
-                let count = near.len().max(1) as f64;
-                (near.iter().map(|&d| f64::from(d)).sum::<f64>() / count).sqrt()
-            })
-            .collect();
-        let mut sorted = spacing.clone();
-        let median = if n == 0 {
-            0.0
-        } else {
-            *sorted.select_nth_unstable_by(n / 2, f64::total_cmp).1
-        };
-        let least = (median * 1e-3).max(f64::MIN_POSITIVE);
-        spacing
-            .iter()
-            .zip(ratio)
-            .map(|(&s, &r)| 0.5 * s.max(least) * r.sqrt())
-            .collect()
-    }
-
-    /// The squared distances (f32) from the point at `slot` to its [`SPACING_K`] nearest
-    /// others (fewer in a smaller set), ascending.
-    fn nearest(&self, slot: usize) -> Vec<f32> {
-        let Some(q) = self.point(slot) else {
-            return Vec::new();
-        };
-        let mut best: Vec<f32> = Vec::with_capacity(SPACING_K + 1);
-        let mut stack = vec![0usize];
-        while let Some(at) = stack.pop() {
-            let node = &self.nodes[at];
-            let bound = if best.len() < SPACING_K {
-                f32::INFINITY
-            } else {
-                best[SPACING_K - 1]
-            };
-            if node.gap(q) > bound {
-                continue;
-            }
-            if node.right == 0 {
-                for j in node.start as usize..node.end as usize {
-                    if j == slot {
-                        continue;
-                    }
-                    let d2 = self.dist2(j, q);
-                    if best.len() < SPACING_K || d2 < best[SPACING_K - 1] {
-                        let at = best.partition_point(|&b| b <= d2);
-                        best.insert(at, d2);
-                        best.truncate(SPACING_K);
-                    }
-                }
-            } else {
-                // The nearer child last, so it is searched first.
-                let (l, r) = (at + 1, node.right as usize);
-                if self.nodes[l].gap(q) <= self.nodes[r].gap(q) {
-                    stack.extend([r, l]);
-                } else {
-                    stack.extend([l, r]);
-                }
-            }
-        }
-        best
-    }
-
-    #[inline]
-    fn dist2(&self, j: usize, q: [f32; 3]) -> f32 {
-        // Before any removal: position j holds slot j.
-        let [x, y, z] = &self.live;
-        let (dx, dy, dz) = (x[j] - q[0], y[j] - q[1], z[j] - q[2]);
-        dx * dx + dy * dy + dz * dz
-    }
-
     /// Calls `each(slot, squared distance)` for every remaining point within `radius2` of
     /// the point at `from` (itself included; nothing once `from` was removed), in bucket
     /// order; distances in f32, widened. `bound(r)` (a squared distance) narrows the search
@@ -466,33 +387,6 @@ impl Buckets {
     }
 }
 
+mod spacing;
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Halves built in parallel and appended give the serial build's preorder exactly.
-    #[test]
-    fn the_parallel_build_gives_the_serial_tree() {
-        let mut s = 11u64;
-        let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 40) as f32 / (1u64 << 24) as f32
-        };
-        let points: Vec<[f32; 3]> = (0..20_000).map(|_| [next(), next(), next() * 0.1]).collect();
-        let build = |parallel_from: usize| {
-            let mut ids: Vec<u32> = (0..points.len() as u32).collect();
-            let mut nodes = Vec::new();
-            Buckets::split(&points, &mut ids, 0, &mut nodes, parallel_from);
-            let nodes: Vec<_> = nodes.iter().map(|n| (n.lo, n.hi, n.start, n.end, n.right)).collect();
-            (ids, nodes)
-        };
-        let serial = build(usize::MAX);
-        assert!(serial.1.len() > 1000);
-        for parallel_from in [64, 1000, 5000] {
-            assert!(
-                build(parallel_from) == serial,
-                "halves in parallel from {parallel_from} points"
-            );
-        }
-    }
-}
+mod tests;
