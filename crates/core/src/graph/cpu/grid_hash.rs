@@ -166,6 +166,11 @@ impl SortedGrid {
                 }
             });
         drop(pairs);
+        Self::of_sorted(layout, [xs, ys, zs], codes, perm)
+    }
+
+    /// The grid of the sorted arrays, its directory built.
+    fn of_sorted(layout: GridLayout, [xs, ys, zs]: [Vec<f32>; 3], codes: Vec<u32>, perm: Vec<u32>) -> Self {
         let dir = build_directory(&codes, &layout);
         Self {
             layout,
@@ -231,16 +236,7 @@ impl SortedGrid {
         if !sorted {
             return None;
         }
-        let dir = build_directory(&codes, &layout);
-        Some(Self {
-            layout,
-            xs,
-            ys,
-            zs,
-            codes,
-            perm,
-            dir,
-        })
+        Some(Self::of_sorted(layout, [xs, ys, zs], codes, perm))
     }
 
     /// The order alone (sorted position -> input index), the rest freed.
