@@ -253,3 +253,15 @@ fn city_point(r: &mut SplitMix, boxes: &[([f64; 3], [f64; 3])]) -> [f64; 3] {
         p
     }
 }
+
+/// `n` pseudo-random points in the box [0, 1) x [0, 1) x [0, `depth`), from `seed`: the unit
+/// tests' clouds (an LCG, so that they need no scene).
+#[cfg(test)]
+pub(crate) fn box_points(n: usize, seed: u64, depth: f32) -> Vec<[f32; 3]> {
+    let mut s = seed;
+    let mut next = || {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (s >> 40) as f32 / (1u64 << 24) as f32
+    };
+    (0..n).map(|_| [next(), next(), next() * depth]).collect()
+}

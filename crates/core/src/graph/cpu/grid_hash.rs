@@ -269,13 +269,8 @@ mod tests {
     /// points' is refused.
     #[test]
     fn a_kept_order_gives_the_built_grid_and_a_wrong_one_is_refused() {
-        let mut s = 5u64;
-        let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 40) as f32 / (1u64 << 24) as f32
-        };
         // Copies of points too, so that some codes tie.
-        let mut points: Vec<[f32; 3]> = (0..30_000).map(|_| [next(), next(), next() * 0.2]).collect();
+        let mut points = crate::generate::box_points(30_000, 5, 0.2);
         points.extend_from_within(..500);
         let layout = GridLayout::new([0.0; 3], [1.0, 1.0, 0.2], points.len());
         let built = SortedGrid::build(&points, layout);

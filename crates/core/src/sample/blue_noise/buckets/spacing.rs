@@ -16,11 +16,7 @@ impl Buckets {
             let count = near.len().max(1) as f64;
             (near.iter().map(|&d| f64::from(d)).sum::<f64>() / count).sqrt()
         };
-        let spacing: Vec<f64> = if n > SPACING_K {
-            self.spacing_on_grid(rms)
-        } else {
-            (0..n).into_par_iter().map(|i| rms(&self.nearest(i))).collect()
-        };
+        let spacing = self.spacing_on_grid(rms);
         let median = if n == 0 {
             0.0
         } else {
@@ -34,12 +30,16 @@ impl Buckets {
             .collect()
     }
 
-    /// `rms` of each slot's [`SPACING_K`] nearest squared distances (more than that many
-    /// points) by the graph's grid search, several times faster than the tree's: the same
-    /// distances (the same f32 arithmetic, itself left out, its copies in), ascending.
+    /// `rms` of each slot's [`SPACING_K`] nearest squared distances (all the others' in a
+    /// smaller set) by the graph's grid search, several times faster than a walk down the
+    /// tree: the same f32 distances (itself left out, its copies in), ascending.
     pub(super) fn spacing_on_grid(&mut self, rms: impl Fn(&[f32]) -> f64 + Sync) -> Vec<f64> {
         const ROWS: usize = 2048;
-        let (n, k) = (self.ids.len(), SPACING_K);
+        let n = self.ids.len();
+        if n < 2 {
+            return vec![rms(&[]); n];
+        }
+        let k = SPACING_K.min(n - 1);
         // The coordinates leave the buckets while the grid holds them (the pool's peak
         // memory), and come back from its copy. Before any removal, position j is slot j.
         let [x, y, z] = std::mem::take(&mut self.live);
@@ -73,56 +73,5 @@ impl Buckets {
             spacing[slot as usize] = v;
         }
         spacing
-    }
-
-    /// The squared distances (f32) from the point at `slot` to its [`SPACING_K`] nearest
-    /// others (fewer in a smaller set), ascending.
-    pub(super) fn nearest(&self, slot: usize) -> Vec<f32> {
-        let Some(q) = self.point(slot) else {
-            return Vec::new();
-        };
-        let mut best: Vec<f32> = Vec::with_capacity(SPACING_K + 1);
-        let mut stack = vec![0usize];
-        while let Some(at) = stack.pop() {
-            let node = &self.nodes[at];
-            let bound = if best.len() < SPACING_K {
-                f32::INFINITY
-            } else {
-                best[SPACING_K - 1]
-            };
-            if node.gap(q) > bound {
-                continue;
-            }
-            if node.right == 0 {
-                for j in node.start as usize..node.end as usize {
-                    if j == slot {
-                        continue;
-                    }
-                    let d2 = self.dist2(j, q);
-                    if best.len() < SPACING_K || d2 < best[SPACING_K - 1] {
-                        let at = best.partition_point(|&b| b <= d2);
-                        best.insert(at, d2);
-                        best.truncate(SPACING_K);
-                    }
-                }
-            } else {
-                // The nearer child last, so it is searched first.
-                let (l, r) = (at + 1, node.right as usize);
-                if self.nodes[l].gap(q) <= self.nodes[r].gap(q) {
-                    stack.extend([r, l]);
-                } else {
-                    stack.extend([l, r]);
-                }
-            }
-        }
-        best
-    }
-
-    #[inline]
-    fn dist2(&self, j: usize, q: [f32; 3]) -> f32 {
-        // Before any removal: position j holds slot j.
-        let [x, y, z] = &self.live;
-        let (dx, dy, dz) = (x[j] - q[0], y[j] - q[1], z[j] - q[2]);
-        dx * dx + dy * dy + dz * dz
     }
 }

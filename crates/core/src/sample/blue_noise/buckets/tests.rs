@@ -5,38 +5,69 @@ use super::*;
 /// The grid search gives every point the tree's spacing, bit for bit (copies included).
 #[test]
 fn the_spacing_on_the_grid_is_the_trees() {
-    let mut s = 3u64;
-    let mut next = || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (s >> 40) as f32 / (1u64 << 24) as f32
-    };
-    let mut points: Vec<[f32; 3]> = (0..20_000).map(|_| [next(), next(), next() * 0.05]).collect();
+    let mut points = crate::generate::box_points(20_000, 3, 0.05);
     // Copies: a few pairs, and one point eight times over (more than SPACING_K).
     points.extend_from_within(..100);
     points.extend(std::iter::repeat_n(points[7], 8));
+    let rms = |near: &[f32]| (near.iter().map(|&d| f64::from(d)).sum::<f64>() / near.len().max(1) as f64).sqrt();
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     let mut tree = Buckets::new(&points);
-    let rms = |near: &[f32]| (near.iter().map(|&d| f64::from(d)).sum::<f64>() / near.len() as f64).sqrt();
-    let walked: Vec<f64> = (0..points.len()).map(|i| rms(&tree.nearest(i))).collect();
+    let walked: Vec<f64> = (0..points.len()).map(|i| rms(&walk(&tree, i))).collect();
     let grid = tree.spacing_on_grid(rms);
     // The coordinates are back in the buckets, every one where it was.
     assert!((0..points.len()).all(|i| tree.point(i) == Some(points[tree.ids[i] as usize])));
-    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert!(bits(&grid) == bits(&walked), "the spacings differ");
     assert!(
         grid.iter().filter(|&&v| v == 0.0).count() >= 9,
         "the copies' spacing is 0"
     );
+    // Sets of at most SPACING_K + 1 points: each point's spacing over all the others.
+    for n in 1..=SPACING_K + 1 {
+        let mut tree = Buckets::new(&points[..n]);
+        let walked: Vec<f64> = (0..n).map(|i| rms(&walk(&tree, i))).collect();
+        assert!(bits(&tree.spacing_on_grid(rms)) == bits(&walked), "{n} points");
+    }
+}
+
+/// The reference: the squared distances (f32) from the point at `slot` to its
+/// [`SPACING_K`] nearest others (fewer in a smaller set), ascending, by a walk down the tree.
+fn walk(tree: &Buckets, slot: usize) -> Vec<f32> {
+    let q = tree.point(slot).expect("before any removal");
+    let [x, y, z] = &tree.live;
+    let mut best: Vec<f32> = Vec::with_capacity(SPACING_K + 1);
+    let mut stack = vec![0usize];
+    while let Some(at) = stack.pop() {
+        let node = &tree.nodes[at];
+        let bound = if best.len() < SPACING_K {
+            f32::INFINITY
+        } else {
+            best[SPACING_K - 1]
+        };
+        if node.gap(q) > bound {
+            continue;
+        }
+        if node.right == 0 {
+            // Before any removal, position j holds slot j.
+            for j in (node.start as usize..node.end as usize).filter(|&j| j != slot) {
+                let (dx, dy, dz) = (x[j] - q[0], y[j] - q[1], z[j] - q[2]);
+                let d2 = dx * dx + dy * dy + dz * dz;
+                if best.len() < SPACING_K || d2 < best[SPACING_K - 1] {
+                    let at = best.partition_point(|&b| b <= d2);
+                    best.insert(at, d2);
+                    best.truncate(SPACING_K);
+                }
+            }
+        } else {
+            stack.extend([node.right as usize, at + 1]);
+        }
+    }
+    best
 }
 
 /// Halves built in parallel and appended give the serial build's preorder exactly.
 #[test]
 fn the_parallel_build_gives_the_serial_tree() {
-    let mut s = 11u64;
-    let mut next = || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (s >> 40) as f32 / (1u64 << 24) as f32
-    };
-    let points: Vec<[f32; 3]> = (0..20_000).map(|_| [next(), next(), next() * 0.1]).collect();
+    let points = crate::generate::box_points(20_000, 11, 0.1);
     let build = |parallel_from: usize| {
         let mut ids: Vec<u32> = (0..points.len() as u32).collect();
         let mut nodes = Vec::new();
