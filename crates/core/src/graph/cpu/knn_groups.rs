@@ -193,12 +193,13 @@ impl SortedGrid {
         }
         // Keys (squared distance bits << 32 | input index) order like (distance, index):
         // distances are >= 0, so their bits compare as the floats do. The k smallest keys
-        // are selected in linear time, then sorted (an insertion list costs k moves for
-        // every candidate that enters it). Only candidates within a bound enter the
-        // selection: the previous query p had k points within r_p, so q has k points other
-        // than itself within r_p + |q − p| (or `known`, the query's k-th squared distance
-        // from an earlier search). When fewer than k candidates pass (those points were not
-        // gathered here), all of them enter; either way the k smallest keys are the same.
+        // are kept, sorted (by sorting networks or by selection, see `smallest`; an
+        // insertion list costs k moves for every candidate that enters it). Only
+        // candidates within a bound enter: the previous query p had k points within r_p,
+        // so q has k points other than itself within r_p + |q − p| (or `known`, the query's
+        // k-th squared distance from an earlier search). When fewer than k candidates pass
+        // (those points were not gathered here), all of them enter; either way the k
+        // smallest keys are the same.
         let key = |t: usize| (u64::from(top.dist[t].to_bits()) << 32) | u64::from(cand.input[t]);
         let best = &mut top.keys;
         best.clear();
@@ -221,13 +222,7 @@ impl SortedGrid {
         if best.len() < k {
             return false;
         }
-        if best.len() > 2 * k {
-            best.select_nth_unstable(k - 1);
-            best.truncate(k);
-        }
-        // A few more than k are sorted whole sooner than selected, then sorted.
-        best.sort_unstable();
-        best.truncate(k);
+        super::smallest::keep_smallest_sorted(best, k);
         let kth = f32::from_bits((best[k - 1] >> 32) as u32);
         top.prev = kth.is_finite().then_some((q, kth));
         let w = (1u32 << cand.level) as f32;

@@ -19,6 +19,23 @@ pub mod knn_groups;
 pub mod memory;
 pub mod radix;
 pub mod search;
+mod smallest;
+
+/// Each kNN row's last step, the k smallest keys kept sorted, for the criterion benchmark
+/// (`benches/keys.rs`): as the search runs it, and by selection and sort alone.
+#[cfg(feature = "bench")]
+pub mod keys {
+    /// Sorts `keys` ascending and keeps the `k` smallest, as each row's search does
+    /// (sorting networks where they apply).
+    pub fn keep_smallest_sorted(keys: &mut Vec<u64>, k: usize) {
+        super::smallest::keep_smallest_sorted(keys, k);
+    }
+
+    /// The same by linear-time selection and `sort_unstable` only.
+    pub fn select_and_sort(keys: &mut Vec<u64>, k: usize) {
+        super::smallest::plain(keys, k);
+    }
+}
 
 use crate::error::{Error, Result};
 use crate::graph::{csr::to_usize, Graph, GraphConfig, GraphKind, GridLayout};
