@@ -2,7 +2,7 @@
 # Real-GPU figures, one JSON object per run: graph construction (kNN k = 10) at 1M, 10M and
 # 30M points of the generated city on the GPU path, with the CPU path at 1M for reference;
 # the filter stage at 1M and 10M; the whole default job (covariance on k = 30, 5% by the
-# stratified sampler) at 1M, 10M and 30M on the GPU path; then the sampler stage: CDF and
+# blue-noise sampler) at 1M, 10M and 30M on the GPU path; then the sampler stage: CDF and
 # general scan (portable and subgroup paths) against a copy kernel for 2^20 .. 2^26
 # elements, and the samplers at M = 5% of 1M and 10M points. Record the card (printed
 # first) with every figure. Sizes: GPU_BENCH_POINTS (comma separated) overrides 1M,10M,30M.
