@@ -146,7 +146,7 @@ fn split(points: &[[f64; 3]], order: &mut [u32], axis: &mut [u8]) {
         }
     }
     let mid = order.len() / 2;
-    let ax = median_split(order, lo, hi, |i, a| points[i as usize][a]);
+    let ax = median_split(order, lo, hi, |&i, a| (points[i as usize][a], i));
     #[allow(clippy::cast_possible_truncation, reason = "an axis, 0 to 2")]
     let ax = ax as u8;
     axis[mid] = ax;
@@ -156,14 +156,24 @@ fn split(points: &[[f64; 3]], order: &mut [u32], axis: &mut [u8]) {
     split(points, &mut right[1..], &mut right_axis[1..]);
 }
 
-/// Moves the median of `ids` along the widest axis of the box `lo..hi` to the middle
-/// (`ids.len() / 2`; ties by index), the smaller coordinates before it, and returns the axis.
-pub(crate) fn median_split(ids: &mut [u32], lo: [f64; 3], hi: [f64; 3], coord: impl Fn(u32, usize) -> f64) -> usize {
+/// Moves the median of `items` along the widest axis of the box `lo..hi` to the middle
+/// (`items.len() / 2`; ties by index), the smaller coordinates before it, and returns the
+/// axis. `key(item, axis)` is an item's coordinate and index: items that carry their
+/// coordinates are compared without reading another array.
+pub(crate) fn median_split<T>(
+    items: &mut [T],
+    lo: [f64; 3],
+    hi: [f64; 3],
+    key: impl Fn(&T, usize) -> (f64, u32),
+) -> usize {
     let ax = (0..3)
         .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
         .unwrap_or(0);
-    let mid = ids.len() / 2;
-    ids.select_nth_unstable_by(mid, |&a, &b| coord(a, ax).total_cmp(&coord(b, ax)).then(a.cmp(&b)));
+    let mid = items.len() / 2;
+    items.select_nth_unstable_by(mid, |a, b| {
+        let (a, b) = (key(a, ax), key(b, ax));
+        a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
+    });
     ax
 }
 

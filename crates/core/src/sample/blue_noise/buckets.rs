@@ -60,6 +60,9 @@ impl Block {
     }
 }
 
+/// A point and its original index, as the build moves them.
+type Item = ([f32; 3], u32);
+
 /// Points per bucket at most.
 const BUCKET: usize = 16;
 /// Subtrees of at least this many points build their halves in parallel.
@@ -92,10 +95,15 @@ impl Node {
 
 impl Buckets {
     pub(super) fn new(points: &[[f32; 3]]) -> Self {
-        let mut ids: Vec<u32> = (0..points.len() as u32).collect();
+        // Each point travels with its index, so that the splits read contiguous memory
+        // (through the indices alone, a 5M-point pool's build missed the cache on every
+        // comparison).
+        let mut items: Vec<Item> = (0..points.len() as u32).map(|i| (points[i as usize], i)).collect();
         let mut nodes = Vec::new();
-        Self::split(points, &mut ids, 0, &mut nodes, PARALLEL_SPLIT);
-        let live: [Vec<f32>; 3] = [0, 1, 2].map(|a| ids.iter().map(|&i| points[i as usize][a]).collect());
+        Self::split(&mut items, 0, &mut nodes, PARALLEL_SPLIT);
+        let live: [Vec<f32>; 3] = [0, 1, 2].map(|a| items.iter().map(|(p, _)| p[a]).collect());
+        let ids: Vec<u32> = items.iter().map(|&(_, i)| i).collect();
+        drop(items);
         let mut bucket_of = vec![0u32; ids.len()];
         for (at, node) in nodes.iter().enumerate() {
             if node.right == 0 {
@@ -250,10 +258,9 @@ impl Buckets {
     /// Builds the subtree of `ids` (slots from `start`) into `nodes` in preorder, each
     /// node's right child by index (0 for a bucket); subtrees of `parallel_from` points or
     /// more build their halves in parallel (the same nodes).
-    fn split(points: &[[f32; 3]], ids: &mut [u32], start: usize, nodes: &mut Vec<Node>, parallel_from: usize) {
+    fn split(ids: &mut [Item], start: usize, nodes: &mut Vec<Node>, parallel_from: usize) {
         let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
-        for &i in ids.iter() {
-            let p = points[i as usize];
+        for &(p, _) in ids.iter() {
             for a in 0..3 {
                 lo[a] = lo[a].min(p[a]);
                 hi[a] = hi[a].max(p[a]);
@@ -273,21 +280,21 @@ impl Buckets {
             return;
         }
         let mid = ids.len() / 2;
-        crate::kdtree::median_split(ids, lo.map(f64::from), hi.map(f64::from), |i, a| {
-            f64::from(points[i as usize][a])
+        crate::kdtree::median_split(ids, lo.map(f64::from), hi.map(f64::from), |&(p, i), a| {
+            (f64::from(p[a]), i)
         });
         let parallel = ids.len() >= parallel_from;
         let (left, right) = ids.split_at_mut(mid);
         if !parallel {
-            Self::split(points, left, start, nodes, parallel_from);
+            Self::split(left, start, nodes, parallel_from);
             nodes[at].right = nodes.len() as u32;
-            Self::split(points, right, start + mid, nodes, parallel_from);
+            Self::split(right, start + mid, nodes, parallel_from);
             return;
         }
         // Large halves are built apart, in parallel, then appended in the same preorder.
-        let subtree = |ids: &mut [u32], start: usize| {
+        let subtree = |ids: &mut [Item], start: usize| {
             let mut own = Vec::new();
-            Self::split(points, ids, start, &mut own, parallel_from);
+            Self::split(ids, start, &mut own, parallel_from);
             own
         };
         let (l, r) = rayon::join(|| subtree(left, start), || subtree(right, start + mid));

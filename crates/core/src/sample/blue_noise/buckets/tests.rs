@@ -69,9 +69,9 @@ fn walk(tree: &Buckets, slot: usize) -> Vec<f32> {
 fn the_parallel_build_gives_the_serial_tree() {
     let points = crate::generate::box_points(20_000, 11, 0.1);
     let build = |parallel_from: usize| {
-        let mut ids: Vec<u32> = (0..points.len() as u32).collect();
+        let mut ids: Vec<Item> = points.iter().zip(0..).map(|(&p, i)| (p, i)).collect();
         let mut nodes = Vec::new();
-        Buckets::split(&points, &mut ids, 0, &mut nodes, parallel_from);
+        Buckets::split(&mut ids, 0, &mut nodes, parallel_from);
         let nodes: Vec<_> = nodes.iter().map(|n| (n.lo, n.hi, n.start, n.end, n.right)).collect();
         (ids, nodes)
     };
