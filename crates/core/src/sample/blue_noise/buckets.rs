@@ -255,12 +255,12 @@ impl Buckets {
         node.live_end -= 1;
     }
 
-    /// Builds the subtree of `ids` (slots from `start`) into `nodes` in preorder, each
-    /// node's right child by index (0 for a bucket); subtrees of `parallel_from` points or
-    /// more build their halves in parallel (the same nodes).
-    fn split(ids: &mut [Item], start: usize, nodes: &mut Vec<Node>, parallel_from: usize) {
+    /// Builds the subtree of `items`, points with their indices (slots from `start`), into
+    /// `nodes` in preorder, each node's right child by index (0 for a bucket); subtrees of
+    /// `parallel_from` points or more build their halves in parallel (the same nodes).
+    fn split(items: &mut [Item], start: usize, nodes: &mut Vec<Node>, parallel_from: usize) {
         let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
-        for &(p, _) in ids.iter() {
+        for &(p, _) in items.iter() {
             for a in 0..3 {
                 lo[a] = lo[a].min(p[a]);
                 hi[a] = hi[a].max(p[a]);
@@ -271,20 +271,20 @@ impl Buckets {
             lo,
             hi,
             start: start as u32,
-            end: (start + ids.len()) as u32,
+            end: (start + items.len()) as u32,
             right: 0,
-            live_end: (start + ids.len()) as u32,
+            live_end: (start + items.len()) as u32,
             max_radius: f32::INFINITY,
         });
-        if ids.len() <= BUCKET {
+        if items.len() <= BUCKET {
             return;
         }
-        let mid = ids.len() / 2;
-        crate::kdtree::median_split(ids, lo.map(f64::from), hi.map(f64::from), |&(p, i), a| {
+        let mid = items.len() / 2;
+        crate::kdtree::median_split(items, lo.map(f64::from), hi.map(f64::from), |&(p, i), a| {
             (f64::from(p[a]), i)
         });
-        let parallel = ids.len() >= parallel_from;
-        let (left, right) = ids.split_at_mut(mid);
+        let parallel = items.len() >= parallel_from;
+        let (left, right) = items.split_at_mut(mid);
         if !parallel {
             Self::split(left, start, nodes, parallel_from);
             nodes[at].right = nodes.len() as u32;
@@ -292,9 +292,9 @@ impl Buckets {
             return;
         }
         // Large halves are built apart, in parallel, then appended in the same preorder.
-        let subtree = |ids: &mut [Item], start: usize| {
+        let subtree = |items: &mut [Item], start: usize| {
             let mut own = Vec::new();
-            Self::split(ids, start, &mut own, parallel_from);
+            Self::split(items, start, &mut own, parallel_from);
             own
         };
         let (l, r) = rayon::join(|| subtree(left, start), || subtree(right, start + mid));
