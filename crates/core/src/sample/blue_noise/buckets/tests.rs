@@ -84,3 +84,48 @@ fn the_parallel_build_gives_the_serial_tree() {
         );
     }
 }
+
+/// The AVX2 scan meets the same points at the same squared distances, in the same order,
+/// as the plain one, before and after removals (removed points' old coordinates still lie
+/// past a bucket's remaining ones, in the lanes the scan must ignore).
+#[test]
+fn the_avx2_scan_is_the_plain_one() {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        assert!(
+            Buckets::new(&[[0.0; 3]; 2]).avx2,
+            "AVX2 is there, so the scan must use it"
+        );
+    }
+    let points = crate::generate::box_points(20_000, 5, 0.05);
+    let mut tree = Buckets::new(&points);
+    // Radii of a few sizes, by slot, so that the bounds differ from bucket to bucket.
+    let radius: Vec<f64> = (0..points.len()).map(|s| 0.004 * (1 + s % 5) as f64).collect();
+    tree.set_radii(&radius, 1.25);
+    let calls = |tree: &Buckets, plain: bool| {
+        let mut met: Vec<(usize, usize, u64)> = Vec::new();
+        for from in (0..points.len()).step_by(7) {
+            let r = 2.5 * radius[from];
+            let bound = |rj: f32| (2.0 * rj).powi(2);
+            let each = &mut |j: usize, d2: f64| met.push((from, j, d2.to_bits()));
+            if plain {
+                tree.within_plain(from, r * r, bound, each);
+            } else {
+                tree.within(from, r * r, bound, each);
+            }
+        }
+        met
+    };
+    let before = calls(&tree, true);
+    assert!(
+        before.len() > 20 * points.len() / 7,
+        "the queries meet a few neighbours each"
+    );
+    assert!(calls(&tree, false) == before, "before any removal");
+    for slot in (0..points.len()).filter(|s| s % 3 != 1) {
+        tree.remove(slot);
+    }
+    let after = calls(&tree, true);
+    assert!(!after.is_empty() && after.len() < before.len() / 2);
+    assert!(calls(&tree, false) == after, "after removals");
+}
