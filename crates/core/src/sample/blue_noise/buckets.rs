@@ -419,7 +419,7 @@ impl Buckets {
     /// tests in AVX2 registers, then `each` for the points that pass, in order. The same
     /// operations in the same order as [`Buckets::within_plain`] (no fused multiply-adds),
     /// so the same bits, with a branch a bucket half instead of one a point (the 4M job's
-    /// blocks' pass took 0.75-0.90 times as long).
+    /// blocks' pass took 0.75-0.92 times as long, the 16M job's 0.72-0.84).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn within_avx2(&self, from: usize, radius2: f64, bound: impl Fn(f32) -> f32, each: &mut impl FnMut(usize, f64)) {
