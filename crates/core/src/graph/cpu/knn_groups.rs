@@ -355,4 +355,57 @@ mod tests {
             assert!(b == nbr && e.iter().zip(&d2).all(|(x, y)| x.to_bits() == y.to_bits()));
         }
     }
+
+    /// The grouped rows are the kernel mirror's (`knn_row`), point by point, on scenes of
+    /// several shapes, on a quantised grid full of equal distances and on clusters far
+    /// apart, for several k; with the known k-th distances they stay the same.
+    #[test]
+    fn the_grouped_rows_are_the_mirrors() {
+        use crate::generate::{generate, Scene};
+        let f32s = |v: Vec<[f64; 3]>| -> Vec<[f32; 3]> { v.iter().map(|p| p.map(|c| c as f32)).collect() };
+        let mut clouds: Vec<(&str, Vec<[f32; 3]>)> = [
+            ("city", Scene::City),
+            ("plane", Scene::Plane),
+            ("noisy sphere", Scene::NoisySphere),
+            ("line", Scene::Line),
+        ]
+        .iter()
+        .map(|&(name, scene)| (name, f32s(generate(scene, 6_000, 3))))
+        .collect();
+        let quantised: Vec<[f32; 3]> = f32s(generate(Scene::UniformCube, 6_000, 4))
+            .iter()
+            .map(|p| p.map(|c| (c * 12.0).round() / 12.0))
+            .collect();
+        clouds.push(("quantised", quantised));
+        let mut clusters = f32s(generate(Scene::Sphere, 3_000, 5));
+        let far = f32s(generate(Scene::UniformCube, 3_000, 6));
+        clusters.extend(far.iter().map(|p| [p[0] * 0.01 + 40.0, p[1] * 0.01, p[2]]));
+        clouds.push(("clusters", clusters));
+        for (name, pts) in &clouds {
+            let (lo, hi) = bbox(pts);
+            let grid = SortedGrid::build(pts, GridLayout::new(lo, hi, pts.len()));
+            let n = grid.len();
+            for k in [1, 6, 30] {
+                let (mut nbr, mut d2) = (vec![0u32; n * k], vec![0f32; n * k]);
+                grid.knn_rows_grouped(0..n, k, None, &mut nbr, &mut d2);
+                let (mut hint, mut row) = (None, Vec::new());
+                for i in 0..n {
+                    grid.knn_row(i, k, f32::MAX, u32::MAX, &mut hint, &mut row);
+                    let mirror: Vec<(u32, u32)> = row
+                        .iter()
+                        .map(|e| (grid.perm[e.sorted as usize], e.dist2.to_bits()))
+                        .collect();
+                    let grouped: Vec<(u32, u32)> = (i * k..(i + 1) * k).map(|e| (nbr[e], d2[e].to_bits())).collect();
+                    assert!(grouped == mirror, "{name}, k = {k}, row {i}");
+                }
+                let kth: Vec<f32> = d2.chunks(k).map(|r| r[k - 1]).collect();
+                let (mut again, mut again_d2) = (vec![0u32; n * k], vec![0f32; n * k]);
+                grid.knn_rows_grouped(0..n, k, Some(&kth), &mut again, &mut again_d2);
+                assert!(
+                    again == nbr && again_d2 == d2,
+                    "{name}, k = {k}, the k-th distances known"
+                );
+            }
+        }
+    }
 }
