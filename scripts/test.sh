@@ -81,6 +81,8 @@ if ! python3 -c "import dask.distributed" 2>/dev/null; then
   python3 -m pip install --quiet dask distributed 2>/dev/null \
     || python3 -m pip install --quiet --break-system-packages dask distributed
 fi
+# Without the tests' dev-dependencies only core and the two binaries compile again (the
+# feature pins in the manifests keep the rest of the tests' build).
 cargo build -q --locked --workspace --bins
 jobs="$(mktemp -d)"
 bin=target/debug/pcresample
@@ -128,9 +130,9 @@ shots="$(mktemp -d)"
 cargo build -q --locked --workspace --bins
 viewer=target/debug/pcresample-viewer
 echo "== [${SECONDS}s] cargo install (the README's install commands, into a temporary root)"
-# --debug and the workspace's target folder reuse what they can (each package's own feature
-# set compiles some crates again); the README's commands build the release profile,
-# otherwise the same.
+# --debug and the workspace's target folder reuse the binaries' build (the feature pins in the
+# manifests give each package the workspace's features); the README's commands build the
+# release profile, otherwise the same.
 root="$(mktemp -d)"
 cargo install -q --locked --debug --path . --root "$root" --target-dir target
 cargo install -q --locked --debug --path crates/viewer --root "$root" --target-dir target
