@@ -368,6 +368,7 @@ impl Buckets {
     }
 }
 
+mod compact;
 mod spacing;
 #[cfg(test)]
 mod tests;

@@ -19,7 +19,8 @@
 //!    thinned in parallel: each block eliminates its inner points (those that crowd and are
 //!    crowded only within it) down to 1.25 times its share of M (never below its inner
 //!    count's share), and the whole pool's pass then finishes the edges and the last
-//!    removals. The result depends on the points alone, not on the threads; it keeps the
+//!    removals (on the buckets narrowed to the points left, which answer every query as
+//!    before). The result depends on the points alone, not on the threads; it keeps the
 //!    whole pool's evenness (see the tests).
 //! 5. Copies: a point with more than 32 exact copies in the pool (a scanner's missing
 //!    returns at its origin) keeps 32; the others leave before the elimination, which would
@@ -192,16 +193,19 @@ fn eliminate_in_blocks(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize, block_p
     let t_radii = t.elapsed();
     let mut alive = vec![true; n];
     let blocks = tree.blocks(block_points);
+    let mut radius = radius;
     if blocks.len() > 1 {
         thin_blocks(&tree, &blocks, &radius, &in_order, m, &mut alive);
-        for slot in (0..n).filter(|&s| !alive[s]) {
-            tree.remove(slot);
-        }
+        // The points left, renumbered in their order: the same queries on shorter arrays.
+        tree.keep(&alive);
+        radius = radius.iter().zip(&alive).filter(|(_, &a)| a).map(|(&r, _)| r).collect();
+        alive = vec![true; radius.len()];
     }
     drop(in_order);
+    let slots = alive.len();
     let t_blocks = t.elapsed();
     // The weights of the points left, each a sum in the buckets' (fixed) order.
-    let mut weight: Vec<f64> = (0..n)
+    let mut weight: Vec<f64> = (0..slots)
         .into_par_iter()
         .map(|i| {
             if alive[i] {
@@ -214,7 +218,7 @@ fn eliminate_in_blocks(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize, block_p
     let t_left = t.elapsed();
     let mut left = alive.iter().filter(|&&a| a).count();
     let blocked = left;
-    let mut heap = Heap::of(&weight, (0..n as u32).filter(|&s| alive[s as usize]));
+    let mut heap = Heap::of(&weight, (0..slots as u32).filter(|&s| alive[s as usize]));
     while left > m {
         let Some(k) = heap.pop(&weight) else { break };
         remove(&mut tree, &radius, &mut weight, k);

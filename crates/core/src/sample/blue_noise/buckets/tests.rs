@@ -129,3 +129,42 @@ fn the_avx2_scan_is_the_plain_one() {
     assert!(!after.is_empty() && after.len() < before.len() / 2);
     assert!(calls(&tree, false) == after, "after removals");
 }
+
+#[test]
+fn kept_buckets_answer_as_the_buckets_with_the_rest_removed() {
+    let points = crate::generate::box_points(20_000, 9, 0.05);
+    let radius: Vec<f64> = (0..points.len()).map(|s| 0.004 * (1 + s % 4) as f64).collect();
+    // A third of the points kept, more densely in some buckets than in others.
+    let keep: Vec<bool> = (0..points.len()).map(|s| s % 3 == 0 || s % 64 < 5).collect();
+    let (mut removed, mut kept) = (Buckets::new(&points), Buckets::new(&points));
+    removed.set_radii(&radius, 1.25);
+    kept.set_radii(&radius, 1.25);
+    for slot in (0..points.len()).filter(|&s| !keep[s]) {
+        removed.remove(slot);
+    }
+    kept.keep(&keep);
+    let old: Vec<usize> = (0..points.len()).filter(|&s| keep[s]).collect();
+    let mut new_of = vec![usize::MAX; points.len()];
+    for (t, &s) in old.iter().enumerate() {
+        new_of[s] = t;
+    }
+    assert_eq!(kept.ids, old.iter().map(|&s| removed.ids[s]).collect::<Vec<_>>());
+    let mut met = 0;
+    for (t, &s) in old.iter().enumerate().step_by(5) {
+        let r = 2.5 * radius[s];
+        let bound = |rj: f32| (2.0 * rj).powi(2);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        removed.within(s, r * r, bound, &mut |j, d2| a.push((new_of[j], d2.to_bits())));
+        kept.within(t, r * r, bound, &mut |j, d2| b.push((j, d2.to_bits())));
+        assert_eq!(a, b, "the query from slot {s} (now {t})");
+        met += a.len();
+    }
+    assert!(met > 4 * old.len() / 5, "the queries meet a few neighbours each");
+    // And removals go on as before.
+    removed.remove(old[10]);
+    kept.remove(10);
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    removed.within(old[11], 1.0, |_| 1.0, &mut |j, d2| a.push((new_of[j], d2.to_bits())));
+    kept.within(11, 1.0, |_| 1.0, &mut |j, d2| b.push((j, d2.to_bits())));
+    assert!(a == b && !a.is_empty());
+}
