@@ -369,6 +369,7 @@ impl Buckets {
 }
 
 mod compact;
+pub(super) use compact::kept;
 mod spacing;
 #[cfg(test)]
 mod tests;

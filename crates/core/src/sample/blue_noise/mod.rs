@@ -188,37 +188,31 @@ fn eliminate_in_blocks(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize, block_p
     let t_tree = t.elapsed();
     let in_order: Vec<f64> = tree.ids.iter().map(|&i| ratio[i as usize]).collect();
     drop(ratio);
-    let radius = tree.radii(&in_order);
+    let mut radius = tree.radii(&in_order);
     tree.set_radii(&radius, REACH);
     let t_radii = t.elapsed();
-    let mut alive = vec![true; n];
     let blocks = tree.blocks(block_points);
-    let mut radius = radius;
     if blocks.len() > 1 {
-        thin_blocks(&tree, &blocks, &radius, &in_order, m, &mut alive);
+        let mut thinned = vec![true; n];
+        thin_blocks(&tree, &blocks, &radius, &in_order, m, &mut thinned);
         // The points left, renumbered in their order: the same queries on shorter arrays.
-        tree.keep(&alive);
-        radius = radius.iter().zip(&alive).filter(|(_, &a)| a).map(|(&r, _)| r).collect();
-        alive = vec![true; radius.len()];
+        tree.keep(&thinned);
+        radius = buckets::kept(&radius, &thinned);
     }
     drop(in_order);
-    let slots = alive.len();
+    // Every slot from here on is a point left (the buckets hold no others).
+    let slots = radius.len();
+    let mut alive = vec![true; slots];
     let t_blocks = t.elapsed();
     // The weights of the points left, each a sum in the buckets' (fixed) order.
     let mut weight: Vec<f64> = (0..slots)
         .into_par_iter()
-        .map(|i| {
-            if alive[i] {
-                crowded(&tree, &radius, i, |_| 1.0)
-            } else {
-                0.0
-            }
-        })
+        .map(|i| crowded(&tree, &radius, i, |_| 1.0))
         .collect();
     let t_left = t.elapsed();
-    let mut left = alive.iter().filter(|&&a| a).count();
+    let mut left = slots;
     let blocked = left;
-    let mut heap = Heap::of(&weight, (0..slots as u32).filter(|&s| alive[s as usize]));
+    let mut heap = Heap::of(&weight, 0..slots as u32);
     while left > m {
         let Some(k) = heap.pop(&weight) else { break };
         remove(&mut tree, &radius, &mut weight, k);

@@ -24,18 +24,22 @@ impl Buckets {
             count += u32::from(k);
         }
         below.push(count);
-        let kept = count as usize;
-        let pick = |v: &[u32]| -> Vec<u32> { v.iter().zip(keep).filter(|(_, &k)| k).map(|(&x, _)| x).collect() };
-        self.ids = pick(&self.ids);
-        self.bucket_of = pick(&self.bucket_of);
+        self.ids = kept(&self.ids, keep);
+        self.bucket_of = kept(&self.bucket_of, keep);
         for axis in &mut self.live {
-            *axis = axis.iter().zip(keep).filter(|(_, &k)| k).map(|(&x, _)| x).collect();
+            *axis = kept(axis, keep);
         }
-        self.live_slot = (0..kept as u32).collect();
+        self.live_slot = (0..count).collect();
         for node in &mut self.nodes {
             node.start = below[node.start as usize];
             node.end = below[node.end as usize];
             node.live_end = node.end;
         }
     }
+}
+
+/// The entries of `v` (one a slot) whose slots are flagged in `keep`, in order: a per-slot
+/// array after [`Buckets::keep`].
+pub(in super::super) fn kept<T: Copy>(v: &[T], keep: &[bool]) -> Vec<T> {
+    v.iter().zip(keep).filter(|(_, &k)| k).map(|(&x, _)| x).collect()
 }
