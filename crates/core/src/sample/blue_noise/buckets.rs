@@ -32,8 +32,8 @@ pub(super) struct Buckets {
 pub(super) struct Block {
     pub(super) start: usize,
     pub(super) end: usize,
-    lo: [f32; 3],
-    hi: [f32; 3],
+    pub(super) lo: [f32; 3],
+    pub(super) hi: [f32; 3],
 }
 
 impl Block {
@@ -327,13 +327,24 @@ impl Buckets {
     /// The slot ranges of the nodes `log2(n / min_points)` levels down (the whole set in
     /// one block below `2 min_points` points), ascending, each with its box: spatial blocks
     /// of about equal counts that depend on the points alone.
+    #[cfg(test)]
     pub(super) fn blocks(&self, min_points: usize) -> Vec<Block> {
+        self.nodes_at(self.block_depth(min_points))
+    }
+
+    /// The depth of [`Buckets::blocks`]: `log2(n / min_points)`, 0 below `2 min_points`.
+    pub(super) fn block_depth(&self, min_points: usize) -> u32 {
         let n = self.ids.len();
-        let depth = if min_points == 0 || n < min_points.saturating_mul(2) {
+        if min_points == 0 || n < min_points.saturating_mul(2) {
             0
         } else {
             (n / min_points).ilog2()
-        };
+        }
+    }
+
+    /// The nodes `depth` levels down (or a bucket above them), ascending, each with its
+    /// box: together every slot once.
+    pub(super) fn nodes_at(&self, depth: u32) -> Vec<Block> {
         let mut out = Vec::new();
         let mut stack = vec![(0usize, 0u32)];
         while let Some((at, level)) = stack.pop() {
@@ -353,10 +364,10 @@ impl Buckets {
         out
     }
 
-    /// The coordinates of every slot in `range`, read before any removal.
-    pub(super) fn positions(&self, range: std::ops::Range<usize>) -> Vec<[f32; 3]> {
+    /// The coordinates of `slot`, read before any removal.
+    pub(super) fn position(&self, slot: usize) -> [f32; 3] {
         let [x, y, z] = &self.live;
-        range.map(|j| [x[j], y[j], z[j]]).collect()
+        [x[slot], y[slot], z[slot]]
     }
 
     /// The point at `slot` while it is in the buckets (every point before the first

@@ -18,10 +18,13 @@
 //! 4. Blocks: a pool of at least 2^17 points is cut into spatial blocks of 2^16 or more,
 //!    thinned in parallel: each block eliminates its inner points (those that crowd and are
 //!    crowded only within it) down to 1.25 times its share of M (never below its inner
-//!    count's share), and the whole pool's pass then finishes the edges and the last
-//!    removals (on the buckets narrowed to the points left, which answer every query as
-//!    before). The result depends on the points alone, not on the threads; it keeps the
-//!    whole pool's evenness (see the tests).
+//!    count's share). Then the levels of the split above the blocks, deepest first, each
+//!    node's in parallel: a node thins the points freed by merging its two halves (inner
+//!    to it, not to either half: the band along the plane between them) the same way,
+//!    counting every point left inner to it. The whole pool's pass then finishes the band
+//!    along the root's plane and the last removals (on the buckets narrowed to the points
+//!    left, which answer every query as before). The result depends on the points alone,
+//!    not on the threads; it keeps the whole pool's evenness (see the tests).
 //! 5. Copies: a point with more than 32 exact copies in the pool (a scanner's missing
 //!    returns at its origin) keeps 32; the others leave before the elimination, which would
 //!    take them first anyway and would otherwise spend their count squared.
@@ -44,10 +47,12 @@ use super::{check_weights, Design, Sample, SampleRequest, SamplerKind};
 use crate::error::Result;
 use rayon::prelude::*;
 
+mod blocks;
 mod buckets;
 mod heap;
 
-use buckets::{Block, Buckets};
+use blocks::Levels;
+use buckets::Buckets;
 use heap::Heap;
 
 /// The uniform floor that `blue-noise` uses unless told otherwise: half the target
@@ -141,9 +146,10 @@ pub fn refine(pool: &Sample, positions: Vec<[f32; 3]>, weights: &[f32], request:
 /// Which of `points` survive elimination down to `m`, point i's radius ½ s_i √`ratio[i]`
 /// (see the module notes). Both are freed as soon as the buckets hold what they need.
 ///
-/// A pool of at least 2^17 points is first thinned in spatial blocks of at least 2^16, in
-/// parallel (step 4 of the module notes); the last removals, and those of the points near a block's
-/// edge, are then made over the whole pool, so no seam is left where the blocks meet.
+/// A pool of at least 2^17 points is first thinned in spatial blocks of at least 2^16, and
+/// then the levels above them, in parallel (step 4 of the module notes); the last removals,
+/// and those of the points along the root's plane, are then made over the whole pool, so no
+/// seam is left where the blocks meet.
 pub fn eliminate(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize) -> Vec<bool> {
     eliminate_in_blocks(points, ratio, m, BLOCK_POINTS)
 }
@@ -154,9 +160,6 @@ pub fn eliminate(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize) -> Vec<bool> 
 const BLOCK_POINTS: usize = 1 << 16;
 /// Copies of one point that stay in the elimination (the rest leave first).
 const COPIES_KEPT: usize = 32;
-/// A block thins its inner points to this many times its share of the sample, and
-/// leaves the rest to the whole pool's pass.
-const SLACK: f64 = 1.25;
 
 /// [`eliminate`] with blocks of at least `block_points` (tests use small ones).
 fn eliminate_in_blocks(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize, block_points: usize) -> Vec<bool> {
@@ -191,10 +194,10 @@ fn eliminate_in_blocks(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize, block_p
     let mut radius = tree.radii(&in_order);
     tree.set_radii(&radius, REACH);
     let t_radii = t.elapsed();
-    let blocks = tree.blocks(block_points);
-    if blocks.len() > 1 {
+    let depth = tree.block_depth(block_points);
+    if depth > 0 {
         let mut thinned = vec![true; n];
-        thin_blocks(&tree, &blocks, &radius, &in_order, m, &mut thinned);
+        Levels::new(&tree, &radius, &in_order, m).thin(depth, &mut thinned);
         // The points left, renumbered in their order: the same queries on shorter arrays.
         tree.keep(&thinned);
         radius = buckets::kept(&radius, &thinned);
@@ -205,10 +208,7 @@ fn eliminate_in_blocks(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize, block_p
     let mut alive = vec![true; slots];
     let t_blocks = t.elapsed();
     // The weights of the points left, each a sum in the buckets' (fixed) order.
-    let mut weight: Vec<f64> = (0..slots)
-        .into_par_iter()
-        .map(|i| crowded(&tree, &radius, i, |_| 1.0))
-        .collect();
+    let mut weight: Vec<f64> = (0..slots).into_par_iter().map(|i| crowded(&tree, &radius, i)).collect();
     let t_left = t.elapsed();
     let mut left = slots;
     let blocked = left;
@@ -220,10 +220,9 @@ fn eliminate_in_blocks(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize, block_p
         left -= 1;
     }
     log::debug!(
-        "elimination of {n} to {m}: tree {:.3} s, radii {:.3} s, {} block(s) {:.3} s ({blocked} left), weights {:.3} s, removals {:.3} s",
+        "elimination of {n} to {m}: tree {:.3} s, radii {:.3} s, blocks {depth} level(s) down and the levels above {:.3} s ({blocked} left), weights {:.3} s, removals {:.3} s",
         t_tree.as_secs_f64(),
         (t_radii - t_tree).as_secs_f64(),
-        blocks.len(),
         (t_blocks - t_radii).as_secs_f64(),
         (t_left - t_blocks).as_secs_f64(),
         (t.elapsed() - t_left).as_secs_f64()
@@ -235,16 +234,16 @@ fn eliminate_in_blocks(points: Vec<[f32; 3]>, ratio: Vec<f64>, m: usize, block_p
     out
 }
 
-/// How much the remaining points crowd the one at `slot` i, neighbour j's share scaled by
-/// `scale(j)`; the sum runs in the buckets' (fixed) order.
-fn crowded(tree: &Buckets, radius: &[f64], i: usize, mut scale: impl FnMut(usize) -> f64) -> f64 {
+/// How much the remaining points crowd the one at `slot` i; the sum runs in the buckets'
+/// (fixed) order.
+fn crowded(tree: &Buckets, radius: &[f64], i: usize) -> f64 {
     let mut w = 0.0;
     let ri = radius[i];
     // j counts only within 2 min(r_i, REACH r_j).
     let bound = |rj: f32| generous(2.0 * ri.min(REACH * f64::from(rj)));
     tree.within(i, 4.0 * ri * ri, bound, &mut |j, d2| {
         if j != i {
-            w += crowding(d2.sqrt(), ri, radius[j]) * scale(j);
+            w += crowding(d2.sqrt(), ri, radius[j]);
         }
     });
     w
@@ -265,112 +264,6 @@ fn remove(tree: &mut Buckets, radius: &[f64], weight: &mut [f64], k: usize) {
     });
     // After its own query, which reads its coordinates from the buckets.
     tree.remove(k);
-}
-
-/// The blocks' own passes, in parallel: in each block, the points whose every neighbour
-/// within their reach (2 · REACH · r) lies in the block are its inner points; they are
-/// eliminated, most crowded first, until [`SLACK`] times the block's share of M remain
-/// (the share: its inner points' expected stays against the pool's). Such a removal only
-/// touches points of its own block, so the blocks run apart and the result does not depend
-/// on the number of threads; `alive` (by slot) comes back as the removals left it.
-fn thin_blocks(tree: &Buckets, blocks: &[Block], radius: &[f64], ratio: &[f64], m: usize, alive: &mut [bool]) {
-    // Point i is expected to stay with probability p_i / q_i = 1 / ratio_i.
-    let stay = |s: usize| 1.0 / ratio[s];
-    let n = ratio.len();
-    let total: f64 = (0..n).map(stay).sum();
-    #[allow(clippy::cast_precision_loss, reason = "a count of points")]
-    let share = SLACK * m as f64 / total;
-    let done: Vec<Vec<bool>> = blocks
-        .par_iter()
-        .enumerate()
-        .map(|(b, block)| {
-            let range = block.start..block.end;
-            let points = tree.positions(range.clone());
-            let reach = |s: usize| 2.0 * REACH * radius[s];
-            // The other blocks that any point of this one could reach.
-            let most = range.clone().map(reach).fold(0.0, f64::max);
-            let near: Vec<&Block> = blocks
-                .iter()
-                .enumerate()
-                .filter(|&(c, other)| c != b && block.gap_to(other) <= most * most * MARGIN)
-                .map(|(_, other)| other)
-                .collect();
-            let inner: Vec<bool> = range
-                .clone()
-                .zip(&points)
-                .map(|(s, &p)| {
-                    let r = reach(s);
-                    near.iter().all(|other| other.gap(p) > r * r * MARGIN)
-                })
-                .collect();
-            let expected: f64 = range
-                .clone()
-                .zip(&inner)
-                .filter(|(_, &i)| i)
-                .map(|(s, _)| stay(s))
-                .sum();
-            #[allow(
-                clippy::cast_possible_truncation,
-                clippy::cast_sign_loss,
-                reason = "at most the inner count"
-            )]
-            let keep = (share * expected).ceil() as usize;
-            // And never fewer than the block's inner count's share of M: then the blocks
-            // and the edges keep at least M together, whatever the stays (edges whose points
-            // all should stay, in a pool whose inner ones should nearly all leave, would
-            // otherwise leave fewer).
-            let inner_count = inner.iter().filter(|&&i| i).count();
-            // (In u128: m times a count may pass 2^64 for pools near 2^32 points.)
-            #[allow(clippy::cast_possible_truncation, reason = "at most m")]
-            let fair = (m as u128 * inner_count as u128).div_ceil(n as u128) as usize;
-            thin_block(points, &radius[range], &inner, keep.max(fair))
-        })
-        .collect();
-    for (block, a) in blocks.iter().zip(done) {
-        alive[block.start..block.end].copy_from_slice(&a);
-    }
-}
-
-/// A squared reach widened well beyond the f32 rounding of the queries' own tests.
-const MARGIN: f64 = 1.001;
-
-/// One block's pass: `points`, `radius` and `inner` by the block's slots; the inner points
-/// are eliminated until `keep` of them remain. Returns the flags of the block's points, in
-/// its slot order.
-fn thin_block(points: Vec<[f32; 3]>, radius: &[f64], inner: &[bool], keep: usize) -> Vec<bool> {
-    let mut tree = Buckets::new(&points);
-    drop(points);
-    let ids: Vec<usize> = tree.ids.iter().map(|&i| i as usize).collect();
-    let r: Vec<f64> = ids.iter().map(|&i| radius[i]).collect();
-    tree.set_radii(&r, REACH);
-    let inner: Vec<bool> = ids.iter().map(|&i| inner[i]).collect();
-    // The edge points wait at full density for the whole pool's pass; meanwhile the inner
-    // points do not count them. (Counted, even scaled down to their share, a dense edge
-    // would crowd the inner points beside it until every one of them had left: a gap
-    // along the edge. Uncounted, the edge is like the cloud's own border to them.)
-    let mut w: Vec<f64> = (0..ids.len())
-        .map(|s| {
-            if inner[s] {
-                crowded(&tree, &r, s, |j| if inner[j] { 1.0 } else { 0.0 })
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let mut alive = vec![true; ids.len()];
-    let mut left = inner.iter().filter(|&&i| i).count();
-    let mut heap = Heap::of(&w, (0..ids.len() as u32).filter(|&s| inner[s as usize]));
-    while left > keep {
-        let Some(k) = heap.pop(&w) else { break };
-        remove(&mut tree, &r, &mut w, k);
-        alive[k] = false;
-        left -= 1;
-    }
-    let mut out = vec![true; ids.len()];
-    for (slot, &i) in ids.iter().enumerate() {
-        out[i] = alive[slot];
-    }
-    out
 }
 
 /// The squared `reach` in f32, a little larger than any rounding: a search bound that

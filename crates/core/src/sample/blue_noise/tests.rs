@@ -59,7 +59,7 @@ fn kept_near_edges(points: &[[f32; 3]], alive: &[bool], block_points: usize, ban
     assert!(blocks.len() >= 16, "{} blocks", blocks.len());
     let (mut near, mut far) = ([0usize; 2], [0usize; 2]);
     for slot in 0..points.len() {
-        let p = tree.positions(slot..slot + 1)[0];
+        let p = tree.position(slot);
         let own = blocks.iter().position(|b| (b.start..b.end).contains(&slot)).unwrap();
         let edge = blocks
             .iter()
@@ -182,7 +182,7 @@ fn blocks_keep_m_when_the_edges_should_stay_and_the_rest_leave() {
     let blocks = tree.blocks(1024);
     let mut ratio = vec![16.0; points.len()];
     for (slot, &id) in tree.ids.iter().enumerate() {
-        let p = tree.positions(slot..slot + 1)[0];
+        let p = tree.position(slot);
         let own = blocks.iter().position(|b| (b.start..b.end).contains(&slot)).unwrap();
         if blocks.iter().enumerate().any(|(c, b)| c != own && b.gap(p) <= 1.0) {
             ratio[id as usize] = 1.0;
@@ -191,4 +191,42 @@ fn blocks_keep_m_when_the_edges_should_stay_and_the_rest_leave() {
     let m = points.len() * 9 / 10;
     let alive = eliminate_in_blocks(points, ratio, m, 1024);
     assert_eq!(alive.iter().filter(|&&a| a).count(), m);
+}
+
+#[test]
+fn the_levels_leave_only_the_roots_plane_at_full_density() {
+    // 160 x 160 grid in 16 blocks, a quarter to stay: after the blocks and the levels above
+    // them, only the band along the root's own plane waits at full density for the whole
+    // pool's pass; along every deeper plane the points are as thin as inside the blocks
+    // (the blocks alone left all of those bands whole, a third of the pool).
+    let points = grid(160, 1.0);
+    let (n, m) = (points.len(), points.len() / 4);
+    let mut tree = Buckets::new(&points);
+    let ratio = vec![4.0; n];
+    let radius = tree.radii(&ratio);
+    tree.set_radii(&radius, REACH);
+    let depth = tree.block_depth(1024);
+    assert_eq!(depth, 4);
+    let mut alive = vec![true; n];
+    blocks::Levels::new(&tree, &radius, &ratio, m).thin(depth, &mut alive);
+    let halves = tree.nodes_at(1);
+    let band = 2.0 * REACH * radius.iter().fold(0.0, |a: f64, &r| a.max(r)) * 1.01;
+    let (mut far, mut far_kept, mut near) = (0usize, 0usize, 0usize);
+    for (slot, &kept) in alive.iter().enumerate() {
+        let p = tree.position(slot);
+        let own = halves.iter().position(|h| (h.start..h.end).contains(&slot)).unwrap();
+        if halves[1 - own].gap(p) <= band * band {
+            near += 1;
+        } else {
+            far += 1;
+            far_kept += usize::from(kept);
+        }
+    }
+    #[allow(clippy::cast_precision_loss, reason = "small counts")]
+    let share = far_kept as f64 / far as f64;
+    // SLACK times the quarter, and a little for each part's rounding up.
+    assert!(share < 0.25 * 1.25 * 1.05, "kept {share:.3} away from the root's plane");
+    let left = alive.iter().filter(|&&a| a).count();
+    assert!(left >= m, "{left} left for {m}");
+    assert!(near < n / 4, "{near} points along the root's plane");
 }
