@@ -198,7 +198,7 @@ fn the_levels_leave_only_the_roots_plane_at_full_density() {
     // 160 x 160 grid in 16 blocks, a quarter to stay: after the blocks and the levels above
     // them, only the band along the root's own plane waits at full density for the whole
     // pool's pass; along every deeper plane the points are as thin as inside the blocks
-    // (the blocks alone left all of those bands whole, a third of the pool).
+    // (after the blocks alone those bands stay whole, and this fails).
     let points = grid(160, 1.0);
     let (n, m) = (points.len(), points.len() / 4);
     let mut tree = Buckets::new(&points);
