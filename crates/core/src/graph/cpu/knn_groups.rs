@@ -4,8 +4,10 @@
 //! every query in C scans them (C's own points first, in sorted order, so a full list at
 //! distance 0 ends the scan as in the kernel). Queries whose k-th distance is not below
 //! their distance to the gathered block's boundary are retried together one level up,
-//! and the rare rest fall back to the kernel mirror (`knn_row`). Results are identical to the mirror's: the same squared distances,
-//! the same (distance, index) order; only the work is shared.
+//! and the rare rest fall back to the kernel mirror (`knn_row`). Each cell's sorted range
+//! comes from a small cache, since consecutive groups share most of their blocks. Results
+//! are identical to the mirror's: the same squared distances, the same (distance, index)
+//! order; only the work is shared.
 
 use super::grid_hash::{fine_cell, grid_coord, SortedGrid};
 use std::ops::Range;
@@ -26,6 +28,41 @@ impl Top {
             nbr[s] = (key & 0xffff_ffff) as u32;
             d2[s] = f32::from_bits((key >> 32) as u32);
         }
+    }
+}
+
+/// The sorted ranges of the cells met lately, direct-mapped: consecutive groups in the
+/// grid's order share most of their 3x3x3 blocks, so most of a block's cells were looked
+/// up for the group before (each lookup is a Morton code and two binary searches).
+struct CellCache {
+    /// (cell, level, its range); level `u32::MAX` marks an empty slot.
+    slots: Vec<([i32; 3], u32, (u32, u32))>,
+}
+
+impl CellCache {
+    /// Slots, a power of two.
+    const SLOTS: usize = 256;
+
+    fn new() -> Self {
+        Self {
+            slots: vec![([0; 3], u32::MAX, (0, 0)); Self::SLOTS],
+        }
+    }
+
+    /// `grid.cell_range(c, l)`, from the cache when it holds it.
+    #[inline(always)]
+    fn range(&mut self, grid: &SortedGrid, c: [i32; 3], l: u32) -> (u32, u32) {
+        let h = (c[0] as u32).wrapping_mul(0x9E37_79B1)
+            ^ (c[1] as u32).wrapping_mul(0x85EB_CA77)
+            ^ (c[2] as u32).wrapping_mul(0xC2B2_AE3D)
+            ^ l.wrapping_mul(0x27D4_EB2F);
+        let slot = &mut self.slots[(h >> (32 - Self::SLOTS.trailing_zeros())) as usize];
+        if slot.0 == c && slot.1 == l {
+            return slot.2;
+        }
+        let r = grid.cell_range(c, l);
+        *slot = (c, l, r);
+        r
     }
 }
 
@@ -79,6 +116,7 @@ impl SortedGrid {
         let max_level = layout.max_level();
         let target = (k / 2).max(1) as u32;
         let mut cand = Candidates::default();
+        let mut cells = CellCache::new();
         let mut top = Top::default();
         let (mut failed, mut retry) = (Vec::new(), Vec::new());
         let mut fallback = Vec::with_capacity(k);
@@ -90,12 +128,12 @@ impl SortedGrid {
             let fine = fine_cell(g0, layout.bits);
             // Smallest level whose cell around point i holds `target` points.
             // (The previous group's level is the guess; walk down or up from it.)
-            let at = |l: u32| self.cell_range(fine.map(|v| (v >> l) as i32), l);
+            let at = |cells: &mut CellCache, l: u32| cells.range(self, fine.map(|v| (v >> l) as i32), l);
             let mut level = level_hint.min(max_level);
-            let mut range = at(level);
+            let mut range = at(&mut cells, level);
             if range.1 - range.0 >= target {
                 while level > 0 {
-                    let finer = at(level - 1);
+                    let finer = at(&mut cells, level - 1);
                     if finer.1 - finer.0 < target {
                         break;
                     }
@@ -105,7 +143,7 @@ impl SortedGrid {
             } else {
                 while level < max_level && range.1 - range.0 < target {
                     level += 1;
-                    range = at(level);
+                    range = at(&mut cells, level);
                 }
             }
             // One level finer still, when its 3x3x3 block alone holds enough candidates
@@ -114,9 +152,9 @@ impl SortedGrid {
             let mut gathered = false;
             // Worth a look only when this level's own cell is well past the target.
             if level > 0 && range.1 - range.0 >= 4 * target {
-                let finer = at(level - 1);
+                let finer = at(&mut cells, level - 1);
                 let finer_cell = fine.map(|v| (v >> (level - 1)) as i32);
-                self.gather(finer_cell, level - 1, finer, &mut cand);
+                self.gather(finer_cell, level - 1, finer, &mut cand, &mut cells);
                 if cand.x.len() >= 5 * k {
                     level -= 1;
                     range = finer;
@@ -127,7 +165,7 @@ impl SortedGrid {
             level_hint = level;
             let group_end = (range.1 as usize).min(rows.end).max(i + 1);
             if !gathered {
-                self.gather(cell, level, range, &mut cand);
+                self.gather(cell, level, range, &mut cand, &mut cells);
             }
 
             failed.clear();
@@ -144,8 +182,8 @@ impl SortedGrid {
                 // Retry the stragglers together one level up (the block around the parent).
                 let up = level + 1;
                 let parent = fine.map(|v| (v >> up) as i32);
-                let prange = at(up);
-                self.gather(parent, up, prange, &mut cand);
+                let prange = at(&mut cells, up);
+                self.gather(parent, up, prange, &mut cand, &mut cells);
                 retry.clear();
                 for &q_i in &failed {
                     if self.scan_candidates(&cand, q_i, Some(q_i - prange.0 as usize), (k, known(q_i)), &mut top) {
@@ -232,7 +270,7 @@ impl SortedGrid {
 
     /// Points of the 3x3x3 level-l cells around `cell`, the centre cell (`own`) first.
     #[inline(always)]
-    fn gather(&self, cell: [i32; 3], l: u32, own: (u32, u32), out: &mut Candidates) {
+    fn gather(&self, cell: [i32; 3], l: u32, own: (u32, u32), out: &mut Candidates, cells: &mut CellCache) {
         out.x.clear();
         out.y.clear();
         out.z.clear();
@@ -249,7 +287,7 @@ impl SortedGrid {
         // Nearer cells first (faces, edges, corners), so the list fills with close points
         // and later candidates fail the k-th distance test at once.
         for d in NEIGHBOURS_BY_DISTANCE {
-            push(self.cell_range([cell[0] + d[0], cell[1] + d[1], cell[2] + d[2]], l));
+            push(cells.range(self, [cell[0] + d[0], cell[1] + d[1], cell[2] + d[2]], l));
         }
     }
 
