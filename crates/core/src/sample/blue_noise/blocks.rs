@@ -55,9 +55,11 @@ impl<'a> Levels<'a> {
             // The nodes' slot ranges follow each other from 0: each node takes its own.
             let mut parts = Vec::with_capacity(nodes.len());
             let (mut a, mut s) = (&mut alive[..], &mut settled[..]);
+            let mut start = 0;
             for node in &nodes {
-                debug_assert_eq!(node.start, alive_len(&parts), "the nodes in slot order");
+                debug_assert_eq!(node.start, start, "the nodes in slot order");
                 let len = node.end - node.start;
+                start += len;
                 let (own_a, rest_a) = std::mem::take(&mut a).split_at_mut(len);
                 let (own_s, rest_s) = std::mem::take(&mut s).split_at_mut(len);
                 parts.push((own_a, own_s));
@@ -99,28 +101,17 @@ impl<'a> Levels<'a> {
             .map(|l| l as u32)
             .collect();
         let freed = |l: u32| !settled[l as usize];
-        // The points that can crowd a freed one lie within its reach: within the freed
-        // points' box widened by the largest such reach.
-        let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
         let (mut widest, mut count, mut stays) = (0f64, 0usize, 0f64);
         for &l in inner.iter().filter(|&&l| freed(l)) {
-            let p = at(l as usize);
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
             widest = widest.max(reach(l as usize));
             count += 1;
             // Point i is expected to stay with probability p_i / q_i = 1 / ratio_i.
             stays += 1.0 / self.ratio[node.start + l as usize];
         }
         if count > 0 {
-            let band = Block {
-                start: 0,
-                end: 0,
-                lo,
-                hi,
-            };
+            // The points that can crowd a freed one lie within its reach: within the freed
+            // points' box widened by the largest such reach.
+            let band = Block::around(inner.iter().filter(|&&l| freed(l)).map(|&l| at(l as usize)));
             let counted: Vec<u32> = inner
                 .iter()
                 .copied()
@@ -164,11 +155,6 @@ impl<'a> Levels<'a> {
         let fair = (self.m as u128 * count as u128).div_ceil(n as u128) as usize;
         by_stays.max(fair)
     }
-}
-
-/// Slots held by the nodes taken so far.
-fn alive_len(parts: &[(&mut [bool], &mut [bool])]) -> usize {
-    parts.iter().map(|(a, _)| a.len()).sum()
 }
 
 /// One part's pass: `points` and `radius` by the part's own order, each crowding the

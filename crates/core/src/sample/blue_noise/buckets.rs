@@ -32,11 +32,28 @@ pub(super) struct Buckets {
 pub(super) struct Block {
     pub(super) start: usize,
     pub(super) end: usize,
-    pub(super) lo: [f32; 3],
-    pub(super) hi: [f32; 3],
+    lo: [f32; 3],
+    hi: [f32; 3],
 }
 
 impl Block {
+    /// The box of `points`, as a block of no slots (for its gaps).
+    pub(super) fn around(points: impl Iterator<Item = [f32; 3]>) -> Self {
+        let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+        for p in points {
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        Self {
+            start: 0,
+            end: 0,
+            lo,
+            hi,
+        }
+    }
+
     /// Squared distance (f64) from `q` to the block's box (0 inside): no point of the
     /// block lies nearer.
     pub(super) fn gap(&self, q: [f32; 3]) -> f64 {
@@ -270,13 +287,7 @@ impl Buckets {
     /// `nodes` in preorder, each node's right child by index (0 for a bucket); subtrees of
     /// `parallel_from` points or more build their halves in parallel (the same nodes).
     fn split(items: &mut [Item], start: usize, nodes: &mut Vec<Node>, parallel_from: usize) {
-        let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
-        for &(p, _) in items.iter() {
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
-        }
+        let Block { lo, hi, .. } = Block::around(items.iter().map(|&(p, _)| p));
         let at = nodes.len();
         nodes.push(Node {
             lo,
