@@ -18,7 +18,8 @@ pub(crate) struct GraphArgs {
     /// the covariance filter, knn:10 for the others; demo: knn:48).
     #[arg(long)]
     pub(crate) graph: Option<GraphKind>,
-    /// Sigma of the weights: auto (mean edge length) or a positive number.
+    /// Sigma of the weights: auto (the mean edge length; on kNN graphs past 2^18 points that of a
+    /// sixteenth of the rows) or a positive number.
     #[arg(long, default_value = "auto", allow_negative_numbers = true)]
     pub(crate) sigma: Sigma,
     /// Where to run: auto (a hardware GPU when one opens, else the CPU), gpu (any adapter,

@@ -72,6 +72,49 @@ fn check(name: &str, points: &[[f64; 3]], configs: &[GraphConfig]) {
     }
 }
 
+/// Past 2^18 points a kNN graph's sigma comes from a sixteenth of its rows: the GPU's
+/// reduction skips the other rows' edges as the CPU's and the oracle's do.
+#[test]
+fn sigma_of_a_large_knn_graph() {
+    let Some(ctx) = gpu() else { return };
+    let n = pcresample::graph::sigma::ALL_ROWS + 30_000;
+    let cloud = PointCloud::from_f64(&generate(Scene::City, n, 4)).expect("finite");
+    let config = GraphConfig {
+        kind: GraphKind::knn(5),
+        ..Default::default()
+    };
+    let cpu_graph = cpu::build_graph(&cloud, &config).expect("cpu");
+    let gpu_graph = build_graph_gpu(&ctx, &cloud, &config).expect("gpu");
+    let (want, got) = (f64::from(cpu_graph.sigma), f64::from(gpu_graph.sigma));
+    assert!((got - want).abs() <= 1e-5 * want, "gpu sigma {got} vs cpu {want}");
+    let all = cpu_graph.dist2.iter().map(|&d| f64::from(d.sqrt())).sum::<f64>() / cpu_graph.dist2.len() as f64;
+    assert!(
+        (all - want).abs() > 1e-4 * want,
+        "the test tells the rules apart: {all} vs {want}"
+    );
+    // Every edge counts on a radius graph.
+    let radius = GraphConfig {
+        kind: GraphKind::Radius {
+            radius: 0.02,
+            max: Some(8),
+        },
+        ..Default::default()
+    };
+    let (c, g) = (
+        cpu::build_graph(&cloud, &radius).expect("cpu"),
+        build_graph_gpu(&ctx, &cloud, &radius).expect("gpu"),
+    );
+    let all = c.dist2.iter().map(|&d| f64::from(d.sqrt())).sum::<f64>() / c.dist2.len() as f64;
+    assert!(
+        (f64::from(c.sigma) - all).abs() <= 1e-6 * all,
+        "cpu radius sigma over every edge"
+    );
+    assert!(
+        (f64::from(g.sigma) - all).abs() <= 1e-5 * all,
+        "gpu radius sigma over every edge"
+    );
+}
+
 #[test]
 fn uniform_cube() {
     let pts = generate(Scene::UniformCube, 3000, 1);

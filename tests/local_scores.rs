@@ -46,6 +46,29 @@ fn knn(k: u32, sigma: Sigma) -> GraphConfig {
     }
 }
 
+/// Past 2^18 points sigma comes from a sixteenth of the rows: the graph-free pass that
+/// searches only those rows gives the stored graph's sigma and scores, and that sigma is
+/// the sampled rows' mean, not the mean of every edge.
+#[test]
+fn same_bits_as_the_graph_when_sigma_samples_rows() {
+    let n = pcresample::graph::sigma::ALL_ROWS + 20_000;
+    let pts = generate(Scene::City, n, 5);
+    let config = knn(6, Sigma::Auto);
+    same_as_graph(&pts, &config, "city past 2^18 points");
+    let cloud = PointCloud::from_f64(&pts).expect("finite");
+    let (graph, _) = cpu::build_graph_ordered(&cloud, &config).expect("graph");
+    let all = graph.dist2.iter().map(|&d| f64::from(d.sqrt())).sum::<f64>() / graph.dist2.len() as f64;
+    let sigma = f64::from(graph.sigma);
+    assert!(
+        (sigma - all).abs() < 0.05 * all,
+        "sampled {sigma} near every edge's {all}"
+    );
+    assert!(
+        (sigma - all).abs() > 1e-6 * all,
+        "sampled {sigma} is not every edge's mean {all}"
+    );
+}
+
 #[test]
 fn same_bits_as_the_graph_on_generated_scenes() {
     // 30 000 points x k = 30: 900 000 edges, 14 of sigma's chunks, rows across borders.

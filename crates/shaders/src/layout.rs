@@ -128,12 +128,13 @@ pub struct EdgeParams {
     pub sums: u32,
     /// sigma = `sums[0] * sigma_scale`.
     pub sigma_scale: f32,
-    /// Padding.
-    pub _pad1: u32,
-    /// Padding.
-    pub _pad2: u32,
-    /// Padding.
-    pub _pad3: u32,
+    /// edge_length_sum: edges per row of a kNN graph, whose sampled rows alone count
+    /// (row r when `(r / sample_block) % sample_stride == 0`); 0: every edge counts.
+    pub sample_k: u32,
+    /// See `sample_k`.
+    pub sample_block: u32,
+    /// See `sample_k`.
+    pub sample_stride: u32,
 }
 
 /// Mirror of `FilterParams` (graph_filter.wgsl).

@@ -161,8 +161,8 @@ pub const GRAPH_WEIGHTS: ShaderSpec = ShaderSpec {
         ),
         m(
             "edge_length_sum",
-            "graph::csr::mean_edge_length",
-            "tests/gpu_vs_cpu.rs::uniform_cube",
+            "graph::sigma::knn_mean",
+            "tests/gpu_vs_cpu.rs::sigma_of_a_large_knn_graph",
         ),
         m(
             "sum_partials",

@@ -257,9 +257,9 @@ fn layouts_match_wgsl() {
             budget,
             sums,
             sigma_scale,
-            _pad1,
-            _pad2,
-            _pad3
+            sample_k,
+            sample_block,
+            sample_stride
         ]
     );
 }

@@ -2,9 +2,11 @@
 // row_counts copies each row's neighbour count out of the search state (the CSR offsets are
 // its exclusive scan); compact_rows moves capped rows from the fixed-stride search list into
 // the CSR; edge_length_sum adds sqrt(d2) over each TILE of edges (the mean edge length is
-// the default sigma), sum_partials reduces such sums; edge_weights turns d2 into
+// the default sigma; on a large kNN graph only the sampled rows' edges), sum_partials
+// reduces such sums; edge_weights turns d2 into
 // W = exp(-d2 / sigma^2) in place and sums each row into its degree, charging a loop
-// budget like the searches. Mirror: graph::csr::{Graph, weigh, mean_edge_length}.
+// budget like the searches. Mirror: graph::csr::{Graph, weigh, mean_edge_length},
+// graph::sigma::{SigmaRows, knn_mean}.
 
 // Mirror: layout::EdgeParams.
 struct EdgeParams {
@@ -17,9 +19,9 @@ struct EdgeParams {
     budget: u32,     // edge_weights: loop iterations per invocation and pass
     sums: u32,       // sum_partials: partial sums to reduce
     sigma_scale: f32, // sigma = sums[0] * sigma_scale
-    _pad1: u32,
-    _pad2: u32,
-    _pad3: u32,
+    sample_k: u32,     // edge_length_sum: kNN edges per row, only sampled rows count (0: all)
+    sample_block: u32, // row r is sampled when (r / sample_block) % sample_stride == 0
+    sample_stride: u32,
 }
 
 // Resume state of edge_weights: (next edge, partial degree bits), per row.
@@ -81,6 +83,16 @@ fn reduce_sum(lid: u32, group: u32, v: f32) {
     }
 }
 
+// Whether chunk edge e counts toward sigma: every edge, or on a large kNN graph those of
+// the sampled rows (Mirror: graph::sigma::SigmaRows).
+fn sampled(e: u32) -> bool {
+    if params.sample_k == 0u {
+        return true;
+    }
+    let row = params.row0 + e / params.sample_k;
+    return (row / params.sample_block) % params.sample_stride == 0u;
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn edge_length_sum(@builtin(local_invocation_index) lid: u32, @builtin(workgroup_id) wid: vec3<u32>) {
     let group = linear_group(wid, params.groups_x);
@@ -88,7 +100,7 @@ fn edge_length_sum(@builtin(local_invocation_index) lid: u32, @builtin(workgroup
     var s = 0.0;
     for (var j = 0u; j < ITEMS_PER_THREAD; j = j + 1u) {
         let e = base + j * WORKGROUP_SIZE;
-        if e < params.edges {
+        if e < params.edges && sampled(e) {
             s = s + sqrt(bitcast<f32>(edges[e].y));
         }
     }

@@ -5,8 +5,9 @@
 //! sorted grid and the scores) instead of the graph's 20 bytes an edge. The low-pass
 //! denoising step is one row too ([`denoise`]).
 //!
-//! With `Sigma::Auto` the weights need the mean edge length of the whole graph first, so
-//! the rows are searched twice: once for sigma, once for the scores. Both passes give the
+//! With `Sigma::Auto` the weights need the mean edge length of the graph first, so the
+//! rows sigma is taken over (a sixteenth of them on large clouds, see
+//! [`crate::graph::sigma`]) are searched before the scoring pass. Both passes give the
 //! bits of [`crate::graph::cpu::build_graph_ordered`] followed by [`super::cpu::scores`]
 //! (or [`super::cpu::denoise`]): the same search, sigma summed in the same chunks, the same
 //! row arithmetic.
@@ -16,6 +17,7 @@ use super::{apply_power, Filter};
 use crate::error::Result;
 use crate::graph::cpu::{check_count, grid_hash::SortedGrid, sorted_grid};
 use crate::graph::csr::{chunk_sum, inv_sigma2, mean_of, warn_underflow, SIGMA_CHUNK};
+use crate::graph::sigma::SigmaRows;
 use crate::graph::{GraphConfig, GraphKind, Sigma};
 use crate::io::progress::Progress;
 use crate::points::PointCloud;
@@ -70,13 +72,12 @@ pub fn scores(
     let Setup {
         k,
         grid,
-        kth: mut sorted,
-        kth_known,
         sigma,
         rows,
         graph_seconds,
     } = job;
-    let underflowed = score_rows(&grid, points, (k, kth_known), sigma, filter, (0, &mut sorted, &rows));
+    let mut sorted = vec![0f32; cloud.len()];
+    let underflowed = score_rows(&grid, points, (k, false), sigma, filter, (0, &mut sorted, &rows));
     rows.check()?;
     // Only the order is kept; the rest of the grid goes before the input-order copy.
     let order = grid.into_order();
@@ -120,16 +121,15 @@ pub fn denoise(cloud: &PointCloud, config: &GraphConfig, progress: &Progress) ->
     let Setup {
         k,
         grid,
-        kth,
-        kth_known,
         sigma,
         rows,
         graph_seconds,
     } = job;
     let mut moved = vec![[0f32; 3]; n];
-    denoise_rows(&grid, points, (k, kth_known), sigma, (0, &kth, &mut moved, &rows));
+    let unknown = vec![0f32; n];
+    denoise_rows(&grid, points, (k, false), sigma, (0, &unknown, &mut moved, &rows));
     rows.check()?;
-    drop(kth);
+    drop(unknown);
     let order = grid.into_order();
     let positions = to_input_order(&order, &moved);
     Ok(Some(LocalDenoised {
@@ -149,13 +149,11 @@ fn to_input_order<T: Copy + Default>(order: &[u32], sorted: &[T]) -> Vec<T> {
     out
 }
 
-/// What both graph-free jobs share: the sorted grid, sigma (with each row's k-th squared
-/// distance from its pass, in grid order) and the progress of every row of both passes.
+/// What both graph-free jobs share: the sorted grid, sigma and the progress of every row of
+/// both passes.
 struct Setup<'a> {
     k: usize,
     grid: SortedGrid,
-    kth: Vec<f32>,
-    kth_known: bool,
     sigma: f32,
     rows: Rows<'a>,
     graph_seconds: f64,
@@ -176,19 +174,19 @@ impl<'a> Setup<'a> {
         let k = (k as usize).min(n - 1);
         let t = Instant::now();
         let grid = sorted_grid(cloud.positions());
-        let mut kth = vec![0f32; n];
-        let passes = if matches!(config.sigma, Sigma::Auto) { 2 } else { 1 };
-        let rows = Rows::new(progress, passes * n);
-        let (sigma, kth_known) = match config.sigma {
-            Sigma::Fixed(v) => (v, false),
-            Sigma::Auto => (mean_edge_length(&grid, k, &mut kth, &rows), true),
+        let first_pass = match config.sigma {
+            Sigma::Fixed(_) => 0,
+            Sigma::Auto => SigmaRows::of(n).before(n),
+        };
+        let rows = Rows::new(progress, first_pass + n);
+        let sigma = match config.sigma {
+            Sigma::Fixed(v) => v,
+            Sigma::Auto => mean_edge_length(&grid, k, &rows),
         };
         rows.check()?;
         Ok(Some(Self {
             k,
             grid,
-            kth,
-            kth_known,
             sigma,
             rows,
             graph_seconds: t.elapsed().as_secs_f64(),
@@ -196,23 +194,24 @@ impl<'a> Setup<'a> {
     }
 }
 
-/// Mean kNN edge length: the sorted-order rows' sqrt(d²) in f64, in chunks of
-/// [`SIGMA_CHUNK`] edges summed in order, as the graph's flat `dist2` gives it (see
-/// [`sigma_parts`]). Each row's k-th squared distance goes to `kth`, for the scoring pass.
-fn mean_edge_length(grid: &SortedGrid, k: usize, kth: &mut [f32], done: &Rows<'_>) -> f32 {
+/// Sigma: the mean length of the sampled rows' edges ([`SigmaRows`]), in chunks of
+/// [`SIGMA_CHUNK`] of those edges summed in order, as [`crate::graph::sigma::knn_mean`]
+/// gives it on the stored graph (see [`sigma_parts`]).
+fn mean_edge_length(grid: &SortedGrid, k: usize, done: &Rows<'_>) -> f32 {
     let n = grid.len();
-    let sums: Vec<f64> = sigma_parts(grid, k, (0..n, n), 0, kth, done)
+    let sums: Vec<f64> = sigma_parts(grid, k, (0..n, n), 0, done)
         .into_iter()
         .map(|p| match p {
             ChunkPart::Whole { sum, .. } => sum,
             ChunkPart::Piece { .. } => unreachable!("every chunk of the whole cloud is whole"),
         })
         .collect();
-    mean_of(&sums, n * k)
+    mean_of(&sums, SigmaRows::of(n).before(n) * k)
 }
 
-/// Sigma's sum over one chunk of the global edge list (edge e is edge e mod k of row
-/// e / k, the rows in grid order), or the part of it that a window of rows holds.
+/// Sigma's sum over one chunk of the sampled edges ([`SigmaRows`]: sampled edge e is edge
+/// e mod k of sampled row e / k, the rows in grid order), or the part of it that a window of
+/// rows holds.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ChunkPart {
     /// Every edge of chunk `chunk`: Σ sqrt(d²) of them, in order.
@@ -236,54 +235,43 @@ pub enum ChunkPart {
 
 /// Sigma's chunks over the global rows `window` of a cloud of `n` points, the window's first
 /// row being sorted row `local0` of `grid` (the whole cloud: `0..n` at 0; a tile: its core
-/// rows). A task takes one chunk and searches the rows of the window it touches (a row
-/// across a chunk border is searched by both of its tasks). Each row's k-th squared
-/// distance goes to `kth` (one per window row, written by the task where the row starts).
+/// rows). A task takes one chunk and searches the window's sampled rows it touches (a row
+/// across a chunk border is searched by both of its tasks).
 pub(crate) fn sigma_parts(
     grid: &SortedGrid,
     k: usize,
     (window, n): (std::ops::Range<usize>, usize),
     local0: usize,
-    kth: &mut [f32],
     done: &Rows<'_>,
 ) -> Vec<ChunkPart> {
-    let edges = n * k;
-    let (g0, g1) = (window.start * k, window.end * k);
-    let chunks = g0 / SIGMA_CHUNK..g1.div_ceil(SIGMA_CHUNK);
-    // The window's rows starting in chunk c: ceil(c C / k) .. ceil((c + 1) C / k), clamped.
-    let first_row = |c: usize| (c * SIGMA_CHUNK).div_ceil(k).clamp(window.start, window.end);
-    let mut owned = Vec::with_capacity(chunks.len());
-    let mut rest = kth;
-    for c in chunks.clone() {
-        let (head, tail) = rest.split_at_mut(first_row(c + 1) - first_row(c));
-        owned.push((c, head));
-        rest = tail;
-    }
-    owned
+    let sampled = SigmaRows::of(n);
+    let edges = sampled.before(n) * k;
+    let (g0, g1) = (sampled.before(window.start) * k, sampled.before(window.end) * k);
+    (g0 / SIGMA_CHUNK..g1.div_ceil(SIGMA_CHUNK))
         .into_par_iter()
         .map_init(
-            || (Vec::new(), Vec::new()),
-            |(nbr, d2): &mut (Vec<u32>, Vec<f32>), (c, own)| {
+            || (Vec::new(), Vec::new(), Vec::new()),
+            |(nbr, d2, mine): &mut (Vec<u32>, Vec<f32>, Vec<f32>), c| {
                 let (whole0, whole1) = (c * SIGMA_CHUNK, ((c + 1) * SIGMA_CHUNK).min(edges));
                 let (e0, e1) = (whole0.max(g0), whole1.min(g1));
-                let rows = e0 / k..e1.div_ceil(k);
-                nbr.resize(rows.len() * k, 0);
-                d2.resize(rows.len() * k, 0.0);
-                let local = rows.start - window.start + local0;
-                if !done.cancelled() {
-                    grid.knn_rows_grouped(local..local + rows.len(), k, None, nbr, d2);
+                let (s0, s1) = (e0 / k, e1.div_ceil(k));
+                mine.clear();
+                for run in sampled.runs(sampled.row(s0)..sampled.row(s1 - 1) + 1) {
+                    nbr.resize(run.len() * k, 0);
+                    d2.resize(run.len() * k, 0.0);
+                    let local = run.start - window.start + local0;
+                    if !done.cancelled() {
+                        grid.knn_rows_grouped(local..local + run.len(), k, None, nbr, d2);
+                    }
+                    mine.extend_from_slice(d2);
                 }
-                let at = first_row(c) - rows.start;
-                for (r, v) in own.iter_mut().enumerate() {
-                    *v = d2[(at + r) * k + k - 1];
-                }
-                done.add(own.len());
-                let skip = e0 - rows.start * k;
-                let mine = &d2[skip..skip + (e1 - e0)];
+                // The rows that start in this chunk.
+                done.add(s1 - e0.div_ceil(k));
+                let mine = &mine[e0 - s0 * k..e1 - s0 * k];
                 if (e0, e1) == (whole0, whole1) {
                     ChunkPart::Whole {
                         chunk: c as u64,
-                        sum: chunk_sum(mine),
+                        sum: chunk_sum(mine.iter().copied()),
                     }
                 } else {
                     ChunkPart::Piece {
@@ -295,6 +283,26 @@ pub(crate) fn sigma_parts(
             },
         )
         .collect()
+}
+
+/// Each sorted row's k-th squared distance into `kth` (rows `first..first + kth.len()`):
+/// a tile's halo check.
+pub(crate) fn kth_rows(grid: &SortedGrid, k: usize, first: usize, kth: &mut [f32], done: &Rows<'_>) {
+    kth.par_chunks_mut(ROWS_PER_TASK)
+        .enumerate()
+        .for_each_init(Block::default, |block, (task, out)| {
+            if done.cancelled() {
+                return;
+            }
+            let start = first + task * ROWS_PER_TASK;
+            block.nbr.resize(out.len() * k, 0);
+            block.d2.resize(out.len() * k, 0.0);
+            grid.knn_rows_grouped(start..start + out.len(), k, None, &mut block.nbr, &mut block.d2);
+            for (r, v) in out.iter_mut().enumerate() {
+                *v = block.d2[r * k + k - 1];
+            }
+            done.add(out.len());
+        });
 }
 
 /// The scores before the power of sorted rows `first..first + sorted.len()` into `sorted`

@@ -17,8 +17,8 @@ pub struct Graph {
     pub weights: Vec<f32>,
     /// Degrees d_i = sum_j W_ij.
     pub degrees: Vec<f32>,
-    /// The sigma used (the mean edge length for `Sigma::Auto`; 0 when all edges have length
-    /// zero, in which case every weight is 1).
+    /// The sigma used (the mean edge length for `Sigma::Auto`, see [`super::sigma`]; 0 when
+    /// all edges have length zero, in which case every weight is 1).
     pub sigma: f32,
 }
 
@@ -84,8 +84,9 @@ impl Graph {
         g
     }
 
-    /// Computes sigma (for `Sigma::Auto`: the mean edge length, summed in f64), the weights
-    /// and the degrees from `dist2`.
+    /// Computes sigma (for `Sigma::Auto`: the mean length of every edge, summed in f64; a
+    /// kNN graph's builders pass [`super::sigma::knn_mean`] as a fixed sigma instead), the
+    /// weights and the degrees from `dist2`.
     pub fn weigh(&mut self, sigma: Sigma) {
         let sigma = match sigma {
             Sigma::Fixed(v) => v,
@@ -142,14 +143,17 @@ pub fn mean_edge_length(dist2: &[f32]) -> f32 {
         return 0.0;
     }
     // Fixed chunks summed in order: the same input always gives the same sigma.
-    let partial: Vec<f64> = dist2.par_chunks(SIGMA_CHUNK).map(chunk_sum).collect();
+    let partial: Vec<f64> = dist2
+        .par_chunks(SIGMA_CHUNK)
+        .map(|c| chunk_sum(c.iter().copied()))
+        .collect();
     mean_of(&partial, dist2.len())
 }
 
 /// One chunk's Σ sqrt(d²) in f64, in edge order (every path that sums sigma sums a chunk
 /// this way).
-pub(crate) fn chunk_sum(d2: &[f32]) -> f64 {
-    d2.iter().map(|&d| f64::from(d.sqrt())).sum()
+pub(crate) fn chunk_sum(d2: impl IntoIterator<Item = f32>) -> f64 {
+    d2.into_iter().map(|d| f64::from(d.sqrt())).sum()
 }
 
 /// The mean edge length from the chunks' sums (in chunk order) over `edges` edges.

@@ -4,7 +4,9 @@
 //! Edges (i, j) join a point to its k nearest other points (`knn:k`) or to every other
 //! point within a radius (`radius:t`, optionally capped to the `max` nearest). Weights are
 //! W_ij = exp(-|x_i - x_j|^2 / sigma^2) and degrees d_i = sum_j W_ij. The default sigma is
-//! the mean length of all edges (i, j), over every directed edge of the graph.
+//! the mean length of the directed edges (i, j): all of them on a radius graph and on a
+//! kNN graph of up to 2^18 points, those of a sixteenth of the rows on a larger kNN graph
+//! ([`sigma`] says which).
 //!
 //! Degenerate inputs have fixed outcomes: a cloud of N <= k points gives every point its
 //! N - 1 others; an isolated point of a radius graph has an empty row and degree 0; when
@@ -18,6 +20,7 @@ pub mod gpu;
 pub mod grid;
 #[cfg(feature = "testing")]
 pub mod oracle;
+pub mod sigma;
 pub mod symmetric;
 
 pub use csr::Graph;
@@ -136,7 +139,8 @@ impl FromStr for GraphKind {
 /// How sigma of the Gaussian weights is chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum Sigma {
-    /// The mean length of all edges.
+    /// The mean edge length: of every edge on a radius graph, of a sixteenth of the rows
+    /// on a kNN graph of more than 2^18 points (see [`sigma`]).
     #[default]
     Auto,
     /// A fixed value, in the cloud's units.

@@ -4,7 +4,7 @@
 
 #![allow(clippy::cast_possible_truncation, reason = "kiddo items are indices below 2^32")]
 
-use super::{Graph, GraphConfig, GraphKind};
+use super::{Graph, GraphConfig, GraphKind, Sigma};
 use crate::error::Result;
 use crate::points::PointCloud;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
@@ -22,7 +22,7 @@ pub fn reference_graph(cloud: &PointCloud, config: &GraphConfig) -> Result<Graph
     let config = &config.resolve(pts);
     let n = pts.len();
     let tree: ImmutableKdTree<f32, 3> = ImmutableKdTree::new_from_slice(pts);
-    let rows = (0..n)
+    let rows: Vec<Vec<(u32, f32)>> = (0..n)
         .map(|i| {
             let q = pts[i];
             let mut row: Vec<(u32, f32)> = match config.kind {
@@ -45,7 +45,23 @@ pub fn reference_graph(cloud: &PointCloud, config: &GraphConfig) -> Result<Graph
             row
         })
         .collect();
-    Ok(Graph::from_rows(rows, config.sigma))
+    let sigma = match (config.kind, config.sigma) {
+        (GraphKind::Knn { .. }, Sigma::Auto) => Sigma::Fixed(knn_sigma(pts, &rows)),
+        (_, s) => s,
+    };
+    Ok(Graph::from_rows(rows, sigma))
+}
+
+/// Sigma of a kNN graph's rows (input order, each sorted): the rows in the grid's order,
+/// sampled by [`super::sigma::knn_mean`].
+fn knn_sigma(pts: &[[f32; 3]], rows: &[Vec<(u32, f32)>]) -> f32 {
+    let k = rows.first().map_or(0, Vec::len);
+    let order = super::cpu::sorted_grid(pts).perm;
+    let d2: Vec<f32> = order
+        .iter()
+        .flat_map(|&i| rows[i as usize].iter().map(|e| e.1))
+        .collect();
+    super::sigma::knn_mean(&d2, k)
 }
 
 /// The k nearest other points within r2, ordered by (d2, index): asks kiddo for more until

@@ -10,6 +10,7 @@ use super::tile::{SigmaPart, TileScores};
 use crate::error::{invalid, Result};
 use crate::filter::local::ChunkPart;
 use crate::graph::csr::{chunk_sum, mean_of, SIGMA_CHUNK};
+use crate::graph::sigma::SigmaRows;
 use crate::graph::Sigma;
 use crate::sample::Sample;
 
@@ -30,7 +31,8 @@ pub fn sigma(plan: &Plan, parts: &[SigmaPart]) -> Result<f32> {
         return Err(invalid("tile", t, "its first pass (sigma) is missing"));
     }
     #[allow(clippy::cast_possible_truncation, reason = "counts checked below 2^32 when planned")]
-    let edges = plan.points as usize * plan.k();
+    let n = plan.points as usize;
+    let edges = SigmaRows::of(n).before(n) * plan.k();
     let chunks = edges.div_ceil(SIGMA_CHUNK);
     let mut sums: Vec<Option<f64>> = vec![None; chunks];
     let mut pieces: Vec<Vec<(u64, &[f32])>> = vec![Vec::new(); chunks];
@@ -66,7 +68,7 @@ pub fn sigma(plan: &Plan, parts: &[SigmaPart]) -> Result<f32> {
         if d2.len() != end - start {
             return Err(invalid("sigma chunk", c, "the tiles' pieces do not cover it"));
         }
-        partial.push(chunk_sum(&d2));
+        partial.push(chunk_sum(d2));
     }
     Ok(mean_of(&partial, edges))
 }

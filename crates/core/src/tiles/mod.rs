@@ -18,8 +18,8 @@
 //! 2. [`sigma_part`] per tile: read the tile's points and every point within the halo
 //!    radius of its cells; search each own point's k nearest neighbours; where one lies
 //!    beyond the halo, read again with a wider halo, so every row is the in-memory graph's
-//!    row. The rows give sigma's chunk sums (the chunks a tile shares with its neighbours
-//!    as pieces).
+//!    row. The sampled rows ([`crate::graph::sigma`]) give sigma's chunk sums (the
+//!    chunks a tile shares with its neighbours as pieces).
 //! 3. [`sigma`]: the whole cloud's sigma from every tile's sums, in the in-memory order.
 //! 4. [`scores`] per tile: the own points' scores with that sigma.
 //! 5. [`Merger`]: every score in input order and the grid's order (the tiles' runs, one

@@ -7,8 +7,9 @@
 use super::plan::{recentre, Plan};
 use super::region::Region;
 use crate::error::Result;
-use crate::filter::local::{denoise_rows, score_rows, sigma_parts, ChunkPart, Rows};
+use crate::filter::local::{denoise_rows, kth_rows, score_rows, sigma_parts, ChunkPart, Rows};
 use crate::graph::cpu::grid_hash::{level_shift, SortedGrid};
+use crate::graph::sigma::SigmaRows;
 use crate::io::progress::Progress;
 use rayon::prelude::*;
 use std::ops::Range;
@@ -176,9 +177,12 @@ pub fn sigma_part(plan: &Plan, t: usize, progress: &Progress) -> Result<SigmaPar
             h *= 2.0;
             continue;
         }
-        let rows = Rows::new(progress, count);
+        let sampled = SigmaRows::of(n);
+        let rows = Rows::new(progress, count + sampled.before(first + count) - sampled.before(first));
         let mut kth = vec![0f32; count];
-        let parts = sigma_parts(&g.grid, k, (first..first + count, n), g.own.start, &mut kth, &rows);
+        kth_rows(&g.grid, k, g.own.start, &mut kth, &rows);
+        rows.check()?;
+        let parts = sigma_parts(&g.grid, k, (first..first + count, n), g.own.start, &rows);
         rows.check()?;
         match wider(&kth, h) {
             Some(more) => {

@@ -272,7 +272,7 @@ fn to_input_order_fixed(grid: &SortedGrid, rows: &SortedRows, k: usize, config: 
     let n = grid.len();
     let sigma = match config.sigma {
         crate::graph::Sigma::Fixed(v) => v,
-        crate::graph::Sigma::Auto => crate::graph::csr::mean_edge_length(&rows.d2),
+        crate::graph::Sigma::Auto => crate::graph::sigma::knn_mean(&rows.d2, k),
     };
     let inv_s2 = crate::graph::csr::inv_sigma2(sigma);
     let mut inv = vec![0u32; n];

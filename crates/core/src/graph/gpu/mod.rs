@@ -8,7 +8,8 @@
 //!    128 MiB); each chunk runs `knn_search` or `radius_search` in passes until no row is
 //!    unfinished (a pass stops any row that would exceed the loop budget and resumes it).
 //! 4. `row_counts` + exclusive scan -> CSR offsets; capped rows are compacted.
-//! 5. `edge_length_sum` + `sum_partials` -> sigma; `edge_weights` -> W and degrees.
+//! 5. `edge_length_sum` + `sum_partials` -> sigma (over the rows [`crate::graph::sigma`]
+//!    takes); `edge_weights` -> W and degrees.
 //!
 //! The result stays on the GPU in cell order ([`GpuGraph`]); [`GpuGraph::read`] maps it
 //! back to input order for tests and the CLI.
@@ -213,7 +214,11 @@ pub fn build_graph_gpu_with(
 
     // 5. Sigma, weights, degrees.
     let sigma_buf = out_buf(ctx, "graph.sigma", 16);
-    let scale = weights::sigma_sum(ctx, config.sigma, &chunks, total, &sigma_buf);
+    let knn = match config.kind {
+        crate::graph::GraphKind::Knn { k } => Some(k.min(n - 1)),
+        _ => None,
+    };
+    let scale = weights::sigma_sum(ctx, config.sigma, &chunks, (knn, n64), &sigma_buf);
     let degrees = out_buf(ctx, "graph.degrees", bytes_u32(n64));
     let inputs = weights::WeightInputs {
         offsets: &offsets,

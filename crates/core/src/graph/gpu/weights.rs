@@ -6,6 +6,7 @@ use crate::error::Result;
 use crate::gpu::buffers::STORAGE;
 use crate::gpu::context::GpuContext;
 use crate::gpu::dispatch::{grid, grid_per_item, run_until_done, Batch};
+use crate::graph::sigma::{SigmaRows, BLOCK};
 use crate::graph::Sigma;
 use pcresample_shaders::bind::graph_weights;
 use pcresample_shaders::consts::TILE;
@@ -14,14 +15,21 @@ use pcresample_shaders::Kernel;
 use std::sync::Arc;
 
 /// Records and runs the sigma reduction into `out[0]`; returns the scale (sigma =
-/// out[0] * scale).
+/// out[0] * scale). `knn`: the edges per row of a kNN graph of `n` points, whose sampled
+/// rows alone count ([`SigmaRows`]); `None`: every edge counts.
 pub(super) fn sigma_sum(
     ctx: &GpuContext,
     sigma: Sigma,
     chunks: &[EdgeChunk],
-    total: u64,
+    (knn, n): (Option<u32>, u64),
     out: &Arc<wgpu::Buffer>,
 ) -> f32 {
+    let n = usize::try_from(n).expect("counts fit usize");
+    let rows = SigmaRows::of(n);
+    let total = match knn {
+        Some(k) => rows.before(n) as u64 * u64::from(k),
+        None => chunks.iter().map(|c| c.edges).sum(),
+    };
     match sigma {
         Sigma::Fixed(v) => {
             ctx.queue.write_buffer(out, 0, bytemuck::bytes_of(&v));
@@ -54,10 +62,21 @@ pub(super) fn sigma_sum(
     let mut base = 0u64;
     for c in chunks.iter().filter(|c| c.edges > 0) {
         let g = grid(c.edges, u64::from(TILE));
+        if let Some(k) = knn {
+            debug_assert_eq!(
+                c.edges,
+                u64::from(c.rows) * u64::from(k),
+                "a kNN chunk has k edges a row"
+            );
+        }
         let p = EdgeParams {
+            row0: c.row0,
             edges: u32::try_from(c.edges).expect("chunk edges fit u32"),
             groups_x: g.0,
             out_base: u32::try_from(base).expect("fits"),
+            sample_k: knn.unwrap_or(0),
+            sample_block: u32::try_from(BLOCK).expect("a small constant"),
+            sample_stride: u32::try_from(rows.stride()).expect("1 or 16"),
             ..Default::default()
         };
         batch.dispatch(
