@@ -12,13 +12,29 @@
 use super::grid_hash::{fine_cell, grid_coord, SortedGrid};
 use std::ops::Range;
 
+/// Earlier queries kept as bounds for the next one (the previous query alone: a loose
+/// bound after each jump of the grid's order, and a scoring pass about 8% slower at 4M).
+const PREV: usize = 8;
+
 /// The k best of one query, as (distance bits, input index) keys.
-#[derive(Default)]
 struct Top {
     keys: Vec<u64>,
     dist: Vec<f32>,
-    /// The last query's point and k-th squared distance (a bound for the next one).
-    prev: Option<([f32; 3], f32)>,
+    /// The last [`PREV`] queries' points and k-th squared distances (bounds for the next
+    /// one; an infinite distance: none yet).
+    prev: [([f32; 3], f32); PREV],
+    prev_at: usize,
+}
+
+impl Default for Top {
+    fn default() -> Self {
+        Self {
+            keys: Vec::new(),
+            dist: Vec::new(),
+            prev: [([0.0; 3], f32::INFINITY); PREV],
+            prev_at: 0,
+        }
+    }
 }
 
 impl Top {
@@ -233,20 +249,21 @@ impl SortedGrid {
         // distances are >= 0, so their bits compare as the floats do. The k smallest keys
         // are kept, sorted (by sorting networks or by selection, see `smallest`; an
         // insertion list costs k moves for every candidate that enters it). Only
-        // candidates within a bound enter: the previous query p had k points within r_p,
-        // so q has k points other than itself within r_p + |q − p| (or `known`, the query's
-        // k-th squared distance from an earlier search). When fewer than k candidates pass
+        // candidates within a bound enter: each of the last PREV queries p had k points
+        // within r_p, so q has k points other than itself within the least r_p + |q − p|
+        // (or `known`, the query's k-th squared distance from an earlier search). When fewer than k candidates pass
         // (those points were not gathered here), all of them enter; either way the k
         // smallest keys are the same.
         let key = |t: usize| (u64::from(top.dist[t].to_bits()) << 32) | u64::from(cand.input[t]);
         let best = &mut top.keys;
         best.clear();
         let bound = known.or_else(|| {
-            top.prev.map(|(p, kth)| {
+            let mut best_r = f32::INFINITY;
+            for &(p, kth) in &top.prev {
                 let dq = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
-                let r = kth.sqrt() + dq;
-                r * r * (1.0 + 1e-4)
-            })
+                best_r = best_r.min(kth.sqrt() + dq);
+            }
+            best_r.is_finite().then_some(best_r * best_r * (1.0 + 1e-4))
         });
         if let Some(bound) = bound {
             keys_within(&top.dist, bound, key, best);
@@ -262,7 +279,10 @@ impl SortedGrid {
         }
         super::smallest::keep_smallest_sorted(best, k);
         let kth = f32::from_bits((best[k - 1] >> 32) as u32);
-        top.prev = kth.is_finite().then_some((q, kth));
+        if kth.is_finite() {
+            top.prev[top.prev_at % PREV] = (q, kth);
+            top.prev_at += 1;
+        }
         let w = (1u32 << cand.level) as f32;
         best[k - 1] != u64::MAX
             && (kth == 0.0 || kth < self.block3_coverage2(cand.cell, grid_coord(q, &self.layout), w))
