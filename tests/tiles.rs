@@ -109,6 +109,35 @@ fn tiled_runs_keep_the_in_memory_sample_on_generated_scenes() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// The first pass checks the halo against the rows sigma takes; the second widens it on its
+/// own where another row needs more. Started from a halo far too narrow, every tile's scores
+/// and denoised points are those of its normal run (each would differ along the tile's
+/// borders without the widening).
+#[test]
+fn the_second_pass_widens_a_narrow_halo_itself() {
+    let pts = generate(Scene::City, 40_000, 8);
+    let (dir, input) = ply(&pts, "narrow");
+    let plan = Plan::build(&input, &ReadOptions::default(), &Config::default(), 6_001).expect("plan");
+    assert!(plan.tiles.len() > 2, "{} tiles", plan.tiles.len());
+    let p = Progress::default();
+    let parts: Vec<_> = (0..plan.tiles.len())
+        .map(|t| tiles::sigma_part(&plan, t, &p).expect("first pass"))
+        .collect();
+    let sigma = tiles::sigma(&plan, &parts).expect("sigma");
+    for part in &parts {
+        let t = part.tile;
+        let mut narrow = part.clone();
+        narrow.halo *= 1e-3;
+        let want = tiles::scores(&plan, t, sigma, part, &p).expect("scores");
+        let got = tiles::scores(&plan, t, sigma, &narrow, &p).expect("scores, narrow halo");
+        assert_eq!(got, want, "tile {t}: scores from a narrow halo");
+        let want = tiles::denoise(&plan, t, sigma, part, &p).expect("denoise");
+        let got = tiles::denoise(&plan, t, sigma, &narrow, &p).expect("denoise, narrow halo");
+        assert_eq!(got, want, "tile {t}: denoised from a narrow halo");
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
 #[test]
 fn tiled_runs_keep_the_in_memory_sample_on_real_scans() {
     if crate::common::no_shared_data() {

@@ -77,7 +77,7 @@ pub fn scores(
         graph_seconds,
     } = job;
     let mut sorted = vec![0f32; cloud.len()];
-    let underflowed = score_rows(&grid, points, (k, false), sigma, filter, (0, &mut sorted, &rows));
+    let (underflowed, _) = score_rows(&grid, points, k, (sigma, filter), (0, &mut sorted, &rows));
     rows.check()?;
     // Only the order is kept; the rest of the grid goes before the input-order copy.
     let order = grid.into_order();
@@ -126,10 +126,8 @@ pub fn denoise(cloud: &PointCloud, config: &GraphConfig, progress: &Progress) ->
         graph_seconds,
     } = job;
     let mut moved = vec![[0f32; 3]; n];
-    let unknown = vec![0f32; n];
-    denoise_rows(&grid, points, (k, false), sigma, (0, &unknown, &mut moved, &rows));
+    denoise_rows(&grid, points, k, sigma, (0, &mut moved, &rows));
     rows.check()?;
-    drop(unknown);
     let order = grid.into_order();
     let positions = to_input_order(&order, &moved);
     Ok(Some(LocalDenoised {
@@ -200,6 +198,7 @@ impl<'a> Setup<'a> {
 fn mean_edge_length(grid: &SortedGrid, k: usize, done: &Rows<'_>) -> f32 {
     let n = grid.len();
     let sums: Vec<f64> = sigma_parts(grid, k, (0..n, n), 0, done)
+        .0
         .into_iter()
         .map(|p| match p {
             ChunkPart::Whole { sum, .. } => sum,
@@ -236,14 +235,15 @@ pub enum ChunkPart {
 /// Sigma's chunks over the global rows `window` of a cloud of `n` points, the window's first
 /// row being sorted row `local0` of `grid` (the whole cloud: `0..n` at 0; a tile: its core
 /// rows). A task takes one chunk and searches the window's sampled rows it touches (a row
-/// across a chunk border is searched by both of its tasks).
+/// across a chunk border is searched by both of its tasks). Also returns those rows'
+/// largest k-th squared distance (a tile's halo check).
 pub(crate) fn sigma_parts(
     grid: &SortedGrid,
     k: usize,
     (window, n): (std::ops::Range<usize>, usize),
     local0: usize,
     done: &Rows<'_>,
-) -> Vec<ChunkPart> {
+) -> (Vec<ChunkPart>, f32) {
     let sampled = SigmaRows::of(n);
     let edges = sampled.before(n) * k;
     let (g0, g1) = (sampled.before(window.start) * k, sampled.before(window.end) * k);
@@ -265,10 +265,11 @@ pub(crate) fn sigma_parts(
                     }
                     mine.extend_from_slice(d2);
                 }
+                let far = mine.chunks_exact(k).map(|row| row[k - 1]).fold(0f32, f32::max);
                 // The rows that start in this chunk.
                 done.add(s1 - e0.div_ceil(k));
                 let mine = &mine[e0 - s0 * k..e1 - s0 * k];
-                if (e0, e1) == (whole0, whole1) {
+                let part = if (e0, e1) == (whole0, whole1) {
                     ChunkPart::Whole {
                         chunk: c as u64,
                         sum: chunk_sum(mine.iter().copied()),
@@ -279,43 +280,28 @@ pub(crate) fn sigma_parts(
                         first: e0 as u64,
                         d2: mine.to_vec(),
                     }
-                }
+                };
+                (part, far)
             },
         )
-        .collect()
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold((Vec::new(), 0f32), |(mut parts, f), (p, far)| {
+            parts.push(p);
+            (parts, f.max(far))
+        })
 }
 
-/// Each sorted row's k-th squared distance into `kth` (rows `first..first + kth.len()`):
-/// a tile's halo check.
-pub(crate) fn kth_rows(grid: &SortedGrid, k: usize, first: usize, kth: &mut [f32], done: &Rows<'_>) {
-    kth.par_chunks_mut(ROWS_PER_TASK)
-        .enumerate()
-        .for_each_init(Block::default, |block, (task, out)| {
-            if done.cancelled() {
-                return;
-            }
-            let start = first + task * ROWS_PER_TASK;
-            block.nbr.resize(out.len() * k, 0);
-            block.d2.resize(out.len() * k, 0.0);
-            grid.knn_rows_grouped(start..start + out.len(), k, None, &mut block.nbr, &mut block.d2);
-            for (r, v) in out.iter_mut().enumerate() {
-                *v = block.d2[r * k + k - 1];
-            }
-            done.add(out.len());
-        });
-}
-
-/// The scores before the power of sorted rows `first..first + sorted.len()` into `sorted`
-/// (on entry each row's k-th squared distance when `kth_known`), and the number of rows
-/// whose weights all underflowed. `points` are the grid's points in input order.
+/// The scores before the power of sorted rows `first..first + sorted.len()` into `sorted`,
+/// the number of rows whose weights all underflowed, and the rows' largest k-th squared
+/// distance (a tile's halo check). `points` are the grid's points in input order.
 pub(crate) fn score_rows(
     grid: &SortedGrid,
     points: &[[f32; 3]],
-    (k, kth_known): (usize, bool),
-    sigma: f32,
-    filter: Filter,
+    k: usize,
+    (sigma, filter): (f32, Filter),
     (first, sorted, done): (usize, &mut [f32], &Rows<'_>),
-) -> usize {
+) -> (usize, f32) {
     let inv_s2 = inv_sigma2(sigma);
     let pairwise = filter == Filter::Pairwise;
     let covariance = matches!(filter, Filter::Covariance { .. });
@@ -324,110 +310,92 @@ pub(crate) fn score_rows(
         .enumerate()
         .map_init(Block::default, |block, (task, out)| {
             if done.cancelled() {
-                return 0;
+                return (0, 0.0);
             }
-            // The k-th distances are read before the scores overwrite them.
-            block.kth.clear();
-            block.kth.extend_from_slice(out);
             let start = first + task * ROWS_PER_TASK;
-            let underflowed = block.search(
-                grid,
-                start..start + out.len(),
-                (k, kth_known),
-                inv_s2,
-                |r, q, nbr, w, degree| {
-                    let at = |j: u32| points[j as usize];
-                    out[r] = if covariance {
-                        covariance_row(q, nbr, w, degree, inv_s2, at)
-                    } else {
-                        variation_row(q, nbr, w, degree, pairwise, inv_s2, at)
-                    };
-                },
-            );
+            let found = block.search(grid, start..start + out.len(), k, inv_s2, |r, q, nbr, w, degree| {
+                let at = |j: u32| points[j as usize];
+                out[r] = if covariance {
+                    covariance_row(q, nbr, w, degree, inv_s2, at)
+                } else {
+                    variation_row(q, nbr, w, degree, pairwise, inv_s2, at)
+                };
+            });
             done.add(out.len());
-            underflowed
+            found
         })
-        .sum()
+        .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1.max(b.1)))
 }
 
 /// The denoised positions ½ (I + D⁻¹W) X of sorted rows `first..first + out.len()` into
-/// `out` (`kth`: each row's k-th squared distance when `kth_known`): the same two steps per
-/// row as the stored graph's path, y = −x/2, then x_i + Σ_j W_ij (y_i − y_j) / d_i. `points`
-/// are the grid's points in input order.
+/// `out`, and the rows' largest k-th squared distance: the same two steps per row as the
+/// stored graph's path, y = −x/2, then x_i + Σ_j W_ij (y_i − y_j) / d_i. `points` are the
+/// grid's points in input order.
 pub(crate) fn denoise_rows(
     grid: &SortedGrid,
     points: &[[f32; 3]],
-    (k, kth_known): (usize, bool),
+    k: usize,
     sigma: f32,
-    (first, kth, out, done): (usize, &[f32], &mut [[f32; 3]], &Rows<'_>),
-) {
+    (first, out, done): (usize, &mut [[f32; 3]], &Rows<'_>),
+) -> f32 {
     let inv_s2 = inv_sigma2(sigma);
     // y = W 0 + (−½) x, as the graph path's first mat-vec computes it.
     let half = |p: [f32; 3]| p.map(|v| 0.0 + -0.5 * v);
     out.par_chunks_mut(ROWS_PER_TASK)
-        .zip(kth.par_chunks(ROWS_PER_TASK))
         .enumerate()
-        .for_each_init(Block::default, |block, (task, (out, known))| {
+        .map_init(Block::default, |block, (task, out)| {
             if done.cancelled() {
-                return;
+                return 0.0;
             }
-            block.kth.clear();
-            block.kth.extend_from_slice(known);
             let start = first + task * ROWS_PER_TASK;
-            block.search(
-                grid,
-                start..start + out.len(),
-                (k, kth_known),
-                inv_s2,
-                |r, q, nbr, w, _| {
-                    let yi = half(q);
-                    let (mut acc, mut wsum) = ([0f32; 3], 0f32);
-                    for (&j, &wj) in nbr.iter().zip(w) {
-                        let yj = half(points[j as usize]);
-                        for d in 0..3 {
-                            acc[d] += wj * (yi[d] - yj[d]);
-                        }
-                        wsum += wj;
+            let (_, far) = block.search(grid, start..start + out.len(), k, inv_s2, |r, q, nbr, w, _| {
+                let yi = half(q);
+                let (mut acc, mut wsum) = ([0f32; 3], 0f32);
+                for (&j, &wj) in nbr.iter().zip(w) {
+                    let yj = half(points[j as usize]);
+                    for d in 0..3 {
+                        acc[d] += wj * (yi[d] - yj[d]);
                     }
-                    let step = if wsum > 0.0 { acc.map(|a| a / wsum) } else { [0.0; 3] };
-                    // x_i + step (the graph path's `r + h x` with h = 1, exact).
-                    out[r] = [0, 1, 2].map(|d| step[d] + q[d]);
-                },
-            );
+                    wsum += wj;
+                }
+                let step = if wsum > 0.0 { acc.map(|a| a / wsum) } else { [0.0; 3] };
+                // x_i + step (the graph path's `r + h x` with h = 1, exact).
+                out[r] = [0, 1, 2].map(|d| step[d] + q[d]);
+            });
             done.add(out.len());
-        });
+            far
+        })
+        .reduce(|| 0.0, f32::max)
 }
 
 /// One task's buffers: a block of rows' neighbours and squared distances, one row's
-/// weights, and the block's known k-th distances.
+/// weights.
 #[derive(Default)]
 struct Block {
     nbr: Vec<u32>,
     d2: Vec<f32>,
     w: Vec<f32>,
-    kth: Vec<f32>,
 }
 
 impl Block {
-    /// Searches the sorted rows `rows` (narrowed by `self.kth` when `kth_known`), weighs
-    /// each row as the graph does (w = exp(−d² / σ²), degree summed in row order) and hands
-    /// `each` its position in the block, point, neighbours (input indices), weights and
-    /// degree. Returns the rows whose weights all underflowed.
+    /// Searches the sorted rows `rows`, weighs each row as the graph does (w = exp(−d² /
+    /// σ²), degree summed in row order) and hands `each` its position in the block, point,
+    /// neighbours (input indices), weights and degree. Returns the rows whose weights all
+    /// underflowed and their largest k-th squared distance.
     fn search(
         &mut self,
         grid: &SortedGrid,
         rows: std::ops::Range<usize>,
-        (k, kth_known): (usize, bool),
+        k: usize,
         inv_s2: f32,
         mut each: impl FnMut(usize, [f32; 3], &[u32], &[f32], f32),
-    ) -> usize {
+    ) -> (usize, f32) {
         let len = rows.len();
         self.nbr.resize(len * k, 0);
         self.d2.resize(len * k, 0.0);
         self.w.resize(k, 0.0);
-        let known = kth_known.then_some(&self.kth[..]);
-        grid.knn_rows_grouped(rows.clone(), k, known, &mut self.nbr, &mut self.d2);
-        let mut underflowed = 0;
+        grid.knn_rows_grouped(rows.clone(), k, None, &mut self.nbr, &mut self.d2);
+        let (mut underflowed, mut far) = (0, 0f32);
         for r in 0..len {
             let row = r * k..(r + 1) * k;
             let mut degree = 0f32;
@@ -435,10 +403,11 @@ impl Block {
                 *wt = (-d * inv_s2).exp();
                 degree += *wt;
             }
+            far = far.max(self.d2[row.end - 1]);
             underflowed += usize::from(degree == 0.0);
             each(r, grid.point(rows.start + r), &self.nbr[row], &self.w, degree);
         }
-        underflowed
+        (underflowed, far)
     }
 }
 

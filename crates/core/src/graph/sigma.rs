@@ -9,7 +9,7 @@
 //!
 //! Every path sums the same sampled edges in the same chunks: the CPU graph
 //! ([`knn_mean`]), the graph-free scores and the tiles
-//! ([`crate::filter::local::sigma_parts`]), and the GPU (`edge_length_sum`).
+//! (`filter::local::sigma_parts`), and the GPU (`edge_length_sum`).
 
 use super::csr::{chunk_sum, mean_of, SIGMA_CHUNK};
 use rayon::prelude::*;

@@ -92,8 +92,7 @@ pub fn write_sigma(path: &Path, plan: &Plan, part: &SigmaPart) -> Result<()> {
             }
         }
     }
-    out.extend_from_slice(&(part.kth.len() as u64).to_le_bytes());
-    out.extend_from_slice(bytemuck::cast_slice(&part.kth));
+    out.extend_from_slice(&part.rows.to_le_bytes());
     finish_and_write(path, out)
 }
 
@@ -220,14 +219,18 @@ pub fn read_sigma(path: &Path, plan: &Plan, t: usize) -> Result<SigmaPart> {
             _ => return Err(bad(path, format!("tile {t}'s sigma is damaged (a bad part)"))),
         });
     }
-    let n = r.len()?;
-    let raw = r.take(n.checked_mul(4).ok_or_else(|| bad(path, "a damaged length"))?)?;
-    let kth = f32s(raw);
+    let rows = r.u64()?;
+    if r.at != body.len() {
+        return Err(bad(
+            path,
+            format!("tile {t}'s sigma is damaged (bytes past its end, or of an older build): run the tile again"),
+        ));
+    }
     Ok(SigmaPart {
         tile: t,
         halo,
         parts,
-        kth,
+        rows,
     })
 }
 

@@ -16,12 +16,13 @@
 //!    origin and the grid of the whole cloud) and a histogram of the grid's coarse cells;
 //!    the tiles are runs of those cells in Morton order.
 //! 2. [`sigma_part`] per tile: read the tile's points and every point within the halo
-//!    radius of its cells; search each own point's k nearest neighbours; where one lies
-//!    beyond the halo, read again with a wider halo, so every row is the in-memory graph's
-//!    row. The sampled rows ([`crate::graph::sigma`]) give sigma's chunk sums (the
-//!    chunks a tile shares with its neighbours as pieces).
+//!    radius of its cells; search the k nearest neighbours of the own rows sigma takes
+//!    ([`crate::graph::sigma`]); where one lies beyond the halo, read again with a wider
+//!    halo, so every such row is the in-memory graph's row. Those rows give sigma's chunk
+//!    sums (the chunks a tile shares with its neighbours as pieces).
 //! 3. [`sigma`]: the whole cloud's sigma from every tile's sums, in the in-memory order.
-//! 4. [`scores`] per tile: the own points' scores with that sigma.
+//! 4. [`scores`] per tile: every own row searched and scored with that sigma, read again
+//!    with a wider halo where some row's k-th neighbour lies beyond the first pass's.
 //! 5. [`Merger`]: every score in input order and the grid's order (the tiles' runs, one
 //!    after the other), drawn by the in-memory sampler. This step holds 8 bytes a point;
 //!    the tiles hold about 70 bytes a point of one tile.
@@ -75,13 +76,13 @@ pub fn denoise_all(plan: &Plan, progress: &Progress) -> Result<Denoised> {
     let t_count = plan.tiles.len();
     let each = Progress::default();
     let t = Instant::now();
-    let (mut parts, sigma) = first_passes(plan, progress)?;
+    let (parts, sigma) = first_passes(plan, progress)?;
     let graph = t.elapsed().as_secs_f64();
     let t = Instant::now();
     #[allow(clippy::cast_possible_truncation, reason = "counts checked below 2^32 when planned")]
     let n = plan.points as usize;
     let (mut positions, mut have) = (vec![[0f32; 3]; n], vec![false; n]);
-    for (i, part) in parts.iter_mut().enumerate() {
+    for (i, part) in parts.iter().enumerate() {
         log::info!("tile {} of {t_count}: denoising", i + 1);
         let moved = denoise(plan, i, sigma, part, &each)?;
         for (&g, &p) in moved.indices.iter().zip(&moved.positions) {
@@ -90,7 +91,6 @@ pub fn denoise_all(plan: &Plan, progress: &Progress) -> Result<Denoised> {
             positions[g] = p;
             have[g] = true;
         }
-        part.kth = Vec::new();
         progress.at(t_count + i + 1, 2 * t_count + 1);
     }
     if let Some(i) = have.iter().position(|&h| !h) {
@@ -135,15 +135,13 @@ fn passes<'a>(plan: &'a Plan, progress: &Progress) -> Result<(Merger<'a>, f32, c
     let t_count = plan.tiles.len();
     let each = Progress::default();
     let t = Instant::now();
-    let (mut parts, sigma) = first_passes(plan, progress)?;
+    let (parts, sigma) = first_passes(plan, progress)?;
     let graph = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let mut merger = Merger::new(plan);
-    for (i, part) in parts.iter_mut().enumerate() {
+    for (i, part) in parts.iter().enumerate() {
         log::info!("tile {} of {t_count}: scores", i + 1);
         merger.add(&scores(plan, i, sigma, part, &each)?)?;
-        // Its k-th distances are spent.
-        part.kth = Vec::new();
         progress.at(t_count + i + 1, 2 * t_count + 1);
     }
     let seconds = crate::pipeline::Timings {
@@ -155,7 +153,7 @@ fn passes<'a>(plan: &'a Plan, progress: &Progress) -> Result<(Merger<'a>, f32, c
 }
 
 /// Every tile's first pass (`progress` over the first half of both passes) and the whole
-/// cloud's sigma; the parts keep their halos and k-th distances for the second pass.
+/// cloud's sigma; the parts keep their halos for the second pass.
 fn first_passes(plan: &Plan, progress: &Progress) -> Result<(Vec<SigmaPart>, f32)> {
     let t_count = plan.tiles.len();
     let each = Progress::default();

@@ -1,13 +1,14 @@
-//! One tile's work: read its points and a halo around them, check that the halo holds
-//! every own point's k nearest neighbours (widening it where not), then either sigma's
-//! chunk sums of its rows or its scores. Each own point's row is the in-memory graph's
-//! row: the same neighbours in the same order (rows are ordered by distance, ties by
-//! input index, and the tile keeps its points in input order), so the same bits.
+//! One tile's work: read its points and a halo around them, then either sigma's chunk
+//! sums of its sampled rows or its scores, each pass checking that the halo holds the k
+//! nearest neighbours of the rows it searched (and reading again, wider, where not). Each
+//! own point's row is the in-memory graph's row: the same neighbours in the same order
+//! (rows are ordered by distance, ties by input index, and the tile keeps its points in
+//! input order), so the same bits.
 
 use super::plan::{recentre, Plan};
 use super::region::Region;
 use crate::error::Result;
-use crate::filter::local::{denoise_rows, kth_rows, score_rows, sigma_parts, ChunkPart, Rows};
+use crate::filter::local::{denoise_rows, score_rows, sigma_parts, ChunkPart, Rows};
 use crate::graph::cpu::grid_hash::{level_shift, SortedGrid};
 use crate::graph::sigma::SigmaRows;
 use crate::io::progress::Progress;
@@ -19,15 +20,14 @@ use std::ops::Range;
 pub struct SigmaPart {
     /// The tile.
     pub tile: usize,
-    /// The halo radius that held every own point's neighbours (the scores pass reads
-    /// with it).
+    /// The halo radius that held the neighbours of every own row sigma takes (the scores
+    /// pass starts with it and widens it where another row needs more).
     pub halo: f32,
-    /// Sigma's chunks over the tile's rows (the whole chunks' sums, the border chunks'
-    /// pieces).
+    /// Sigma's chunks over the tile's sampled rows (the whole chunks' sums, the border
+    /// chunks' pieces).
     pub parts: Vec<ChunkPart>,
-    /// Each own point's k-th squared neighbour distance, grid order (it narrows the
-    /// scores pass's search; the rows are the same without it).
-    pub kth: Vec<f32>,
+    /// The tile's own points (rows).
+    pub rows: u64,
 }
 
 /// What a tile's second pass leaves: its own points' scores in grid order.
@@ -152,23 +152,23 @@ fn scan_tile(plan: &Plan, t: usize, h: f32, progress: &Progress) -> Result<(Vec<
     Ok((points, global))
 }
 
-/// The radius to read again with when some own point's k-th neighbour lies beyond `h`
-/// (its distance, with room), else `None`.
-fn wider(kth: &[f32], h: f32) -> Option<f32> {
-    let far = kth.par_iter().map(|&d| d.sqrt()).reduce(|| 0.0, f32::max);
+/// The radius to read again with when some row's k-th neighbour (`far`, the largest k-th
+/// squared distance) lies beyond `h` (that distance, with room), else `None`.
+fn wider(far: f32, h: f32) -> Option<f32> {
     // The k-th distance rounds in f32: ask for a little more than it.
-    let need = far * (1.0 + 1e-5) + f32::MIN_POSITIVE;
+    let need = far.sqrt() * (1.0 + 1e-5) + f32::MIN_POSITIVE;
     (need > h).then(|| (need * 1.01).max(h * 1.01))
 }
 
-/// The first pass of tile `t`: the halo that holds every own point's k nearest
-/// neighbours, and sigma's chunk sums over the tile's rows.
+/// The first pass of tile `t`: sigma's chunk sums over the tile's sampled rows
+/// ([`SigmaRows`]), read with a halo that holds those rows' k nearest neighbours.
 pub fn sigma_part(plan: &Plan, t: usize, progress: &Progress) -> Result<SigmaPart> {
     check_tile(plan, t)?;
     let k = plan.k();
     let spec = plan.tiles[t];
     #[allow(clippy::cast_possible_truncation, reason = "counts checked below 2^32 when planned")]
     let (first, count, n) = (spec.first as usize, spec.points as usize, plan.points as usize);
+    let sampled = SigmaRows::of(n);
     let mut h = plan.halo;
     loop {
         let g = read(plan, t, h, false, progress)?;
@@ -177,14 +177,10 @@ pub fn sigma_part(plan: &Plan, t: usize, progress: &Progress) -> Result<SigmaPar
             h *= 2.0;
             continue;
         }
-        let sampled = SigmaRows::of(n);
-        let rows = Rows::new(progress, count + sampled.before(first + count) - sampled.before(first));
-        let mut kth = vec![0f32; count];
-        kth_rows(&g.grid, k, g.own.start, &mut kth, &rows);
+        let rows = Rows::new(progress, sampled.before(first + count) - sampled.before(first));
+        let (parts, far) = sigma_parts(&g.grid, k, (first..first + count, n), g.own.start, &rows);
         rows.check()?;
-        let parts = sigma_parts(&g.grid, k, (first..first + count, n), g.own.start, &rows);
-        rows.check()?;
-        match wider(&kth, h) {
+        match wider(far, h) {
             Some(more) => {
                 log::debug!("tile {t}: halo {h} too narrow, reading again with {more}");
                 h = more;
@@ -200,7 +196,7 @@ pub fn sigma_part(plan: &Plan, t: usize, progress: &Progress) -> Result<SigmaPar
                     tile: t,
                     halo: h,
                     parts,
-                    kth,
+                    rows: count as u64,
                 });
             }
         }
@@ -208,26 +204,33 @@ pub fn sigma_part(plan: &Plan, t: usize, progress: &Progress) -> Result<SigmaPar
 }
 
 /// The second pass of tile `t`: its own points' scores with the whole cloud's `sigma`,
-/// read with the halo its first pass (`first`) found.
+/// read with the halo its first pass (`first`) found, and again with a wider one where
+/// some own row's k-th neighbour lies beyond it.
 pub fn scores(plan: &Plan, t: usize, sigma: f32, first: &SigmaPart, progress: &Progress) -> Result<TileScores> {
     check_tile(plan, t)?;
-    let g = read(plan, t, first.halo, true, progress)?;
-    let k = plan.k();
-    let rows = Rows::new(progress, g.own.len());
-    check_first(t, first, g.own.len())?;
-    // The k-th distances go in first: the scores overwrite them row by row.
-    let mut out = first.kth.clone();
-    let filter = plan.config.filter;
-    let own = (g.own.start, &mut out[..], &rows);
-    let underflowed = score_rows(&g.grid, &g.points, (k, true), sigma, filter, own);
-    rows.check()?;
-    crate::filter::apply_power(filter, &mut out);
-    Ok(TileScores {
-        tile: t,
-        indices: own_indices(&g),
-        scores: out,
-        underflowed: underflowed as u64,
-    })
+    let (k, filter) = (plan.k(), plan.config.filter);
+    let mut h = first.halo;
+    loop {
+        let g = read(plan, t, h, true, progress)?;
+        check_first(t, first, g.own.len())?;
+        let rows = Rows::new(progress, g.own.len());
+        let mut out = vec![0f32; g.own.len()];
+        let own = (g.own.start, &mut out[..], &rows);
+        let (underflowed, far) = score_rows(&g.grid, &g.points, k, (sigma, filter), own);
+        rows.check()?;
+        if let Some(more) = wider(far, h) {
+            log::debug!("tile {t}: halo {h} too narrow for its scores, reading again with {more}");
+            h = more;
+            continue;
+        }
+        crate::filter::apply_power(filter, &mut out);
+        return Ok(TileScores {
+            tile: t,
+            indices: own_indices(&g),
+            scores: out,
+            underflowed: underflowed as u64,
+        });
+    }
 }
 
 /// What a tile's denoising pass leaves: its own points moved, in grid order.
@@ -243,35 +246,38 @@ pub struct TileMoved {
 
 /// The denoising pass of tile `t` (instead of [`scores`]): its own points moved by the
 /// Haar low-pass with the whole cloud's `sigma`, as [`crate::Engine::denoise`] moves them
-/// in memory, read with the halo its first pass (`first`) found.
+/// in memory, read with the halo its first pass (`first`) found (wider where a row needs
+/// it, as [`scores`]).
 pub fn denoise(plan: &Plan, t: usize, sigma: f32, first: &SigmaPart, progress: &Progress) -> Result<TileMoved> {
     check_tile(plan, t)?;
-    let g = read(plan, t, first.halo, true, progress)?;
-    check_first(t, first, g.own.len())?;
-    let rows = Rows::new(progress, g.own.len());
-    let mut out = vec![[0f32; 3]; g.own.len()];
-    denoise_rows(
-        &g.grid,
-        &g.points,
-        (plan.k(), true),
-        sigma,
-        (g.own.start, &first.kth, &mut out, &rows),
-    );
-    rows.check()?;
-    Ok(TileMoved {
-        tile: t,
-        indices: own_indices(&g),
-        positions: out,
-    })
+    let mut h = first.halo;
+    loop {
+        let g = read(plan, t, h, true, progress)?;
+        check_first(t, first, g.own.len())?;
+        let rows = Rows::new(progress, g.own.len());
+        let mut out = vec![[0f32; 3]; g.own.len()];
+        let far = denoise_rows(&g.grid, &g.points, plan.k(), sigma, (g.own.start, &mut out, &rows));
+        rows.check()?;
+        if let Some(more) = wider(far, h) {
+            log::debug!("tile {t}: halo {h} too narrow for its rows, reading again with {more}");
+            h = more;
+            continue;
+        }
+        return Ok(TileMoved {
+            tile: t,
+            indices: own_indices(&g),
+            positions: out,
+        });
+    }
 }
 
 /// The first pass must be this tile's, with a row per own point.
 fn check_first(t: usize, first: &SigmaPart, own: usize) -> Result<()> {
-    if first.tile != t || first.kth.len() != own {
+    if first.tile != t || first.rows != own as u64 {
         return Err(crate::error::invalid(
             "tile",
             t,
-            format!("its first pass holds {} rows of tile {}", first.kth.len(), first.tile),
+            format!("its first pass holds {} rows of tile {}", first.rows, first.tile),
         ));
     }
     Ok(())
