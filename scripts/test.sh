@@ -39,8 +39,8 @@ if ! python3 -c "import laspy, lazrs, laszip" 2>/dev/null; then
     apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-pip >/dev/null
   fi
   # Debian's own Python refuses installs without --break-system-packages (PEP 668).
-  python3 -m pip install --quiet laspy lazrs 2>/dev/null \
-    || python3 -m pip install --quiet --break-system-packages laspy lazrs
+  python3 -m pip install --quiet laspy lazrs laszip 2>/dev/null \
+    || python3 -m pip install --quiet --break-system-packages laspy lazrs laszip
 fi
 python3 scripts/las_fixtures.py
 echo "== [${SECONDS}s] cargo fmt --check"
