@@ -261,7 +261,7 @@ pub(crate) fn sigma_parts(
                     d2.resize(run.len() * k, 0.0);
                     let local = run.start - window.start + local0;
                     if !done.cancelled() {
-                        grid.knn_rows_grouped(local..local + run.len(), k, None, nbr, d2);
+                        grid.knn_rows_grouped(local..local + run.len(), k, nbr, d2);
                     }
                     mine.extend_from_slice(d2);
                 }
@@ -394,7 +394,7 @@ impl Block {
         self.nbr.resize(len * k, 0);
         self.d2.resize(len * k, 0.0);
         self.w.resize(k, 0.0);
-        grid.knn_rows_grouped(rows.clone(), k, None, &mut self.nbr, &mut self.d2);
+        grid.knn_rows_grouped(rows.clone(), k, &mut self.nbr, &mut self.d2);
         let (mut underflowed, mut far) = (0, 0f32);
         for r in 0..len {
             let row = r * k..(r + 1) * k;

@@ -96,24 +96,15 @@ struct Candidates {
 
 impl SortedGrid {
     /// kNN rows of the sorted points `rows` (1 <= k <= 64), written to `nbr` (input indices)
-    /// and `d2` with stride k. `kth`, when given, holds each row's k-th squared distance
-    /// from an earlier search of the same rows (it only narrows the selection; the rows
-    /// are the same without it).
-    pub fn knn_rows_grouped(
-        &self,
-        rows: std::ops::Range<usize>,
-        k: usize,
-        kth: Option<&[f32]>,
-        nbr: &mut [u32],
-        d2: &mut [f32],
-    ) {
+    /// and `d2` with stride k.
+    pub fn knn_rows_grouped(&self, rows: std::ops::Range<usize>, k: usize, nbr: &mut [u32], d2: &mut [f32]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
-            unsafe { self.knn_rows_avx2(rows, k, kth, nbr, d2) };
+            unsafe { self.knn_rows_avx2(rows, k, nbr, d2) };
             return;
         }
-        self.knn_rows(rows, k, kth, nbr, d2);
+        self.knn_rows(rows, k, nbr, d2);
     }
 
     /// [`Self::knn_rows_grouped`] compiled for AVX2: the candidates' distances and masks
@@ -121,13 +112,12 @@ impl SortedGrid {
     /// same bits (no fused multiply-adds: Rust never contracts `a * b + c`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn knn_rows_avx2(&self, rows: Range<usize>, k: usize, kth: Option<&[f32]>, nbr: &mut [u32], d2: &mut [f32]) {
-        self.knn_rows(rows, k, kth, nbr, d2);
+    fn knn_rows_avx2(&self, rows: Range<usize>, k: usize, nbr: &mut [u32], d2: &mut [f32]) {
+        self.knn_rows(rows, k, nbr, d2);
     }
 
     #[inline(always)]
-    fn knn_rows(&self, rows: Range<usize>, k: usize, kth: Option<&[f32]>, nbr: &mut [u32], d2: &mut [f32]) {
-        let known = |q_i: usize| kth.map(|b| b[q_i - rows.start]);
+    fn knn_rows(&self, rows: Range<usize>, k: usize, nbr: &mut [u32], d2: &mut [f32]) {
         let layout = &self.layout;
         let max_level = layout.max_level();
         let target = (k / 2).max(1) as u32;
@@ -187,7 +177,7 @@ impl SortedGrid {
             failed.clear();
             for q_i in i..group_end {
                 let own_at = q_i - range.0 as usize;
-                if !self.scan_candidates(&cand, q_i, Some(own_at), (k, known(q_i)), &mut top) {
+                if !self.scan_candidates(&cand, q_i, Some(own_at), k, &mut top) {
                     failed.push(q_i);
                     continue;
                 }
@@ -202,7 +192,7 @@ impl SortedGrid {
                 self.gather(parent, up, prange, &mut cand, &mut cells);
                 retry.clear();
                 for &q_i in &failed {
-                    if self.scan_candidates(&cand, q_i, Some(q_i - prange.0 as usize), (k, known(q_i)), &mut top) {
+                    if self.scan_candidates(&cand, q_i, Some(q_i - prange.0 as usize), k, &mut top) {
                         let at = (q_i - rows.start) * k;
                         top.write(k, &mut nbr[at..at + k], &mut d2[at..at + k]);
                     } else {
@@ -227,14 +217,7 @@ impl SortedGrid {
     /// Scans the gathered candidates for query `q_i` (at `own_at` among them) into `top`;
     /// true when the list is provably exact (its k-th distance is below the distance to
     /// the block's outside).
-    fn scan_candidates(
-        &self,
-        cand: &Candidates,
-        q_i: usize,
-        own_at: Option<usize>,
-        (k, known): (usize, Option<f32>),
-        top: &mut Top,
-    ) -> bool {
+    fn scan_candidates(&self, cand: &Candidates, q_i: usize, own_at: Option<usize>, k: usize, top: &mut Top) -> bool {
         let q = self.point(q_i);
         top.dist.clear();
         top.dist
@@ -250,21 +233,18 @@ impl SortedGrid {
         // are kept, sorted (by sorting networks or by selection, see `smallest`; an
         // insertion list costs k moves for every candidate that enters it). Only
         // candidates within a bound enter: each of the last PREV queries p had k points
-        // within r_p, so q has k points other than itself within the least r_p + |q − p|
-        // (or `known`, the query's k-th squared distance from an earlier search). When fewer than k candidates pass
-        // (those points were not gathered here), all of them enter; either way the k
-        // smallest keys are the same.
+        // within r_p, so q has k points other than itself within the least r_p + |q − p|.
+        // When fewer than k candidates pass (those points were not gathered here), all of
+        // them enter; either way the k smallest keys are the same.
         let key = |t: usize| (u64::from(top.dist[t].to_bits()) << 32) | u64::from(cand.input[t]);
         let best = &mut top.keys;
         best.clear();
-        let bound = known.or_else(|| {
-            let mut best_r = f32::INFINITY;
-            for &(p, kth) in &top.prev {
-                let dq = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
-                best_r = best_r.min(kth.sqrt() + dq);
-            }
-            best_r.is_finite().then_some(best_r * best_r * (1.0 + 1e-4))
-        });
+        let mut best_r = f32::INFINITY;
+        for &(p, kth) in &top.prev {
+            let dq = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
+            best_r = best_r.min(kth.sqrt() + dq);
+        }
+        let bound = best_r.is_finite().then_some(best_r * best_r * (1.0 + 1e-4));
         if let Some(bound) = bound {
             keys_within(&top.dist, bound, key, best);
             if best.len() < k {
@@ -387,7 +367,7 @@ mod tests {
     use crate::graph::GridLayout;
 
     /// The run-time choice (AVX2 where the CPU has it) and the portable build give the same
-    /// rows, with and without the known k-th distances.
+    /// rows.
     #[test]
     fn the_avx2_and_portable_builds_agree() {
         let pts: Vec<[f32; 3]> = crate::generate::generate(crate::generate::Scene::City, 20_000, 5)
@@ -397,26 +377,23 @@ mod tests {
         let (lo, hi) = bbox(&pts);
         let grid = SortedGrid::build(&pts, GridLayout::new(lo, hi, pts.len()));
         let (n, k) = (grid.len(), 30);
-        let run = |portable: bool, kth: Option<&[f32]>| {
+        let run = |portable: bool| {
             let (mut nbr, mut d2) = (vec![0u32; n * k], vec![0f32; n * k]);
             if portable {
-                grid.knn_rows(0..n, k, kth, &mut nbr, &mut d2);
+                grid.knn_rows(0..n, k, &mut nbr, &mut d2);
             } else {
-                grid.knn_rows_grouped(0..n, k, kth, &mut nbr, &mut d2);
+                grid.knn_rows_grouped(0..n, k, &mut nbr, &mut d2);
             }
             (nbr, d2)
         };
-        let (nbr, d2) = run(true, None);
-        let kth: Vec<f32> = d2.chunks(k).map(|r| r[k - 1]).collect();
-        for (portable, known) in [(false, None), (false, Some(&kth[..])), (true, Some(&kth[..]))] {
-            let (b, e) = run(portable, known);
-            assert!(b == nbr && e.iter().zip(&d2).all(|(x, y)| x.to_bits() == y.to_bits()));
-        }
+        let (nbr, d2) = run(true);
+        let (b, e) = run(false);
+        assert!(b == nbr && e.iter().zip(&d2).all(|(x, y)| x.to_bits() == y.to_bits()));
     }
 
     /// The grouped rows are the kernel mirror's (`knn_row`), point by point, on scenes of
     /// several shapes, on a quantised grid full of equal distances and on clusters far
-    /// apart, for several k; with the known k-th distances they stay the same.
+    /// apart, for several k.
     #[test]
     fn the_grouped_rows_are_the_mirrors() {
         use crate::generate::{generate, Scene};
@@ -445,7 +422,7 @@ mod tests {
             let n = grid.len();
             for k in [1, 6, 30] {
                 let (mut nbr, mut d2) = (vec![0u32; n * k], vec![0f32; n * k]);
-                grid.knn_rows_grouped(0..n, k, None, &mut nbr, &mut d2);
+                grid.knn_rows_grouped(0..n, k, &mut nbr, &mut d2);
                 let (mut hint, mut row) = (None, Vec::new());
                 for i in 0..n {
                     grid.knn_row(i, k, f32::MAX, u32::MAX, &mut hint, &mut row);
@@ -456,13 +433,6 @@ mod tests {
                     let grouped: Vec<(u32, u32)> = (i * k..(i + 1) * k).map(|e| (nbr[e], d2[e].to_bits())).collect();
                     assert!(grouped == mirror, "{name}, k = {k}, row {i}");
                 }
-                let kth: Vec<f32> = d2.chunks(k).map(|r| r[k - 1]).collect();
-                let (mut again, mut again_d2) = (vec![0u32; n * k], vec![0f32; n * k]);
-                grid.knn_rows_grouped(0..n, k, Some(&kth), &mut again, &mut again_d2);
-                assert!(
-                    again == nbr && again_d2 == d2,
-                    "{name}, k = {k}, the k-th distances known"
-                );
             }
         }
     }

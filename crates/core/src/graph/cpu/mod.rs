@@ -153,7 +153,7 @@ fn sorted_rows(grid: &SortedGrid, kind: GraphKind) -> SortedRows {
                     .enumerate()
                     .for_each(|(t, (nb, dd))| {
                         let start = t * ROWS_PER_TASK;
-                        grid.knn_rows_grouped(start..start + nb.len() / k, k, None, nb, dd);
+                        grid.knn_rows_grouped(start..start + nb.len() / k, k, nb, dd);
                     });
             }
             let offsets = (0..=n as u64).map(|i| i * k as u64).collect();

@@ -53,7 +53,7 @@ impl Buckets {
             |(nbr, d2), (c, out)| {
                 let rows = c * ROWS..c * ROWS + out.len();
                 let len = rows.len() * k;
-                grid.knn_rows_grouped(rows, k, None, &mut nbr[..len], &mut d2[..len]);
+                grid.knn_rows_grouped(rows, k, &mut nbr[..len], &mut d2[..len]);
                 for (v, near) in out.iter_mut().zip(d2.chunks_exact(k)) {
                     *v = rms(near);
                 }
