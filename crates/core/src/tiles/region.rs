@@ -324,3 +324,71 @@ fn neighbour_bit(c: [u32; 3], n: [u32; 3]) -> u32 {
 
 /// Cells of reach per axis that [`Region::tiles_of`] tabulates the gaps of.
 const MAX_REACH: usize = 15;
+
+#[cfg(test)]
+mod tests {
+    use super::super::plan::{recentre, Plan};
+    use super::*;
+    use crate::generate::{generate, Scene};
+    use crate::io::ReadOptions;
+    use crate::Config;
+
+    /// The split's one-pass placement (`tiles_of`) puts every point where a tile's own
+    /// reading (`place`) takes it: the owner's cells, and the halo of exactly the tiles
+    /// whose reach it lies in. Both the near masks and the wide reach are met, and points in
+    /// several tiles' halos.
+    #[test]
+    fn the_split_places_each_point_as_the_tiles_own_reads_do() {
+        let dir = std::env::temp_dir().join(format!("pcresample-region-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let input = dir.join("cloud.ply");
+        let cloud = generate(Scene::City, 30_000, 5);
+        crate::io::stream::write_points(&input, cloud.len(), cloud.iter().copied(), &mut |_| {}).expect("write");
+        let plan = Plan::build(&input, &ReadOptions::default(), &Config::default(), 2_000).expect("plan");
+        std::fs::remove_dir_all(&dir).ok();
+        assert!(plan.tiles.len() > 8, "{} tiles", plan.tiles.len());
+        let region = Region::new(plan.layout(), plan.level, &plan.tiles);
+        // The cloud's points, and as many more spread over its box (empty cells too).
+        let mut s = 11u64;
+        let mut unit = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            f64::from((s >> 40) as u32) / f64::from(1u32 << 24)
+        };
+        let mut points: Vec<[f32; 3]> = cloud.iter().map(|p| recentre(p, plan.origin)).collect();
+        for _ in 0..cloud.len() {
+            #[allow(clippy::cast_possible_truncation, reason = "a point inside the box")]
+            points
+                .push([0, 1, 2].map(|a| (f64::from(plan.lo[a]) + unit() * f64::from(plan.hi[a] - plan.lo[a])) as f32));
+        }
+        let side = region.side.iter().copied().fold(f64::INFINITY, f64::min);
+        #[allow(clippy::cast_possible_truncation, reason = "a radius")]
+        for (h, near) in [((0.4 * side) as f32, true), ((2.5 * side) as f32, false)] {
+            let borders = region.borders(h);
+            assert_eq!(borders.near, near, "halo {h}");
+            let halos: Vec<Halo> = (0..plan.tiles.len()).map(|t| region.halo(t, h)).collect();
+            let (mut placed, mut in_halos, mut several) = (0, 0, 0);
+            let mut found = Vec::new();
+            for &p in &points {
+                let own = region.tiles_of(&borders, p, &mut found);
+                found.sort_unstable();
+                let mut want = Vec::new();
+                for (t, halo) in halos.iter().enumerate() {
+                    match region.place(halo, p, t) {
+                        Some(true) => assert_eq!(own as usize, t, "owner of {p:?}"),
+                        Some(false) => want.push(t as u32),
+                        None => {}
+                    }
+                }
+                assert_eq!(found, want, "halos of {p:?} at {h}");
+                placed += 1;
+                in_halos += found.len();
+                several += usize::from(found.len() > 1);
+            }
+            assert!(
+                in_halos > placed / 50,
+                "{in_halos} halo places of {placed} points at {h}"
+            );
+            assert!(several > 0, "no point in the halos of several tiles at {h}");
+        }
+    }
+}
