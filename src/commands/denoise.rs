@@ -2,7 +2,7 @@
 
 use crate::args::{graph_config, GraphArgs, IoArgs, OutputFormat, TileArgs};
 use crate::commands::resample::tiled::{
-    batch_rows, by_memory, every_point_format, index_column, plan_and_split, refuse_gpu,
+    batch_rows, by_memory, every_point_format, index_column, plan_and_split, refuse_gpu, MOVES,
 };
 use crate::files::{check_output, open_engine, output_format, read_table, watched, write_output};
 use crate::progress::Stage;
@@ -29,7 +29,7 @@ pub(crate) fn denoise_file(
     let tile_points = match tiling.tile_points {
         Some(n) => Some(n),
         // Only a kNN graph is denoised in tiles; anything else stays in memory.
-        None if matches!(config.kind, GraphKind::Knn { .. }) => by_memory(input, tiling),
+        None if matches!(config.kind, GraphKind::Knn { .. }) => by_memory(input, tiling, MOVES),
         None => None,
     };
     refuse_gpu(input, tiling, args, tile_points.is_some())?;

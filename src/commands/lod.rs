@@ -4,7 +4,7 @@
 //! `--tile-points`) are built out of core ([`pcresample::lod::Tiled`]): the same nodes.
 
 use crate::args::{graph_for, parse_count, parse_ratio, GraphArgs, IoArgs, TileArgs};
-use crate::commands::resample::tiled::{by_memory_times, plan_and_split_many, refuse_gpu};
+use crate::commands::resample::tiled::{by_memory_of, plan_and_split_many, refuse_gpu, LOD};
 use crate::files::{check_folder, open_engine, read_table, watched};
 use crate::progress::Stage;
 use crate::usage::usage_ensure;
@@ -142,8 +142,7 @@ pub(crate) fn lod(a: &LodArgs, quiet: bool) -> Result<()> {
     .count(1);
     let tile_points = match a.tiling.tile_points {
         Some(n) => Some(n),
-        // The in-memory build takes about twice resample's memory (167 bytes a point at 1M).
-        None if pcresample::tiles::supports(&scoring) => by_memory_times(&a.inputs, &a.tiling, 2),
+        None if pcresample::tiles::supports(&scoring) => by_memory_of(&a.inputs, &a.tiling, LOD),
         None => None,
     };
     refuse_gpu(&a.inputs[0], &a.tiling, &a.args, tile_points.is_some())?;

@@ -35,8 +35,8 @@ fn available_memory() -> Option<u64> {
     Some(kib * 1024)
 }
 
-/// The tile size to run with: `--tile-points`, else tiles of about a quarter of the memory
-/// budget when the in-memory job would not fit it, else `None` (in memory).
+/// The tile size to run with: `--tile-points`, else tiles sized by the memory budget when
+/// the in-memory job would not fit it ([`SCORES`]), else `None` (in memory).
 pub(super) fn tile_points(job: &Job, args: &GraphArgs) -> Result<Option<usize>> {
     let points = choose_tile_points(job, args)?;
     refuse_gpu(&job.input, &job.tiling, args, points.is_some())?;
@@ -73,18 +73,39 @@ fn choose_tile_points(job: &Job, args: &GraphArgs) -> Result<Option<usize>> {
     if check(job, &config).is_err() || !matches!(job.filter, crate::args::FilterSpec::One(_)) {
         return Ok(None);
     }
-    Ok(by_memory(&job.input, &job.tiling))
+    Ok(by_memory(&job.input, &job.tiling, SCORES))
 }
 
-/// Tiles of about a quarter of the memory budget (`--memory`, else the machine's available
-/// memory) when the in-memory job on `input` would not fit it, else `None`.
-pub(crate) fn by_memory(input: &Path, tiling: &TileArgs) -> Option<usize> {
-    by_memory_times(&[input.to_path_buf()], tiling, 1)
+/// Tiles that fit the memory budget (`--memory`, else the machine's available memory) when
+/// the in-memory job on `input` would not fit it, else `None`.
+pub(crate) fn by_memory(input: &Path, tiling: &TileArgs, cost: TileCost) -> Option<usize> {
+    by_memory_of(&[input.to_path_buf()], tiling, cost)
 }
 
-/// [`by_memory`] for a job on `inputs` (read as one cloud) that takes `times` as much memory
-/// in memory as `resample` (`lod`: about twice).
-pub(crate) fn by_memory_times(inputs: &[std::path::PathBuf], tiling: &TileArgs, times: u64) -> Option<usize> {
+/// What a tiled job holds, for sizing its tiles from the memory budget: half the budget
+/// left beside the merge (8 bytes a point of the whole cloud) goes to one tile pass.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TileCost {
+    /// How many times `resample`'s memory the job takes in memory (whether it fits).
+    pub(crate) times: u64,
+    /// Bytes a tile pass holds a point of its tile, halo included, with room to spare.
+    pub(crate) tile: u64,
+}
+
+/// `resample` and `score`: a scores pass measured about 42 bytes a point read (10^8 points
+/// in tiles of 8.8M, 9.7M read with the halo; BENCHMARKS.md), counted twice over. Larger
+/// tiles read fewer halo points: at 10^8 points under 2 GiB, tiles of 8.8M took 94 s where
+/// tiles of 2.2M took 104 s, at the same peak (the sampler's).
+pub(crate) const SCORES: TileCost = TileCost { times: 1, tile: 90 };
+/// `denoise`: 150 bytes a point and a quarter of the budget beside the merge, as before
+/// the scores' tiles were measured (its own tiles have not been at scale).
+pub(crate) const MOVES: TileCost = TileCost { times: 1, tile: 300 };
+/// `lod`: its in-memory build takes about twice resample's memory (167 bytes a point at
+/// 1M); its tiles are sized as `denoise`'s.
+pub(crate) const LOD: TileCost = TileCost { times: 2, tile: 300 };
+
+/// [`by_memory`] for a job on `inputs` (read as one cloud).
+pub(crate) fn by_memory_of(inputs: &[std::path::PathBuf], tiling: &TileArgs, cost: TileCost) -> Option<usize> {
     let budget = tiling.memory.or_else(available_memory)?;
     let mut need = 0u64;
     for input in inputs {
@@ -93,15 +114,14 @@ pub(crate) fn by_memory_times(inputs: &[std::path::PathBuf], tiling: &TileArgs, 
         need = need.saturating_add(bytes.saturating_mul(memory_per_file_byte(format)));
     }
     let input = inputs.first()?;
-    if need.saturating_mul(times) <= budget {
+    let need = need.saturating_mul(cost.times);
+    if need <= budget {
         return None;
     }
-    // A tile takes about 150 bytes a point with its halo, and the merge 8 a point of the
-    // whole input besides.
-    let records = need / 70;
-    let need = need.saturating_mul(times);
-    let room = budget.saturating_sub(records * 8) / 4;
-    let points = usize::try_from(room / 150).unwrap_or(usize::MAX).max(100_000);
+    // The merge holds 8 bytes a point of the whole input (about 70 bytes a point in memory).
+    let records = need / cost.times / 70;
+    let room = budget.saturating_sub(records * 8) / 2;
+    let points = usize::try_from(room / cost.tile).unwrap_or(usize::MAX).max(100_000);
     log::warn!(
         "{}: about {} MiB in memory, over the budget of {} MiB: running in tiles of {points} points (--tile-points sets the size)",
         input.display(),
@@ -410,4 +430,40 @@ pub(crate) fn write_tiled(
     };
     summary.print(json, quiet);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The budget sizes the tiles: none when the job fits, else half the room beside the
+    /// merge for one tile pass at the job's bytes a point; `denoise` and `lod` as before.
+    #[test]
+    fn the_memory_budget_sizes_the_tiles_by_the_jobs_cost() {
+        let dir = std::env::temp_dir().join(format!("pcresample-tile-cost-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let input = dir.join("cloud.ply");
+        // A sparse file the size of 10^8 PLY points (12 bytes each): 7,000 MB in memory.
+        let file = std::fs::File::create(&input).expect("file");
+        file.set_len(1_200_000_000).expect("size");
+        let tiling = |memory: u64| TileArgs {
+            tile_points: None,
+            memory: Some(memory),
+        };
+        let gib = 1u64 << 30;
+        assert_eq!(by_memory(&input, &tiling(8 * gib), SCORES), None, "fits 8 GiB");
+        // 2 GiB: the merge holds 8 bytes of each of about 10^8 points.
+        let room = (2 * gib - 1_200_000_000 * 6 / 70 * 8) / 2;
+        let scores = by_memory(&input, &tiling(2 * gib), SCORES).expect("tiles");
+        assert_eq!(scores as u64, room / 90);
+        assert!((7_000_000..8_000_000).contains(&scores), "{scores}");
+        let moves = by_memory(&input, &tiling(2 * gib), MOVES).expect("tiles");
+        assert_eq!(moves as u64, (2 * gib - 1_200_000_000 * 6 / 70 * 8) / 4 / 150);
+        // lod's build takes twice the memory: 8 GiB no longer fits, its tiles as denoise's.
+        let lod = by_memory_of(std::slice::from_ref(&input), &tiling(8 * gib), LOD).expect("tiles");
+        assert_eq!(lod as u64, (8 * gib - 1_200_000_000 * 6 / 70 * 8) / 4 / 150);
+        // Never tiles below 100,000 points, however small the budget.
+        assert_eq!(by_memory(&input, &tiling(1 << 20), SCORES), Some(100_000));
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
