@@ -85,7 +85,40 @@ fn tiled_resample_writes_the_in_memory_file_on_2m_points() {
     ok(&o, "--memory");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("running in tiles"), "{err}");
+    assert!(!err.contains("more than --memory"), "64M holds the tiled run: {err}");
     same_file(&mem, &auto);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// A budget below what even the tiled run holds (the whole cloud's scores and sample) is
+/// said, and the run still writes the in-memory file.
+#[test]
+fn a_budget_below_the_tiled_runs_floor_is_warned_of() {
+    let dir = temp_dir("floor");
+    let city = dir.join("city.ply");
+    ok(
+        &run(&["generate", "city", "--points", "300000", "-o"], &[&city]),
+        "generate",
+    );
+    let (mem, small) = (dir.join("mem.ply"), dir.join("small.ply"));
+    ok(
+        &run(&["resample", "--device", "cpu", "-o"], &[&mem, &city]),
+        "in memory",
+    );
+    // Not quiet: the warnings are the point.
+    let o = pcresample()
+        .args(["resample", "--memory", "2M", "-o"])
+        .arg(&small)
+        .arg(&city)
+        .output()
+        .expect("run");
+    ok(&o, "--memory 2M");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("city.ply: even in tiles the job holds at least") && err.contains("over the budget of 2 MiB"),
+        "{err}"
+    );
+    same_file(&mem, &small);
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -90,19 +90,35 @@ pub(crate) struct TileCost {
     pub(crate) times: u64,
     /// Bytes a tile pass holds a point of its tile, halo included, with room to spare.
     pub(crate) tile: u64,
+    /// Bytes a point of the whole cloud the job holds at its peak whatever the tiles (the
+    /// merge, the draw, the moved points): a budget below that is warned of.
+    pub(crate) whole: u64,
 }
 
 /// `resample` and `score`: a scores pass measured about 42 bytes a point read (10^8 points
 /// in tiles of 8.8M, 9.7M read with the halo; BENCHMARKS.md), counted twice over. Larger
 /// tiles read fewer halo points: at 10^8 points under 2 GiB, tiles of 8.8M took 94 s where
-/// tiles of 2.2M took 104 s, at the same peak (the sampler's).
-pub(crate) const SCORES: TileCost = TileCost { times: 1, tile: 90 };
+/// tiles of 2.2M took 104 s, at the same peak (the sampler's: 14 bytes a point at 10^8).
+pub(crate) const SCORES: TileCost = TileCost {
+    times: 1,
+    tile: 90,
+    whole: 14,
+};
 /// `denoise`: 150 bytes a point and a quarter of the budget beside the merge, as before
-/// the scores' tiles were measured (its own tiles have not been at scale).
-pub(crate) const MOVES: TileCost = TileCost { times: 1, tile: 300 };
+/// the scores' tiles were measured (its own tiles have not been at scale); every point's
+/// moved coordinates and a flag, 13 bytes a point, besides.
+pub(crate) const MOVES: TileCost = TileCost {
+    times: 1,
+    tile: 300,
+    whole: 13,
+};
 /// `lod`: its in-memory build takes about twice resample's memory (167 bytes a point at
-/// 1M); its tiles are sized as `denoise`'s.
-pub(crate) const LOD: TileCost = TileCost { times: 2, tile: 300 };
+/// 1M); its tiles are sized as `denoise`'s, beside the merge's 8 bytes a point.
+pub(crate) const LOD: TileCost = TileCost {
+    times: 2,
+    tile: 300,
+    whole: 8,
+};
 
 /// [`by_memory`] for a job on `inputs` (read as one cloud).
 pub(crate) fn by_memory_of(inputs: &[std::path::PathBuf], tiling: &TileArgs, cost: TileCost) -> Option<usize> {
@@ -128,7 +144,26 @@ pub(crate) fn by_memory_of(inputs: &[std::path::PathBuf], tiling: &TileArgs, cos
         need >> 20,
         budget >> 20
     );
+    if let Some(floor) = short_of(budget, records, points as u64, cost) {
+        log::warn!(
+            "{}: even in tiles the job holds at least {} MiB for the whole cloud (its scores, sample or moved points, beside one tile), over the budget of {} MiB: it will use more than --memory",
+            input.display(),
+            floor >> 20,
+            budget >> 20
+        );
+    }
     Some(points)
+}
+
+/// The least a tiled job of `cost` on about `records` points in tiles of `points` holds
+/// (the whole cloud's part, or the merge beside one tile pass), when over `budget`.
+fn short_of(budget: u64, records: u64, points: u64, cost: TileCost) -> Option<u64> {
+    let whole = records.saturating_mul(cost.whole);
+    let beside = records
+        .saturating_mul(8)
+        .saturating_add(points.saturating_mul(cost.tile) / 2);
+    let floor = whole.max(beside);
+    (floor > budget).then_some(floor)
 }
 
 /// Refuses what a tiled run does not do yet, as usage errors before any work.
@@ -464,6 +499,13 @@ mod tests {
         assert_eq!(lod as u64, (8 * gib - 1_200_000_000 * 6 / 70 * 8) / 4 / 150);
         // Never tiles below 100,000 points, however small the budget.
         assert_eq!(by_memory(&input, &tiling(1 << 20), SCORES), Some(100_000));
+        // Under 2 GiB no warning; a budget below what the whole cloud's part holds is one.
+        let records = 1_200_000_000 * 6 / 70;
+        assert_eq!(short_of(2 * gib, records, scores as u64, SCORES), None);
+        assert_eq!(short_of(gib, records, scores as u64, SCORES), Some(records * 14));
+        // The merge beside a tile of the least size (100,000 points) over a tiny budget.
+        assert_eq!(short_of(1 << 20, 10_000, 100_000, SCORES), Some(80_000 + 4_500_000));
+        assert_eq!(short_of(2 * gib, records, moves as u64, MOVES), None);
         std::fs::remove_dir_all(&dir).ok();
     }
 }
