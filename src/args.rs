@@ -320,7 +320,7 @@ pub(crate) struct TileArgs {
     #[arg(long, value_parser = parse_count)]
     pub(crate) tile_points: Option<usize>,
     /// Memory the job may use, e.g. 8G or 512M (default: the machine's available memory);
-    /// a larger input runs in tiles (below about 14 bytes a point even those exceed it, and
+    /// a larger input runs in tiles (below about 15 bytes a point even those exceed it, and
     /// a warning says so).
     #[arg(long, value_parser = parse_size)]
     pub(crate) memory: Option<u64>,

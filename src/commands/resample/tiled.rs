@@ -83,40 +83,48 @@ pub(crate) fn by_memory(input: &Path, tiling: &TileArgs, cost: TileCost) -> Opti
 }
 
 /// What a tiled job holds, for sizing its tiles from the memory budget: half the budget
-/// left beside the merge (8 bytes a point of the whole cloud) goes to one tile pass.
+/// left beside what the job holds for the whole cloud while its tiles run goes to one
+/// tile pass.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct TileCost {
     /// How many times `resample`'s memory the job takes in memory (whether it fits).
     pub(crate) times: u64,
     /// Bytes a tile pass holds a point of its tile, halo included, with room to spare.
     pub(crate) tile: u64,
+    /// Bytes a point of the whole cloud held beside the tile passes.
+    pub(crate) beside: u64,
     /// Bytes a point of the whole cloud the job holds at its peak whatever the tiles (the
     /// merge, the draw, the moved points): a budget below that is warned of.
     pub(crate) whole: u64,
 }
 
 /// `resample` and `score`: a scores pass measured about 42 bytes a point read (10^8 points
-/// in tiles of 8.8M, 9.7M read with the halo; BENCHMARKS.md), counted twice over. Larger
-/// tiles read fewer halo points: at 10^8 points under 2 GiB, tiles of 8.8M took 94 s where
-/// tiles of 2.2M took 104 s, at the same peak (the sampler's: 14 bytes a point at 10^8).
+/// in tiles of 8.8M, 9.7M read with the halo; BENCHMARKS.md), counted twice over, beside
+/// the merge's 8 bytes a point. Larger tiles read fewer halo points: at 10^8 points under
+/// 2 GiB, tiles of 8.8M took 94 s where tiles of 2.2M took 104 s, at the same peak (the
+/// sampler's: 14 bytes a point at 10^8).
 pub(crate) const SCORES: TileCost = TileCost {
     times: 1,
     tile: 90,
+    beside: 8,
     whole: 14,
 };
-/// `denoise`: 150 bytes a point and a quarter of the budget beside the merge, as before
-/// the scores' tiles were measured (its own tiles have not been at scale); every point's
-/// moved coordinates and a flag, 13 bytes a point, besides.
+/// `denoise`: a denoising pass measured about 38 bytes a point read, beside 15 bytes a
+/// point of the whole cloud (the moved coordinates, a flag each and what the first passes
+/// left; 10^8 points in tiles of 8.8M, BENCHMARKS.md).
 pub(crate) const MOVES: TileCost = TileCost {
     times: 1,
-    tile: 300,
-    whole: 13,
+    tile: 90,
+    beside: 15,
+    whole: 15,
 };
 /// `lod`: its in-memory build takes about twice resample's memory (167 bytes a point at
-/// 1M); its tiles are sized as `denoise`'s, beside the merge's 8 bytes a point.
+/// 1M); its tiles keep the first sizing (150 bytes a point on a quarter of the room beside
+/// the merge), not measured at scale.
 pub(crate) const LOD: TileCost = TileCost {
     times: 2,
     tile: 300,
+    beside: 8,
     whole: 8,
 };
 
@@ -134,9 +142,9 @@ pub(crate) fn by_memory_of(inputs: &[std::path::PathBuf], tiling: &TileArgs, cos
     if need <= budget {
         return None;
     }
-    // The merge holds 8 bytes a point of the whole input (about 70 bytes a point in memory).
+    // About 70 bytes a point in memory: the points of the whole input.
     let records = need / cost.times / 70;
-    let room = budget.saturating_sub(records * 8) / 2;
+    let room = budget.saturating_sub(records.saturating_mul(cost.beside)) / 2;
     let points = usize::try_from(room / cost.tile).unwrap_or(usize::MAX).max(100_000);
     log::warn!(
         "{}: about {} MiB in memory, over the budget of {} MiB: running in tiles of {points} points (--tile-points sets the size)",
@@ -156,11 +164,11 @@ pub(crate) fn by_memory_of(inputs: &[std::path::PathBuf], tiling: &TileArgs, cos
 }
 
 /// The least a tiled job of `cost` on about `records` points in tiles of `points` holds
-/// (the whole cloud's part, or the merge beside one tile pass), when over `budget`.
+/// (its peak for the whole cloud, or its part beside one tile pass), when over `budget`.
 fn short_of(budget: u64, records: u64, points: u64, cost: TileCost) -> Option<u64> {
     let whole = records.saturating_mul(cost.whole);
     let beside = records
-        .saturating_mul(8)
+        .saturating_mul(cost.beside)
         .saturating_add(points.saturating_mul(cost.tile) / 2);
     let floor = whole.max(beside);
     (floor > budget).then_some(floor)
@@ -471,8 +479,9 @@ pub(crate) fn write_tiled(
 mod tests {
     use super::*;
 
-    /// The budget sizes the tiles: none when the job fits, else half the room beside the
-    /// merge for one tile pass at the job's bytes a point; `denoise` and `lod` as before.
+    /// The budget sizes the tiles: none when the job fits, else half the room beside what
+    /// the job holds for the whole cloud goes to one tile pass at its bytes a point; `lod`
+    /// as before.
     #[test]
     fn the_memory_budget_sizes_the_tiles_by_the_jobs_cost() {
         let dir = std::env::temp_dir().join(format!("pcresample-tile-cost-{}", std::process::id()));
@@ -492,9 +501,11 @@ mod tests {
         let scores = by_memory(&input, &tiling(2 * gib), SCORES).expect("tiles");
         assert_eq!(scores as u64, room / 90);
         assert!((7_000_000..8_000_000).contains(&scores), "{scores}");
+        // denoise holds 15 bytes a point beside its tiles.
         let moves = by_memory(&input, &tiling(2 * gib), MOVES).expect("tiles");
-        assert_eq!(moves as u64, (2 * gib - 1_200_000_000 * 6 / 70 * 8) / 4 / 150);
-        // lod's build takes twice the memory: 8 GiB no longer fits, its tiles as denoise's.
+        assert_eq!(moves as u64, (2 * gib - 1_200_000_000 * 6 / 70 * 15) / 2 / 90);
+        assert!((3_000_000..4_000_000).contains(&moves), "{moves}");
+        // lod's build takes twice the memory: 8 GiB no longer fits; its tiles as first sized.
         let lod = by_memory_of(std::slice::from_ref(&input), &tiling(8 * gib), LOD).expect("tiles");
         assert_eq!(lod as u64, (8 * gib - 1_200_000_000 * 6 / 70 * 8) / 4 / 150);
         // Never tiles below 100,000 points, however small the budget.
