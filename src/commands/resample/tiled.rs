@@ -487,7 +487,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("pcresample-tile-cost-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("temp dir");
         let input = dir.join("cloud.ply");
-        // A sparse file the size of 10^8 PLY points (12 bytes each): 7,000 MB in memory.
+        // A sparse file the size of 10^8 PLY points (12 bytes each): 6,866 MiB in memory.
         let file = std::fs::File::create(&input).expect("file");
         file.set_len(1_200_000_000).expect("size");
         let tiling = |memory: u64| TileArgs {
