@@ -1,9 +1,8 @@
 //! `denoise`: the low-pass filtered cloud, every attribute kept.
 
 use crate::args::{graph_config, GraphArgs, IoArgs, OutputFormat, TileArgs};
-use crate::commands::resample::tiled::{
-    batch_rows, by_memory, every_point_format, index_column, plan_and_split, refuse_gpu, MOVES,
-};
+use crate::commands::resample::budget::{by_memory, MOVES};
+use crate::commands::resample::tiled::{batch_rows, every_point_format, index_column, plan_and_split, refuse_gpu};
 use crate::files::{check_output, open_engine, output_format, read_table, watched, write_output};
 use crate::progress::Stage;
 use crate::usage::usage_ensure;

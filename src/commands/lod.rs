@@ -4,7 +4,8 @@
 //! `--tile-points`) are built out of core ([`pcresample::lod::Tiled`]): the same nodes.
 
 use crate::args::{graph_for, parse_count, parse_ratio, GraphArgs, IoArgs, TileArgs};
-use crate::commands::resample::tiled::{by_memory_of, plan_and_split_many, refuse_gpu, LOD};
+use crate::commands::resample::budget::{by_memory_of, LOD};
+use crate::commands::resample::tiled::{plan_and_split_many, refuse_gpu};
 use crate::files::{check_folder, open_engine, read_table, watched};
 use crate::progress::Stage;
 use crate::usage::usage_ensure;

@@ -18,6 +18,7 @@ use std::time::Instant;
 use summary::{AttributeSummary, Seconds, Summary, Written};
 
 mod bank;
+pub(crate) mod budget;
 mod summary;
 pub(crate) mod tiled;
 
