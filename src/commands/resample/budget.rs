@@ -49,7 +49,7 @@ pub(crate) struct TileCost {
 /// `resample` and `score`: a scores pass measured about 42 bytes a point read (10^8 points
 /// in tiles of 8.8M, 9.7M read with the halo; BENCHMARKS.md), counted twice over, beside
 /// the merge's 8 bytes a point. Larger tiles read fewer halo points: at 10^8 points under
-/// 2 GiB, tiles of 8.8M took 94 s where tiles of 2.2M took 104 s, at the same peak (the
+/// 2 GiB, tiles of 8.8M took 94 s where tiles of 2.2M took 104-119 s, at the same peak (the
 /// sampler's: 14 bytes a point at 10^8).
 pub(crate) const SCORES: TileCost = TileCost {
     times: 1,

@@ -329,7 +329,7 @@ const MAX_REACH: usize = 15;
 mod tests {
     use super::super::plan::{recentre, Plan};
     use super::*;
-    use crate::generate::{generate, Scene};
+    use crate::generate::{generate, Scene, SplitMix};
     use crate::io::ReadOptions;
     use crate::Config;
 
@@ -349,16 +349,11 @@ mod tests {
         assert!(plan.tiles.len() > 8, "{} tiles", plan.tiles.len());
         let region = Region::new(plan.layout(), plan.level, &plan.tiles);
         // The cloud's points, and as many more spread over its box (empty cells too).
-        let mut s = 11u64;
-        let mut unit = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            f64::from((s >> 40) as u32) / f64::from(1u32 << 24)
-        };
+        let mut rng = SplitMix::new(11);
         let mut points: Vec<[f32; 3]> = cloud.iter().map(|p| recentre(p, plan.origin)).collect();
         for _ in 0..cloud.len() {
             #[allow(clippy::cast_possible_truncation, reason = "a point inside the box")]
-            points
-                .push([0, 1, 2].map(|a| (f64::from(plan.lo[a]) + unit() * f64::from(plan.hi[a] - plan.lo[a])) as f32));
+            points.push([0, 1, 2].map(|a| rng.range(f64::from(plan.lo[a]), f64::from(plan.hi[a])) as f32));
         }
         let side = region.side.iter().copied().fold(f64::INFINITY, f64::min);
         #[allow(clippy::cast_possible_truncation, reason = "a radius")]
